@@ -1,0 +1,65 @@
+# distinct: distinctive regions of 3D surfaces (Shilane & Funkhouser, ACM TOG 2007).
+cmake_minimum_required(VERSION 3.25)
+project(distinct VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(DISTINCT_NATIVE "Optimise for this machine's CPU (-march=native)" ON)
+option(DISTINCT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DISTINCT_WERROR "Treat warnings as errors" ON)
+option(DISTINCT_BUILD_TESTS "Build tests and benchmarks" ON)
+
+include(GNUInstallDirs)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(tinyobjloader REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Project-wide warning and optimisation flags, applied privately to each of our targets
+# (never exported to consumers of the installed package).
+function(distinct_target_flags target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow
+    $<$<BOOL:${DISTINCT_WERROR}>:-Werror>)
+  if(DISTINCT_NATIVE)
+    target_compile_options(${target} PRIVATE -march=native)
+  endif()
+  if(DISTINCT_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
+      -fno-sanitize-recover=undefined)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+endfunction()
+
+add_subdirectory(engine)
+add_subdirectory(cli)
+
+if(DISTINCT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# Installed package: find_package(distinct) + target_link_libraries(app distinct::distinct).
+include(CMakePackageConfigHelpers)
+install(TARGETS distinct EXPORT distinctTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS distinct_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY engine/include/distinct DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT distinctTargets NAMESPACE distinct:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/distinct)
+configure_package_config_file(cmake/distinctConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/distinctConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/distinct)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/distinctConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/distinctConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/distinctConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/distinct)

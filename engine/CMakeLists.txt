@@ -1,0 +1,28 @@
+# The distinct library: one folder per pipeline stage; public headers in include/distinct/.
+add_library(distinct SHARED
+  util/status.cpp
+  mesh/builder.cpp
+  mesh/read_off.cpp
+  mesh/read_ply.cpp
+  mesh/read_obj.cpp
+  mesh/load.cpp
+  mesh/frame.cpp
+  sample/stratified.cpp
+  descriptor/gedt.cpp
+  descriptor/spherical_harmonics.cpp
+  descriptor/hsd.cpp
+  classify/cla.cpp
+  retrieval/metrics.cpp
+  synth/shapes.cpp
+)
+add_library(distinct::distinct ALIAS distinct)
+set_target_properties(distinct PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_include_directories(distinct
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader Threads::Threads)
+target_compile_definitions(distinct PRIVATE EIGEN_NO_DEBUG)
+distinct_target_flags(distinct)
+# GCC 12 reports a false maybe-uninitialized inside its own AVX-512 intrinsics when inlining
+# Eigen's packet code (Eigen issue 2558); silence only that, only where Eigen is used.
+set_source_files_properties(descriptor/spherical_harmonics.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

@@ -1,0 +1,79 @@
+// Retrieval statistics (Shilane, Min, Kazhdan, Funkhouser, "The Princeton Shape Benchmark",
+// SMI 2004) as in ../shared/reference/psb-metrics.md; DCG after Jarvelin & Kekalainen 2000
+// and the paper's Sec. 3.3.
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "distinct/retrieval.h"
+
+namespace distinct {
+
+RetrievalScores score_ranking(std::span<const std::uint8_t> relevant, std::size_t class_size) {
+  RetrievalScores s;
+  const std::size_t n = relevant.size();  // N - 1
+  if (n == 0 || class_size == 0) return s;
+  const double c = static_cast<double>(class_size);
+  s.nearest_neighbor = relevant[0] ? 1 : 0;
+  std::size_t hits = 0, first = 0, second = 0, e_hits = 0;
+  double dcg = 0;
+  const std::size_t second_end = std::min(2 * class_size, n), e_end = std::min<std::size_t>(32, n);
+  for (std::size_t p = 0; p < n; ++p) {
+    if (!relevant[p]) continue;
+    ++hits;
+    if (p < class_size) ++first;
+    if (p < second_end) ++second;
+    if (p < e_end) ++e_hits;
+    dcg += p == 0 ? 1.0 : 1.0 / std::log2(static_cast<double>(p + 1));
+  }
+  double ideal = 1;
+  for (std::size_t j = 2; j <= class_size; ++j) ideal += 1.0 / std::log2(static_cast<double>(j));
+  s.first_tier = first / c;
+  s.second_tier = second / c;
+  if (e_hits > 0) {
+    const double precision = double(e_hits) / e_end, recall = e_hits / c;
+    s.e_measure = 2 / (1 / precision + 1 / recall);
+  }
+  s.dcg = dcg / ideal;
+  return s;
+}
+
+Result<Evaluation> evaluate_leave_one_out(std::span<const float> distances, std::span<const int> labels) {
+  const std::size_t n = labels.size();
+  if (distances.size() != n * n) return Status(ErrorCode::invalid_argument, "distance matrix is not labels x labels");
+  Evaluation ev;
+  std::vector<std::size_t> order(n);
+  std::vector<std::uint8_t> relevant;
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::size_t c = static_cast<std::size_t>(std::count(labels.begin(), labels.end(), labels[q])) - 1;
+    if (c < 1) {
+      ++ev.skipped;
+      continue;
+    }
+    const float* row = distances.data() + q * n;
+    order.clear();
+    for (std::size_t i = 0; i < n; ++i)
+      if (i != q) order.push_back(i);
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return row[a] < row[b]; });
+    relevant.resize(order.size());
+    for (std::size_t p = 0; p < order.size(); ++p) relevant[p] = labels[order[p]] == labels[q];
+    const RetrievalScores s = score_ranking(relevant, c);
+    ev.mean.nearest_neighbor += s.nearest_neighbor;
+    ev.mean.first_tier += s.first_tier;
+    ev.mean.second_tier += s.second_tier;
+    ev.mean.e_measure += s.e_measure;
+    ev.mean.dcg += s.dcg;
+    ++ev.queries;
+  }
+  if (ev.queries > 0) {
+    const double inv = 1.0 / ev.queries;
+    ev.mean.nearest_neighbor *= inv;
+    ev.mean.first_tier *= inv;
+    ev.mean.second_tier *= inv;
+    ev.mean.e_measure *= inv;
+    ev.mean.dcg *= inv;
+  }
+  return ev;
+}
+
+}  // namespace distinct
