@@ -21,7 +21,9 @@ target_include_directories(distinct
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader Threads::Threads)
-target_compile_definitions(distinct PRIVATE EIGEN_NO_DEBUG)
+# EIGEN_FAST_MATH=0: Eigen's vectorized float sqrt would otherwise be an approximation that
+# differs from the scalar one, and results would depend on buffer alignment.
+target_compile_definitions(distinct PRIVATE EIGEN_NO_DEBUG EIGEN_FAST_MATH=0)
 distinct_target_flags(distinct)
 # GCC 12 reports a false maybe-uninitialized inside its own AVX-512 intrinsics when inlining
 # Eigen's packet code (Eigen issue 2558); silence only that, only where Eigen is used.

@@ -9,6 +9,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <memory>
 #include <numbers>
 
 #include "descriptor/gedt.h"
@@ -98,7 +100,14 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
     const detail::ShellTransform& tf = tables_->transform;
     const int per_shell = tf.samples_per_shell();
     const std::size_t dim = std::size_t(o.shells) * o.frequencies;
-    std::vector<float> samples(std::size_t(o.shells) * per_shell);
+    // 64-byte aligned so that the vectorized transform takes the same path, and rounds the
+    // same way, on every call: results are bitwise reproducible.
+    struct FreeDeleter {
+      void operator()(float* p) const { std::free(p); }
+    };
+    const std::size_t sample_bytes = (std::size_t(o.shells) * per_shell * sizeof(float) + 63) / 64 * 64;
+    std::unique_ptr<float[], FreeDeleter> samples(static_cast<float*>(std::aligned_alloc(64, sample_bytes)));
+    if (!samples) throw std::bad_alloc();
     double t_sample = 0, t_transform = 0;
     for (std::size_t r = 0; r < centres.size(); ++r) {
       auto t0 = Clock::now();
@@ -108,14 +117,14 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
       for (int i = 0; i < o.shells; ++i) {
         const float ri = static_cast<float>(i + 0.5);
         const float weight = static_cast<float>(std::sqrt(4 * std::numbers::pi) * ri);
-        float* s = samples.data() + std::size_t(i) * per_shell;
+        float* s = samples.get() + std::size_t(i) * per_shell;
         const float* d = tf.direction(0, 0);
         for (int k = 0; k < per_shell; ++k, d += 3)
           s[k] = weight * grid.sample(cx + ri * d[0], cy + ri * d[1], cz + ri * d[2]);
       }
       auto t1 = Clock::now();
       float* desc = out + r * dim;
-      tf.amplitudes(samples.data(), o.shells, desc);
+      tf.amplitudes(samples.get(), o.shells, desc);
       if (o.normalize) {
         double norm2 = 0;
         for (std::size_t k = 0; k < dim; ++k) norm2 += double(desc[k]) * desc[k];

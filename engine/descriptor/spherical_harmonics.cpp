@@ -6,6 +6,7 @@
 //   sqrt(|a_l0|^2 + 2 sum_{m>=1} |a_lm|^2), rotation invariant.
 #include "descriptor/spherical_harmonics.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -74,8 +75,10 @@ void ShellTransform::amplitudes(const float* samples, int rows, float* out) cons
   Eigen::Map<const RowMatrix> f(samples, Eigen::Index(rows) * n, n);
   const RowMatrix g = f * fourier_;  // (rows * 2B) x cols
   using Strided = Eigen::Map<const RowMatrix, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
-  Eigen::Map<RowMatrix> amp(out, rows, L_);
-  amp.setZero();
+  // Accumulate in an aligned temporary: Eigen splits element-wise loops into a scalar head and
+  // vector (FMA) body at alignment boundaries, so accumulating in place in `out` would round
+  // differently depending on where the caller's buffer happens to start.
+  RowMatrix amp = RowMatrix::Zero(rows, L_);
   RowMatrix re, im;
   for (int m = 0; m < L_; ++m) {
     const Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic> stride(Eigen::Index(n) * cols, cols);
@@ -90,7 +93,8 @@ void ShellTransform::amplitudes(const float* samples, int rows, float* out) cons
       amp.rightCols(L_ - m).array() += factor * (re.array().square() + im.array().square());
     }
   }
-  amp = amp.array().sqrt();
+  amp = amp.array().sqrt();  // in the aligned buffer: one code path whatever `out` is
+  std::copy(amp.data(), amp.data() + amp.size(), out);
 }
 
 }  // namespace distinct::detail
