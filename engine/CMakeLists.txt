@@ -25,6 +25,7 @@ target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloade
 # differs from the scalar one, and results would depend on buffer alignment.
 target_compile_definitions(distinct PRIVATE EIGEN_NO_DEBUG EIGEN_FAST_MATH=0)
 distinct_target_flags(distinct)
-# GCC 12 reports a false maybe-uninitialized inside its own AVX-512 intrinsics when inlining
+# GCC 12 reports a false (maybe-)uninitialized inside its own AVX-512 intrinsics when inlining
 # Eigen's packet code (Eigen issue 2558); silence only that, only where Eigen is used.
-set_source_files_properties(descriptor/spherical_harmonics.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+set(DISTINCT_EIGEN_WARNING_FIX -Wno-maybe-uninitialized -Wno-uninitialized CACHE INTERNAL "")
+set_source_files_properties(descriptor/spherical_harmonics.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")

@@ -13,4 +13,51 @@ add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descri
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen)
 target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 distinct_target_flags(distinct_tests)
+set_source_files_properties(descriptor_test.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
 doctest_discover_tests(distinct_tests)
+
+# Real-data tests: ../shared/data beside the repository (or $DISTINCT_SHARED). Skipped (77)
+# when absent, unless CI=true.
+add_executable(realdata_tests realdata_test.cpp)
+target_link_libraries(realdata_tests PRIVATE distinct doctest::doctest Threads::Threads)
+target_include_directories(realdata_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(realdata_tests PRIVATE DISTINCT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+distinct_target_flags(realdata_tests)
+add_test(NAME realdata COMMAND realdata_tests)
+set_tests_properties(realdata PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
+
+# The installed package works for a downstream CMake project.
+add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+  -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
+  -DLINK_FLAGS=$<$<BOOL:${DISTINCT_SANITIZE}>:-fsanitize=address,undefined>
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "consumer: 16 descriptors of 512 floats")
+
+# The command line: help, a generated mesh described in each format, errors on bad input.
+set(cli $<TARGET_FILE:distinct_cli>)
+set(scratch ${CMAKE_CURRENT_BINARY_DIR}/cli_test)
+file(MAKE_DIRECTORY ${scratch})
+file(WRITE ${scratch}/broken.off "OFF\n3 1 0\n0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n")
+add_test(NAME cli_help COMMAND ${cli} --help)
+set_tests_properties(cli_help PROPERTIES PASS_REGULAR_EXPRESSION "describe.*generate|generate.*describe")
+add_test(NAME cli_generate COMMAND ${cli} generate mug ${scratch}/mug.off)
+set_tests_properties(cli_generate PROPERTIES FIXTURES_SETUP mug)
+add_test(NAME cli_describe_csv COMMAND ${cli} describe ${scratch}/mug.off -n 3 -s 0.5,1)
+set_tests_properties(cli_describe_csv PROPERTIES FIXTURES_REQUIRED mug
+  PASS_REGULAR_EXPRESSION "scale,point,x,y,z,nx,ny,nz,d0,.*d511\n0.5,0,.*\n1,2,")
+add_test(NAME cli_describe_json COMMAND ${cli} describe ${scratch}/mug.off -n 2 -f json)
+set_tests_properties(cli_describe_json PROPERTIES FIXTURES_REQUIRED mug
+  PASS_REGULAR_EXPRESSION "\"kind\":\"hsd\",\"version\":1,.*\"dimension\":512")
+add_test(NAME cli_describe_bin COMMAND ${cli} describe ${scratch}/mug.off -n 2 -f bin -o ${scratch}/mug.bin)
+set_tests_properties(cli_describe_bin PROPERTIES FIXTURES_REQUIRED mug FIXTURES_SETUP mugbin)
+# 8 magic + 16 header + 4 x 8 scales + 2 x 24 points + 4 x 2 x 512 x 4 values = 16488 bytes.
+add_test(NAME cli_describe_bin_size COMMAND ${CMAKE_COMMAND} -DFILE=${scratch}/mug.bin -DSIZE=16488
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_size.cmake)
+set_tests_properties(cli_describe_bin_size PROPERTIES FIXTURES_REQUIRED mugbin)
+add_test(NAME cli_describe_broken COMMAND ${cli} describe ${scratch}/broken.off)
+set_tests_properties(cli_describe_broken PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli_describe_broken_message COMMAND ${cli} describe ${scratch}/broken.off)
+set_tests_properties(cli_describe_broken_message PROPERTIES
+  PASS_REGULAR_EXPRESSION "broken.off: line 4: coordinate 'zero' is not a number")
+add_test(NAME cli_describe_missing COMMAND ${cli} describe ${scratch}/nope.off)
+set_tests_properties(cli_describe_missing PROPERTIES PASS_REGULAR_EXPRESSION "nope.off: no such file")

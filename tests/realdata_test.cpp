@@ -1,0 +1,207 @@
+// Tests on the real classified databases in ../shared/data (SHREC 2007 watertight, Princeton
+// Shape Benchmark training split). Outside CI they are skipped (exit 77, reported by ctest as
+// skipped) when the data is absent; under CI=true a missing ../shared/data is a failure.
+#define DOCTEST_CONFIG_IMPLEMENT
+#include <doctest/doctest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <numbers>
+#include <string>
+
+#include "bench/bench_util.h"
+#include "distinct/descriptor.h"
+#include "distinct/retrieval.h"
+#include "util/random.h"
+
+using namespace distinct;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string g_data;  // unpacked data root (has shrec07/ and psb-train/)
+
+std::string shared_dir() {
+  if (const char* env = std::getenv("DISTINCT_SHARED")) return env;
+  return DISTINCT_SHARED_DIR;
+}
+
+// Runs ../shared/data/unpack.sh and returns the directory it prints, or "" on failure.
+std::string unpack(const std::string& script) {
+  std::string out;
+  if (FILE* p = popen(("bash '" + script + "'").c_str(), "r")) {
+    char buf[4096];
+    while (std::fgets(buf, sizeof buf, p)) out += buf;
+    if (pclose(p) != 0) return "";
+  }
+  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
+  const std::size_t nl = out.rfind('\n');  // the script prints DEST last
+  return nl == std::string::npos ? out : out.substr(nl + 1);
+}
+
+double rel(const float* a, const float* b, std::size_t n) {
+  double d = 0, s = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    d += (double(a[i]) - b[i]) * (double(a[i]) - b[i]);
+    s += double(a[i]) * a[i];
+  }
+  return std::sqrt(d / s);
+}
+
+std::array<double, 9> random_rotation(detail::SplitMix64& rng) {
+  double q[4], n = 0;
+  for (double& v : q) {
+    v = std::sqrt(-2 * std::log(1 - rng.uniform())) * std::cos(2 * std::numbers::pi * rng.uniform());
+    n += v * v;
+  }
+  for (double& v : q) v /= std::sqrt(n);
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  return {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
+          2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+          2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
+}
+
+Vec3 rotate(const std::array<double, 9>& r, const Vec3& p) {
+  return {float(r[0] * p[0] + r[1] * p[1] + r[2] * p[2]), float(r[3] * p[0] + r[4] * p[1] + r[5] * p[2]),
+          float(r[6] * p[0] + r[7] * p[1] + r[8] * p[2])};
+}
+
+// Leave-one-out centroid-descriptor retrieval over a directory and its .cla.
+Evaluation centroid_retrieval(const std::string& dir, const std::string& cla_path) {
+  const Classification cla = read_cla(cla_path).value();
+  std::vector<std::string> files;
+  std::vector<int> labels;
+  for (std::size_t c = 0; c < cla.classes.size(); ++c)
+    for (const std::string& id : cla.classes[c].models) {
+      const std::string f = bench::find_model_file(dir, id);
+      if (f.empty()) continue;
+      files.push_back(f);
+      labels.push_back(int(c));
+    }
+  const HarmonicShapeDescriptor hsd;
+  const std::size_t n = files.size(), dim = 512;
+  std::vector<float> x(n * dim);
+  std::vector<int> ok(n, 0);
+  bench::parallel_for(n, 2, [&](std::size_t i) {
+    Result<Mesh> m = read_mesh(files[i]);
+    if (!m.ok()) return;
+    Result<std::vector<float>> d = centroid_descriptor(*m, hsd);
+    if (!d.ok()) return;
+    std::copy(d->begin(), d->end(), x.begin() + i * dim);
+    ok[i] = 1;
+  });
+  for (std::size_t i = 0; i < n; ++i) CHECK_MESSAGE(ok[i], files[i]);
+  std::vector<float> dist(n * n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) {
+      double s = 0;
+      for (std::size_t k = 0; k < dim; ++k) s += (double(x[i * dim + k]) - x[j * dim + k]) * (double(x[i * dim + k]) - x[j * dim + k]);
+      dist[i * n + j] = float(std::sqrt(s));
+    }
+  return evaluate_leave_one_out(dist, labels).value();
+}
+
+void check_within(const Evaluation& ev, const double ref[5], double tolerance) {
+  const double got[5] = {100 * ev.mean.nearest_neighbor, 100 * ev.mean.first_tier, 100 * ev.mean.second_tier,
+                         100 * ev.mean.e_measure, 100 * ev.mean.dcg};
+  const char* names[5] = {"NN", "FT", "ST", "E", "DCG"};
+  for (int k = 0; k < 5; ++k) {
+    MESSAGE(std::string(names[k]) << " " << got[k] << " (reference " << ref[k] << ")");
+    CHECK(got[k] >= ref[k] - tolerance);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("every real mesh loads; dropped triangles are counted") {
+  for (const char* set : {"shrec07/off", "psb-train/obj"}) {
+    const std::vector<std::string> files = bench::mesh_files(g_data + "/" + set);
+    std::size_t dropped = 0, meshes_with_drops = 0, failed = 0;
+    for (const std::string& f : files) {
+      LoadReport r;
+      Result<Mesh> m = read_mesh(f, &r);
+      if (!m.ok()) {
+        ++failed;
+        FAIL_CHECK(m.status().to_string());
+        continue;
+      }
+      dropped += r.degenerate_dropped;
+      meshes_with_drops += r.degenerate_dropped > 0;
+    }
+    MESSAGE(std::string(set) << ": " << files.size() << " meshes, " << failed << " failed, " << dropped
+                << " zero-area triangles dropped in " << meshes_with_drops << " meshes");
+    CHECK(files.size() == (std::string(set) == "shrec07/off" ? 400u : 644u));
+    CHECK(failed == 0);
+  }
+}
+
+TEST_CASE("rotation invariance on real meshes") {
+  // Bound chosen from measurement (3 meshes x 3 rotations x 4 scales): the mean relative L2
+  // difference is 0.009-0.03 on the SHREC meshes and up to 0.051 on the thin-winged PSB F117
+  // (voxelization of thin parts), while descriptors of neighbouring regions differ by
+  // 0.27-0.34. 0.08 leaves headroom over the worst measured case and is still under a third of
+  // the difference between regions, so a descriptor that is not rotation invariant fails.
+  const HarmonicShapeDescriptor hsd;
+  detail::SplitMix64 rng(2024);
+  for (const char* file : {"shrec07/off/1.off", "shrec07/off/281.off", "psb-train/obj/m1298.obj"}) {
+    const Mesh mesh = read_mesh(g_data + "/" + file).value();
+    DescribeOptions opt;
+    opt.sampling.count = 24;
+    const MeshDescriptors a = describe_mesh(mesh, hsd, opt).value();
+    const std::size_t n = a.points.size(), dim = a.info.dimension;
+    double spread = 0;
+    for (std::size_t i = 0; i + 1 < n; ++i) spread += rel(a.at(2, i), a.at(2, i + 1), dim) / double(n - 1);
+    for (int trial = 0; trial < 3; ++trial) {
+      const auto r = random_rotation(rng);
+      Mesh rotated = mesh;
+      for (Vec3& v : rotated.vertices) v = rotate(r, v);
+      std::vector<Vec3> centres;
+      for (const SurfacePoint& p : a.points) centres.push_back(rotate(r, p.position));
+      for (std::size_t s = 0; s < a.scales.size(); ++s) {
+        std::vector<float> b(n * dim);
+        REQUIRE(hsd.describe(rotated, centres, a.scales[s] * a.frame.radius_max, b.data()).ok());
+        double mean = 0;
+        for (std::size_t i = 0; i < n; ++i) mean += rel(a.at(s, i), &b[i * dim], dim) / double(n);
+        MESSAGE(std::string(file) << " rotation " << trial << " scale " << a.scales[s] << ": mean relative difference " << mean
+                     << " (neighbouring regions differ by " << spread << ")");
+        CHECK(mean < 0.08);
+      }
+    }
+  }
+}
+
+TEST_CASE("centroid descriptor retrieval matches the reference implementation within 2 points") {
+  // Kazhdan's reference global descriptor (64^3, 32 x 16) on exactly these files (issue 2).
+  SUBCASE("SHREC 2007") {
+    const double ref[5] = {86.8, 43.2, 56.7, 39.7, 76.7};
+    check_within(centroid_retrieval(g_data + "/shrec07/off", g_data + "/shrec07/shrec07.cla"), ref, 2.0);
+  }
+  SUBCASE("PSB training subset") {
+    const double ref[5] = {63.9, 36.9, 48.0, 26.7, 63.9};
+    check_within(centroid_retrieval(g_data + "/psb-train/obj", g_data + "/psb-train/train-present.cla"), ref, 2.0);
+  }
+}
+
+int main(int argc, char** argv) {
+  const std::string shared = shared_dir();
+  const std::string script = shared + "/data/unpack.sh";
+  const bool ci = std::getenv("CI") && std::string(std::getenv("CI")) == "true";
+  if (!fs::exists(script)) {
+    if (ci) {
+      std::fprintf(stderr, "FAIL: real data not found at %s (required when CI=true)\n", script.c_str());
+      return 1;
+    }
+    std::printf("SKIP: real-data tests need ../shared/data (looked for %s; set DISTINCT_SHARED)\n", script.c_str());
+    return 77;
+  }
+  g_data = unpack(script);
+  if (g_data.empty() || !fs::exists(g_data + "/shrec07")) {
+    std::fprintf(stderr, "FAIL: %s did not unpack the data (got '%s')\n", script.c_str(), g_data.c_str());
+    return 1;
+  }
+  doctest::Context ctx(argc, argv);
+  return ctx.run();
+}
