@@ -161,6 +161,10 @@ int run(const DescribeArgs& a) {
     std::cerr << "distinct describe: write failed\n";
     return 1;
   }
+  if (!a.output.empty())
+    std::cerr << a.mesh << ": " << d->points.size() << " regions x " << d->scales.size() << " scales x "
+              << d->info.dimension << " floats (" << d->info.kind << " v" << d->info.version << ") -> " << a.output
+              << "\n";
   return 0;
 }
 
