@@ -122,20 +122,27 @@ void truncated_edt(const std::vector<std::uint8_t>& mark, const int n[3], int K,
 
 }  // namespace
 
-float VoxelGrid::sample(float x, float y, float z) const {
-  const float fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
-  const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
-  if (ix < 0 || iy < 0 || iz < 0 || ix + 1 >= n[0] || iy + 1 >= n[1] || iz + 1 >= n[2]) return 0.0f;
-  const float tx = x - fx, ty = y - fy, tz = z - fz;
-  const std::size_t sx = 1, sy = std::size_t(n[0]), sz = std::size_t(n[0]) * n[1];
-  const float* p = values.data() + index(ix, iy, iz);
-  const float c00 = p[0] + tx * (p[sx] - p[0]);
-  const float c10 = p[sy] + tx * (p[sy + sx] - p[sy]);
-  const float c01 = p[sz] + tx * (p[sz + sx] - p[sz]);
-  const float c11 = p[sz + sy] + tx * (p[sz + sy + sx] - p[sz + sy]);
-  const float c0 = c00 + ty * (c10 - c00);
-  const float c1 = c01 + ty * (c11 - c01);
-  return c0 + tz * (c1 - c0);
+void VoxelGrid::sample_shell(const float c[3], float r, const float* __restrict dx, const float* __restrict dy,
+                             const float* __restrict dz, int count, float weight, float* __restrict out) const {
+  // Branch-free so that the loop vectorizes (gathers); the grid has at least 2 voxels per axis.
+  const float hi[3] = {float(n[0]) - 1.0001f, float(n[1]) - 1.0001f, float(n[2]) - 1.0001f};
+  const int sy = n[0], sz = n[0] * n[1];
+  const float* __restrict v = values.data();
+  for (int k = 0; k < count; ++k) {
+    const float x = std::min(std::max(c[0] + r * dx[k], 0.0f), hi[0]);
+    const float y = std::min(std::max(c[1] + r * dy[k], 0.0f), hi[1]);
+    const float z = std::min(std::max(c[2] + r * dz[k], 0.0f), hi[2]);
+    const int ix = int(x), iy = int(y), iz = int(z);  // floor: coordinates are >= 0
+    const float tx = x - float(ix), ty = y - float(iy), tz = z - float(iz);
+    const int i = ix + iy * sy + iz * sz;
+    const float c00 = v[i] + tx * (v[i + 1] - v[i]);
+    const float c10 = v[i + sy] + tx * (v[i + sy + 1] - v[i + sy]);
+    const float c01 = v[i + sz] + tx * (v[i + sz + 1] - v[i + sz]);
+    const float c11 = v[i + sz + sy] + tx * (v[i + sz + sy + 1] - v[i + sz + sy]);
+    const float c0 = c00 + ty * (c10 - c00);
+    const float c1 = c01 + ty * (c11 - c01);
+    out[k] = weight * (c0 + tz * (c1 - c0));
+  }
 }
 
 VoxelGrid build_gedt(const Mesh& mesh, const Box& box, double h, double sigma, int truncation,
@@ -146,8 +153,8 @@ VoxelGrid build_gedt(const Mesh& mesh, const Box& box, double h, double sigma, i
   std::size_t total = 1;
   for (int k = 0; k < 3; ++k) {
     grid.origin[k] = box.lo[k];
-    const double cells = std::ceil((box.hi[k] - box.lo[k]) / h) + 1;
-    if (!(cells >= 1) || cells > 1e6) fail(ErrorCode::resource_limit, "voxel grid extent out of range");
+    const double cells = std::ceil((box.hi[k] - box.lo[k]) / h) + 2;  // >= 2: trilinear needs a neighbour
+    if (!(cells >= 2) || cells > 1e5) fail(ErrorCode::resource_limit, "voxel grid extent out of range");
     grid.n[k] = static_cast<int>(cells);
     total *= std::size_t(grid.n[k]);
   }

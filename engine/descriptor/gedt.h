@@ -20,8 +20,12 @@ struct VoxelGrid {
 
   std::size_t index(int x, int y, int z) const { return (std::size_t(z) * n[1] + y) * n[0] + x; }
   std::size_t size() const { return std::size_t(n[0]) * n[1] * n[2]; }
-  // Trilinear interpolation at voxel coordinates (x, y, z); 0 outside the grid.
-  float sample(float x, float y, float z) const;
+  // Trilinear interpolation at the voxel coordinates c + r * (dx[k], dy[k], dz[k]) for
+  // k < count, times `weight`, into out[k]. Coordinates are clamped into the grid, which is
+  // exact for grids from build_gedt(): each face of such a grid lies either beyond the
+  // truncation margin of the mesh (the field is 0 there) or beyond the reach of every region.
+  void sample_shell(const float c[3], float r, const float* dx, const float* dy, const float* dz, int count,
+                    float weight, float* out) const;
 };
 
 // Axis-aligned box in world coordinates.

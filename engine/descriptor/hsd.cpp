@@ -111,16 +111,13 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
     double t_sample = 0, t_transform = 0;
     for (std::size_t r = 0; r < centres.size(); ++r) {
       auto t0 = Clock::now();
-      const float cx = static_cast<float>((centres[r][0] - grid.origin[0]) / h);
-      const float cy = static_cast<float>((centres[r][1] - grid.origin[1]) / h);
-      const float cz = static_cast<float>((centres[r][2] - grid.origin[2]) / h);
+      float c[3];
+      for (int k = 0; k < 3; ++k) c[k] = static_cast<float>((centres[r][k] - grid.origin[k]) / h);
       for (int i = 0; i < o.shells; ++i) {
         const float ri = static_cast<float>(i + 0.5);
         const float weight = static_cast<float>(std::sqrt(4 * std::numbers::pi) * ri);
-        float* s = samples.get() + std::size_t(i) * per_shell;
-        const float* d = tf.direction(0, 0);
-        for (int k = 0; k < per_shell; ++k, d += 3)
-          s[k] = weight * grid.sample(cx + ri * d[0], cy + ri * d[1], cz + ri * d[2]);
+        grid.sample_shell(c, ri, tf.direction_x(), tf.direction_y(), tf.direction_z(), per_shell, weight,
+                          samples.get() + std::size_t(i) * per_shell);
       }
       auto t1 = Clock::now();
       float* desc = out + r * dim;

@@ -45,10 +45,10 @@ ShellTransform::ShellTransform(int bandwidth, int orders) : B_(bandwidth), L_(or
     weight[b] = 2.0 / B_ * std::sin(theta[b]) * sum;
     for (int a = 0; a < n; ++a) {
       const double phi = 2 * pi * a / n;
-      float* d = &directions_[3 * (b * n + a)];
-      d[0] = static_cast<float>(std::sin(theta[b]) * std::cos(phi));
-      d[1] = static_cast<float>(std::sin(theta[b]) * std::sin(phi));
-      d[2] = static_cast<float>(std::cos(theta[b]));
+      const std::size_t k = std::size_t(b) * n + a, plane = std::size_t(n) * n;
+      directions_[k] = static_cast<float>(std::sin(theta[b]) * std::cos(phi));
+      directions_[plane + k] = static_cast<float>(std::sin(theta[b]) * std::sin(phi));
+      directions_[2 * plane + k] = static_cast<float>(std::cos(theta[b]));
     }
   }
   fourier_.resize(n, 2 * L_ - 1);

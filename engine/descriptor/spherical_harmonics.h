@@ -19,8 +19,10 @@ class ShellTransform {
   int bandwidth() const { return B_; }
   int orders() const { return L_; }
   int samples_per_shell() const { return 4 * B_ * B_; }
-  // Unit direction of angular sample (b, a), b polar and a azimuthal index.
-  const float* direction(int b, int a) const { return &directions_[3 * (b * 2 * B_ + a)]; }
+  // Unit directions of the angular samples, theta-major (index b * 2B + a), one array per axis.
+  const float* direction_x() const { return directions_.data(); }
+  const float* direction_y() const { return directions_.data() + samples_per_shell(); }
+  const float* direction_z() const { return directions_.data() + 2 * samples_per_shell(); }
 
   // `samples`: rows shells, each 2B x 2B (theta-major). Writes rows x L amplitudes
   // sqrt(sum_m |a_lm|^2) to `amplitudes` (row-major).
@@ -29,7 +31,7 @@ class ShellTransform {
  private:
   using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   int B_, L_;
-  std::vector<float> directions_;    // 2B x 2B x 3
+  std::vector<float> directions_;    // x[4B^2], then y[4B^2], then z[4B^2]
   RowMatrix fourier_;                // 2B x (2L-1): cos(m phi_a), m = 0..L-1, then sin(m phi_a), m = 1..L-1
   std::vector<RowMatrix> legendre_;  // per m: (L-m) x 2B, w_b * dphi * Ybar_lm(theta_b)
 };

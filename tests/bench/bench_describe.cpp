@@ -1,10 +1,12 @@
 // Descriptor benchmark (issue 2): wall time per mesh for N points x 4 scales of HSDs over every
-// mesh of one or more directories, with the split between rasterization, distance transform,
+// mesh of one or more directories, against the time of one global centroid descriptor of the
+// same mesh measured in the same run, with the split between rasterization, distance transform,
 // spherical sampling and the harmonic transform. Meshes are processed two at a time (one per
 // core); "per mesh" is the single-threaded time of one mesh, "throughput" the wall time of
-// the whole set divided by its size. Also reports what loading dropped.
+// the whole set (including the baseline) divided by its size. Also reports what loading dropped.
 //
 //   bench_describe DIR... [--points N] [--bandwidth B] [--threads T] [--limit K]
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -40,12 +42,12 @@ int main(int argc, char** argv) {
   }
   std::printf("descriptor %s %s, %u points x %zu scales, %u threads\n", (*desc)->info().kind.c_str(),
               (*desc)->info().parameters.c_str(), opts.sampling.count, opts.scales.size(), threads);
-  int failures = 0;
+  std::atomic<int> failures{0};
   for (const std::string& dir : dirs) {
     std::vector<std::string> files = bench::mesh_files(dir);
     if (files.size() > limit) files.resize(limit);
     const std::size_t n = files.size();
-    std::vector<double> per_mesh(n, 0), load_time(n, 0);
+    std::vector<double> per_mesh(n, 0), load_time(n, 0), centroid_time(n, 0);
     std::vector<DescribeTimings> split(n);
     std::vector<LoadReport> reports(n);
     std::mutex mu;
@@ -57,7 +59,11 @@ int main(int argc, char** argv) {
       load_time[i] = std::chrono::duration<double>(b - a).count();
       Result<MeshDescriptors> d = mesh.ok() ? describe_mesh(*mesh, **desc, opts, &split[i])
                                             : Result<MeshDescriptors>(mesh.status());
-      per_mesh[i] = std::chrono::duration<double>(Clock::now() - b).count();
+      auto c = Clock::now();
+      per_mesh[i] = std::chrono::duration<double>(c - b).count();
+      // Baseline in the same run: the one global descriptor (64^3-voxel grid, as the reference).
+      if (mesh.ok() && !centroid_descriptor(*mesh, **desc).ok()) ++failures;
+      centroid_time[i] = std::chrono::duration<double>(Clock::now() - c).count();
       if (!d.ok()) {
         std::lock_guard lock(mu);
         std::fprintf(stderr, "FAILED %s\n", d.status().to_string().c_str());
@@ -78,10 +84,13 @@ int main(int argc, char** argv) {
       triangles_read += reports[i].faces_read;
     }
     const double total = sum.total();
-    std::printf("\n%s: %zu meshes, %d failed\n", dir.c_str(), n, failures);
+    std::printf("\n%s: %zu meshes, %d failed\n", dir.c_str(), n, failures.load());
     std::printf("  per mesh (1 core): median %.3f s, mean %.3f s, max %.3f s; load median %.4f s\n",
                 bench::median(per_mesh), total / std::max<std::size_t>(n, 1),
                 n ? *std::max_element(per_mesh.begin(), per_mesh.end()) : 0.0, bench::median(load_time));
+    const double per_desc = bench::median(per_mesh) / (opts.sampling.count * opts.scales.size());
+    std::printf("  baseline, one global centroid descriptor: median %.4f s per mesh; a local descriptor costs %.2fx that\n",
+                bench::median(centroid_time), per_desc / bench::median(centroid_time));
     std::printf("  wall %.1f s for the set = %.3f s per mesh throughput on %u threads\n", wall, wall / std::max<std::size_t>(n, 1), threads);
     std::printf("  split: rasterize %.1f%%, distance transform %.1f%%, spherical sampling %.1f%%, transform %.1f%%\n",
                 100 * sum.rasterize / total, 100 * sum.distance_transform / total,
