@@ -9,6 +9,7 @@ const char* error_code_name(ErrorCode code) {
     case ErrorCode::invalid_argument: return "invalid_argument";
     case ErrorCode::not_found: return "not_found";
     case ErrorCode::parse_error: return "parse_error";
+    case ErrorCode::corruption: return "corruption";
     case ErrorCode::io_error: return "io_error";
     case ErrorCode::not_supported: return "not_supported";
     case ErrorCode::resource_limit: return "resource_limit";

@@ -15,6 +15,7 @@ enum class ErrorCode {
   invalid_argument,  // a parameter or option is out of range
   not_found,         // a named file or object does not exist
   parse_error,       // an input file is malformed; the message says where
+  corruption,        // stored data is damaged, or the file is not a distinct database
   io_error,          // reading or writing failed at the operating-system level
   not_supported,     // a valid but unsupported variant (e.g. binary OFF)
   resource_limit,    // the input would need more memory or time than allowed

@@ -1,0 +1,133 @@
+// Schema migrations (forward-only, numbered migrations/NNNN_*.sql, applied in one
+// transaction, recorded in schema_migrations and PRAGMA user_version) and the named
+// statements of sql/statements.sql.
+#include "store/schema.h"
+
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <string_view>
+
+#include "util/failure.h"
+#include "util/sha256.h"
+
+namespace distinct::detail {
+namespace {
+
+constexpr std::int64_t kApplicationId = 0x44535443;  // "DSTC", in the SQLite header
+
+const SqlFile* sql_file(std::string_view name) {
+  for (std::size_t i = 0; i < kSqlFilesCount; ++i)
+    if (name == kSqlFiles[i].name) return &kSqlFiles[i];
+  return nullptr;
+}
+
+std::int64_t pragma(Connection& db, const char* name) {
+  Statement s = db.prepare(std::string("PRAGMA ") + name);
+  return s.step() ? s.integer(0) : 0;
+}
+
+std::string views_hash() {
+  const SqlFile* views = sql_file("views.sql");
+  Sha256 h;
+  if (views) h.update(views->text, std::char_traits<char>::length(views->text));
+  return h.hex();
+}
+
+void create_views(Connection& db) {
+  std::vector<std::string> old;
+  {
+    Statement s = db.prepare("SELECT name FROM sqlite_master WHERE type = 'view'");
+    while (s.step()) old.push_back(s.text(0));
+  }
+  for (const std::string& v : old) db.exec("DROP VIEW \"" + v + "\"");
+  if (const SqlFile* views = sql_file("views.sql")) db.exec(views->text);
+  db.prepare("INSERT INTO meta (key, value) VALUES ('views_hash', ?1) ON CONFLICT (key) DO UPDATE SET value = excluded.value")
+      .bind(1, views_hash())
+      .run();
+}
+
+}  // namespace
+
+int latest_schema_version() {
+  // Migrations must be numbered 0001, 0002, ... without gaps: checked once.
+  static const int version = [] {
+    for (std::size_t i = 0; i < kMigrationsCount; ++i) {
+      char prefix[8];
+      std::snprintf(prefix, sizeof prefix, "%04zu_", i + 1);
+      if (std::string_view(kMigrations[i].name).substr(0, 5) != prefix)
+        fail(ErrorCode::internal, std::string("migration out of sequence: ") + kMigrations[i].name);
+    }
+    return int(kMigrationsCount);
+  }();
+  return version;
+}
+
+const std::string& statement(const std::string& name) {
+  static const std::map<std::string, std::string> statements = [] {
+    std::map<std::string, std::string> out;
+    const SqlFile* file = sql_file("statements.sql");
+    if (!file) return out;
+    std::string_view text = file->text;
+    constexpr std::string_view marker = "-- name: ";
+    std::size_t pos = text.find(marker);
+    while (pos != std::string_view::npos) {
+      const std::size_t name_end = text.find('\n', pos);
+      const std::string key(text.substr(pos + marker.size(), name_end - pos - marker.size()));
+      const std::size_t next = text.find(marker, name_end);
+      out[key] = std::string(text.substr(name_end + 1, next == std::string_view::npos ? next : next - name_end - 1));
+      pos = next;
+    }
+    return out;
+  }();
+  auto it = statements.find(name);
+  if (it == statements.end()) fail(ErrorCode::internal, "no SQL statement named " + name);
+  return it->second;
+}
+
+int migrate(Connection& db, bool read_only) {
+  const int latest = latest_schema_version();
+  const std::int64_t current = pragma(db, "user_version");
+  const std::int64_t app = pragma(db, "application_id");
+  if (current == 0) {
+    Statement s = db.prepare("SELECT count(*) FROM sqlite_master");
+    s.step();
+    if (s.integer(0) > 0 || app != 0)
+      fail(ErrorCode::corruption, db.path() + ": not a distinct database (an SQLite file with other contents)");
+    if (read_only) fail(ErrorCode::not_found, db.path() + ": empty database; create it with `distinct init`");
+  } else if (app != kApplicationId) {
+    fail(ErrorCode::corruption, db.path() + ": not a distinct database (foreign application id)");
+  }
+  if (current > latest)
+    fail(ErrorCode::not_supported, db.path() + ": schema version " + std::to_string(current) +
+                                       " is newer than this build of distinct supports (" + std::to_string(latest) +
+                                       "); use a newer distinct. The file was not changed.");
+  if (read_only) {
+    if (current < latest)
+      fail(ErrorCode::not_supported, db.path() + ": schema version " + std::to_string(current) +
+                                         " needs an upgrade to " + std::to_string(latest) + "; open it for writing once");
+    return int(current);
+  }
+  bool views_current = false;
+  if (current == latest) {
+    Statement s = db.prepare("SELECT value FROM meta WHERE key = 'views_hash'");
+    views_current = s.step() && s.text(0) == views_hash();
+    if (views_current) return latest;
+  }
+  Transaction tx(db);
+  db.exec(
+      "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, name TEXT NOT NULL, "
+      "applied_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')));"
+      "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);");
+  for (std::int64_t v = current + 1; v <= latest; ++v) {
+    db.exec(kMigrations[v - 1].text);
+    db.prepare("INSERT INTO schema_migrations (version, name) VALUES (?1, ?2)").bind(1, v).bind(2, kMigrations[v - 1].name).run();
+  }
+  db.exec("PRAGMA user_version = " + std::to_string(latest));
+  db.exec("PRAGMA application_id = " + std::to_string(kApplicationId));
+  create_views(db);
+  tx.commit();
+  return latest;
+}
+
+}  // namespace distinct::detail

@@ -1,0 +1,121 @@
+// SQLite RAII wrapper: result codes mapped to distinct's error codes with clear messages.
+#include "store/sqlite.h"
+
+#include "util/failure.h"
+
+namespace distinct::detail {
+
+void Connection::fail(int rc, const std::string& what) const {
+  const std::string detail = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+  const std::string msg = path_ + ": " + what + ": " + detail;
+  switch (rc & 0xff) {
+    case SQLITE_NOTADB:
+    case SQLITE_CORRUPT:
+      detail::fail(ErrorCode::corruption, path_ + ": not a distinct database, or damaged (" + detail + ")");
+    case SQLITE_FULL: detail::fail(ErrorCode::io_error, path_ + ": " + what + ": disk or database full");
+    case SQLITE_READONLY: detail::fail(ErrorCode::io_error, path_ + ": " + what + ": database is read-only (" + detail + ")");
+    case SQLITE_CANTOPEN: detail::fail(ErrorCode::io_error, path_ + ": cannot open (" + detail + ")");
+    case SQLITE_IOERR:
+    case SQLITE_PERM:
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED: detail::fail(ErrorCode::io_error, msg);
+    case SQLITE_ERROR:
+    case SQLITE_RANGE:
+    case SQLITE_MISMATCH:
+    case SQLITE_CONSTRAINT:
+    case SQLITE_TOOBIG: detail::fail(ErrorCode::invalid_argument, msg);
+    default: detail::fail(ErrorCode::internal, msg);
+  }
+}
+
+Connection::Connection(const std::string& path, bool create, bool read_only) : path_(path) {
+  int flags = read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE;
+  if (create && !read_only) flags |= SQLITE_OPEN_CREATE;
+  flags |= SQLITE_OPEN_NOMUTEX;
+  const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
+  if (rc != SQLITE_OK) {
+    const std::string why = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+    sqlite3_close_v2(db_);
+    db_ = nullptr;
+    detail::fail(ErrorCode::io_error, path + ": cannot open database (" + why + ")");
+  }
+  sqlite3_extended_result_codes(db_, 1);
+  sqlite3_busy_timeout(db_, 10000);
+}
+
+Connection::~Connection() { sqlite3_close_v2(db_); }
+
+void Connection::exec(const std::string& sql) {
+  char* err = nullptr;
+  const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err);
+  sqlite3_free(err);
+  if (rc != SQLITE_OK) fail(rc, "executing SQL");
+}
+
+Statement Connection::prepare(std::string_view sql) const {
+  sqlite3_stmt* stmt = nullptr;
+  const int rc = sqlite3_prepare_v2(db_, sql.data(), int(sql.size()), &stmt, nullptr);
+  if (rc != SQLITE_OK) {
+    sqlite3_finalize(stmt);
+    fail(rc, "preparing SQL");
+  }
+  if (!stmt) detail::fail(ErrorCode::invalid_argument, "empty SQL statement");
+  return Statement(*this, stmt);
+}
+
+Statement& Statement::bind(int i, std::int64_t v) {
+  if (int rc = sqlite3_bind_int64(stmt_, i, v); rc != SQLITE_OK) db_->fail(rc, "binding");
+  return *this;
+}
+Statement& Statement::bind(int i, double v) {
+  if (int rc = sqlite3_bind_double(stmt_, i, v); rc != SQLITE_OK) db_->fail(rc, "binding");
+  return *this;
+}
+Statement& Statement::bind(int i, std::string_view v) {
+  if (int rc = sqlite3_bind_text(stmt_, i, v.data(), int(v.size()), SQLITE_TRANSIENT); rc != SQLITE_OK)
+    db_->fail(rc, "binding");
+  return *this;
+}
+Statement& Statement::bind_blob(int i, const void* data, std::size_t size) {
+  if (int rc = sqlite3_bind_blob64(stmt_, i, data, size, SQLITE_TRANSIENT); rc != SQLITE_OK) db_->fail(rc, "binding");
+  return *this;
+}
+Statement& Statement::bind_null(int i) {
+  if (int rc = sqlite3_bind_null(stmt_, i); rc != SQLITE_OK) db_->fail(rc, "binding");
+  return *this;
+}
+
+bool Statement::step() {
+  const int rc = sqlite3_step(stmt_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  db_->fail(rc, "running SQL");
+}
+
+void Statement::reset() {
+  sqlite3_reset(stmt_);
+  sqlite3_clear_bindings(stmt_);
+}
+
+std::string Statement::text(int i) const {
+  const unsigned char* p = sqlite3_column_text(stmt_, i);
+  return p ? std::string(reinterpret_cast<const char*>(p), std::size_t(sqlite3_column_bytes(stmt_, i))) : std::string();
+}
+
+std::span<const unsigned char> Statement::blob(int i) const {
+  const void* p = sqlite3_column_blob(stmt_, i);
+  return {static_cast<const unsigned char*>(p), std::size_t(sqlite3_column_bytes(stmt_, i))};
+}
+
+Transaction::Transaction(Connection& db) : db_(db) { db_.exec("BEGIN IMMEDIATE"); }
+
+Transaction::~Transaction() {
+  if (!done_) sqlite3_exec(db_.raw(), "ROLLBACK", nullptr, nullptr, nullptr);
+}
+
+void Transaction::commit() {
+  db_.exec("COMMIT");
+  done_ = true;
+}
+
+}  // namespace distinct::detail

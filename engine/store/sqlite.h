@@ -1,0 +1,84 @@
+// A thin RAII layer over the SQLite C API that turns every failure into a Failure with a
+// clear Status (corruption, io_error, ...). Internal to the engine.
+#pragma once
+
+#include <sqlite3.h>
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+
+namespace distinct::detail {
+
+class Statement;
+
+class Connection {
+ public:
+  // Opens `path`; `create` allows creating the file, `read_only` opens it read-only.
+  Connection(const std::string& path, bool create, bool read_only);
+  ~Connection();
+  Connection(const Connection&) = delete;
+  Connection& operator=(const Connection&) = delete;
+
+  void exec(const std::string& sql);  // one or more statements, no results
+  Statement prepare(std::string_view sql) const;
+  std::int64_t last_insert_rowid() const { return sqlite3_last_insert_rowid(db_); }
+  sqlite3* raw() const { return db_; }
+  const std::string& path() const { return path_; }
+  // Throws the Failure matching SQLite result `rc` with `what` as context.
+  [[noreturn]] void fail(int rc, const std::string& what) const;
+
+ private:
+  sqlite3* db_ = nullptr;
+  std::string path_;
+};
+
+class Statement {
+ public:
+  Statement(const Connection& db, sqlite3_stmt* stmt) : db_(&db), stmt_(stmt) {}
+  Statement(Statement&& o) noexcept : db_(o.db_), stmt_(o.stmt_) { o.stmt_ = nullptr; }
+  Statement& operator=(Statement&&) = delete;
+  ~Statement() { sqlite3_finalize(stmt_); }
+
+  Statement& bind(int i, std::int64_t v);
+  Statement& bind(int i, double v);
+  Statement& bind(int i, std::string_view v);
+  Statement& bind_blob(int i, const void* data, std::size_t size);
+  Statement& bind_null(int i);
+  // Steps once: true when a row is available, false when done.
+  bool step();
+  // Steps to completion (statements without results).
+  void run() {
+    while (step()) {
+    }
+  }
+  void reset();
+
+  int columns() const { return sqlite3_column_count(stmt_); }
+  int type(int i) const { return sqlite3_column_type(stmt_, i); }
+  std::int64_t integer(int i) const { return sqlite3_column_int64(stmt_, i); }
+  double real(int i) const { return sqlite3_column_double(stmt_, i); }
+  std::string text(int i) const;
+  std::span<const unsigned char> blob(int i) const;
+  const char* column_name(int i) const { return sqlite3_column_name(stmt_, i); }
+  bool read_only() const { return sqlite3_stmt_readonly(stmt_) != 0; }
+
+ private:
+  const Connection* db_;
+  sqlite3_stmt* stmt_;
+};
+
+// BEGIN IMMEDIATE on construction; ROLLBACK on destruction unless commit() was called.
+class Transaction {
+ public:
+  explicit Transaction(Connection& db);
+  ~Transaction();
+  void commit();
+
+ private:
+  Connection& db_;
+  bool done_ = false;
+};
+
+}  // namespace distinct::detail

@@ -1,0 +1,50 @@
+-- Views for reading the store from SQL (`distinct sql` or the stock sqlite3 shell).
+-- Recreated whenever this file changes (its hash is kept in the `meta` table).
+
+-- Each mesh with its class in every classification.
+CREATE VIEW mesh_classes AS
+SELECT m.id AS mesh_id, m.name AS mesh, cf.name AS classification, c.name AS class,
+       p.name AS parent_class
+FROM memberships ms
+JOIN meshes m ON m.id = ms.mesh_id
+JOIN classifications cf ON cf.id = ms.classification_id
+JOIN classes c ON c.id = ms.class_id
+LEFT JOIN classes p ON p.id = c.parent_id;
+
+-- Every stored region with its mesh name, centre, normal and descriptor per scale.
+CREATE VIEW region_descriptors AS
+SELECT r.id AS region_id, m.name AS mesh, r.parameter_set_id, r.point_index,
+       r.x, r.y, r.z, r.nx, r.ny, r.nz, d.scale_index,
+       json_extract(ps.scales, '$[' || d.scale_index || ']') AS scale, d.value AS descriptor
+FROM regions r
+JOIN meshes m ON m.id = r.mesh_id
+JOIN parameter_sets ps ON ps.id = r.parameter_set_id
+JOIN descriptors d ON d.region_id = r.id;
+
+-- Regions with their mesh's class in each classification (for per-class queries).
+CREATE VIEW region_classes AS
+SELECT r.id AS region_id, m.name AS mesh, r.parameter_set_id, r.point_index, r.x, r.y, r.z,
+       cf.name AS classification, c.name AS class
+FROM regions r
+JOIN meshes m ON m.id = r.mesh_id
+JOIN memberships ms ON ms.mesh_id = m.id
+JOIN classifications cf ON cf.id = ms.classification_id
+JOIN classes c ON c.id = ms.class_id;
+
+-- (mesh, parameter set) pairs whose descriptors are missing or were computed from other
+-- content: what a recompute has to do. Stale is a query, never a flag.
+CREATE VIEW stale_descriptors AS
+SELECT m.id AS mesh_id, m.name AS mesh, ps.id AS parameter_set_id,
+       CASE WHEN dr.mesh_id IS NULL THEN 'missing' ELSE 'mesh changed' END AS reason
+FROM meshes m
+CROSS JOIN parameter_sets ps
+LEFT JOIN descriptor_runs dr ON dr.mesh_id = m.id AND dr.parameter_set_id = ps.id
+WHERE dr.mesh_id IS NULL OR dr.mesh_hash <> m.content_hash;
+
+-- Per classification: its version, classes, members and pending (absent) models.
+CREATE VIEW classification_summary AS
+SELECT cf.id AS classification_id, cf.name AS classification, cf.version, cf.source,
+       (SELECT count(*) FROM classes c WHERE c.classification_id = cf.id) AS classes,
+       (SELECT count(*) FROM memberships ms WHERE ms.classification_id = cf.id) AS members,
+       (SELECT count(*) FROM pending_memberships pm WHERE pm.classification_id = cf.id) AS pending
+FROM classifications cf;
