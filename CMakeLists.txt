@@ -20,6 +20,7 @@ include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tinyobjloader REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(SQLite3 REQUIRED)
 find_package(Threads REQUIRED)
 
 # Project-wide warning and optimisation flags, applied privately to each of our targets

@@ -1,12 +1,19 @@
-// The `distinct` command line: one file per subcommand, each registering itself on the app.
+// The `distinct` command line: one file per subcommand (or per close group), each adding its
+// subcommands to the app. A callback runs the command and sets the process exit code:
+// 0 ok, 1 failed (or some input failed), 2 bad usage.
 #pragma once
 
 #include <CLI/CLI.hpp>
 
 namespace distinct::cli {
 
-// Each adds its subcommand to `app`; the callback runs it and sets the process exit code.
 void add_describe(CLI::App& app, int& exit_code);
 void add_generate(CLI::App& app, int& exit_code);
+void add_init(CLI::App& app, int& exit_code);
+void add_ingest(CLI::App& app, int& exit_code);
+void add_classify(CLI::App& app, int& exit_code);   // classify, relabel
+void add_inspect(CLI::App& app, int& exit_code);    // ls, classes, status
+void add_remove(CLI::App& app, int& exit_code);
+void add_sql(CLI::App& app, int& exit_code);
 
 }  // namespace distinct::cli

@@ -14,13 +14,22 @@ add_library(distinct SHARED
   classify/cla.cpp
   retrieval/metrics.cpp
   synth/shapes.cpp
+  util/sha256.cpp
+  store/sqlite.cpp
+  store/schema.cpp
+  store/database.cpp
+  store/classify.cpp
+  store/ingest.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp
 )
+include(${PROJECT_SOURCE_DIR}/cmake/embed_sql.cmake)
+distinct_embed_sql(${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp)
 add_library(distinct::distinct ALIAS distinct)
 set_target_properties(distinct PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 target_include_directories(distinct
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader Threads::Threads)
+target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader SQLite::SQLite3 Threads::Threads)
 # EIGEN_FAST_MATH=0: Eigen's vectorized float sqrt would otherwise be an approximation that
 # differs from the scalar one, and results would depend on buffer alignment.
 target_compile_definitions(distinct PRIVATE EIGEN_NO_DEBUG EIGEN_FAST_MATH=0)

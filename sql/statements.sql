@@ -12,6 +12,17 @@ INSERT INTO meshes (name, source_path, content_hash, format, vertex_count, trian
                     vertices, triangles)
 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15);
 
+-- name: update_mesh
+UPDATE meshes SET source_path = ?2, content_hash = ?3, format = ?4, vertex_count = ?5,
+  triangle_count = ?6, dropped_triangles = ?7, centre_x = ?8, centre_y = ?9, centre_z = ?10,
+  radius_max = ?11, radius_rms = ?12, area = ?13, vertices = ?14, triangles = ?15,
+  ingested_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+WHERE id = ?1;
+
+-- name: fresh_runs
+SELECT m.name FROM descriptor_runs dr JOIN meshes m ON m.id = dr.mesh_id
+WHERE dr.parameter_set_id = ?1 AND dr.mesh_hash = m.content_hash;
+
 -- name: delete_mesh
 DELETE FROM meshes WHERE id = ?1;
 

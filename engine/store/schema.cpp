@@ -7,6 +7,7 @@
 #include <map>
 #include <mutex>
 #include <string_view>
+#include <vector>
 
 #include "util/failure.h"
 #include "util/sha256.h"
@@ -53,7 +54,7 @@ int latest_schema_version() {
   // Migrations must be numbered 0001, 0002, ... without gaps: checked once.
   static const int version = [] {
     for (std::size_t i = 0; i < kMigrationsCount; ++i) {
-      char prefix[8];
+      char prefix[32];
       std::snprintf(prefix, sizeof prefix, "%04zu_", i + 1);
       if (std::string_view(kMigrations[i].name).substr(0, 5) != prefix)
         fail(ErrorCode::internal, std::string("migration out of sequence: ") + kMigrations[i].name);

@@ -100,6 +100,7 @@ struct IngestOptions {
 struct IngestReport {
   std::size_t files = 0;       // mesh files found
   std::size_t added = 0, replaced = 0, duplicates = 0;
+  std::size_t described = 0;   // stored meshes that got descriptors for this parameter set
   std::vector<IngestFailure> failures;   // files skipped with the reason
   std::vector<std::string> notes;        // e.g. "b.off: same content as mesh a"
   double seconds = 0;

@@ -1,0 +1,94 @@
+// `distinct ingest DB PATH...`: reads meshes (files or directories, recursively), computes
+// their regions and descriptors on all cores and stores them; optionally classifies them.
+#include <filesystem>
+
+#include "commands.h"
+#include "output.h"
+
+namespace distinct::cli {
+namespace {
+
+struct IngestArgs {
+  std::string db;
+  std::vector<std::string> paths;
+  std::string class_name, classification, cla;
+  bool replace = false, json = false;
+  std::uint32_t points = 128;
+  std::uint64_t seed = 1;
+  std::vector<double> scales{0.25, 0.5, 1.0, 2.0};
+  unsigned threads = 2;
+};
+
+int run(const IngestArgs& a) {
+  auto db = open_or_report(a.db, "ingest");
+  if (!db) return 1;
+  IngestOptions o;
+  o.describe.sampling.count = a.points;
+  o.describe.sampling.seed = a.seed;
+  o.describe.scales = a.scales;
+  o.replace = a.replace;
+  o.threads = a.threads;
+  o.class_name = a.class_name;
+  o.classification = a.class_name.empty() ? "" : (a.classification.empty() ? "default" : a.classification);
+  Progress progress;
+  o.progress = [&](const IngestProgress& p) { progress.update(p.done, p.total, p.current); };
+  Result<IngestReport> r = db->ingest(a.paths, o);
+  if (!r.ok()) {
+    std::cerr << "distinct ingest: " << r.status().message() << "\n";
+    return 1;
+  }
+  int code = r->failures.empty() ? 0 : 1;
+  Result<ClassifyReport> cr = Status(ErrorCode::not_found, "");
+  std::string cla_name;
+  if (!a.cla.empty()) {
+    cla_name = a.classification.empty() ? std::filesystem::path(a.cla).stem().string() : a.classification;
+    Result<Classification> c = read_cla(a.cla);
+    cr = c.ok() ? db->classify(cla_name, *c, a.cla) : Result<ClassifyReport>(c.status());
+    if (!cr.ok()) {
+      std::cerr << "distinct ingest: " << cr.status().message() << "\n";
+      code = 1;
+    }
+  }
+  if (a.json) {
+    std::cout << "{\"files\":" << r->files << ",\"added\":" << r->added << ",\"replaced\":" << r->replaced
+              << ",\"described\":" << r->described << ",\"duplicates\":" << r->duplicates
+              << ",\"failed\":" << r->failures.size() << ",\"seconds\":" << r->seconds << ",\"failures\":[";
+    for (std::size_t i = 0; i < r->failures.size(); ++i)
+      std::cout << (i ? "," : "") << "{\"path\":" << json_string(r->failures[i].path)
+                << ",\"error\":" << json_string(r->failures[i].status.to_string()) << "}";
+    std::cout << "]}\n";
+  } else {
+    for (const IngestFailure& f : r->failures) std::cerr << "FAILED " << f.status.message() << "\n";
+    for (const std::string& n : r->notes) std::cerr << "skipped " << n << "\n";
+    std::cout << "ingested " << r->files << " files into " << a.db << ": " << r->added << " added, " << r->replaced
+              << " replaced, " << r->described << " stored meshes described with new parameters, " << r->duplicates << " duplicates skipped, "
+              << r->failures.size() << " failed (" << r->seconds << " s)\n";
+    if (cr.ok())
+      std::cout << "classification " << cla_name << " (version " << cr->version << "): " << cr->classes
+                << " classes, " << cr->assigned << " meshes assigned, " << cr->absent << " named models absent\n";
+  }
+  return code;
+}
+
+}  // namespace
+
+void add_ingest(CLI::App& app, int& exit_code) {
+  auto a = std::make_shared<IngestArgs>();
+  auto* cmd = app.add_subcommand("ingest", "Add mesh files or directories (recursively) with their descriptors");
+  cmd->add_option("db", a->db, "Database file (create it with `distinct init`)")->required();
+  cmd->add_option("paths", a->paths, "Mesh files (OBJ, OFF, PLY) or directories")->required();
+  cmd->add_option("--class", a->class_name, "Put every ingested mesh into this class");
+  cmd->add_option("--classification", a->classification,
+                  "Classification for --class (default: \"default\") or name for --cla (default: file stem)");
+  cmd->add_option("--cla", a->cla, "Then import this Princeton .cla classification")->check(CLI::ExistingFile);
+  cmd->add_flag("--replace", a->replace, "A different mesh under an existing name replaces it");
+  cmd->add_option("-n,--points", a->points, "Regions per mesh")->capture_default_str()->check(CLI::Range(1u, 1u << 16));
+  cmd->add_option("-s,--scales", a->scales, "Region radii / mesh radius")->capture_default_str()->delimiter(',')
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", a->seed, "Sampling seed")->capture_default_str();
+  cmd->add_option("-j,--threads", a->threads, "Descriptor threads")->capture_default_str()->check(CLI::Range(1u, 256u));
+  cmd->add_flag("--json", a->json, "Print the report as JSON");
+  cmd->callback([a, &exit_code] { exit_code = run(*a); });
+}
+
+}  // namespace distinct::cli

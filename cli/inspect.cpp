@@ -1,0 +1,135 @@
+// `distinct ls DB`, `distinct classes DB`, `distinct status DB`: what the database holds.
+#include "commands.h"
+#include "output.h"
+
+namespace distinct::cli {
+namespace {
+
+struct InspectArgs {
+  std::string db, classification, format = "table";
+  bool json = false;
+};
+
+std::string fmt(const InspectArgs& a) { return a.json ? "json" : a.format; }
+
+void add_format_flags(CLI::App* cmd, InspectArgs& a) {
+  cmd->add_flag("--json", a.json, "Print JSON");
+  cmd->add_option("-f,--format", a.format, "table, csv or json")->capture_default_str()
+      ->check(CLI::IsMember({"table", "csv", "json"}));
+}
+
+int run_ls(const InspectArgs& a) {
+  OpenOptions ro;
+  ro.read_only = true;
+  auto db = open_or_report(a.db, "ls", ro);
+  if (!db) return 1;
+  Result<std::vector<MeshRow>> rows = db->meshes();
+  if (!rows.ok()) {
+    std::cerr << "distinct ls: " << rows.status().message() << "\n";
+    return 1;
+  }
+  Table t{{"name", "format", "vertices", "triangles", "dropped", "regions", "radius", "source"}, {},
+          {false, false, true, true, true, true, true, false}};
+  for (const MeshRow& m : *rows)
+    t.rows.push_back({m.name, m.format, std::to_string(m.vertices), std::to_string(m.triangles),
+                      std::to_string(m.dropped_triangles), std::to_string(m.regions), std::to_string(m.radius_max),
+                      m.source_path});
+  print_table(std::cout, t, fmt(a));
+  return 0;
+}
+
+int run_classes(const InspectArgs& a) {
+  OpenOptions ro;
+  ro.read_only = true;
+  auto db = open_or_report(a.db, "classes", ro);
+  if (!db) return 1;
+  Result<std::vector<ClassRow>> rows = db->classes(a.classification);
+  if (!rows.ok()) {
+    std::cerr << "distinct classes: " << rows.status().message() << "\n";
+    return 1;
+  }
+  Table t{{"classification", "class", "parent", "members"}, {}, {false, false, false, true}};
+  for (const ClassRow& c : *rows) t.rows.push_back({c.classification, c.name, c.parent, std::to_string(c.members)});
+  print_table(std::cout, t, fmt(a));
+  return 0;
+}
+
+int run_status(const InspectArgs& a) {
+  OpenOptions ro;
+  ro.read_only = true;
+  auto db = open_or_report(a.db, "status", ro);
+  if (!db) return 1;
+  Result<StoreStatus> st = db->status();
+  if (!st.ok()) {
+    std::cerr << "distinct status: " << st.status().message() << "\n";
+    return 1;
+  }
+  const StoreStatus& s = *st;
+  if (fmt(a) == "json") {
+    std::cout << "{\"path\":" << json_string(s.path) << ",\"schema_version\":" << s.schema_version
+              << ",\"meshes\":" << s.meshes << ",\"regions\":" << s.regions << ",\"descriptors\":" << s.descriptors
+              << ",\"dropped_triangles\":" << s.dropped_triangles << ",\"parameter_sets\":[";
+    for (std::size_t i = 0; i < s.parameter_sets.size(); ++i) {
+      const ParameterSetRow& p = s.parameter_sets[i];
+      std::cout << (i ? "," : "") << "{\"id\":" << p.id << ",\"kind\":" << json_string(p.kind)
+                << ",\"version\":" << p.version << ",\"parameters\":" << p.parameters << ",\"points\":" << p.points
+                << ",\"seed\":" << p.seed << ",\"scales\":" << p.scales << ",\"meshes\":" << p.meshes << "}";
+    }
+    std::cout << "],\"classifications\":[";
+    for (std::size_t i = 0; i < s.classification_rows.size(); ++i) {
+      const ClassificationRow& c = s.classification_rows[i];
+      std::cout << (i ? "," : "") << "{\"name\":" << json_string(c.name) << ",\"version\":" << c.version
+                << ",\"classes\":" << c.classes << ",\"members\":" << c.members << ",\"pending\":" << c.pending << "}";
+    }
+    std::cout << "],\"stale\":" << s.stale_total << ",\"stale_examples\":[";
+    for (std::size_t i = 0; i < s.stale.size(); ++i)
+      std::cout << (i ? "," : "") << "{\"mesh\":" << json_string(s.stale[i].mesh)
+                << ",\"parameter_set\":" << s.stale[i].parameter_set_id << ",\"reason\":" << json_string(s.stale[i].reason)
+                << "}";
+    std::cout << "]}\n";
+    return 0;
+  }
+  std::cout << s.path << ": schema version " << s.schema_version << "\n"
+            << "  " << s.meshes << " meshes (" << s.dropped_triangles << " zero-area triangles dropped on reading), "
+            << s.regions << " regions, " << s.descriptors << " descriptors\n";
+  for (const ParameterSetRow& p : s.parameter_sets)
+    std::cout << "  parameter set " << p.id << ": " << p.kind << " v" << p.version << " " << p.parameters << ", "
+              << p.points << " points, seed " << p.seed << ", scales " << p.scales << ": " << p.meshes << " meshes\n";
+  for (const ClassificationRow& c : s.classification_rows)
+    std::cout << "  classification " << c.name << " (version " << c.version << "): " << c.classes << " classes, "
+              << c.members << " members" << (c.pending ? ", " + std::to_string(c.pending) + " absent models pending" : "")
+              << "\n";
+  if (s.stale_total == 0) {
+    std::cout << "  nothing is stale\n";
+  } else {
+    std::cout << "  stale: " << s.stale_total << " (mesh, parameter set) pairs need descriptors, e.g.\n";
+    for (const StaleRow& r : s.stale)
+      std::cout << "    " << r.mesh << " / parameter set " << r.parameter_set_id << ": " << r.reason << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_inspect(CLI::App& app, int& exit_code) {
+  auto ls = std::make_shared<InspectArgs>();
+  auto* c1 = app.add_subcommand("ls", "List the meshes of a database");
+  c1->add_option("db", ls->db, "Database file")->required();
+  add_format_flags(c1, *ls);
+  c1->callback([ls, &exit_code] { exit_code = run_ls(*ls); });
+
+  auto cl = std::make_shared<InspectArgs>();
+  auto* c2 = app.add_subcommand("classes", "List the classes of the classifications");
+  c2->add_option("db", cl->db, "Database file")->required();
+  c2->add_option("--classification", cl->classification, "Only this classification");
+  add_format_flags(c2, *cl);
+  c2->callback([cl, &exit_code] { exit_code = run_classes(*cl); });
+
+  auto st = std::make_shared<InspectArgs>();
+  auto* c3 = app.add_subcommand("status", "Counts, parameter sets, classifications, and what is stale and why");
+  c3->add_option("db", st->db, "Database file")->required();
+  c3->add_flag("--json", st->json, "Print JSON");
+  c3->callback([st, &exit_code] { exit_code = run_status(*st); });
+}
+
+}  // namespace distinct::cli

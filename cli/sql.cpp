@@ -1,0 +1,49 @@
+// `distinct sql DB "SELECT ..."`: runs read-only SQL and prints a table, CSV or JSON.
+#include "commands.h"
+#include "output.h"
+
+namespace distinct::cli {
+
+void add_sql(CLI::App& app, int& exit_code) {
+  struct SqlArgs {
+    std::string db, sql, format = "table";
+  };
+  auto a = std::make_shared<SqlArgs>();
+  auto* cmd = app.add_subcommand("sql", "Run read-only SQL (tables and views: see the README)");
+  cmd->add_option("db", a->db, "Database file")->required();
+  cmd->add_option("query", a->sql, "One SQL statement")->required();
+  cmd->add_option("-f,--format", a->format, "table, csv or json")->capture_default_str()
+      ->check(CLI::IsMember({"table", "csv", "json"}));
+  cmd->callback([a, &exit_code] {
+    OpenOptions ro;
+    ro.read_only = true;
+    auto db = open_or_report(a->db, "sql", ro);
+    if (!db) {
+      exit_code = 1;
+      return;
+    }
+    Result<QueryResult> r = db->query(a->sql);
+    if (!r.ok()) {
+      std::cerr << "distinct sql: " << r.status().message() << "\n";
+      exit_code = 1;
+      return;
+    }
+    Table t;
+    t.columns = r->columns;
+    t.numeric.assign(t.columns.size(), true);
+    for (const auto& row : r->rows) {
+      std::vector<std::string> cells;
+      for (std::size_t c = 0; c < row.size(); ++c) {
+        const QueryResult::Value& v = row[c];
+        if (v.type != QueryResult::Type::integer && v.type != QueryResult::Type::real &&
+            v.type != QueryResult::Type::null)
+          t.numeric[c] = false;
+        cells.push_back(v.type == QueryResult::Type::null ? "\x01NULL" : v.text);
+      }
+      t.rows.push_back(std::move(cells));
+    }
+    print_table(std::cout, t, a->format);
+  });
+}
+
+}  // namespace distinct::cli

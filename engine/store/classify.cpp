@@ -1,0 +1,108 @@
+// Importing classifications into the store: Princeton .cla hierarchies (parsed by
+// engine/classify/cla.cpp) and the plain "mesh class" list format.
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "mesh/text.h"
+#include "store/database_impl.h"
+#include "util/failure.h"
+
+namespace distinct {
+
+using detail::guarded;
+using detail::Statement;
+
+Result<Classification> parse_class_list(const std::string& text, const std::string& name) {
+  return guarded([&]() -> Result<Classification> {
+    Classification c;
+    std::map<std::string, std::size_t> index;
+    std::set<std::string> seen;
+    detail::LineReader lines(text);
+    std::string_view line, mesh, cls, extra;
+    while (lines.next(line)) {
+      line = detail::strip_comment(line);
+      if (!detail::next_token(line, mesh)) continue;
+      if (!detail::next_token(line, cls) || detail::next_token(line, extra))
+        return Status(ErrorCode::parse_error,
+                      name + ": line " + std::to_string(lines.line_number()) + ": expected 'MESH CLASS'");
+      if (!seen.insert(std::string(mesh)).second)
+        return Status(ErrorCode::parse_error, name + ": line " + std::to_string(lines.line_number()) + ": mesh " +
+                                                  std::string(mesh) + " listed twice");
+      auto [it, added] = index.emplace(std::string(cls), c.classes.size());
+      if (added) c.classes.push_back({std::string(cls), "", {}});
+      c.classes[it->second].models.emplace_back(mesh);
+    }
+    if (c.classes.empty()) return Status(ErrorCode::parse_error, name + ": no 'MESH CLASS' lines");
+    return c;
+  });
+}
+
+Result<ClassifyReport> Database::classify(const std::string& name, const Classification& classification,
+                                          const std::string& source) {
+  return guarded([&]() -> Result<ClassifyReport> {
+    impl_->require_writable();
+    if (name.empty()) return Status(ErrorCode::invalid_argument, "classification name is empty");
+    ClassifyReport report;
+    // Mesh names, and PSB-style aliases: model id 123 is mesh m123.
+    std::map<std::string, std::int64_t> meshes;
+    {
+      Statement s = impl_->db->prepare("SELECT id, name FROM meshes");
+      while (s.step()) {
+        const std::string n = s.text(1);
+        meshes.emplace(n, s.integer(0));
+        if (n.size() > 1 && n[0] == 'm') meshes.emplace(n.substr(1), s.integer(0));
+      }
+    }
+    detail::Transaction tx(*impl_->db);
+    const bool existed = impl_->classification_id(name, false) != 0;
+    const std::int64_t cf = impl_->classification_id(name, true, source);
+    if (existed) {
+      impl_->prepare("replace_classification_contents").bind(1, cf).run();  // cascades to members
+      impl_->db->prepare("DELETE FROM pending_memberships WHERE classification_id = ?1").bind(1, cf).run();
+      Statement bump = impl_->prepare("bump_classification");
+      bump.bind(1, cf);
+      if (source.empty()) bump.bind_null(2);
+      else bump.bind(2, source);
+      bump.run();
+    }
+    std::map<std::string, std::int64_t> class_ids;
+    std::set<std::int64_t> placed;
+    for (const ClassEntry& e : classification.classes) {
+      Statement ins = impl_->prepare("insert_class");
+      ins.bind(1, cf).bind(2, e.name);
+      if (e.parent.empty()) ins.bind_null(3);
+      else {
+        auto p = class_ids.find(e.parent);
+        if (p == class_ids.end())
+          return Status(ErrorCode::invalid_argument, "class " + e.name + ": parent " + e.parent + " is not defined before it");
+        ins.bind(3, p->second);
+      }
+      ins.run();
+      const std::int64_t cls = impl_->db->last_insert_rowid();
+      class_ids[e.name] = cls;
+      ++report.classes;
+      for (const std::string& model : e.models) {
+        auto m = meshes.find(model);
+        if (m == meshes.end()) {
+          impl_->prepare("set_pending").bind(1, cf).bind(2, model).bind(3, cls).run();
+          ++report.absent;
+          if (report.absent_examples.size() < 5) report.absent_examples.push_back(model);
+          continue;
+        }
+        if (!placed.insert(m->second).second)
+          return Status(ErrorCode::invalid_argument, "model " + model + " is listed in more than one class");
+        impl_->prepare("set_membership").bind(1, cf).bind(2, m->second).bind(3, cls).run();
+        ++report.assigned;
+      }
+    }
+    Statement v = impl_->prepare("classification_by_name");
+    v.bind(1, name);
+    v.step();
+    report.version = v.integer(1);
+    tx.commit();
+    return report;
+  });
+}
+
+}  // namespace distinct

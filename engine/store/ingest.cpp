@@ -1,0 +1,313 @@
+// Ingest: mesh files -> validated geometry -> regions and HSDs (paper Sec. 3.1-3.2) -> the
+// store. Descriptors are computed by `threads` workers; the calling thread alone writes, in
+// transactions of `batch` meshes, each mesh with all its regions and descriptors, so a mesh is
+// either complete or absent whenever the process stops.
+#include <algorithm>
+#include <atomic>
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <thread>
+
+#include "store/database_impl.h"
+#include "util/failure.h"
+#include "util/sha256.h"
+
+namespace distinct {
+
+static_assert(std::endian::native == std::endian::little, "blobs are stored little-endian as in memory");
+
+using detail::Statement;
+namespace fs = std::filesystem;
+
+namespace {
+
+bool is_mesh_file(const fs::path& p) {
+  std::string ext = p.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".obj" || ext == ".off" || ext == ".ply";
+}
+
+std::string hash_geometry(const Mesh& m) {
+  detail::Sha256 h;
+  h.update(m.vertices.data(), m.vertices.size() * sizeof(Vec3));
+  h.update(m.triangles.data(), m.triangles.size() * sizeof(Triangle));
+  return h.hex();
+}
+
+std::string scales_json(const std::vector<double>& scales) {
+  std::string s = "[";
+  char buf[32];
+  for (std::size_t i = 0; i < scales.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%.17g", scales[i]);
+    if (i) s += ',';
+    s += buf;
+  }
+  return s + "]";
+}
+
+enum class Action { add, replace, describe_existing, duplicate, failed };
+
+// One file's outcome, handed from a worker to the writer.
+struct Prepared {
+  std::string path, name;
+  Action action = Action::failed;
+  Status status;              // why it failed
+  std::string note;           // for duplicates
+  Mesh mesh;
+  LoadReport load;
+  SurfaceFrame frame;
+  std::string hash;
+  MeshDescriptors descriptors;
+  double seconds = 0;
+};
+
+}  // namespace
+
+Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, const IngestOptions& options) {
+  return detail::guarded([&]() -> Result<IngestReport> {
+    const auto t0 = std::chrono::steady_clock::now();
+    impl_->require_writable();
+    if (Status s = validate(options.hsd); !s.ok()) return s;
+    if (options.describe.sampling.count == 0) return Status(ErrorCode::invalid_argument, "point count must be positive");
+    if (options.describe.scales.empty()) return Status(ErrorCode::invalid_argument, "no scales given");
+    for (double s : options.describe.scales)
+      if (!(s > 0) || !std::isfinite(s)) return Status(ErrorCode::invalid_argument, "scales must be positive");
+    if (options.classification.empty() != options.class_name.empty())
+      return Status(ErrorCode::invalid_argument, "give both a class and a classification, or neither");
+    const HarmonicShapeDescriptor hsd(options.hsd);
+    const DescriptorInfo info = hsd.info();
+
+    IngestReport report;
+    // Expand the arguments into files: directories recursively (mesh extensions), files as given.
+    std::vector<std::string> files;
+    for (const std::string& p : paths) {
+      std::error_code ec;
+      if (fs::is_directory(p, ec)) {
+        std::vector<std::string> found;
+        for (auto it = fs::recursive_directory_iterator(p, fs::directory_options::skip_permission_denied, ec);
+             !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+          if (it->is_regular_file(ec) && is_mesh_file(it->path())) found.push_back(it->path().string());
+        if (ec) report.failures.push_back({p, Status(ErrorCode::io_error, p + ": " + ec.message())});
+        std::sort(found.begin(), found.end());
+        files.insert(files.end(), found.begin(), found.end());
+      } else if (fs::exists(p, ec)) {
+        files.push_back(p);
+      } else {
+        report.failures.push_back({p, Status(ErrorCode::not_found, p + ": no such file or directory")});
+      }
+    }
+    report.files = files.size();
+
+    // The parameter set, and a snapshot of what is stored.
+    detail::Connection& db = *impl_->db;
+    const std::string scales = scales_json(options.describe.scales);
+    std::int64_t ps = 0;
+    {
+      Statement s = impl_->prepare("parameter_set_id");
+      s.bind(1, info.kind).bind(2, std::int64_t(info.version)).bind(3, info.parameters)
+          .bind(4, std::int64_t(options.describe.sampling.count)).bind(5, std::int64_t(options.describe.sampling.seed))
+          .bind(6, scales);
+      if (s.step()) {
+        ps = s.integer(0);
+      } else {
+        impl_->prepare("insert_parameter_set").bind(1, info.kind).bind(2, std::int64_t(info.version))
+            .bind(3, info.parameters).bind(4, std::int64_t(info.dimension))
+            .bind(5, std::int64_t(options.describe.sampling.count))
+            .bind(6, std::int64_t(options.describe.sampling.seed)).bind(7, scales).run();
+        ps = db.last_insert_rowid();
+      }
+    }
+    std::map<std::string, std::string> stored_hash_of;  // name -> hash
+    std::map<std::string, std::string> stored_name_of;  // hash -> name
+    std::set<std::string> fresh;                        // names with fresh descriptors for ps
+    {
+      Statement s = impl_->prepare("all_mesh_hashes");
+      while (s.step()) {
+        stored_hash_of[s.text(0)] = s.text(1);
+        stored_name_of.emplace(s.text(1), s.text(0));
+      }
+      Statement f = impl_->prepare("fresh_runs");
+      f.bind(1, ps);
+      while (f.step()) fresh.insert(f.text(0));
+    }
+
+    // Workers: read, hash, decide, describe.
+    std::mutex mu;
+    std::condition_variable ready;
+    std::deque<Prepared> done;
+    std::map<std::string, std::string> claimed_name;  // this run: name -> path
+    std::map<std::string, std::string> claimed_hash;  // this run: hash -> name
+    std::atomic<std::size_t> next{0};
+    std::atomic<bool> stop{false};
+    auto work = [&] {
+      for (std::size_t i; !stop && (i = next++) < files.size();) {
+        Prepared p;
+        p.path = files[i];
+        p.name = fs::path(files[i]).stem().string();
+        Result<Mesh> mesh = read_mesh(p.path, &p.load);
+        if (!mesh.ok()) {
+          p.status = mesh.status();
+        } else {
+          p.mesh = std::move(*mesh);
+          p.hash = hash_geometry(p.mesh);
+          {
+            std::lock_guard lock(mu);
+            auto same = stored_name_of.find(p.hash);
+            auto run_same = claimed_hash.find(p.hash);
+            auto by_name = stored_hash_of.find(p.name);
+            if (same != stored_name_of.end() && same->second == p.name) {
+              p.action = fresh.count(p.name) ? Action::duplicate : Action::describe_existing;
+              if (p.action == Action::duplicate) p.note = p.path + ": already stored as mesh " + p.name;
+            } else if (same != stored_name_of.end() || run_same != claimed_hash.end()) {
+              p.action = Action::duplicate;
+              p.note = p.path + ": same content as mesh " + (same != stored_name_of.end() ? same->second : run_same->second) + "; skipped";
+            } else if (claimed_name.count(p.name)) {
+              p.status = Status(ErrorCode::invalid_argument, p.path + ": another file in this ingest (" +
+                                                                 claimed_name[p.name] + ") has the name " + p.name);
+            } else if (by_name != stored_hash_of.end() && !options.replace) {
+              p.status = Status(ErrorCode::invalid_argument, p.path + ": a different mesh named " + p.name +
+                                                                 " is already stored (use --replace to replace it)");
+            } else {
+              p.action = by_name != stored_hash_of.end() ? Action::replace : Action::add;
+            }
+            if (p.status.ok() && p.action != Action::duplicate) {
+              claimed_name[p.name] = p.path;
+              claimed_hash[p.hash] = p.name;
+            }
+          }
+          if (p.status.ok() && p.action != Action::duplicate) {
+            const auto a = std::chrono::steady_clock::now();
+            Result<MeshDescriptors> d = describe_mesh(p.mesh, hsd, options.describe);
+            p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
+            if (!d.ok()) p.status = Status(d.status().code(), p.path + ": " + d.status().message());
+            else p.descriptors = std::move(*d);
+          }
+        }
+        if (!p.status.ok()) p.action = Action::failed;
+        std::lock_guard lock(mu);
+        done.push_back(std::move(p));
+        ready.notify_one();
+      }
+    };
+    std::vector<std::thread> pool;
+    struct Joiner {
+      std::vector<std::thread>& pool;
+      std::atomic<bool>& stop;
+      ~Joiner() {
+        stop = true;
+        for (auto& t : pool)
+          if (t.joinable()) t.join();
+      }
+    } joiner{pool, stop};
+    const unsigned threads = std::max(1u, std::min<unsigned>(options.threads, unsigned(std::max<std::size_t>(files.size(), 1))));
+    for (unsigned t = 0; t < threads && !files.empty(); ++t) pool.emplace_back(work);
+
+    // Writer: this thread.
+    std::int64_t cf = 0, cls = 0;
+    Statement insert_mesh = impl_->prepare("insert_mesh"), update_mesh = impl_->prepare("update_mesh");
+    Statement insert_region = impl_->prepare("insert_region"), insert_desc = impl_->prepare("insert_descriptor");
+    Statement upsert_run = impl_->prepare("upsert_descriptor_run"), delete_regions = impl_->prepare("delete_regions");
+    Statement by_name = impl_->prepare("mesh_by_name");
+    auto write = [&](const Prepared& p) {
+      std::int64_t id = 0;
+      if (p.action == Action::describe_existing || p.action == Action::replace) {
+        by_name.reset();
+        by_name.bind(1, p.name);
+        if (!by_name.step()) detail::fail(ErrorCode::internal, "mesh " + p.name + " vanished during ingest");
+        id = by_name.integer(0);
+        by_name.reset();
+      }
+      if (p.action == Action::add || p.action == Action::replace) {
+        Statement& s = p.action == Action::add ? insert_mesh : update_mesh;
+        const SurfaceFrame& f = p.descriptors.frame;
+        s.reset();
+        if (p.action == Action::add) s.bind(1, p.name);
+        else s.bind(1, id);
+        s.bind(2, p.path).bind(3, p.hash).bind(4, std::string_view(mesh_format_name(p.load.format)))
+            .bind(5, std::int64_t(p.mesh.vertices.size())).bind(6, std::int64_t(p.mesh.triangles.size()))
+            .bind(7, std::int64_t(p.load.degenerate_dropped)).bind(8, f.centre[0]).bind(9, f.centre[1])
+            .bind(10, f.centre[2]).bind(11, f.radius_max).bind(12, f.radius_rms).bind(13, f.area)
+            .bind_blob(14, p.mesh.vertices.data(), p.mesh.vertices.size() * sizeof(Vec3))
+            .bind_blob(15, p.mesh.triangles.data(), p.mesh.triangles.size() * sizeof(Triangle));
+        s.run();
+        if (p.action == Action::add) id = db.last_insert_rowid();
+      }
+      delete_regions.reset();
+      delete_regions.bind(1, id).bind(2, ps).run();
+      const MeshDescriptors& d = p.descriptors;
+      for (std::size_t i = 0; i < d.points.size(); ++i) {
+        const SurfacePoint& pt = d.points[i];
+        insert_region.reset();
+        insert_region.bind(1, id).bind(2, ps).bind(3, std::int64_t(i)).bind(4, double(pt.position[0]))
+            .bind(5, double(pt.position[1])).bind(6, double(pt.position[2])).bind(7, double(pt.normal[0]))
+            .bind(8, double(pt.normal[1])).bind(9, double(pt.normal[2])).run();
+        const std::int64_t region = db.last_insert_rowid();
+        for (std::size_t s = 0; s < d.scales.size(); ++s) {
+          insert_desc.reset();
+          insert_desc.bind(1, region).bind(2, std::int64_t(s)).bind_blob(3, d.at(s, i), d.info.dimension * sizeof(float)).run();
+        }
+      }
+      upsert_run.reset();
+      upsert_run.bind(1, id).bind(2, ps).bind(3, p.hash).bind(4, p.seconds).run();
+      if (p.action == Action::add) impl_->attach_pending(id, p.name);
+      if (cf) impl_->prepare("set_membership").bind(1, cf).bind(2, id).bind(3, cls).run();
+    };
+
+    std::optional<detail::Transaction> tx;
+    std::size_t in_tx = 0, finished = 0;
+    auto commit = [&] {
+      if (!tx) return;
+      if (cf) impl_->bump(cf);
+      tx->commit();
+      tx.reset();
+      in_tx = 0;
+    };
+    while (finished < files.size()) {
+      Prepared p;
+      {
+        std::unique_lock lock(mu);
+        if (done.empty() && tx) {  // nothing to write right now: make what we have durable
+          lock.unlock();
+          commit();
+          lock.lock();
+        }
+        ready.wait(lock, [&] { return !done.empty(); });
+        p = std::move(done.front());
+        done.pop_front();
+      }
+      ++finished;
+      switch (p.action) {
+        case Action::failed: report.failures.push_back({p.path, p.status}); break;
+        case Action::duplicate: ++report.duplicates; report.notes.push_back(p.note); break;
+        default:
+          if (!tx) {
+            tx.emplace(db);
+            if (!options.classification.empty()) {
+              cf = impl_->classification_id(options.classification, true);
+              cls = impl_->class_id(cf, options.class_name);
+            }
+          }
+          write(p);
+          if (p.action == Action::add) ++report.added;
+          else if (p.action == Action::replace) ++report.replaced;
+          else ++report.described;
+          if (++in_tx >= options.batch) commit();
+      }
+      if (options.progress) options.progress({finished, files.size(), p.path});
+    }
+    commit();
+    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return report;
+  });
+}
+
+}  // namespace distinct
