@@ -63,3 +63,13 @@ set_tests_properties(cli_describe_broken_message PROPERTIES
   PASS_REGULAR_EXPRESSION "broken.off: line 4: coordinate 'zero' is not a number")
 add_test(NAME cli_describe_missing COMMAND ${cli} describe ${scratch}/nope.off)
 set_tests_properties(cli_describe_missing PROPERTIES PASS_REGULAR_EXPRESSION "nope.off: no such file")
+
+# Crash safety: SIGKILL an ingest child at random moments (needs the CLI).
+add_executable(kill_tests test_main.cpp kill_test.cpp)
+target_link_libraries(kill_tests PRIVATE distinct doctest::doctest)
+target_include_directories(kill_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+target_compile_definitions(kill_tests PRIVATE DISTINCT_CLI="$<TARGET_FILE:distinct_cli>")
+add_dependencies(kill_tests distinct_cli)
+distinct_target_flags(kill_tests)
+add_test(NAME kill_ingest COMMAND kill_tests)
+set_tests_properties(kill_ingest PROPERTIES TIMEOUT 900)

@@ -1,0 +1,116 @@
+// Crash safety of ingest: a `distinct ingest` child is killed (SIGKILL) at random moments,
+// many times. After every kill the database must open, pass PRAGMA integrity_check, and hold
+// every mesh whose ingest committed complete with all its regions and descriptors; the count
+// of committed meshes never goes down; readers work while the writer runs (WAL); a final run
+// completes the set.
+#include <doctest/doctest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "distinct/store.h"
+#include "distinct/synth.h"
+#include "util/random.h"
+
+extern char** environ;
+
+using namespace distinct;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kMeshes = 48, kPoints = 16, kScales = 4;
+
+pid_t spawn_ingest(const std::string& db, const std::string& dir) {
+  const std::string points = std::to_string(kPoints);
+  std::vector<std::string> args{DISTINCT_CLI, "ingest", db, dir, "-n", points, "-j", "2"};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, DISTINCT_CLI, &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  REQUIRE(rc == 0);
+  return pid;
+}
+
+// Checks the database after a kill; returns the number of committed meshes.
+std::size_t check_database(const std::string& path) {
+  Result<std::unique_ptr<Database>> opened = Database::open(path);
+  REQUIRE_MESSAGE(opened.ok(), opened.status().to_string());
+  Database& db = **opened;
+  CHECK(db.query("PRAGMA integrity_check").value().rows.at(0).at(0).text == "ok");
+  const std::vector<MeshRow> meshes = db.meshes().value();
+  for (const MeshRow& m : meshes) {
+    INFO("mesh " << m.name);
+    CHECK(m.regions == std::size_t(kPoints));
+  }
+  const QueryResult d = db.query("SELECT count(*) FROM descriptors").value();
+  CHECK(std::stoul(d.rows[0][0].text) == meshes.size() * kPoints * kScales);
+  const QueryResult runs = db.query("SELECT count(*) FROM descriptor_runs").value();
+  CHECK(std::stoul(runs.rows[0][0].text) == meshes.size());
+  return meshes.size();
+}
+
+}  // namespace
+
+TEST_CASE("SIGKILL at random moments never loses or half-writes a committed mesh") {
+  const fs::path dir = fs::temp_directory_path() / ("distinct_kill_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "meshes");
+  detail::SplitMix64 rng(99);
+  const std::vector<std::string> shapes = synth::example_names();
+  for (int i = 0; i < kMeshes; ++i) {
+    const double s = 0.5 + rng.uniform();
+    Mesh m = synth::scaled(synth::example(shapes[i % shapes.size()]).value(), {s, s * (0.8 + 0.4 * rng.uniform()), s});
+    REQUIRE(write_off(m, (dir / "meshes" / ("shape" + std::to_string(i) + ".off")).string()).ok());
+  }
+  const std::string db = (dir / "kill.db").string();
+  {
+    OpenOptions o;
+    o.create = true;
+    REQUIRE(Database::open(db, o).ok());
+  }
+  std::size_t committed = 0, kills = 0, reads_during_ingest = 0;
+  for (int round = 0; round < 30 && committed < std::size_t(kMeshes); ++round) {
+    const pid_t pid = spawn_ingest(db, (dir / "meshes").string());
+    const auto delay = std::chrono::milliseconds(10 + int(rng.uniform() * 400));
+    const auto until = std::chrono::steady_clock::now() + delay;
+    // Readers during the write (WAL): a read-only open and a query must work.
+    while (std::chrono::steady_clock::now() < until) {
+      OpenOptions ro;
+      ro.read_only = true;
+      Result<std::unique_ptr<Database>> reader = Database::open(db, ro);
+      if (reader.ok() && (*reader)->query("SELECT count(*) FROM meshes").ok()) ++reads_during_ingest;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    if (WIFSIGNALED(status)) ++kills;
+    const std::size_t now = check_database(db);
+    CHECK(now >= committed);
+    committed = now;
+    MESSAGE("round " << round << ": killed after " << delay.count() << " ms, " << committed << " meshes committed");
+  }
+  CHECK(kills >= 8);
+  CHECK(reads_during_ingest > 0);
+  // A last, uninterrupted run completes the set.
+  const pid_t pid = spawn_ingest(db, (dir / "meshes").string());
+  int status = 0;
+  waitpid(pid, &status, 0);
+  CHECK(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  CHECK(check_database(db) == std::size_t(kMeshes));
+  fs::remove_all(dir);
+}
