@@ -12,7 +12,7 @@ struct IngestArgs {
   std::string db;
   std::vector<std::string> paths;
   std::string class_name, classification, cla;
-  bool replace = false, json = false;
+  bool replace = false, keep_duplicates = false, json = false;
   std::uint32_t points = 128;
   std::uint64_t seed = 1;
   std::vector<double> scales{0.25, 0.5, 1.0, 2.0};
@@ -27,6 +27,7 @@ int run(const IngestArgs& a) {
   o.describe.sampling.seed = a.seed;
   o.describe.scales = a.scales;
   o.replace = a.replace;
+  o.keep_duplicates = a.keep_duplicates;
   o.threads = a.threads;
   o.class_name = a.class_name;
   o.classification = a.class_name.empty() ? "" : (a.classification.empty() ? "default" : a.classification);
@@ -82,6 +83,8 @@ void add_ingest(CLI::App& app, int& exit_code) {
                   "Classification for --class (default: \"default\") or name for --cla (default: file stem)");
   cmd->add_option("--cla", a->cla, "Then import this Princeton .cla classification")->check(CLI::ExistingFile);
   cmd->add_flag("--replace", a->replace, "A different mesh under an existing name replaces it");
+  cmd->add_flag("--keep-duplicates", a->keep_duplicates,
+                "Also store files whose content equals a stored mesh's (benchmarks contain exact copies)");
   cmd->add_option("-n,--points", a->points, "Regions per mesh")->capture_default_str()->check(CLI::Range(1u, 1u << 16));
   cmd->add_option("-s,--scales", a->scales, "Region radii / mesh radius")->capture_default_str()->delimiter(',')
       ->check(CLI::PositiveNumber);

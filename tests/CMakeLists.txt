@@ -73,3 +73,38 @@ add_dependencies(kill_tests distinct_cli)
 distinct_target_flags(kill_tests)
 add_test(NAME kill_ingest COMMAND kill_tests)
 set_tests_properties(kill_ingest PROPERTIES TIMEOUT 900)
+
+# The store's command line, end to end on a scratch database.
+add_test(NAME cli_db_clean COMMAND ${CMAKE_COMMAND} -E rm -f ${scratch}/cli.db ${scratch}/cli.db-wal ${scratch}/cli.db-shm)
+set_tests_properties(cli_db_clean PROPERTIES FIXTURES_SETUP clidb_clean)
+add_test(NAME cli_init COMMAND ${cli} init ${scratch}/cli.db)
+set_tests_properties(cli_init PROPERTIES FIXTURES_REQUIRED clidb_clean FIXTURES_SETUP clidb
+  PASS_REGULAR_EXPRESSION "created .*cli.db \\(schema version 2\\)")
+add_test(NAME cli_ingest COMMAND ${cli} ingest ${scratch}/cli.db ${scratch}/mug.off -n 4 --class mugs --json)
+set_tests_properties(cli_ingest PROPERTIES FIXTURES_REQUIRED "clidb;mug" FIXTURES_SETUP clidb_mug
+  PASS_REGULAR_EXPRESSION "\"added\":1,.*\"failed\":0")
+add_test(NAME cli_ingest_broken COMMAND ${cli} ingest ${scratch}/cli.db ${scratch}/broken.off -n 4)
+set_tests_properties(cli_ingest_broken PROPERTIES FIXTURES_REQUIRED clidb_mug WILL_FAIL TRUE)
+add_test(NAME cli_ingest_broken_message COMMAND ${cli} ingest ${scratch}/cli.db ${scratch}/broken.off -n 4)
+set_tests_properties(cli_ingest_broken_message PROPERTIES FIXTURES_REQUIRED clidb_mug
+  PASS_REGULAR_EXPRESSION "FAILED .*broken.off: line 4")
+add_test(NAME cli_ingest_no_db COMMAND ${cli} ingest ${scratch}/absent.db ${scratch}/mug.off)
+set_tests_properties(cli_ingest_no_db PROPERTIES PASS_REGULAR_EXPRESSION "no such database")
+add_test(NAME cli_ls_json COMMAND ${cli} ls ${scratch}/cli.db --json)
+set_tests_properties(cli_ls_json PROPERTIES FIXTURES_REQUIRED clidb_mug
+  PASS_REGULAR_EXPRESSION "\"name\":\"mug\",\"format\":\"off\",\"vertices\":913")
+add_test(NAME cli_classes COMMAND ${cli} classes ${scratch}/cli.db -f csv)
+set_tests_properties(cli_classes PROPERTIES FIXTURES_REQUIRED clidb_mug
+  PASS_REGULAR_EXPRESSION "classification,class,parent,members\ndefault,mugs,,1")
+add_test(NAME cli_status COMMAND ${cli} status ${scratch}/cli.db)
+set_tests_properties(cli_status PROPERTIES FIXTURES_REQUIRED clidb_mug
+  PASS_REGULAR_EXPRESSION "schema version 2.*1 meshes.*4 regions, 16 descriptors.*nothing is stale")
+add_test(NAME cli_status_json COMMAND ${cli} status ${scratch}/cli.db --json)
+set_tests_properties(cli_status_json PROPERTIES FIXTURES_REQUIRED clidb_mug
+  PASS_REGULAR_EXPRESSION "\"schema_version\":2,\"meshes\":1,")
+add_test(NAME cli_sql COMMAND ${cli} sql ${scratch}/cli.db "SELECT mesh, class FROM mesh_classes" -f csv)
+set_tests_properties(cli_sql PROPERTIES FIXTURES_REQUIRED clidb_mug PASS_REGULAR_EXPRESSION "mesh,class\nmug,mugs")
+add_test(NAME cli_sql_write_refused COMMAND ${cli} sql ${scratch}/cli.db "DELETE FROM meshes")
+set_tests_properties(cli_sql_write_refused PROPERTIES FIXTURES_REQUIRED clidb_mug WILL_FAIL TRUE)
+add_test(NAME cli_sql_not_db COMMAND ${cli} sql ${scratch}/broken.off "SELECT 1")
+set_tests_properties(cli_sql_not_db PROPERTIES PASS_REGULAR_EXPRESSION "broken.off: not a distinct database")

@@ -83,6 +83,7 @@ TEST_CASE("ingest stores meshes with regions and descriptors; a broken file is r
   CHECK(meshes[0].regions == 4);
   CHECK(count(*db, "SELECT count(*) FROM descriptors") == 3 * 4 * 2);
   CHECK(count(*db, "SELECT min(length(value)) FROM descriptors") == 512 * 4);
+  CHECK(count(*db, "PRAGMA page_size") == 16384);
   // The geometry is in the file: it round-trips exactly.
   const QueryResult g = db->query("SELECT vertex_count, length(vertices), length(triangles) FROM meshes WHERE name = 'torus'").value();
   CHECK(std::stoll(g.rows[0][1].text) == 12 * std::stoll(g.rows[0][0].text));
@@ -108,6 +109,11 @@ TEST_CASE("same content is skipped, a name clash is an error unless replacing") 
   CHECK(r.notes.at(0).find("same content as mesh sphere") != std::string::npos);
   r = db->ingest({dir / "a/sphere.off"}, small()).value();
   CHECK(r.duplicates == 1);
+  IngestOptions keep = small();
+  keep.keep_duplicates = true;
+  r = db->ingest({dir / "a/copy.off"}, keep).value();
+  CHECK(r.added == 1);  // benchmarks hold exact copies under other names
+  CHECK(db->remove({"copy"}).value() == 1);
   r = db->ingest({dir / "b/sphere.off"}, small()).value();
   REQUIRE(r.failures.size() == 1);
   CHECK(r.failures[0].status.message().find("--replace") != std::string::npos);
@@ -316,7 +322,7 @@ TEST_CASE("a full disk fails the ingest cleanly and keeps every committed mesh")
     return count(*db, "PRAGMA page_count");
   }();
   OpenOptions o;
-  o.max_pages = pages + 40;  // room for a mesh or two, not five
+  o.max_pages = pages + 4;  // 64 KiB more: room for a mesh or so, not four
   auto db = Database::open(dir / "full.db", o).value();
   IngestOptions one = small();
   one.batch = 1;

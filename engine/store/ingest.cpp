@@ -110,22 +110,23 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     // The parameter set, and a snapshot of what is stored.
     detail::Connection& db = *impl_->db;
     const std::string scales = scales_json(options.describe.scales);
+    // The parameter set: looked up now, created with the first write (so an ingest that stores
+    // nothing declares nothing, and makes nothing stale).
     std::int64_t ps = 0;
     {
       Statement s = impl_->prepare("parameter_set_id");
       s.bind(1, info.kind).bind(2, std::int64_t(info.version)).bind(3, info.parameters)
           .bind(4, std::int64_t(options.describe.sampling.count)).bind(5, std::int64_t(options.describe.sampling.seed))
           .bind(6, scales);
-      if (s.step()) {
-        ps = s.integer(0);
-      } else {
-        impl_->prepare("insert_parameter_set").bind(1, info.kind).bind(2, std::int64_t(info.version))
-            .bind(3, info.parameters).bind(4, std::int64_t(info.dimension))
-            .bind(5, std::int64_t(options.describe.sampling.count))
-            .bind(6, std::int64_t(options.describe.sampling.seed)).bind(7, scales).run();
-        ps = db.last_insert_rowid();
-      }
+      if (s.step()) ps = s.integer(0);
     }
+    auto create_parameter_set = [&] {
+      impl_->prepare("insert_parameter_set").bind(1, info.kind).bind(2, std::int64_t(info.version))
+          .bind(3, info.parameters).bind(4, std::int64_t(info.dimension))
+          .bind(5, std::int64_t(options.describe.sampling.count))
+          .bind(6, std::int64_t(options.describe.sampling.seed)).bind(7, scales).run();
+      ps = db.last_insert_rowid();
+    };
     std::map<std::string, std::string> stored_hash_of;  // name -> hash
     std::map<std::string, std::string> stored_name_of;  // hash -> name
     std::set<std::string> fresh;                        // names with fresh descriptors for ps
@@ -167,7 +168,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
             if (same != stored_name_of.end() && same->second == p.name) {
               p.action = fresh.count(p.name) ? Action::duplicate : Action::describe_existing;
               if (p.action == Action::duplicate) p.note = p.path + ": already stored as mesh " + p.name;
-            } else if (same != stored_name_of.end() || run_same != claimed_hash.end()) {
+            } else if (!options.keep_duplicates && (same != stored_name_of.end() || run_same != claimed_hash.end())) {
               p.action = Action::duplicate;
               p.note = p.path + ": same content as mesh " + (same != stored_name_of.end() ? same->second : run_same->second) + "; skipped";
             } else if (claimed_name.count(p.name)) {
@@ -181,7 +182,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
             }
             if (p.status.ok() && p.action != Action::duplicate) {
               claimed_name[p.name] = p.path;
-              claimed_hash[p.hash] = p.name;
+              claimed_hash.emplace(p.hash, p.name);
             }
           }
           if (p.status.ok() && p.action != Action::duplicate) {
@@ -291,6 +292,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
         default:
           if (!tx) {
             tx.emplace(db);
+            if (ps == 0) create_parameter_set();
             if (!options.classification.empty()) {
               cf = impl_->classification_id(options.classification, true);
               cls = impl_->class_id(cf, options.class_name);

@@ -90,6 +90,8 @@ struct IngestOptions {
   DescribeOptions describe;       // region sampling and scales
   HsdOptions hsd;                 // descriptor parameters
   bool replace = false;           // a different mesh under an existing name replaces it
+  bool keep_duplicates = false;   // store identical content under another name too (benchmarks
+                                  // such as SHREC 2007 and the PSB contain exact copies)
   std::string classification;     // with class_name: put every ingested mesh into this class
   std::string class_name;
   unsigned threads = 2;           // descriptor workers
