@@ -33,7 +33,7 @@ add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BI
   -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
   -DLINK_FLAGS=$<$<BOOL:${DISTINCT_SANITIZE}>:-fsanitize=address,undefined>
   -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
-set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "consumer: 16 descriptors of 512 floats")
+set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "consumer: 16 descriptors of 512 floats.*consumer: stored mug in class mug")
 
 # The command line: help, a generated mesh described in each format, errors on bad input.
 set(cli $<TARGET_FILE:distinct_cli>)
