@@ -34,6 +34,7 @@ int run(const IngestArgs& a) {
   Progress progress;
   o.progress = [&](const IngestProgress& p) { progress.update(p.done, p.total, p.current); };
   Result<IngestReport> r = db->ingest(a.paths, o);
+  progress.finish();
   if (!r.ok()) {
     std::cerr << "distinct ingest: " << r.status().message() << "\n";
     return 1;

@@ -37,9 +37,12 @@ class Progress {
     std::fflush(stderr);
     shown_ = true;
   }
-  ~Progress() {
+  // Clears the progress line; call before printing results.
+  void finish() {
     if (shown_) std::fprintf(stderr, "\r\033[K");
+    shown_ = false;
   }
+  ~Progress() { finish(); }
 
  private:
   bool tty_;
