@@ -21,6 +21,11 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tinyobjloader REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(SQLite3 REQUIRED)
+# OpenBLAS: the fastest single-precision matrix product on these machines (cblas_sgemm),
+# for the exact all-pairs descriptor distances.
+find_library(DISTINCT_BLAS_LIBRARY NAMES openblas REQUIRED)
+find_path(DISTINCT_CBLAS_INCLUDE_DIR cblas.h PATH_SUFFIXES openblas-pthread openblas x86_64-linux-gnu/openblas-pthread
+  REQUIRED)
 find_package(Threads REQUIRED)
 
 # Project-wide warning and optimisation flags, applied privately to each of our targets

@@ -20,6 +20,8 @@ add_library(distinct SHARED
   store/database.cpp
   store/classify.cpp
   store/ingest.cpp
+  distinction/profiles.cpp
+  distinction/measures.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp
 )
 include(${PROJECT_SOURCE_DIR}/cmake/embed_sql.cmake)
@@ -29,7 +31,8 @@ set_target_properties(distinct PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION $
 target_include_directories(distinct
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader SQLite::SQLite3 Threads::Threads)
+target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY} Threads::Threads)
+target_include_directories(distinct PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR})
 # EIGEN_FAST_MATH=0: Eigen's vectorized float sqrt would otherwise be an approximation that
 # differs from the scalar one, and results would depend on buffer alignment.
 target_compile_definitions(distinct PRIVATE EIGEN_NO_DEBUG EIGEN_FAST_MATH=0)

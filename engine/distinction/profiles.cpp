@@ -1,0 +1,229 @@
+// Exact distance profiles (paper Sec. 3.3: dist(x, M_l) = min_b |x - x_b|) by blocked matrix
+// products: for a block of query rows and a block of whole target meshes, G = Q T^T by
+// OpenBLAS sgemm, then |q|^2 + |t|^2 - 2 G reduced to the minimum per target mesh inside the
+// block. Only one block of G per thread is ever held. For a set against itself each pair of
+// blocks is computed once and reduced both ways (rows per target mesh, columns per query
+// mesh), since distances are symmetric. The product locates each nearest descriptor; its
+// distance is then computed directly (see exact_distance). Threads take block pairs from a shared counter and
+// run single-threaded sgemm each, so that the reductions run in parallel too.
+#include <cblas.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdint>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include "distinct/distinction.h"
+#include "util/failure.h"
+
+namespace distinct {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// Block k covers meshes [starts[k], starts[k+1]); each block holds whole meshes, at most
+// `block_rows` rows unless a single mesh is larger.
+std::vector<std::size_t> make_blocks(const DescriptorSet& s, std::size_t block_rows) {
+  std::vector<std::size_t> starts{0};
+  std::size_t rows = 0;
+  for (std::size_t l = 0; l < s.meshes(); ++l) {
+    const std::size_t n = s.mesh_offsets[l + 1] - s.mesh_offsets[l];
+    if (rows > 0 && rows + n > block_rows) {
+      starts.push_back(l);
+      rows = 0;
+    }
+    rows += n;
+  }
+  if (s.meshes() > 0) starts.push_back(s.meshes());
+  return starts;
+}
+
+std::vector<float> squared_norms(const DescriptorSet& s) {
+  std::vector<float> n(s.rows());
+  for (std::size_t i = 0; i < s.rows(); ++i) {
+    const float* x = s.data.data() + i * s.dimension;
+    double acc = 0;
+    for (std::size_t k = 0; k < s.dimension; ++k) acc += double(x[k]) * x[k];
+    n[i] = float(acc);
+  }
+  return n;
+}
+
+Status check(const DescriptorSet& s, const char* what) {
+  if (s.dimension == 0 || s.mesh_offsets.empty() || s.mesh_offsets.front() != 0)
+    return Status(ErrorCode::invalid_argument, std::string(what) + ": empty or malformed descriptor set");
+  for (std::size_t l = 0; l + 1 < s.mesh_offsets.size(); ++l)
+    if (s.mesh_offsets[l + 1] < s.mesh_offsets[l])
+      return Status(ErrorCode::invalid_argument, std::string(what) + ": mesh offsets decrease");
+  if (s.data.size() != s.rows() * s.dimension)
+    return Status(ErrorCode::invalid_argument, std::string(what) + ": data size does not match rows x dimension");
+  return {};
+}
+
+// Index of the minimum of v[j] - 2 g[j] over j < n, with independent lanes so the loop
+// vectorizes without fast-math (ties: the lowest index).
+inline std::size_t lane_argmin(const float* v, const float* g, std::size_t n) {
+  constexpr int W = 16;
+  float acc[W];
+  std::uint32_t arg[W];
+  for (int k = 0; k < W; ++k) {
+    acc[k] = kInf;
+    arg[k] = std::uint32_t(k);
+  }
+  std::size_t j = 0;
+  for (; j + W <= n; j += W)
+    for (int k = 0; k < W; ++k) {
+      const float x = v[j + k] - 2.0f * g[j + k];
+      const bool better = x < acc[k];
+      acc[k] = better ? x : acc[k];
+      arg[k] = better ? std::uint32_t(j + k) : arg[k];
+    }
+  float best = kInf;
+  std::size_t where = 0;
+  for (int k = 0; k < W; ++k)
+    if (acc[k] < best || (acc[k] == best && arg[k] < where)) {
+      best = acc[k];
+      where = arg[k];
+    }
+  for (; j < n; ++j) {
+    const float x = v[j] - 2.0f * g[j];
+    if (x < best) {
+      best = x;
+      where = j;
+    }
+  }
+  return where;
+}
+
+// |a - b| computed directly: the product formula locates the nearest descriptor, this gives
+// its distance without the cancellation of |a|^2 + |b|^2 - 2 a.b (which is ~1e-3 absolute for
+// near-identical descriptors), and makes the value independent of how rows were blocked.
+inline float exact_distance(const float* a, const float* b, std::size_t d) {
+  constexpr int W = 16;
+  float acc[W] = {};
+  std::size_t k = 0;
+  for (; k + W <= d; k += W)
+    for (int w = 0; w < W; ++w) {
+      const float t = a[k + w] - b[k + w];
+      acc[w] += t * t;
+    }
+  double s = 0;
+  for (float x : acc) s += x;
+  for (; k < d; ++k) s += double(a[k] - b[k]) * (a[k] - b[k]);
+  return float(std::sqrt(s));
+}
+
+struct Job {
+  const DescriptorSet& q;
+  const DescriptorSet& t;
+  const std::vector<float>& qn;
+  const std::vector<float>& tn;
+  const std::vector<std::size_t>& qb;  // query blocks (mesh starts)
+  const std::vector<std::size_t>& tb;  // target blocks
+  float* out;                          // q.rows() x t.meshes()
+  bool symmetric;                      // q and t are the same set: also reduce columns
+};
+
+// One block pair: query block a, target block b.
+void run_pair(const Job& job, std::size_t a, std::size_t b, std::vector<float>& g, std::vector<float>& colbest,
+              std::vector<std::uint32_t>& colarg) {
+  const DescriptorSet& q = job.q;
+  const DescriptorSet& t = job.t;
+  const std::size_t qm0 = job.qb[a], qm1 = job.qb[a + 1], tm0 = job.tb[b], tm1 = job.tb[b + 1];
+  const std::size_t r0 = q.mesh_offsets[qm0], r1 = q.mesh_offsets[qm1];
+  const std::size_t c0 = t.mesh_offsets[tm0], c1 = t.mesh_offsets[tm1];
+  const std::size_t rq = r1 - r0, rc = c1 - c0, d = q.dimension;
+  if (rq == 0 || rc == 0) return;
+  g.resize(rq * rc);
+  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(rq), int(rc), int(d), 1.0f, q.data.data() + r0 * d, int(d),
+              t.data.data() + c0 * d, int(d), 0.0f, g.data(), int(rc));
+  const std::size_t tmeshes = t.meshes();
+  const float* qx = q.data.data();
+  const float* tx = t.data.data();
+  // Rows: for each query row, its nearest row of each target mesh.
+  for (std::size_t i = 0; i < rq; ++i) {
+    const float* gi = g.data() + i * rc;
+    float* o = job.out + (r0 + i) * tmeshes;
+    for (std::size_t l = tm0; l < tm1; ++l) {
+      const std::size_t j0 = t.mesh_offsets[l] - c0, j1 = t.mesh_offsets[l + 1] - c0;
+      if (j0 == j1) {
+        o[l] = kInf;
+        continue;
+      }
+      const std::size_t j = j0 + lane_argmin(job.tn.data() + c0 + j0, gi + j0, j1 - j0);
+      o[l] = exact_distance(qx + (r0 + i) * d, tx + (c0 + j) * d, d);
+    }
+  }
+  if (!job.symmetric || a == b) return;
+  // Columns: for each target row, its nearest row of each query mesh (the transposed pairs).
+  colbest.resize(rc);
+  colarg.resize(rc);
+  for (std::size_t k = qm0; k < qm1; ++k) {
+    const std::size_t i0 = q.mesh_offsets[k] - r0, i1 = q.mesh_offsets[k + 1] - r0;
+    std::fill(colbest.begin(), colbest.end(), kInf);
+    std::fill(colarg.begin(), colarg.end(), std::uint32_t(i0));
+    for (std::size_t i = i0; i < i1; ++i) {
+      const float* gi = g.data() + i * rc;
+      const float ni = job.qn[r0 + i];
+      for (std::size_t j = 0; j < rc; ++j) {
+        const float x = ni - 2.0f * gi[j];
+        const bool better = x < colbest[j];
+        colbest[j] = better ? x : colbest[j];
+        colarg[j] = better ? std::uint32_t(i) : colarg[j];
+      }
+    }
+    for (std::size_t j = 0; j < rc; ++j)
+      job.out[(c0 + j) * tmeshes + k] = i0 == i1 ? kInf : exact_distance(tx + (c0 + j) * d, qx + (r0 + colarg[j]) * d, d);
+  }
+}
+
+Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out, const ProfileOptions& o,
+           bool symmetric) {
+  if (Status s = check(q, "queries"); !s.ok()) return s;
+  if (Status s = check(t, "targets"); !s.ok()) return s;
+  if (q.dimension != t.dimension) return Status(ErrorCode::invalid_argument, "queries and targets differ in dimension");
+  if (out.size() != q.rows() * t.meshes())
+    return Status(ErrorCode::invalid_argument, "output must hold query rows x target meshes floats");
+  if (o.block_rows == 0) return Status(ErrorCode::invalid_argument, "block_rows must be positive");
+  return detail::guarded([&]() -> Status {
+    const std::vector<float> qn = squared_norms(q);
+    const std::vector<float> tn = symmetric ? qn : squared_norms(t);
+    const std::vector<std::size_t> qb = make_blocks(q, o.block_rows);
+    const std::vector<std::size_t> tb = symmetric ? qb : make_blocks(t, o.block_rows);
+    std::vector<std::pair<std::size_t, std::size_t>> pairs;
+    for (std::size_t a = 0; a + 1 < qb.size(); ++a)
+      for (std::size_t b = symmetric ? a : 0; b + 1 < tb.size(); ++b) pairs.emplace_back(a, b);
+    const Job job{q, t, qn, tn, qb, tb, out.data(), symmetric};
+    const int blas_threads = openblas_get_num_threads();
+    openblas_set_num_threads(1);
+    std::atomic<std::size_t> next{0};
+    auto work = [&] {
+      std::vector<float> g, colbest;
+      std::vector<std::uint32_t> colarg;
+      for (std::size_t p; (p = next++) < pairs.size();)
+        run_pair(job, pairs[p].first, pairs[p].second, g, colbest, colarg);
+    };
+    const unsigned threads = std::max(1u, std::min<unsigned>(o.threads, unsigned(pairs.size())));
+    std::vector<std::thread> pool;
+    for (unsigned i = 1; i < threads; ++i) pool.emplace_back(work);
+    work();
+    for (auto& th : pool) th.join();
+    openblas_set_num_threads(blas_threads);
+    return Status();
+  });
+}
+
+}  // namespace
+
+Status distance_profiles(const DescriptorSet& queries, const DescriptorSet& targets, std::span<float> out,
+                         const ProfileOptions& options) {
+  return run(queries, targets, out, options, false);
+}
+
+Status self_distance_profiles(const DescriptorSet& set, std::span<float> out, const ProfileOptions& options) {
+  return run(set, set, out, options, true);
+}
+
+}  // namespace distinct

@@ -1,0 +1,66 @@
+// Distinction (paper Sec. 3.3-3.4): distance profiles (each descriptor's distance to every
+// mesh: the min over that mesh's descriptors of the same scale), retrieval-measure
+// distinction of each descriptor from its profile, and Gaussian vertex maps.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "distinct/mesh.h"
+#include "distinct/sample.h"
+#include "distinct/status.h"
+
+namespace distinct {
+
+// The descriptors of one scale of a set of meshes, rows grouped by mesh: mesh l owns rows
+// [mesh_offsets[l], mesh_offsets[l+1]). `data` is rows x dimension, row-major.
+struct DescriptorSet {
+  std::span<const float> data;
+  std::size_t dimension = 0;
+  std::vector<std::size_t> mesh_offsets;  // meshes + 1 entries, first 0, last rows
+  std::size_t meshes() const { return mesh_offsets.empty() ? 0 : mesh_offsets.size() - 1; }
+  std::size_t rows() const { return mesh_offsets.empty() ? 0 : mesh_offsets.back(); }
+};
+
+struct ProfileOptions {
+  unsigned threads = 2;            // worker threads (each runs a single-threaded sgemm)
+  std::size_t block_rows = 2048;   // target rows per block (whole meshes per block)
+};
+
+// Distance profiles of `queries` against `targets`: out[i * targets.meshes() + l] =
+// min over target mesh l's rows b of |q_i - x_b| (L2). Exact, by blocked matrix products
+// |a|^2 + |b|^2 - 2 a.b reduced to the per-mesh minimum inside each block; the full
+// descriptor-by-descriptor matrix is never held. Errors: invalid_argument on bad shapes.
+Status distance_profiles(const DescriptorSet& queries, const DescriptorSet& targets, std::span<float> out,
+                         const ProfileOptions& options = {});
+
+// The same for a set against itself, computing each pair of blocks once (distances are
+// symmetric). The own-mesh column is the distance to the own mesh's other descriptors
+// (0 for the descriptor itself); rankings skip it.
+Status self_distance_profiles(const DescriptorSet& set, std::span<float> out, const ProfileOptions& options = {});
+
+// Which retrieval statistic of the ranked list is the distinction (DCG is the paper's).
+enum class Measure { dcg, nearest_neighbor, first_tier, e_measure };
+const char* measure_name(Measure m);
+bool parse_measure(const std::string& name, Measure& out);  // "dcg", "nn", "ft", "e"
+
+// Distinction of a descriptor of mesh `own` from its profile row (`profile[l]` = distance to
+// mesh l): rank every other mesh with a label >= 0 by distance (ties by mesh index) and score
+// the list for `labels[own]`. A descriptor whose class has no other labelled member cannot be
+// ranked: the result is NaN (stored as NULL). REQUIRES: profile.size() == labels.size().
+double distinction(std::span<const float> profile, std::size_t own, std::span<const int> labels, Measure measure);
+
+// Distinction of every row of a profile matrix (rows x meshes), `row_mesh[i]` its mesh.
+std::vector<double> distinctions(std::span<const float> profiles, std::size_t meshes,
+                                 std::span<const std::uint32_t> row_mesh, std::span<const int> labels, Measure measure,
+                                 unsigned threads = 2);
+
+// Vertex map (Sec. 3.4): D(v) = sum_p D(p) g(|p - v|) / sum_p g(|p - v|), g Gaussian with
+// `sigma`; regions whose score is NaN are ignored; a vertex with no weight gets NaN.
+std::vector<float> vertex_map(const Mesh& mesh, std::span<const Vec3> centres, std::span<const double> scores,
+                              double sigma);
+
+}  // namespace distinct

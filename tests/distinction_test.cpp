@@ -1,0 +1,174 @@
+// Distinction (paper Sec. 3.3-3.4): blocked exact profiles against brute force (several
+// blocks, a mesh larger than a block, empty meshes), symmetry, measures against hand-worked
+// lists, unrankable descriptors, vertex maps.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "distinct/distinction.h"
+#include "distinct/retrieval.h"
+#include "util/random.h"
+
+using namespace distinct;
+
+namespace {
+
+struct RandomSet {
+  std::vector<float> data;
+  DescriptorSet set;
+};
+
+RandomSet random_set(const std::vector<std::size_t>& sizes, std::size_t dim, std::uint64_t seed) {
+  RandomSet r;
+  detail::SplitMix64 rng(seed);
+  r.set.dimension = dim;
+  r.set.mesh_offsets = {0};
+  for (std::size_t n : sizes) r.set.mesh_offsets.push_back(r.set.mesh_offsets.back() + n);
+  r.data.resize(r.set.rows() * dim);
+  for (float& v : r.data) v = float(rng.uniform());
+  r.set.data = r.data;
+  return r;
+}
+
+std::vector<float> brute_force(const DescriptorSet& q, const DescriptorSet& t) {
+  std::vector<float> out(q.rows() * t.meshes(), std::numeric_limits<float>::infinity());
+  for (std::size_t i = 0; i < q.rows(); ++i)
+    for (std::size_t l = 0; l < t.meshes(); ++l)
+      for (std::size_t b = t.mesh_offsets[l]; b < t.mesh_offsets[l + 1]; ++b) {
+        double s = 0;
+        for (std::size_t k = 0; k < q.dimension; ++k) {
+          const double d = double(q.data[i * q.dimension + k]) - t.data[b * t.dimension + k];
+          s += d * d;
+        }
+        out[i * t.meshes() + l] = std::min(out[i * t.meshes() + l], float(std::sqrt(s)));
+      }
+  return out;
+}
+
+void check_close(const std::vector<float>& a, const std::vector<float>& b) {
+  REQUIRE(a.size() == b.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (std::isinf(a[i]) || std::isinf(b[i])) {
+      CHECK(a[i] == b[i]);
+      continue;
+    }
+    worst = std::max(worst, std::fabs(double(a[i]) - b[i]));
+  }
+  MESSAGE("worst absolute difference from brute force: " << worst);
+  CHECK(worst < 1e-5);  // nearest found by the product formula, distance computed directly
+}
+
+}  // namespace
+
+TEST_CASE("blocked self profiles equal brute force across block boundaries") {
+  const RandomSet r = random_set({3, 1, 7, 2, 0, 5, 4, 1, 6}, 24, 5);
+  for (std::size_t block : {std::size_t(5), std::size_t(8), std::size_t(1000)}) {
+    for (unsigned threads : {1u, 2u}) {
+      std::vector<float> out(r.set.rows() * r.set.meshes());
+      ProfileOptions o;
+      o.block_rows = block;
+      o.threads = threads;
+      REQUIRE(self_distance_profiles(r.set, out, o).ok());
+      check_close(out, brute_force(r.set, r.set));
+    }
+  }
+}
+
+TEST_CASE("rectangular profiles (queries vs targets) equal brute force") {
+  const RandomSet q = random_set({2, 3, 1}, 16, 8), t = random_set({4, 1, 3, 2, 5}, 16, 9);
+  std::vector<float> out(q.set.rows() * t.set.meshes());
+  ProfileOptions o;
+  o.block_rows = 4;
+  REQUIRE(distance_profiles(q.set, t.set, out, o).ok());
+  check_close(out, brute_force(q.set, t.set));
+  std::vector<float> wrong(3);
+  CHECK(distance_profiles(q.set, t.set, wrong).code() == ErrorCode::invalid_argument);
+}
+
+TEST_CASE("distinction is the DCG of the profile's ranking; unrankable gives NaN") {
+  // Own mesh 0 (class 0); others: 1 (class 0), 2 (class 1), 3 (class 0), 4 unlabelled.
+  const float profile[] = {0, 0.5f, 0.2f, 0.9f, 0.1f};
+  const int labels[] = {0, 0, 1, 0, -1};
+  // Ranking without the own and unlabelled meshes: 2 (miss), 1 (hit), 3 (hit); C = 2.
+  const std::uint8_t g[] = {0, 1, 1};
+  CHECK(distinction(profile, 0, labels, Measure::dcg) == doctest::Approx(score_ranking(g, 2).dcg));
+  CHECK(distinction(profile, 0, labels, Measure::dcg) == doctest::Approx((1.0 + 1 / std::log2(3.0)) / 2.0));
+  CHECK(distinction(profile, 0, labels, Measure::nearest_neighbor) == 0);
+  CHECK(distinction(profile, 0, labels, Measure::first_tier) == doctest::Approx(0.5));
+  CHECK(distinction(profile, 0, labels, Measure::e_measure) == doctest::Approx(score_ranking(g, 2).e_measure));
+  // Mesh 2 is alone in class 1: it cannot be ranked. Unlabelled meshes have no distinction.
+  CHECK(std::isnan(distinction(profile, 2, labels, Measure::dcg)));
+  CHECK(std::isnan(distinction(profile, 4, labels, Measure::dcg)));
+  // Ties are broken by mesh index: equal distances rank mesh 1 before mesh 2.
+  const float tie[] = {0, 0.3f, 0.3f};
+  const int l2[] = {0, 1, 0};
+  CHECK(distinction(tie, 0, l2, Measure::nearest_neighbor) == 0);
+  Measure m;
+  CHECK(parse_measure("ft", m));
+  CHECK(m == Measure::first_tier);
+  CHECK_FALSE(parse_measure("auc", m));
+}
+
+TEST_CASE("distinctions over a profile matrix match row-by-row calls, on any number of threads") {
+  const RandomSet r = random_set({4, 4, 4, 4, 4, 4}, 8, 3);
+  std::vector<float> prof(r.set.rows() * r.set.meshes());
+  REQUIRE(self_distance_profiles(r.set, prof).ok());
+  std::vector<std::uint32_t> row_mesh;
+  for (std::size_t l = 0; l < r.set.meshes(); ++l)
+    for (std::size_t i = r.set.mesh_offsets[l]; i < r.set.mesh_offsets[l + 1]; ++i) row_mesh.push_back(std::uint32_t(l));
+  const int labels[] = {0, 0, 1, 1, 2, -1};
+  const std::vector<double> one = distinctions(prof, 6, row_mesh, labels, Measure::dcg, 1);
+  const std::vector<double> two = distinctions(prof, 6, row_mesh, labels, Measure::dcg, 2);
+  for (std::size_t i = 0; i < row_mesh.size(); ++i) {
+    const double expect = distinction(std::span(prof).subspan(i * 6, 6), row_mesh[i], labels, Measure::dcg);
+    CHECK((std::isnan(expect) ? std::isnan(one[i]) && std::isnan(two[i]) : one[i] == expect && two[i] == expect));
+  }
+}
+
+TEST_CASE("a planted class signature makes its descriptors distinctive") {
+  // 4 classes x 5 meshes x 6 descriptors; descriptor 0 of every mesh carries its class's
+  // signature, the rest are noise: descriptor 0 must score far higher.
+  const std::size_t classes = 4, per = 5, n = 6, dim = 32;
+  std::vector<std::size_t> sizes(classes * per, n);
+  RandomSet r = random_set(sizes, dim, 21);
+  detail::SplitMix64 rng(4);
+  std::vector<std::vector<float>> sig(classes, std::vector<float>(dim));
+  for (auto& s : sig)
+    for (float& v : s) v = float(3 * rng.uniform());
+  std::vector<int> labels;
+  for (std::size_t m = 0; m < classes * per; ++m) {
+    labels.push_back(int(m / per));
+    float* x = r.data.data() + (m * n) * dim;
+    for (std::size_t k = 0; k < dim; ++k) x[k] = sig[m / per][k] + 0.1f * float(rng.uniform());
+  }
+  std::vector<float> prof(r.set.rows() * r.set.meshes());
+  REQUIRE(self_distance_profiles(r.set, prof).ok());
+  std::vector<std::uint32_t> row_mesh;
+  for (std::size_t m = 0; m < classes * per; ++m)
+    for (std::size_t i = 0; i < n; ++i) row_mesh.push_back(std::uint32_t(m));
+  const std::vector<double> d = distinctions(prof, classes * per, row_mesh, labels, Measure::dcg);
+  double planted = 0, noise = 0;
+  for (std::size_t i = 0; i < d.size(); ++i) (i % n == 0 ? planted : noise) += d[i];
+  planted /= double(classes * per);
+  noise /= double(classes * per * (n - 1));
+  MESSAGE("mean DCG: planted " << planted << ", noise " << noise);
+  CHECK(planted == doctest::Approx(1.0));
+  CHECK(noise < 0.6);
+}
+
+TEST_CASE("vertex maps: Gaussian-weighted averages of region scores") {
+  Mesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0.5f, 0, 0}, {5, 5, 5}};
+  m.triangles = {{0, 1, 2}};
+  const Vec3 centres[] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  const double scores[] = {0.0, 1.0, std::nan("")};
+  const std::vector<float> v = vertex_map(m, centres, scores, 0.1);
+  CHECK(v[0] == doctest::Approx(0.0).epsilon(1e-6));
+  CHECK(v[1] == doctest::Approx(1.0));
+  CHECK(v[2] == doctest::Approx(0.5));        // equidistant
+  CHECK(std::isnan(v[3]));                   // all weights underflow: no estimate
+  const double flat[] = {0.7, 0.7, 0.7};
+  for (float x : vertex_map(m, centres, flat, 10.0)) CHECK(x == doctest::Approx(0.7));
+}
