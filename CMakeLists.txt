@@ -36,6 +36,11 @@ function(distinct_target_flags target)
   if(DISTINCT_NATIVE)
     target_compile_options(${target} PRIVATE -march=native)
   endif()
+  # GCC 12 at -O3 reports impossible overlaps inside std::string concatenation (GCC PR 105651,
+  # fixed in 13); the warning is wrong there, so it is off for that compiler only.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(${target} PRIVATE -Wno-restrict)
+  endif()
   if(DISTINCT_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
       -fno-sanitize-recover=undefined)

@@ -20,6 +20,7 @@ add_library(distinct SHARED
   store/database.cpp
   store/classify.cpp
   store/ingest.cpp
+  store/recompute.cpp
   distinction/profiles.cpp
   distinction/measures.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp

@@ -10,7 +10,7 @@ distinct_target_flags(bench_describe)
 find_package(doctest REQUIRED)
 include(doctest)
 add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descriptor_test.cpp retrieval_test.cpp
-  store_test.cpp distinction_test.cpp)
+  store_test.cpp distinction_test.cpp recompute_test.cpp)
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3)
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine)
@@ -108,3 +108,8 @@ add_test(NAME cli_sql_write_refused COMMAND ${cli} sql ${scratch}/cli.db "DELETE
 set_tests_properties(cli_sql_write_refused PROPERTIES FIXTURES_REQUIRED clidb_mug WILL_FAIL TRUE)
 add_test(NAME cli_sql_not_db COMMAND ${cli} sql ${scratch}/broken.off "SELECT 1")
 set_tests_properties(cli_sql_not_db PROPERTIES PASS_REGULAR_EXPRESSION "broken.off: not a distinct database")
+
+add_executable(bench_distinction bench/bench_distinction.cpp)
+target_link_libraries(bench_distinction PRIVATE distinct ${DISTINCT_BLAS_LIBRARY} Threads::Threads)
+target_include_directories(bench_distinction PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
+distinct_target_flags(bench_distinction)

@@ -76,6 +76,19 @@ TEST_CASE("blocked self profiles equal brute force across block boundaries") {
   }
 }
 
+TEST_CASE("self profiles computed chunk by chunk fill the same matrix") {
+  const RandomSet r = random_set({3, 1, 7, 2, 5, 4, 1, 6}, 16, 6);
+  std::vector<float> out(r.set.rows() * r.set.meshes(), -1.0f);
+  for (std::size_t begin : {0, 3, 5}) {
+    ProfileOptions o;
+    o.block_rows = 6;
+    o.chunk_begin = begin;
+    o.chunk_end = begin == 0 ? 3 : begin == 3 ? 5 : 8;
+    REQUIRE(self_distance_profiles(r.set, out, o).ok());
+  }
+  check_close(out, brute_force(r.set, r.set));
+}
+
 TEST_CASE("rectangular profiles (queries vs targets) equal brute force") {
   const RandomSet q = random_set({2, 3, 1}, 16, 8), t = random_set({4, 1, 3, 2, 5}, 16, 9);
   std::vector<float> out(q.set.rows() * t.set.meshes());

@@ -25,12 +25,14 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 
 // Block k covers meshes [starts[k], starts[k+1]); each block holds whole meshes, at most
 // `block_rows` rows unless a single mesh is larger.
-std::vector<std::size_t> make_blocks(const DescriptorSet& s, std::size_t block_rows) {
+// A block also starts at mesh `cut1` and at `cut2`.
+std::vector<std::size_t> make_blocks(const DescriptorSet& s, std::size_t block_rows, std::size_t cut1 = 0,
+                                     std::size_t cut2 = 0) {
   std::vector<std::size_t> starts{0};
   std::size_t rows = 0;
   for (std::size_t l = 0; l < s.meshes(); ++l) {
     const std::size_t n = s.mesh_offsets[l + 1] - s.mesh_offsets[l];
-    if (rows > 0 && rows + n > block_rows) {
+    if ((rows > 0 && rows + n > block_rows) || (l > 0 && (l == cut1 || l == cut2))) {
       starts.push_back(l);
       rows = 0;
     }
@@ -187,14 +189,18 @@ Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out,
   if (out.size() != q.rows() * t.meshes())
     return Status(ErrorCode::invalid_argument, "output must hold query rows x target meshes floats");
   if (o.block_rows == 0) return Status(ErrorCode::invalid_argument, "block_rows must be positive");
+  if (symmetric && o.chunk_begin > q.meshes()) return Status(ErrorCode::invalid_argument, "chunk begins past the last mesh");
   return detail::guarded([&]() -> Status {
     const std::vector<float> qn = squared_norms(q);
     const std::vector<float> tn = symmetric ? qn : squared_norms(t);
-    const std::vector<std::size_t> qb = make_blocks(q, o.block_rows);
+    const std::size_t chunk_end = std::min(o.chunk_end, q.meshes());
+    const std::vector<std::size_t> qb = make_blocks(q, o.block_rows, o.chunk_begin, chunk_end);
     const std::vector<std::size_t> tb = symmetric ? qb : make_blocks(t, o.block_rows);
     std::vector<std::pair<std::size_t, std::size_t>> pairs;
-    for (std::size_t a = 0; a + 1 < qb.size(); ++a)
+    for (std::size_t a = 0; a + 1 < qb.size(); ++a) {
+      if (symmetric && (qb[a] < o.chunk_begin || qb[a] >= chunk_end)) continue;
       for (std::size_t b = symmetric ? a : 0; b + 1 < tb.size(); ++b) pairs.emplace_back(a, b);
+    }
     const Job job{q, t, qn, tn, qb, tb, out.data(), symmetric};
     const int blas_threads = openblas_get_num_threads();
     openblas_set_num_threads(1);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <span>
 #include <vector>
 
@@ -28,6 +29,11 @@ struct DescriptorSet {
 struct ProfileOptions {
   unsigned threads = 2;            // worker threads (each runs a single-threaded sgemm)
   std::size_t block_rows = 2048;   // target rows per block (whole meshes per block)
+  // self_distance_profiles only: compute just the pairs of meshes [chunk_begin, chunk_end)
+  // with meshes >= chunk_begin, i.e. rows of the chunk x columns >= chunk_begin and rows >=
+  // chunk_begin x the chunk's columns. Successive chunks fill the whole matrix.
+  std::size_t chunk_begin = 0;
+  std::size_t chunk_end = SIZE_MAX;
 };
 
 // Distance profiles of `queries` against `targets`: out[i * targets.meshes() + l] =

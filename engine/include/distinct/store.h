@@ -12,6 +12,7 @@
 
 #include "distinct/classification.h"
 #include "distinct/descriptor.h"
+#include "distinct/distinction.h"
 #include "distinct/status.h"
 
 namespace distinct {
@@ -116,6 +117,33 @@ struct ClassifyReport {
   std::int64_t version = 0;           // the classification's version after the import
 };
 
+struct RecomputeProgress {
+  std::string stage;               // "profiles scale 0.25", "scores"
+  std::size_t done = 0, total = 0;  // chunks of that stage
+};
+
+struct RecomputeOptions {
+  std::string classification;       // empty: the only classification in the database
+  std::int64_t parameter_set = 0;   // 0: the only parameter set in the database
+  std::vector<double> scales;       // scales to compute (values of the parameter set); empty: all
+  Measure measure = Measure::dcg;   // the retrieval statistic that is the distinction
+  double sigma = 0.1;               // vertex maps: Gaussian sigma as a fraction of radius_max
+  bool vertex_maps = true;
+  std::size_t chunk_meshes = 32;    // profile work committed per transaction
+  unsigned threads = 2;
+  std::function<void(const RecomputeProgress&)> progress;
+};
+
+struct RecomputeReport {
+  std::size_t meshes = 0;           // meshes with fresh descriptors: the ranked database
+  std::size_t pairs_computed = 0;   // (mesh, target, scale) profiles computed now
+  std::size_t pairs_reused = 0;     // ... found fresh in the database
+  std::size_t scores = 0;           // (region, scale) distinctions written
+  std::size_t unrankable = 0;       // ... of which NULL (class without another member)
+  bool scores_were_fresh = false;   // nothing changed since the last recompute: nothing written
+  double profile_seconds = 0, score_seconds = 0;
+};
+
 // A read-only query's result, every value as text (NULL as absent) with its SQLite type.
 struct QueryResult {
   enum class Type { null, integer, real, text, blob };
@@ -163,6 +191,12 @@ class Database {
   // Moves `mesh` into `class_name` of `classification` (the class is created at the root if new).
   Status relabel(const std::string& classification, const std::string& mesh, const std::string& class_name);
   Result<StoreStatus> status(std::size_t stale_limit = 10);
+  // Brings distance profiles, distinctions and vertex maps up to date for one parameter set
+  // and classification, computing only what is stale: adding k meshes to m costs k x m
+  // profile work, removing one none, a new or changed classification only re-ranking.
+  // Profiles are committed per chunk of meshes, so an interrupted recompute resumes where it
+  // stopped. Errors: invalid_argument (which classification or parameter set is ambiguous).
+  Result<RecomputeReport> recompute(const RecomputeOptions& options = {});
   // Runs one read-only SQL statement. Errors: invalid_argument (bad SQL or a write).
   Result<QueryResult> query(const std::string& sql);
 

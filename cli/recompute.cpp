@@ -1,0 +1,69 @@
+// `distinct recompute DB`: brings distance profiles, distinctions and vertex maps up to date,
+// computing only what is stale; interruptible (work commits in chunks) and resumable.
+#include "commands.h"
+#include "output.h"
+
+namespace distinct::cli {
+
+void add_recompute(CLI::App& app, int& exit_code) {
+  struct Args {
+    std::string db, classification, measure = "dcg";
+    std::int64_t parameter_set = 0;
+    std::vector<double> scales;
+    double sigma = 0.1;
+    bool no_vertex_maps = false, json = false;
+    unsigned threads = 2;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("recompute", "Compute what is stale: distance profiles, distinctions, vertex maps");
+  cmd->add_option("db", a->db, "Database file")->required();
+  cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
+  cmd->add_option("--parameter-set", a->parameter_set, "Parameter set id (default: the only one)");
+  cmd->add_option("-s,--scales", a->scales, "Only these scales")->delimiter(',');
+  cmd->add_option("--measure", a->measure, "Distinction measure: dcg (the paper's), nn, ft or e")
+      ->capture_default_str()->check(CLI::IsMember({"dcg", "nn", "ft", "e"}));
+  cmd->add_option("--sigma", a->sigma, "Vertex-map Gaussian sigma / mesh radius")->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--no-vertex-maps", a->no_vertex_maps, "Skip vertex maps");
+  cmd->add_option("-j,--threads", a->threads, "Threads")->capture_default_str()->check(CLI::Range(1u, 256u));
+  cmd->add_flag("--json", a->json, "Print the report as JSON");
+  cmd->callback([a, &exit_code] {
+    auto db = open_or_report(a->db, "recompute");
+    if (!db) {
+      exit_code = 1;
+      return;
+    }
+    RecomputeOptions o;
+    o.classification = a->classification;
+    o.parameter_set = a->parameter_set;
+    o.scales = a->scales;
+    parse_measure(a->measure, o.measure);
+    o.sigma = a->sigma;
+    o.vertex_maps = !a->no_vertex_maps;
+    o.threads = a->threads;
+    Progress progress;
+    o.progress = [&](const RecomputeProgress& p) { progress.update(p.done, p.total, p.stage); };
+    Result<RecomputeReport> r = db->recompute(o);
+    progress.finish();
+    if (!r.ok()) {
+      std::cerr << "distinct recompute: " << r.status().message() << "\n";
+      exit_code = 1;
+      return;
+    }
+    if (a->json) {
+      std::cout << "{\"meshes\":" << r->meshes << ",\"pairs_computed\":" << r->pairs_computed
+                << ",\"pairs_reused\":" << r->pairs_reused << ",\"scores\":" << r->scores
+                << ",\"unrankable\":" << r->unrankable << ",\"scores_were_fresh\":" << (r->scores_were_fresh ? "true" : "false")
+                << ",\"profile_seconds\":" << r->profile_seconds << ",\"score_seconds\":" << r->score_seconds << "}\n";
+      return;
+    }
+    std::cout << r->meshes << " meshes: " << r->pairs_computed << " profile pairs computed, " << r->pairs_reused
+              << " reused (" << r->profile_seconds << " s); ";
+    if (r->scores_were_fresh) std::cout << "distinctions already fresh\n";
+    else
+      std::cout << r->scores << " distinctions (" << r->unrankable << " unrankable: class without another member) ("
+                << r->score_seconds << " s)\n";
+  });
+}
+
+}  // namespace distinct::cli

@@ -1,0 +1,118 @@
+// Distinction benchmark (issue 4): (1) all-pairs distance throughput against a plain
+// cblas_sgemm of the same shape measured in the same run; (2) a full exact recompute
+// (profiles + DCG) for a database of SHREC07's size and (3) of the Princeton test split's size,
+// on random descriptors; with peak memory. Random data is fine for timing: the work does not
+// depend on the values.
+//
+//   bench_distinction [--n ROWS] [--skip-shrec] [--skip-psb] [--repeat R]
+#include <cblas.h>
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <vector>
+
+#include "bench_util.h"
+#include "distinct/distinction.h"
+#include "util/random.h"
+
+using namespace distinct;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+double peak_rss_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;
+}
+
+std::vector<float> random_rows(std::size_t rows, std::size_t dim, std::uint64_t seed) {
+  std::vector<float> x(rows * dim);
+  detail::SplitMix64 rng(seed);
+  for (float& v : x) v = float(rng.uniform());
+  return x;
+}
+
+DescriptorSet grouped(const std::vector<float>& x, std::size_t dim, std::size_t meshes, std::size_t per_mesh) {
+  DescriptorSet s;
+  s.data = x;
+  s.dimension = dim;
+  for (std::size_t l = 0; l <= meshes; ++l) s.mesh_offsets.push_back(l * per_mesh);
+  return s;
+}
+
+// A full recompute of `meshes` x `per` descriptors at `scales` scales: profiles, then DCG.
+void recompute(const char* name, std::size_t meshes, std::size_t per, std::size_t scales, std::size_t classes) {
+  const std::size_t dim = 512, rows = meshes * per;
+  std::vector<int> labels(meshes);
+  for (std::size_t l = 0; l < meshes; ++l) labels[l] = int(l % classes);
+  std::vector<std::uint32_t> row_mesh(rows);
+  for (std::size_t i = 0; i < rows; ++i) row_mesh[i] = std::uint32_t(i / per);
+  double t_prof = 0, t_rank = 0;
+  std::vector<float> prof(rows * meshes);
+  for (std::size_t s = 0; s < scales; ++s) {
+    const std::vector<float> x = random_rows(rows, dim, 100 + s);
+    const DescriptorSet set = grouped(x, dim, meshes, per);
+    auto t0 = Clock::now();
+    if (!self_distance_profiles(set, prof).ok()) std::fprintf(stderr, "profiles failed\n");
+    t_prof += seconds_since(t0);
+    t0 = Clock::now();
+    const std::vector<double> d = distinctions(prof, meshes, row_mesh, labels, Measure::dcg, 2);
+    t_rank += seconds_since(t0);
+    if (d.size() != rows) std::fprintf(stderr, "distinctions failed\n");
+  }
+  const double pairs = double(rows) * double(rows) * double(scales);
+  std::printf("%s: %zu meshes x %zu descriptors x %zu scales = %zu descriptors\n", name, meshes, per, scales,
+              rows * scales);
+  std::printf("  profiles %.1f s (%.0f GFLOP/s counting 2 x 512 flops for each of the %.3g ordered pairs), "
+              "DCG ranking %.1f s, total %.1f s; profile storage %.0f MB per scale; peak RSS %.0f MB\n",
+              t_prof, pairs * 1024 / t_prof / 1e9, pairs, t_rank, t_prof + t_rank,
+              double(rows) * meshes * 4 / 1e6, peak_rss_mb());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::size_t n = 20000;
+  int repeat = 3;
+  bool shrec = true, psb = true;
+  for (int i = 1; i < argc; ++i) {
+    if (i + 1 < argc && !std::strcmp(argv[i], "--n")) n = std::size_t(std::atol(argv[++i]));
+    else if (i + 1 < argc && !std::strcmp(argv[i], "--repeat")) repeat = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--skip-shrec")) shrec = false;
+    else if (!std::strcmp(argv[i], "--skip-psb")) psb = false;
+  }
+  const std::size_t dim = 512, per = 128, meshes = n / per;
+  n = meshes * per;
+  const std::vector<float> x = random_rows(n, dim, 1);
+  const DescriptorSet set = grouped(x, dim, meshes, per);
+
+  // (1) Plain sgemm of the same shape (n x n x 512, 2 threads) against the profile computation.
+  std::vector<float> c(n * n);
+  std::vector<double> t_gemm, t_prof;
+  std::vector<float> prof(n * meshes);
+  openblas_set_num_threads(2);
+  for (int r = 0; r < repeat; ++r) {
+    auto t0 = Clock::now();
+    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(n), int(n), int(dim), 1.0f, x.data(), int(dim), x.data(),
+                int(dim), 0.0f, c.data(), int(n));
+    t_gemm.push_back(seconds_since(t0));
+    t0 = Clock::now();
+    if (!self_distance_profiles(set, prof).ok()) return 1;
+    t_prof.push_back(seconds_since(t0));
+  }
+  c.clear();
+  c.shrink_to_fit();
+  const double flops = double(n) * double(n) * 2 * dim;
+  const double g = flops / bench::median(t_gemm) / 1e9, p = flops / bench::median(t_prof) / 1e9;
+  std::printf("all-pairs %zu x %zu x %zu (medians of %d): cblas_sgemm %.3f s = %.0f GFLOP/s; profiles %.3f s = %.0f "
+              "GFLOP/s-equivalent (2 x 512 flops per ordered pair): %.0f%% of sgemm\n",
+              n, n, dim, repeat, bench::median(t_gemm), g, bench::median(t_prof), p, 100 * p / g);
+  if (shrec) recompute("SHREC07-size recompute", 400, 128, 4, 20);
+  if (psb) recompute("Princeton-test-size recompute", 907, 128, 4, 92);
+  return 0;
+}

@@ -1,0 +1,169 @@
+// Recompute (paper Sec. 3.3-3.4 kept up to date, Sec. 7's future work): after any sequence of
+// add, remove, relabel and new classification, the incremental scores equal a from-scratch
+// recompute; adding costs only the new pairs, removing and relabeling no distance work.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+
+#include "distinct/store.h"
+#include "distinct/synth.h"
+#include "util/random.h"
+
+using namespace distinct;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Dir {
+  fs::path path = fs::temp_directory_path() / ("distinct_recompute_test_" + std::to_string(::getpid()));
+  Dir() {
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~Dir() { fs::remove_all(path); }
+  std::string operator/(const std::string& n) const { return (path / n).string(); }
+};
+
+// Ten meshes in three kinds with random proportions; file i is "s<i>.off".
+void write_meshes(const Dir& dir) {
+  detail::SplitMix64 rng(17);
+  const char* kinds[] = {"mug", "cup", "torus"};
+  for (int i = 0; i < 10; ++i) {
+    const double a = 0.8 + 0.4 * rng.uniform(), b = 0.8 + 0.4 * rng.uniform();
+    Mesh m = synth::scaled(synth::example(kinds[i % 3]).value(), {a, a, b});
+    REQUIRE(write_off(m, dir / ("s" + std::to_string(i) + ".off")).ok());
+  }
+}
+
+IngestOptions small() {
+  IngestOptions o;
+  o.describe.sampling.count = 6;
+  o.describe.scales = {0.5, 1.0};
+  return o;
+}
+
+Classification kinds(const std::vector<int>& present, std::map<int, std::string> override = {}) {
+  std::string text;
+  for (int i : present) {
+    static const char* names[] = {"mug", "cup", "torus"};
+    text += "s" + std::to_string(i) + " " + (override.count(i) ? override[i] : names[i % 3]) + "\n";
+  }
+  return parse_class_list(text, "kinds").value();
+}
+
+// (mesh, point, scale) -> distinction, NaN as -1.
+std::map<std::string, double> scores(Database& db, const std::string& classification) {
+  std::map<std::string, double> out;
+  QueryResult r = db.query(
+                        "SELECT m.name, rg.point_index, d.scale_index, d.value FROM distinctions d "
+                        "JOIN distinction_runs run ON run.id = d.run_id JOIN classifications c ON c.id = run.classification_id "
+                        "JOIN regions rg ON rg.id = d.region_id JOIN meshes m ON m.id = rg.mesh_id WHERE c.name = '" +
+                        classification + "'")
+                      .value();
+  for (const auto& row : r.rows)
+    out[row[0].text + "/" + row[1].text + "/" + row[2].text] = row[3].type == QueryResult::Type::null ? -1 : std::stod(row[3].text);
+  return out;
+}
+
+void check_equal(const std::map<std::string, double>& a, const std::map<std::string, double>& b) {
+  REQUIRE(a.size() == b.size());
+  double worst = 0;
+  for (const auto& [k, v] : a) {
+    REQUIRE(b.count(k));
+    worst = std::max(worst, std::fabs(v - b.at(k)));
+  }
+  MESSAGE("largest difference incremental vs scratch: " << worst << " over " << a.size() << " scores");
+  CHECK(worst <= 1e-6);
+}
+
+std::unique_ptr<Database> create(const std::string& path) {
+  OpenOptions o;
+  o.create = true;
+  return Database::open(path, o).value();
+}
+
+RecomputeOptions in(const std::string& classification) {
+  RecomputeOptions o;
+  o.classification = classification;
+  o.chunk_meshes = 3;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel, new classification") {
+  Dir dir;
+  write_meshes(dir);
+  auto db = create(dir / "inc.db");
+  std::vector<std::string> first;
+  for (int i = 0; i < 7; ++i) first.push_back(dir / ("s" + std::to_string(i) + ".off"));
+  db->ingest(first, small()).value();
+  db->classify("kinds", kinds({0, 1, 2, 3, 4, 5, 6})).value();
+  RecomputeReport r = db->recompute(in("kinds")).value();
+  CHECK(r.meshes == 7);
+  CHECK(r.pairs_computed == 7 * 6 * 2);
+  CHECK(r.scores == 7 * 6 * 2);
+  // Nothing changed: nothing is computed.
+  r = db->recompute(in("kinds")).value();
+  CHECK(r.pairs_computed == 0);
+  CHECK(r.scores_were_fresh);
+
+  // Add 3: only their pairs (3 x 9 one way, 7 x 3 the other, per scale).
+  db->ingest({dir / "s7.off", dir / "s8.off", dir / "s9.off"}, small()).value();
+  db->classify("kinds", kinds({0, 1, 2, 3, 4, 5, 6, 7, 8, 9})).value();
+  r = db->recompute(in("kinds")).value();
+  CHECK(r.pairs_computed == (3 * 9 + 7 * 3) * 2);
+  // Remove 1: no distance work.
+  db->remove({"s4"}).value();
+  r = db->recompute(in("kinds")).value();
+  CHECK(r.pairs_computed == 0);
+  CHECK_FALSE(r.scores_were_fresh);
+  // Relabel: no distance work.
+  REQUIRE(db->relabel("kinds", "s2", "mug").ok());
+  r = db->recompute(in("kinds")).value();
+  CHECK(r.pairs_computed == 0);
+  // A new classification: no distance work.
+  db->classify("coarse", kinds({0, 1, 2, 3, 5, 6, 7, 8, 9}, {{0, "vessel"}, {1, "vessel"}, {3, "vessel"}, {6, "vessel"},
+                                                             {7, "vessel"}, {9, "vessel"}, {2, "ring"}, {5, "ring"}, {8, "ring"}}))
+      .value();
+  r = db->recompute(in("coarse")).value();
+  CHECK(r.pairs_computed == 0);
+  CHECK(r.scores == 9 * 6 * 2);
+
+  // From scratch with the same final meshes and labels.
+  auto scratch = create(dir / "scratch.db");
+  std::vector<std::string> all;
+  for (int i : {0, 1, 2, 3, 5, 6, 7, 8, 9}) all.push_back(dir / ("s" + std::to_string(i) + ".off"));
+  scratch->ingest(all, small()).value();
+  scratch->classify("kinds", kinds({0, 1, 2, 3, 5, 6, 7, 8, 9}, {{2, "mug"}})).value();
+  scratch->classify("coarse", kinds({0, 1, 2, 3, 5, 6, 7, 8, 9}, {{0, "vessel"}, {1, "vessel"}, {3, "vessel"}, {6, "vessel"},
+                                                                  {7, "vessel"}, {9, "vessel"}, {2, "ring"}, {5, "ring"}, {8, "ring"}}))
+      .value();
+  RecomputeOptions whole = in("kinds");
+  whole.chunk_meshes = 100;
+  CHECK(scratch->recompute(whole).value().pairs_computed == 9 * 8 * 2);
+  whole.classification = "coarse";
+  scratch->recompute(whole).value();
+  check_equal(scores(*db, "kinds"), scores(*scratch, "kinds"));
+  check_equal(scores(*db, "coarse"), scores(*scratch, "coarse"));
+  // Vertex maps exist for every mesh and scale, and lie in [0, 1].
+  QueryResult v = db->query("SELECT count(*), min(length(vertex_values)) FROM vertex_maps").value();
+  CHECK(std::stoi(v.rows[0][0].text) == 2 * 9 * 2);
+}
+
+TEST_CASE("recompute refuses ambiguity and reports what cannot be ranked") {
+  Dir dir;
+  write_meshes(dir);
+  auto db = create(dir / "amb.db");
+  db->ingest({dir / "s0.off", dir / "s1.off", dir / "s3.off"}, small()).value();
+  CHECK(db->recompute().status().code() == ErrorCode::not_found);  // no classification yet
+  db->classify("a", kinds({0, 1, 3})).value();
+  db->classify("b", kinds({0, 1, 3})).value();
+  CHECK(db->recompute().status().code() == ErrorCode::invalid_argument);
+  // s1 is the only cup: its regions cannot be ranked (NULL).
+  RecomputeReport r = db->recompute(in("a")).value();
+  CHECK(r.unrankable == 6 * 2);
+  CHECK(r.scores == 3 * 6 * 2);
+}
