@@ -15,6 +15,7 @@
 #include "bench/bench_util.h"
 #include "distinct/descriptor.h"
 #include "distinct/retrieval.h"
+#include "distinct/store.h"
 #include "util/random.h"
 
 using namespace distinct;
@@ -183,6 +184,71 @@ TEST_CASE("centroid descriptor retrieval matches the reference implementation wi
     const double ref[5] = {63.9, 36.9, 48.0, 26.7, 63.9};
     check_within(centroid_retrieval(g_data + "/psb-train/obj", g_data + "/psb-train/train-present.cla"), ref, 2.0);
   }
+}
+
+TEST_CASE("incremental recompute equals from-scratch on a real SHREC subset") {
+  const fs::path dir = fs::temp_directory_path() / ("distinct_real_recompute_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto off = [&](int id) { return g_data + "/shrec07/off/" + std::to_string(id) + ".off"; };
+  auto classes = [&](const std::vector<int>& ids, int relabeled) {
+    static const char* names[] = {"Human", "Cup", "Glasses", "Airplane"};
+    std::string text;
+    for (int id : ids) text += std::to_string(id) + " " + (id == relabeled ? "Cup" : names[(id - 1) / 20]) + "\n";
+    return parse_class_list(text, "subset").value();
+  };
+  IngestOptions io;
+  io.describe.sampling.count = 16;
+  io.describe.scales = {0.5, 1.0};
+  RecomputeOptions ro;
+  ro.classification = "shrec";
+  ro.chunk_meshes = 4;
+  OpenOptions create;
+  create.create = true;
+  std::vector<int> first, final_ids;
+  for (int base : {1, 21, 41})
+    for (int k = 0; k < 6; ++k) first.push_back(base + k);
+  auto inc = Database::open((dir / "inc.db").string(), create).value();
+  std::vector<std::string> paths;
+  for (int id : first) paths.push_back(off(id));
+  REQUIRE(inc->ingest(paths, io).value().added == first.size());
+  inc->classify("shrec", classes(first, 0)).value();
+  inc->recompute(ro).value();
+  // Add four airplanes, remove a human, relabel a glasses model as a cup.
+  REQUIRE(inc->ingest({off(61), off(62), off(63), off(64)}, io).value().added == 4);
+  std::vector<int> all = first;
+  for (int id : {61, 62, 63, 64}) all.push_back(id);
+  inc->classify("shrec", classes(all, 0)).value();
+  const RecomputeReport add = inc->recompute(ro).value();
+  CHECK(add.pairs_computed == (4 * 21 + 18 * 4) * 2);
+  inc->remove({"2"}).value();
+  CHECK(inc->recompute(ro).value().pairs_computed == 0);
+  REQUIRE(inc->relabel("shrec", "43", "Cup").ok());
+  CHECK(inc->recompute(ro).value().pairs_computed == 0);
+  for (int id : all)
+    if (id != 2) final_ids.push_back(id);
+  auto scratch = Database::open((dir / "scratch.db").string(), create).value();
+  paths.clear();
+  for (int id : final_ids) paths.push_back(off(id));
+  scratch->ingest(paths, io).value();
+  scratch->classify("shrec", classes(final_ids, 43)).value();
+  scratch->recompute(ro).value();
+  const char* q =
+      "SELECT m.name || '/' || r.point_index || '/' || d.scale_index, coalesce(d.value, -1) FROM distinctions d "
+      "JOIN regions r ON r.id = d.region_id JOIN meshes m ON m.id = r.mesh_id ORDER BY 1";
+  const QueryResult a = inc->query(q).value(), b = scratch->query(q).value();
+  REQUIRE(a.rows.size() == final_ids.size() * 16 * 2);
+  REQUIRE(a.rows.size() == b.rows.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < a.rows.size(); ++i) {
+    REQUIRE(a.rows[i][0].text == b.rows[i][0].text);
+    worst = std::max(worst, std::fabs(std::stod(a.rows[i][1].text) - std::stod(b.rows[i][1].text)));
+  }
+  MESSAGE("real subset: largest difference incremental vs scratch " << worst << " over " << a.rows.size() << " scores");
+  CHECK(worst <= 1e-6);
+  inc.reset();
+  scratch.reset();
+  fs::remove_all(dir);
 }
 
 int main(int argc, char** argv) {

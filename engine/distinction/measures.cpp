@@ -110,15 +110,30 @@ std::vector<double> distinctions(std::span<const float> profiles, std::size_t me
 std::vector<float> vertex_map(const Mesh& mesh, std::span<const Vec3> centres, std::span<const double> scores,
                               double sigma) {
   std::vector<float> out(mesh.vertices.size(), std::numeric_limits<float>::quiet_NaN());
+  // Centres with a score, as arrays (the distance loop vectorizes). Weights below
+  // exp(-12.5) = 3.7e-6 (beyond 5 sigma) are skipped: that changes a weighted average by less
+  // than that fraction and saves most of the exponentials.
+  std::vector<float> cx, cy, cz, d2;
+  std::vector<double> score;
+  for (std::size_t p = 0; p < centres.size(); ++p)
+    if (!std::isnan(scores[p])) {
+      cx.push_back(centres[p][0]);
+      cy.push_back(centres[p][1]);
+      cz.push_back(centres[p][2]);
+      score.push_back(scores[p]);
+    }
+  const std::size_t n = score.size();
+  d2.resize(n);
   const double inv = 1.0 / (2 * sigma * sigma);
+  const float cutoff = float(25 * sigma * sigma);
   for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
+    const float x = mesh.vertices[v][0], y = mesh.vertices[v][1], z = mesh.vertices[v][2];
+    for (std::size_t p = 0; p < n; ++p) d2[p] = (cx[p] - x) * (cx[p] - x) + (cy[p] - y) * (cy[p] - y) + (cz[p] - z) * (cz[p] - z);
     double num = 0, den = 0;
-    for (std::size_t p = 0; p < centres.size(); ++p) {
-      if (std::isnan(scores[p])) continue;
-      double d2 = 0;
-      for (int k = 0; k < 3; ++k) d2 += (double(mesh.vertices[v][k]) - centres[p][k]) * (double(mesh.vertices[v][k]) - centres[p][k]);
-      const double w = std::exp(-d2 * inv);
-      num += w * scores[p];
+    for (std::size_t p = 0; p < n; ++p) {
+      if (d2[p] > cutoff) continue;
+      const double w = std::exp(-double(d2[p]) * inv);
+      num += w * score[p];
       den += w;
     }
     if (den > 0) out[v] = float(num / den);

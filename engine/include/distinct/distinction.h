@@ -65,7 +65,8 @@ std::vector<double> distinctions(std::span<const float> profiles, std::size_t me
                                  unsigned threads = 2);
 
 // Vertex map (Sec. 3.4): D(v) = sum_p D(p) g(|p - v|) / sum_p g(|p - v|), g Gaussian with
-// `sigma`; regions whose score is NaN are ignored; a vertex with no weight gets NaN.
+// `sigma`; regions whose score is NaN are ignored, and so are those beyond 5 sigma (weight
+// below 3.7e-6); a vertex with no region within 5 sigma gets NaN.
 std::vector<float> vertex_map(const Mesh& mesh, std::span<const Vec3> centres, std::span<const double> scores,
                               double sigma);
 

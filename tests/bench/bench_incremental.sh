@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Incremental recompute benchmark (issue 4, figures 2, 4, 5): on a copy of a SHREC07 store
+# (real descriptors), the full recompute, then removing 1 mesh, adding 1 mesh back, and
+# relabeling 1 mesh, each as a fraction of the full recompute, with peak memory.
+#   tests/bench/bench_incremental.sh BUILD_DIR SHREC_DB OFF_DIR
+# SHREC_DB: a database made by `distinct ingest` of OFF_DIR + `distinct classify --cla shrec07.cla`.
+set -euo pipefail
+build=$1 src=$2 off=$3
+D=$build/cli/distinct
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cp "$src" "$work/inc.db"
+db=$work/inc.db
+run() {  # label, command...: prints wall seconds and max RSS
+  local label=$1; shift
+  /usr/bin/time -f "%e %M" -o "$work/t" "$@" > "$work/out"
+  read -r wall rss < "$work/t"
+  echo "$label|$wall|$rss|$(tr -d '\n' < "$work/out")"
+}
+full=$(run "full recompute" $D recompute "$db" --classification shrec07 --json)
+rm1=$(run "remove 1 mesh" bash -c "$D remove $db 400 >/dev/null && $D recompute $db --classification shrec07 --json")
+$D ingest "$db" "$off/400.off" > /dev/null
+$D relabel "$db" 400 Fourleg --classification shrec07 > /dev/null
+add1=$(run "add 1 mesh" $D recompute "$db" --classification shrec07 --json)
+rel=$(run "relabel 1 mesh" bash -c "$D relabel $db 1 Cup --classification shrec07 >/dev/null && $D recompute $db --classification shrec07 --json")
+fresh=$(run "nothing changed" $D recompute "$db" --classification shrec07 --json)
+full_s=$(echo "$full" | cut -d'|' -f2)
+printf "%-16s %9s %9s %10s  %s\n" step "wall (s)" "of full" "RSS (MB)" "report"
+for r in "$full" "$rm1" "$add1" "$rel" "$fresh"; do
+  IFS='|' read -r label wall rss report <<< "$r"
+  printf "%-16s %9.2f %8.1f%% %10.0f  %s\n" "$label" "$wall" "$(echo "100*$wall/$full_s" | bc -l)" "$(echo "$rss/1024" | bc -l)" "$report"
+done
+ls -l "$db" | awk '{printf "database size after: %.0f MB\n", $5/1e6}'
