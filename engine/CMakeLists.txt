@@ -14,6 +14,7 @@ add_library(distinct SHARED
   classify/cla.cpp
   retrieval/metrics.cpp
   synth/shapes.cpp
+  synth/demo.cpp
   util/sha256.cpp
   store/sqlite.cpp
   store/schema.cpp
