@@ -16,5 +16,6 @@ void add_inspect(CLI::App& app, int& exit_code);    // ls, classes, status
 void add_remove(CLI::App& app, int& exit_code);
 void add_sql(CLI::App& app, int& exit_code);
 void add_recompute(CLI::App& app, int& exit_code);
+void add_demo(CLI::App& app, int& exit_code);
 
 }  // namespace distinct::cli

@@ -8,6 +8,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "distinct 0.1.0");
   int exit_code = 0;
+  distinct::cli::add_demo(app, exit_code);
   distinct::cli::add_init(app, exit_code);
   distinct::cli::add_ingest(app, exit_code);
   distinct::cli::add_classify(app, exit_code);

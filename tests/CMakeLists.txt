@@ -113,3 +113,7 @@ add_executable(bench_distinction bench/bench_distinction.cpp)
 target_link_libraries(bench_distinction PRIVATE distinct ${DISTINCT_BLAS_LIBRARY} Threads::Threads)
 target_include_directories(bench_distinction PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
 distinct_target_flags(bench_distinction)
+
+# The README's main job: the demo runs end to end and finds the mug's handle.
+add_test(NAME cli_demo COMMAND ${cli} demo ${scratch}/demo -n 32)
+set_tests_properties(cli_demo PROPERTIES PASS_REGULAR_EXPRESSION "mug\n.*handle \\*.*most distinctive part")

@@ -1,0 +1,167 @@
+// `distinct demo [DIR]`: builds the built-in classified database with planted distinctive
+// parts, ingests it, recomputes distinction, and prints for each class where its most
+// distinctive regions lie (per part, per scale), so the result can be checked against the
+// planted ground truth. Needs no external data.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "commands.h"
+#include "distinct/synth.h"
+#include "output.h"
+
+namespace distinct::cli {
+namespace {
+
+// Squared distance from p to triangle t of m (Ericson, Real-Time Collision Detection 5.1.5).
+double point_triangle_d2(const Mesh& m, std::size_t t, const Vec3& p) {
+  auto v = [&](int k) { return m.vertices[m.triangles[t][k]]; };
+  const Vec3 a = v(0), b = v(1), c = v(2);
+  auto sub = [](const Vec3& x, const Vec3& y) { return std::array<double, 3>{double(x[0]) - y[0], double(x[1]) - y[1], double(x[2]) - y[2]}; };
+  auto dot = [](const std::array<double, 3>& x, const std::array<double, 3>& y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
+  const auto ab = sub(b, a), ac = sub(c, a), ap = sub(p, a);
+  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  std::array<double, 3> q;
+  auto at = [&](double u, double w) {
+    return std::array<double, 3>{a[0] + u * ab[0] + w * ac[0], a[1] + u * ab[1] + w * ac[1], a[2] + u * ab[2] + w * ac[2]};
+  };
+  if (d1 <= 0 && d2 <= 0) q = at(0, 0);
+  else {
+    const auto bp = sub(p, b);
+    const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+    const auto cp = sub(p, c);
+    const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+    const double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
+    if (d3 >= 0 && d4 <= d3) q = at(1, 0);
+    else if (d6 >= 0 && d5 <= d6) q = at(0, 1);
+    else if (vc <= 0 && d1 >= 0 && d3 <= 0) q = at(d1 / (d1 - d3), 0);
+    else if (vb <= 0 && d2 >= 0 && d6 <= 0) q = at(0, d2 / (d2 - d6));
+    else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+      const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+      q = at(1 - w, w);
+    } else {
+      const double den = 1 / (va + vb + vc);
+      q = at(vb * den, vc * den);
+    }
+  }
+  const double x = p[0] - q[0], y = p[1] - q[1], z = p[2] - q[2];
+  return x * x + y * y + z * z;
+}
+
+int run(const std::string& dir, std::uint32_t points) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(fs::path(dir) / "meshes", ec);
+  if (ec) {
+    std::cerr << "distinct demo: cannot create " << dir << ": " << ec.message() << "\n";
+    return 1;
+  }
+  const std::vector<synth::DemoMesh> demo = synth::demo_database();
+  std::map<std::string, const synth::DemoMesh*> by_name;
+  std::string classes;
+  for (const synth::DemoMesh& m : demo) {
+    const std::string path = (fs::path(dir) / "meshes" / (m.name + ".off")).string();
+    if (Status s = write_off(m.mesh, path); !s.ok()) {
+      std::cerr << "distinct demo: " << s.message() << "\n";
+      return 1;
+    }
+    classes += m.name + " " + m.cls + "\n";
+    by_name[m.name] = &m;
+  }
+  std::ofstream((fs::path(dir) / "classes.txt").string()) << classes;
+  const std::string db_path = (fs::path(dir) / "demo.db").string();
+  for (const char* ext : {"", "-wal", "-shm"}) fs::remove(db_path + ext, ec);
+  OpenOptions create;
+  create.create = true;
+  auto db = open_or_report(db_path, "demo", create);
+  if (!db) return 1;
+  std::cout << "built " << demo.size() << " meshes in 6 classes under " << dir << "/meshes\n";
+  Progress progress;
+  IngestOptions io;
+  io.describe.sampling.count = points;
+  io.progress = [&](const IngestProgress& p) { progress.update(p.done, p.total, "describing " + p.current); };
+  Result<IngestReport> ing = db->ingest({(fs::path(dir) / "meshes").string()}, io);
+  progress.finish();
+  if (!ing.ok() || !ing->failures.empty()) {
+    std::cerr << "distinct demo: ingest failed: " << (ing.ok() ? ing->failures[0].status.message() : ing.status().message()) << "\n";
+    return 1;
+  }
+  Result<ClassifyReport> cr = db->classify("demo", parse_class_list(classes, "classes.txt").value());
+  if (!cr.ok()) {
+    std::cerr << "distinct demo: " << cr.status().message() << "\n";
+    return 1;
+  }
+  RecomputeOptions ro;
+  ro.progress = [&](const RecomputeProgress& p) { progress.update(p.done, p.total, p.stage); };
+  Result<RecomputeReport> rr = db->recompute(ro);
+  progress.finish();
+  if (!rr.ok()) {
+    std::cerr << "distinct demo: " << rr.status().message() << "\n";
+    return 1;
+  }
+  std::cout << "ingested in " << ing->seconds << " s; distinction of " << rr->scores << " regions in "
+            << rr->profile_seconds + rr->score_seconds << " s -> " << db_path << "\n\n";
+  Result<QueryResult> q = db->query(
+      "SELECT m.name, r.x, r.y, r.z, d.scale_index, d.value FROM distinctions d JOIN regions r ON r.id = d.region_id "
+      "JOIN meshes m ON m.id = r.mesh_id WHERE d.value IS NOT NULL");
+  if (!q.ok()) {
+    std::cerr << "distinct demo: " << q.status().message() << "\n";
+    return 1;
+  }
+  // class -> part -> scale -> (sum, count)
+  std::map<std::string, std::map<std::string, std::map<int, std::pair<double, int>>>> stats;
+  std::map<std::string, std::string> planted;
+  for (const auto& row : q->rows) {
+    const synth::DemoMesh& m = *by_name.at(row[0].text);
+    const Vec3 p{std::stof(row[1].text), std::stof(row[2].text), std::stof(row[3].text)};
+    std::size_t best = 0;
+    double best_d2 = HUGE_VAL;
+    for (std::size_t t = 0; t < m.mesh.triangles.size(); ++t)
+      if (const double d2 = point_triangle_d2(m.mesh, t, p); d2 < best_d2) {
+        best_d2 = d2;
+        best = t;
+      }
+    auto& s = stats[m.cls][m.part_of(best)][std::stoi(row[4].text)];
+    s.first += std::stod(row[5].text);
+    s.second += 1;
+    planted[m.cls] = m.planted;
+  }
+  std::cout << "Mean distinction (DCG) of the regions on each part, per scale; * = the planted part\n";
+  for (const auto& [cls, parts] : stats) {
+    std::cout << "\n" << cls << "\n";
+    Table t{{"part", "regions", "0.25", "0.5", "1", "2"}, {}, {false, true, true, true, true, true}};
+    std::string best_part;
+    double best_mean = -1;
+    for (const auto& [part, scales] : parts) {
+      std::vector<std::string> row{part + (part == planted[cls] ? " *" : ""), std::to_string(scales.begin()->second.second)};
+      for (int s = 0; s < 4; ++s) {
+        auto it = scales.find(s);
+        char buf[16];
+        std::snprintf(buf, sizeof buf, "%.3f", it == scales.end() ? NAN : it->second.first / it->second.second);
+        row.push_back(buf);
+        if (s < 2 && it != scales.end() && it->second.first / it->second.second > best_mean && parts.size() > 1) {
+          best_mean = it->second.first / it->second.second;
+          best_part = part;
+        }
+      }
+      t.rows.push_back(row);
+    }
+    print_table(std::cout, t, "table");
+    if (parts.size() > 1) std::cout << "most distinctive part (scales 0.25-0.5): " << best_part << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_demo(CLI::App& app, int& exit_code) {
+  auto dir = std::make_shared<std::string>("distinct-demo");
+  auto points = std::make_shared<std::uint32_t>(128);
+  auto* cmd = app.add_subcommand("demo", "Build the built-in database with planted distinctive parts and show where distinction lies");
+  cmd->add_option("dir", *dir, "Directory for the meshes and demo.db")->capture_default_str();
+  cmd->add_option("-n,--points", *points, "Regions per mesh")->capture_default_str()->check(CLI::Range(8u, 4096u));
+  cmd->callback([dir, points, &exit_code] { exit_code = run(*dir, *points); });
+}
+
+}  // namespace distinct::cli
