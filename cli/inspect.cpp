@@ -81,6 +81,13 @@ int run_status(const InspectArgs& a) {
       std::cout << (i ? "," : "") << "{\"name\":" << json_string(c.name) << ",\"version\":" << c.version
                 << ",\"classes\":" << c.classes << ",\"members\":" << c.members << ",\"pending\":" << c.pending << "}";
     }
+    std::cout << "],\"distinction_runs\":[";
+    for (std::size_t i = 0; i < s.distinction_runs.size(); ++i) {
+      const DistinctionRunRow& d = s.distinction_runs[i];
+      std::cout << (i ? "," : "") << "{\"classification\":" << json_string(d.classification)
+                << ",\"parameter_set\":" << d.parameter_set_id << ",\"measure\":" << json_string(d.measure)
+                << ",\"computed_at\":" << json_string(d.computed_at) << ",\"state\":" << json_string(d.state) << "}";
+    }
     std::cout << "],\"stale\":" << s.stale_total << ",\"stale_examples\":[";
     for (std::size_t i = 0; i < s.stale.size(); ++i)
       std::cout << (i ? "," : "") << "{\"mesh\":" << json_string(s.stale[i].mesh)
@@ -99,8 +106,12 @@ int run_status(const InspectArgs& a) {
     std::cout << "  classification " << c.name << " (version " << c.version << "): " << c.classes << " classes, "
               << c.members << " members" << (c.pending ? ", " + std::to_string(c.pending) + " absent models pending" : "")
               << "\n";
+  for (const DistinctionRunRow& d : s.distinction_runs)
+    std::cout << "  distinction (" << d.measure << ") for " << d.classification << ", parameter set " << d.parameter_set_id
+              << ", computed " << d.computed_at << ": " << d.state << (d.state == "fresh" ? "" : " (run `distinct recompute`)")
+              << "\n";
   if (s.stale_total == 0) {
-    std::cout << "  nothing is stale\n";
+    std::cout << "  descriptors: nothing is stale\n";
   } else {
     std::cout << "  stale: " << s.stale_total << " (mesh, parameter set) pairs need descriptors, e.g.\n";
     for (const StaleRow& r : s.stale)

@@ -22,7 +22,7 @@ CREATE TABLE distinction_runs (
   classification_id       INTEGER NOT NULL REFERENCES classifications(id) ON DELETE CASCADE,
   measure                 TEXT NOT NULL,          -- dcg | nn | ft | e
   classification_version  INTEGER NOT NULL,       -- classifications.version when computed
-  meshes_hash             TEXT NOT NULL,          -- SHA-256 over the ranked meshes' ids and contents
+  meshes_fingerprint      TEXT NOT NULL,          -- 'id:content_hash,...' of the ranked meshes, by id
   sigma                   REAL NOT NULL,          -- vertex-map Gaussian width / radius_max
   computed_at             TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
   UNIQUE (parameter_set_id, classification_id, measure)

@@ -48,3 +48,29 @@ SELECT cf.id AS classification_id, cf.name AS classification, cf.version, cf.sou
        (SELECT count(*) FROM memberships ms WHERE ms.classification_id = cf.id) AS members,
        (SELECT count(*) FROM pending_memberships pm WHERE pm.classification_id = cf.id) AS pending
 FROM classifications cf;
+
+-- Each distinction run and whether it is still fresh: its classification unchanged and the
+-- ranked meshes (those with fresh descriptors for its parameter set) the same.
+CREATE VIEW distinction_status AS
+SELECT run.id AS run_id, cf.name AS classification, run.parameter_set_id, run.measure, run.computed_at,
+       CASE
+         WHEN run.classification_version <> cf.version THEN 'stale: classification changed'
+         WHEN run.meshes_fingerprint <> coalesce((
+           SELECT group_concat(id || ':' || content_hash, ',') FROM (
+             SELECT m.id, m.content_hash FROM descriptor_runs dr JOIN meshes m ON m.id = dr.mesh_id
+             WHERE dr.parameter_set_id = run.parameter_set_id AND dr.mesh_hash = m.content_hash ORDER BY m.id)), '')
+           THEN 'stale: meshes changed'
+         ELSE 'fresh'
+       END AS state
+FROM distinction_runs run JOIN classifications cf ON cf.id = run.classification_id;
+
+-- Distinction of every region at every scale, from fresh runs only: a stale score is never
+-- served here (read distinctions directly to see old ones).
+CREATE VIEW region_distinctions AS
+SELECT m.name AS mesh, st.classification, st.measure, r.parameter_set_id, r.point_index, r.x, r.y, r.z,
+       d.scale_index, json_extract(ps.scales, '$[' || d.scale_index || ']') AS scale, d.value AS distinction
+FROM distinctions d
+JOIN distinction_status st ON st.run_id = d.run_id AND st.state = 'fresh'
+JOIN regions r ON r.id = d.region_id
+JOIN meshes m ON m.id = r.mesh_id
+JOIN parameter_sets ps ON ps.id = r.parameter_set_id;

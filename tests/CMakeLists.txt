@@ -98,7 +98,7 @@ set_tests_properties(cli_classes PROPERTIES FIXTURES_REQUIRED clidb_mug
   PASS_REGULAR_EXPRESSION "classification,class,parent,members\ndefault,mugs,,1")
 add_test(NAME cli_status COMMAND ${cli} status ${scratch}/cli.db)
 set_tests_properties(cli_status PROPERTIES FIXTURES_REQUIRED clidb_mug
-  PASS_REGULAR_EXPRESSION "schema version 3.*1 meshes.*4 regions, 16 descriptors.*nothing is stale")
+  PASS_REGULAR_EXPRESSION "schema version 3.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
 add_test(NAME cli_status_json COMMAND ${cli} status ${scratch}/cli.db --json)
 set_tests_properties(cli_status_json PROPERTIES FIXTURES_REQUIRED clidb_mug
   PASS_REGULAR_EXPRESSION "\"schema_version\":3,\"meshes\":1,")

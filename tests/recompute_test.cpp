@@ -110,8 +110,15 @@ TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel,
   CHECK(r.pairs_computed == 0);
   CHECK(r.scores_were_fresh);
 
-  // Add 3: only their pairs (3 x 9 one way, 7 x 3 the other, per scale).
+  auto state = [&] { return db->status().value().distinction_runs.at(0).state; };
+  auto served = [&] { return db->query("SELECT count(*) FROM region_distinctions").value().rows[0][0].text; };
+  CHECK(state() == "fresh");
+  CHECK(served() == std::to_string(7 * 6 * 2));
+  // Add 3: only their pairs (3 x 9 one way, 7 x 3 the other, per scale). Until recomputed,
+  // the old scores are stale and not served.
   db->ingest({dir / "s7.off", dir / "s8.off", dir / "s9.off"}, small()).value();
+  CHECK(state() == "stale: meshes changed");
+  CHECK(served() == "0");
   db->classify("kinds", kinds({0, 1, 2, 3, 4, 5, 6, 7, 8, 9})).value();
   r = db->recompute(in("kinds")).value();
   CHECK(r.pairs_computed == (3 * 9 + 7 * 3) * 2);
@@ -120,8 +127,9 @@ TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel,
   r = db->recompute(in("kinds")).value();
   CHECK(r.pairs_computed == 0);
   CHECK_FALSE(r.scores_were_fresh);
-  // Relabel: no distance work.
+  // Relabel: no distance work; stale until recomputed.
   REQUIRE(db->relabel("kinds", "s2", "mug").ok());
+  CHECK(state() == "stale: classification changed");
   r = db->recompute(in("kinds")).value();
   CHECK(r.pairs_computed == 0);
   // A new classification: no distance work.

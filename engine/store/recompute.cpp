@@ -15,7 +15,6 @@
 
 #include "store/database_impl.h"
 #include "util/failure.h"
-#include "util/sha256.h"
 
 namespace distinct {
 
@@ -125,15 +124,9 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         labels[it->second] = dense.emplace(s.integer(1), int(dense.size())).first->second;
       }
     }
+    // The ranked set, as the distinction_status view recomputes it in SQL.
     std::string meshes_hash;
-    {
-      detail::Sha256 h;
-      for (const RankedMesh& r : meshes) {
-        h.update(&r.id, sizeof r.id);
-        h.update(r.hash.data(), r.hash.size());
-      }
-      meshes_hash = h.hex();
-    }
+    for (const RankedMesh& r : meshes) meshes_hash += (meshes_hash.empty() ? "" : ",") + std::to_string(r.id) + ":" + r.hash;
     if (m < 2) return report;
 
     // Profiles, per scale.
@@ -292,7 +285,7 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
     const std::string measure = measure_name(options.measure);
     {
       Statement s = db.prepare(
-          "SELECT classification_version, meshes_hash, sigma FROM distinction_runs WHERE parameter_set_id = ?1 AND "
+          "SELECT classification_version, meshes_fingerprint, sigma FROM distinction_runs WHERE parameter_set_id = ?1 AND "
           "classification_id = ?2 AND measure = ?3");
       s.bind(1, ps).bind(2, cf).bind(3, measure);
       if (s.step() && s.integer(0) == cf_version && s.text(1) == meshes_hash && s.real(2) == options.sigma &&
@@ -311,7 +304,7 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
     db.prepare("DELETE FROM distinction_runs WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3")
         .bind(1, ps).bind(2, cf).bind(3, measure).run();
     db.prepare("INSERT INTO distinction_runs (parameter_set_id, classification_id, measure, classification_version, "
-               "meshes_hash, sigma) VALUES (?1, ?2, ?3, ?4, ?5, ?6)")
+               "meshes_fingerprint, sigma) VALUES (?1, ?2, ?3, ?4, ?5, ?6)")
         .bind(1, ps).bind(2, cf).bind(3, measure).bind(4, cf_version).bind(5, meshes_hash).bind(6, options.sigma).run();
     const std::int64_t run = db.last_insert_rowid();
     // Region ids and centres in (mesh, point) order.

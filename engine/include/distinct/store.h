@@ -67,12 +67,21 @@ struct StaleRow {
   std::string reason;        // "missing" or "mesh changed"
 };
 
+struct DistinctionRunRow {
+  std::string classification;
+  std::int64_t parameter_set_id = 0;
+  std::string measure;
+  std::string computed_at;
+  std::string state;  // "fresh", "stale: classification changed", "stale: meshes changed"
+};
+
 struct StoreStatus {
   int schema_version = 0;
   std::string path;
   std::size_t meshes = 0, regions = 0, descriptors = 0, classifications = 0, dropped_triangles = 0;
   std::vector<ParameterSetRow> parameter_sets;
   std::vector<ClassificationRow> classification_rows;
+  std::vector<DistinctionRunRow> distinction_runs;
   std::size_t stale_total = 0;   // (mesh, parameter set) pairs needing descriptors
   std::vector<StaleRow> stale;   // the first few of them
 };
