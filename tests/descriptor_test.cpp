@@ -9,9 +9,12 @@
 #include "descriptor/spherical_harmonics.h"
 #include "distinct/descriptor.h"
 #include "distinct/synth.h"
+#include "rotation_util.h"
 #include "util/random.h"
 
 using namespace distinct;
+using distinct::test::random_rotation;
+using distinct::test::rotate_point;
 
 namespace {
 
@@ -35,24 +38,6 @@ double mean_relative_difference(const std::vector<float>& a, const std::vector<f
   return sum / n;
 }
 
-// Random rotation matrix (uniform, from a random unit quaternion).
-std::array<double, 9> random_rotation(detail::SplitMix64& rng) {
-  double q[4], n = 0;
-  for (double& v : q) {
-    v = std::sqrt(-2 * std::log(1 - rng.uniform())) * std::cos(2 * std::numbers::pi * rng.uniform());
-    n += v * v;
-  }
-  for (double& v : q) v /= std::sqrt(n);
-  const double w = q[0], x = q[1], y = q[2], z = q[3];
-  return {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
-          2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-          2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
-}
-
-Vec3 rotate_point(const std::array<double, 9>& r, const Vec3& p) {
-  return {float(r[0] * p[0] + r[1] * p[1] + r[2] * p[2]), float(r[3] * p[0] + r[4] * p[1] + r[5] * p[2]),
-          float(r[6] * p[0] + r[7] * p[1] + r[8] * p[2])};
-}
 
 }  // namespace
 

@@ -16,9 +16,12 @@
 #include "distinct/descriptor.h"
 #include "distinct/retrieval.h"
 #include "distinct/store.h"
+#include "rotation_util.h"
 #include "util/random.h"
 
 using namespace distinct;
+using distinct::test::random_rotation;
+using distinct::test::rotate_point;
 namespace fs = std::filesystem;
 
 namespace {
@@ -52,23 +55,6 @@ double rel(const float* a, const float* b, std::size_t n) {
   return std::sqrt(d / s);
 }
 
-std::array<double, 9> random_rotation(detail::SplitMix64& rng) {
-  double q[4], n = 0;
-  for (double& v : q) {
-    v = std::sqrt(-2 * std::log(1 - rng.uniform())) * std::cos(2 * std::numbers::pi * rng.uniform());
-    n += v * v;
-  }
-  for (double& v : q) v /= std::sqrt(n);
-  const double w = q[0], x = q[1], y = q[2], z = q[3];
-  return {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
-          2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-          2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
-}
-
-Vec3 rotate(const std::array<double, 9>& r, const Vec3& p) {
-  return {float(r[0] * p[0] + r[1] * p[1] + r[2] * p[2]), float(r[3] * p[0] + r[4] * p[1] + r[5] * p[2]),
-          float(r[6] * p[0] + r[7] * p[1] + r[8] * p[2])};
-}
 
 // Leave-one-out centroid-descriptor retrieval over a directory and its .cla.
 Evaluation centroid_retrieval(const std::string& dir, const std::string& cla_path) {
@@ -158,9 +144,9 @@ TEST_CASE("rotation invariance on real meshes") {
     for (int trial = 0; trial < 3; ++trial) {
       const auto r = random_rotation(rng);
       Mesh rotated = mesh;
-      for (Vec3& v : rotated.vertices) v = rotate(r, v);
+      for (Vec3& v : rotated.vertices) v = rotate_point(r, v);
       std::vector<Vec3> centres;
-      for (const SurfacePoint& p : a.points) centres.push_back(rotate(r, p.position));
+      for (const SurfacePoint& p : a.points) centres.push_back(rotate_point(r, p.position));
       for (std::size_t s = 0; s < a.scales.size(); ++s) {
         std::vector<float> b(n * dim);
         REQUIRE(hsd.describe(rotated, centres, a.scales[s] * a.frame.radius_max, b.data()).ok());
