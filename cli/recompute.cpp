@@ -13,6 +13,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
     double sigma = 0.1;
     bool no_vertex_maps = false, json = false;
     unsigned threads = 2;
+    std::size_t chunk = 32;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("recompute", "Compute what is stale: distance profiles, distinctions, vertex maps");
@@ -25,6 +26,8 @@ void add_recompute(CLI::App& app, int& exit_code) {
   cmd->add_option("--sigma", a->sigma, "Vertex-map Gaussian sigma / mesh radius")->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--no-vertex-maps", a->no_vertex_maps, "Skip vertex maps");
+  cmd->add_option("--chunk-meshes", a->chunk, "Meshes of profile work per committed chunk")->capture_default_str()
+      ->check(CLI::Range(std::size_t(1), std::size_t(1) << 20));
   cmd->add_option("-j,--threads", a->threads, "Threads")->capture_default_str()->check(CLI::Range(1u, 256u));
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->callback([a, &exit_code] {
@@ -41,6 +44,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
     o.sigma = a->sigma;
     o.vertex_maps = !a->no_vertex_maps;
     o.threads = a->threads;
+    o.chunk_meshes = a->chunk;
     Progress progress;
     o.progress = [&](const RecomputeProgress& p) { progress.update(p.done, p.total, p.stage); };
     Result<RecomputeReport> r = db->recompute(o);

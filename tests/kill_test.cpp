@@ -1,8 +1,9 @@
-// Crash safety of ingest: a `distinct ingest` child is killed (SIGKILL) at random moments,
-// many times. After every kill the database must open, pass PRAGMA integrity_check, and hold
-// every mesh whose ingest committed complete with all its regions and descriptors; the count
-// of committed meshes never goes down; readers work while the writer runs (WAL); a final run
-// completes the set.
+// Crash safety of ingest and recompute (SIGKILL at random moments, many times).
+// Ingest: after every kill the database opens, passes PRAGMA integrity_check, and holds every
+// mesh whose ingest committed, complete with all its regions and descriptors; the count of
+// committed meshes never goes down; readers work while the writer runs (WAL); a final run
+// completes the set. Recompute: committed profile chunks survive whole, and the runs that
+// follow resume and end with exactly the scores of an uninterrupted recompute.
 #include <doctest/doctest.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -16,6 +17,7 @@
 
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "distinct/store.h"
 #include "util/random.h"
 
 extern char** environ;
@@ -27,9 +29,7 @@ namespace {
 
 constexpr int kMeshes = 48, kPoints = 16, kScales = 4;
 
-pid_t spawn_ingest(const std::string& db, const std::string& dir) {
-  const std::string points = std::to_string(kPoints);
-  std::vector<std::string> args{DISTINCT_CLI, "ingest", db, dir, "-n", points, "-j", "2"};
+pid_t spawn(std::vector<std::string> args) {
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -42,6 +42,10 @@ pid_t spawn_ingest(const std::string& db, const std::string& dir) {
   posix_spawn_file_actions_destroy(&actions);
   REQUIRE(rc == 0);
   return pid;
+}
+
+pid_t spawn_ingest(const std::string& db, const std::string& dir) {
+  return spawn({DISTINCT_CLI, "ingest", db, dir, "-n", std::to_string(kPoints), "-j", "2"});
 }
 
 // Checks the database after a kill; returns the number of committed meshes.
@@ -112,5 +116,68 @@ TEST_CASE("SIGKILL at random moments never loses or half-writes a committed mesh
   CHECK(WIFEXITED(status));
   CHECK(WEXITSTATUS(status) == 0);
   CHECK(check_database(db) == std::size_t(kMeshes));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("SIGKILL during recompute: the database stays whole and the next run resumes to the same scores") {
+  const fs::path dir = fs::temp_directory_path() / ("distinct_kill_recompute_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "meshes");
+  const std::string db = (dir / "r.db").string(), ref = (dir / "ref.db").string();
+  const std::vector<synth::DemoMesh> demo = synth::demo_database(3, 8);
+  std::string classes;
+  for (const synth::DemoMesh& m : demo) {
+    REQUIRE(write_off(m.mesh, (dir / "meshes" / (m.name + ".off")).string()).ok());
+    classes += m.name + " " + m.cls + "\n";
+  }
+  {
+    OpenOptions o;
+    o.create = true;
+    auto d = Database::open(db, o).value();
+    IngestOptions io;
+    io.describe.sampling.count = 32;
+    REQUIRE(d->ingest({(dir / "meshes").string()}, io).value().added == demo.size());
+    REQUIRE(d->classify("demo", parse_class_list(classes, "classes").value()).ok());
+  }
+  fs::copy_file(db, ref);
+  {
+    auto r = Database::open(ref).value();
+    REQUIRE(r->recompute().ok());
+  }
+  detail::SplitMix64 rng(5);
+  std::size_t pairs = 0, kills = 0;
+  bool finished = false;
+  for (int round = 0; round < 25 && !finished; ++round) {
+    const pid_t pid = spawn({DISTINCT_CLI, "recompute", db, "--chunk-meshes", "1"});
+    std::this_thread::sleep_for(std::chrono::milliseconds(5 + int(rng.uniform() * 150)));
+    kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    finished = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    kills += WIFSIGNALED(status);
+    auto d = Database::open(db).value();
+    CHECK(d->query("PRAGMA integrity_check").value().rows.at(0).at(0).text == "ok");
+    const QueryResult q = d->query("SELECT count(*), coalesce(min(length(distances)), 128), coalesce(max(length(distances)), 128) FROM profiles").value();
+    const std::size_t now = std::stoul(q.rows[0][0].text);
+    CHECK(q.rows[0][1].text == "128");  // 32 float32 per stored pair: never half-written
+    CHECK(q.rows[0][2].text == "128");
+    CHECK(now >= pairs);  // committed chunks are never lost
+    pairs = now;
+  }
+  MESSAGE(kills << " kills during recompute, " << pairs << " profile pairs committed before the last run");
+  CHECK(kills >= 3);
+  auto d = Database::open(db).value();
+  const RecomputeReport last = d->recompute().value();
+  if (kills > 0 && !finished) CHECK(last.pairs_reused > 0);  // resumed, not restarted
+  const char* q =
+      "SELECT m.name || '/' || r.point_index || '/' || ds.scale_index, coalesce(ds.value, -1) FROM distinctions ds "
+      "JOIN regions r ON r.id = ds.region_id JOIN meshes m ON m.id = r.mesh_id ORDER BY 1";
+  const QueryResult a = d->query(q).value(), b = Database::open(ref).value()->query(q).value();
+  REQUIRE(a.rows.size() == demo.size() * 32 * 4);
+  REQUIRE(a.rows.size() == b.rows.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.rows.size(); ++i) differ += a.rows[i][0].text != b.rows[i][0].text || a.rows[i][1].text != b.rows[i][1].text;
+  CHECK(differ == 0);
+  d.reset();
   fs::remove_all(dir);
 }
