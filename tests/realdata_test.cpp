@@ -58,37 +58,10 @@ double rel(const float* a, const float* b, std::size_t n) {
 
 // Leave-one-out centroid-descriptor retrieval over a directory and its .cla.
 Evaluation centroid_retrieval(const std::string& dir, const std::string& cla_path) {
-  const Classification cla = read_cla(cla_path).value();
-  std::vector<std::string> files;
-  std::vector<int> labels;
-  for (std::size_t c = 0; c < cla.classes.size(); ++c)
-    for (const std::string& id : cla.classes[c].models) {
-      const std::string f = bench::find_model_file(dir, id);
-      if (f.empty()) continue;
-      files.push_back(f);
-      labels.push_back(int(c));
-    }
   const HarmonicShapeDescriptor hsd;
-  const std::size_t n = files.size(), dim = 512;
-  std::vector<float> x(n * dim);
-  std::vector<int> ok(n, 0);
-  bench::parallel_for(n, 2, [&](std::size_t i) {
-    Result<Mesh> m = read_mesh(files[i]);
-    if (!m.ok()) return;
-    Result<std::vector<float>> d = centroid_descriptor(*m, hsd);
-    if (!d.ok()) return;
-    std::copy(d->begin(), d->end(), x.begin() + i * dim);
-    ok[i] = 1;
-  });
-  for (std::size_t i = 0; i < n; ++i) CHECK_MESSAGE(ok[i], files[i]);
-  std::vector<float> dist(n * n);
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t j = 0; j < n; ++j) {
-      double s = 0;
-      for (std::size_t k = 0; k < dim; ++k) s += (double(x[i * dim + k]) - x[j * dim + k]) * (double(x[i * dim + k]) - x[j * dim + k]);
-      dist[i * n + j] = float(std::sqrt(s));
-    }
-  return evaluate_leave_one_out(dist, labels).value();
+  const bench::CentroidRun run = bench::centroid_retrieval(dir, read_cla(cla_path).value(), hsd, 2);
+  for (std::size_t i = 0; i < run.files.size(); ++i) CHECK_MESSAGE(run.errors[i].empty(), run.errors[i]);
+  return run.evaluation.value();
 }
 
 void check_within(const Evaluation& ev, const double ref[5], double tolerance) {

@@ -30,20 +30,6 @@ struct RankedMesh {
   double radius_max;
 };
 
-std::vector<double> parse_scales(const std::string& json) {
-  std::vector<double> out;
-  std::string_view s = json;
-  std::size_t i = 0;
-  while (i < s.size()) {
-    while (i < s.size() && (s[i] == '[' || s[i] == ',' || s[i] == ' ' || s[i] == ']')) ++i;
-    std::size_t j = i;
-    while (j < s.size() && s[j] != ',' && s[j] != ']') ++j;
-    if (j > i) out.push_back(std::stod(std::string(s.substr(i, j - i))));
-    i = j;
-  }
-  return out;
-}
-
 }  // namespace
 
 Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
@@ -58,7 +44,7 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
     std::size_t points = 0;
     std::vector<double> scales;
     {
-      Statement s = db.prepare("SELECT id, points, scales FROM parameter_sets ORDER BY id");
+      Statement s = db.prepare("SELECT id, points FROM parameter_sets ORDER BY id");
       std::size_t n = 0;
       while (s.step()) {
         ++n;
@@ -67,10 +53,12 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
             return Status(ErrorCode::invalid_argument, "the database has several parameter sets; choose one (see `distinct status`)");
           ps = s.integer(0);
           points = std::size_t(s.integer(1));
-          scales = parse_scales(s.text(2));
         }
       }
       if (points == 0) return Status(ErrorCode::not_found, "no such parameter set (ingest meshes first)");
+      Statement sc = db.prepare("SELECT j.value FROM parameter_sets p, json_each(p.scales) j WHERE p.id = ?1 ORDER BY j.key");
+      sc.bind(1, ps);
+      while (sc.step()) scales.push_back(sc.real(0));
     }
     std::int64_t cf = 0, cf_version = 0;
     {

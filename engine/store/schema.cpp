@@ -5,7 +5,6 @@
 
 #include <cstdio>
 #include <map>
-#include <mutex>
 #include <string_view>
 #include <vector>
 

@@ -10,7 +10,12 @@
 #include <thread>
 #include <vector>
 
+#include <chrono>
+
 #include "distinct/classification.h"
+#include "distinct/descriptor.h"
+#include "distinct/distinction.h"
+#include "distinct/retrieval.h"
 
 namespace bench {
 
@@ -51,6 +56,58 @@ inline std::vector<std::string> mesh_files(const std::string& dir) {
   }
   std::sort(files.begin(), files.end());
   return files;
+}
+
+// Leave-one-out retrieval with the global centroid descriptor over the models of a .cla found
+// in `dir` (leaf classes as labels); shared by centroid_retrieval and the real-data tests.
+struct CentroidRun {
+  std::vector<std::string> files;   // models found, in classification order
+  std::size_t missing = 0;          // listed in the .cla but absent from dir
+  std::vector<std::string> errors;  // per file: why it has no descriptor ("" if it has one)
+  distinct::Result<distinct::Evaluation> evaluation = distinct::Status(distinct::ErrorCode::internal, "not run");
+  double descriptor_seconds = 0;
+};
+
+inline CentroidRun centroid_retrieval(const std::string& dir, const distinct::Classification& cla,
+                                      const distinct::RegionDescriptor& descriptor, unsigned threads) {
+  using namespace distinct;
+  CentroidRun run;
+  std::vector<int> labels;
+  for (std::size_t c = 0; c < cla.classes.size(); ++c)
+    for (const std::string& id : cla.classes[c].models) {
+      const std::string f = find_model_file(dir, id);
+      if (f.empty()) {
+        ++run.missing;
+        continue;
+      }
+      run.files.push_back(f);
+      labels.push_back(int(c));
+    }
+  const std::size_t n = run.files.size(), dim = descriptor.info().dimension;
+  std::vector<float> x(n * dim, 0.0f);
+  run.errors.assign(n, "");
+  const auto t0 = std::chrono::steady_clock::now();
+  parallel_for(n, threads, [&](std::size_t i) {
+    Result<Mesh> mesh = read_mesh(run.files[i]);
+    Result<std::vector<float>> d = mesh.ok() ? centroid_descriptor(*mesh, descriptor) : Result<std::vector<float>>(mesh.status());
+    if (!d.ok()) run.errors[i] = d.status().to_string();
+    else std::copy(d->begin(), d->end(), x.begin() + std::ptrdiff_t(i * dim));
+  });
+  run.descriptor_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // One descriptor per "mesh": the distance profiles are the n x n L2 distance matrix.
+  DescriptorSet set;
+  set.data = x;
+  set.dimension = dim;
+  for (std::size_t i = 0; i <= n; ++i) set.mesh_offsets.push_back(i);
+  std::vector<float> dist(n * n);
+  ProfileOptions po;
+  po.threads = threads;
+  if (Status s = self_distance_profiles(set, dist, po); !s.ok()) {
+    run.evaluation = s;
+    return run;
+  }
+  run.evaluation = evaluate_leave_one_out(dist, labels);
+  return run;
 }
 
 }  // namespace bench
