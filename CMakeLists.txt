@@ -27,6 +27,10 @@ find_library(DISTINCT_BLAS_LIBRARY NAMES openblas REQUIRED)
 find_path(DISTINCT_CBLAS_INCLUDE_DIR cblas.h PATH_SUFFIXES openblas-pthread openblas x86_64-linux-gnu/openblas-pthread
   REQUIRED)
 find_package(Threads REQUIRED)
+# FLANN (header-only use) for the approximate nearest-neighbour index; its saved indexes are
+# LZ4-compressed and its CMake/pkg-config files do not add lz4 (reference/libraries.md).
+find_path(DISTINCT_FLANN_INCLUDE_DIR flann/flann.hpp REQUIRED)
+find_library(DISTINCT_LZ4_LIBRARY NAMES lz4 REQUIRED)
 
 # Project-wide warning and optimisation flags, applied privately to each of our targets
 # (never exported to consumers of the installed package).

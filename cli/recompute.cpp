@@ -14,6 +14,10 @@ void add_recompute(CLI::App& app, int& exit_code) {
     bool no_vertex_maps = false, json = false;
     unsigned threads = 2;
     std::size_t chunk = 32;
+    bool approx = false;
+    std::size_t neighbors = 256;
+    int checks = 1024;
+    std::string index = "kmeans";
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("recompute", "Compute what is stale: distance profiles, distinctions, vertex maps");
@@ -28,6 +32,15 @@ void add_recompute(CLI::App& app, int& exit_code) {
   cmd->add_flag("--no-vertex-maps", a->no_vertex_maps, "Skip vertex maps");
   cmd->add_option("--chunk-meshes", a->chunk, "Meshes of profile work per committed chunk")->capture_default_str()
       ->check(CLI::Range(std::size_t(1), std::size_t(1) << 20));
+  cmd->add_flag("--approx", a->approx,
+                "Rank meshes by each descriptor's nearest descriptors from a FLANN index (kept in the database) "
+                "instead of exact all-pairs profiles: for databases too large for those");
+  cmd->add_option("--neighbors", a->neighbors, "--approx: nearest descriptors per query")->capture_default_str()
+      ->check(CLI::Range(std::size_t(1), std::size_t(1) << 16));
+  cmd->add_option("--checks", a->checks, "--approx: FLANN leaves visited per query (more: better recall, slower)")
+      ->capture_default_str()->check(CLI::Range(1, 1 << 24));
+  cmd->add_option("--index", a->index, "--approx: FLANN index, kmeans (hierarchical k-means) or kdtree")
+      ->capture_default_str()->check(CLI::IsMember({"kmeans", "kdtree"}));
   cmd->add_option("-j,--threads", a->threads, "Threads")->capture_default_str()->check(CLI::Range(1u, 256u));
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->callback([a, &exit_code] {
@@ -45,6 +58,10 @@ void add_recompute(CLI::App& app, int& exit_code) {
     o.vertex_maps = !a->no_vertex_maps;
     o.threads = a->threads;
     o.chunk_meshes = a->chunk;
+    o.approximate = a->approx;
+    o.neighbors = a->neighbors;
+    o.checks = a->checks;
+    if (a->index == "kdtree") o.ann.kind = AnnParams::Kind::kdtree;
     Progress progress;
     o.progress = [&](const RecomputeProgress& p) { progress.update(p.done, p.total, p.stage); };
     Result<RecomputeReport> r = db->recompute(o);
@@ -57,16 +74,30 @@ void add_recompute(CLI::App& app, int& exit_code) {
     if (a->json) {
       std::cout << "{\"meshes\":" << r->meshes << ",\"pairs_computed\":" << r->pairs_computed
                 << ",\"pairs_reused\":" << r->pairs_reused << ",\"scores\":" << r->scores
-                << ",\"unrankable\":" << r->unrankable << ",\"scores_were_fresh\":" << (r->scores_were_fresh ? "true" : "false")
-                << ",\"profile_seconds\":" << r->profile_seconds << ",\"score_seconds\":" << r->score_seconds << "}\n";
+                << ",\"unrankable\":" << r->unrankable << ",\"scores_written\":" << r->scores_written
+                << ",\"vertex_maps_written\":" << r->vertex_maps_written << ",\"scores_were_fresh\":" << (r->scores_were_fresh ? "true" : "false")
+                << ",\"profile_seconds\":" << r->profile_seconds << ",\"score_seconds\":" << r->score_seconds;
+      if (a->approx)
+        std::cout << ",\"ann_built\":" << r->ann_built << ",\"ann_added\":" << r->ann_added << ",\"ann_removed\":" << r->ann_removed
+                  << ",\"ann_index_seconds\":" << r->ann_index_seconds << ",\"ann_search_seconds\":" << r->ann_search_seconds;
+      std::cout << "}\n";
       return;
     }
-    std::cout << r->meshes << " meshes: " << r->pairs_computed << " profile pairs computed, " << r->pairs_reused
-              << " reused (" << r->profile_seconds << " s); ";
+    if (a->approx) {
+      std::cout << r->meshes << " meshes, approximate: FLANN index " << (r->ann_built ? "built" : "updated") << " for "
+                << (r->ann_built ? r->ann_built : 0) << (r->ann_built ? " scale(s)" : "") << " (+" << r->ann_added << " -"
+                << r->ann_removed << " points; " << r->ann_index_seconds << " s), searched in " << r->ann_search_seconds << " s";
+      for (const std::string& why : r->ann_build_reasons) std::cout << "; built: " << why;
+      std::cout << "\n";
+    } else {
+      std::cout << r->meshes << " meshes: " << r->pairs_computed << " profile pairs computed, " << r->pairs_reused
+                << " reused (" << r->profile_seconds << " s); ";
+    }
     if (r->scores_were_fresh) std::cout << "distinctions already fresh\n";
     else
-      std::cout << r->scores << " distinctions (" << r->unrankable << " unrankable: class without another member) ("
-                << r->score_seconds << " s)\n";
+      std::cout << r->scores << " distinctions (" << r->unrankable << " unrankable: class without another member; "
+                << r->scores_written << " changed), " << r->vertex_maps_written << " vertex maps (" << r->score_seconds
+                << " s)\n";
   });
 }
 

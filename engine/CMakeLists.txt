@@ -22,8 +22,10 @@ add_library(distinct SHARED
   store/classify.cpp
   store/ingest.cpp
   store/recompute.cpp
+  store/ann_store.cpp
   distinction/profiles.cpp
   distinction/measures.cpp
+  ann/flann_index.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp
 )
 include(${PROJECT_SOURCE_DIR}/cmake/embed_sql.cmake)
@@ -33,8 +35,9 @@ set_target_properties(distinct PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION $
 target_include_directories(distinct
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY} Threads::Threads)
-target_include_directories(distinct PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR})
+target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY}
+  ${DISTINCT_LZ4_LIBRARY} Threads::Threads)
+target_include_directories(distinct PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR} ${DISTINCT_FLANN_INCLUDE_DIR})
 # EIGEN_FAST_MATH=0: Eigen's vectorized float sqrt would otherwise be an approximation that
 # differs from the scalar one, and results would depend on buffer alignment.
 target_compile_definitions(distinct PRIVATE EIGEN_NO_DEBUG EIGEN_FAST_MATH=0)

@@ -79,7 +79,7 @@ add_test(NAME cli_db_clean COMMAND ${CMAKE_COMMAND} -E rm -f ${scratch}/cli.db $
 set_tests_properties(cli_db_clean PROPERTIES FIXTURES_SETUP clidb_clean)
 add_test(NAME cli_init COMMAND ${cli} init ${scratch}/cli.db)
 set_tests_properties(cli_init PROPERTIES FIXTURES_REQUIRED clidb_clean FIXTURES_SETUP clidb
-  PASS_REGULAR_EXPRESSION "created .*cli.db \\(schema version 3\\)")
+  PASS_REGULAR_EXPRESSION "created .*cli.db \\(schema version 4\\)")
 add_test(NAME cli_ingest COMMAND ${cli} ingest ${scratch}/cli.db ${scratch}/mug.off -n 4 --class mugs --json)
 set_tests_properties(cli_ingest PROPERTIES FIXTURES_REQUIRED "clidb;mug" FIXTURES_SETUP clidb_mug
   PASS_REGULAR_EXPRESSION "\"added\":1,.*\"failed\":0")
@@ -98,10 +98,10 @@ set_tests_properties(cli_classes PROPERTIES FIXTURES_REQUIRED clidb_mug
   PASS_REGULAR_EXPRESSION "classification,class,parent,members\ndefault,mugs,,1")
 add_test(NAME cli_status COMMAND ${cli} status ${scratch}/cli.db)
 set_tests_properties(cli_status PROPERTIES FIXTURES_REQUIRED clidb_mug
-  PASS_REGULAR_EXPRESSION "schema version 3.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
+  PASS_REGULAR_EXPRESSION "schema version 4.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
 add_test(NAME cli_status_json COMMAND ${cli} status ${scratch}/cli.db --json)
 set_tests_properties(cli_status_json PROPERTIES FIXTURES_REQUIRED clidb_mug
-  PASS_REGULAR_EXPRESSION "\"schema_version\":3,\"meshes\":1,")
+  PASS_REGULAR_EXPRESSION "\"schema_version\":4,\"meshes\":1,")
 add_test(NAME cli_sql COMMAND ${cli} sql ${scratch}/cli.db "SELECT mesh, class FROM mesh_classes" -f csv)
 set_tests_properties(cli_sql PROPERTIES FIXTURES_REQUIRED clidb_mug PASS_REGULAR_EXPRESSION "mesh,class\nmug,mugs")
 add_test(NAME cli_sql_write_refused COMMAND ${cli} sql ${scratch}/cli.db "DELETE FROM meshes")
@@ -113,6 +113,11 @@ add_executable(bench_distinction bench/bench_distinction.cpp)
 target_link_libraries(bench_distinction PRIVATE distinct ${DISTINCT_BLAS_LIBRARY} Threads::Threads)
 target_include_directories(bench_distinction PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
 distinct_target_flags(bench_distinction)
+
+add_executable(bench_flann bench/bench_flann.cpp)
+target_link_libraries(bench_flann PRIVATE distinct ${DISTINCT_BLAS_LIBRARY} ${DISTINCT_LZ4_LIBRARY} SQLite::SQLite3 Threads::Threads)
+target_include_directories(bench_flann PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
+distinct_target_flags(bench_flann)
 
 # The README's main job: the demo runs end to end and finds the mug's handle.
 add_test(NAME cli_demo COMMAND ${cli} demo ${scratch}/demo -n 32)

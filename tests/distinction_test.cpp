@@ -3,6 +3,7 @@
 // lists, unrankable descriptors, vertex maps.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -100,6 +101,20 @@ TEST_CASE("rectangular profiles (queries vs targets) equal brute force") {
   CHECK(distance_profiles(q.set, t.set, wrong).code() == ErrorCode::invalid_argument);
 }
 
+TEST_CASE("cross profiles give both directions of a rectangular pair in one pass") {
+  const RandomSet q = random_set({2, 0, 3, 1}, 16, 18), t = random_set({4, 1, 3, 0, 2, 5}, 16, 19);
+  for (std::size_t block : {std::size_t(3), std::size_t(1000)}) {
+    std::vector<float> out(q.set.rows() * t.set.meshes()), back(t.set.rows() * q.set.meshes());
+    ProfileOptions o;
+    o.block_rows = block;
+    REQUIRE(cross_distance_profiles(q.set, t.set, out, back, o).ok());
+    check_close(out, brute_force(q.set, t.set));
+    check_close(back, brute_force(t.set, q.set));
+  }
+  std::vector<float> out(q.set.rows() * t.set.meshes()), wrong(5);
+  CHECK(cross_distance_profiles(q.set, t.set, out, wrong).code() == ErrorCode::invalid_argument);
+}
+
 TEST_CASE("distinction is the DCG of the profile's ranking; unrankable gives NaN") {
   // Own mesh 0 (class 0); others: 1 (class 0), 2 (class 1), 3 (class 0), 4 unlabelled.
   const float profile[] = {0, 0.5f, 0.2f, 0.9f, 0.1f};
@@ -122,6 +137,45 @@ TEST_CASE("distinction is the DCG of the profile's ranking; unrankable gives NaN
   CHECK(parse_measure("ft", m));
   CHECK(m == Measure::first_tier);
   CHECK_FALSE(parse_measure("auc", m));
+}
+
+TEST_CASE("every measure equals a plain sort of the whole list, with ties and unlabelled meshes") {
+  // The ranker counts the meshes ahead of each relevant one instead of sorting; check it
+  // against the obvious implementation: stable sort by distance, then score_ranking.
+  detail::SplitMix64 rng(77);
+  for (int trial = 0; trial < 300; ++trial) {
+    const std::size_t n = 2 + rng.next() % 60;
+    std::vector<float> profile(n);
+    std::vector<int> labels(n);
+    for (std::size_t l = 0; l < n; ++l) {
+      profile[l] = float(rng.next() % 8) * 0.25f;  // many ties
+      labels[l] = int(rng.next() % 5) - 1;        // -1: unlabelled
+    }
+    const std::size_t own = rng.next() % n;
+    std::vector<std::size_t> order;
+    for (std::size_t l = 0; l < n; ++l)
+      if (l != own && labels[l] >= 0) order.push_back(l);
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return profile[a] < profile[b]; });
+    std::vector<std::uint8_t> relevant;
+    std::size_t c = 0;
+    for (std::size_t l : order) {
+      relevant.push_back(labels[l] == labels[own]);
+      c += relevant.back();
+    }
+    for (Measure m : {Measure::dcg, Measure::nearest_neighbor, Measure::first_tier, Measure::e_measure}) {
+      const double got = distinction(profile, own, labels, m);
+      if (labels[own] < 0 || c == 0) {
+        CHECK(std::isnan(got));
+        continue;
+      }
+      const RetrievalScores s = score_ranking(relevant, c);
+      const double want = m == Measure::dcg ? s.dcg
+                          : m == Measure::nearest_neighbor ? s.nearest_neighbor
+                          : m == Measure::first_tier ? s.first_tier
+                                                     : s.e_measure;
+      CHECK(got == doctest::Approx(want).epsilon(1e-12));
+    }
+  }
 }
 
 TEST_CASE("distinctions over a profile matrix match row-by-row calls, on any number of threads") {
@@ -184,4 +238,120 @@ TEST_CASE("vertex maps: Gaussian-weighted averages of region scores") {
   CHECK(std::isnan(v[3]));                   // all weights underflow: no estimate
   const double flat[] = {0.7, 0.7, 0.7};
   for (float x : vertex_map(m, centres, flat, 10.0)) CHECK(x == doctest::Approx(0.7));
+}
+
+TEST_CASE("vertex maps of several layers match a double-precision Gaussian average of each") {
+  detail::SplitMix64 rng(11);
+  Mesh m;
+  for (int v = 0; v < 500; ++v) m.vertices.push_back({float(rng.uniform()), float(rng.uniform()), float(rng.uniform())});
+  std::vector<Vec3> centres;
+  std::vector<std::vector<double>> layers(3);
+  for (int k = 0; k < 37; ++k) {  // not a multiple of any vector width
+    centres.push_back({float(rng.uniform()), float(rng.uniform()), float(rng.uniform())});
+    layers[0].push_back(rng.uniform());
+    layers[1].push_back(k % 4 == 0 ? std::nan("") : rng.uniform());  // some unscored regions
+    layers[2].push_back(std::nan(""));                               // none scored
+  }
+  const double sigma = 0.15;
+  const std::span<const double> spans[] = {layers[0], layers[1], layers[2]};
+  const std::vector<std::vector<float>> got = vertex_maps(m, centres, spans, sigma);
+  REQUIRE(got.size() == 3);
+  double worst = 0;
+  for (std::size_t j = 0; j < 2; ++j)
+    for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+      double num = 0, den = 0;
+      for (std::size_t k = 0; k < centres.size(); ++k) {
+        if (std::isnan(layers[j][k])) continue;
+        double d2 = 0;
+        for (int q = 0; q < 3; ++q) d2 += std::pow(double(m.vertices[v][q]) - centres[k][q], 2);
+        if (d2 > 25 * sigma * sigma) continue;
+        const double w = std::exp(-d2 / (2 * sigma * sigma));
+        num += w * layers[j][k];
+        den += w;
+      }
+      if (den == 0) {
+        CHECK(std::isnan(got[j][v]));
+      } else {
+        worst = std::max(worst, std::fabs(got[j][v] - num / den));
+      }
+    }
+  MESSAGE("largest difference from the double-precision average: " << worst);
+  CHECK(worst < 1e-5);
+  for (float x : got[2]) CHECK(std::isnan(x));
+  // The single-layer call is the same computation.
+  const std::vector<float> one = vertex_map(m, centres, layers[1], sigma);
+  CHECK(std::equal(one.begin(), one.end(), got[1].begin(), [](float a, float b) { return a == b || (std::isnan(a) && std::isnan(b)); }));
+}
+
+TEST_CASE("expected scores of a partly known list are the mean over every order of the unknown tail") {
+  // List of 7: the first 2 known (relevant at rank 1), 5 unknown of which 2 relevant; C = 3.
+  const std::vector<std::uint8_t> head = {0, 1};
+  const std::size_t n = 7, c = 3;
+  std::vector<int> tail = {0, 0, 0, 1, 1};  // int: GCC 12 misreports next_permutation on bytes
+  RetrievalScores mean;
+  int orders = 0;
+  std::sort(tail.begin(), tail.end());
+  do {
+    std::vector<std::uint8_t> list = head;
+    for (int t : tail) list.push_back(std::uint8_t(t));
+    const RetrievalScores s = score_ranking(list, c);
+    mean.nearest_neighbor += s.nearest_neighbor;
+    mean.first_tier += s.first_tier;
+    mean.second_tier += s.second_tier;
+    mean.e_measure += s.e_measure;
+    mean.dcg += s.dcg;
+    ++orders;
+  } while (std::next_permutation(tail.begin(), tail.end()));
+  double tail_gain = 0;
+  for (std::size_t p = 2; p < n; ++p) tail_gain += dcg_gain(p);
+  const std::uint32_t ranks[] = {1};
+  const RetrievalScores e = expected_scores(ranks, 2, 2, n, c, tail_gain);
+  CHECK(e.nearest_neighbor == doctest::Approx(mean.nearest_neighbor / orders));
+  CHECK(e.first_tier == doctest::Approx(mean.first_tier / orders));
+  CHECK(e.second_tier == doctest::Approx(mean.second_tier / orders));
+  CHECK(e.e_measure == doctest::Approx(mean.e_measure / orders));
+  CHECK(e.dcg == doctest::Approx(mean.dcg / orders));
+  // Nothing known: the nearest neighbour is relevant with probability u / n.
+  CHECK(expected_scores({}, 0, 3, n, c, tail_gain + 1 + dcg_gain(1)).nearest_neighbor == doctest::Approx(3.0 / 7));
+}
+
+TEST_CASE("neighbour distinctions equal the exact ones when the lists reach every mesh") {
+  detail::SplitMix64 rng(5);
+  const std::size_t meshes = 12, rows = 40, k = 30;
+  std::vector<int> labels(meshes);
+  for (std::size_t l = 0; l < meshes; ++l) labels[l] = l == 11 ? -1 : int(l % 3);
+  std::vector<float> prof(rows * meshes);
+  std::vector<std::uint32_t> row_mesh(rows), nb(rows * k, UINT32_MAX);
+  for (std::size_t i = 0; i < rows; ++i) {
+    row_mesh[i] = std::uint32_t(i % meshes);
+    for (std::size_t l = 0; l < meshes; ++l) prof[i * meshes + l] = float(rng.uniform());
+    // The neighbour list: every mesh in distance order (ties impossible here), with the own
+    // mesh and repeats of nearer meshes mixed in, as descriptor neighbours would be.
+    std::vector<std::uint32_t> order(meshes);
+    for (std::size_t l = 0; l < meshes; ++l) order[l] = std::uint32_t(l);
+    std::sort(order.begin(), order.end(), [&](auto a, auto b) { return prof[i * meshes + a] < prof[i * meshes + b]; });
+    std::size_t j = 0;
+    nb[i * k + j++] = row_mesh[i];
+    for (std::size_t t = 0; t < meshes && j < k; ++t) {
+      nb[i * k + j++] = order[t];
+      if (t % 2 == 1 && j < k) nb[i * k + j++] = order[t - 1];
+    }
+  }
+  for (Measure m : {Measure::dcg, Measure::nearest_neighbor, Measure::first_tier, Measure::e_measure}) {
+    const std::vector<double> approx = neighbor_distinctions(nb, k, row_mesh, labels, m);
+    const std::vector<double> exact = distinctions(prof, meshes, row_mesh, labels, m);
+    for (std::size_t i = 0; i < rows; ++i) {
+      if (std::isnan(exact[i])) {
+        CHECK(std::isnan(approx[i]));
+      } else {
+        CHECK(approx[i] == doctest::Approx(exact[i]).epsilon(1e-12));
+      }
+    }
+  }
+  // Lists that stop early: scores stay in [0, 1] and meet the exact ones on average.
+  std::vector<std::uint32_t> short_nb(rows * 3);
+  for (std::size_t i = 0; i < rows; ++i)
+    for (std::size_t j = 0; j < 3; ++j) short_nb[i * 3 + j] = nb[i * k + j];
+  for (double v : neighbor_distinctions(short_nb, 3, row_mesh, labels, Measure::dcg))
+    if (!std::isnan(v)) CHECK((v >= 0 && v <= 1));
 }

@@ -67,6 +67,17 @@ std::map<std::string, double> scores(Database& db, const std::string& classifica
   return out;
 }
 
+// (classification, mesh, scale) -> vertex values as hex.
+std::map<std::string, std::string> vertex_maps(Database& db) {
+  std::map<std::string, std::string> out;
+  QueryResult r = db.query("SELECT c.name, m.name, v.scale_index, hex(v.vertex_values) FROM vertex_maps v "
+                           "JOIN distinction_runs run ON run.id = v.run_id JOIN classifications c ON c.id = run.classification_id "
+                           "JOIN meshes m ON m.id = v.mesh_id")
+                      .value();
+  for (const auto& row : r.rows) out[row[0].text + "/" + row[1].text + "/" + row[2].text] = row[3].text;
+  return out;
+}
+
 void check_equal(const std::map<std::string, double>& a, const std::map<std::string, double>& b) {
   REQUIRE(a.size() == b.size());
   double worst = 0;
@@ -132,6 +143,12 @@ TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel,
   CHECK(state() == "stale: classification changed");
   r = db->recompute(in("kinds")).value();
   CHECK(r.pairs_computed == 0);
+  // Only the rankings of torus and mug queries (and s2's) change; cups keep their scores
+  // and vertex maps.
+  CHECK(r.scores_written > 0);
+  CHECK(r.scores_written < r.scores);
+  CHECK(r.vertex_maps_written > 0);
+  CHECK(r.vertex_maps_written <= (9 - 3) * 2);
   // A new classification: no distance work.
   db->classify("coarse", kinds({0, 1, 2, 3, 5, 6, 7, 8, 9}, {{0, "vessel"}, {1, "vessel"}, {3, "vessel"}, {6, "vessel"},
                                                              {7, "vessel"}, {9, "vessel"}, {2, "ring"}, {5, "ring"}, {8, "ring"}}))
@@ -156,6 +173,8 @@ TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel,
   scratch->recompute(whole).value();
   check_equal(scores(*db, "kinds"), scores(*scratch, "kinds"));
   check_equal(scores(*db, "coarse"), scores(*scratch, "coarse"));
+  // The vertex maps kept or rewritten incrementally are the scratch ones, bit for bit.
+  CHECK(vertex_maps(*db) == vertex_maps(*scratch));
   // Vertex maps exist for every mesh and scale, and lie in [0, 1].
   QueryResult v = db->query("SELECT count(*), min(length(vertex_values)) FROM vertex_maps").value();
   CHECK(std::stoi(v.rows[0][0].text) == 2 * 9 * 2);
@@ -174,4 +193,24 @@ TEST_CASE("recompute refuses ambiguity and reports what cannot be ranked") {
   RecomputeReport r = db->recompute(in("a")).value();
   CHECK(r.unrankable == 6 * 2);
   CHECK(r.scores == 3 * 6 * 2);
+}
+
+TEST_CASE("recomputing some scales drops the run's other scales rather than serve them stale") {
+  Dir dir;
+  write_meshes(dir);
+  auto db = create(dir / "scales.db");
+  std::vector<std::string> files;
+  for (int i = 0; i < 6; ++i) files.push_back(dir / ("s" + std::to_string(i) + ".off"));
+  db->ingest(files, small()).value();
+  db->classify("kinds", kinds({0, 1, 2, 3, 4, 5})).value();
+  CHECK(db->recompute(in("kinds")).value().scores == 6 * 6 * 2);
+  REQUIRE(db->relabel("kinds", "s1", "torus").ok());
+  RecomputeOptions one = in("kinds");
+  one.scales = {1.0};
+  CHECK(db->recompute(one).value().scores == 6 * 6);
+  auto count = [&](const std::string& sql) { return db->query(sql).value().rows[0][0].text; };
+  CHECK(count("SELECT count(*) FROM distinctions WHERE scale_index = 1") == "36");
+  CHECK(count("SELECT count(*) FROM distinctions WHERE scale_index <> 1") == "0");
+  CHECK(count("SELECT count(*) FROM vertex_maps WHERE scale_index <> 1") == "0");
+  CHECK(count("SELECT count(*) FROM region_distinctions") == "36");
 }

@@ -125,7 +125,9 @@ struct Job {
   const std::vector<std::size_t>& qb;  // query blocks (mesh starts)
   const std::vector<std::size_t>& tb;  // target blocks
   float* out;                          // q.rows() x t.meshes()
-  bool symmetric;                      // q and t are the same set: also reduce columns
+  float* col_out;                      // columns reduced too: t.rows() x col_stride, or null
+  std::size_t col_stride;
+  bool symmetric;                      // q and t are the same set (diagonal blocks: rows only)
 };
 
 // One block pair: query block a, target block b.
@@ -158,7 +160,7 @@ void run_pair(const Job& job, std::size_t a, std::size_t b, std::vector<float>& 
       o[l] = exact_distance(qx + (r0 + i) * d, tx + (c0 + j) * d, d);
     }
   }
-  if (!job.symmetric || a == b) return;
+  if (job.col_out == nullptr || (job.symmetric && a == b)) return;
   // Columns: for each target row, its nearest row of each query mesh (the transposed pairs).
   colbest.resize(rc);
   colarg.resize(rc);
@@ -177,17 +179,19 @@ void run_pair(const Job& job, std::size_t a, std::size_t b, std::vector<float>& 
       }
     }
     for (std::size_t j = 0; j < rc; ++j)
-      job.out[(c0 + j) * tmeshes + k] = i0 == i1 ? kInf : exact_distance(tx + (c0 + j) * d, qx + (r0 + colarg[j]) * d, d);
+      job.col_out[(c0 + j) * job.col_stride + k] = i0 == i1 ? kInf : exact_distance(tx + (c0 + j) * d, qx + (r0 + colarg[j]) * d, d);
   }
 }
 
-Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out, const ProfileOptions& o,
-           bool symmetric) {
+Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out, std::span<float> reverse,
+           const ProfileOptions& o, bool symmetric, bool cross) {
   if (Status s = check(q, "queries"); !s.ok()) return s;
   if (Status s = check(t, "targets"); !s.ok()) return s;
   if (q.dimension != t.dimension) return Status(ErrorCode::invalid_argument, "queries and targets differ in dimension");
   if (out.size() != q.rows() * t.meshes())
     return Status(ErrorCode::invalid_argument, "output must hold query rows x target meshes floats");
+  if (cross && reverse.size() != t.rows() * q.meshes())
+    return Status(ErrorCode::invalid_argument, "reverse output must hold target rows x query meshes floats");
   if (o.block_rows == 0) return Status(ErrorCode::invalid_argument, "block_rows must be positive");
   if (symmetric && o.chunk_begin > q.meshes()) return Status(ErrorCode::invalid_argument, "chunk begins past the last mesh");
   return detail::guarded([&]() -> Status {
@@ -201,7 +205,9 @@ Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out,
       if (symmetric && (qb[a] < o.chunk_begin || qb[a] >= chunk_end)) continue;
       for (std::size_t b = symmetric ? a : 0; b + 1 < tb.size(); ++b) pairs.emplace_back(a, b);
     }
-    const Job job{q, t, qn, tn, qb, tb, out.data(), symmetric};
+    const Job job{q, t, qn, tn, qb, tb, out.data(),
+                  symmetric ? out.data() : cross ? reverse.data() : nullptr,
+                  symmetric ? t.meshes() : q.meshes(), symmetric};
     const int blas_threads = openblas_get_num_threads();
     openblas_set_num_threads(1);
     std::atomic<std::size_t> next{0};
@@ -225,11 +231,16 @@ Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out,
 
 Status distance_profiles(const DescriptorSet& queries, const DescriptorSet& targets, std::span<float> out,
                          const ProfileOptions& options) {
-  return run(queries, targets, out, options, false);
+  return run(queries, targets, out, {}, options, false, false);
+}
+
+Status cross_distance_profiles(const DescriptorSet& queries, const DescriptorSet& targets, std::span<float> out,
+                               std::span<float> reverse, const ProfileOptions& options) {
+  return run(queries, targets, out, reverse, options, false, true);
 }
 
 Status self_distance_profiles(const DescriptorSet& set, std::span<float> out, const ProfileOptions& options) {
-  return run(set, set, out, options, true);
+  return run(set, set, out, {}, options, true, false);
 }
 
 }  // namespace distinct

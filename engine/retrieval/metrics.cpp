@@ -10,16 +10,24 @@
 namespace distinct {
 
 RetrievalScores score_ranking(std::span<const std::uint8_t> relevant, std::size_t class_size) {
+  std::vector<std::uint32_t> ranks;
+  for (std::size_t p = 0; p < relevant.size(); ++p)
+    if (relevant[p]) ranks.push_back(static_cast<std::uint32_t>(p));
+  return score_relevant_ranks(ranks, relevant.size(), class_size);
+}
+
+RetrievalScores score_relevant_ranks(std::span<const std::uint32_t> ranks, std::size_t list_size,
+                                     std::size_t class_size) {
   RetrievalScores s;
-  const std::size_t n = relevant.size();  // N - 1
+  const std::size_t n = list_size;  // N - 1
   if (n == 0 || class_size == 0) return s;
   const double c = static_cast<double>(class_size);
-  s.nearest_neighbor = relevant[0] ? 1 : 0;
+  s.nearest_neighbor = !ranks.empty() && ranks[0] == 0 ? 1 : 0;
   std::size_t hits = 0, first = 0, second = 0, e_hits = 0;
   double dcg = 0;
   const std::size_t second_end = std::min(2 * class_size, n), e_end = std::min<std::size_t>(32, n);
-  for (std::size_t p = 0; p < n; ++p) {
-    if (!relevant[p]) continue;
+  for (const std::uint32_t rank : ranks) {
+    const std::size_t p = rank;
     ++hits;
     if (p < class_size) ++first;
     if (p < second_end) ++second;
@@ -35,6 +43,30 @@ RetrievalScores score_ranking(std::span<const std::uint8_t> relevant, std::size_
     s.e_measure = 2 / (1 / precision + 1 / recall);
   }
   s.dcg = dcg / ideal;
+  return s;
+}
+
+double dcg_gain(std::size_t rank) { return rank == 0 ? 1.0 : 1.0 / std::log2(static_cast<double>(rank + 1)); }
+
+RetrievalScores expected_scores(std::span<const std::uint32_t> ranks, std::size_t found, std::size_t unfound_relevant,
+                                std::size_t list_size, std::size_t class_size, double tail_gain) {
+  RetrievalScores s = score_relevant_ranks(ranks, list_size, class_size);
+  const std::size_t rest = list_size > found ? list_size - found : 0;
+  if (unfound_relevant == 0 || rest == 0 || class_size == 0) return s;
+  const double u = static_cast<double>(unfound_relevant), r = static_cast<double>(rest), c = static_cast<double>(class_size);
+  // Expected number of the unfound relevant models among the first `end` ranks.
+  auto within = [&](std::size_t end) { return end > found ? u * static_cast<double>(end - found) / r : 0.0; };
+  const std::size_t e_end = std::min<std::size_t>(32, list_size);
+  if (found == 0) s.nearest_neighbor = u / r;
+  s.first_tier += within(std::min(class_size, list_size)) / c;
+  s.second_tier += within(std::min(2 * class_size, list_size)) / c;
+  // E = 2 P R / (P + R) = 2 hits / (e_end + C): linear in the hits.
+  double e_hits = within(e_end);
+  for (std::uint32_t rank : ranks) e_hits += rank < e_end;
+  s.e_measure = e_hits > 0 ? 2 * e_hits / (static_cast<double>(e_end) + c) : 0;
+  double ideal = 1;
+  for (std::size_t j = 2; j <= class_size; ++j) ideal += 1.0 / std::log2(static_cast<double>(j));
+  s.dcg += u * (tail_gain / r) / ideal;
   return s;
 }
 

@@ -7,12 +7,16 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <map>
 #include <set>
 #include <thread>
+#include <unordered_map>
 
+#include "store/ann_store.h"
 #include "store/database_impl.h"
 #include "util/failure.h"
 
@@ -41,10 +45,10 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
 
     // Which parameter set and classification.
     std::int64_t ps = options.parameter_set;
-    std::size_t points = 0;
+    std::size_t points = 0, dim = 0;
     std::vector<double> scales;
     {
-      Statement s = db.prepare("SELECT id, points FROM parameter_sets ORDER BY id");
+      Statement s = db.prepare("SELECT id, points, dimension FROM parameter_sets ORDER BY id");
       std::size_t n = 0;
       while (s.step()) {
         ++n;
@@ -53,9 +57,11 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
             return Status(ErrorCode::invalid_argument, "the database has several parameter sets; choose one (see `distinct status`)");
           ps = s.integer(0);
           points = std::size_t(s.integer(1));
+          dim = std::size_t(s.integer(2));
         }
       }
       if (points == 0) return Status(ErrorCode::not_found, "no such parameter set (ingest meshes first)");
+      if (dim == 0) fail(ErrorCode::corruption, "parameter set without a descriptor dimension");
       Statement sc = db.prepare("SELECT j.value FROM parameter_sets p, json_each(p.scales) j WHERE p.id = ?1 ORDER BY j.key");
       sc.bind(1, ps);
       while (sc.step()) scales.push_back(sc.real(0));
@@ -119,29 +125,29 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
 
     // Profiles, per scale.
     const auto t_prof = Clock::now();
+    const bool tracing = std::getenv("DISTINCT_TRACE") != nullptr;  // TEMP
+    auto trace = [&](const char* what) { if (tracing) std::fprintf(stderr, "%8.3f %s\n", std::chrono::duration<double>(Clock::now() - t_prof).count(), what); };
     std::vector<float> x;           // descriptors of one scale, rows grouped by mesh
     std::vector<float> prof;        // rows x m
     DescriptorSet set;
     auto load_descriptors = [&](std::size_t scale) {
-      x.assign(m * points * 512, 0.0f);
-      std::size_t dim = 0;
+      x.resize(m * points * dim);  // every row is filled below (or the load fails)
       Statement s = db.prepare(
           "SELECT r.mesh_id, r.point_index, d.value FROM regions r JOIN descriptors d ON d.region_id = r.id "
           "WHERE r.parameter_set_id = ?1 AND d.scale_index = ?2");
       s.bind(1, ps).bind(2, std::int64_t(scale));
+      std::vector<char> seen(m * points, 0);
       std::size_t loaded = 0;
       while (s.step()) {
         auto it = index.find(s.integer(0));
         if (it == index.end()) continue;
         const std::size_t p = std::size_t(s.integer(1));
         const auto blob = s.blob(2);
-        if (dim == 0) {
-          dim = blob.size() / sizeof(float);
-          x.assign(m * points * dim, 0.0f);
-        }
         if (p >= points || blob.size() != dim * sizeof(float)) fail(ErrorCode::corruption, "descriptor rows do not match their parameter set");
-        std::memcpy(x.data() + (it->second * points + p) * dim, blob.data(), blob.size());
-        ++loaded;
+        const std::size_t row = it->second * points + p;
+        if (!seen[row]) ++loaded;
+        seen[row] = 1;
+        std::memcpy(x.data() + row * dim, blob.data(), blob.size());
       }
       if (loaded != m * points) fail(ErrorCode::corruption, "missing descriptors for a mesh marked fresh");
       set.data = x;
@@ -166,6 +172,7 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
     po.threads = options.threads;
     const std::size_t chunk = std::max<std::size_t>(1, options.chunk_meshes);
     for (std::size_t scale : scale_idx) {
+      if (options.approximate) break;  // ranks by nearest neighbours: no profiles
       std::vector<char> fresh(m * m, 0);
       {
         Statement s = db.prepare("SELECT mesh_id, target_id, mesh_hash, target_hash FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2");
@@ -203,8 +210,10 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         uncovered[pick] = 0;
       }
       std::sort(d.begin(), d.end());
+      trace("freshness");
       if (d.empty()) continue;
       load_descriptors(scale);
+      trace("descriptors loaded");
       const std::string stage = "profiles scale " + std::to_string(scales[scale]);
       const std::size_t chunks = (d.size() + chunk - 1) / chunk;
       if (d.size() == m) {
@@ -224,10 +233,9 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
           if (options.progress) options.progress({stage, c + 1, chunks});
         }
       } else {
-        // Incremental: pairs of the dirty meshes with everything, chunk by chunk.
-        std::vector<std::size_t> clean;
-        for (std::size_t a = 0; a < m; ++a)
-          if (!dirty[a]) clean.push_back(a);
+        // Incremental: pairs of the dirty meshes with everything, chunk by chunk; both
+        // directions come from one pass (the dirty rows of `back` are not needed: pairs among
+        // dirty meshes are rows of their own chunk's `out`).
         auto subset = [&](const std::vector<std::size_t>& which, std::vector<float>& buf) {
           DescriptorSet s;
           s.dimension = set.dimension;
@@ -241,43 +249,50 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
           s.data = buf;
           return s;
         };
-        std::vector<float> clean_buf, chunk_buf, out1, out2;
-        const DescriptorSet clean_set = subset(clean, clean_buf);
+        std::vector<float> chunk_buf, out, back;
         for (std::size_t c = 0; c < chunks; ++c) {
           const std::vector<std::size_t> members(d.begin() + std::ptrdiff_t(c * chunk),
                                                  d.begin() + std::ptrdiff_t(std::min(d.size(), (c + 1) * chunk)));
           const DescriptorSet cs = subset(members, chunk_buf);
-          out1.assign(cs.rows() * m, 0.0f);
-          if (Status st = distance_profiles(cs, set, out1, po); !st.ok()) return st;
-          if (!clean.empty()) {
-            out2.assign(clean_set.rows() * cs.meshes(), 0.0f);
-            if (Status st = distance_profiles(clean_set, cs, out2, po); !st.ok()) return st;
-          }
+          out.assign(cs.rows() * m, 0.0f);
+          back.assign(set.rows() * cs.meshes(), 0.0f);
+          if (Status st = cross_distance_profiles(cs, set, out, back, po); !st.ok()) return st;
+          trace("chunk x all, both ways");
           detail::Transaction tx(db);
           for (std::size_t k = 0; k < members.size(); ++k)
             for (std::size_t b = 0; b < m; ++b)
-              if (b != members[k]) store_pair(scale, members[k], b, out1.data() + k * points * m, m, b);
-          for (std::size_t y = 0; y < clean.size(); ++y)
-            for (std::size_t k = 0; k < members.size(); ++k)
-              store_pair(scale, clean[y], members[k], out2.data() + y * points * members.size(), members.size(), k);
+              if (b != members[k]) store_pair(scale, members[k], b, out.data() + k * points * m, m, b);
+          for (std::size_t y = 0; y < m; ++y)
+            if (!dirty[y])
+              for (std::size_t k = 0; k < members.size(); ++k)
+                store_pair(scale, y, members[k], back.data() + y * points * members.size(), members.size(), k);
           tx.commit();
+          trace("chunk stored");
           if (options.progress) options.progress({stage, c + 1, chunks});
         }
       }
     }
-    report.pairs_reused = m * (m - 1) * scale_idx.size() - std::min(report.pairs_computed, m * (m - 1) * scale_idx.size());
+    if (!options.approximate)
+      report.pairs_reused = m * (m - 1) * scale_idx.size() - std::min(report.pairs_computed, m * (m - 1) * scale_idx.size());
     report.profile_seconds = std::chrono::duration<double>(Clock::now() - t_prof).count();
 
     // Distinctions and vertex maps: fresh unless an input changed.
     const auto t_score = Clock::now();
     const std::string measure = measure_name(options.measure);
+    // How the meshes are ranked: every stored profile, or nearest neighbours found by FLANN
+    // with these search and index parameters.
+    const std::string method = options.approximate ? "approx checks=" + std::to_string(options.checks) + " " + options.ann.describe()
+                                                   : std::string("exact");
+    const std::int64_t neighbors = options.approximate ? std::int64_t(options.neighbors) : 0;
+    if (options.approximate && (options.neighbors == 0 || options.checks < 1))
+      return Status(ErrorCode::invalid_argument, "--neighbors and --checks must be positive");
     {
       Statement s = db.prepare(
-          "SELECT classification_version, meshes_fingerprint, sigma FROM distinction_runs WHERE parameter_set_id = ?1 AND "
-          "classification_id = ?2 AND measure = ?3");
+          "SELECT classification_version, meshes_fingerprint, sigma, method, coalesce(neighbors, 0) FROM distinction_runs "
+          "WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3");
       s.bind(1, ps).bind(2, cf).bind(3, measure);
       if (s.step() && s.integer(0) == cf_version && s.text(1) == meshes_hash && s.real(2) == options.sigma &&
-          report.pairs_computed == 0) {
+          s.text(3) == method && s.integer(4) == neighbors && report.pairs_computed == 0) {
         Statement n = db.prepare("SELECT count(*) FROM distinctions d JOIN distinction_runs r ON r.id = d.run_id WHERE "
                                  "r.parameter_set_id = ?1 AND r.classification_id = ?2 AND r.measure = ?3");
         n.bind(1, ps).bind(2, cf).bind(3, measure);
@@ -288,16 +303,49 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         }
       }
     }
+    // The run is updated in place: only scores that changed are written, and only the vertex
+    // maps of meshes with a changed score are recomputed. A relabel changes the rankings of
+    // the classes it moves a mesh between, so it rewrites those, not the whole database.
     detail::Transaction tx(db);
-    db.prepare("DELETE FROM distinction_runs WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3")
-        .bind(1, ps).bind(2, cf).bind(3, measure).run();
-    db.prepare("INSERT INTO distinction_runs (parameter_set_id, classification_id, measure, classification_version, "
-               "meshes_fingerprint, sigma) VALUES (?1, ?2, ?3, ?4, ?5, ?6)")
-        .bind(1, ps).bind(2, cf).bind(3, measure).bind(4, cf_version).bind(5, meshes_hash).bind(6, options.sigma).run();
-    const std::int64_t run = db.last_insert_rowid();
+    std::int64_t run = 0;
+    double old_sigma = options.sigma;
+    {
+      Statement s = db.prepare(
+          "SELECT id, sigma FROM distinction_runs WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3");
+      s.bind(1, ps).bind(2, cf).bind(3, measure);
+      if (s.step()) {
+        run = s.integer(0);
+        old_sigma = s.real(1);
+      }
+    }
+    if (run == 0) {
+      Statement ins_run = db.prepare(
+          "INSERT INTO distinction_runs (parameter_set_id, classification_id, measure, classification_version, "
+          "meshes_fingerprint, sigma, method, neighbors) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)");
+      ins_run.bind(1, ps).bind(2, cf).bind(3, measure).bind(4, cf_version).bind(5, meshes_hash).bind(6, options.sigma).bind(7, method);
+      if (neighbors > 0) ins_run.bind(8, neighbors);
+      else ins_run.bind_null(8);
+      ins_run.run();
+      run = db.last_insert_rowid();
+    } else {
+      Statement up = db.prepare(
+          "UPDATE distinction_runs SET classification_version = ?2, meshes_fingerprint = ?3, sigma = ?4, method = ?5, "
+          "neighbors = ?6, computed_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?1");
+      up.bind(1, run).bind(2, cf_version).bind(3, meshes_hash).bind(4, options.sigma).bind(5, method);
+      if (neighbors > 0) up.bind(6, neighbors);
+      else up.bind_null(6);
+      up.run();
+      // Scales not computed now leave the run: the run's inputs no longer describe them.
+      std::string kept;
+      for (std::size_t scale : scale_idx) kept += (kept.empty() ? "" : ",") + std::to_string(scale);
+      db.exec("DELETE FROM distinctions WHERE run_id = " + std::to_string(run) + " AND scale_index NOT IN (" + kept + ")");
+      db.exec("DELETE FROM vertex_maps WHERE run_id = " + std::to_string(run) + " AND scale_index NOT IN (" + kept + ")");
+      if (!options.vertex_maps) db.exec("DELETE FROM vertex_maps WHERE run_id = " + std::to_string(run));
+    }
     // Region ids and centres in (mesh, point) order.
     std::vector<std::int64_t> region_ids(m * points, 0);
     std::vector<Vec3> centres(m * points);
+    std::unordered_map<std::int64_t, std::size_t> row_of_region;
     {
       Statement s = db.prepare("SELECT id, mesh_id, point_index, x, y, z FROM regions WHERE parameter_set_id = ?1");
       s.bind(1, ps);
@@ -306,75 +354,179 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         if (it == index.end()) continue;
         const std::size_t row = it->second * points + std::size_t(s.integer(2));
         region_ids[row] = s.integer(0);
+        row_of_region[region_ids[row]] = row;
         centres[row] = {float(s.real(3)), float(s.real(4)), float(s.real(5))};
       }
     }
+    // The run's previous scores (NaN for NULL); rows of regions no longer ranked are deleted.
+    constexpr double absent = std::numeric_limits<double>::infinity();
+    std::vector<std::vector<double>> old(scales.size());
+    for (std::size_t scale : scale_idx) old[scale].assign(m * points, absent);
+    {
+      std::vector<std::pair<std::int64_t, std::int64_t>> gone;
+      Statement s = db.prepare("SELECT region_id, scale_index, value FROM distinctions WHERE run_id = ?1");
+      s.bind(1, run);
+      while (s.step()) {
+        auto it = row_of_region.find(s.integer(0));
+        if (it == row_of_region.end()) {
+          gone.emplace_back(s.integer(0), s.integer(1));
+          continue;
+        }
+        old[std::size_t(s.integer(1))][it->second] =
+            s.type(2) == SQLITE_NULL ? std::numeric_limits<double>::quiet_NaN() : s.real(2);
+      }
+      Statement del = db.prepare("DELETE FROM distinctions WHERE run_id = ?1 AND region_id = ?2 AND scale_index = ?3");
+      for (const auto& [region, scale] : gone) {
+        del.reset();
+        del.bind(1, run).bind(2, region).bind(3, scale).run();
+      }
+      std::vector<std::int64_t> unranked;
+      Statement v = db.prepare("SELECT DISTINCT mesh_id FROM vertex_maps WHERE run_id = ?1");
+      v.bind(1, run);
+      while (v.step())
+        if (!index.count(v.integer(0))) unranked.push_back(v.integer(0));
+      Statement vdel = db.prepare("DELETE FROM vertex_maps WHERE run_id = ?1 AND mesh_id = ?2");
+      for (std::int64_t id : unranked) {
+        vdel.reset();
+        vdel.bind(1, run).bind(2, id).run();
+      }
+    }
+    trace("old scores read");
     std::vector<std::uint32_t> row_mesh(m * points);
     for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(i / points);
-    Statement ins = db.prepare("INSERT INTO distinctions (run_id, region_id, scale_index, value) VALUES (?1, ?2, ?3, ?4)");
-    Statement vmap = db.prepare("INSERT INTO vertex_maps (run_id, mesh_id, scale_index, vertex_values) VALUES (?1, ?2, ?3, ?4)");
+    Statement ins = db.prepare("INSERT OR REPLACE INTO distinctions (run_id, region_id, scale_index, value) VALUES (?1, ?2, ?3, ?4)");
+    Statement vmap = db.prepare("INSERT OR REPLACE INTO vertex_maps (run_id, mesh_id, scale_index, vertex_values) VALUES (?1, ?2, ?3, ?4)");
     std::vector<std::vector<double>> scores(scales.size());
+    std::vector<char> changed(m, old_sigma != options.sigma);  // meshes whose vertex maps are out of date
     for (std::size_t si = 0; si < scale_idx.size(); ++si) {
       const std::size_t scale = scale_idx[si];
-      prof.assign(m * points * m, 0.0f);
-      Statement s = db.prepare("SELECT mesh_id, target_id, distances FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2");
-      s.bind(1, ps).bind(2, std::int64_t(scale));
-      while (s.step()) {
-        auto a = index.find(s.integer(0)), b = index.find(s.integer(1));
-        if (a == index.end() || b == index.end()) continue;
-        const auto blob = s.blob(2);
-        if (blob.size() != points * sizeof(float)) fail(ErrorCode::corruption, "profile of the wrong size");
-        const float* v = reinterpret_cast<const float*>(blob.data());
-        for (std::size_t p = 0; p < points; ++p) prof[(a->second * points + p) * m + b->second] = v[p];
+      if (!options.approximate) {
+        prof.assign(m * points * m, 0.0f);
+        Statement s = db.prepare("SELECT mesh_id, target_id, distances FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2");
+        s.bind(1, ps).bind(2, std::int64_t(scale));
+        while (s.step()) {
+          auto a = index.find(s.integer(0)), b = index.find(s.integer(1));
+          if (a == index.end() || b == index.end()) continue;
+          const auto blob = s.blob(2);
+          if (blob.size() != points * sizeof(float)) fail(ErrorCode::corruption, "profile of the wrong size");
+          const float* v = reinterpret_cast<const float*>(blob.data());
+          for (std::size_t p = 0; p < points; ++p) prof[(a->second * points + p) * m + b->second] = v[p];
+        }
+        trace("read profiles");
+        scores[scale] = distinctions(prof, m, row_mesh, labels, options.measure, options.threads);
+      } else {
+        // Approximate: each descriptor's `neighbors` nearest descriptors by the scale's FLANN
+        // index (brought up to date first), mapped to their meshes.
+        const auto t_ann = Clock::now();
+        load_descriptors(scale);
+        detail::AnnSync sync = detail::sync_ann_index(db, ps, scale, options.ann, x, dim, region_ids);
+        report.ann_built += sync.built;
+        report.ann_added += sync.built ? 0 : sync.added;
+        report.ann_removed += sync.removed;
+        if (sync.built) report.ann_build_reasons.push_back(sync.why_built);
+        report.ann_index_seconds += std::chrono::duration<double>(Clock::now() - t_ann).count();
+        trace("index ready");
+        std::vector<std::uint32_t> slot_mesh(sync.slots.size(), std::uint32_t(-1));
+        for (std::size_t k = 0; k < sync.slots.size(); ++k) {
+          auto it = sync.slots[k] == 0 ? row_of_region.end() : row_of_region.find(sync.slots[k]);
+          if (it != row_of_region.end()) slot_mesh[k] = std::uint32_t(it->second / points);
+        }
+        const std::size_t rows = m * points, kk = options.neighbors, block = 8192;
+        std::vector<std::uint32_t> nb(rows * kk);
+        std::vector<std::size_t> ids;
+        std::vector<float> dists;
+        const auto t_knn = Clock::now();
+        for (std::size_t b = 0; b < rows; b += block) {
+          const std::size_t n = std::min(block, rows - b);
+          ids.resize(n * kk);
+          dists.resize(n * kk);
+          if (Status st = sync.index.knn(std::span<const float>(x).subspan(b * dim, n * dim), kk, options.checks, ids, dists,
+                                         options.threads);
+              !st.ok())
+            return st;
+          for (std::size_t j = 0; j < n * kk; ++j) nb[b * kk + j] = ids[j] < slot_mesh.size() ? slot_mesh[ids[j]] : std::uint32_t(-1);
+        }
+        report.ann_search_seconds += std::chrono::duration<double>(Clock::now() - t_knn).count();
+        trace("searched");
+        scores[scale] = neighbor_distinctions(nb, kk, row_mesh, labels, options.measure, options.threads);
       }
-      scores[scale] = distinctions(prof, m, row_mesh, labels, options.measure, options.threads);
+      trace("ranked");
       for (std::size_t i = 0; i < scores[scale].size(); ++i) {
+        const double now = scores[scale][i], before = old[scale][i];
+        ++report.scores;
+        if (std::isnan(now)) ++report.unrankable;
+        if (std::isnan(now) ? std::isnan(before) : now == before) continue;
+        changed[i / points] = 1;
         ins.reset();
         ins.bind(1, run).bind(2, region_ids[i]).bind(3, std::int64_t(scale));
-        if (std::isnan(scores[scale][i])) {
+        if (std::isnan(now)) {
           ins.bind_null(4);
-          ++report.unrankable;
         } else {
-          ins.bind(4, scores[scale][i]);
+          ins.bind(4, now);
         }
         ins.run();
-        ++report.scores;
+        ++report.scores_written;
       }
+      trace("inserted");
       if (options.progress) options.progress({"scores", si + 1, scale_idx.size()});
     }
     if (options.vertex_maps) {
+      // Meshes missing a map of a computed scale need one too (first run, or maps dropped).
+      {
+        std::vector<std::size_t> have(m, 0);
+        Statement v = db.prepare("SELECT mesh_id, scale_index FROM vertex_maps WHERE run_id = ?1");
+        v.bind(1, run);
+        while (v.step()) {
+          auto it = index.find(v.integer(0));
+          if (it != index.end()) ++have[it->second];
+        }
+        for (std::size_t l = 0; l < m; ++l)
+          if (have[l] != scale_idx.size()) changed[l] = 1;
+      }
+      std::vector<std::size_t> todo;
+      for (std::size_t l = 0; l < m; ++l)
+        if (changed[l]) todo.push_back(l);
       // Geometry is read here (one thread talks to SQLite); maps are computed on all threads.
-      std::vector<Mesh> geometry(m);
+      std::vector<Mesh> geometry(todo.size());
       Statement geo = db.prepare("SELECT vertices FROM meshes WHERE id = ?1");
-      for (std::size_t l = 0; l < m; ++l) {
+      for (std::size_t k = 0; k < todo.size(); ++k) {
         geo.reset();
-        geo.bind(1, meshes[l].id);
+        geo.bind(1, meshes[todo[k]].id);
         if (!geo.step()) fail(ErrorCode::corruption, "mesh without geometry");
         const auto blob = geo.blob(0);
-        geometry[l].vertices.resize(blob.size() / sizeof(Vec3));
-        std::memcpy(geometry[l].vertices.data(), blob.data(), geometry[l].vertices.size() * sizeof(Vec3));
+        geometry[k].vertices.resize(blob.size() / sizeof(Vec3));
+        std::memcpy(geometry[k].vertices.data(), blob.data(), geometry[k].vertices.size() * sizeof(Vec3));
       }
       geo.reset();
-      std::vector<std::vector<float>> maps(m * scale_idx.size());
+      trace("geometry read");
+      std::vector<std::vector<std::vector<float>>> maps(todo.size());  // -> scale -> vertex values
       std::atomic<std::size_t> next{0};
       auto work = [&] {
-        for (std::size_t job; (job = next++) < maps.size();) {
-          const std::size_t l = job / scale_idx.size(), scale = scale_idx[job % scale_idx.size()];
-          maps[job] = vertex_map(geometry[l], std::span(centres).subspan(l * points, points),
-                                 std::span(scores[scale]).subspan(l * points, points), options.sigma * meshes[l].radius_max);
+        std::vector<std::span<const double>> layers(scale_idx.size());
+        for (std::size_t k; (k = next++) < todo.size();) {
+          const std::size_t l = todo[k];
+          for (std::size_t si = 0; si < scale_idx.size(); ++si)
+            layers[si] = std::span<const double>(scores[scale_idx[si]]).subspan(l * points, points);
+          maps[k] = vertex_maps(geometry[k], std::span(centres).subspan(l * points, points), layers,
+                                options.sigma * meshes[l].radius_max);
         }
       };
       std::vector<std::thread> pool;
       for (unsigned t = 1; t < std::max(1u, options.threads); ++t) pool.emplace_back(work);
       work();
       for (auto& t : pool) t.join();
-      for (std::size_t job = 0; job < maps.size(); ++job) {
-        vmap.reset();
-        vmap.bind(1, run).bind(2, meshes[job / scale_idx.size()].id).bind(3, std::int64_t(scale_idx[job % scale_idx.size()]))
-            .bind_blob(4, maps[job].data(), maps[job].size() * sizeof(float)).run();
-      }
+      trace("vertex maps computed");
+      for (std::size_t k = 0; k < todo.size(); ++k)
+        for (std::size_t si = 0; si < scale_idx.size(); ++si) {
+          vmap.reset();
+          vmap.bind(1, run).bind(2, meshes[todo[k]].id).bind(3, std::int64_t(scale_idx[si]))
+              .bind_blob(4, maps[k][si].data(), maps[k][si].size() * sizeof(float)).run();
+          ++report.vertex_maps_written;
+        }
     }
+    trace("vertex maps stored");
     tx.commit();
+    trace("committed");
     report.score_seconds = std::chrono::duration<double>(Clock::now() - t_score).count();
     return report;
   });

@@ -28,6 +28,6 @@ full_s=$(echo "$full" | cut -d'|' -f2)
 printf "%-16s %9s %9s %10s  %s\n" step "wall (s)" "of full" "RSS (MB)" "report"
 for r in "$full" "$rm1" "$add1" "$rel" "$fresh"; do
   IFS='|' read -r label wall rss report <<< "$r"
-  printf "%-16s %9.2f %8.1f%% %10.0f  %s\n" "$label" "$wall" "$(echo "100*$wall/$full_s" | bc -l)" "$(echo "$rss/1024" | bc -l)" "$report"
+  awk -v l="$label" -v w="$wall" -v f="$full_s" -v r="$rss" -v rep="$report" 'BEGIN { printf "%-16s %9.2f %8.1f%% %10.0f  %s\n", l, w, 100 * w / f, r / 1024, rep }'
 done
 ls -l "$db" | awk '{printf "database size after: %.0f MB\n", $5/1e6}'

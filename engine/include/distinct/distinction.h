@@ -43,6 +43,13 @@ struct ProfileOptions {
 Status distance_profiles(const DescriptorSet& queries, const DescriptorSet& targets, std::span<float> out,
                          const ProfileOptions& options = {});
 
+// Both directions from one pass over the distances: `out` as distance_profiles(queries,
+// targets) and reverse[j * queries.meshes() + k] = min over query mesh k's rows i of
+// |x_j - q_i| for each target row j (what distance_profiles(targets, queries) gives, at half
+// the cost). Used when k meshes are added to m: k x m products instead of 2 k x m.
+Status cross_distance_profiles(const DescriptorSet& queries, const DescriptorSet& targets, std::span<float> out,
+                               std::span<float> reverse, const ProfileOptions& options = {});
+
 // The same for a set against itself, computing each pair of blocks once (distances are
 // symmetric). The own-mesh column is the distance to the own mesh's other descriptors
 // (0 for the descriptor itself); rankings skip it.
@@ -64,10 +71,26 @@ std::vector<double> distinctions(std::span<const float> profiles, std::size_t me
                                  std::span<const std::uint32_t> row_mesh, std::span<const int> labels, Measure measure,
                                  unsigned threads = 2);
 
+// Approximate distinction (`distinct recompute --approx`) from nearest-neighbour lists
+// instead of full profiles: row i's k nearest descriptors found (by FLANN) belong to meshes
+// neighbour_mesh[i * k + j], nearest first (UINT32_MAX: no result). The meshes ranked first
+// are those met in that order (own mesh and unlabelled meshes skipped, each mesh at its first,
+// i.e. nearest, descriptor); every ranked mesh not met follows in unknown order and counts at
+// its expected place (expected_scores): the measure's mean over the remaining ranks. NaN
+// where the descriptor cannot be ranked, as in distinctions().
+std::vector<double> neighbor_distinctions(std::span<const std::uint32_t> neighbour_mesh, std::size_t k,
+                                          std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
+                                          Measure measure, unsigned threads = 2);
+
 // Vertex map (Sec. 3.4): D(v) = sum_p D(p) g(|p - v|) / sum_p g(|p - v|), g Gaussian with
 // `sigma`; regions whose score is NaN are ignored, and so are those beyond 5 sigma (weight
 // below 3.7e-6); a vertex with no region within 5 sigma gets NaN.
 std::vector<float> vertex_map(const Mesh& mesh, std::span<const Vec3> centres, std::span<const double> scores,
                               double sigma);
+
+// Vertex maps of several score layers (e.g. the scales) over the same centres at once: the
+// Gaussian weights are computed once. Result[j] equals vertex_map(mesh, centres, scores[j], sigma).
+std::vector<std::vector<float>> vertex_maps(const Mesh& mesh, std::span<const Vec3> centres,
+                                            std::span<const std::span<const double>> scores, double sigma);
 
 }  // namespace distinct

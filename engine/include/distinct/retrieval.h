@@ -24,6 +24,23 @@ struct RetrievalScores {
 // other members of the query's class. REQUIRES: class_size >= 1.
 RetrievalScores score_ranking(std::span<const std::uint8_t> relevant, std::size_t class_size);
 
+// The same from the 0-based ranks of the relevant models alone, ascending, in a list of
+// `list_size` (N - 1) models. REQUIRES: ranks.size() <= class_size, class_size >= 1, ranks < list_size.
+RetrievalScores score_relevant_ranks(std::span<const std::uint32_t> ranks, std::size_t list_size, std::size_t class_size);
+
+// DCG gain of 0-based rank p: 1 at rank 0, 1 / log2(p + 1) after.
+double dcg_gain(std::size_t rank);
+
+// Expected scores of a list of which only the first `found` ranks are known (`ranks`: the
+// 0-based ranks of the relevant models among them, ascending); the other list_size - found
+// models follow in unknown order, `unfound_relevant` of them relevant. Every statistic is a
+// sum over where the relevant models lie, so its expectation over all orders of the unknown
+// tail counts each unfound relevant model at the statistic's mean over ranks
+// [found, list_size). `tail_gain` = sum of dcg_gain over those ranks (callers scoring many
+// lists of one length precompute it). With found == list_size this is score_relevant_ranks.
+RetrievalScores expected_scores(std::span<const std::uint32_t> ranks, std::size_t found, std::size_t unfound_relevant,
+                                std::size_t list_size, std::size_t class_size, double tail_gain);
+
 // Leave-one-out evaluation over a full distance matrix.
 struct Evaluation {
   RetrievalScores mean;       // micro average over the rankable queries

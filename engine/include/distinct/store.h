@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "distinct/ann.h"
 #include "distinct/classification.h"
 #include "distinct/descriptor.h"
 #include "distinct/distinction.h"
@@ -139,6 +140,13 @@ struct RecomputeOptions {
   double sigma = 0.1;               // vertex maps: Gaussian sigma as a fraction of radius_max
   bool vertex_maps = true;
   std::size_t chunk_meshes = 32;    // profile work committed per transaction
+  // Approximate distinction (README "Approximate distinction"): rank meshes by each
+  // descriptor's `neighbors` nearest descriptors from the scale's FLANN index instead of
+  // all-pairs profiles. No profiles are computed or stored; the index is kept in the database.
+  bool approximate = false;
+  std::size_t neighbors = 256;
+  int checks = 1024;                // FLANN leaves visited per query (recall vs time)
+  AnnParams ann;
   unsigned threads = 2;
   std::function<void(const RecomputeProgress&)> progress;
 };
@@ -147,10 +155,17 @@ struct RecomputeReport {
   std::size_t meshes = 0;           // meshes with fresh descriptors: the ranked database
   std::size_t pairs_computed = 0;   // (mesh, target, scale) profiles computed now
   std::size_t pairs_reused = 0;     // ... found fresh in the database
-  std::size_t scores = 0;           // (region, scale) distinctions written
+  std::size_t scores = 0;           // (region, scale) distinctions computed
   std::size_t unrankable = 0;       // ... of which NULL (class without another member)
+  std::size_t scores_written = 0;   // ... of which differed from the stored run and were written
+  std::size_t vertex_maps_written = 0;  // (mesh, scale) vertex maps recomputed (meshes with a changed score)
   bool scores_were_fresh = false;   // nothing changed since the last recompute: nothing written
   double profile_seconds = 0, score_seconds = 0;
+  // Approximate runs: FLANN indexes built from scratch (and why), points added to / removed
+  // from stored indexes, time to load/update/build them and to search.
+  std::size_t ann_built = 0, ann_added = 0, ann_removed = 0;
+  std::vector<std::string> ann_build_reasons;
+  double ann_index_seconds = 0, ann_search_seconds = 0;
 };
 
 // A read-only query's result, every value as text (NULL as absent) with its SQLite type.

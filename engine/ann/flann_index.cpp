@@ -1,0 +1,222 @@
+// FLANN-backed approximate nearest neighbours (Muja & Lowe, TPAMI 2014; FLANN 1.9.2 as
+// Debian ships it, quirks in ../shared/reference/libraries.md): hierarchical k-means or
+// randomized kd-trees over owned vectors; lazy removal; saving to and loading from memory
+// with the stream checked before FLANN sees it, since FLANN terminates the process on a
+// malformed stream (a destructor throws during unwinding).
+#include <flann/flann.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <limits>
+#include <thread>
+
+#include "distinct/ann.h"
+#include "util/failure.h"
+
+namespace distinct {
+
+using Distance = flann::L2<float>;
+using Base = flann::NNIndex<Distance>;
+
+std::string AnnParams::describe() const {
+  if (kind == Kind::kdtree) return "kdtree trees=" + std::to_string(trees);
+  return "kmeans branching=" + std::to_string(branching) + " iterations=" + std::to_string(iterations);
+}
+
+struct AnnIndex::Impl {
+  std::size_t dim = 0;
+  std::deque<std::vector<float>> blocks;  // every vector FLANN points to, never moved
+  std::unique_ptr<Base> index;
+  std::size_t points = 0;                 // numbered points, removed included
+};
+
+namespace {
+
+flann::IndexParams flann_params(const AnnParams& p) {
+  if (p.kind == AnnParams::Kind::kdtree) return flann::KDTreeIndexParams(p.trees);
+  return flann::KMeansIndexParams(p.branching, p.iterations, flann::FLANN_CENTERS_RANDOM);
+}
+
+flann::flann_algorithm_t flann_kind(const AnnParams& p) {
+  return p.kind == AnnParams::Kind::kdtree ? flann::FLANN_INDEX_KDTREE : flann::FLANN_INDEX_KMEANS;
+}
+
+std::unique_ptr<Base> make_index(const flann::Matrix<float>& data, const AnnParams& p) {
+  if (p.kind == AnnParams::Kind::kdtree) return std::make_unique<flann::KDTreeIndex<Distance>>(data, flann_params(p));
+  return std::make_unique<flann::KMeansIndex<Distance>>(data, flann_params(p));
+}
+
+Status check_params(const AnnParams& p) {
+  if (p.kind == AnnParams::Kind::kmeans && (p.branching < 2 || p.iterations < 1))
+    return Status(ErrorCode::invalid_argument, "kmeans index: branching must be >= 2 and iterations >= 1");
+  if (p.kind == AnnParams::Kind::kdtree && p.trees < 1) return Status(ErrorCode::invalid_argument, "kdtree index: trees must be >= 1");
+  return {};
+}
+
+}  // namespace
+
+AnnIndex::AnnIndex() : impl_(std::make_unique<Impl>()) {}
+AnnIndex::AnnIndex(AnnIndex&&) noexcept = default;
+AnnIndex& AnnIndex::operator=(AnnIndex&&) noexcept = default;
+AnnIndex::~AnnIndex() = default;
+
+const char* AnnIndex::flann_version() { return FLANN_VERSION_; }
+
+Result<AnnIndex> AnnIndex::build(std::span<const float> rows, std::size_t dimension, const AnnParams& params) {
+  if (Status s = check_params(params); !s.ok()) return s;
+  if (dimension == 0 || rows.empty() || rows.size() % dimension != 0)
+    return Status(ErrorCode::invalid_argument, "index: points must be a non-empty multiple of the dimension");
+  return detail::guarded([&]() -> Result<AnnIndex> {
+    AnnIndex a;
+    a.impl_->dim = dimension;
+    a.impl_->blocks.emplace_back(rows.begin(), rows.end());
+    const std::size_t n = rows.size() / dimension;
+    a.impl_->points = n;
+    flann::Matrix<float> data(a.impl_->blocks.back().data(), n, dimension);
+    // k-means picks its initial centres with FLANN's own generator: seed it, so that the
+    // same descriptors give the same index.
+    flann::seed_random(20071);
+    a.impl_->index = make_index(data, params);
+    try {
+      a.impl_->index->buildIndex();
+    } catch (const flann::FLANNException& e) {
+      return Status(ErrorCode::internal, std::string("FLANN could not build the index: ") + e.what());
+    }
+    return a;
+  });
+}
+
+Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector<float> dataset, std::size_t dimension,
+                                const AnnParams& params) {
+  if (Status s = check_params(params); !s.ok()) return s;
+  if (dimension == 0 || dataset.empty() || dataset.size() % dimension != 0)
+    return Status(ErrorCode::invalid_argument, "index: dataset must be a non-empty multiple of the dimension");
+  const std::size_t n = dataset.size() / dimension;
+  // The stream starts with FLANN's uncompressed header (flann/util/serialization.h,
+  // IndexHeaderStruct); check everything FLANN would trust.
+  flann::IndexHeaderStruct h;
+  if (saved.size() < sizeof h) return Status(ErrorCode::corruption, "index: shorter than its header");
+  std::memcpy(&h, saved.data(), sizeof h);
+  const std::string prefix = "FLANN_INDEX_v";
+  if (std::strncmp(h.signature, prefix.c_str(), prefix.size()) != 0 || h.signature[sizeof h.signature - 1] != '\0')
+    return Status(ErrorCode::corruption, "index: not a FLANN index (bad signature)");
+  if (std::string(h.version, strnlen(h.version, sizeof h.version)) != FLANN_VERSION_)
+    return Status(ErrorCode::corruption, std::string("index: written by FLANN ") +
+                                             std::string(h.version, strnlen(h.version, sizeof h.version)) + ", this is " +
+                                             FLANN_VERSION_);
+  if (h.data_type != flann::FLANN_FLOAT32) return Status(ErrorCode::corruption, "index: not of float vectors");
+  if (h.index_type != flann_kind(params)) return Status(ErrorCode::corruption, "index: of another kind than " + params.describe());
+  if (h.rows != n) return Status(ErrorCode::corruption, "index: holds " + std::to_string(h.rows) + " points, the dataset " + std::to_string(n));
+  if (h.cols != dimension) return Status(ErrorCode::corruption, "index: of dimension " + std::to_string(h.cols));
+  if (h.compression != 1 || h.first_block_size == 0 || h.first_block_size > saved.size())
+    return Status(ErrorCode::corruption, "index: truncated or not compressed as FLANN writes it");
+  return detail::guarded([&]() -> Result<AnnIndex> {
+    AnnIndex a;
+    a.impl_->dim = dimension;
+    a.impl_->blocks.push_back(std::move(dataset));
+    flann::Matrix<float> data(a.impl_->blocks.back().data(), n, dimension);
+    a.impl_->index = make_index(data, params);
+    FILE* f = fmemopen(const_cast<std::uint8_t*>(saved.data()), saved.size(), "rb");
+    if (f == nullptr) return Status(ErrorCode::io_error, "index: cannot read it from memory");
+    try {
+      a.impl_->index->loadIndex(f);
+    } catch (const flann::FLANNException& e) {
+      std::fclose(f);
+      return Status(ErrorCode::corruption, std::string("index: FLANN could not read it: ") + e.what());
+    }
+    std::fclose(f);
+    if (a.impl_->index->size() > n) return Status(ErrorCode::corruption, "index: more live points than the dataset");
+    a.impl_->points = n;
+    return a;
+  });
+}
+
+Result<std::vector<std::uint8_t>> AnnIndex::save() const {
+  if (!impl_->index) return Status(ErrorCode::invalid_argument, "index: nothing built");
+  return detail::guarded([&]() -> Result<std::vector<std::uint8_t>> {
+    char* buf = nullptr;
+    std::size_t size = 0;
+    FILE* f = open_memstream(&buf, &size);
+    if (f == nullptr) return Status(ErrorCode::io_error, "index: cannot write it to memory");
+    try {
+      impl_->index->saveIndex(f);
+    } catch (const flann::FLANNException& e) {
+      std::fclose(f);
+      std::free(buf);
+      return Status(ErrorCode::internal, std::string("FLANN could not save the index: ") + e.what());
+    }
+    std::fclose(f);
+    std::vector<std::uint8_t> out(reinterpret_cast<std::uint8_t*>(buf), reinterpret_cast<std::uint8_t*>(buf) + size);
+    std::free(buf);
+    return out;
+  });
+}
+
+Status AnnIndex::add(std::span<const float> rows) {
+  if (!impl_->index) return Status(ErrorCode::invalid_argument, "index: nothing built");
+  if (rows.empty()) return {};
+  if (rows.size() % impl_->dim != 0) return Status(ErrorCode::invalid_argument, "index: rows are not a multiple of the dimension");
+  return detail::guarded([&]() -> Status {
+    impl_->blocks.emplace_back(rows.begin(), rows.end());
+    const std::size_t n = rows.size() / impl_->dim;
+    flann::Matrix<float> data(impl_->blocks.back().data(), n, impl_->dim);
+    try {
+      impl_->index->addPoints(data, 0.0f);  // threshold 0: never rebuild (point numbers stay in order)
+    } catch (const flann::FLANNException& e) {
+      return Status(ErrorCode::internal, std::string("FLANN could not add points: ") + e.what());
+    }
+    impl_->points += n;
+    return Status();
+  });
+}
+
+void AnnIndex::remove(std::size_t id) {
+  if (impl_->index && id < impl_->points) impl_->index->removePoint(id);  // FLANN ignores repeats
+}
+
+std::size_t AnnIndex::points() const { return impl_->points; }
+std::size_t AnnIndex::live() const { return impl_->index ? impl_->index->size() : 0; }
+std::size_t AnnIndex::dimension() const { return impl_->dim; }
+
+Status AnnIndex::knn(std::span<const float> queries, std::size_t k, int checks, std::span<std::size_t> ids,
+                     std::span<float> dists, unsigned threads) const {
+  if (!impl_->index) return Status(ErrorCode::invalid_argument, "index: nothing built");
+  const std::size_t d = impl_->dim;
+  if (k == 0 || queries.size() % d != 0) return Status(ErrorCode::invalid_argument, "knn: k must be positive, queries whole rows");
+  const std::size_t nq = queries.size() / d;
+  if (ids.size() != nq * k || dists.size() != nq * k) return Status(ErrorCode::invalid_argument, "knn: outputs must hold queries x k");
+  if (checks < 1) return Status(ErrorCode::invalid_argument, "knn: checks must be positive");
+  std::fill(ids.begin(), ids.end(), SIZE_MAX);
+  std::fill(dists.begin(), dists.end(), std::numeric_limits<float>::infinity());
+  return detail::guarded([&]() -> Status {
+    flann::SearchParams sp(checks);
+    sp.cores = 1;
+    constexpr std::size_t block = 256;
+    std::atomic<std::size_t> next{0};
+    std::atomic<bool> failed{false};
+    auto work = [&] {
+      for (std::size_t b; (b = next.fetch_add(block)) < nq;) {
+        const std::size_t rows = std::min(block, nq - b);
+        flann::Matrix<float> q(const_cast<float*>(queries.data()) + b * d, rows, d);
+        flann::Matrix<std::size_t> mi(ids.data() + b * k, rows, k);
+        flann::Matrix<float> md(dists.data() + b * k, rows, k);
+        try {
+          impl_->index->knnSearch(q, mi, md, k, sp);
+        } catch (...) {
+          failed = true;
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < std::max(1u, threads); ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    if (failed) return Status(ErrorCode::internal, "FLANN search failed");
+    return Status();
+  });
+}
+
+}  // namespace distinct

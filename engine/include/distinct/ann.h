@@ -1,0 +1,82 @@
+// Approximate nearest neighbours over the descriptors of one scale (FLANN 1.9, Muja & Lowe,
+// "Scalable Nearest Neighbor Algorithms for High Dimensional Data", TPAMI 2014), for
+// distinction on databases too large for exact all-pairs profiles (issue 4). FLANN stays an
+// implementation detail: nothing here includes its headers.
+//
+// Points are numbered in insertion order from 0 and keep their number; removal is lazy
+// (FLANN marks the point, it is never returned again). The index owns the vectors it
+// searches (FLANN keeps raw pointers to them, see ../shared/reference/libraries.md).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "distinct/status.h"
+
+namespace distinct {
+
+struct AnnParams {
+  enum class Kind { kmeans, kdtree };
+  // Chosen by measured recall on SHREC07 descriptors (README "Approximate distinction",
+  // `bench_flann`): hierarchical k-means beats randomized kd-trees at every query budget on
+  // this 512-dimensional data.
+  Kind kind = Kind::kmeans;
+  int branching = 64;   // kmeans: children per node
+  int iterations = 5;   // kmeans: Lloyd iterations per node
+  int trees = 8;        // kdtree: randomized trees
+  // Canonical text of the build parameters ('kmeans branching=64 iterations=5'): an index
+  // built with other parameters is rebuilt.
+  std::string describe() const;
+};
+
+class AnnIndex {
+ public:
+  AnnIndex();
+  AnnIndex(AnnIndex&&) noexcept;
+  AnnIndex& operator=(AnnIndex&&) noexcept;
+  ~AnnIndex();
+
+  // Builds over `rows` (points x dimension, row-major; copied). Errors: invalid_argument on
+  // an empty set or a size that is not a multiple of `dimension`.
+  static Result<AnnIndex> build(std::span<const float> rows, std::size_t dimension, const AnnParams& params);
+
+  // Reads an index written by save(). `dataset` holds the vectors of every point in number
+  // order, removed ones included (any values: they are never compared). The saved bytes are
+  // checked first (FLANN terminates the process on a malformed stream): FLANN signature and
+  // version, float data, the index kind of `params`, point count = dataset rows, dimension.
+  // Errors: corruption when a check fails, invalid_argument on a bad dataset size.
+  static Result<AnnIndex> load(std::span<const std::uint8_t> saved, std::vector<float> dataset, std::size_t dimension,
+                               const AnnParams& params);
+
+  // FLANN's stream (LZ4-compressed, without the vectors).
+  Result<std::vector<std::uint8_t>> save() const;
+
+  // Appends points (numbered from points()); no rebuild happens here (the caller rebuilds
+  // when the index has grown or shrunk too far from its last build).
+  Status add(std::span<const float> rows);
+  // Marks point `id` removed. Out-of-range ids are ignored.
+  void remove(std::size_t id);
+
+  std::size_t points() const;     // numbered points, removed ones included
+  std::size_t live() const;       // points not removed
+  std::size_t dimension() const;
+
+  // The k nearest live points of each query (queries x dimension): ids[q * k + j] and squared
+  // L2 distances dists[q * k + j], nearest first; missing results (fewer than k live points
+  // reached) have id SIZE_MAX and distance +inf. `checks` bounds the leaves FLANN visits.
+  // Runs on `threads` threads. Errors: invalid_argument on bad sizes.
+  Status knn(std::span<const float> queries, std::size_t k, int checks, std::span<std::size_t> ids, std::span<float> dists,
+             unsigned threads = 2) const;
+
+  static const char* flann_version();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace distinct

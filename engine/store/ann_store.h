@@ -1,0 +1,31 @@
+// The FLANN index of one scale of a parameter set, persisted in table ann_indexes
+// (migrations/0004_ann_indexes.sql) and brought up to date with the ranked descriptors.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "distinct/ann.h"
+#include "store/sqlite.h"
+
+namespace distinct::detail {
+
+struct AnnSync {
+  AnnIndex index;
+  std::vector<std::int64_t> slots;  // region id per FLANN point, 0 where removed
+  std::size_t added = 0, removed = 0;
+  bool built = false;               // built from scratch now
+  std::string why_built;            // "no index", "parameters changed", "damaged: ...", "grew 2x", ...
+};
+
+// Loads the stored index (after checking its checksum, FLANN version, parameters and shape;
+// any failure means a rebuild, never a crash), removes the points of regions no longer in
+// `region_ids`, adds the new ones, rebuilds from scratch when the live points have doubled
+// or halved since the last build, and stores the result if anything changed (inside the
+// caller's transaction). `rows` holds the descriptors of `region_ids`, in that order.
+AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t scale, const AnnParams& params,
+                       std::span<const float> rows, std::size_t dimension, std::span<const std::int64_t> region_ids);
+
+}  // namespace distinct::detail
