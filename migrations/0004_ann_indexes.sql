@@ -13,9 +13,10 @@ ALTER TABLE distinction_runs ADD COLUMN method TEXT NOT NULL DEFAULT 'exact';
 ALTER TABLE distinction_runs ADD COLUMN neighbors INTEGER;
 
 -- A FLANN index over the descriptors of one scale of a parameter set, kept up to date as
--- meshes come and go. FLANN points are numbered in insertion order; `slots` maps each to its
--- region (0 once removed: FLANN deletes lazily). The saved index does not hold the vectors:
--- they are the descriptors rows, handed to FLANN in slot order when it is loaded.
+-- meshes come and go. Points are numbered in insertion order; `slots` maps each to its region
+-- (0 once removed: removal is lazy). The first built_points are FLANN's tree, later ones are
+-- searched exhaustively beside it until the next rebuild. The saved index does not hold the
+-- vectors: they are the descriptors rows, handed over in slot order when it is loaded.
 CREATE TABLE ann_indexes (
   id                INTEGER PRIMARY KEY,
   parameter_set_id  INTEGER NOT NULL REFERENCES parameter_sets(id) ON DELETE CASCADE,
@@ -24,7 +25,7 @@ CREATE TABLE ann_indexes (
   flann_version     TEXT NOT NULL,      -- of the FLANN that wrote index_data
   dimension         INTEGER NOT NULL,
   slots             BLOB NOT NULL,      -- int64 region id per FLANN point; 0: removed
-  built_points      INTEGER NOT NULL,   -- points at the last full build (rebuilt when live points double or halve)
+  built_points      INTEGER NOT NULL,   -- points in FLANN's tree (rebuilt when additions reach 1/8 of it or half of it is removed)
   index_data        BLOB NOT NULL,      -- FLANN saveIndex stream (LZ4), without the dataset
   index_sha256      TEXT NOT NULL,      -- of index_data: checked before FLANN reads it
   updated_at        TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),

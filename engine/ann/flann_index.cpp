@@ -9,7 +9,6 @@
 #include <atomic>
 #include <cstdio>
 #include <cstring>
-#include <deque>
 #include <limits>
 #include <thread>
 
@@ -28,9 +27,12 @@ std::string AnnParams::describe() const {
 
 struct AnnIndex::Impl {
   std::size_t dim = 0;
-  std::deque<std::vector<float>> blocks;  // every vector FLANN points to, never moved
+  std::vector<float> base;         // the tree's vectors: FLANN points into them, never moved
   std::unique_ptr<Base> index;
-  std::size_t points = 0;                 // numbered points, removed included
+  std::size_t base_n = 0;
+  std::vector<float> extra;        // points added since the build, searched exhaustively
+  std::vector<char> extra_removed;
+  std::size_t extra_live = 0;
 };
 
 namespace {
@@ -72,10 +74,10 @@ Result<AnnIndex> AnnIndex::build(std::span<const float> rows, std::size_t dimens
   return detail::guarded([&]() -> Result<AnnIndex> {
     AnnIndex a;
     a.impl_->dim = dimension;
-    a.impl_->blocks.emplace_back(rows.begin(), rows.end());
+    a.impl_->base.assign(rows.begin(), rows.end());
     const std::size_t n = rows.size() / dimension;
-    a.impl_->points = n;
-    flann::Matrix<float> data(a.impl_->blocks.back().data(), n, dimension);
+    a.impl_->base_n = n;
+    flann::Matrix<float> data(a.impl_->base.data(), n, dimension);
     // k-means picks its initial centres with FLANN's own generator: seed it, so that the
     // same descriptors give the same index.
     flann::seed_random(20071);
@@ -90,11 +92,12 @@ Result<AnnIndex> AnnIndex::build(std::span<const float> rows, std::size_t dimens
 }
 
 Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector<float> dataset, std::size_t dimension,
-                                const AnnParams& params) {
+                                const AnnParams& params, std::size_t base_points) {
   if (Status s = check_params(params); !s.ok()) return s;
-  if (dimension == 0 || dataset.empty() || dataset.size() % dimension != 0)
-    return Status(ErrorCode::invalid_argument, "index: dataset must be a non-empty multiple of the dimension");
-  const std::size_t n = dataset.size() / dimension;
+  if (dimension == 0 || dataset.empty() || dataset.size() % dimension != 0 || base_points == 0 ||
+      base_points * dimension > dataset.size())
+    return Status(ErrorCode::invalid_argument, "index: dataset must be a multiple of the dimension holding the base points");
+  const std::size_t n = base_points, total = dataset.size() / dimension;
   // The stream starts with FLANN's uncompressed header (flann/util/serialization.h,
   // IndexHeaderStruct); check everything FLANN would trust.
   flann::IndexHeaderStruct h;
@@ -116,8 +119,13 @@ Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector
   return detail::guarded([&]() -> Result<AnnIndex> {
     AnnIndex a;
     a.impl_->dim = dimension;
-    a.impl_->blocks.push_back(std::move(dataset));
-    flann::Matrix<float> data(a.impl_->blocks.back().data(), n, dimension);
+    a.impl_->extra.assign(dataset.begin() + std::ptrdiff_t(n * dimension), dataset.end());
+    a.impl_->extra_removed.assign(total - n, 0);
+    a.impl_->extra_live = total - n;
+    dataset.resize(n * dimension);
+    a.impl_->base = std::move(dataset);
+    a.impl_->base_n = n;
+    flann::Matrix<float> data(a.impl_->base.data(), n, dimension);
     a.impl_->index = make_index(data, params);
     FILE* f = fmemopen(const_cast<std::uint8_t*>(saved.data()), saved.size(), "rb");
     if (f == nullptr) return Status(ErrorCode::io_error, "index: cannot read it from memory");
@@ -129,7 +137,6 @@ Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector
     }
     std::fclose(f);
     if (a.impl_->index->size() > n) return Status(ErrorCode::corruption, "index: more live points than the dataset");
-    a.impl_->points = n;
     return a;
   });
 }
@@ -157,29 +164,66 @@ Result<std::vector<std::uint8_t>> AnnIndex::save() const {
 
 Status AnnIndex::add(std::span<const float> rows) {
   if (!impl_->index) return Status(ErrorCode::invalid_argument, "index: nothing built");
-  if (rows.empty()) return {};
   if (rows.size() % impl_->dim != 0) return Status(ErrorCode::invalid_argument, "index: rows are not a multiple of the dimension");
   return detail::guarded([&]() -> Status {
-    impl_->blocks.emplace_back(rows.begin(), rows.end());
-    const std::size_t n = rows.size() / impl_->dim;
-    flann::Matrix<float> data(impl_->blocks.back().data(), n, impl_->dim);
-    try {
-      impl_->index->addPoints(data, 0.0f);  // threshold 0: never rebuild (point numbers stay in order)
-    } catch (const flann::FLANNException& e) {
-      return Status(ErrorCode::internal, std::string("FLANN could not add points: ") + e.what());
-    }
-    impl_->points += n;
+    impl_->extra.insert(impl_->extra.end(), rows.begin(), rows.end());
+    impl_->extra_removed.resize(impl_->extra_removed.size() + rows.size() / impl_->dim, 0);
+    impl_->extra_live += rows.size() / impl_->dim;
     return Status();
   });
 }
 
 void AnnIndex::remove(std::size_t id) {
-  if (impl_->index && id < impl_->points) impl_->index->removePoint(id);  // FLANN ignores repeats
+  if (!impl_->index) return;
+  if (id < impl_->base_n) {
+    impl_->index->removePoint(id);  // FLANN ignores repeats
+  } else if (id - impl_->base_n < impl_->extra_removed.size() && !impl_->extra_removed[id - impl_->base_n]) {
+    impl_->extra_removed[id - impl_->base_n] = 1;
+    --impl_->extra_live;
+  }
 }
 
-std::size_t AnnIndex::points() const { return impl_->points; }
-std::size_t AnnIndex::live() const { return impl_->index ? impl_->index->size() : 0; }
+std::size_t AnnIndex::points() const { return impl_->base_n + impl_->extra_removed.size(); }
+std::size_t AnnIndex::base_points() const { return impl_->base_n; }
+std::size_t AnnIndex::live() const { return (impl_->index ? impl_->index->size() : 0) + impl_->extra_live; }
 std::size_t AnnIndex::dimension() const { return impl_->dim; }
+
+namespace {
+
+// Squared L2 distance in the order FLANN's L2 computes it (sums of four), so that points of
+// the tree and points beside it compare alike.
+inline float squared_l2(const float* a, const float* b, std::size_t d) {
+  float result = 0;
+  std::size_t i = 0;
+  for (; i + 4 <= d; i += 4) {
+    const float d0 = a[i] - b[i], d1 = a[i + 1] - b[i + 1], d2 = a[i + 2] - b[i + 2], d3 = a[i + 3] - b[i + 3];
+    result += d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3;
+  }
+  for (; i < d; ++i) result += (a[i] - b[i]) * (a[i] - b[i]);
+  return result;
+}
+
+}  // namespace
+
+// Merges the exhaustive results over the points added since the build into FLANN's lists.
+void AnnIndex::merge_extra(const float* queries, std::size_t rows, std::size_t k, std::size_t* ids, float* dists) const {
+  const std::size_t d = impl_->dim, ne = impl_->extra_removed.size();
+  std::vector<std::pair<float, std::size_t>> cand;
+  for (std::size_t r = 0; r < rows; ++r) {
+    cand.clear();
+    for (std::size_t j = 0; j < k; ++j)
+      if (ids[r * k + j] != SIZE_MAX) cand.emplace_back(dists[r * k + j], ids[r * k + j]);
+    for (std::size_t e = 0; e < ne; ++e)
+      if (!impl_->extra_removed[e])
+        cand.emplace_back(squared_l2(queries + r * d, impl_->extra.data() + e * d, d), impl_->base_n + e);
+    const std::size_t keep = std::min(k, cand.size());
+    std::partial_sort(cand.begin(), cand.begin() + std::ptrdiff_t(keep), cand.end());
+    for (std::size_t j = 0; j < k; ++j) {
+      ids[r * k + j] = j < keep ? cand[j].second : SIZE_MAX;
+      dists[r * k + j] = j < keep ? cand[j].first : std::numeric_limits<float>::infinity();
+    }
+  }
+}
 
 Status AnnIndex::knn(std::span<const float> queries, std::size_t k, int checks, std::span<std::size_t> ids,
                      std::span<float> dists, unsigned threads) const {
@@ -208,6 +252,7 @@ Status AnnIndex::knn(std::span<const float> queries, std::size_t k, int checks, 
         } catch (...) {
           failed = true;
         }
+        if (impl_->extra_live > 0) merge_extra(queries.data() + b * d, rows, k, ids.data() + b * k, dists.data() + b * k);
       }
     };
     std::vector<std::thread> pool;

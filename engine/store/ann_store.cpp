@@ -4,6 +4,7 @@
 // their last build.
 #include "store/ann_store.h"
 
+#include <algorithm>
 #include <cstring>
 #include <unordered_map>
 
@@ -61,12 +62,15 @@ AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t s
           if (it != row_of.end())
             std::memcpy(dataset.data() + k * dimension, rows.data() + it->second * dimension, dimension * sizeof(float));
         }
-        Result<AnnIndex> r = AnnIndex::load(data, std::move(dataset), dimension, params);
+        const std::size_t base = std::size_t(std::max<std::int64_t>(0, s.integer(4)));
+        Result<AnnIndex> r = base == 0 || base > out.slots.size()
+                                 ? Result<AnnIndex>(Status(ErrorCode::corruption, "bad base point count"))
+                                 : AnnIndex::load(data, std::move(dataset), dimension, params, base);
         if (!r.ok()) {
           out.why_built = "damaged: " + r.status().message();
         } else {
           out.index = std::move(r).value();
-          built_points = std::size_t(s.integer(4));
+          built_points = base;
           loaded = true;
         }
       }
@@ -93,12 +97,17 @@ AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t s
         ++out.added;
       }
     if (Status st = out.index.add(fresh); !st.ok()) fail(st.code(), st.message());
-    // FLANN's trees were shaped by the points of the last build: rebuild once the set has
-    // doubled or lost half of them (the rule FLANN itself applies to growth).
+    // Points added since the build are searched exhaustively, and the tree was shaped by
+    // the points of the build: rebuild once the additions reach an eighth of the tree or
+    // half of the tree's points are gone.
+    const std::size_t added_since = out.index.points() - out.index.base_points();
     const std::size_t live = out.index.live();
-    if (live > 2 * built_points || 2 * live < built_points) {
+    if (8 * added_since > built_points) {
       loaded = false;
-      out.why_built = live > 2 * built_points ? "points doubled since the last build" : "half the points removed since the last build";
+      out.why_built = "points added since the build reached 1/8 of it";
+    } else if (2 * (live - std::min(live, added_since)) < built_points) {
+      loaded = false;
+      out.why_built = "half of the built points removed";
     }
   }
   if (!loaded) {

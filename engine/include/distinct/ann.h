@@ -3,9 +3,12 @@
 // distinction on databases too large for exact all-pairs profiles (issue 4). FLANN stays an
 // implementation detail: nothing here includes its headers.
 //
-// Points are numbered in insertion order from 0 and keep their number; removal is lazy
-// (FLANN marks the point, it is never returned again). The index owns the vectors it
-// searches (FLANN keeps raw pointers to them, see ../shared/reference/libraries.md).
+// Points are numbered in insertion order from 0 and keep their number; removal is lazy (the
+// point is marked and never returned again). The first base_points() points are in FLANN's
+// tree; points added later are kept beside it and searched exhaustively, their results merged
+// with FLANN's, until the owner rebuilds (FLANN 1.9.2's own addPoints on a loaded k-means index
+// crashes: its centre chooser learns the vector length only when building). The index owns
+// the vectors it searches (FLANN keeps raw pointers to them, ../shared/reference/libraries.md).
 #pragma once
 
 #include <cstddef>
@@ -45,24 +48,27 @@ class AnnIndex {
   static Result<AnnIndex> build(std::span<const float> rows, std::size_t dimension, const AnnParams& params);
 
   // Reads an index written by save(). `dataset` holds the vectors of every point in number
-  // order, removed ones included (any values: they are never compared). The saved bytes are
-  // checked first (FLANN terminates the process on a malformed stream): FLANN signature and
-  // version, float data, the index kind of `params`, point count = dataset rows, dimension.
+  // order, removed ones included (any values: they are never compared); its first
+  // `base_points` rows are the tree's. The saved header is checked first (FLANN terminates the
+  // process on a malformed stream): FLANN signature and version, float data, the index kind
+  // of `params`, point count = base_points, dimension, a first block within the bytes. The
+  // rest of the stream is trusted: callers keep a checksum of it (the store does).
   // Errors: corruption when a check fails, invalid_argument on a bad dataset size.
   static Result<AnnIndex> load(std::span<const std::uint8_t> saved, std::vector<float> dataset, std::size_t dimension,
-                               const AnnParams& params);
+                               const AnnParams& params, std::size_t base_points);
 
-  // FLANN's stream (LZ4-compressed, without the vectors).
+  // FLANN's stream of the tree (LZ4-compressed, without the vectors); the points added since
+  // the build are the caller's to keep (they are dataset rows past base_points on load).
   Result<std::vector<std::uint8_t>> save() const;
 
-  // Appends points (numbered from points()); no rebuild happens here (the caller rebuilds
-  // when the index has grown or shrunk too far from its last build).
+  // Appends points (numbered from points()), searched exhaustively until a rebuild.
   Status add(std::span<const float> rows);
   // Marks point `id` removed. Out-of-range ids are ignored.
   void remove(std::size_t id);
 
-  std::size_t points() const;     // numbered points, removed ones included
-  std::size_t live() const;       // points not removed
+  std::size_t points() const;       // numbered points, removed ones included
+  std::size_t base_points() const;  // ... of which in FLANN's tree (the rest added since the build)
+  std::size_t live() const;         // points not removed
   std::size_t dimension() const;
 
   // The k nearest live points of each query (queries x dimension): ids[q * k + j] and squared
@@ -75,6 +81,7 @@ class AnnIndex {
   static const char* flann_version();
 
  private:
+  void merge_extra(const float* queries, std::size_t rows, std::size_t k, std::size_t* ids, float* dists) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

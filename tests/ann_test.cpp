@@ -1,0 +1,280 @@
+// The FLANN index (issue 4): recall against brute force, lazy removal, additions, save and
+// load; damaged streams refused before FLANN reads them (FLANN terminates the process on a
+// bad one); and in the store: the index persists, follows added and removed meshes, is
+// rebuilt when damaged or when its parameters change, and approximate distinction with
+// exhaustive neighbour lists equals the exact one.
+#include <doctest/doctest.h>
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include "distinct/ann.h"
+#include "distinct/store.h"
+#include "distinct/synth.h"
+#include "util/random.h"
+
+using namespace distinct;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr std::size_t kDim = 24;
+
+// Clustered points: 30 centres, noise around them (structure FLANN can exploit).
+std::vector<float> clustered(std::size_t n, std::uint64_t seed) {
+  detail::SplitMix64 rng(seed);
+  std::vector<float> centres(30 * kDim), out(n * kDim);
+  for (float& c : centres) c = float(4 * rng.uniform());
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t c = rng.next() % 30;
+    for (std::size_t k = 0; k < kDim; ++k) out[i * kDim + k] = centres[c * kDim + k] + float(0.3 * rng.uniform());
+  }
+  return out;
+}
+
+std::vector<std::size_t> brute_knn(const std::vector<float>& data, const float* q, std::size_t k,
+                                   const std::set<std::size_t>& skip = {}) {
+  std::vector<std::pair<float, std::size_t>> d;
+  for (std::size_t i = 0; i < data.size() / kDim; ++i) {
+    if (skip.count(i)) continue;
+    float s = 0;
+    for (std::size_t t = 0; t < kDim; ++t) s += (data[i * kDim + t] - q[t]) * (data[i * kDim + t] - q[t]);
+    d.emplace_back(s, i);
+  }
+  std::partial_sort(d.begin(), d.begin() + std::ptrdiff_t(k), d.end());
+  std::vector<std::size_t> out;
+  for (std::size_t j = 0; j < k; ++j) out.push_back(d[j].second);
+  return out;
+}
+
+AnnParams kmeans() {
+  AnnParams p;
+  p.branching = 8;
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("FLANN index: recall, removal, additions, and a save/load round trip") {
+  const std::vector<float> data = clustered(2000, 3);
+  AnnIndex index = AnnIndex::build(data, kDim, kmeans()).value();
+  CHECK(index.points() == 2000);
+  CHECK(index.live() == 2000);
+  const std::size_t k = 10, nq = 100;
+  std::vector<std::size_t> ids(nq * k);
+  std::vector<float> dists(nq * k);
+  const std::span<const float> queries(data.data(), nq * kDim);
+  REQUIRE(index.knn(queries, k, 256, ids, dists).ok());
+  std::size_t hits = 0;
+  for (std::size_t q = 0; q < nq; ++q) {
+    const std::vector<std::size_t> want = brute_knn(data, &data[q * kDim], k);
+    for (std::size_t j = 0; j < k; ++j) hits += std::count(want.begin(), want.end(), ids[q * k + j]);
+    CHECK(std::is_sorted(dists.begin() + std::ptrdiff_t(q * k), dists.begin() + std::ptrdiff_t((q + 1) * k)));
+  }
+  MESSAGE("recall at 256 checks: " << double(hits) / double(nq * k));
+  CHECK(double(hits) / double(nq * k) > 0.9);
+
+  // Removed points are never returned; added ones are found (each is its own nearest).
+  std::set<std::size_t> removed;
+  for (std::size_t i = 0; i < 2000; i += 7) {
+    index.remove(i);
+    removed.insert(i);
+  }
+  index.remove(0);      // again: ignored
+  index.remove(99999);  // out of range: ignored
+  CHECK(index.live() == 2000 - removed.size());
+  const std::vector<float> extra = clustered(50, 4);
+  REQUIRE(index.add(extra).ok());
+  CHECK(index.points() == 2050);
+  std::vector<std::size_t> ids2(50 * k);
+  std::vector<float> d2(50 * k);
+  REQUIRE(index.knn(extra, k, 4000, ids2, d2).ok());
+  for (std::size_t q = 0; q < 50; ++q) {
+    CHECK(ids2[q * k] == 2000 + q);
+    CHECK(d2[q * k] == 0.0f);
+    for (std::size_t j = 0; j < k; ++j) CHECK(removed.count(ids2[q * k + j]) == 0);
+  }
+
+  // Round trip: the loaded index (vectors handed back in point order, removed ones as zeros)
+  // answers exactly as before.
+  const std::vector<std::uint8_t> saved = index.save().value();
+  std::vector<float> dataset(data);
+  dataset.insert(dataset.end(), extra.begin(), extra.end());
+  for (std::size_t i : removed) std::fill(dataset.begin() + std::ptrdiff_t(i * kDim), dataset.begin() + std::ptrdiff_t((i + 1) * kDim), 0.0f);
+  AnnIndex loaded = AnnIndex::load(saved, dataset, kDim, kmeans(), 2000).value();
+  CHECK(loaded.base_points() == 2000);
+  CHECK(loaded.points() == 2050);
+  CHECK(loaded.live() == index.live());
+  std::vector<std::size_t> a(nq * k), b(nq * k);
+  std::vector<float> da(nq * k), db(nq * k);
+  REQUIRE(index.knn(queries, k, 256, a, da).ok());
+  REQUIRE(loaded.knn(queries, k, 256, b, db, 1).ok());
+  CHECK(a == b);
+  CHECK(da == db);
+
+  // Adding to a loaded index (FLANN 1.9.2's own addPoints crashes there for k-means), for
+  // both index kinds: added points are found, removed added ones are not.
+  for (AnnParams p : {kmeans(), AnnParams{AnnParams::Kind::kdtree, 8, 5, 4}}) {
+    const std::vector<float> few = clustered(48, 6);
+    AnnIndex built = AnnIndex::build(few, kDim, p).value();
+    AnnIndex again = AnnIndex::load(built.save().value(), few, kDim, p, 48).value();
+    const std::vector<float> more = clustered(200, 7);
+    REQUIRE(again.add(more).ok());
+    std::vector<std::size_t> one(1);
+    std::vector<float> dist(1);
+    REQUIRE(again.knn(std::span<const float>(more).subspan(100 * kDim, kDim), 1, 10000, one, dist).ok());
+    CHECK(one[0] == 48 + 100);
+    again.remove(48 + 100);
+    REQUIRE(again.knn(std::span<const float>(more).subspan(100 * kDim, kDim), 1, 10000, one, dist).ok());
+    CHECK(one[0] != 48 + 100);
+    CHECK(again.live() == 48 + 199);
+  }
+
+  // Bad arguments are errors, not crashes.
+  CHECK(index.knn(queries, 0, 256, a, da).code() == ErrorCode::invalid_argument);
+  std::vector<std::size_t> small(3);
+  CHECK(index.knn(queries, k, 256, small, da).code() == ErrorCode::invalid_argument);
+  CHECK(AnnIndex::build({}, kDim, kmeans()).status().code() == ErrorCode::invalid_argument);
+  AnnParams bad;
+  bad.branching = 1;
+  CHECK(AnnIndex::build(data, kDim, bad).status().code() == ErrorCode::invalid_argument);
+}
+
+TEST_CASE("a damaged or mismatched index stream is refused before FLANN reads it") {
+  const std::vector<float> data = clustered(500, 5);
+  const std::vector<std::uint8_t> good = AnnIndex::build(data, kDim, kmeans()).value().save().value();
+  REQUIRE(AnnIndex::load(good, data, kDim, kmeans(), 500).ok());
+  auto refused = [&](std::vector<std::uint8_t> bytes, std::vector<float> set, std::size_t dim, AnnParams p,
+                     const std::string& why) {
+    const std::size_t base = std::min<std::size_t>(500, set.size() / dim);
+    Result<AnnIndex> r = AnnIndex::load(bytes, std::move(set), dim, p, base);
+    CHECK(r.status().code() == ErrorCode::corruption);
+    CHECK_MESSAGE(r.status().message().find(why) != std::string::npos, r.status().message());
+  };
+  refused({good.begin(), good.begin() + 20}, data, kDim, kmeans(), "shorter than its header");
+  std::vector<std::uint8_t> sig = good;
+  sig[0] = 'X';
+  refused(sig, data, kDim, kmeans(), "bad signature");
+  std::vector<std::uint8_t> version = good;
+  std::memcpy(version.data() + 24, "0.1.0", 6);  // IndexHeaderStruct: signature[24], version[16]
+  refused(version, data, kDim, kmeans(), "written by FLANN 0.1.0");
+  AnnParams kd;
+  kd.kind = AnnParams::Kind::kdtree;
+  refused(good, data, kDim, kd, "another kind");
+  refused(good, std::vector<float>(data.begin(), data.end() - kDim), kDim, kmeans(), "holds 500 points");
+  refused(good, std::vector<float>(500 * 12), 12, kmeans(), "dimension");
+  refused({good.begin(), good.begin() + 90}, data, kDim, kmeans(), "truncated");
+}
+
+namespace {
+
+struct Dir {
+  fs::path path = fs::temp_directory_path() / ("distinct_ann_test_" + std::to_string(::getpid()));
+  Dir() {
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~Dir() { fs::remove_all(path); }
+  std::string operator/(const std::string& n) const { return (path / n).string(); }
+};
+
+std::map<std::string, double> scores(Database& db) {
+  std::map<std::string, double> out;
+  const QueryResult q = db.query("SELECT m.name || '/' || r.point_index || '/' || d.scale_index, d.value FROM distinctions d "
+                                 "JOIN regions r ON r.id = d.region_id JOIN meshes m ON m.id = r.mesh_id")
+                            .value();
+  for (const auto& row : q.rows)
+    out[row[0].text] = row[1].type == QueryResult::Type::null ? -1 : std::stod(row[1].text);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("approximate recompute: the index persists, follows the meshes, is rebuilt when damaged") {
+  Dir dir;
+  detail::SplitMix64 rng(9);
+  const char* kinds[] = {"mug", "cup", "torus"};
+  std::vector<std::string> files;
+  std::string cla;
+  for (int i = 0; i < 9; ++i) {
+    const double a = 0.8 + 0.4 * rng.uniform();
+    const std::string f = dir / ("s" + std::to_string(i) + ".off");
+    REQUIRE(write_off(synth::scaled(synth::example(kinds[i % 3]).value(), {a, a, 1.0}), f).ok());
+    files.push_back(f);
+    cla += "s" + std::to_string(i) + " " + kinds[i % 3] + "\n";
+  }
+  OpenOptions create;
+  create.create = true;
+  auto db = Database::open(dir / "a.db", create).value();
+  IngestOptions io;
+  io.describe.sampling.count = 6;
+  io.describe.scales = {0.5, 1.0};
+  db->ingest(std::vector<std::string>(files.begin(), files.end() - 1), io).value();
+  db->classify("kinds", parse_class_list(cla, "kinds").value()).value();
+
+  // Exhaustive neighbour lists (every descriptor, every leaf checked): the approximate
+  // scores are the exact ones.
+  RecomputeOptions exact;
+  exact.classification = "kinds";
+  db->recompute(exact).value();
+  const std::map<std::string, double> want = scores(*db);
+  RecomputeOptions approx = exact;
+  approx.approximate = true;
+  approx.neighbors = 9 * 6;
+  approx.checks = 10000;
+  approx.ann.branching = 4;
+  RecomputeReport r = db->recompute(approx).value();
+  CHECK(r.ann_built == 2);
+  CHECK(r.pairs_computed == 0);
+  const std::map<std::string, double> got = scores(*db);
+  REQUIRE(got.size() == want.size());
+  for (const auto& [key, v] : want) CHECK_MESSAGE(got.at(key) == doctest::Approx(v).epsilon(1e-9), key);
+  auto count = [&](const std::string& sql) { return std::stoi(db->query(sql).value().rows[0][0].text); };
+  CHECK(count("SELECT count(*) FROM ann_indexes") == 2);
+  CHECK(count("SELECT count(*) FROM distinction_runs WHERE method LIKE 'approx%' AND neighbors = 54") == 1);
+  CHECK(db->recompute(approx).value().scores_were_fresh);
+
+  // A new mesh: its descriptors are added to the stored indexes, nothing rebuilt.
+  db->ingest({files.back()}, io).value();
+  r = db->recompute(approx).value();
+  CHECK(r.ann_built == 0);
+  CHECK(r.ann_added == 6 * 2);
+  // A removed one: its points are removed.
+  db->remove({"s0"}).value();
+  r = db->recompute(approx).value();
+  CHECK(r.ann_built == 0);
+  CHECK(r.ann_removed == 6 * 2);
+
+  // A damaged index (bytes changed behind our back) is rebuilt, never handed to FLANN.
+  db.reset();
+  {
+    sqlite3* raw = nullptr;
+    REQUIRE(sqlite3_open((dir / "a.db").c_str(), &raw) == SQLITE_OK);
+    REQUIRE(sqlite3_exec(raw, "UPDATE ann_indexes SET index_data = substr(index_data, 1, 200) || zeroblob(length(index_data) - 200) "
+                              "WHERE scale_index = 0", nullptr, nullptr, nullptr) == SQLITE_OK);
+    sqlite3_close(raw);
+  }
+  db = Database::open(dir / "a.db").value();
+  db->ingest({files.front()}, io).value();  // something to recompute
+  r = db->recompute(approx).value();
+  // Scale 0: damaged. Scale 1: 12 points added since its build of 48 (more than 1/8).
+  CHECK(r.ann_built == 2);
+  REQUIRE(r.ann_build_reasons.size() == 2);
+  CHECK(r.ann_build_reasons[0] == "damaged: checksum mismatch");
+  CHECK(r.ann_build_reasons[1] == "points added since the build reached 1/8 of it");
+  // Other index parameters: rebuilt, and the run is no longer fresh.
+  approx.ann.branching = 3;
+  r = db->recompute(approx).value();
+  CHECK_FALSE(r.scores_were_fresh);
+  CHECK(r.ann_built == 2);
+  CHECK(r.ann_build_reasons[0].find("parameters changed") == 0);
+  // Back to exact: the run is recomputed from profiles.
+  r = db->recompute(exact).value();
+  CHECK_FALSE(r.scores_were_fresh);
+  CHECK(count("SELECT count(*) FROM distinction_runs WHERE method = 'exact'") == 1);
+}
