@@ -86,6 +86,7 @@ int run_status(const InspectArgs& a) {
       const DistinctionRunRow& d = s.distinction_runs[i];
       std::cout << (i ? "," : "") << "{\"classification\":" << json_string(d.classification)
                 << ",\"parameter_set\":" << d.parameter_set_id << ",\"measure\":" << json_string(d.measure)
+                << ",\"method\":" << json_string(d.method) << ",\"neighbors\":" << d.neighbors
                 << ",\"computed_at\":" << json_string(d.computed_at) << ",\"state\":" << json_string(d.state) << "}";
     }
     std::cout << "],\"stale\":" << s.stale_total << ",\"stale_examples\":[";
@@ -107,8 +108,9 @@ int run_status(const InspectArgs& a) {
               << c.members << " members" << (c.pending ? ", " + std::to_string(c.pending) + " absent models pending" : "")
               << "\n";
   for (const DistinctionRunRow& d : s.distinction_runs)
-    std::cout << "  distinction (" << d.measure << ") for " << d.classification << ", parameter set " << d.parameter_set_id
-              << ", computed " << d.computed_at << ": " << d.state << (d.state == "fresh" ? "" : " (run `distinct recompute`)")
+    std::cout << "  distinction (" << d.measure << ", " << d.method
+              << (d.neighbors ? ", " + std::to_string(d.neighbors) + " neighbours" : std::string()) << ") for "
+              << d.classification << ", parameter set " << d.parameter_set_id << ", computed " << d.computed_at << ": " << d.state << (d.state == "fresh" ? "" : " (run `distinct recompute`)")
               << "\n";
   if (s.stale_total == 0) {
     std::cout << "  descriptors: nothing is stale\n";

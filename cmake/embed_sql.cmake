@@ -18,6 +18,8 @@ function(distinct_embed_sql output)
     foreach(file ${${group}})
       get_filename_component(name ${file} NAME)
       file(READ ${file} text)
+      # Re-run configure (and so regenerate) when the file's contents change.
+      set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
       string(APPEND code "  {\"${name}\", R\"distinct_sql(${text})distinct_sql\"},\n")
       math(EXPR count "${count} + 1")
     endforeach()

@@ -52,7 +52,8 @@ FROM classifications cf;
 -- Each distinction run and whether it is still fresh: its classification unchanged and the
 -- ranked meshes (those with fresh descriptors for its parameter set) the same.
 CREATE VIEW distinction_status AS
-SELECT run.id AS run_id, cf.name AS classification, run.parameter_set_id, run.measure, run.computed_at,
+SELECT run.id AS run_id, cf.name AS classification, run.parameter_set_id, run.measure, run.method, run.neighbors,
+       run.computed_at,
        CASE
          WHEN run.classification_version <> cf.version THEN 'stale: classification changed'
          WHEN run.meshes_fingerprint <> coalesce((
@@ -67,7 +68,7 @@ FROM distinction_runs run JOIN classifications cf ON cf.id = run.classification_
 -- Distinction of every region at every scale, from fresh runs only: a stale score is never
 -- served here (read distinctions directly to see old ones).
 CREATE VIEW region_distinctions AS
-SELECT m.name AS mesh, st.classification, st.measure, r.parameter_set_id, r.point_index, r.x, r.y, r.z,
+SELECT m.name AS mesh, st.classification, st.measure, st.method, r.parameter_set_id, r.point_index, r.x, r.y, r.z,
        d.scale_index, json_extract(ps.scales, '$[' || d.scale_index || ']') AS scale, d.value AS distinction
 FROM distinctions d
 JOIN distinction_status st ON st.run_id = d.run_id AND st.state = 'fresh'

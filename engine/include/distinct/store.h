@@ -74,6 +74,8 @@ struct DistinctionRunRow {
   std::string measure;
   std::string computed_at;
   std::string state;  // "fresh", "stale: classification changed", "stale: meshes changed"
+  std::string method;         // "exact", or "approx checks=... <index parameters>"
+  std::size_t neighbors = 0;  // approx: nearest descriptors per query
 };
 
 struct StoreStatus {
