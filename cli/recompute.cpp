@@ -14,7 +14,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
     bool no_vertex_maps = false, json = false;
     unsigned threads = 2;
     std::size_t chunk = 32;
-    bool approx = false;
+    bool approx = false, no_mmap = false;
     std::size_t neighbors = 256;
     int checks = 1024;
     std::string index = "kmeans";
@@ -41,6 +41,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
       ->capture_default_str()->check(CLI::Range(1, 1 << 24));
   cmd->add_option("--index", a->index, "--approx: FLANN index, kmeans (hierarchical k-means) or kdtree")
       ->capture_default_str()->check(CLI::IsMember({"kmeans", "kdtree"}));
+  cmd->add_flag("--no-mmap", a->no_mmap, "Read the database with read() instead of memory-mapping it");
   cmd->add_option("-j,--threads", a->threads, "Threads")->capture_default_str()->check(CLI::Range(1u, 256u));
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->callback([a, &exit_code] {
@@ -59,6 +60,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
     o.threads = a->threads;
     o.chunk_meshes = a->chunk;
     o.approximate = a->approx;
+    o.memory_map = !a->no_mmap;
     o.neighbors = a->neighbors;
     o.checks = a->checks;
     if (a->index == "kdtree") o.ann.kind = AnnParams::Kind::kdtree;

@@ -212,6 +212,7 @@ std::vector<std::vector<float>> vertex_maps(const Mesh& mesh, std::span<const Ve
   // weighted average by less than that fraction) get a weight, computed once for all layers.
   std::vector<float> cx(n), cy(n), cz(n), d2(n), value(n * layers), mask(n * layers);
   std::vector<std::uint32_t> near(n);
+  std::vector<float> near_d2(n), weight(n);
   for (std::size_t k = 0; k < n; ++k) {
     cx[k] = centres[k][0];
     cy[k] = centres[k][1];
@@ -226,6 +227,7 @@ std::vector<std::vector<float>> vertex_maps(const Mesh& mesh, std::span<const Ve
   const float cutoff = float(25 * sigma * sigma);
   const float *px = cx.data(), *py = cy.data(), *pz = cz.data();
   float* pd = d2.data();
+  float* pw = weight.data();
   std::vector<float> num(layers), den(layers);
   for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
     const float x = mesh.vertices[v][0], y = mesh.vertices[v][1], z = mesh.vertices[v][2];
@@ -233,15 +235,17 @@ std::vector<std::vector<float>> vertex_maps(const Mesh& mesh, std::span<const Ve
     std::size_t within = 0;
     for (std::size_t k = 0; k < n; ++k) {
       near[within] = std::uint32_t(k);
+      near_d2[within] = pd[k];
       within += pd[k] <= cutoff;
     }
+    // The exponentials over the compacted list: a branch-free loop that vectorizes.
+    for (std::size_t i = 0; i < within; ++i) pw[i] = exp_nonpositive(-near_d2[i] * inv);
     std::fill(num.begin(), num.end(), 0.0f);
     std::fill(den.begin(), den.end(), 0.0f);
     for (std::size_t i = 0; i < within; ++i) {
-      const std::size_t k = near[i];
-      const float w = exp_nonpositive(-pd[k] * inv);
-      const float* val = value.data() + k * layers;
-      const float* msk = mask.data() + k * layers;
+      const float w = pw[i];
+      const float* val = value.data() + near[i] * layers;
+      const float* msk = mask.data() + near[i] * layers;
       for (std::size_t j = 0; j < layers; ++j) {
         num[j] += w * val[j];
         den[j] += w * msk[j];

@@ -7,8 +7,6 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -41,6 +39,19 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
     impl_->require_writable();
     detail::Connection& db = *impl_->db;
     RecomputeReport report;
+    // Recompute reads the whole profile table (and all descriptors) per scale: memory-mapped
+    // reads skip a copy per page (measured: adding 1 mesh to SHREC07, 5.0 s -> 4.4 s). Mapped
+    // pages are the file's page cache, counted in RSS but not private memory. Reset on exit.
+    if (options.memory_map) db.exec("PRAGMA mmap_size = 2147418112");
+    struct Unmap {
+      detail::Connection& db;
+      ~Unmap() {
+        try {
+          db.exec("PRAGMA mmap_size = 0");
+        } catch (...) {
+        }
+      }
+    } unmap{db};
     if (!(options.sigma > 0)) return Status(ErrorCode::invalid_argument, "sigma must be positive");
 
     // Which parameter set and classification.
@@ -125,8 +136,6 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
 
     // Profiles, per scale.
     const auto t_prof = Clock::now();
-    const bool tracing = std::getenv("DISTINCT_TRACE") != nullptr;  // TEMP
-    auto trace = [&](const char* what) { if (tracing) std::fprintf(stderr, "%8.3f %s\n", std::chrono::duration<double>(Clock::now() - t_prof).count(), what); };
     std::vector<float> x;           // descriptors of one scale, rows grouped by mesh
     std::vector<float> prof;        // rows x m
     DescriptorSet set;
@@ -210,10 +219,8 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         uncovered[pick] = 0;
       }
       std::sort(d.begin(), d.end());
-      trace("freshness");
       if (d.empty()) continue;
       load_descriptors(scale);
-      trace("descriptors loaded");
       const std::string stage = "profiles scale " + std::to_string(scales[scale]);
       const std::size_t chunks = (d.size() + chunk - 1) / chunk;
       if (d.size() == m) {
@@ -257,7 +264,6 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
           out.assign(cs.rows() * m, 0.0f);
           back.assign(set.rows() * cs.meshes(), 0.0f);
           if (Status st = cross_distance_profiles(cs, set, out, back, po); !st.ok()) return st;
-          trace("chunk x all, both ways");
           detail::Transaction tx(db);
           for (std::size_t k = 0; k < members.size(); ++k)
             for (std::size_t b = 0; b < m; ++b)
@@ -267,7 +273,6 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
               for (std::size_t k = 0; k < members.size(); ++k)
                 store_pair(scale, y, members[k], back.data() + y * points * members.size(), members.size(), k);
           tx.commit();
-          trace("chunk stored");
           if (options.progress) options.progress({stage, c + 1, chunks});
         }
       }
@@ -391,10 +396,10 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         vdel.bind(1, run).bind(2, id).run();
       }
     }
-    trace("old scores read");
     std::vector<std::uint32_t> row_mesh(m * points);
     for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(i / points);
-    Statement ins = db.prepare("INSERT OR REPLACE INTO distinctions (run_id, region_id, scale_index, value) VALUES (?1, ?2, ?3, ?4)");
+    Statement ins = db.prepare("INSERT INTO distinctions (run_id, region_id, scale_index, value) VALUES (?1, ?2, ?3, ?4)");
+    Statement upd = db.prepare("UPDATE distinctions SET value = ?4 WHERE run_id = ?1 AND region_id = ?2 AND scale_index = ?3");
     Statement vmap = db.prepare("INSERT OR REPLACE INTO vertex_maps (run_id, mesh_id, scale_index, vertex_values) VALUES (?1, ?2, ?3, ?4)");
     std::vector<std::vector<double>> scores(scales.size());
     std::vector<char> changed(m, old_sigma != options.sigma);  // meshes whose vertex maps are out of date
@@ -412,7 +417,6 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
           const float* v = reinterpret_cast<const float*>(blob.data());
           for (std::size_t p = 0; p < points; ++p) prof[(a->second * points + p) * m + b->second] = v[p];
         }
-        trace("read profiles");
         scores[scale] = distinctions(prof, m, row_mesh, labels, options.measure, options.threads);
       } else {
         // Approximate: each descriptor's `neighbors` nearest descriptors by the scale's FLANN
@@ -425,7 +429,6 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         report.ann_removed += sync.removed;
         if (sync.built) report.ann_build_reasons.push_back(sync.why_built);
         report.ann_index_seconds += std::chrono::duration<double>(Clock::now() - t_ann).count();
-        trace("index ready");
         std::vector<std::uint32_t> slot_mesh(sync.slots.size(), std::uint32_t(-1));
         for (std::size_t k = 0; k < sync.slots.size(); ++k) {
           auto it = sync.slots[k] == 0 ? row_of_region.end() : row_of_region.find(sync.slots[k]);
@@ -447,27 +450,26 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
           for (std::size_t j = 0; j < n * kk; ++j) nb[b * kk + j] = ids[j] < slot_mesh.size() ? slot_mesh[ids[j]] : std::uint32_t(-1);
         }
         report.ann_search_seconds += std::chrono::duration<double>(Clock::now() - t_knn).count();
-        trace("searched");
         scores[scale] = neighbor_distinctions(nb, kk, row_mesh, labels, options.measure, options.threads);
       }
-      trace("ranked");
       for (std::size_t i = 0; i < scores[scale].size(); ++i) {
         const double now = scores[scale][i], before = old[scale][i];
         ++report.scores;
         if (std::isnan(now)) ++report.unrankable;
         if (std::isnan(now) ? std::isnan(before) : now == before) continue;
         changed[i / points] = 1;
-        ins.reset();
-        ins.bind(1, run).bind(2, region_ids[i]).bind(3, std::int64_t(scale));
+        // An UPDATE of the value leaves the region index alone; new rows are inserted.
+        Statement& st = before == absent ? ins : upd;
+        st.reset();
+        st.bind(1, run).bind(2, region_ids[i]).bind(3, std::int64_t(scale));
         if (std::isnan(now)) {
-          ins.bind_null(4);
+          st.bind_null(4);
         } else {
-          ins.bind(4, now);
+          st.bind(4, now);
         }
-        ins.run();
+        st.run();
         ++report.scores_written;
       }
-      trace("inserted");
       if (options.progress) options.progress({"scores", si + 1, scale_idx.size()});
     }
     if (options.vertex_maps) {
@@ -498,7 +500,6 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         std::memcpy(geometry[k].vertices.data(), blob.data(), geometry[k].vertices.size() * sizeof(Vec3));
       }
       geo.reset();
-      trace("geometry read");
       std::vector<std::vector<std::vector<float>>> maps(todo.size());  // -> scale -> vertex values
       std::atomic<std::size_t> next{0};
       auto work = [&] {
@@ -515,7 +516,6 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
       for (unsigned t = 1; t < std::max(1u, options.threads); ++t) pool.emplace_back(work);
       work();
       for (auto& t : pool) t.join();
-      trace("vertex maps computed");
       for (std::size_t k = 0; k < todo.size(); ++k)
         for (std::size_t si = 0; si < scale_idx.size(); ++si) {
           vmap.reset();
@@ -524,9 +524,7 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
           ++report.vertex_maps_written;
         }
     }
-    trace("vertex maps stored");
     tx.commit();
-    trace("committed");
     report.score_seconds = std::chrono::duration<double>(Clock::now() - t_score).count();
     return report;
   });

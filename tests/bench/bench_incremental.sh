@@ -17,13 +17,14 @@ run() {  # label, command...: prints wall seconds and max RSS
   read -r wall rss < "$work/t"
   echo "$label|$wall|$rss|$(tr -d '\n' < "$work/out")"
 }
-full=$(run "full recompute" $D recompute "$db" --classification shrec07 --json)
-rm1=$(run "remove 1 mesh" bash -c "$D remove $db 400 >/dev/null && $D recompute $db --classification shrec07 --json")
+flags=${RECOMPUTE_FLAGS:-}  # e.g. --no-mmap
+full=$(run "full recompute" $D recompute "$db" --classification shrec07 --json $flags)
+rm1=$(run "remove 1 mesh" bash -c "$D remove $db 400 >/dev/null && $D recompute $db --classification shrec07 --json $flags")
 $D ingest "$db" "$off/400.off" > /dev/null
 $D relabel "$db" 400 Fourleg --classification shrec07 > /dev/null
-add1=$(run "add 1 mesh" $D recompute "$db" --classification shrec07 --json)
-rel=$(run "relabel 1 mesh" bash -c "$D relabel $db 1 Cup --classification shrec07 >/dev/null && $D recompute $db --classification shrec07 --json")
-fresh=$(run "nothing changed" $D recompute "$db" --classification shrec07 --json)
+add1=$(run "add 1 mesh" $D recompute "$db" --classification shrec07 --json $flags)
+rel=$(run "relabel 1 mesh" bash -c "$D relabel $db 1 Cup --classification shrec07 >/dev/null && $D recompute $db --classification shrec07 --json $flags")
+fresh=$(run "nothing changed" $D recompute "$db" --classification shrec07 --json $flags)
 full_s=$(echo "$full" | cut -d'|' -f2)
 printf "%-16s %9s %9s %10s  %s\n" step "wall (s)" "of full" "RSS (MB)" "report"
 for r in "$full" "$rm1" "$add1" "$rel" "$fresh"; do

@@ -142,6 +142,7 @@ struct RecomputeOptions {
   double sigma = 0.1;               // vertex maps: Gaussian sigma as a fraction of radius_max
   bool vertex_maps = true;
   std::size_t chunk_meshes = 32;    // profile work committed per transaction
+  bool memory_map = true;           // read the database through mmap (faster; see recompute.cpp)
   // Approximate distinction (README "Approximate distinction"): rank meshes by each
   // descriptor's `neighbors` nearest descriptors from the scale's FLANN index instead of
   // all-pairs profiles. No profiles are computed or stored; the index is kept in the database.
