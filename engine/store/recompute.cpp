@@ -308,6 +308,70 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         }
       }
     }
+    // The meshes' regions: ids and centres in (mesh, point) order.
+    std::vector<std::int64_t> region_ids(m * points, 0);
+    std::vector<Vec3> centres(m * points);
+    std::unordered_map<std::int64_t, std::size_t> row_of_region;
+    {
+      Statement s = db.prepare("SELECT id, mesh_id, point_index, x, y, z FROM regions WHERE parameter_set_id = ?1");
+      s.bind(1, ps);
+      while (s.step()) {
+        auto it = index.find(s.integer(1));
+        if (it == index.end()) continue;
+        const std::size_t row = it->second * points + std::size_t(s.integer(2));
+        region_ids[row] = s.integer(0);
+        row_of_region[region_ids[row]] = row;
+        centres[row] = {float(s.real(3)), float(s.real(4)), float(s.real(5))};
+      }
+    }
+    std::vector<std::uint32_t> row_mesh(m * points);
+    for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(i / points);
+    // Approximate: each descriptor's `neighbors` nearest descriptors by its scale's FLANN
+    // index, mapped to their meshes, scored block by block (memory: a block of neighbour
+    // lists). Each index is brought up to date and committed on its own first, so a kill
+    // keeps the indexes already built.
+    std::vector<std::vector<double>> approx_scores(scales.size());
+    for (std::size_t si = 0; options.approximate && si < scale_idx.size(); ++si) {
+      const std::size_t scale = scale_idx[si];
+      const auto t_ann = Clock::now();
+      load_descriptors(scale);
+      detail::Transaction itx(db);
+      detail::AnnSync sync = detail::sync_ann_index(db, ps, scale, options.ann, x, dim, region_ids);
+      itx.commit();
+      report.ann_built += sync.built;
+      report.ann_added += sync.built ? 0 : sync.added;
+      report.ann_removed += sync.removed;
+      if (sync.built) report.ann_build_reasons.push_back(sync.why_built);
+      report.ann_index_seconds += std::chrono::duration<double>(Clock::now() - t_ann).count();
+      if (options.progress) options.progress({"index scale " + std::to_string(scales[scale]), si + 1, scale_idx.size()});
+      std::vector<std::uint32_t> slot_mesh(sync.slots.size(), std::uint32_t(-1));
+      for (std::size_t k = 0; k < sync.slots.size(); ++k) {
+        auto it = sync.slots[k] == 0 ? row_of_region.end() : row_of_region.find(sync.slots[k]);
+        if (it != row_of_region.end()) slot_mesh[k] = std::uint32_t(it->second / points);
+      }
+      const std::size_t rows = m * points, kk = options.neighbors, block = 8192;
+      std::vector<std::uint32_t> nb;
+      approx_scores[scale].resize(rows);
+      std::vector<std::size_t> ids;
+      std::vector<float> dists;
+      const auto t_knn = Clock::now();
+      for (std::size_t b = 0; b < rows; b += block) {
+        const std::size_t n = std::min(block, rows - b);
+        ids.resize(n * kk);
+        dists.resize(n * kk);
+        if (Status st = sync.index.knn(std::span<const float>(x).subspan(b * dim, n * dim), kk, options.checks, ids, dists,
+                                       options.threads);
+            !st.ok())
+          return st;
+        nb.resize(n * kk);
+        for (std::size_t j = 0; j < n * kk; ++j) nb[j] = ids[j] < slot_mesh.size() ? slot_mesh[ids[j]] : std::uint32_t(-1);
+        const std::vector<double> sc = neighbor_distinctions(nb, kk, std::span(row_mesh).subspan(b, n), labels, options.measure,
+                                                             options.threads);
+        std::copy(sc.begin(), sc.end(), approx_scores[scale].begin() + std::ptrdiff_t(b));
+        if (options.progress) options.progress({"search scale " + std::to_string(scales[scale]), b / block + 1, (rows + block - 1) / block});
+      }
+      report.ann_search_seconds += std::chrono::duration<double>(Clock::now() - t_knn).count();
+    }
     // The run is updated in place: only scores that changed are written, and only the vertex
     // maps of meshes with a changed score are recomputed. A relabel changes the rankings of
     // the classes it moves a mesh between, so it rewrites those, not the whole database.
@@ -347,22 +411,6 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
       db.exec("DELETE FROM vertex_maps WHERE run_id = " + std::to_string(run) + " AND scale_index NOT IN (" + kept + ")");
       if (!options.vertex_maps) db.exec("DELETE FROM vertex_maps WHERE run_id = " + std::to_string(run));
     }
-    // Region ids and centres in (mesh, point) order.
-    std::vector<std::int64_t> region_ids(m * points, 0);
-    std::vector<Vec3> centres(m * points);
-    std::unordered_map<std::int64_t, std::size_t> row_of_region;
-    {
-      Statement s = db.prepare("SELECT id, mesh_id, point_index, x, y, z FROM regions WHERE parameter_set_id = ?1");
-      s.bind(1, ps);
-      while (s.step()) {
-        auto it = index.find(s.integer(1));
-        if (it == index.end()) continue;
-        const std::size_t row = it->second * points + std::size_t(s.integer(2));
-        region_ids[row] = s.integer(0);
-        row_of_region[region_ids[row]] = row;
-        centres[row] = {float(s.real(3)), float(s.real(4)), float(s.real(5))};
-      }
-    }
     // The run's previous scores (NaN for NULL); rows of regions no longer ranked are deleted.
     constexpr double absent = std::numeric_limits<double>::infinity();
     std::vector<std::vector<double>> old(scales.size());
@@ -396,8 +444,6 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         vdel.bind(1, run).bind(2, id).run();
       }
     }
-    std::vector<std::uint32_t> row_mesh(m * points);
-    for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(i / points);
     Statement ins = db.prepare("INSERT INTO distinctions (run_id, region_id, scale_index, value) VALUES (?1, ?2, ?3, ?4)");
     Statement upd = db.prepare("UPDATE distinctions SET value = ?4 WHERE run_id = ?1 AND region_id = ?2 AND scale_index = ?3");
     Statement vmap = db.prepare("INSERT OR REPLACE INTO vertex_maps (run_id, mesh_id, scale_index, vertex_values) VALUES (?1, ?2, ?3, ?4)");
@@ -419,38 +465,7 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         }
         scores[scale] = distinctions(prof, m, row_mesh, labels, options.measure, options.threads);
       } else {
-        // Approximate: each descriptor's `neighbors` nearest descriptors by the scale's FLANN
-        // index (brought up to date first), mapped to their meshes.
-        const auto t_ann = Clock::now();
-        load_descriptors(scale);
-        detail::AnnSync sync = detail::sync_ann_index(db, ps, scale, options.ann, x, dim, region_ids);
-        report.ann_built += sync.built;
-        report.ann_added += sync.built ? 0 : sync.added;
-        report.ann_removed += sync.removed;
-        if (sync.built) report.ann_build_reasons.push_back(sync.why_built);
-        report.ann_index_seconds += std::chrono::duration<double>(Clock::now() - t_ann).count();
-        std::vector<std::uint32_t> slot_mesh(sync.slots.size(), std::uint32_t(-1));
-        for (std::size_t k = 0; k < sync.slots.size(); ++k) {
-          auto it = sync.slots[k] == 0 ? row_of_region.end() : row_of_region.find(sync.slots[k]);
-          if (it != row_of_region.end()) slot_mesh[k] = std::uint32_t(it->second / points);
-        }
-        const std::size_t rows = m * points, kk = options.neighbors, block = 8192;
-        std::vector<std::uint32_t> nb(rows * kk);
-        std::vector<std::size_t> ids;
-        std::vector<float> dists;
-        const auto t_knn = Clock::now();
-        for (std::size_t b = 0; b < rows; b += block) {
-          const std::size_t n = std::min(block, rows - b);
-          ids.resize(n * kk);
-          dists.resize(n * kk);
-          if (Status st = sync.index.knn(std::span<const float>(x).subspan(b * dim, n * dim), kk, options.checks, ids, dists,
-                                         options.threads);
-              !st.ok())
-            return st;
-          for (std::size_t j = 0; j < n * kk; ++j) nb[b * kk + j] = ids[j] < slot_mesh.size() ? slot_mesh[ids[j]] : std::uint32_t(-1);
-        }
-        report.ann_search_seconds += std::chrono::duration<double>(Clock::now() - t_knn).count();
-        scores[scale] = neighbor_distinctions(nb, kk, row_mesh, labels, options.measure, options.threads);
+        scores[scale] = std::move(approx_scores[scale]);
       }
       for (std::size_t i = 0; i < scores[scale].size(); ++i) {
         const double now = scores[scale][i], before = old[scale][i];

@@ -4,7 +4,7 @@
 // brute force (sgemm), then for each FLANN configuration its build time, query time and
 // recall (fraction of the exact k neighbours it returns), and how many distinct meshes the
 // exact k neighbours cover (what an approximate distinction gets to rank).
-//   ./build/tests/bench_flann DB [QUERIES=1000] [K=256]
+//   ./build/tests/bench_flann DB [QUERIES=1000] [K=256] [SCALES=0,1,2,3]
 #include <cblas.h>
 #include <flann/flann.hpp>
 #include <sqlite3.h>
@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <set>
@@ -61,17 +62,23 @@ struct Config {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bench_flann DB [QUERIES=1000] [K=256]\n");
+    std::fprintf(stderr, "usage: bench_flann DB [QUERIES=1000] [K=256] [SCALES=0,1,2,3]\n");
     return 2;
   }
   const std::size_t nq = argc > 2 ? std::stoul(argv[2]) : 1000, k = argc > 3 ? std::stoul(argv[3]) : 256;
+  std::vector<int> scales;
+  for (const char* p = argc > 4 ? argv[4] : "0,1,2,3"; *p;) {
+    scales.push_back(std::atoi(p));
+    while (*p && *p != ',') ++p;
+    if (*p == ',') ++p;
+  }
   sqlite3* db = nullptr;
   if (sqlite3_open_v2(argv[1], &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
     std::fprintf(stderr, "bench_flann: cannot open %s\n", argv[1]);
     return 1;
   }
   std::vector<Config> configs = {
-      {"kdtree trees=4", flann::KDTreeIndexParams(4), {64, 256, 1024, 4096}},
+      {"kdtree trees=4", flann::KDTreeIndexParams(4), {256, 1024, 4096}},
       {"kdtree trees=8", flann::KDTreeIndexParams(8), {256, 1024, 4096}},
       {"kmeans branching=16 iter=5", flann::KMeansIndexParams(16, 5), {256, 1024, 4096}},
       {"kmeans branching=32 iter=5", flann::KMeansIndexParams(32, 5), {256, 1024, 4096}},
@@ -80,10 +87,10 @@ int main(int argc, char** argv) {
        {256, 1024, 4096}},
   };
   std::printf("%-34s %5s %7s %9s %12s %8s\n", "index", "scale", "checks", "build s", "query ms", "recall");
-  for (int scale = 0; scale < 4; ++scale) {
+  for (int scale : scales) {
     Scale s = load(db, scale);
     const std::size_t n = s.mesh.size(), d = s.dim;
-    if (n == 0) break;
+    if (n == 0) continue;
     // Queries: every (n / nq)-th row.
     std::vector<std::size_t> qi;
     for (std::size_t i = 0; i < nq && i * (n / nq) < n; ++i) qi.push_back(i * (n / nq));
