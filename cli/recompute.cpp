@@ -1,5 +1,7 @@
 // `distinct recompute DB`: brings distance profiles, distinctions and vertex maps up to date,
 // computing only what is stale; interruptible (work commits in chunks) and resumable.
+#include <algorithm>
+
 #include "commands.h"
 #include "output.h"
 
@@ -86,11 +88,18 @@ void add_recompute(CLI::App& app, int& exit_code) {
       return;
     }
     if (a->approx) {
-      std::cout << r->meshes << " meshes, approximate: FLANN index " << (r->ann_built ? "built" : "updated") << " for "
-                << (r->ann_built ? r->ann_built : 0) << (r->ann_built ? " scale(s)" : "") << " (+" << r->ann_added << " -"
-                << r->ann_removed << " points; " << r->ann_index_seconds << " s), searched in " << r->ann_search_seconds << " s";
-      for (const std::string& why : r->ann_build_reasons) std::cout << "; built: " << why;
-      std::cout << "\n";
+      std::cout << r->meshes << " meshes, approximate (" << a->neighbors << " neighbours, " << a->checks << " checks)";
+      if (!r->scores_were_fresh) {
+        std::cout << ": FLANN indexes " << r->ann_built << " built, +" << r->ann_added << " / -" << r->ann_removed
+                  << " points in stored ones (" << r->ann_index_seconds << " s), search " << r->ann_search_seconds << " s";
+        // Reasons for building, each once.
+        std::vector<std::string> why;
+        for (const std::string& w : r->ann_build_reasons)
+          if (std::find(why.begin(), why.end(), w) == why.end()) why.push_back(w);
+        for (std::size_t i = 0; i < why.size(); ++i) std::cout << (i ? ", " : " (built: ") << why[i];
+        if (!why.empty()) std::cout << ")";
+      }
+      std::cout << "; ";
     } else {
       std::cout << r->meshes << " meshes: " << r->pairs_computed << " profile pairs computed, " << r->pairs_reused
                 << " reused (" << r->profile_seconds << " s); ";

@@ -2,7 +2,7 @@
 
 -- Deleting a mesh cascades into profiles (by mesh_id and by target_id) and into
 -- distinctions (by region_id). Neither column leads its table's key, so without these
--- indexes every cascade scanned the whole table (removing one SHREC mesh took ~2 s).
+-- indexes every cascade scanned the whole table (removing one SHREC mesh: 3.8 s, with them 1.5 s).
 CREATE INDEX profiles_by_mesh ON profiles(mesh_id);
 CREATE INDEX distinctions_by_region ON distinctions(region_id);
 

@@ -121,4 +121,15 @@ distinct_target_flags(bench_flann)
 
 # The README's main job: the demo runs end to end and finds the mug's handle.
 add_test(NAME cli_demo COMMAND ${cli} demo ${scratch}/demo -n 32)
-set_tests_properties(cli_demo PROPERTIES PASS_REGULAR_EXPRESSION "mug\n.*handle \\*.*most distinctive part")
+set_tests_properties(cli_demo PROPERTIES PASS_REGULAR_EXPRESSION "mug\n.*handle \\*.*most distinctive part"
+  FIXTURES_SETUP demodb)
+# Approximate distinction on the demo database: indexes built, stored, then reused.
+add_test(NAME cli_recompute_approx COMMAND ${cli} recompute ${scratch}/demo/demo.db --approx --neighbors 32 --checks 64 --json)
+set_tests_properties(cli_recompute_approx PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP demoapprox
+  PASS_REGULAR_EXPRESSION "\"scores_were_fresh\":false.*\"ann_built\":4,\"ann_added\":0,\"ann_removed\":0")
+add_test(NAME cli_recompute_approx_again COMMAND ${cli} recompute ${scratch}/demo/demo.db --approx --neighbors 32 --checks 128)
+set_tests_properties(cli_recompute_approx_again PROPERTIES FIXTURES_REQUIRED demoapprox
+  PASS_REGULAR_EXPRESSION "approximate \\(32 neighbours, 128 checks\\): FLANN indexes 0 built")
+add_test(NAME cli_status_approx COMMAND ${cli} status ${scratch}/demo/demo.db)
+set_tests_properties(cli_status_approx PROPERTIES FIXTURES_REQUIRED demoapprox DEPENDS cli_recompute_approx_again
+  PASS_REGULAR_EXPRESSION "distinction \\(dcg, approx checks=128 kmeans branching=64 iterations=5, 32 neighbours\\).*: fresh")
