@@ -16,6 +16,7 @@
 #include "distinct/ann.h"
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "scratch_dir.h"
 #include "util/random.h"
 
 using namespace distinct;
@@ -173,14 +174,8 @@ TEST_CASE("a damaged or mismatched index stream is refused before FLANN reads it
 
 namespace {
 
-struct Dir {
-  fs::path path = fs::temp_directory_path() / ("distinct_ann_test_" + std::to_string(::getpid()));
-  Dir() {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~Dir() { fs::remove_all(path); }
-  std::string operator/(const std::string& n) const { return (path / n).string(); }
+struct Dir : ScratchDir {
+  Dir() : ScratchDir("distinct_ann_test") {}
 };
 
 std::map<std::string, double> scores(Database& db) {

@@ -9,6 +9,7 @@
 
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "scratch_dir.h"
 #include "util/random.h"
 
 using namespace distinct;
@@ -16,14 +17,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Dir {
-  fs::path path = fs::temp_directory_path() / ("distinct_recompute_test_" + std::to_string(::getpid()));
-  Dir() {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~Dir() { fs::remove_all(path); }
-  std::string operator/(const std::string& n) const { return (path / n).string(); }
+struct Dir : ScratchDir {
+  Dir() : ScratchDir("distinct_recompute_test") {}
 };
 
 // Ten meshes in three kinds with random proportions; file i is "s<i>.off".
