@@ -205,6 +205,33 @@ TEST_CASE("incremental recompute equals from-scratch on a real SHREC subset") {
   }
   MESSAGE("real subset: largest difference incremental vs scratch " << worst << " over " << a.rows.size() << " scores");
   CHECK(worst <= 1e-6);
+
+  // Approximate distinction on the same real descriptors, with neighbour lists short enough
+  // to leave most meshes unmet (32 of 336 descriptors per scale): close to exact on average,
+  // and exact where the lists are exhaustive (measured: mean difference 0.012, bound 0.04; a
+  // wrong mapping from FLANN points to meshes would scramble the rankings).
+  RecomputeOptions ao = ro;
+  ao.approximate = true;
+  ao.neighbors = 32;
+  ao.checks = 256;
+  const RecomputeReport ar = inc->recompute(ao).value();
+  CHECK(ar.ann_built == 2);
+  const QueryResult c = inc->query(q).value();
+  REQUIRE(c.rows.size() == a.rows.size());
+  double mad = 0;
+  for (std::size_t i = 0; i < c.rows.size(); ++i) mad += std::fabs(std::stod(c.rows[i][1].text) - std::stod(a.rows[i][1].text));
+  mad /= double(c.rows.size());
+  MESSAGE("real subset: approximate (32 neighbours) vs exact, mean absolute difference " << mad);
+  CHECK(mad < 0.04);
+  ao.neighbors = 21 * 16;
+  ao.checks = 100000;
+  inc->recompute(ao).value();
+  const QueryResult e = inc->query(q).value();
+  double worst_exhaustive = 0;
+  for (std::size_t i = 0; i < e.rows.size(); ++i)
+    worst_exhaustive = std::max(worst_exhaustive, std::fabs(std::stod(e.rows[i][1].text) - std::stod(a.rows[i][1].text)));
+  MESSAGE("real subset: approximate with exhaustive lists vs exact, largest difference " << worst_exhaustive);
+  CHECK(worst_exhaustive <= 1e-9);
   inc.reset();
   scratch.reset();
   fs::remove_all(dir);
