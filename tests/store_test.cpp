@@ -95,6 +95,36 @@ TEST_CASE("ingest stores meshes with regions and descriptors; a broken file is r
   CHECK(db->ingest({dir / "missing"}, small()).value().failures.size() == 1);
 }
 
+TEST_CASE("duplicates within one ingest are decided in input order, whatever each file takes to read") {
+  // The first file is slow to read (megabytes of comments), its copy fast: the first must
+  // still be the one stored and the copy the duplicate, on every run and thread count.
+  TempDir dir;
+  write_shape(dir / "copy.off", "sphere");
+  std::string text;
+  {
+    std::ifstream in(dir / "copy.off");
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  {
+    std::ofstream out(dir / "first.off");
+    const std::size_t header = text.find('\n') + 1;
+    out << text.substr(0, header);
+    for (int i = 0; i < 200000; ++i) out << "# padding that takes time to read, not content\n";
+    out << text.substr(header);
+  }
+  for (unsigned threads : {2u, 4u}) {
+    auto db = create(dir / ("t" + std::to_string(threads) + ".db"));
+    IngestOptions o = small();
+    o.threads = threads;
+    IngestReport r = db->ingest({dir / "first.off", dir / "copy.off"}, o).value();
+    CHECK(r.added == 1);
+    CHECK(r.duplicates == 1);
+    REQUIRE(r.notes.size() == 1);
+    CHECK_MESSAGE(r.notes[0].find("copy.off: same content as mesh first") != std::string::npos, r.notes[0]);
+    CHECK(db->meshes().value().at(0).name == "first");
+  }
+}
+
 TEST_CASE("same content is skipped, a name clash is an error unless replacing") {
   TempDir dir;
   fs::create_directories(dir.path / "a");

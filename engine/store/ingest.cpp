@@ -149,19 +149,30 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     std::map<std::string, std::string> claimed_hash;  // this run: hash -> name
     std::atomic<std::size_t> next{0};
     std::atomic<bool> stop{false};
+    // Files are read and described in parallel, but which file claims a name or a content
+    // (and which is the duplicate) is decided in input order, whatever order the reads finish.
+    std::size_t decided = 0;  // files [0, decided) have had their claims decided
+    std::condition_variable turn;
     auto work = [&] {
       for (std::size_t i; !stop && (i = next++) < files.size();) {
         Prepared p;
         p.path = files[i];
         p.name = fs::path(files[i]).stem().string();
         Result<Mesh> mesh = read_mesh(p.path, &p.load);
-        if (!mesh.ok()) {
-          p.status = mesh.status();
-        } else {
+        if (mesh.ok()) {
           p.mesh = std::move(*mesh);
           p.hash = hash_geometry(p.mesh);
+        }
+        std::unique_lock order(mu);
+        turn.wait(order, [&] { return stop || decided == i; });
+        if (stop) return;
+        if (!mesh.ok()) {
+          p.status = mesh.status();
+          ++decided;
+          turn.notify_all();
+          order.unlock();
+        } else {
           {
-            std::lock_guard lock(mu);
             auto same = stored_name_of.find(p.hash);
             auto run_same = claimed_hash.find(p.hash);
             auto by_name = stored_hash_of.find(p.name);
@@ -184,6 +195,9 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
               claimed_name[p.name] = p.path;
               claimed_hash.emplace(p.hash, p.name);
             }
+            ++decided;
+            turn.notify_all();
+            order.unlock();
           }
           if (p.status.ok() && p.action != Action::duplicate) {
             const auto a = std::chrono::steady_clock::now();
@@ -203,12 +217,18 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     struct Joiner {
       std::vector<std::thread>& pool;
       std::atomic<bool>& stop;
+      std::mutex& mu;
+      std::condition_variable& turn;
       ~Joiner() {
-        stop = true;
+        {
+          std::lock_guard lock(mu);
+          stop = true;
+        }
+        turn.notify_all();
         for (auto& t : pool)
           if (t.joinable()) t.join();
       }
-    } joiner{pool, stop};
+    } joiner{pool, stop, mu, turn};
     const unsigned threads = std::max(1u, std::min<unsigned>(options.threads, unsigned(std::max<std::size_t>(files.size(), 1))));
     for (unsigned t = 0; t < threads && !files.empty(); ++t) pool.emplace_back(work);
 
