@@ -188,26 +188,11 @@ std::size_t AnnIndex::base_points() const { return impl_->base_n; }
 std::size_t AnnIndex::live() const { return (impl_->index ? impl_->index->size() : 0) + impl_->extra_live; }
 std::size_t AnnIndex::dimension() const { return impl_->dim; }
 
-namespace {
-
-// Squared L2 distance in the order FLANN's L2 computes it (sums of four), so that points of
-// the tree and points beside it compare alike.
-inline float squared_l2(const float* a, const float* b, std::size_t d) {
-  float result = 0;
-  std::size_t i = 0;
-  for (; i + 4 <= d; i += 4) {
-    const float d0 = a[i] - b[i], d1 = a[i + 1] - b[i + 1], d2 = a[i + 2] - b[i + 2], d3 = a[i + 3] - b[i + 3];
-    result += d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3;
-  }
-  for (; i < d; ++i) result += (a[i] - b[i]) * (a[i] - b[i]);
-  return result;
-}
-
-}  // namespace
-
-// Merges the exhaustive results over the points added since the build into FLANN's lists.
+// Merges the exhaustive results over the points added since the build into FLANN's lists,
+// with FLANN's own distance so that points of the tree and points beside it compare alike.
 void AnnIndex::merge_extra(const float* queries, std::size_t rows, std::size_t k, std::size_t* ids, float* dists) const {
   const std::size_t d = impl_->dim, ne = impl_->extra_removed.size();
+  const Distance distance;
   std::vector<std::pair<float, std::size_t>> cand;
   for (std::size_t r = 0; r < rows; ++r) {
     cand.clear();
@@ -215,7 +200,7 @@ void AnnIndex::merge_extra(const float* queries, std::size_t rows, std::size_t k
       if (ids[r * k + j] != SIZE_MAX) cand.emplace_back(dists[r * k + j], ids[r * k + j]);
     for (std::size_t e = 0; e < ne; ++e)
       if (!impl_->extra_removed[e])
-        cand.emplace_back(squared_l2(queries + r * d, impl_->extra.data() + e * d, d), impl_->base_n + e);
+        cand.emplace_back(distance(queries + r * d, impl_->extra.data() + e * d, d), impl_->base_n + e);
     const std::size_t keep = std::min(k, cand.size());
     std::partial_sort(cand.begin(), cand.begin() + std::ptrdiff_t(keep), cand.end());
     for (std::size_t j = 0; j < k; ++j) {

@@ -37,6 +37,17 @@ bool parse_measure(const std::string& name, Measure& out) {
 
 namespace {
 
+// The statistic of a scored list that is the distinction.
+double pick(const RetrievalScores& s, Measure measure) {
+  switch (measure) {
+    case Measure::dcg: return s.dcg;
+    case Measure::nearest_neighbor: return s.nearest_neighbor;
+    case Measure::first_tier: return s.first_tier;
+    case Measure::e_measure: return s.e_measure;
+  }
+  return s.dcg;
+}
+
 // Scratch reused across rows of one thread. Only the ranks of the relevant meshes matter to
 // every measure, so instead of sorting the whole list the ranker sorts the C relevant
 // distances and counts, for each of them, the other meshes ahead of it: O(N C) comparisons
@@ -78,14 +89,7 @@ struct Ranker {
       behind += ranks[j];
       ranks[j] = std::uint32_t(j + behind);
     }
-    const RetrievalScores s = score_relevant_ranks(ranks, n, c);
-    switch (measure) {
-      case Measure::dcg: return s.dcg;
-      case Measure::nearest_neighbor: return s.nearest_neighbor;
-      case Measure::first_tier: return s.first_tier;
-      case Measure::e_measure: return s.e_measure;
-    }
-    return s.dcg;
+    return pick(score_relevant_ranks(ranks, n, c), measure);
   }
 };
 
@@ -155,13 +159,7 @@ std::vector<double> neighbor_distinctions(std::span<const std::uint32_t> neighbo
           if (labels[l] == cls) ranks.push_back(std::uint32_t(found));
           ++found;
         }
-        const RetrievalScores sc = expected_scores(ranks, found, c - ranks.size(), n, c, tail[std::min(found, n)]);
-        switch (measure) {
-          case Measure::dcg: out[i] = sc.dcg; break;
-          case Measure::nearest_neighbor: out[i] = sc.nearest_neighbor; break;
-          case Measure::first_tier: out[i] = sc.first_tier; break;
-          case Measure::e_measure: out[i] = sc.e_measure; break;
-        }
+        out[i] = pick(expected_scores(ranks, found, c - ranks.size(), n, c, tail[std::min(found, n)]), measure);
       }
   };
   std::vector<std::thread> pool;

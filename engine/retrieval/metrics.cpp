@@ -9,6 +9,19 @@
 
 namespace distinct {
 
+double dcg_gain(std::size_t rank) { return rank == 0 ? 1.0 : 1.0 / std::log2(static_cast<double>(rank + 1)); }
+
+namespace {
+
+// DCG of the ideal list: the C relevant models first.
+double ideal_dcg(std::size_t class_size) {
+  double ideal = 0;
+  for (std::size_t p = 0; p < class_size; ++p) ideal += dcg_gain(p);
+  return ideal;
+}
+
+}  // namespace
+
 RetrievalScores score_ranking(std::span<const std::uint8_t> relevant, std::size_t class_size) {
   std::vector<std::uint32_t> ranks;
   for (std::size_t p = 0; p < relevant.size(); ++p)
@@ -23,30 +36,25 @@ RetrievalScores score_relevant_ranks(std::span<const std::uint32_t> ranks, std::
   if (n == 0 || class_size == 0) return s;
   const double c = static_cast<double>(class_size);
   s.nearest_neighbor = !ranks.empty() && ranks[0] == 0 ? 1 : 0;
-  std::size_t hits = 0, first = 0, second = 0, e_hits = 0;
+  std::size_t first = 0, second = 0, e_hits = 0;
   double dcg = 0;
   const std::size_t second_end = std::min(2 * class_size, n), e_end = std::min<std::size_t>(32, n);
   for (const std::uint32_t rank : ranks) {
     const std::size_t p = rank;
-    ++hits;
     if (p < class_size) ++first;
     if (p < second_end) ++second;
     if (p < e_end) ++e_hits;
-    dcg += p == 0 ? 1.0 : 1.0 / std::log2(static_cast<double>(p + 1));
+    dcg += dcg_gain(p);
   }
-  double ideal = 1;
-  for (std::size_t j = 2; j <= class_size; ++j) ideal += 1.0 / std::log2(static_cast<double>(j));
   s.first_tier = first / c;
   s.second_tier = second / c;
   if (e_hits > 0) {
     const double precision = double(e_hits) / e_end, recall = e_hits / c;
     s.e_measure = 2 / (1 / precision + 1 / recall);
   }
-  s.dcg = dcg / ideal;
+  s.dcg = dcg / ideal_dcg(class_size);
   return s;
 }
-
-double dcg_gain(std::size_t rank) { return rank == 0 ? 1.0 : 1.0 / std::log2(static_cast<double>(rank + 1)); }
 
 RetrievalScores expected_scores(std::span<const std::uint32_t> ranks, std::size_t found, std::size_t unfound_relevant,
                                 std::size_t list_size, std::size_t class_size, double tail_gain) {
@@ -64,9 +72,7 @@ RetrievalScores expected_scores(std::span<const std::uint32_t> ranks, std::size_
   double e_hits = within(e_end);
   for (std::uint32_t rank : ranks) e_hits += rank < e_end;
   s.e_measure = e_hits > 0 ? 2 * e_hits / (static_cast<double>(e_end) + c) : 0;
-  double ideal = 1;
-  for (std::size_t j = 2; j <= class_size; ++j) ideal += 1.0 / std::log2(static_cast<double>(j));
-  s.dcg += u * (tail_gain / r) / ideal;
+  s.dcg += u * (tail_gain / r) / ideal_dcg(class_size);
   return s;
 }
 
