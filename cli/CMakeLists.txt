@@ -1,5 +1,5 @@
 # The `distinct` command-line tool.
-add_executable(distinct_cli main.cpp output.cpp describe.cpp generate.cpp init.cpp ingest.cpp classify.cpp
+add_executable(distinct_cli main.cpp output.cpp options.cpp describe.cpp generate.cpp init.cpp ingest.cpp classify.cpp
   inspect.cpp remove.cpp sql.cpp recompute.cpp demo.cpp)
 set_target_properties(distinct_cli PROPERTIES OUTPUT_NAME distinct)
 target_link_libraries(distinct_cli PRIVATE distinct CLI11::CLI11)

@@ -9,6 +9,7 @@
 
 #include "commands.h"
 #include "distinct/synth.h"
+#include "options.h"
 #include "output.h"
 
 namespace distinct::cli {
@@ -79,7 +80,7 @@ int run(const std::string& dir, std::uint32_t points) {
   std::cout << "built " << demo.size() << " meshes in 6 classes under " << dir << "/meshes\n";
   Progress progress;
   IngestOptions io;
-  io.describe.sampling.count = points;
+  io.points = points;
   io.progress = [&](const IngestProgress& p) { progress.update(p.done, p.total, "describing " + p.current); };
   Result<IngestReport> ing = db->ingest({(fs::path(dir) / "meshes").string()}, io);
   progress.finish();
@@ -157,10 +158,10 @@ int run(const std::string& dir, std::uint32_t points) {
 
 void add_demo(CLI::App& app, int& exit_code) {
   auto dir = std::make_shared<std::string>("distinct-demo");
-  auto points = std::make_shared<std::uint32_t>(128);
+  auto points = std::make_shared<std::uint32_t>(SamplingOptions{}.count);
   auto* cmd = app.add_subcommand("demo", "Build the built-in database with planted distinctive parts and show where distinction lies");
   cmd->add_option("dir", *dir, "Directory for the meshes and demo.db")->capture_default_str();
-  cmd->add_option("-n,--points", *points, "Regions per mesh")->capture_default_str()->check(CLI::Range(8u, 4096u));
+  add_points_option(*cmd, *points)->capture_default_str();
   cmd->callback([dir, points, &exit_code] { exit_code = run(*dir, *points); });
 }
 

@@ -15,6 +15,7 @@
 
 #include "commands.h"
 #include "distinct/descriptor.h"
+#include "options.h"
 
 namespace distinct::cli {
 namespace {
@@ -23,10 +24,8 @@ struct DescribeArgs {
   std::string mesh;
   std::string output;
   std::string format = "csv";
-  std::uint32_t points = 128;
-  std::uint64_t seed = 1;
-  std::vector<double> scales{0.25, 0.5, 1.0, 2.0};
-  int bandwidth = 32;
+  SamplingArgs sampling;
+  int bandwidth = HsdOptions{}.angular_bandwidth;
   bool centroid = false;
 };
 
@@ -120,7 +119,7 @@ int run(const DescribeArgs& a) {
     Result<std::vector<float>> c = centroid_descriptor(*mesh, **desc);
     if (c.ok()) {
       MeshDescriptors m;
-      m.frame = surface_frame(*mesh);
+      m.frame = surface_frame(*mesh).value();  // the centroid descriptor succeeded: the mesh is valid
       m.info = (*desc)->info();
       m.scales = {2 * m.frame.radius_rms / m.frame.radius_max};
       const Vec3 centre{float(m.frame.centre[0]), float(m.frame.centre[1]), float(m.frame.centre[2])};
@@ -132,9 +131,7 @@ int run(const DescribeArgs& a) {
     }
   } else {
     DescribeOptions opts;
-    opts.sampling.count = a.points;
-    opts.sampling.seed = a.seed;
-    opts.scales = a.scales;
+    opts = a.sampling.describe();
     d = describe_mesh(*mesh, **desc, opts);
   }
   if (!d.ok()) {
@@ -174,11 +171,7 @@ void add_describe(CLI::App& app, int& exit_code) {
   auto a = std::make_shared<DescribeArgs>();
   auto* cmd = app.add_subcommand("describe", "Sample a mesh and print its regions' Harmonic Shape Descriptors");
   cmd->add_option("mesh", a->mesh, "Mesh file (OBJ, OFF or PLY)")->required();
-  cmd->add_option("-n,--points", a->points, "Region centres sampled on the surface")
-      ->capture_default_str()->check(CLI::Range(1u, 1u << 20));
-  cmd->add_option("-s,--scales", a->scales, "Region radii as multiples of the mesh radius")
-      ->capture_default_str()->delimiter(',')->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", a->seed, "Sampling seed (same seed, same points)")->capture_default_str();
+  add_sampling_options(*cmd, a->sampling, false);
   cmd->add_option("-f,--format", a->format, "Output format")
       ->capture_default_str()->check(CLI::IsMember({"csv", "json", "bin"}));
   cmd->add_option("-o,--output", a->output, "Write to this file instead of standard output");

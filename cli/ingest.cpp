@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "commands.h"
+#include "options.h"
 #include "output.h"
 
 namespace distinct::cli {
@@ -13,19 +14,18 @@ struct IngestArgs {
   std::vector<std::string> paths;
   std::string class_name, classification, cla;
   bool replace = false, keep_duplicates = false, json = false;
-  std::uint32_t points = 128;
-  std::uint64_t seed = 1;
-  std::vector<double> scales{0.25, 0.5, 1.0, 2.0};
-  unsigned threads = 2;
+  // Sampling: set only when given on the command line (else the database's parameter set).
+  std::int64_t parameter_set = 0;
+  SamplingArgs sampling;
+  unsigned threads = IngestOptions{}.threads;
 };
 
 int run(const IngestArgs& a) {
   auto db = open_or_report(a.db, "ingest");
   if (!db) return 1;
   IngestOptions o;
-  o.describe.sampling.count = a.points;
-  o.describe.sampling.seed = a.seed;
-  o.describe.scales = a.scales;
+  o.parameter_set = a.parameter_set;
+  a.sampling.apply(o);
   o.replace = a.replace;
   o.keep_duplicates = a.keep_duplicates;
   o.threads = a.threads;
@@ -62,6 +62,9 @@ int run(const IngestArgs& a) {
   } else {
     for (const IngestFailure& f : r->failures) std::cerr << "FAILED " << f.status.message() << "\n";
     for (const std::string& n : r->notes) std::cerr << "skipped " << n << "\n";
+    if (r->parameter_set_created && r->parameter_sets_before > 0)
+      std::cout << "created parameter set " << r->parameter_set_id << " (the options given differ from the database's; it now has "
+                << r->parameter_sets_before + 1 << " parameter sets: recompute and queries choose one with --parameter-set)\n";
     std::cout << "ingested " << r->files << " files into " << a.db << ": " << r->added << " added, " << r->replaced
               << " replaced, " << r->described << " stored meshes described with new parameters, " << r->duplicates << " duplicates skipped, "
               << r->failures.size() << " failed (" << r->seconds << " s)\n";
@@ -86,11 +89,10 @@ void add_ingest(CLI::App& app, int& exit_code) {
   cmd->add_flag("--replace", a->replace, "A different mesh under an existing name replaces it");
   cmd->add_flag("--keep-duplicates", a->keep_duplicates,
                 "Also store files whose content equals a stored mesh's (benchmarks contain exact copies)");
-  cmd->add_option("-n,--points", a->points, "Regions per mesh")->capture_default_str()->check(CLI::Range(1u, 1u << 16));
-  cmd->add_option("-s,--scales", a->scales, "Region radii / mesh radius")->capture_default_str()->delimiter(',')
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", a->seed, "Sampling seed")->capture_default_str();
-  cmd->add_option("-j,--threads", a->threads, "Descriptor threads")->capture_default_str()->check(CLI::Range(1u, 256u));
+  add_sampling_options(*cmd, a->sampling, true);
+  cmd->add_option("--parameter-set", a->parameter_set,
+                  "Describe with this stored parameter set (`distinct status` lists them); needed when there are several");
+  add_threads_option(*cmd, a->threads, "Descriptor threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->callback([a, &exit_code] { exit_code = run(*a); });
 }

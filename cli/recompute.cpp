@@ -3,25 +3,34 @@
 #include <algorithm>
 
 #include "commands.h"
+#include "options.h"
 #include "output.h"
 
 namespace distinct::cli {
 
 void add_recompute(CLI::App& app, int& exit_code) {
+  const RecomputeOptions defaults;
   struct Args {
-    std::string db, classification, measure = "dcg";
+    std::string db, classification, measure;
     std::int64_t parameter_set = 0;
     std::vector<double> scales;
-    double sigma = 0.1;
+    double sigma = 0;
     bool no_vertex_maps = false, json = false;
-    unsigned threads = 2;
-    std::size_t chunk = 32;
+    unsigned threads = 0;
+    std::size_t chunk = 0;
     bool approx = false, no_mmap = false;
-    std::size_t neighbors = 256;
-    int checks = 1024;
-    std::string index = "kmeans";
+    std::size_t neighbors = 0;
+    int checks = 0;
+    std::string index;
   };
   auto a = std::make_shared<Args>();
+  a->measure = measure_name(defaults.measure);
+  a->sigma = defaults.sigma;
+  a->threads = defaults.threads;
+  a->chunk = defaults.chunk_meshes;
+  a->neighbors = defaults.neighbors;
+  a->checks = defaults.checks;
+  a->index = defaults.ann.kind == AnnParams::Kind::kdtree ? "kdtree" : "kmeans";
   auto* cmd = app.add_subcommand("recompute", "Compute what is stale: distance profiles, distinctions, vertex maps");
   cmd->add_option("db", a->db, "Database file")->required();
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
@@ -44,7 +53,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
   cmd->add_option("--index", a->index, "--approx: FLANN index, kmeans (hierarchical k-means) or kdtree")
       ->capture_default_str()->check(CLI::IsMember({"kmeans", "kdtree"}));
   cmd->add_flag("--no-mmap", a->no_mmap, "Read the database with read() instead of memory-mapping it");
-  cmd->add_option("-j,--threads", a->threads, "Threads")->capture_default_str()->check(CLI::Range(1u, 256u));
+  add_threads_option(*cmd, a->threads, "Threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->callback([a, &exit_code] {
     auto db = open_or_report(a->db, "recompute");

@@ -23,8 +23,13 @@ add_library(distinct SHARED
   store/ingest.cpp
   store/recompute.cpp
   store/ann_store.cpp
+  store/tables.cpp
+  store/read.cpp
   distinction/profiles.cpp
   distinction/measures.cpp
+  distinction/vertex_maps.cpp
+  distinction/approximate.cpp
+  distinction/pair_cover.cpp
   ann/flann_index.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp
 )

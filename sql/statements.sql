@@ -120,3 +120,120 @@ SELECT mesh, parameter_set_id, reason FROM stale_descriptors ORDER BY parameter_
 SELECT (SELECT count(*) FROM meshes), (SELECT count(*) FROM regions),
        (SELECT count(*) FROM descriptors), (SELECT count(*) FROM classifications),
        (SELECT coalesce(sum(dropped_triangles), 0) FROM meshes);
+
+-- Reads and writes of the distinction stages (engine/store/tables.cpp, read.cpp).
+
+-- name: parameter_set_ids
+SELECT id, points, dimension FROM parameter_sets ORDER BY id;
+
+-- name: parameter_set_scales
+SELECT j.value FROM parameter_sets p, json_each(p.scales) j WHERE p.id = ?1 ORDER BY j.key;
+
+-- name: classification_ids
+SELECT id, name, version FROM classifications ORDER BY id;
+
+-- name: ranked_meshes
+SELECT m.id, m.content_hash, m.radius_max FROM descriptor_runs dr JOIN meshes m ON m.id = dr.mesh_id
+WHERE dr.parameter_set_id = ?1 AND dr.mesh_hash = m.content_hash ORDER BY m.id;
+
+-- name: memberships_of
+SELECT mesh_id, class_id FROM memberships WHERE classification_id = ?1;
+
+-- name: scale_descriptors
+SELECT r.mesh_id, r.point_index, d.value FROM regions r JOIN descriptors d ON d.region_id = r.id
+WHERE r.parameter_set_id = ?1 AND d.scale_index = ?2;
+
+-- name: regions_of_set
+SELECT id, mesh_id, point_index, x, y, z, nx, ny, nz FROM regions WHERE parameter_set_id = ?1;
+
+-- name: mesh_geometry
+SELECT vertices, CASE WHEN ?2 THEN triangles END FROM meshes WHERE id = ?1;
+
+-- name: profile_hashes
+SELECT mesh_id, target_id, mesh_hash, target_hash FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2;
+
+-- name: profiles_of_scale
+SELECT mesh_id, target_id, distances FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2;
+
+-- name: put_profile
+INSERT OR REPLACE INTO profiles (parameter_set_id, scale_index, mesh_id, target_id, mesh_hash, target_hash, distances)
+VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7);
+
+-- name: find_run
+SELECT id, classification_version, meshes_fingerprint, sigma, method, coalesce(neighbors, 0) FROM distinction_runs
+WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3;
+
+-- name: insert_run
+INSERT INTO distinction_runs (parameter_set_id, classification_id, measure, classification_version,
+                              meshes_fingerprint, sigma, method, neighbors)
+VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8);
+
+-- name: update_run
+UPDATE distinction_runs SET classification_version = ?4, meshes_fingerprint = ?5, sigma = ?6, method = ?7,
+  neighbors = ?8, computed_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3;
+
+-- name: run_score_count
+SELECT count(*) FROM distinctions WHERE run_id = ?1;
+
+-- name: drop_run_scale_scores
+DELETE FROM distinctions WHERE run_id = ?1 AND scale_index NOT IN (SELECT value FROM json_each(?2));
+
+-- name: drop_run_scale_maps
+DELETE FROM vertex_maps WHERE run_id = ?1 AND (NOT ?3 OR scale_index NOT IN (SELECT value FROM json_each(?2)));
+
+-- name: run_scores
+SELECT region_id, scale_index, value FROM distinctions WHERE run_id = ?1;
+
+-- name: delete_run_score
+DELETE FROM distinctions WHERE run_id = ?1 AND region_id = ?2 AND scale_index = ?3;
+
+-- name: insert_score
+INSERT INTO distinctions (run_id, region_id, scale_index, value) VALUES (?1, ?2, ?3, ?4);
+
+-- name: update_score
+UPDATE distinctions SET value = ?4 WHERE run_id = ?1 AND region_id = ?2 AND scale_index = ?3;
+
+-- name: run_map_meshes
+SELECT mesh_id, scale_index FROM vertex_maps WHERE run_id = ?1;
+
+-- name: delete_run_maps_of_mesh
+DELETE FROM vertex_maps WHERE run_id = ?1 AND mesh_id = ?2;
+
+-- name: put_vertex_map
+INSERT OR REPLACE INTO vertex_maps (run_id, mesh_id, scale_index, vertex_values) VALUES (?1, ?2, ?3, ?4);
+
+-- name: mesh_record_by_name
+SELECT id, name, centre_x, centre_y, centre_z, radius_max, radius_rms, area FROM meshes WHERE name = ?1;
+
+-- name: mesh_record_by_id
+SELECT id, name, centre_x, centre_y, centre_z, radius_max, radius_rms, area FROM meshes WHERE id = ?1;
+
+-- name: regions_of_mesh
+SELECT id, point_index, x, y, z, nx, ny, nz FROM regions WHERE mesh_id = ?1 AND parameter_set_id = ?2
+ORDER BY point_index;
+
+-- name: descriptor_freshness
+SELECT dr.mesh_hash = m.content_hash FROM meshes m
+LEFT JOIN descriptor_runs dr ON dr.mesh_id = m.id AND dr.parameter_set_id = ?2 WHERE m.id = ?1;
+
+-- name: descriptors_of_mesh
+SELECT r.point_index, d.scale_index, d.value FROM regions r JOIN descriptors d ON d.region_id = r.id
+WHERE r.mesh_id = ?1 AND r.parameter_set_id = ?2;
+
+-- name: run_state
+SELECT run_id, classification, measure, method, coalesce(neighbors, 0), computed_at, state
+FROM distinction_status WHERE run_id = ?1;
+
+-- name: run_sigma
+SELECT sigma FROM distinction_runs WHERE id = ?1;
+
+-- name: scores_of_mesh
+SELECT r.point_index, d.value FROM regions r JOIN distinctions d ON d.region_id = r.id
+WHERE r.mesh_id = ?1 AND r.parameter_set_id = ?2 AND d.run_id = ?3 AND d.scale_index = ?4;
+
+-- name: vertex_map_of
+SELECT vertex_values FROM vertex_maps WHERE run_id = ?1 AND mesh_id = ?2 AND scale_index = ?3;
+
+-- name: parameter_sets_sampling
+SELECT id, points, seed FROM parameter_sets ORDER BY id;

@@ -207,8 +207,8 @@ TEST_CASE("approximate recompute: the index persists, follows the meshes, is reb
   create.create = true;
   auto db = Database::open(dir / "a.db", create).value();
   IngestOptions io;
-  io.describe.sampling.count = 6;
-  io.describe.scales = {0.5, 1.0};
+  io.points = 6;
+  io.scales = std::vector<double>{0.5, 1.0};
   db->ingest(std::vector<std::string>(files.begin(), files.end() - 1), io).value();
   db->classify("kinds", parse_class_list(cla, "kinds").value()).value();
 

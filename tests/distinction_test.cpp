@@ -231,13 +231,14 @@ TEST_CASE("vertex maps: Gaussian-weighted averages of region scores") {
   m.triangles = {{0, 1, 2}};
   const Vec3 centres[] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   const double scores[] = {0.0, 1.0, std::nan("")};
-  const std::vector<float> v = vertex_map(m, centres, scores, 0.1);
+  const std::vector<float> v = vertex_map(m, centres, scores, 0.1).value();
   CHECK(v[0] == doctest::Approx(0.0).epsilon(1e-6));
   CHECK(v[1] == doctest::Approx(1.0));
   CHECK(v[2] == doctest::Approx(0.5));        // equidistant
   CHECK(std::isnan(v[3]));                   // all weights underflow: no estimate
   const double flat[] = {0.7, 0.7, 0.7};
-  for (float x : vertex_map(m, centres, flat, 10.0)) CHECK(x == doctest::Approx(0.7));
+  const std::vector<float> wide = vertex_map(m, centres, flat, 10.0).value();
+  for (float x : wide) CHECK(x == doctest::Approx(0.7));
 }
 
 TEST_CASE("vertex maps of several layers match a double-precision Gaussian average of each") {
@@ -254,7 +255,7 @@ TEST_CASE("vertex maps of several layers match a double-precision Gaussian avera
   }
   const double sigma = 0.15;
   const std::span<const double> spans[] = {layers[0], layers[1], layers[2]};
-  const std::vector<std::vector<float>> got = vertex_maps(m, centres, spans, sigma);
+  const std::vector<std::vector<float>> got = vertex_maps(m, centres, spans, sigma).value();
   REQUIRE(got.size() == 3);
   double worst = 0;
   for (std::size_t j = 0; j < 2; ++j)
@@ -279,7 +280,7 @@ TEST_CASE("vertex maps of several layers match a double-precision Gaussian avera
   CHECK(worst < 1e-5);
   for (float x : got[2]) CHECK(std::isnan(x));
   // The single-layer call is the same computation.
-  const std::vector<float> one = vertex_map(m, centres, layers[1], sigma);
+  const std::vector<float> one = vertex_map(m, centres, layers[1], sigma).value();
   CHECK(std::equal(one.begin(), one.end(), got[1].begin(), [](float a, float b) { return a == b || (std::isnan(a) && std::isnan(b)); }));
 }
 

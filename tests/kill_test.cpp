@@ -135,7 +135,7 @@ TEST_CASE("SIGKILL during recompute: the database stays whole and the next run r
     o.create = true;
     auto d = Database::open(db, o).value();
     IngestOptions io;
-    io.describe.sampling.count = 32;
+    io.points = 32;
     REQUIRE(d->ingest({(dir / "meshes").string()}, io).value().added == demo.size());
     REQUIRE(d->classify("demo", parse_class_list(classes, "classes").value()).ok());
   }

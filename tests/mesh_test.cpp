@@ -247,7 +247,7 @@ TEST_CASE("read_mesh: files on disk, missing files and directories") {
 
 TEST_CASE("surface frame: centre, RMS and max radius of a sphere and a box") {
   const Mesh s = synth::translated(synth::sphere(2.0, 64), {1, 2, 3});
-  const SurfaceFrame f = surface_frame(s);
+  const SurfaceFrame f = surface_frame(s).value();
   CHECK(f.centre[0] == doctest::Approx(1).epsilon(1e-3));
   CHECK(f.centre[1] == doctest::Approx(2).epsilon(1e-3));
   CHECK(f.centre[2] == doctest::Approx(3).epsilon(1e-3));
@@ -255,7 +255,7 @@ TEST_CASE("surface frame: centre, RMS and max radius of a sphere and a box") {
   CHECK(f.radius_rms == doctest::Approx(2).epsilon(1e-2));  // facets sit inside the sphere
   CHECK(f.area == doctest::Approx(4 * M_PI * 4).epsilon(1e-2));
   // A unit cube: integral of |p|^2 over its surface / area = 1/4 + 2/12 = 5/12.
-  const SurfaceFrame b = surface_frame(synth::box(1, 1, 1));
+  const SurfaceFrame b = surface_frame(synth::box(1, 1, 1)).value();
   CHECK(b.radius_rms == doctest::Approx(std::sqrt(5.0 / 12.0)));
   CHECK(b.radius_max == doctest::Approx(std::sqrt(0.75)));
 }

@@ -157,8 +157,8 @@ TEST_CASE("incremental recompute equals from-scratch on a real SHREC subset") {
     return parse_class_list(text, "subset").value();
   };
   IngestOptions io;
-  io.describe.sampling.count = 16;
-  io.describe.scales = {0.5, 1.0};
+  io.points = 16;
+  io.scales = std::vector<double>{0.5, 1.0};
   RecomputeOptions ro;
   ro.classification = "shrec";
   ro.chunk_meshes = 4;

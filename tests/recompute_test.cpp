@@ -34,8 +34,8 @@ void write_meshes(const Dir& dir) {
 
 IngestOptions small() {
   IngestOptions o;
-  o.describe.sampling.count = 6;
-  o.describe.scales = {0.5, 1.0};
+  o.points = 6;
+  o.scales = std::vector<double>{0.5, 1.0};
   return o;
 }
 

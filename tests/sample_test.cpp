@@ -40,7 +40,7 @@ TEST_CASE("points per triangle match area: chi-square and the stratification bou
   SamplingOptions opt;
   opt.count = 50000;
   opt.seed = 3;
-  const std::vector<SurfacePoint> pts = sample_surface(m, opt);
+  const std::vector<SurfacePoint> pts = sample_surface(m, opt).value();
   REQUIRE(pts.size() == opt.count);
   std::vector<double> counts(areas.size(), 0);
   for (const SurfacePoint& p : pts) counts[p.triangle] += 1;
@@ -65,7 +65,7 @@ TEST_CASE("points are uniform inside a triangle") {
   m.triangles = {{0, 1, 2}};
   SamplingOptions opt;
   opt.count = 40000;
-  const std::vector<SurfacePoint> pts = sample_surface(m, opt);
+  const std::vector<SurfacePoint> pts = sample_surface(m, opt).value();
   // Four congruent sub-triangles cut at the edge midpoints each hold a quarter of the area.
   double bins[4] = {0, 0, 0, 0};
   for (const SurfacePoint& p : pts) {
@@ -86,9 +86,9 @@ TEST_CASE("sampling is deterministic for a seed and changes with it; normals are
   const Mesh m = synth::example("mug").value();
   SamplingOptions a;
   a.seed = 42;
-  const auto p1 = sample_surface(m, a), p2 = sample_surface(m, a);
+  const auto p1 = sample_surface(m, a).value(), p2 = sample_surface(m, a).value();
   a.seed = 43;
-  const auto p3 = sample_surface(m, a);
+  const auto p3 = sample_surface(m, a).value();
   REQUIRE(p1.size() == 128);
   bool same = true, differs = false;
   for (std::size_t i = 0; i < p1.size(); ++i) {

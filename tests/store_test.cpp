@@ -35,8 +35,9 @@ void write_shape(const std::string& path, const std::string& shape, double scale
 
 IngestOptions small() {
   IngestOptions o;
-  o.describe.sampling.count = 4;
-  o.describe.scales = {0.5, 1.0};
+  o.points = 4;
+  o.seed = 1;
+  o.scales = std::vector<double>{0.5, 1.0};
   return o;
 }
 
@@ -165,7 +166,7 @@ TEST_CASE("a new parameter set describes stored meshes; replacing a mesh makes i
   auto db = create(dir / "t.db");
   db->ingest({dir / "sphere.off", dir / "box.off"}, small()).value();
   IngestOptions other = small();
-  other.describe.sampling.count = 6;
+  other.points = 6;
   IngestReport r = db->ingest({dir / "box.off"}, other).value();
   CHECK(r.described == 1);
   StoreStatus st = db->status().value();

@@ -10,10 +10,10 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
-#include <thread>
 
 #include "distinct/ann.h"
 #include "util/failure.h"
+#include "util/parallel.h"
 
 namespace distinct {
 
@@ -224,26 +224,19 @@ Status AnnIndex::knn(std::span<const float> queries, std::size_t k, int checks, 
     flann::SearchParams sp(checks);
     sp.cores = 1;
     constexpr std::size_t block = 256;
-    std::atomic<std::size_t> next{0};
     std::atomic<bool> failed{false};
-    auto work = [&] {
-      for (std::size_t b; (b = next.fetch_add(block)) < nq;) {
-        const std::size_t rows = std::min(block, nq - b);
-        flann::Matrix<float> q(const_cast<float*>(queries.data()) + b * d, rows, d);
-        flann::Matrix<std::size_t> mi(ids.data() + b * k, rows, k);
-        flann::Matrix<float> md(dists.data() + b * k, rows, k);
-        try {
-          impl_->index->knnSearch(q, mi, md, k, sp);
-        } catch (...) {
-          failed = true;
-        }
-        if (impl_->extra_live > 0) merge_extra(queries.data() + b * d, rows, k, ids.data() + b * k, dists.data() + b * k);
+    detail::parallel_for(nq, threads, block, [&](std::size_t b, std::size_t end, unsigned) {
+      const std::size_t rows = end - b;
+      flann::Matrix<float> q(const_cast<float*>(queries.data()) + b * d, rows, d);
+      flann::Matrix<std::size_t> mi(ids.data() + b * k, rows, k);
+      flann::Matrix<float> md(dists.data() + b * k, rows, k);
+      try {
+        impl_->index->knnSearch(q, mi, md, k, sp);
+      } catch (...) {
+        failed = true;
       }
-    };
-    std::vector<std::thread> pool;
-    for (unsigned t = 1; t < std::max(1u, threads); ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
+      if (impl_->extra_live > 0) merge_extra(queries.data() + b * d, rows, k, ids.data() + b * k, dists.data() + b * k);
+    });
     if (failed) return Status(ErrorCode::internal, "FLANN search failed");
     return Status();
   });

@@ -2,12 +2,14 @@
 // ../shared/data/psb-train/format/classification_format.html):
 //   PSB <version> / <numClasses> <numModels> / then per class "<name> <parent|0> <count>"
 //   followed by <count> model ids. Whitespace-separated tokens, no comments.
+// Also the plain class list: one "MESH CLASS" pair per line, '#' comments.
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
 #include "distinct/classification.h"
-#include "mesh/text.h"
+#include "util/text.h"
 #include "util/failure.h"
 
 namespace distinct {
@@ -70,6 +72,31 @@ Result<Classification> parse_cla(const std::string& text, const std::string& nam
       detail::fail(ErrorCode::parse_error, name + ": header says " + std::to_string(num_models) + " models, classes list " +
                                                std::to_string(cla.model_count()));
     return cla;
+  });
+}
+
+Result<Classification> parse_class_list(const std::string& text, const std::string& name) {
+  return detail::guarded([&]() -> Result<Classification> {
+    Classification c;
+    std::map<std::string, std::size_t> index;
+    std::set<std::string> seen;
+    detail::LineReader lines(text);
+    std::string_view line, mesh, cls, extra;
+    while (lines.next(line)) {
+      line = detail::strip_comment(line);
+      if (!detail::next_token(line, mesh)) continue;
+      if (!detail::next_token(line, cls) || detail::next_token(line, extra))
+        return Status(ErrorCode::parse_error,
+                      name + ": line " + std::to_string(lines.line_number()) + ": expected 'MESH CLASS'");
+      if (!seen.insert(std::string(mesh)).second)
+        return Status(ErrorCode::parse_error, name + ": line " + std::to_string(lines.line_number()) + ": mesh " +
+                                                  std::string(mesh) + " listed twice");
+      auto [it, added] = index.emplace(std::string(cls), c.classes.size());
+      if (added) c.classes.push_back({std::string(cls), "", {}});
+      c.classes[it->second].models.emplace_back(mesh);
+    }
+    if (c.classes.empty()) return Status(ErrorCode::parse_error, name + ": no 'MESH CLASS' lines");
+    return c;
   });
 }
 

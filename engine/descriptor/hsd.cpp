@@ -38,7 +38,7 @@ Status validate(const HsdOptions& o) {
 }
 
 HarmonicShapeDescriptor::HarmonicShapeDescriptor(const HsdOptions& options)
-    : options_(options), tables_(std::make_unique<Tables>(options)) {}
+    : options_(options), tables_(validate(options).ok() ? std::make_unique<Tables>(options) : nullptr) {}
 
 HarmonicShapeDescriptor::~HarmonicShapeDescriptor() = default;
 
@@ -63,8 +63,9 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
                                          DescribeTimings* timings) const {
   if (!(radius > 0) || !std::isfinite(radius))
     return Status(ErrorCode::invalid_argument, "region radius must be positive and finite");
+  if (!tables_) return validate(options_);
   if (centres.empty()) return {};
-  if (mesh.triangles.empty()) return Status(ErrorCode::invalid_argument, "mesh has no triangles");
+  if (Status s = check_mesh(mesh); !s.ok()) return s;
   return detail::guarded([&]() -> Status {
     using Clock = std::chrono::steady_clock;
     const HsdOptions& o = options_;
@@ -143,16 +144,19 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
 
 Result<MeshDescriptors> describe_mesh(const Mesh& mesh, const RegionDescriptor& descriptor,
                                       const DescribeOptions& options, DescribeTimings* timings) {
-  if (mesh.triangles.empty()) return Status(ErrorCode::invalid_argument, "mesh has no triangles");
+  if (Status s = check_mesh(mesh); !s.ok()) return s;
   if (options.scales.empty()) return Status(ErrorCode::invalid_argument, "no scales given");
   for (double s : options.scales)
     if (!(s > 0) || !std::isfinite(s)) return Status(ErrorCode::invalid_argument, "scales must be positive");
-  if (options.sampling.count == 0) return Status(ErrorCode::invalid_argument, "point count must be positive");
   return detail::guarded([&]() -> Result<MeshDescriptors> {
     MeshDescriptors d;
-    d.frame = surface_frame(mesh);
+    Result<SurfaceFrame> frame = surface_frame(mesh);
+    if (!frame.ok()) return frame.status();
+    d.frame = *frame;
     if (!(d.frame.radius_max > 0)) return Status(ErrorCode::invalid_argument, "mesh has zero extent");
-    d.points = sample_surface(mesh, options.sampling);
+    Result<std::vector<SurfacePoint>> points = sample_surface(mesh, options.sampling);
+    if (!points.ok()) return points.status();
+    d.points = std::move(*points);
     d.scales = options.scales;
     d.info = descriptor.info();
     std::vector<Vec3> centres(d.points.size());
@@ -169,9 +173,10 @@ Result<MeshDescriptors> describe_mesh(const Mesh& mesh, const RegionDescriptor& 
 
 Result<std::vector<float>> centroid_descriptor(const Mesh& mesh, const RegionDescriptor& descriptor,
                                                DescribeTimings* timings) {
-  if (mesh.triangles.empty()) return Status(ErrorCode::invalid_argument, "mesh has no triangles");
   return detail::guarded([&]() -> Result<std::vector<float>> {
-    const SurfaceFrame f = surface_frame(mesh);
+    Result<SurfaceFrame> frame = surface_frame(mesh);
+    if (!frame.ok()) return frame.status();
+    const SurfaceFrame f = *frame;
     if (!(f.radius_rms > 0)) return Status(ErrorCode::invalid_argument, "mesh has zero extent");
     const Vec3 c{static_cast<float>(f.centre[0]), static_cast<float>(f.centre[1]), static_cast<float>(f.centre[2])};
     std::vector<float> out(descriptor.info().dimension);

@@ -3,16 +3,15 @@
 // choice, nearest neighbour, first tier and E-measure its cheaper alternatives (statistics as
 // ../shared/reference/psb-metrics.md, shared with retrieval/metrics.cpp).
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <numeric>
 #include <string>
-#include <thread>
 
 #include "distinct/distinction.h"
 #include "distinct/retrieval.h"
+#include "util/parallel.h"
 
 namespace distinct {
 
@@ -105,18 +104,11 @@ std::vector<double> distinctions(std::span<const float> profiles, std::size_t me
                                  unsigned threads) {
   const std::size_t rows = row_mesh.size();
   std::vector<double> out(rows, std::numeric_limits<double>::quiet_NaN());
-  std::atomic<std::size_t> next{0};
-  auto work = [&] {
-    Ranker r;
-    constexpr std::size_t chunk = 256;
-    for (std::size_t start; (start = next.fetch_add(chunk)) < rows;)
-      for (std::size_t i = start; i < std::min(rows, start + chunk); ++i)
-        out[i] = r.score(profiles.subspan(i * meshes, meshes), row_mesh[i], labels, measure);
-  };
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < std::max(1u, threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  std::vector<Ranker> rankers(std::max(1u, threads));  // scratch per worker
+  detail::parallel_for(rows, threads, 256, [&](std::size_t begin, std::size_t end, unsigned w) {
+    for (std::size_t i = begin; i < end; ++i)
+      out[i] = rankers[w].score(profiles.subspan(i * meshes, meshes), row_mesh[i], labels, measure);
+  });
   return out;
 }
 
@@ -139,119 +131,31 @@ std::vector<double> neighbor_distinctions(std::span<const std::uint32_t> neighbo
   const std::size_t n = labelled > 0 ? labelled - 1 : 0;
   std::vector<double> tail(n + 1, 0.0);
   for (std::size_t p = n; p-- > 0;) tail[p] = tail[p + 1] + dcg_gain(p);
-  std::atomic<std::size_t> next{0};
-  auto work = [&] {
-    std::vector<std::uint32_t> seen(meshes, std::uint32_t(-1));  // row that last met each mesh
-    std::vector<std::uint32_t> ranks;
-    constexpr std::size_t chunk = 256;
-    for (std::size_t start; (start = next.fetch_add(chunk)) < rows;)
-      for (std::size_t i = start; i < std::min(rows, start + chunk); ++i) {
-        const std::size_t own = row_mesh[i];
-        const int cls = labels[own];
-        if (cls < 0 || class_count[std::size_t(cls)] < 2) continue;
-        const std::size_t c = class_count[std::size_t(cls)] - 1;
-        ranks.clear();
-        std::size_t found = 0;
-        for (std::size_t j = 0; j < k; ++j) {
-          const std::uint32_t l = neighbour_mesh[i * k + j];
-          if (l >= meshes || l == own || labels[l] < 0 || seen[l] == std::uint32_t(i)) continue;
-          seen[l] = std::uint32_t(i);
-          if (labels[l] == cls) ranks.push_back(std::uint32_t(found));
-          ++found;
-        }
-        out[i] = pick(expected_scores(ranks, found, c - ranks.size(), n, c, tail[std::min(found, n)]), measure);
-      }
+  struct Scratch {
+    std::vector<std::uint32_t> seen, ranks;  // row that last met each mesh; ranks of relevant meshes met
   };
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < std::max(1u, threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  return out;
-}
-
-std::vector<float> vertex_map(const Mesh& mesh, std::span<const Vec3> centres, std::span<const double> scores,
-                              double sigma) {
-  const std::span<const double> one[] = {scores};
-  return std::move(vertex_maps(mesh, centres, one, sigma)[0]);
-}
-
-namespace {
-
-// exp(x) for x in [-87, 0] in single precision (Cephes expf: Cody-Waite reduction by ln 2, a
-// degree-5 polynomial, the power of two built in the exponent bits; about 1 ulp), inline
-// and without branches. Not valid under -ffast-math (which would fold the rounding away).
-inline float exp_nonpositive(float x) {
-  // Round to nearest by adding and subtracting 1.5 * 2^23.
-  constexpr float magic = 12582912.0f;
-  const float n = (x * 1.44269504088896341f + magic) - magic;
-  const float r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
-  float p = 1.9875691500e-4f;
-  p = p * r + 1.3981999507e-3f;
-  p = p * r + 8.3334519073e-3f;
-  p = p * r + 4.1665795894e-2f;
-  p = p * r + 1.6666665459e-1f;
-  p = p * r + 5.0000001201e-1f;
-  p = p * r * r + r + 1.0f;
-  const std::uint32_t bits = std::uint32_t(std::int32_t(n) + 127) << 23;
-  float scale;
-  std::memcpy(&scale, &bits, sizeof scale);
-  return p * scale;
-}
-
-}  // namespace
-
-std::vector<std::vector<float>> vertex_maps(const Mesh& mesh, std::span<const Vec3> centres,
-                                            std::span<const std::span<const double>> scores, double sigma) {
-  const std::size_t layers = scores.size(), n = centres.size();
-  std::vector<std::vector<float>> out(layers, std::vector<float>(mesh.vertices.size(), std::numeric_limits<float>::quiet_NaN()));
-  // Centres as arrays (the distance loop vectorizes), scores centre-major with NaN as 0 and
-  // a 0/1 mask of which are scored. Per vertex: all squared distances, then only the centres
-  // within 5 sigma (weight above exp(-12.5) = 3.7e-6; leaving out the rest changes a
-  // weighted average by less than that fraction) get a weight, computed once for all layers.
-  std::vector<float> cx(n), cy(n), cz(n), d2(n), value(n * layers), mask(n * layers);
-  std::vector<std::uint32_t> near(n);
-  std::vector<float> near_d2(n), weight(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    cx[k] = centres[k][0];
-    cy[k] = centres[k][1];
-    cz[k] = centres[k][2];
-    for (std::size_t j = 0; j < layers; ++j) {
-      const bool scored = !std::isnan(scores[j][k]);
-      value[k * layers + j] = scored ? float(scores[j][k]) : 0.0f;
-      mask[k * layers + j] = scored ? 1.0f : 0.0f;
-    }
-  }
-  const float inv = float(1.0 / (2 * sigma * sigma));
-  const float cutoff = float(25 * sigma * sigma);
-  const float *px = cx.data(), *py = cy.data(), *pz = cz.data();
-  float* pd = d2.data();
-  float* pw = weight.data();
-  std::vector<float> num(layers), den(layers);
-  for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
-    const float x = mesh.vertices[v][0], y = mesh.vertices[v][1], z = mesh.vertices[v][2];
-    for (std::size_t k = 0; k < n; ++k) pd[k] = (px[k] - x) * (px[k] - x) + (py[k] - y) * (py[k] - y) + (pz[k] - z) * (pz[k] - z);
-    std::size_t within = 0;
-    for (std::size_t k = 0; k < n; ++k) {
-      near[within] = std::uint32_t(k);
-      near_d2[within] = pd[k];
-      within += pd[k] <= cutoff;
-    }
-    // The exponentials over the compacted list: a branch-free loop that vectorizes.
-    for (std::size_t i = 0; i < within; ++i) pw[i] = exp_nonpositive(-near_d2[i] * inv);
-    std::fill(num.begin(), num.end(), 0.0f);
-    std::fill(den.begin(), den.end(), 0.0f);
-    for (std::size_t i = 0; i < within; ++i) {
-      const float w = pw[i];
-      const float* val = value.data() + near[i] * layers;
-      const float* msk = mask.data() + near[i] * layers;
-      for (std::size_t j = 0; j < layers; ++j) {
-        num[j] += w * val[j];
-        den[j] += w * msk[j];
+  std::vector<Scratch> scratch(std::max(1u, threads));
+  detail::parallel_for(rows, threads, 256, [&](std::size_t begin, std::size_t end, unsigned w) {
+    std::vector<std::uint32_t>& seen = scratch[w].seen;
+    std::vector<std::uint32_t>& ranks = scratch[w].ranks;
+    if (seen.size() != meshes) seen.assign(meshes, std::uint32_t(-1));
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::size_t own = row_mesh[i];
+      const int cls = labels[own];
+      if (cls < 0 || class_count[std::size_t(cls)] < 2) continue;
+      const std::size_t c = class_count[std::size_t(cls)] - 1;
+      ranks.clear();
+      std::size_t found = 0;
+      for (std::size_t j = 0; j < k; ++j) {
+        const std::uint32_t l = neighbour_mesh[i * k + j];
+        if (l >= meshes || l == own || labels[l] < 0 || seen[l] == std::uint32_t(i)) continue;
+        seen[l] = std::uint32_t(i);
+        if (labels[l] == cls) ranks.push_back(std::uint32_t(found));
+        ++found;
       }
+      out[i] = pick(expected_scores(ranks, found, c - ranks.size(), n, c, tail[std::min(found, n)]), measure);
     }
-    for (std::size_t j = 0; j < layers; ++j)
-      if (den[j] > 0) out[j][v] = num[j] / den[j];
-  }
+  });
   return out;
 }
 

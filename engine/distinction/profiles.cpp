@@ -9,19 +9,54 @@
 #include <cblas.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cstdint>
 #include <cmath>
 #include <limits>
-#include <thread>
+#include <mutex>
 
 #include "distinct/distinction.h"
 #include "util/failure.h"
+#include "util/parallel.h"
 
 namespace distinct {
 namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// OpenBLAS's thread count is process-wide. While any profile computation runs, it is 1 (our
+// workers each run a single-threaded sgemm); the first computation to start saves the
+// caller's setting and the last to finish restores it, on every exit path. Documented in
+// distinct/distinction.h.
+class SingleThreadedBlas {
+ public:
+  SingleThreadedBlas() {
+    std::lock_guard lock(mu());
+    if (users()++ == 0) {
+      saved() = openblas_get_num_threads();
+      openblas_set_num_threads(1);
+    }
+  }
+  ~SingleThreadedBlas() {
+    std::lock_guard lock(mu());
+    if (--users() == 0) openblas_set_num_threads(saved());
+  }
+  SingleThreadedBlas(const SingleThreadedBlas&) = delete;
+  SingleThreadedBlas& operator=(const SingleThreadedBlas&) = delete;
+
+ private:
+  static std::mutex& mu() {
+    static std::mutex m;
+    return m;
+  }
+  static int& users() {
+    static int n = 0;
+    return n;
+  }
+  static int& saved() {
+    static int n = 1;
+    return n;
+  }
+};
 
 // Block k covers meshes [starts[k], starts[k+1]); each block holds whole meshes, at most
 // `block_rows` rows unless a single mesh is larger.
@@ -208,21 +243,15 @@ Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out,
     const Job job{q, t, qn, tn, qb, tb, out.data(),
                   symmetric ? out.data() : cross ? reverse.data() : nullptr,
                   symmetric ? t.meshes() : q.meshes(), symmetric};
-    const int blas_threads = openblas_get_num_threads();
-    openblas_set_num_threads(1);
-    std::atomic<std::size_t> next{0};
-    auto work = [&] {
+    const SingleThreadedBlas single_threaded_blas;
+    struct Scratch {
       std::vector<float> g, colbest;
       std::vector<std::uint32_t> colarg;
-      for (std::size_t p; (p = next++) < pairs.size();)
-        run_pair(job, pairs[p].first, pairs[p].second, g, colbest, colarg);
     };
-    const unsigned threads = std::max(1u, std::min<unsigned>(o.threads, unsigned(pairs.size())));
-    std::vector<std::thread> pool;
-    for (unsigned i = 1; i < threads; ++i) pool.emplace_back(work);
-    work();
-    for (auto& th : pool) th.join();
-    openblas_set_num_threads(blas_threads);
+    std::vector<Scratch> scratch(std::max(1u, o.threads));
+    detail::parallel_for(pairs.size(), o.threads, 1, [&](std::size_t p, std::size_t, unsigned w) {
+      run_pair(job, pairs[p].first, pairs[p].second, scratch[w].g, scratch[w].colbest, scratch[w].colarg);
+    });
     return Status();
   });
 }

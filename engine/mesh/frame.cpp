@@ -7,7 +7,8 @@
 
 namespace distinct {
 
-SurfaceFrame surface_frame(const Mesh& mesh) {
+Result<SurfaceFrame> surface_frame(const Mesh& mesh) {
+  if (Status s = check_mesh(mesh); !s.ok()) return s;
   SurfaceFrame f;
   double c[3] = {0, 0, 0};
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {

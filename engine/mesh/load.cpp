@@ -91,8 +91,29 @@ Status write_off(const Mesh& mesh, const std::string& path) {
   return {};
 }
 
+Status check_mesh(const Mesh& mesh) {
+  if (mesh.triangles.empty()) return Status(ErrorCode::invalid_argument, "mesh has no triangles");
+  const std::size_t n = mesh.vertices.size();
+  for (std::size_t v = 0; v < n; ++v)
+    for (float x : mesh.vertices[v])
+      if (!std::isfinite(x)) return Status(ErrorCode::invalid_argument, "mesh vertex " + std::to_string(v) + " is not finite");
+  double area = 0;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    for (std::uint32_t i : mesh.triangles[t])
+      if (i >= n)
+        return Status(ErrorCode::invalid_argument, "mesh triangle " + std::to_string(t) + " refers to vertex " + std::to_string(i) +
+                                                       " of " + std::to_string(n));
+    area += triangle_area(mesh, t);
+  }
+  if (!(area > 0)) return Status(ErrorCode::invalid_argument, "mesh has zero surface area");
+  return {};
+}
+
 double triangle_area(const Mesh& mesh, std::size_t t) {
+  if (t >= mesh.triangles.size()) return 0;
   const Triangle& tri = mesh.triangles[t];
+  const std::size_t n = mesh.vertices.size();
+  if (tri[0] >= n || tri[1] >= n || tri[2] >= n) return 0;
   const Vec3& a = mesh.vertices[tri[0]];
   const Vec3& b = mesh.vertices[tri[1]];
   const Vec3& c = mesh.vertices[tri[2]];

@@ -10,7 +10,7 @@
 
 #include "mesh/builder.h"
 #include "mesh/readers.h"
-#include "mesh/text.h"
+#include "util/text.h"
 #include "util/failure.h"
 
 namespace distinct::detail {

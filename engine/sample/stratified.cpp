@@ -5,6 +5,7 @@
 // boundary; (2) a uniform point inside the picked triangle (Turk 1990: sqrt warping of two
 // uniforms onto barycentric coordinates).
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "distinct/sample.h"
@@ -12,7 +13,10 @@
 
 namespace distinct {
 
-std::vector<SurfacePoint> sample_surface(const Mesh& mesh, const SamplingOptions& options) {
+Result<std::vector<SurfacePoint>> sample_surface(const Mesh& mesh, const SamplingOptions& options) {
+  if (Status s = check_mesh(mesh); !s.ok()) return s;
+  if (options.count == 0 || options.count > kMaxRegionPoints)
+    return Status(ErrorCode::invalid_argument, "point count must be 1 to " + std::to_string(kMaxRegionPoints));
   const std::size_t nt = mesh.triangles.size();
   std::vector<double> cumulative(nt);
   double total = 0;

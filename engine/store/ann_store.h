@@ -22,9 +22,10 @@ struct AnnSync {
 
 // Loads the stored index (after checking its checksum, FLANN version, parameters and shape;
 // any failure means a rebuild, never a crash), removes the points of regions no longer in
-// `region_ids`, adds the new ones, rebuilds from scratch when the live points have doubled
-// or halved since the last build, and stores the result if anything changed (inside the
-// caller's transaction). `rows` holds the descriptors of `region_ids`, in that order.
+// `region_ids`, adds the new ones (searched exhaustively beside the tree), rebuilds from
+// scratch when the points added since the build reach 1/8 of the tree's or half of the
+// tree's points are gone, and stores the result if anything changed (inside the caller's
+// transaction). `rows` holds the descriptors of `region_ids`, in that order.
 AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t scale, const AnnParams& params,
                        std::span<const float> rows, std::size_t dimension, std::span<const std::int64_t> region_ids);
 

@@ -1,10 +1,8 @@
-// Importing classifications into the store: Princeton .cla hierarchies (parsed by
-// engine/classify/cla.cpp) and the plain "mesh class" list format.
+// Importing classifications into the store: Princeton .cla hierarchies and plain class lists
+// (both parsed by engine/classify/).
 #include <map>
 #include <set>
-#include <sstream>
 
-#include "mesh/text.h"
 #include "store/database_impl.h"
 #include "util/failure.h"
 
@@ -12,31 +10,6 @@ namespace distinct {
 
 using detail::guarded;
 using detail::Statement;
-
-Result<Classification> parse_class_list(const std::string& text, const std::string& name) {
-  return guarded([&]() -> Result<Classification> {
-    Classification c;
-    std::map<std::string, std::size_t> index;
-    std::set<std::string> seen;
-    detail::LineReader lines(text);
-    std::string_view line, mesh, cls, extra;
-    while (lines.next(line)) {
-      line = detail::strip_comment(line);
-      if (!detail::next_token(line, mesh)) continue;
-      if (!detail::next_token(line, cls) || detail::next_token(line, extra))
-        return Status(ErrorCode::parse_error,
-                      name + ": line " + std::to_string(lines.line_number()) + ": expected 'MESH CLASS'");
-      if (!seen.insert(std::string(mesh)).second)
-        return Status(ErrorCode::parse_error, name + ": line " + std::to_string(lines.line_number()) + ": mesh " +
-                                                  std::string(mesh) + " listed twice");
-      auto [it, added] = index.emplace(std::string(cls), c.classes.size());
-      if (added) c.classes.push_back({std::string(cls), "", {}});
-      c.classes[it->second].models.emplace_back(mesh);
-    }
-    if (c.classes.empty()) return Status(ErrorCode::parse_error, name + ": no 'MESH CLASS' lines");
-    return c;
-  });
-}
 
 Result<ClassifyReport> Database::classify(const std::string& name, const Classification& classification,
                                           const std::string& source) {

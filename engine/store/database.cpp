@@ -233,7 +233,12 @@ Result<QueryResult> Database::query(const std::string& sql) {
           case SQLITE_INTEGER: v.type = QueryResult::Type::integer; v.text = s.text(i); break;
           case SQLITE_FLOAT: v.type = QueryResult::Type::real; v.text = s.text(i); break;
           case SQLITE_TEXT: v.type = QueryResult::Type::text; v.text = s.text(i); break;
-          case SQLITE_BLOB: v.type = QueryResult::Type::blob; v.text = "<blob " + std::to_string(s.blob(i).size()) + " bytes>"; break;
+          case SQLITE_BLOB: {
+            v.type = QueryResult::Type::blob;
+            const auto b = s.blob(i);
+            v.bytes.assign(b.begin(), b.end());
+            break;
+          }
           default: break;
         }
         row.push_back(std::move(v));

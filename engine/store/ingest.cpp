@@ -15,10 +15,11 @@
 #include <mutex>
 #include <optional>
 #include <set>
-#include <thread>
 
 #include "store/database_impl.h"
+#include "store/schema.h"
 #include "util/failure.h"
+#include "util/parallel.h"
 #include "util/sha256.h"
 
 namespace distinct {
@@ -27,6 +28,8 @@ static_assert(std::endian::native == std::endian::little, "blobs are stored litt
 
 using detail::Statement;
 namespace fs = std::filesystem;
+
+constexpr double kMaxScale = 100;  // region radius / radius_max: beyond 2 a region is the whole mesh
 
 namespace {
 
@@ -54,6 +57,48 @@ std::string scales_json(const std::vector<double>& scales) {
   return s + "]";
 }
 
+// The sampling an ingest uses: each option left unset comes from the base parameter set
+// (store.h, IngestOptions). `sets` receives how many parameter sets the database has.
+Result<DescribeOptions> sampling_for(const detail::Connection& db, const IngestOptions& o, std::size_t& sets) {
+  DescribeOptions d;  // the defaults, for an empty database
+  bool have_base = false;
+  std::int64_t base_id = 0;
+  {
+    Statement s = db.prepare(detail::statement("parameter_sets_sampling"));
+    while (s.step()) {
+      ++sets;
+      if (o.parameter_set != 0 ? s.integer(0) == o.parameter_set : sets == 1) {
+        have_base = true;
+        base_id = s.integer(0);
+        d.sampling.count = std::uint32_t(s.integer(1));
+        d.sampling.seed = std::uint64_t(s.integer(2));
+      }
+    }
+  }
+  if (o.parameter_set != 0 && !have_base)
+    return Status(ErrorCode::not_found, "no parameter set " + std::to_string(o.parameter_set) + " (see `distinct status`)");
+  if (o.parameter_set == 0 && sets > 1 && !(o.points && o.seed && o.scales))
+    return Status(ErrorCode::invalid_argument, "the database has " + std::to_string(sets) +
+                                                   " parameter sets: choose one with --parameter-set (see `distinct status`), "
+                                                   "or give --points, --seed and --scales");
+  if (have_base) {
+    d.scales.clear();
+    Statement sc = db.prepare(detail::statement("parameter_set_scales"));
+    sc.bind(1, base_id);
+    while (sc.step()) d.scales.push_back(sc.real(0));
+  }
+  if (o.points) d.sampling.count = *o.points;
+  if (o.seed) d.sampling.seed = *o.seed;
+  if (o.scales) d.scales = *o.scales;
+  if (d.sampling.count == 0 || d.sampling.count > kMaxRegionPoints)
+    return Status(ErrorCode::invalid_argument, "points per mesh must be 1 to " + std::to_string(kMaxRegionPoints));
+  if (d.scales.empty()) return Status(ErrorCode::invalid_argument, "no scales given");
+  for (double s : d.scales)
+    if (!(s > 0) || !(s <= kMaxScale))
+      return Status(ErrorCode::invalid_argument, "scales must be positive and at most " + std::to_string(int(kMaxScale)));
+  return d;
+}
+
 enum class Action { add, replace, describe_existing, duplicate, failed };
 
 // One file's outcome, handed from a worker to the writer.
@@ -77,16 +122,15 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     const auto t0 = std::chrono::steady_clock::now();
     impl_->require_writable();
     if (Status s = validate(options.hsd); !s.ok()) return s;
-    if (options.describe.sampling.count == 0) return Status(ErrorCode::invalid_argument, "point count must be positive");
-    if (options.describe.scales.empty()) return Status(ErrorCode::invalid_argument, "no scales given");
-    for (double s : options.describe.scales)
-      if (!(s > 0) || !std::isfinite(s)) return Status(ErrorCode::invalid_argument, "scales must be positive");
+    IngestReport report;
+    const Result<DescribeOptions> chosen = sampling_for(*impl_->db, options, report.parameter_sets_before);
+    if (!chosen.ok()) return chosen.status();
+    const DescribeOptions& describe = *chosen;
     if (options.classification.empty() != options.class_name.empty())
       return Status(ErrorCode::invalid_argument, "give both a class and a classification, or neither");
     const HarmonicShapeDescriptor hsd(options.hsd);
     const DescriptorInfo info = hsd.info();
 
-    IngestReport report;
     // Expand the arguments into files: directories recursively (mesh extensions), files as given.
     std::vector<std::string> files;
     for (const std::string& p : paths) {
@@ -109,23 +153,24 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
 
     // The parameter set, and a snapshot of what is stored.
     detail::Connection& db = *impl_->db;
-    const std::string scales = scales_json(options.describe.scales);
+    const std::string scales = scales_json(describe.scales);
     // The parameter set: looked up now, created with the first write (so an ingest that stores
     // nothing declares nothing, and makes nothing stale).
     std::int64_t ps = 0;
     {
       Statement s = impl_->prepare("parameter_set_id");
       s.bind(1, info.kind).bind(2, std::int64_t(info.version)).bind(3, info.parameters)
-          .bind(4, std::int64_t(options.describe.sampling.count)).bind(5, std::int64_t(options.describe.sampling.seed))
+          .bind(4, std::int64_t(describe.sampling.count)).bind(5, std::int64_t(describe.sampling.seed))
           .bind(6, scales);
       if (s.step()) ps = s.integer(0);
     }
     auto create_parameter_set = [&] {
       impl_->prepare("insert_parameter_set").bind(1, info.kind).bind(2, std::int64_t(info.version))
           .bind(3, info.parameters).bind(4, std::int64_t(info.dimension))
-          .bind(5, std::int64_t(options.describe.sampling.count))
-          .bind(6, std::int64_t(options.describe.sampling.seed)).bind(7, scales).run();
+          .bind(5, std::int64_t(describe.sampling.count))
+          .bind(6, std::int64_t(describe.sampling.seed)).bind(7, scales).run();
       ps = db.last_insert_rowid();
+      report.parameter_set_created = true;
     };
     std::map<std::string, std::string> stored_hash_of;  // name -> hash
     std::map<std::string, std::string> stored_name_of;  // hash -> name
@@ -153,6 +198,16 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     // (and which is the duplicate) is decided in input order, whatever order the reads finish.
     std::size_t decided = 0;  // files [0, decided) have had their claims decided
     std::condition_variable turn;
+    // Stops every thread: the writer failed, or a worker did (an exception such as
+    // bad_alloc; per-file errors are reported in the file's Prepared instead).
+    auto halt = [&] {
+      {
+        std::lock_guard lock(mu);
+        stop = true;
+      }
+      turn.notify_all();
+      ready.notify_all();
+    };
     auto work = [&] {
       for (std::size_t i; !stop && (i = next++) < files.size();) {
         Prepared p;
@@ -201,7 +256,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
           }
           if (p.status.ok() && p.action != Action::duplicate) {
             const auto a = std::chrono::steady_clock::now();
-            Result<MeshDescriptors> d = describe_mesh(p.mesh, hsd, options.describe);
+            Result<MeshDescriptors> d = describe_mesh(p.mesh, hsd, describe);
             p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
             if (!d.ok()) p.status = Status(d.status().code(), p.path + ": " + d.status().message());
             else p.descriptors = std::move(*d);
@@ -213,26 +268,8 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
         ready.notify_one();
       }
     };
-    std::vector<std::thread> pool;
-    struct Joiner {
-      std::vector<std::thread>& pool;
-      std::atomic<bool>& stop;
-      std::mutex& mu;
-      std::condition_variable& turn;
-      ~Joiner() {
-        {
-          std::lock_guard lock(mu);
-          stop = true;
-        }
-        turn.notify_all();
-        for (auto& t : pool)
-          if (t.joinable()) t.join();
-      }
-    } joiner{pool, stop, mu, turn};
-    const unsigned threads = std::max(1u, std::min<unsigned>(options.threads, unsigned(std::max<std::size_t>(files.size(), 1))));
-    for (unsigned t = 0; t < threads && !files.empty(); ++t) pool.emplace_back(work);
 
-    // Writer: this thread.
+    // Writer: the calling thread (worker 0 below), the only one that talks to SQLite.
     std::int64_t cf = 0, cls = 0;
     Statement insert_mesh = impl_->prepare("insert_mesh"), update_mesh = impl_->prepare("update_mesh");
     Statement insert_region = impl_->prepare("insert_region"), insert_desc = impl_->prepare("insert_descriptor");
@@ -292,6 +329,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
       tx.reset();
       in_tx = 0;
     };
+    auto writer = [&] {
     while (finished < files.size()) {
       Prepared p;
       {
@@ -301,7 +339,8 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
           commit();
           lock.lock();
         }
-        ready.wait(lock, [&] { return !done.empty(); });
+        ready.wait(lock, [&] { return !done.empty() || stop; });
+        if (done.empty()) return;  // a worker failed: its exception is rethrown below
         p = std::move(done.front());
         done.pop_front();
       }
@@ -327,6 +366,17 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
       if (options.progress) options.progress({finished, files.size(), p.path});
     }
     commit();
+    report.parameter_set_id = ps;
+    };
+    const unsigned workers = std::max(1u, std::min<unsigned>(options.threads, unsigned(std::max<std::size_t>(files.size(), 1))));
+    detail::run_workers(files.empty() ? 1 : workers + 1, [&](unsigned w) {
+      try {
+        w == 0 ? writer() : work();
+      } catch (...) {
+        halt();
+        throw;
+      }
+    });
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return report;
   });

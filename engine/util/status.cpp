@@ -14,6 +14,7 @@ const char* error_code_name(ErrorCode code) {
     case ErrorCode::not_supported: return "not_supported";
     case ErrorCode::resource_limit: return "resource_limit";
     case ErrorCode::internal: return "internal";
+    case ErrorCode::stale: return "stale";
   }
   return "unknown";
 }

@@ -32,7 +32,7 @@ int main() {
     return 1;
   }
   distinct::IngestOptions ingest;
-  ingest.describe.sampling.count = 4;
+  ingest.points = 4;
   ingest.classification = "kinds";
   ingest.class_name = "mug";
   distinct::Result<distinct::IngestReport> r = (*db)->ingest({dir.string()}, ingest);

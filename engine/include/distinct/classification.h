@@ -23,6 +23,9 @@ struct Classification {
 
 // Parses `.cla` text. Errors: parse_error naming `name` and the token position.
 Result<Classification> parse_cla(const std::string& text, const std::string& name);
+// Parses the plain class list: one "MESH CLASS" pair per line, '#' comments, each mesh once.
+// Errors: parse_error naming `name` and the line.
+Result<Classification> parse_class_list(const std::string& text, const std::string& name);
 // Reads and parses a `.cla` file. Errors: not_found / io_error, parse_error.
 Result<Classification> read_cla(const std::string& path);
 

@@ -64,7 +64,8 @@ Status validate(const HsdOptions& options);
 // The Harmonic Shape Descriptor of spherical regions (kind "hsd").
 class HarmonicShapeDescriptor final : public RegionDescriptor {
  public:
-  // REQUIRES: validate(options).ok(); use create() for unchecked input.
+  // With options that fail validate(), every describe() returns that error; create() reports
+  // it at once.
   explicit HarmonicShapeDescriptor(const HsdOptions& options = {});
   static Result<std::shared_ptr<HarmonicShapeDescriptor>> create(const HsdOptions& options);
   ~HarmonicShapeDescriptor() override;

@@ -6,10 +6,12 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <span>
 #include <vector>
 
+#include "distinct/ann.h"
 #include "distinct/mesh.h"
 #include "distinct/sample.h"
 #include "distinct/status.h"
@@ -26,6 +28,10 @@ struct DescriptorSet {
   std::size_t rows() const { return mesh_offsets.empty() ? 0 : mesh_offsets.back(); }
 };
 
+// Threads and OpenBLAS: the profile functions below run `threads` workers, each calling a
+// single-threaded sgemm. OpenBLAS's thread count is process-wide, so while any of them runs
+// it is set to 1, and the caller's setting is restored when the last running one returns
+// (also on error). Other threads of the process that call OpenBLAS meanwhile get 1 thread.
 struct ProfileOptions {
   unsigned threads = 2;            // worker threads (each runs a single-threaded sgemm)
   std::size_t block_rows = 2048;   // target rows per block (whole meshes per block)
@@ -82,15 +88,35 @@ std::vector<double> neighbor_distinctions(std::span<const std::uint32_t> neighbo
                                           std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
                                           Measure measure, unsigned threads = 2);
 
+// Approximate distinction: search `index` for each row of `queries` and score the lists
+// with neighbor_distinctions. `point_mesh[p]` is the mesh of index point p (UINT32_MAX: a
+// point of no ranked mesh, e.g. removed), `row_mesh[i]` the mesh of query row i, `labels`
+// the class per mesh as in distinctions(). Searched in blocks of `block_rows` queries.
+struct ApproximateOptions {
+  std::size_t neighbors = 256;   // nearest descriptors per query (k)
+  int checks = 1024;             // FLANN leaves visited per query
+  Measure measure = Measure::dcg;
+  unsigned threads = 2;
+  std::size_t block_rows = 8192;  // queries searched and scored at a time (memory: block x k)
+  std::function<void(std::size_t done, std::size_t total)> progress;  // blocks
+};
+// Errors: invalid_argument on inconsistent sizes, or as AnnIndex::knn.
+Result<std::vector<double>> approximate_distinctions(const AnnIndex& index, std::span<const float> queries,
+                                                     std::span<const std::uint32_t> point_mesh,
+                                                     std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
+                                                     const ApproximateOptions& options = {});
+
 // Vertex map (Sec. 3.4): D(v) = sum_p D(p) g(|p - v|) / sum_p g(|p - v|), g Gaussian with
 // `sigma`; regions whose score is NaN are ignored, and so are those beyond 5 sigma (weight
-// below 3.7e-6); a vertex with no region within 5 sigma gets NaN.
-std::vector<float> vertex_map(const Mesh& mesh, std::span<const Vec3> centres, std::span<const double> scores,
-                              double sigma);
+// below 3.7e-6); a vertex with no region within 5 sigma gets NaN. Only the mesh's vertices
+// are read (triangles may be empty). Errors: invalid_argument when sigma is not positive or
+// scores.size() != centres.size().
+Result<std::vector<float>> vertex_map(const Mesh& mesh, std::span<const Vec3> centres, std::span<const double> scores,
+                                      double sigma);
 
 // Vertex maps of several score layers (e.g. the scales) over the same centres at once: the
 // Gaussian weights are computed once. Result[j] equals vertex_map(mesh, centres, scores[j], sigma).
-std::vector<std::vector<float>> vertex_maps(const Mesh& mesh, std::span<const Vec3> centres,
-                                            std::span<const std::span<const double>> scores, double sigma);
+Result<std::vector<std::vector<float>>> vertex_maps(const Mesh& mesh, std::span<const Vec3> centres,
+                                                    std::span<const std::span<const double>> scores, double sigma);
 
 }  // namespace distinct

@@ -76,10 +76,17 @@ struct SurfaceFrame {
   double area = 0;  // total surface area
 };
 
-// REQUIRES: mesh has at least one triangle (read_mesh guarantees it).
-SurfaceFrame surface_frame(const Mesh& mesh);
+// Errors: invalid_argument when check_mesh(mesh) fails.
+Result<SurfaceFrame> surface_frame(const Mesh& mesh);
 
-// Area of triangle t of `mesh`.
+// Checks what every geometric stage relies on: at least one triangle, every vertex index in
+// range, every vertex finite, a positive total area. Meshes from read_mesh always pass; the
+// stages that take a Mesh (sampling, the frame, descriptors) call it themselves, so a
+// hand-built mesh gets this error rather than undefined behaviour.
+// Errors: invalid_argument naming the first problem found.
+Status check_mesh(const Mesh& mesh);
+
+// Area of triangle t of `mesh`; 0 when t or one of its vertex indices is out of range.
 double triangle_area(const Mesh& mesh, std::size_t t);
 
 }  // namespace distinct

@@ -2,6 +2,7 @@
 // No exception ever leaves the library; the message names the file and what is wrong.
 #pragma once
 
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <variant>
@@ -20,6 +21,7 @@ enum class ErrorCode {
   not_supported,     // a valid but unsupported variant (e.g. binary OFF)
   resource_limit,    // the input would need more memory or time than allowed
   internal,          // a bug: please report it
+  stale,             // a stored result exists but is out of date (run recompute), see store.h
 };
 
 // Returns a stable lower-case name for `code` ("parse_error", ...).
@@ -43,6 +45,19 @@ class Status {
   std::string message_;             // empty when ok
 };
 
+// Thrown by Result<T>::value() (and * and ->) when the Result holds an error: a bug in the
+// caller, which should have checked ok(). The only exception the API throws, and only from
+// this inline accessor; what() is the Status's to_string().
+class BadResultAccess : public std::logic_error {
+ public:
+  explicit BadResultAccess(const Status& status)
+      : std::logic_error("distinct: value() of a failed Result (" + status.to_string() + ")"), status_(status) {}
+  const Status& status() const { return status_; }
+
+ private:
+  Status status_;
+};
+
 // A value of type T, or the Status saying why there is none.
 template <class T>
 class Result {
@@ -54,10 +69,19 @@ class Result {
 
   bool ok() const { return std::holds_alternative<T>(v_); }
   explicit operator bool() const { return ok(); }
-  // REQUIRES: ok().
-  T& value() & { return std::get<T>(v_); }
-  const T& value() const& { return std::get<T>(v_); }
-  T&& value() && { return std::get<T>(std::move(v_)); }
+  // The value. Throws BadResultAccess when !ok().
+  T& value() & {
+    check();
+    return std::get<T>(v_);
+  }
+  const T& value() const& {
+    check();
+    return std::get<T>(v_);
+  }
+  T&& value() && {
+    check();
+    return std::get<T>(std::move(v_));
+  }
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
   T& operator*() & { return value(); }
@@ -66,6 +90,9 @@ class Result {
   Status status() const { return ok() ? Status() : std::get<Status>(v_); }
 
  private:
+  void check() const {
+    if (!ok()) throw BadResultAccess(std::get<Status>(v_));
+  }
   std::variant<T, Status> v_;
 };
 

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -100,8 +101,17 @@ struct IngestFailure {
 };
 
 struct IngestOptions {
-  DescribeOptions describe;       // region sampling and scales
-  HsdOptions hsd;                 // descriptor parameters
+  // Region sampling: a database remembers how it was made. Each of points, seed and scales
+  // left unset is taken from the base parameter set: `parameter_set` if given, else the
+  // database's only one, else (an empty database) the defaults of SamplingOptions and
+  // DescribeOptions (128 points, seed 1, scales 0.25, 0.5, 1, 2). Setting one to a value other
+  // than the base set's makes (or reuses) another parameter set; IngestReport says which.
+  // With several parameter sets and no `parameter_set`, all three must be set.
+  std::int64_t parameter_set = 0;
+  std::optional<std::uint32_t> points;        // regions per mesh, 1 .. kMaxRegionPoints
+  std::optional<std::uint64_t> seed;          // sampling seed
+  std::optional<std::vector<double>> scales;  // region radius / radius_max, each positive, finite, <= 100
+  HsdOptions hsd;                 // descriptor parameters (not remembered: other values are another set)
   bool replace = false;           // a different mesh under an existing name replaces it
   bool keep_duplicates = false;   // store identical content under another name too (benchmarks
                                   // such as SHREC 2007 and the PSB contain exact copies)
@@ -116,6 +126,9 @@ struct IngestReport {
   std::size_t files = 0;       // mesh files found
   std::size_t added = 0, replaced = 0, duplicates = 0;
   std::size_t described = 0;   // stored meshes that got descriptors for this parameter set
+  std::int64_t parameter_set_id = 0;   // the set described with (0: nothing was stored)
+  bool parameter_set_created = false;  // ... created by this ingest
+  std::size_t parameter_sets_before = 0;  // sets the database had before
   std::vector<IngestFailure> failures;   // files skipped with the reason
   std::vector<std::string> notes;        // e.g. "b.off: same content as mesh a"
   double seconds = 0;
@@ -171,15 +184,102 @@ struct RecomputeReport {
   double ann_index_seconds = 0, ann_search_seconds = 0;
 };
 
-// A read-only query's result, every value as text (NULL as absent) with its SQLite type.
+// A read-only query's result: each value with its SQLite type; integers, reals and text as
+// SQLite's text form of the value, blobs as their bytes.
 struct QueryResult {
   enum class Type { null, integer, real, text, blob };
   struct Value {
     Type type = Type::null;
-    std::string text;  // blobs: "<blob N bytes>"
+    std::string text;                 // integer / real / text (empty for NULL and blobs)
+    std::vector<std::uint8_t> bytes;  // blob: its bytes (empty otherwise)
   };
   std::vector<std::string> columns;
   std::vector<std::vector<Value>> rows;
+};
+
+// ---- Reading back what the store holds (README "Use it from C++"). Every read returns
+// copies the caller owns; arrays are contiguous and copied once from SQLite. ----
+
+// A stored mesh: its geometry as ingested and its normalization frame.
+struct StoredMesh {
+  std::int64_t id = 0;
+  std::string name;
+  Mesh mesh;           // vertices and triangles, as read_mesh produced them at ingest
+  SurfaceFrame frame;  // centre, radius_max (the unit of the scales), radius_rms, area
+};
+
+// The regions of one mesh for one parameter set, by point index.
+struct StoredRegions {
+  std::int64_t mesh_id = 0, parameter_set_id = 0;
+  std::vector<std::int64_t> region_ids;  // regions.id: the key of distinctions in SQL
+  std::vector<Vec3> centres;             // region centres on the surface
+  std::vector<Vec3> normals;             // unit normals there
+  std::vector<double> scales;            // the parameter set's scales (x radius_max)
+  bool fresh = false;                    // computed from the mesh's current content
+};
+
+// Descriptors of one mesh: for each scale listed, points x dimension floats, row-major.
+struct StoredDescriptors {
+  std::int64_t mesh_id = 0, parameter_set_id = 0;
+  std::vector<std::size_t> scale_indices;  // which scales of the parameter set, in order
+  std::vector<double> scales;              // their values
+  std::size_t points = 0, dimension = 0;
+  bool fresh = false;                      // computed from the mesh's current content
+  std::vector<float> values;               // [scale (as listed)][point][dimension]
+  const float* at(std::size_t listed_scale, std::size_t point) const {
+    return values.data() + (listed_scale * points + point) * dimension;
+  }
+};
+
+// Every descriptor of one scale of a parameter set, over all meshes whose descriptors are
+// fresh (the database recompute ranks): rows grouped by mesh (ascending id), by point within.
+struct ScaleDescriptors {
+  std::int64_t parameter_set_id = 0;
+  std::size_t scale_index = 0;
+  double scale = 0;
+  std::size_t points = 0, dimension = 0;  // per mesh; floats per row
+  std::vector<std::int64_t> mesh_ids;     // one per mesh
+  std::vector<std::int64_t> region_ids;   // one per row
+  std::vector<float> values;              // rows x dimension
+  // A view for the distinction kernels (valid while this object lives).
+  DescriptorSet set() const;
+};
+
+// Which distinction run to read.
+struct ScoreQuery {
+  std::string classification;      // empty: the only classification
+  std::int64_t parameter_set = 0;  // 0: the only parameter set
+  double scale = 1.0;              // a scale of the parameter set (x radius_max)
+  Measure measure = Measure::dcg;
+  // A stale run (its classification or the ranked meshes changed since it was computed) is
+  // an error, ErrorCode::stale, unless this is set; then it is returned with fresh == false.
+  bool allow_stale = false;
+};
+
+// The run scores come from, and whether it is still fresh (view distinction_status).
+struct RunInfo {
+  std::int64_t run_id = 0;
+  std::string classification, measure, method, computed_at;
+  std::size_t neighbors = 0;  // approx runs: nearest descriptors per query
+  double sigma = 0;           // vertex maps: Gaussian sigma / radius_max
+  std::string state;          // "fresh", "stale: classification changed", "stale: meshes changed"
+  bool fresh = false;
+};
+
+// Distinction of each region of a mesh at one scale, by point index.
+struct RegionScores {
+  RunInfo run;
+  std::vector<std::int64_t> region_ids;
+  std::vector<Vec3> centres;
+  // The score in [0, 1]; empty where the region cannot be ranked (stored NULL: its class has
+  // no other member, or the mesh is unclassified) or has no stored score.
+  std::vector<std::optional<double>> scores;
+};
+
+// Distinction of each vertex of a mesh at one scale (Sec. 3.4); NaN where no region is near.
+struct StoredVertexMap {
+  RunInfo run;
+  std::vector<float> values;  // one per vertex of StoredMesh::mesh
 };
 
 // An open database. Not thread-safe: use one Database per thread (SQLite WAL lets readers in
@@ -222,18 +322,42 @@ class Database {
   // and classification, computing only what is stale: adding k meshes to m costs k x m
   // profile work, removing one none, a new or changed classification only re-ranking.
   // Profiles are committed per chunk of meshes, so an interrupted recompute resumes where it
-  // stopped. Errors: invalid_argument (which classification or parameter set is ambiguous).
+  // stopped. Errors: invalid_argument (bad options; several parameter sets or classifications
+  // and none chosen; a scale the parameter set lacks; a read-only database), not_found (no
+  // parameter set or classification, or not the one named), corruption (stored rows that do
+  // not match their parameter set), io_error and resource_limit (the disk or memory).
   Result<RecomputeReport> recompute(const RecomputeOptions& options = {});
   // Runs one read-only SQL statement. Errors: invalid_argument (bad SQL or a write).
   Result<QueryResult> query(const std::string& sql);
+
+  // Reads (any database, read-only ones included). Errors common to all: not_found (no such
+  // mesh, parameter set, classification or run), invalid_argument (an ambiguous default: the
+  // database has several parameter sets or classifications; a scale the set lacks),
+  // corruption (stored rows that do not match their schema).
+  //
+  // The stored mesh, by name or by id.
+  Result<StoredMesh> mesh(const std::string& name);
+  Result<StoredMesh> mesh(std::int64_t id);
+  // The regions of `mesh` for `parameter_set` (0: the only one).
+  Result<StoredRegions> regions(const std::string& mesh, std::int64_t parameter_set = 0);
+  // Its descriptors at one scale (a value of the set's scales), or at all with nullopt.
+  Result<StoredDescriptors> descriptors(const std::string& mesh, std::int64_t parameter_set = 0,
+                                        std::optional<double> scale = std::nullopt);
+  // Every fresh descriptor of one scale of a parameter set, in one pass (for retrieval and
+  // evaluation, which load a database at a time).
+  Result<ScaleDescriptors> scale_descriptors(double scale, std::int64_t parameter_set = 0);
+  // The distinction of each region of `mesh` from the run `query` names, with the run's
+  // freshness. Errors also: stale (the run is out of date and !query.allow_stale), not_found
+  // (no run: recompute first).
+  Result<RegionScores> region_scores(const std::string& mesh, const ScoreQuery& query = {});
+  // The vertex map of `mesh` from that run; errors as region_scores, and not_found when the
+  // run was computed without vertex maps.
+  Result<StoredVertexMap> vertex_map(const std::string& mesh, const ScoreQuery& query = {});
 
  private:
   struct Impl;
   explicit Database(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
-
-// Parses the plain classification format: one "MESH CLASS" pair per line, '#' comments.
-Result<Classification> parse_class_list(const std::string& text, const std::string& name);
 
 }  // namespace distinct

@@ -1,4 +1,4 @@
-// Line and token scanning shared by the text mesh readers (OFF, ASCII PLY, OBJ checks).
+// Line and token scanning shared by the text parsers (OFF, ASCII PLY, OBJ checks, .cla and class lists).
 #pragma once
 
 #include <charconv>

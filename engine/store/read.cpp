@@ -1,0 +1,240 @@
+// The library's read side (store.h, "Reading back what the store holds"): stored meshes,
+// regions, descriptors, distinction scores (paper Sec. 3.3) and vertex maps (Sec. 3.4), with
+// the freshness of the run they come from, so that an app is never handed stale scores
+// without being told. Table access goes through store/tables.cpp and sql/statements.sql.
+#include <cstring>
+
+#include "store/database_impl.h"
+#include "store/schema.h"
+#include "store/tables.h"
+#include "util/failure.h"
+
+namespace distinct {
+
+using detail::fail;
+using detail::guarded;
+using detail::Statement;
+
+namespace {
+
+StoredMesh mesh_from(const detail::Connection& db, Statement& s) {
+  if (!s.step()) fail(ErrorCode::not_found, "");
+  StoredMesh m;
+  m.id = s.integer(0);
+  m.name = s.text(1);
+  m.frame.centre = {s.real(2), s.real(3), s.real(4)};
+  m.frame.radius_max = s.real(5);
+  m.frame.radius_rms = s.real(6);
+  m.frame.area = s.real(7);
+  m.mesh = detail::read_geometry(db, m.id, true);
+  return m;
+}
+
+std::int64_t mesh_id(const detail::Connection& db, const std::string& name) {
+  Statement s = db.prepare(detail::statement("mesh_by_name"));
+  s.bind(1, name);
+  if (!s.step()) fail(ErrorCode::not_found, "no mesh named '" + name + "'");
+  return s.integer(0);
+}
+
+bool descriptors_fresh(const detail::Connection& db, std::int64_t mesh, std::int64_t ps) {
+  Statement s = db.prepare(detail::statement("descriptor_freshness"));
+  s.bind(1, mesh).bind(2, ps);
+  return s.step() && s.type(0) != SQLITE_NULL && s.integer(0) != 0;
+}
+
+// The run a query names, its freshness checked. Fails not_found / stale.
+RunInfo open_run(const detail::Connection& db, const detail::ParameterSetInfo& ps, const ScoreQuery& q) {
+  const detail::ClassificationInfo cf = detail::resolve_classification(db, q.classification);
+  const std::optional<detail::StoredRun> run = detail::find_run(db, {ps.id, cf.id, measure_name(q.measure)});
+  if (!run)
+    fail(ErrorCode::not_found, std::string("no distinction (") + measure_name(q.measure) + ") of classification '" + cf.name +
+                                   "' for parameter set " + std::to_string(ps.id) + ": run `distinct recompute` first");
+  Statement s = db.prepare(detail::statement("run_state"));
+  s.bind(1, run->id);
+  if (!s.step()) fail(ErrorCode::internal, "distinction run without status");
+  RunInfo r;
+  r.run_id = s.integer(0);
+  r.classification = s.text(1);
+  r.measure = s.text(2);
+  r.method = s.text(3);
+  r.neighbors = std::size_t(s.integer(4));
+  r.computed_at = s.text(5);
+  r.state = s.text(6);
+  r.sigma = run->inputs.sigma;
+  r.fresh = r.state == "fresh";
+  if (!r.fresh && !q.allow_stale)
+    fail(ErrorCode::stale, "the distinction of classification '" + cf.name + "' is " + r.state +
+                               " (computed " + r.computed_at + "): run `distinct recompute`, or allow stale scores");
+  return r;
+}
+
+}  // namespace
+
+DescriptorSet ScaleDescriptors::set() const {
+  DescriptorSet s;
+  s.data = values;
+  s.dimension = dimension;
+  s.mesh_offsets.resize(mesh_ids.size() + 1);
+  for (std::size_t l = 0; l <= mesh_ids.size(); ++l) s.mesh_offsets[l] = l * points;
+  return s;
+}
+
+Result<StoredMesh> Database::mesh(const std::string& name) {
+  return guarded([&]() -> Result<StoredMesh> {
+    Statement s = impl_->prepare("mesh_record_by_name");
+    s.bind(1, name);
+    try {
+      return mesh_from(*impl_->db, s);
+    } catch (const detail::Failure& f) {
+      if (f.status.code() == ErrorCode::not_found && f.status.message().empty())
+        return Status(ErrorCode::not_found, "no mesh named '" + name + "'");
+      throw;
+    }
+  });
+}
+
+Result<StoredMesh> Database::mesh(std::int64_t id) {
+  return guarded([&]() -> Result<StoredMesh> {
+    Statement s = impl_->prepare("mesh_record_by_id");
+    s.bind(1, id);
+    try {
+      return mesh_from(*impl_->db, s);
+    } catch (const detail::Failure& f) {
+      if (f.status.code() == ErrorCode::not_found && f.status.message().empty())
+        return Status(ErrorCode::not_found, "no mesh with id " + std::to_string(id));
+      throw;
+    }
+  });
+}
+
+Result<StoredRegions> Database::regions(const std::string& mesh, std::int64_t parameter_set) {
+  return guarded([&]() -> Result<StoredRegions> {
+    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, parameter_set);
+    StoredRegions r;
+    r.mesh_id = mesh_id(*impl_->db, mesh);
+    r.parameter_set_id = ps.id;
+    r.scales = ps.scales;
+    Statement s = impl_->prepare("regions_of_mesh");
+    s.bind(1, r.mesh_id).bind(2, ps.id);
+    while (s.step()) {
+      if (std::size_t(s.integer(1)) != r.region_ids.size()) fail(ErrorCode::corruption, mesh + ": region point indices are not 0..n-1");
+      r.region_ids.push_back(s.integer(0));
+      r.centres.push_back({float(s.real(2)), float(s.real(3)), float(s.real(4))});
+      r.normals.push_back({float(s.real(5)), float(s.real(6)), float(s.real(7))});
+    }
+    if (r.region_ids.empty())
+      return Status(ErrorCode::not_found, mesh + ": no regions for parameter set " + std::to_string(ps.id) +
+                                              " (ingest it with that set's parameters)");
+    r.fresh = descriptors_fresh(*impl_->db, r.mesh_id, ps.id);
+    return r;
+  });
+}
+
+Result<StoredDescriptors> Database::descriptors(const std::string& mesh, std::int64_t parameter_set, std::optional<double> scale) {
+  return guarded([&]() -> Result<StoredDescriptors> {
+    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, parameter_set);
+    StoredDescriptors d;
+    d.mesh_id = mesh_id(*impl_->db, mesh);
+    d.parameter_set_id = ps.id;
+    d.points = ps.points;
+    d.dimension = ps.dimension;
+    std::vector<std::size_t> listed(ps.scales.size(), SIZE_MAX);  // scale index -> position in the result
+    if (scale) {
+      d.scale_indices = {detail::scale_index(ps, *scale)};
+    } else {
+      for (std::size_t i = 0; i < ps.scales.size(); ++i) d.scale_indices.push_back(i);
+    }
+    for (std::size_t k = 0; k < d.scale_indices.size(); ++k) {
+      listed[d.scale_indices[k]] = k;
+      d.scales.push_back(ps.scales[d.scale_indices[k]]);
+    }
+    d.values.resize(d.scale_indices.size() * d.points * d.dimension);
+    std::size_t loaded = 0;
+    Statement s = impl_->prepare("descriptors_of_mesh");
+    s.bind(1, d.mesh_id).bind(2, ps.id);
+    while (s.step()) {
+      const std::size_t p = std::size_t(s.integer(0)), si = std::size_t(s.integer(1));
+      if (si >= listed.size() || p >= d.points) fail(ErrorCode::corruption, mesh + ": descriptor rows do not match the parameter set");
+      if (listed[si] == SIZE_MAX) continue;
+      const auto blob = s.blob(2);
+      if (blob.size() != d.dimension * sizeof(float)) fail(ErrorCode::corruption, mesh + ": descriptor of the wrong size");
+      std::memcpy(d.values.data() + (listed[si] * d.points + p) * d.dimension, blob.data(), blob.size());
+      ++loaded;
+    }
+    if (loaded == 0)
+      return Status(ErrorCode::not_found, mesh + ": no descriptors for parameter set " + std::to_string(ps.id) +
+                                              " (ingest it with that set's parameters)");
+    if (loaded != d.scale_indices.size() * d.points) fail(ErrorCode::corruption, mesh + ": descriptors missing");
+    d.fresh = descriptors_fresh(*impl_->db, d.mesh_id, ps.id);
+    return d;
+  });
+}
+
+Result<ScaleDescriptors> Database::scale_descriptors(double scale, std::int64_t parameter_set) {
+  return guarded([&]() -> Result<ScaleDescriptors> {
+    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, parameter_set);
+    ScaleDescriptors d;
+    d.parameter_set_id = ps.id;
+    d.scale_index = detail::scale_index(ps, scale);
+    d.scale = ps.scales[d.scale_index];
+    d.points = ps.points;
+    d.dimension = ps.dimension;
+    const detail::RankedMeshes meshes = detail::ranked_meshes(*impl_->db, ps.id);
+    for (const detail::RankedMesh& m : meshes.meshes) d.mesh_ids.push_back(m.id);
+    detail::read_scale_descriptors(*impl_->db, ps, d.scale_index, meshes, d.values);
+    d.region_ids = detail::read_regions(*impl_->db, ps, meshes).ids;
+    return d;
+  });
+}
+
+Result<RegionScores> Database::region_scores(const std::string& mesh, const ScoreQuery& query) {
+  return guarded([&]() -> Result<RegionScores> {
+    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, query.parameter_set);
+    const std::size_t scale = detail::scale_index(ps, query.scale);
+    const std::int64_t id = mesh_id(*impl_->db, mesh);
+    RegionScores r;
+    r.run = open_run(*impl_->db, ps, query);
+    {
+      Statement s = impl_->prepare("regions_of_mesh");
+      s.bind(1, id).bind(2, ps.id);
+      while (s.step()) {
+        if (std::size_t(s.integer(1)) != r.region_ids.size()) fail(ErrorCode::corruption, mesh + ": region point indices are not 0..n-1");
+        r.region_ids.push_back(s.integer(0));
+        r.centres.push_back({float(s.real(2)), float(s.real(3)), float(s.real(4))});
+      }
+    }
+    if (r.region_ids.empty())
+      return Status(ErrorCode::not_found, mesh + ": no regions for parameter set " + std::to_string(ps.id));
+    r.scores.assign(r.region_ids.size(), std::nullopt);
+    Statement s = impl_->prepare("scores_of_mesh");
+    s.bind(1, id).bind(2, ps.id).bind(3, r.run.run_id).bind(4, std::int64_t(scale));
+    while (s.step()) {
+      const std::size_t p = std::size_t(s.integer(0));
+      if (p < r.scores.size() && s.type(1) != SQLITE_NULL) r.scores[p] = s.real(1);
+    }
+    return r;
+  });
+}
+
+Result<StoredVertexMap> Database::vertex_map(const std::string& mesh, const ScoreQuery& query) {
+  return guarded([&]() -> Result<StoredVertexMap> {
+    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, query.parameter_set);
+    const std::size_t scale = detail::scale_index(ps, query.scale);
+    const std::int64_t id = mesh_id(*impl_->db, mesh);
+    StoredVertexMap v;
+    v.run = open_run(*impl_->db, ps, query);
+    Statement s = impl_->prepare("vertex_map_of");
+    s.bind(1, v.run.run_id).bind(2, id).bind(3, std::int64_t(scale));
+    if (!s.step())
+      return Status(ErrorCode::not_found, mesh + ": no vertex map at scale " + std::to_string(ps.scales[scale]) +
+                                              " (recompute without --no-vertex-maps)");
+    const auto blob = s.blob(0);
+    if (blob.size() % sizeof(float) != 0) fail(ErrorCode::corruption, mesh + ": vertex map of a bad size");
+    v.values.resize(blob.size() / sizeof(float));
+    if (!blob.empty()) std::memcpy(v.values.data(), blob.data(), blob.size());
+    return v;
+  });
+}
+
+}  // namespace distinct

@@ -1,0 +1,308 @@
+// Typed reads and writes of the store's tables (see tables.h); statements in
+// sql/statements.sql.
+#include "store/tables.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+
+#include "store/schema.h"
+#include "util/failure.h"
+
+namespace distinct::detail {
+namespace {
+
+Statement named(const Connection& db, const char* name) { return db.prepare(statement(name)); }
+
+std::string json_list(std::span<const std::size_t> values) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < values.size(); ++i) s += (i ? "," : "") + std::to_string(values[i]);
+  return s + "]";
+}
+
+}  // namespace
+
+ParameterSetInfo resolve_parameter_set(const Connection& db, std::int64_t requested) {
+  ParameterSetInfo ps;
+  std::size_t n = 0;
+  Statement s = named(db, "parameter_set_ids");
+  while (s.step()) {
+    ++n;
+    if (requested != 0 && s.integer(0) != requested) continue;
+    if (requested == 0 && n > 1)
+      fail(ErrorCode::invalid_argument, "the database has several parameter sets; choose one (see `distinct status`)");
+    ps.id = s.integer(0);
+    ps.points = std::size_t(s.integer(1));
+    ps.dimension = std::size_t(s.integer(2));
+  }
+  if (ps.id == 0)
+    fail(ErrorCode::not_found, requested == 0 ? "the database has no parameter set (ingest meshes first)"
+                                              : "no parameter set " + std::to_string(requested));
+  if (ps.dimension == 0 || ps.points == 0) fail(ErrorCode::corruption, "parameter set without points or dimension");
+  Statement sc = named(db, "parameter_set_scales");
+  sc.bind(1, ps.id);
+  while (sc.step()) ps.scales.push_back(sc.real(0));
+  if (ps.scales.empty()) fail(ErrorCode::corruption, "parameter set without scales");
+  return ps;
+}
+
+std::size_t scale_index(const ParameterSetInfo& ps, double scale) {
+  for (std::size_t i = 0; i < ps.scales.size(); ++i)
+    if (std::fabs(ps.scales[i] - scale) < 1e-9) return i;
+  std::string have;
+  for (double s : ps.scales) have += (have.empty() ? "" : ", ") + std::to_string(s);
+  fail(ErrorCode::invalid_argument, "parameter set " + std::to_string(ps.id) + " has no scale " + std::to_string(scale) +
+                                        " (its scales: " + have + ")");
+}
+
+ClassificationInfo resolve_classification(const Connection& db, const std::string& name) {
+  ClassificationInfo cf;
+  std::size_t n = 0;
+  Statement s = named(db, "classification_ids");
+  while (s.step()) {
+    ++n;
+    if (!name.empty() && s.text(1) != name) continue;
+    if (name.empty() && n > 1) fail(ErrorCode::invalid_argument, "the database has several classifications; choose one with --classification");
+    cf = {s.integer(0), s.integer(2), s.text(1)};
+  }
+  if (cf.id == 0)
+    fail(ErrorCode::not_found, name.empty() ? "the database has no classification" : "no classification named '" + name + "'");
+  return cf;
+}
+
+std::string RankedMeshes::fingerprint() const {
+  std::string f;
+  for (const RankedMesh& r : meshes) f += (f.empty() ? "" : ",") + std::to_string(r.id) + ":" + r.hash;
+  return f;
+}
+
+RankedMeshes ranked_meshes(const Connection& db, std::int64_t ps) {
+  RankedMeshes r;
+  Statement s = named(db, "ranked_meshes");
+  s.bind(1, ps);
+  while (s.step()) {
+    r.position.emplace(s.integer(0), r.meshes.size());
+    r.meshes.push_back({s.integer(0), s.text(1), s.real(2)});
+  }
+  return r;
+}
+
+std::vector<int> class_labels(const Connection& db, std::int64_t cf, const RankedMeshes& meshes) {
+  std::vector<int> labels(meshes.size(), -1);
+  std::map<std::int64_t, int> dense;
+  Statement s = named(db, "memberships_of");
+  s.bind(1, cf);
+  while (s.step()) {
+    const std::size_t l = meshes.find(s.integer(0));
+    if (l != SIZE_MAX) labels[l] = dense.emplace(s.integer(1), int(dense.size())).first->second;
+  }
+  return labels;
+}
+
+void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
+                            std::vector<float>& out) {
+  const std::size_t points = ps.points, dim = ps.dimension;
+  out.resize(meshes.size() * points * dim);  // every row is filled below (or the read fails)
+  std::vector<char> seen(meshes.size() * points, 0);
+  std::size_t loaded = 0;
+  Statement s = named(db, "scale_descriptors");
+  s.bind(1, ps.id).bind(2, std::int64_t(scale));
+  while (s.step()) {
+    const std::size_t l = meshes.find(s.integer(0));
+    if (l == SIZE_MAX) continue;
+    const std::size_t p = std::size_t(s.integer(1));
+    const auto blob = s.blob(2);
+    if (p >= points || blob.size() != dim * sizeof(float)) fail(ErrorCode::corruption, "descriptor rows do not match their parameter set");
+    const std::size_t row = l * points + p;
+    loaded += !seen[row];
+    seen[row] = 1;
+    std::memcpy(out.data() + row * dim, blob.data(), blob.size());
+  }
+  if (loaded != meshes.size() * points) fail(ErrorCode::corruption, "missing descriptors for a mesh marked fresh");
+}
+
+RegionTable read_regions(const Connection& db, const ParameterSetInfo& ps, const RankedMeshes& meshes) {
+  RegionTable t;
+  const std::size_t rows = meshes.size() * ps.points;
+  t.ids.assign(rows, 0);
+  t.centres.resize(rows);
+  t.normals.resize(rows);
+  Statement s = named(db, "regions_of_set");
+  s.bind(1, ps.id);
+  while (s.step()) {
+    const std::size_t l = meshes.find(s.integer(1));
+    const std::size_t p = std::size_t(s.integer(2));
+    if (l == SIZE_MAX) continue;
+    if (p >= ps.points) fail(ErrorCode::corruption, "region point index beyond its parameter set");
+    const std::size_t row = l * ps.points + p;
+    t.ids[row] = s.integer(0);
+    t.row_of[t.ids[row]] = row;
+    t.centres[row] = {float(s.real(3)), float(s.real(4)), float(s.real(5))};
+    t.normals[row] = {float(s.real(6)), float(s.real(7)), float(s.real(8))};
+  }
+  for (std::int64_t id : t.ids)
+    if (id == 0) fail(ErrorCode::corruption, "missing regions for a mesh marked fresh");
+  return t;
+}
+
+Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangles) {
+  Statement s = named(db, "mesh_geometry");
+  s.bind(1, mesh_id).bind(2, std::int64_t(with_triangles));
+  if (!s.step()) fail(ErrorCode::not_found, "no mesh with id " + std::to_string(mesh_id));
+  Mesh m;
+  const auto v = s.blob(0);
+  if (v.size() % sizeof(Vec3) != 0) fail(ErrorCode::corruption, "mesh " + std::to_string(mesh_id) + ": vertex blob of a bad size");
+  m.vertices.resize(v.size() / sizeof(Vec3));
+  if (!v.empty()) std::memcpy(m.vertices.data(), v.data(), v.size());
+  if (with_triangles) {
+    const auto t = s.blob(1);
+    if (t.size() % sizeof(Triangle) != 0) fail(ErrorCode::corruption, "mesh " + std::to_string(mesh_id) + ": triangle blob of a bad size");
+    m.triangles.resize(t.size() / sizeof(Triangle));
+    if (!t.empty()) std::memcpy(m.triangles.data(), t.data(), t.size());
+  }
+  return m;
+}
+
+std::vector<char> fresh_profile_pairs(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes) {
+  const std::size_t m = meshes.size();
+  std::vector<char> fresh(m * m, 0);
+  Statement s = named(db, "profile_hashes");
+  s.bind(1, ps).bind(2, std::int64_t(scale));
+  while (s.step()) {
+    const std::size_t a = meshes.find(s.integer(0)), b = meshes.find(s.integer(1));
+    if (a == SIZE_MAX || b == SIZE_MAX) continue;
+    if (s.text(2) == meshes.meshes[a].hash && s.text(3) == meshes.meshes[b].hash) fresh[a * m + b] = 1;
+  }
+  return fresh;
+}
+
+void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
+                   std::vector<float>& out) {
+  const std::size_t m = meshes.size(), points = ps.points;
+  out.assign(m * points * m, 0.0f);
+  Statement s = named(db, "profiles_of_scale");
+  s.bind(1, ps.id).bind(2, std::int64_t(scale));
+  while (s.step()) {
+    const std::size_t a = meshes.find(s.integer(0)), b = meshes.find(s.integer(1));
+    if (a == SIZE_MAX || b == SIZE_MAX) continue;
+    const auto blob = s.blob(2);
+    if (blob.size() != points * sizeof(float)) fail(ErrorCode::corruption, "profile of the wrong size");
+    const float* v = reinterpret_cast<const float*>(blob.data());
+    for (std::size_t p = 0; p < points; ++p) out[(a * points + p) * m + b] = v[p];
+  }
+}
+
+ProfileWriter::ProfileWriter(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes)
+    : insert_(named(db, "put_profile")), ps_(ps), scale_(scale), meshes_(meshes) {}
+
+void ProfileWriter::put(std::size_t a, std::size_t b, const float* rows, std::size_t stride, std::size_t points) {
+  column_.resize(points);
+  for (std::size_t p = 0; p < points; ++p) column_[p] = rows[p * stride];
+  insert_.reset();
+  insert_.bind(1, ps_).bind(2, std::int64_t(scale_)).bind(3, meshes_.meshes[a].id).bind(4, meshes_.meshes[b].id)
+      .bind(5, meshes_.meshes[a].hash).bind(6, meshes_.meshes[b].hash).bind_blob(7, column_.data(), points * sizeof(float)).run();
+  ++written_;
+}
+
+std::optional<StoredRun> find_run(const Connection& db, const RunKey& key) {
+  Statement s = named(db, "find_run");
+  s.bind(1, key.parameter_set).bind(2, key.classification).bind(3, key.measure);
+  if (!s.step()) return std::nullopt;
+  return StoredRun{s.integer(0), {s.integer(1), s.text(2), s.real(3), s.text(4), s.integer(5)}};
+}
+
+std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs& in, std::optional<std::int64_t> existing) {
+  Statement w = named(db, existing ? "update_run" : "insert_run");
+  w.bind(1, key.parameter_set).bind(2, key.classification).bind(3, key.measure).bind(4, in.classification_version)
+      .bind(5, in.fingerprint).bind(6, in.sigma).bind(7, in.method);
+  if (in.neighbors > 0) w.bind(8, in.neighbors);
+  else w.bind_null(8);
+  w.run();
+  return existing ? *existing : db.last_insert_rowid();
+}
+
+std::size_t run_score_count(const Connection& db, std::int64_t run) {
+  Statement n = named(db, "run_score_count");
+  n.bind(1, run);
+  n.step();
+  return std::size_t(n.integer(0));
+}
+
+void drop_run_scales(const Connection& db, std::int64_t run, std::span<const std::size_t> kept, bool keep_maps) {
+  const std::string list = json_list(kept);
+  named(db, "drop_run_scale_scores").bind(1, run).bind(2, list).run();
+  named(db, "drop_run_scale_maps").bind(1, run).bind(2, list).bind(3, std::int64_t(keep_maps)).run();
+}
+
+std::vector<std::vector<double>> read_run_scores(const Connection& db, std::int64_t run, std::size_t scales,
+                                                 std::span<const std::size_t> computed, const RegionTable& regions,
+                                                 const RankedMeshes& meshes) {
+  std::vector<std::vector<double>> old(scales);
+  for (std::size_t scale : computed) old[scale].assign(regions.ids.size(), kAbsent);
+  std::vector<std::pair<std::int64_t, std::int64_t>> gone;
+  {
+    Statement s = named(db, "run_scores");
+    s.bind(1, run);
+    while (s.step()) {
+      auto it = regions.row_of.find(s.integer(0));
+      const std::size_t scale = std::size_t(s.integer(1));
+      if (it == regions.row_of.end() || scale >= scales) {
+        gone.emplace_back(s.integer(0), s.integer(1));
+        continue;
+      }
+      if (old[scale].empty()) continue;
+      old[scale][it->second] = s.type(2) == SQLITE_NULL ? std::numeric_limits<double>::quiet_NaN() : s.real(2);
+    }
+  }
+  Statement del = named(db, "delete_run_score");
+  for (const auto& [region, scale] : gone) {
+    del.reset();
+    del.bind(1, run).bind(2, region).bind(3, scale).run();
+  }
+  std::vector<std::int64_t> unranked;
+  {
+    Statement v = named(db, "run_map_meshes");
+    v.bind(1, run);
+    while (v.step())
+      if (meshes.find(v.integer(0)) == SIZE_MAX) unranked.push_back(v.integer(0));
+  }
+  std::sort(unranked.begin(), unranked.end());
+  unranked.erase(std::unique(unranked.begin(), unranked.end()), unranked.end());
+  Statement vdel = named(db, "delete_run_maps_of_mesh");
+  for (std::int64_t id : unranked) {
+    vdel.reset();
+    vdel.bind(1, run).bind(2, id).run();
+  }
+  return old;
+}
+
+ScoreWriter::ScoreWriter(const Connection& db, std::int64_t run)
+    : insert_(named(db, "insert_score")), update_(named(db, "update_score")), run_(run) {}
+
+void ScoreWriter::put(std::int64_t region, std::size_t scale, double value, bool existed) {
+  Statement& st = existed ? update_ : insert_;
+  st.reset();
+  st.bind(1, run_).bind(2, region).bind(3, std::int64_t(scale));
+  if (std::isnan(value)) st.bind_null(4);
+  else st.bind(4, value);
+  st.run();
+}
+
+std::vector<std::size_t> vertex_map_counts(const Connection& db, std::int64_t run, const RankedMeshes& meshes) {
+  std::vector<std::size_t> have(meshes.size(), 0);
+  Statement v = named(db, "run_map_meshes");
+  v.bind(1, run);
+  while (v.step()) {
+    const std::size_t l = meshes.find(v.integer(0));
+    if (l != SIZE_MAX) ++have[l];
+  }
+  return have;
+}
+
+void write_vertex_map(const Connection& db, std::int64_t run, std::int64_t mesh, std::size_t scale, std::span<const float> values) {
+  named(db, "put_vertex_map").bind(1, run).bind(2, mesh).bind(3, std::int64_t(scale))
+      .bind_blob(4, values.data(), values.size() * sizeof(float)).run();
+}
+
+}  // namespace distinct::detail

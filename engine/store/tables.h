@@ -1,0 +1,155 @@
+// Typed reads and writes of the store's tables (schema: migrations/, sql/README.md), shared
+// by recompute and the public read API (read.cpp). Everything here moves arrays in and out
+// of SQLite and nothing else: no distinction arithmetic. The SQL is in sql/statements.sql.
+// Internal; failures throw detail::Failure (caught at the API boundary).
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <span>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "distinct/distinction.h"
+#include "distinct/mesh.h"
+#include "store/sqlite.h"
+
+namespace distinct::detail {
+
+struct ParameterSetInfo {
+  std::int64_t id = 0;
+  std::size_t points = 0, dimension = 0;
+  std::vector<double> scales;
+};
+
+// The parameter set `requested`, or with 0 the only one. Errors: not_found (none, or no such
+// id), invalid_argument (0 with several).
+ParameterSetInfo resolve_parameter_set(const Connection& db, std::int64_t requested);
+// The index of `scale` among the set's scales (within 1e-9). Errors: invalid_argument.
+std::size_t scale_index(const ParameterSetInfo& ps, double scale);
+
+struct ClassificationInfo {
+  std::int64_t id = 0, version = 0;
+  std::string name;
+};
+// The classification `name`, or with "" the only one. Errors: not_found, invalid_argument.
+ClassificationInfo resolve_classification(const Connection& db, const std::string& name);
+
+// A mesh with fresh descriptors for a parameter set: the database a recompute ranks.
+struct RankedMesh {
+  std::int64_t id = 0;
+  std::string hash;
+  double radius_max = 0;
+};
+
+// The meshes whose descriptors for `ps` match their content, by id, and a dense position for
+// each id.
+struct RankedMeshes {
+  std::vector<RankedMesh> meshes;
+  std::unordered_map<std::int64_t, std::size_t> position;  // mesh id -> index in meshes
+  std::size_t size() const { return meshes.size(); }
+  // Position of `id`, or SIZE_MAX when it is not ranked.
+  std::size_t find(std::int64_t id) const {
+    auto it = position.find(id);
+    return it == position.end() ? SIZE_MAX : it->second;
+  }
+  // 'id:hash,...' by id: what distinction_runs.meshes_fingerprint records (and the
+  // distinction_status view recomputes in SQL).
+  std::string fingerprint() const;
+};
+RankedMeshes ranked_meshes(const Connection& db, std::int64_t ps);
+
+// Dense class label per ranked mesh in classification `cf` (-1: unclassified).
+std::vector<int> class_labels(const Connection& db, std::int64_t cf, const RankedMeshes& meshes);
+
+// The descriptors of one scale of every ranked mesh, rows grouped by mesh (in `meshes`
+// order) then by point: out is meshes x points x dimension. Errors: corruption when a ranked
+// mesh lacks a descriptor or a blob has the wrong size.
+void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
+                            std::vector<float>& out);
+
+// Regions of the ranked meshes in (mesh, point) order.
+struct RegionTable {
+  std::vector<std::int64_t> ids;
+  std::vector<Vec3> centres, normals;
+  std::unordered_map<std::int64_t, std::size_t> row_of;  // region id -> row
+};
+RegionTable read_regions(const Connection& db, const ParameterSetInfo& ps, const RankedMeshes& meshes);
+
+// The stored geometry of a mesh (vertices only unless `with_triangles`). Errors: not_found.
+Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangles);
+
+// Profiles (per ordered pair of meshes and scale; float32 per point of the query mesh).
+// fresh[a * m + b] = 1 where the stored pair (a, b) was computed from both current contents.
+std::vector<char> fresh_profile_pairs(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes);
+// All stored profiles of one scale into out[(a * points + p) * m + b] (m = ranked meshes).
+void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
+                   std::vector<float>& out);
+
+class ProfileWriter {
+ public:
+  ProfileWriter(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes);
+  // Stores pair (a, b): `points` floats at rows[p * stride] for p in [0, points).
+  void put(std::size_t a, std::size_t b, const float* rows, std::size_t stride, std::size_t points);
+  std::size_t written() const { return written_; }
+
+ private:
+  Statement insert_;
+  std::int64_t ps_;
+  std::size_t scale_;
+  const RankedMeshes& meshes_;
+  std::vector<float> column_;
+  std::size_t written_ = 0;
+};
+
+// Distinction runs: one per (parameter set, classification, measure).
+struct RunKey {
+  std::int64_t parameter_set = 0, classification = 0;
+  std::string measure;
+};
+struct RunInputs {
+  std::int64_t classification_version = 0;
+  std::string fingerprint;
+  double sigma = 0;
+  std::string method;       // "exact" or "approx ..."
+  std::int64_t neighbors = 0;  // approx: k; 0 for exact (stored as NULL)
+};
+struct StoredRun {
+  std::int64_t id = 0;
+  RunInputs inputs;
+};
+std::optional<StoredRun> find_run(const Connection& db, const RunKey& key);
+// Creates the run or updates its inputs (and computed_at) in place; returns its id.
+std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs& inputs, std::optional<std::int64_t> existing);
+std::size_t run_score_count(const Connection& db, std::int64_t run);
+// Drops the run's scores and vertex maps of scales not in `kept` (all maps when !keep_maps).
+void drop_run_scales(const Connection& db, std::int64_t run, std::span<const std::size_t> kept, bool keep_maps);
+
+// Score of a stored row: NaN for NULL (unrankable); kAbsent where no row exists.
+inline constexpr double kAbsent = std::numeric_limits<double>::infinity();
+// The run's stored scores per scale index (rows in `regions` order; kAbsent where none), for
+// the scales listed. Rows of regions that are not in `regions`, and vertex maps of meshes not
+// ranked, are deleted.
+std::vector<std::vector<double>> read_run_scores(const Connection& db, std::int64_t run, std::size_t scales,
+                                                 std::span<const std::size_t> computed, const RegionTable& regions,
+                                                 const RankedMeshes& meshes);
+
+class ScoreWriter {
+ public:
+  ScoreWriter(const Connection& db, std::int64_t run);
+  // Writes one score (NaN as NULL): an INSERT where there was none, else an UPDATE (which
+  // leaves the region index alone).
+  void put(std::int64_t region, std::size_t scale, double value, bool existed);
+
+ private:
+  Statement insert_, update_;
+  std::int64_t run_;
+};
+
+// Per ranked mesh, how many vertex maps the run has.
+std::vector<std::size_t> vertex_map_counts(const Connection& db, std::int64_t run, const RankedMeshes& meshes);
+void write_vertex_map(const Connection& db, std::int64_t run, std::int64_t mesh, std::size_t scale, std::span<const float> values);
+
+}  // namespace distinct::detail
