@@ -10,10 +10,10 @@ distinct_target_flags(bench_describe)
 find_package(doctest REQUIRED)
 include(doctest)
 add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descriptor_test.cpp retrieval_test.cpp
-  store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp)
-target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3)
+  store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp read_test.cpp contract_test.cpp)
+target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY})
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
-target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
 distinct_target_flags(distinct_tests)
 set_source_files_properties(descriptor_test.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
 doctest_discover_tests(distinct_tests)
@@ -33,7 +33,8 @@ add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BI
   -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
   -DLINK_FLAGS=$<$<BOOL:${DISTINCT_SANITIZE}>:-fsanitize=address,undefined>
   -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
-set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "consumer: 16 descriptors of 512 floats.*consumer: stored mug in class mug")
+set_tests_properties(install_consumer PROPERTIES FIXTURES_SETUP consumer_app
+  PASS_REGULAR_EXPRESSION "mug_00: 16 regions at scale 0.25, classification demo \\(exact, fresh\\).*\n +1 +[0-9]+ +[01][.][0-9]+ .*\n +10 .*wrote the vertex map of [0-9]+ vertices")
 
 # The command line: help, a generated mesh described in each format, errors on bad input.
 set(cli $<TARGET_FILE:distinct_cli>)
@@ -104,6 +105,20 @@ set_tests_properties(cli_status_json PROPERTIES FIXTURES_REQUIRED clidb_mug
   PASS_REGULAR_EXPRESSION "\"schema_version\":4,\"meshes\":1,")
 add_test(NAME cli_sql COMMAND ${cli} sql ${scratch}/cli.db "SELECT mesh, class FROM mesh_classes" -f csv)
 set_tests_properties(cli_sql PROPERTIES FIXTURES_REQUIRED clidb_mug PASS_REGULAR_EXPRESSION "mesh,class\nmug,mugs")
+# Blobs print as their length in a table, as X'hex' in CSV (or as asked).
+add_test(NAME cli_sql_blob_length COMMAND ${cli} sql ${scratch}/cli.db "SELECT value FROM descriptors LIMIT 1")
+set_tests_properties(cli_sql_blob_length PROPERTIES FIXTURES_REQUIRED clidb_mug PASS_REGULAR_EXPRESSION "<blob 2048 bytes>")
+add_test(NAME cli_sql_blob_hex COMMAND ${cli} sql ${scratch}/cli.db "SELECT x'00ff10' AS b, value FROM descriptors LIMIT 1" -f csv)
+set_tests_properties(cli_sql_blob_hex PROPERTIES FIXTURES_REQUIRED clidb_mug PASS_REGULAR_EXPRESSION "b,value\nX'00FF10',X'[0-9A-F]+'")
+# A later ingest without sampling options uses the database's parameter set (-n 4 above).
+add_test(NAME cli_generate_torus COMMAND ${cli} generate torus ${scratch}/torus.off)
+set_tests_properties(cli_generate_torus PROPERTIES FIXTURES_SETUP torus)
+add_test(NAME cli_ingest_remembers COMMAND ${cli} ingest ${scratch}/cli.db ${scratch}/torus.off)
+set_tests_properties(cli_ingest_remembers PROPERTIES FIXTURES_REQUIRED "clidb_mug;torus" FIXTURES_SETUP clidb_torus
+  DEPENDS "cli_status;cli_status_json;cli_ls_json;cli_classes" PASS_REGULAR_EXPRESSION "1 added")
+add_test(NAME cli_ingest_remembers_sets COMMAND ${cli} sql ${scratch}/cli.db
+  "SELECT count(*) AS sets, max(points) AS points FROM parameter_sets" -f csv)
+set_tests_properties(cli_ingest_remembers_sets PROPERTIES FIXTURES_REQUIRED clidb_torus PASS_REGULAR_EXPRESSION "sets,points\n1,4\n")
 add_test(NAME cli_sql_write_refused COMMAND ${cli} sql ${scratch}/cli.db "DELETE FROM meshes")
 set_tests_properties(cli_sql_write_refused PROPERTIES FIXTURES_REQUIRED clidb_mug WILL_FAIL TRUE)
 add_test(NAME cli_sql_not_db COMMAND ${cli} sql ${scratch}/broken.off "SELECT 1")
@@ -123,6 +138,11 @@ distinct_target_flags(bench_flann)
 add_test(NAME cli_demo COMMAND ${cli} demo ${scratch}/demo -n 32)
 set_tests_properties(cli_demo PROPERTIES PASS_REGULAR_EXPRESSION "mug\n.*handle \\*.*most distinctive part"
   FIXTURES_SETUP demodb)
+# The installed example app reads the demo database the CLI built.
+add_test(NAME consumer_on_demo COMMAND ${CMAKE_CURRENT_BINARY_DIR}/install_test/build/app ${scratch}/demo/demo.db mug_03
+  ${scratch}/mug_03_distinction.csv)
+set_tests_properties(consumer_on_demo PROPERTIES FIXTURES_REQUIRED "demodb;consumer_app"
+  PASS_REGULAR_EXPRESSION "mug_03: 32 regions at scale 0.25.*wrote the vertex map of [0-9]+ vertices")
 # Approximate distinction on the demo database: indexes built, stored, then reused.
 add_test(NAME cli_recompute_approx COMMAND ${cli} recompute ${scratch}/demo/demo.db --approx --neighbors 32 --checks 64 --json)
 set_tests_properties(cli_recompute_approx PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP demoapprox
