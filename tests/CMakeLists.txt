@@ -1,9 +1,11 @@
 # Tests (doctest via ctest) and benchmark programs (tests/bench, run by hand; see README).
 add_executable(centroid_retrieval bench/centroid_retrieval.cpp)
 target_link_libraries(centroid_retrieval PRIVATE distinct Threads::Threads)
+target_include_directories(centroid_retrieval PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 distinct_target_flags(centroid_retrieval)
 add_executable(bench_describe bench/bench_describe.cpp)
 target_link_libraries(bench_describe PRIVATE distinct Threads::Threads)
+target_include_directories(bench_describe PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 distinct_target_flags(bench_describe)
 
 # Core tests: need nothing outside the repository.
@@ -129,8 +131,12 @@ target_link_libraries(bench_distinction PRIVATE distinct ${DISTINCT_BLAS_LIBRARY
 target_include_directories(bench_distinction PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
 distinct_target_flags(bench_distinction)
 
+add_executable(bench_read bench/bench_read.cpp)
+target_link_libraries(bench_read PRIVATE distinct SQLite::SQLite3)
+distinct_target_flags(bench_read)
+
 add_executable(bench_flann bench/bench_flann.cpp)
-target_link_libraries(bench_flann PRIVATE distinct ${DISTINCT_BLAS_LIBRARY} ${DISTINCT_LZ4_LIBRARY} SQLite::SQLite3 Threads::Threads)
+target_link_libraries(bench_flann PRIVATE distinct ${DISTINCT_BLAS_LIBRARY} ${DISTINCT_LZ4_LIBRARY} Threads::Threads)
 target_include_directories(bench_flann PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
 distinct_target_flags(bench_flann)
 

@@ -301,19 +301,8 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
   return detail::guarded([&]() -> Result<RecomputeReport> {
     impl_->require_writable();
     detail::Connection& db = *impl_->db;
-    // Recompute reads the whole profile table (and all descriptors) per scale: memory-mapped
-    // reads skip a copy per page. Mapped pages are the file's page cache, counted in RSS but
-    // not private memory. Reset on exit.
-    if (options.memory_map) db.exec("PRAGMA mmap_size = 2147418112");
-    struct Unmap {
-      detail::Connection& db;
-      ~Unmap() {
-        try {
-          db.exec("PRAGMA mmap_size = 0");
-        } catch (...) {
-        }
-      }
-    } unmap{db};
+    // Recompute reads the whole profile table (and all descriptors) per scale.
+    const detail::ScopedMmap mapped(db, options.memory_map);
     return Recompute(db, options).run();
   });
 }

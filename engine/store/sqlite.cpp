@@ -118,4 +118,16 @@ void Transaction::commit() {
   done_ = true;
 }
 
+ScopedMmap::ScopedMmap(Connection& db, bool enable) : db_(db), enabled_(enable) {
+  if (enabled_) db_.exec("PRAGMA mmap_size = 2147418112");
+}
+
+ScopedMmap::~ScopedMmap() {
+  if (!enabled_) return;
+  try {
+    db_.exec("PRAGMA mmap_size = 0");
+  } catch (...) {  // the connection stays usable without mmap's reset; nothing to report
+  }
+}
+
 }  // namespace distinct::detail

@@ -69,6 +69,21 @@ class Statement {
   sqlite3_stmt* stmt_;
 };
 
+// Reads the file through mmap while in scope (PRAGMA mmap_size), for reads that scan whole
+// tables: SQLite then hands out pointers into the mapped pages instead of copying each page.
+// Mapped pages are the file's page cache: counted in RSS, not private memory.
+class ScopedMmap {
+ public:
+  ScopedMmap(Connection& db, bool enable);
+  ~ScopedMmap();
+  ScopedMmap(const ScopedMmap&) = delete;
+  ScopedMmap& operator=(const ScopedMmap&) = delete;
+
+ private:
+  Connection& db_;
+  bool enabled_;
+};
+
 // BEGIN IMMEDIATE on construction; ROLLBACK on destruction unless commit() was called.
 class Transaction {
  public:

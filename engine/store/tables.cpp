@@ -102,9 +102,14 @@ std::vector<int> class_labels(const Connection& db, std::int64_t cf, const Ranke
 
 void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
                             std::vector<float>& out) {
-  const std::size_t points = ps.points, dim = ps.dimension;
-  out.resize(meshes.size() * points * dim);  // every row is filled below (or the read fails)
-  std::vector<char> seen(meshes.size() * points, 0);
+  const std::size_t points = ps.points, dim = ps.dimension, rows = meshes.size() * points;
+  // Rows come in the regions index's order (mesh id, point), which is the order wanted, so
+  // they are appended without first zero-filling the array; an out-of-order row switches to
+  // placing rows at their index.
+  out.clear();
+  out.reserve(rows * dim);
+  bool in_order = true;
+  std::vector<char> seen(rows, 0);
   std::size_t loaded = 0;
   Statement s = named(db, "scale_descriptors");
   s.bind(1, ps.id).bind(2, std::int64_t(scale));
@@ -117,9 +122,19 @@ void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, st
     const std::size_t row = l * points + p;
     loaded += !seen[row];
     seen[row] = 1;
-    std::memcpy(out.data() + row * dim, blob.data(), blob.size());
+    const float* v = reinterpret_cast<const float*>(blob.data());
+    if (in_order && row * dim == out.size()) {
+      out.insert(out.end(), v, v + dim);
+      continue;
+    }
+    if (in_order) {
+      out.resize(rows * dim);
+      in_order = false;
+    }
+    std::memcpy(out.data() + row * dim, v, blob.size());
   }
-  if (loaded != meshes.size() * points) fail(ErrorCode::corruption, "missing descriptors for a mesh marked fresh");
+  if (loaded != rows) fail(ErrorCode::corruption, "missing descriptors for a mesh marked fresh");
+  out.resize(rows * dim);
 }
 
 RegionTable read_regions(const Connection& db, const ParameterSetInfo& ps, const RankedMeshes& meshes) {

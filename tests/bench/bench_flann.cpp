@@ -7,7 +7,6 @@
 //   ./build/tests/bench_flann DB [QUERIES=1000] [K=256] [SCALES=0,1,2,3]
 #include <cblas.h>
 #include <flann/flann.hpp>
-#include <sqlite3.h>
 
 #include <algorithm>
 #include <chrono>
@@ -21,6 +20,7 @@
 #include <vector>
 
 #include "bench_util.h"
+#include "distinct/store.h"
 
 namespace {
 
@@ -33,22 +33,19 @@ struct Scale {
   std::size_t dim = 0;
 };
 
-Scale load(sqlite3* db, int scale) {
+// One scale's descriptors through the library's bulk read (rows grouped by mesh).
+Scale load(distinct::Database& db, const std::vector<double>& scales, int scale) {
   Scale s;
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(db,
-                     "SELECT r.mesh_id, d.value FROM regions r JOIN descriptors d ON d.region_id = r.id "
-                     "WHERE d.scale_index = ?1 ORDER BY r.mesh_id, r.point_index",
-                     -1, &st, nullptr);
-  sqlite3_bind_int(st, 1, scale);
-  while (sqlite3_step(st) == SQLITE_ROW) {
-    const int bytes = sqlite3_column_bytes(st, 1);
-    s.dim = std::size_t(bytes) / sizeof(float);
-    const float* v = static_cast<const float*>(sqlite3_column_blob(st, 1));
-    s.data.insert(s.data.end(), v, v + s.dim);
-    s.mesh.push_back(sqlite3_column_int64(st, 0));
+  if (scale < 0 || std::size_t(scale) >= scales.size()) return s;
+  distinct::Result<distinct::ScaleDescriptors> d = db.scale_descriptors(scales[std::size_t(scale)]);
+  if (!d.ok()) {
+    std::fprintf(stderr, "bench_flann: %s\n", d.status().to_string().c_str());
+    return s;
   }
-  sqlite3_finalize(st);
+  s.dim = d->dimension;
+  s.data = std::move(d->values);
+  s.mesh.resize(d->region_ids.size());
+  for (std::size_t row = 0; row < s.mesh.size(); ++row) s.mesh[row] = d->mesh_ids[row / d->points];
   return s;
 }
 
@@ -72,11 +69,18 @@ int main(int argc, char** argv) {
     while (*p && *p != ',') ++p;
     if (*p == ',') ++p;
   }
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(argv[1], &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    std::fprintf(stderr, "bench_flann: cannot open %s\n", argv[1]);
+  distinct::OpenOptions ro;
+  ro.read_only = true;
+  auto opened = distinct::Database::open(argv[1], ro);
+  if (!opened.ok()) {
+    std::fprintf(stderr, "bench_flann: %s\n", opened.status().to_string().c_str());
     return 1;
   }
+  distinct::Database& db = **opened;
+  std::vector<double> scale_values;
+  const distinct::QueryResult scale_rows =
+      db.query("SELECT j.value FROM parameter_sets p, json_each(p.scales) j ORDER BY p.id, j.key").value();
+  for (const auto& row : scale_rows.rows) scale_values.push_back(std::stod(row[0].text));
   std::vector<Config> configs = {
       {"kdtree trees=4", flann::KDTreeIndexParams(4), {256, 1024, 4096}},
       {"kdtree trees=8", flann::KDTreeIndexParams(8), {256, 1024, 4096}},
@@ -88,7 +92,7 @@ int main(int argc, char** argv) {
   };
   std::printf("%-34s %5s %7s %9s %12s %8s\n", "index", "scale", "checks", "build s", "query ms", "recall");
   for (int scale : scales) {
-    Scale s = load(db, scale);
+    Scale s = load(db, scale_values, scale);
     const std::size_t n = s.mesh.size(), d = s.dim;
     if (n == 0) continue;
     // Queries: every (n / nq)-th row.
@@ -153,6 +157,5 @@ int main(int argc, char** argv) {
       }
     }
   }
-  sqlite3_close(db);
   return 0;
 }

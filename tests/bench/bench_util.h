@@ -1,13 +1,11 @@
-// Helpers shared by the benchmark programs: dataset lookup, a thread pool loop, medians.
+// Helpers shared by the benchmark programs: dataset lookup, a parallel loop, medians.
 #pragma once
 
 #include <algorithm>
-#include <atomic>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <chrono>
@@ -16,18 +14,13 @@
 #include "distinct/descriptor.h"
 #include "distinct/distinction.h"
 #include "distinct/retrieval.h"
+#include "util/parallel.h"
 
 namespace bench {
 
-// Runs f(i) for i in [0, n) on `threads` threads (dynamic scheduling).
+// Runs f(i) for i in [0, n) on `threads` threads (dynamic scheduling): the engine's helper.
 inline void parallel_for(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& f) {
-  std::atomic<std::size_t> next{0};
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < std::max(1u, threads); ++t)
-    pool.emplace_back([&] {
-      for (std::size_t i; (i = next++) < n;) f(i);
-    });
-  for (auto& t : pool) t.join();
+  distinct::detail::parallel_for(n, threads, 1, [&](std::size_t i, std::size_t, unsigned) { f(i); });
 }
 
 inline double median(std::vector<double> v) {
