@@ -237,3 +237,26 @@ SELECT vertex_values FROM vertex_maps WHERE run_id = ?1 AND mesh_id = ?2 AND sca
 
 -- name: parameter_sets_sampling
 SELECT id, points, seed FROM parameter_sets ORDER BY id;
+
+-- name: mesh_names
+SELECT id, name FROM meshes;
+
+-- name: clear_pending_of_classification
+DELETE FROM pending_memberships WHERE classification_id = ?1;
+
+-- name: list_distinction_runs
+SELECT classification, parameter_set_id, measure, computed_at, state, method, coalesce(neighbors, 0)
+FROM distinction_status ORDER BY run_id;
+
+-- name: ann_index
+SELECT algorithm, flann_version, dimension, slots, built_points, index_data, index_sha256 FROM ann_indexes
+WHERE parameter_set_id = ?1 AND scale_index = ?2;
+
+-- name: put_ann_index
+INSERT INTO ann_indexes (parameter_set_id, scale_index, algorithm, flann_version, dimension, slots, built_points,
+                         index_data, index_sha256)
+VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)
+ON CONFLICT (parameter_set_id, scale_index) DO UPDATE SET algorithm = excluded.algorithm,
+  flann_version = excluded.flann_version, dimension = excluded.dimension, slots = excluded.slots,
+  built_points = excluded.built_points, index_data = excluded.index_data, index_sha256 = excluded.index_sha256,
+  updated_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now');

@@ -87,7 +87,22 @@ TEST_CASE("value() of a failed Result throws BadResultAccess carrying the status
   CHECK(std::string(error_code_name(ErrorCode::stale)) == "stale");
 }
 
-TEST_CASE("vertex maps and approximate distinction check their sizes") {
+TEST_CASE("distinctions, neighbour distinctions, vertex maps and approximate distinction check their sizes") {
+  const std::vector<float> prof(2 * 3, 1.0f);
+  const std::vector<std::uint32_t> rm{0, 1};
+  const std::vector<int> lab{0, 0, 1};
+  CHECK(distinctions(prof, 3, rm, lab, Measure::dcg).ok());
+  CHECK(distinctions(prof, 2, rm, lab, Measure::dcg).status().code() == ErrorCode::invalid_argument);
+  const std::vector<std::uint32_t> rm_bad{0, 3};
+  CHECK(distinctions(prof, 3, rm_bad, lab, Measure::dcg).status().code() == ErrorCode::invalid_argument);
+  CHECK(std::isnan(distinction(std::span(prof).first(2), 0, lab, Measure::dcg)));
+  CHECK(std::isnan(distinction(std::span(prof).first(3), 5, lab, Measure::dcg)));
+  const std::vector<std::uint32_t> nb{1, 2, 0, 2};
+  CHECK(neighbor_distinctions(nb, 2, rm, lab, Measure::dcg).ok());
+  CHECK(neighbor_distinctions(nb, 3, rm, lab, Measure::dcg).status().code() == ErrorCode::invalid_argument);
+  CHECK(neighbor_distinctions(nb, 0, rm, lab, Measure::dcg).status().code() == ErrorCode::invalid_argument);
+  CHECK(neighbor_distinctions(nb, 2, rm_bad, lab, Measure::dcg).status().code() == ErrorCode::invalid_argument);
+
   const Mesh m = synth::box(1, 1, 1);
   const std::vector<Vec3> centres{{0, 0, 0}, {1, 1, 1}};
   const std::vector<double> one_score{0.5};

@@ -39,7 +39,7 @@ TEST_CASE("planted parts are where distinction is highest") {
     set.data = x;
     std::vector<float> prof(m * n * m);
     REQUIRE(self_distance_profiles(set, prof).ok());
-    score[s] = distinctions(prof, m, row_mesh, labels, Measure::dcg);
+    score[s] = distinctions(prof, m, row_mesh, labels, Measure::dcg).value();
   }
   // For each mesh: is distinction higher on the planted part than elsewhere? (Regions share
   // their centres across scales: a centre's score is its mean over the scales. Many regions

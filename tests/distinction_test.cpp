@@ -186,8 +186,8 @@ TEST_CASE("distinctions over a profile matrix match row-by-row calls, on any num
   for (std::size_t l = 0; l < r.set.meshes(); ++l)
     for (std::size_t i = r.set.mesh_offsets[l]; i < r.set.mesh_offsets[l + 1]; ++i) row_mesh.push_back(std::uint32_t(l));
   const int labels[] = {0, 0, 1, 1, 2, -1};
-  const std::vector<double> one = distinctions(prof, 6, row_mesh, labels, Measure::dcg, 1);
-  const std::vector<double> two = distinctions(prof, 6, row_mesh, labels, Measure::dcg, 2);
+  const std::vector<double> one = distinctions(prof, 6, row_mesh, labels, Measure::dcg, 1).value();
+  const std::vector<double> two = distinctions(prof, 6, row_mesh, labels, Measure::dcg, 2).value();
   for (std::size_t i = 0; i < row_mesh.size(); ++i) {
     const double expect = distinction(std::span(prof).subspan(i * 6, 6), row_mesh[i], labels, Measure::dcg);
     CHECK((std::isnan(expect) ? std::isnan(one[i]) && std::isnan(two[i]) : one[i] == expect && two[i] == expect));
@@ -215,7 +215,7 @@ TEST_CASE("a planted class signature makes its descriptors distinctive") {
   std::vector<std::uint32_t> row_mesh;
   for (std::size_t m = 0; m < classes * per; ++m)
     for (std::size_t i = 0; i < n; ++i) row_mesh.push_back(std::uint32_t(m));
-  const std::vector<double> d = distinctions(prof, classes * per, row_mesh, labels, Measure::dcg);
+  const std::vector<double> d = distinctions(prof, classes * per, row_mesh, labels, Measure::dcg).value();
   double planted = 0, noise = 0;
   for (std::size_t i = 0; i < d.size(); ++i) (i % n == 0 ? planted : noise) += d[i];
   planted /= double(classes * per);
@@ -339,8 +339,8 @@ TEST_CASE("neighbour distinctions equal the exact ones when the lists reach ever
     }
   }
   for (Measure m : {Measure::dcg, Measure::nearest_neighbor, Measure::first_tier, Measure::e_measure}) {
-    const std::vector<double> approx = neighbor_distinctions(nb, k, row_mesh, labels, m);
-    const std::vector<double> exact = distinctions(prof, meshes, row_mesh, labels, m);
+    const std::vector<double> approx = neighbor_distinctions(nb, k, row_mesh, labels, m).value();
+    const std::vector<double> exact = distinctions(prof, meshes, row_mesh, labels, m).value();
     for (std::size_t i = 0; i < rows; ++i) {
       if (std::isnan(exact[i])) {
         CHECK(std::isnan(approx[i]));
@@ -353,6 +353,7 @@ TEST_CASE("neighbour distinctions equal the exact ones when the lists reach ever
   std::vector<std::uint32_t> short_nb(rows * 3);
   for (std::size_t i = 0; i < rows; ++i)
     for (std::size_t j = 0; j < 3; ++j) short_nb[i * 3 + j] = nb[i * k + j];
-  for (double v : neighbor_distinctions(short_nb, 3, row_mesh, labels, Measure::dcg))
+  const std::vector<double> short_scores = neighbor_distinctions(short_nb, 3, row_mesh, labels, Measure::dcg).value();
+  for (double v : short_scores)
     if (!std::isnan(v)) CHECK((v >= 0 && v <= 1));
 }

@@ -38,8 +38,9 @@ Result<std::vector<double>> approximate_distinctions(const AnnIndex& index, std:
       return st;
     nb.resize(n * k);
     for (std::size_t j = 0; j < n * k; ++j) nb[j] = ids[j] < point_mesh.size() ? point_mesh[ids[j]] : std::uint32_t(-1);
-    const std::vector<double> sc = neighbor_distinctions(nb, k, row_mesh.subspan(b, n), labels, options.measure, options.threads);
-    std::copy(sc.begin(), sc.end(), out.begin() + std::ptrdiff_t(b));
+    Result<std::vector<double>> sc = neighbor_distinctions(nb, k, row_mesh.subspan(b, n), labels, options.measure, options.threads);
+    if (!sc.ok()) return sc.status();
+    std::copy(sc->begin(), sc->end(), out.begin() + std::ptrdiff_t(b));
     if (options.progress) options.progress(b / block + 1, blocks);
   }
   return out;

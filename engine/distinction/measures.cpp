@@ -53,7 +53,7 @@ double pick(const RetrievalScores& s, Measure measure) {
 // that vectorize, against O(N log N) branchy ones for a sort. Each distance is keyed with its
 // mesh index ((float bits << 32) | index: non-negative floats order as their bits), which
 // gives the order "by distance, ties by mesh index" as plain integer comparisons.
-struct Ranker {
+struct alignas(64) Ranker {  // one per worker, on its own cache line
   std::vector<std::uint64_t> relevant, others;
   std::vector<std::uint32_t> ranks;
 
@@ -95,13 +95,18 @@ struct Ranker {
 }  // namespace
 
 double distinction(std::span<const float> profile, std::size_t own, std::span<const int> labels, Measure measure) {
+  if (profile.size() != labels.size() || own >= labels.size()) return std::numeric_limits<double>::quiet_NaN();
   Ranker r;
   return r.score(profile, own, labels, measure);
 }
 
-std::vector<double> distinctions(std::span<const float> profiles, std::size_t meshes,
-                                 std::span<const std::uint32_t> row_mesh, std::span<const int> labels, Measure measure,
-                                 unsigned threads) {
+Result<std::vector<double>> distinctions(std::span<const float> profiles, std::size_t meshes,
+                                         std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
+                                         Measure measure, unsigned threads) {
+  if (labels.size() != meshes || profiles.size() != row_mesh.size() * meshes)
+    return Status(ErrorCode::invalid_argument, "distinctions: profiles must be rows x meshes, with a label per mesh");
+  for (std::uint32_t l : row_mesh)
+    if (l >= meshes) return Status(ErrorCode::invalid_argument, "distinctions: a row's mesh is out of range");
   const std::size_t rows = row_mesh.size();
   std::vector<double> out(rows, std::numeric_limits<double>::quiet_NaN());
   std::vector<Ranker> rankers(std::max(1u, threads));  // scratch per worker
@@ -112,12 +117,15 @@ std::vector<double> distinctions(std::span<const float> profiles, std::size_t me
   return out;
 }
 
-std::vector<double> neighbor_distinctions(std::span<const std::uint32_t> neighbour_mesh, std::size_t k,
-                                          std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
-                                          Measure measure, unsigned threads) {
+Result<std::vector<double>> neighbor_distinctions(std::span<const std::uint32_t> neighbour_mesh, std::size_t k,
+                                                  std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
+                                                  Measure measure, unsigned threads) {
+  if (k == 0 || neighbour_mesh.size() != row_mesh.size() * k)
+    return Status(ErrorCode::invalid_argument, "neighbour distinctions: k must be positive, the lists rows x k");
+  for (std::uint32_t l : row_mesh)
+    if (l >= labels.size()) return Status(ErrorCode::invalid_argument, "neighbour distinctions: a row's mesh is out of range");
   const std::size_t rows = row_mesh.size(), meshes = labels.size();
   std::vector<double> out(rows, std::numeric_limits<double>::quiet_NaN());
-  if (k == 0 || neighbour_mesh.size() != rows * k) return out;
   // Ranked meshes (labelled ones), class sizes, and the DCG gain summed over each tail of the
   // list of the meshes other than the query's own: ranks [f, n).
   std::size_t labelled = 0;
@@ -131,7 +139,7 @@ std::vector<double> neighbor_distinctions(std::span<const std::uint32_t> neighbo
   const std::size_t n = labelled > 0 ? labelled - 1 : 0;
   std::vector<double> tail(n + 1, 0.0);
   for (std::size_t p = n; p-- > 0;) tail[p] = tail[p + 1] + dcg_gain(p);
-  struct Scratch {
+  struct alignas(64) Scratch {  // per worker, on its own cache line
     std::vector<std::uint32_t> seen, ranks;  // row that last met each mesh; ranks of relevant meshes met
   };
   std::vector<Scratch> scratch(std::max(1u, threads));

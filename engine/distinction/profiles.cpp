@@ -244,7 +244,7 @@ Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out,
                   symmetric ? out.data() : cross ? reverse.data() : nullptr,
                   symmetric ? t.meshes() : q.meshes(), symmetric};
     const SingleThreadedBlas single_threaded_blas;
-    struct Scratch {
+    struct alignas(64) Scratch {  // per worker, on its own cache line
       std::vector<float> g, colbest;
       std::vector<std::uint32_t> colarg;
     };

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <unordered_map>
 
+#include "store/schema.h"
 #include "util/failure.h"
 #include "util/sha256.h"
 
@@ -33,9 +34,7 @@ AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t s
   std::size_t built_points = 0;
   bool loaded = false;
   {
-    Statement s = db.prepare(
-        "SELECT algorithm, flann_version, dimension, slots, built_points, index_data, index_sha256 FROM ann_indexes "
-        "WHERE parameter_set_id = ?1 AND scale_index = ?2");
+    Statement s = db.prepare(statement("ann_index"));
     s.bind(1, parameter_set).bind(2, std::int64_t(scale));
     if (!s.step()) {
       out.why_built = "no index yet";
@@ -123,13 +122,7 @@ AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t s
   if (out.built || out.added > 0 || out.removed > 0) {
     Result<std::vector<std::uint8_t>> saved = out.index.save();
     if (!saved.ok()) fail(saved.status().code(), saved.status().message());
-    db.prepare(
-          "INSERT INTO ann_indexes (parameter_set_id, scale_index, algorithm, flann_version, dimension, slots, built_points, "
-          "index_data, index_sha256) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
-          "ON CONFLICT (parameter_set_id, scale_index) DO UPDATE SET algorithm = excluded.algorithm, "
-          "flann_version = excluded.flann_version, dimension = excluded.dimension, slots = excluded.slots, "
-          "built_points = excluded.built_points, index_data = excluded.index_data, index_sha256 = excluded.index_sha256, "
-          "updated_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')")
+    db.prepare(statement("put_ann_index"))
         .bind(1, parameter_set)
         .bind(2, std::int64_t(scale))
         .bind(3, params.describe())

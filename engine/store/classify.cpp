@@ -20,7 +20,7 @@ Result<ClassifyReport> Database::classify(const std::string& name, const Classif
     // Mesh names, and PSB-style aliases: model id 123 is mesh m123.
     std::map<std::string, std::int64_t> meshes;
     {
-      Statement s = impl_->db->prepare("SELECT id, name FROM meshes");
+      Statement s = impl_->prepare("mesh_names");
       while (s.step()) {
         const std::string n = s.text(1);
         meshes.emplace(n, s.integer(0));
@@ -32,7 +32,7 @@ Result<ClassifyReport> Database::classify(const std::string& name, const Classif
     const std::int64_t cf = impl_->classification_id(name, true, source);
     if (existed) {
       impl_->prepare("replace_classification_contents").bind(1, cf).run();  // cascades to members
-      impl_->db->prepare("DELETE FROM pending_memberships WHERE classification_id = ?1").bind(1, cf).run();
+      impl_->prepare("clear_pending_of_classification").bind(1, cf).run();
       Statement bump = impl_->prepare("bump_classification");
       bump.bind(1, cf);
       if (source.empty()) bump.bind_null(2);

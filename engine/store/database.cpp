@@ -200,9 +200,7 @@ Result<StoreStatus> Database::status(std::size_t stale_limit) {
                                           std::size_t(s.integer(4)), std::size_t(s.integer(5))});
     }
     {
-      Statement s = impl_->db->prepare(
-          "SELECT classification, parameter_set_id, measure, computed_at, state, method, coalesce(neighbors, 0) "
-          "FROM distinction_status ORDER BY run_id");
+      Statement s = impl_->prepare("list_distinction_runs");
       while (s.step())
         st.distinction_runs.push_back({s.text(0), s.integer(1), s.text(2), s.text(3), s.text(4), s.text(5), std::size_t(s.integer(6))});
     }

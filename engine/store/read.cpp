@@ -69,6 +69,23 @@ RunInfo open_run(const detail::Connection& db, const detail::ParameterSetInfo& p
   return r;
 }
 
+// What region_scores and vertex_map read: the mesh, the scale, and the run (checked).
+struct ScoreSource {
+  detail::ParameterSetInfo ps;
+  std::size_t scale = 0;
+  std::int64_t mesh = 0;
+  RunInfo run;
+};
+
+ScoreSource score_source(const detail::Connection& db, const std::string& mesh, const ScoreQuery& q) {
+  ScoreSource s;
+  s.ps = detail::resolve_parameter_set(db, q.parameter_set);
+  s.scale = detail::scale_index(s.ps, q.scale);
+  s.mesh = mesh_id(db, mesh);
+  s.run = open_run(db, s.ps, q);
+  return s;
+}
+
 }  // namespace
 
 DescriptorSet ScaleDescriptors::set() const {
@@ -190,14 +207,12 @@ Result<ScaleDescriptors> Database::scale_descriptors(double scale, std::int64_t 
 
 Result<RegionScores> Database::region_scores(const std::string& mesh, const ScoreQuery& query) {
   return guarded([&]() -> Result<RegionScores> {
-    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, query.parameter_set);
-    const std::size_t scale = detail::scale_index(ps, query.scale);
-    const std::int64_t id = mesh_id(*impl_->db, mesh);
+    const ScoreSource src = score_source(*impl_->db, mesh, query);
     RegionScores r;
-    r.run = open_run(*impl_->db, ps, query);
+    r.run = src.run;
     {
       Statement s = impl_->prepare("regions_of_mesh");
-      s.bind(1, id).bind(2, ps.id);
+      s.bind(1, src.mesh).bind(2, src.ps.id);
       while (s.step()) {
         if (std::size_t(s.integer(1)) != r.region_ids.size()) fail(ErrorCode::corruption, mesh + ": region point indices are not 0..n-1");
         r.region_ids.push_back(s.integer(0));
@@ -205,10 +220,10 @@ Result<RegionScores> Database::region_scores(const std::string& mesh, const Scor
       }
     }
     if (r.region_ids.empty())
-      return Status(ErrorCode::not_found, mesh + ": no regions for parameter set " + std::to_string(ps.id));
+      return Status(ErrorCode::not_found, mesh + ": no regions for parameter set " + std::to_string(src.ps.id));
     r.scores.assign(r.region_ids.size(), std::nullopt);
     Statement s = impl_->prepare("scores_of_mesh");
-    s.bind(1, id).bind(2, ps.id).bind(3, r.run.run_id).bind(4, std::int64_t(scale));
+    s.bind(1, src.mesh).bind(2, src.ps.id).bind(3, r.run.run_id).bind(4, std::int64_t(src.scale));
     while (s.step()) {
       const std::size_t p = std::size_t(s.integer(0));
       if (p < r.scores.size() && s.type(1) != SQLITE_NULL) r.scores[p] = s.real(1);
@@ -219,15 +234,13 @@ Result<RegionScores> Database::region_scores(const std::string& mesh, const Scor
 
 Result<StoredVertexMap> Database::vertex_map(const std::string& mesh, const ScoreQuery& query) {
   return guarded([&]() -> Result<StoredVertexMap> {
-    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, query.parameter_set);
-    const std::size_t scale = detail::scale_index(ps, query.scale);
-    const std::int64_t id = mesh_id(*impl_->db, mesh);
+    const ScoreSource src = score_source(*impl_->db, mesh, query);
     StoredVertexMap v;
-    v.run = open_run(*impl_->db, ps, query);
+    v.run = src.run;
     Statement s = impl_->prepare("vertex_map_of");
-    s.bind(1, v.run.run_id).bind(2, id).bind(3, std::int64_t(scale));
+    s.bind(1, v.run.run_id).bind(2, src.mesh).bind(3, std::int64_t(src.scale));
     if (!s.step())
-      return Status(ErrorCode::not_found, mesh + ": no vertex map at scale " + std::to_string(ps.scales[scale]) +
+      return Status(ErrorCode::not_found, mesh + ": no vertex map at scale " + std::to_string(src.ps.scales[src.scale]) +
                                               " (recompute without --no-vertex-maps)");
     const auto blob = s.blob(0);
     if (blob.size() % sizeof(float) != 0) fail(ErrorCode::corruption, mesh + ": vertex map of a bad size");

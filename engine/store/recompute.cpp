@@ -230,7 +230,9 @@ class Recompute {
       const std::size_t scale = scale_idx_[si];
       if (!o_.approximate) {
         detail::read_profiles(db_, ps_, scale, meshes_, profiles);
-        scores[scale] = distinctions(profiles, meshes_.size(), row_mesh_, labels_, o_.measure, o_.threads);
+        Result<std::vector<double>> exact = distinctions(profiles, meshes_.size(), row_mesh_, labels_, o_.measure, o_.threads);
+        if (!exact.ok()) return exact.status();
+        scores[scale] = std::move(*exact);
       }
       for (std::size_t i = 0; i < scores[scale].size(); ++i) {
         const double now = scores[scale][i], before = old[scale][i];

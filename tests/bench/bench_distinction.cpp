@@ -61,7 +61,7 @@ void recompute(const char* name, std::size_t meshes, std::size_t per, std::size_
     if (!self_distance_profiles(set, prof).ok()) std::fprintf(stderr, "profiles failed\n");
     t_prof += seconds_since(t0);
     t0 = Clock::now();
-    const std::vector<double> d = distinctions(prof, meshes, row_mesh, labels, Measure::dcg, 2);
+    const std::vector<double> d = distinctions(prof, meshes, row_mesh, labels, Measure::dcg, 2).value();
     t_rank += seconds_since(t0);
     if (d.size() != rows) std::fprintf(stderr, "distinctions failed\n");
   }

@@ -69,13 +69,16 @@ bool parse_measure(const std::string& name, Measure& out);  // "dcg", "nn", "ft"
 // Distinction of a descriptor of mesh `own` from its profile row (`profile[l]` = distance to
 // mesh l): rank every other mesh with a label >= 0 by distance (ties by mesh index) and score
 // the list for `labels[own]`. A descriptor whose class has no other labelled member cannot be
-// ranked: the result is NaN (stored as NULL). REQUIRES: profile.size() == labels.size().
+// ranked: the result is NaN (stored as NULL); so it is when profile.size() != labels.size()
+// or own is out of range.
 double distinction(std::span<const float> profile, std::size_t own, std::span<const int> labels, Measure measure);
 
 // Distinction of every row of a profile matrix (rows x meshes), `row_mesh[i]` its mesh.
-std::vector<double> distinctions(std::span<const float> profiles, std::size_t meshes,
-                                 std::span<const std::uint32_t> row_mesh, std::span<const int> labels, Measure measure,
-                                 unsigned threads = 2);
+// Errors: invalid_argument unless profiles.size() == row_mesh.size() x meshes, labels.size()
+// == meshes and every row_mesh[i] < meshes.
+Result<std::vector<double>> distinctions(std::span<const float> profiles, std::size_t meshes,
+                                         std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
+                                         Measure measure, unsigned threads = 2);
 
 // Approximate distinction (`distinct recompute --approx`) from nearest-neighbour lists
 // instead of full profiles: row i's k nearest descriptors found (by FLANN) belong to meshes
@@ -83,10 +86,11 @@ std::vector<double> distinctions(std::span<const float> profiles, std::size_t me
 // are those met in that order (own mesh and unlabelled meshes skipped, each mesh at its first,
 // i.e. nearest, descriptor); every ranked mesh not met follows in unknown order and counts at
 // its expected place (expected_scores): the measure's mean over the remaining ranks. NaN
-// where the descriptor cannot be ranked, as in distinctions().
-std::vector<double> neighbor_distinctions(std::span<const std::uint32_t> neighbour_mesh, std::size_t k,
-                                          std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
-                                          Measure measure, unsigned threads = 2);
+// where the descriptor cannot be ranked, as in distinctions(). Errors: invalid_argument unless
+// k > 0, neighbour_mesh.size() == row_mesh.size() x k and every row_mesh[i] < labels.size().
+Result<std::vector<double>> neighbor_distinctions(std::span<const std::uint32_t> neighbour_mesh, std::size_t k,
+                                                  std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
+                                                  Measure measure, unsigned threads = 2);
 
 // Approximate distinction: search `index` for each row of `queries` and score the lists
 // with neighbor_distinctions. `point_mesh[p]` is the mesh of index point p (UINT32_MAX: a
