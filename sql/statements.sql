@@ -160,8 +160,13 @@ INSERT OR REPLACE INTO profiles (parameter_set_id, scale_index, mesh_id, target_
 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7);
 
 -- name: find_run
-SELECT id, classification_version, meshes_fingerprint, sigma, method, coalesce(neighbors, 0) FROM distinction_runs
-WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3;
+SELECT id, classification_version, meshes_fingerprint, sigma, method, neighbors FROM distinction_runs
+WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3 AND method = ?4 AND neighbors = ?5;
+
+-- name: runs_of
+SELECT run.id, run.method, st.state FROM distinction_runs run JOIN distinction_status st ON st.run_id = run.id
+WHERE run.parameter_set_id = ?1 AND run.classification_id = ?2 AND run.measure = ?3
+ORDER BY st.state = 'fresh' DESC, run.computed_at DESC, run.id DESC;
 
 -- name: insert_run
 INSERT INTO distinction_runs (parameter_set_id, classification_id, measure, classification_version,
@@ -169,9 +174,9 @@ INSERT INTO distinction_runs (parameter_set_id, classification_id, measure, clas
 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8);
 
 -- name: update_run
-UPDATE distinction_runs SET classification_version = ?4, meshes_fingerprint = ?5, sigma = ?6, method = ?7,
-  neighbors = ?8, computed_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
-WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3;
+UPDATE distinction_runs SET classification_version = ?4, meshes_fingerprint = ?5, sigma = ?6,
+  computed_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+WHERE id = ?9;
 
 -- name: run_score_count
 SELECT count(*) FROM distinctions WHERE run_id = ?1;
@@ -222,7 +227,7 @@ SELECT r.point_index, d.scale_index, d.value FROM regions r JOIN descriptors d O
 WHERE r.mesh_id = ?1 AND r.parameter_set_id = ?2;
 
 -- name: run_state
-SELECT run_id, classification, measure, method, coalesce(neighbors, 0), computed_at, state
+SELECT run_id, classification, measure, method, neighbors, computed_at, state
 FROM distinction_status WHERE run_id = ?1;
 
 -- name: run_sigma
@@ -245,7 +250,7 @@ SELECT id, name FROM meshes;
 DELETE FROM pending_memberships WHERE classification_id = ?1;
 
 -- name: list_distinction_runs
-SELECT classification, parameter_set_id, measure, computed_at, state, method, coalesce(neighbors, 0)
+SELECT classification, parameter_set_id, measure, computed_at, state, method, neighbors
 FROM distinction_status ORDER BY run_id;
 
 -- name: ann_index

@@ -66,12 +66,22 @@ SELECT run.id AS run_id, cf.name AS classification, run.parameter_set_id, run.me
 FROM distinction_runs run JOIN classifications cf ON cf.id = run.classification_id;
 
 -- Distinction of every region at every scale, from fresh runs only: a stale score is never
--- served here (read distinctions directly to see old ones).
+-- served here (read distinctions directly to see old ones). Runs of different methods (exact,
+-- approx ...) of one classification and measure stand side by side: pick one with
+-- `WHERE method = 'exact'` (or `method LIKE 'approx%'`). The fresh runs and the scales are
+-- computed once per query (materialized), not per row.
 CREATE VIEW region_distinctions AS
-SELECT m.name AS mesh, st.classification, st.measure, st.method, r.parameter_set_id, r.point_index, r.x, r.y, r.z,
-       d.scale_index, json_extract(ps.scales, '$[' || d.scale_index || ']') AS scale, d.value AS distinction
-FROM distinctions d
-JOIN distinction_status st ON st.run_id = d.run_id AND st.state = 'fresh'
+WITH fresh AS MATERIALIZED (
+  SELECT st.run_id, st.classification, run.classification_id, st.measure, st.method, st.neighbors
+  FROM distinction_status st JOIN distinction_runs run ON run.id = st.run_id WHERE st.state = 'fresh'),
+scales AS MATERIALIZED (
+  SELECT p.id AS parameter_set_id, j.key AS scale_index, j.value AS scale FROM parameter_sets p, json_each(p.scales) j)
+SELECT d.region_id, r.mesh_id, m.name AS mesh, f.classification, c.name AS class, f.measure, f.method, f.neighbors,
+       d.run_id, r.parameter_set_id, r.point_index, r.x, r.y, r.z, d.scale_index, sc.scale, d.value AS distinction
+FROM fresh f
+JOIN distinctions d ON d.run_id = f.run_id
 JOIN regions r ON r.id = d.region_id
 JOIN meshes m ON m.id = r.mesh_id
-JOIN parameter_sets ps ON ps.id = r.parameter_set_id;
+JOIN scales sc ON sc.parameter_set_id = r.parameter_set_id AND sc.scale_index = d.scale_index
+LEFT JOIN memberships ms ON ms.classification_id = f.classification_id AND ms.mesh_id = r.mesh_id
+LEFT JOIN classes c ON c.id = ms.class_id;

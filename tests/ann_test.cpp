@@ -4,6 +4,9 @@
 // rebuilt when damaged or when its parameters change, and approximate distinction with
 // exhaustive neighbour lists equals the exact one.
 #include <doctest/doctest.h>
+
+#include <fstream>
+#include <sstream>
 #include <sqlite3.h>
 
 #include <algorithm>
@@ -178,9 +181,11 @@ struct Dir : ScratchDir {
   Dir() : ScratchDir("distinct_ann_test") {}
 };
 
-std::map<std::string, double> scores(Database& db) {
+// (mesh/point/scale) -> score of the runs whose method is LIKE `method`.
+std::map<std::string, double> scores(Database& db, const std::string& method) {
   std::map<std::string, double> out;
   const QueryResult q = db.query("SELECT m.name || '/' || r.point_index || '/' || d.scale_index, d.value FROM distinctions d "
+                                 "JOIN distinction_runs run ON run.id = d.run_id AND run.method LIKE '" + method + "' "
                                  "JOIN regions r ON r.id = d.region_id JOIN meshes m ON m.id = r.mesh_id")
                             .value();
   for (const auto& row : q.rows)
@@ -217,7 +222,7 @@ TEST_CASE("approximate recompute: the index persists, follows the meshes, is reb
   RecomputeOptions exact;
   exact.classification = "kinds";
   db->recompute(exact).value();
-  const std::map<std::string, double> want = scores(*db);
+  const std::map<std::string, double> want = scores(*db, "exact");
   RecomputeOptions approx = exact;
   approx.approximate = true;
   approx.neighbors = 9 * 6;
@@ -226,12 +231,53 @@ TEST_CASE("approximate recompute: the index persists, follows the meshes, is reb
   RecomputeReport r = db->recompute(approx).value();
   CHECK(r.ann_built == 2);
   CHECK(r.pairs_computed == 0);
-  const std::map<std::string, double> got = scores(*db);
+  const std::map<std::string, double> got = scores(*db, "approx%");
   REQUIRE(got.size() == want.size());
   for (const auto& [key, v] : want) CHECK_MESSAGE(got.at(key) == doctest::Approx(v).epsilon(1e-9), key);
   auto count = [&](const std::string& sql) { return std::stoi(db->query(sql).value().rows[0][0].text); };
   CHECK(count("SELECT count(*) FROM ann_indexes") == 2);
   CHECK(count("SELECT count(*) FROM distinction_runs WHERE method LIKE 'approx%' AND neighbors = 54") == 1);
+  // The exact run is still there, fresh, beside the approximate one; the view serves both
+  // with their method, and compare_runs.sql compares them in this one database.
+  CHECK(scores(*db, "exact") == want);
+  CHECK(count("SELECT count(*) FROM distinction_status WHERE state = 'fresh'") == 2);
+  CHECK(count("SELECT count(DISTINCT method) FROM region_distinctions") == 2);
+  CHECK(count("SELECT count(*) FROM region_distinctions WHERE method = 'exact'") == int(want.size()));
+  {
+    std::ifstream in(std::string(DISTINCT_TEST_FIXTURES) + "/../../sql/analysis/compare_runs.sql");
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string sql = text.str();
+    REQUIRE(!sql.empty());
+    for (const auto& [param, value] : {std::pair<std::string, std::string>{":cla", "'kinds'"}, {":measure", "NULL"}, {":a", "NULL"}, {":b", "NULL"}})
+      for (std::size_t at; (at = sql.find(param)) != std::string::npos;) sql.replace(at, param.size(), value);
+    sql = sql.substr(sql.find("WITH"));  // past the usage comment
+    const QueryResult cmp = db->query(sql).value();
+    REQUIRE(cmp.rows.size() == 2);  // one row per scale
+    for (const auto& row : cmp.rows) {
+      CHECK(row[0].text == "exact");
+      CHECK(row[1].text.rfind("approx", 0) == 0);
+      CHECK(row[5].text == "0.0000");   // mean absolute difference
+      CHECK(row[8].text == "1.0000");   // Spearman
+    }
+  }
+  // The view computes the fresh runs once, never per row: a correlated subquery may appear
+  // only inside a materialized part of its plan.
+  {
+    const QueryResult plan = db->query("EXPLAIN QUERY PLAN SELECT count(*) FROM region_distinctions").value();
+    std::map<std::string, std::pair<std::string, std::string>> node;  // id -> (parent, detail)
+    for (const auto& row : plan.rows) node[row[0].text] = {row[1].text, row[3].text};
+    std::size_t correlated = 0;
+    for (const auto& [id, entry] : node) {
+      if (entry.second.find("CORRELATED") == std::string::npos) continue;
+      ++correlated;
+      bool materialized = false;
+      for (std::string up = entry.first; node.count(up) && !materialized; up = node[up].first)
+        materialized = node[up].second.rfind("MATERIALIZE", 0) == 0;
+      CHECK_MESSAGE(materialized, "per-row subquery in region_distinctions: " << entry.second);
+    }
+    CHECK(correlated >= 1);  // the fingerprint check is there, once per run
+  }
   CHECK(db->recompute(approx).value().scores_were_fresh);
 
   // A new mesh: its descriptors are added to the stored indexes, nothing rebuilt.

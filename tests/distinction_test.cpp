@@ -225,6 +225,30 @@ TEST_CASE("a planted class signature makes its descriptors distinctive") {
   CHECK(noise < 0.6);
 }
 
+namespace {
+
+// The Gaussian-weighted average of the scored centres' scores at `v` over every centre, in
+// double precision, weights relative to the nearest scored centre (the exact definition).
+double gaussian_average(const Vec3& v, std::span<const Vec3> centres, std::span<const double> scores, double sigma) {
+  double nearest = INFINITY;
+  std::vector<double> d2(centres.size());
+  for (std::size_t k = 0; k < centres.size(); ++k) {
+    d2[k] = 0;
+    for (int q = 0; q < 3; ++q) d2[k] += std::pow(double(v[q]) - centres[k][q], 2);
+    if (!std::isnan(scores[k])) nearest = std::min(nearest, d2[k]);
+  }
+  double num = 0, den = 0;
+  for (std::size_t k = 0; k < centres.size(); ++k) {
+    if (std::isnan(scores[k])) continue;
+    const double w = std::exp(-(d2[k] - nearest) / (2 * sigma * sigma));
+    num += w * scores[k];
+    den += w;
+  }
+  return num / den;
+}
+
+}  // namespace
+
 TEST_CASE("vertex maps: Gaussian-weighted averages of region scores") {
   Mesh m;
   m.vertices = {{0, 0, 0}, {1, 0, 0}, {0.5f, 0, 0}, {5, 5, 5}};
@@ -235,7 +259,7 @@ TEST_CASE("vertex maps: Gaussian-weighted averages of region scores") {
   CHECK(v[0] == doctest::Approx(0.0).epsilon(1e-6));
   CHECK(v[1] == doctest::Approx(1.0));
   CHECK(v[2] == doctest::Approx(0.5));        // equidistant
-  CHECK(std::isnan(v[3]));                   // all weights underflow: no estimate
+  CHECK(v[3] == doctest::Approx(1.0));       // far from every centre: the nearest scored one dominates, never NaN
   const double flat[] = {0.7, 0.7, 0.7};
   const std::vector<float> wide = vertex_map(m, centres, flat, 10.0).value();
   for (float x : wide) CHECK(x == doctest::Approx(0.7));
@@ -260,21 +284,9 @@ TEST_CASE("vertex maps of several layers match a double-precision Gaussian avera
   double worst = 0;
   for (std::size_t j = 0; j < 2; ++j)
     for (std::size_t v = 0; v < m.vertices.size(); ++v) {
-      double num = 0, den = 0;
-      for (std::size_t k = 0; k < centres.size(); ++k) {
-        if (std::isnan(layers[j][k])) continue;
-        double d2 = 0;
-        for (int q = 0; q < 3; ++q) d2 += std::pow(double(m.vertices[v][q]) - centres[k][q], 2);
-        if (d2 > 25 * sigma * sigma) continue;
-        const double w = std::exp(-d2 / (2 * sigma * sigma));
-        num += w * layers[j][k];
-        den += w;
-      }
-      if (den == 0) {
-        CHECK(std::isnan(got[j][v]));
-      } else {
-        worst = std::max(worst, std::fabs(got[j][v] - num / den));
-      }
+      const double want = gaussian_average(m.vertices[v], centres, layers[j], sigma);
+      REQUIRE_FALSE(std::isnan(got[j][v]));
+      worst = std::max(worst, std::fabs(got[j][v] - want));
     }
   MESSAGE("largest difference from the double-precision average: " << worst);
   CHECK(worst < 1e-5);
@@ -282,6 +294,48 @@ TEST_CASE("vertex maps of several layers match a double-precision Gaussian avera
   // The single-layer call is the same computation.
   const std::vector<float> one = vertex_map(m, centres, layers[1], sigma).value();
   CHECK(std::equal(one.begin(), one.end(), got[1].begin(), [](float a, float b) { return a == b || (std::isnan(a) && std::isnan(b)); }));
+}
+
+TEST_CASE("vertex maps with sparse centres: no NaN anywhere and within the stated bound of the exact average") {
+  // 32 centres on a unit sphere and sigma = 0.05: most vertices lie beyond 5 sigma of every
+  // centre (where the old cut-off left NaN) and many between two centres at unequal distances.
+  detail::SplitMix64 rng(5);
+  std::vector<Vec3> centres;
+  std::vector<double> scores;
+  for (int k = 0; k < 32; ++k) {
+    const double z = 2 * rng.uniform() - 1, phi = 6.283185307179586 * rng.uniform(), r = std::sqrt(1 - z * z);
+    centres.push_back({float(r * std::cos(phi)), float(r * std::sin(phi)), float(z)});
+    scores.push_back(rng.uniform());
+  }
+  Mesh m;
+  for (int v = 0; v < 2000; ++v)
+    m.vertices.push_back({float(3 * rng.uniform() - 1.5), float(3 * rng.uniform() - 1.5), float(3 * rng.uniform() - 1.5)});
+  const double sigma = 0.05;
+  const std::vector<float> got = vertex_map(m, centres, scores, sigma).value();
+  double worst = 0;
+  std::size_t far = 0;
+  for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+    REQUIRE_FALSE(std::isnan(got[v]));
+    worst = std::max(worst, std::fabs(got[v] - gaussian_average(m.vertices[v], centres, scores, sigma)));
+    double nearest = INFINITY;
+    for (const Vec3& c : centres) {
+      double d2 = 0;
+      for (int q = 0; q < 3; ++q) d2 += std::pow(double(m.vertices[v][q]) - c[q], 2);
+      nearest = std::min(nearest, d2);
+    }
+    far += nearest > 25 * sigma * sigma;
+  }
+  MESSAGE(far << " of 2000 vertices beyond 5 sigma of every centre; largest difference from the exact average: " << worst);
+  CHECK(far > 1000);
+  CHECK(worst < 32 * 1.6e-8 + 1e-6);  // the documented bound (1.5e-8 per region left out) plus float32 rounding
+  // A vertex between two centres 4.9 and 5.1 sigma away: both count (the old cut-off kept only the first).
+  Mesh two;
+  two.vertices = {{0, 0, 0}};
+  const Vec3 pair[] = {{float(4.9 * sigma), 0, 0}, {float(-5.1 * sigma), 0, 0}};
+  const double pair_scores[] = {1.0, 0.0};
+  const float edge = vertex_map(two, pair, pair_scores, sigma).value()[0];
+  const double w = std::exp(-(5.1 * 5.1 - 4.9 * 4.9) / 2);
+  CHECK(edge == doctest::Approx(1 / (1 + w)).epsilon(1e-5));
 }
 
 TEST_CASE("expected scores of a partly known list are the mean over every order of the unknown tail") {

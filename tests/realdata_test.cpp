@@ -192,9 +192,13 @@ TEST_CASE("incremental recompute equals from-scratch on a real SHREC subset") {
   scratch->ingest(paths, io).value();
   scratch->classify("shrec", classes(final_ids, 43)).value();
   scratch->recompute(ro).value();
-  const char* q =
-      "SELECT m.name || '/' || r.point_index || '/' || d.scale_index, coalesce(d.value, -1) FROM distinctions d "
-      "JOIN regions r ON r.id = d.region_id JOIN meshes m ON m.id = r.mesh_id ORDER BY 1";
+  // The scores of the run(s) matching `run` (runs of other methods stand beside them).
+  auto q_of = [](const std::string& run) {
+    return "SELECT m.name || '/' || r.point_index || '/' || d.scale_index, coalesce(d.value, -1) FROM distinctions d "
+           "JOIN distinction_runs run ON run.id = d.run_id AND " + run +
+           " JOIN regions r ON r.id = d.region_id JOIN meshes m ON m.id = r.mesh_id ORDER BY 1";
+  };
+  const std::string q = q_of("run.method = 'exact'");
   const QueryResult a = inc->query(q).value(), b = scratch->query(q).value();
   REQUIRE(a.rows.size() == final_ids.size() * 16 * 2);
   REQUIRE(a.rows.size() == b.rows.size());
@@ -216,7 +220,7 @@ TEST_CASE("incremental recompute equals from-scratch on a real SHREC subset") {
   ao.checks = 256;
   const RecomputeReport ar = inc->recompute(ao).value();
   CHECK(ar.ann_built == 2);
-  const QueryResult c = inc->query(q).value();
+  const QueryResult c = inc->query(q_of("run.neighbors = 32")).value();
   REQUIRE(c.rows.size() == a.rows.size());
   double mad = 0;
   for (std::size_t i = 0; i < c.rows.size(); ++i) mad += std::fabs(std::stod(c.rows[i][1].text) - std::stod(a.rows[i][1].text));
@@ -226,7 +230,8 @@ TEST_CASE("incremental recompute equals from-scratch on a real SHREC subset") {
   ao.neighbors = 21 * 16;
   ao.checks = 100000;
   inc->recompute(ao).value();
-  const QueryResult e = inc->query(q).value();
+  const QueryResult e = inc->query(q_of("run.neighbors = 336")).value();
+  REQUIRE(e.rows.size() == a.rows.size());
   double worst_exhaustive = 0;
   for (std::size_t i = 0; i < e.rows.size(); ++i)
     worst_exhaustive = std::max(worst_exhaustive, std::fabs(std::stod(e.rows[i][1].text) - std::stod(a.rows[i][1].text)));

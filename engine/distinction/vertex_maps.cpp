@@ -2,6 +2,7 @@
 // of the region scores, D(v) = sum_p D(p) g(|p - v|) / sum_p g(|p - v|), sigma = 0.1 x the
 // mesh radius in the paper. Several score layers (the scales) share one pass over the
 // weights; the exponential is a vectorizable single-precision polynomial.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -21,6 +22,11 @@ Result<std::vector<float>> vertex_map(const Mesh& mesh, std::span<const Vec3> ce
 }
 
 namespace {
+
+// The window of the centres that get a weight, in sigma^2 beyond the nearest scored centre's
+// squared distance: 36 sigma^2, i.e. d^2 - d_nearest^2 <= 36 sigma^2, where a weight is below
+// exp(-18) of the nearest's (see distinct/distinction.h for the error bound).
+constexpr double kWindowSigmas2 = 36.0;
 
 // exp(x) for x in [-87, 0] in single precision (Cephes expf: Cody-Waite reduction by ln 2, a
 // degree-5 polynomial, the power of two built in the exponent bits; about 1 ulp), inline
@@ -54,10 +60,14 @@ Result<std::vector<std::vector<float>>> vertex_maps(const Mesh& mesh, std::span<
   const std::size_t layers = scores.size(), n = centres.size();
   std::vector<std::vector<float>> out(layers, std::vector<float>(mesh.vertices.size(), std::numeric_limits<float>::quiet_NaN()));
   // Centres as arrays (the distance loop vectorizes), scores centre-major with NaN as 0 and
-  // a 0/1 mask of which are scored. Per vertex: all squared distances, then only the centres
-  // within 5 sigma (weight above exp(-12.5) = 3.7e-6; leaving out the rest changes a
-  // weighted average by less than that fraction) get a weight, computed once for all layers.
-  std::vector<float> cx(n), cy(n), cz(n), d2(n), value(n * layers), mask(n * layers);
+  // a 0/1 mask of which are scored. Per vertex: all squared distances; the nearest scored
+  // centre of each layer; then only the centres within kWindow of it (6 sigma further out
+  // than the nearest: weight below exp(-18) = 1.5e-8 of the nearest's) get a weight, taken
+  // relative to the nearest so that it never underflows however far the centres are.
+  // Squared distances in double: far from every centre (d^2 of a few R^2 against 2 sigma^2 =
+  // 0.02 R^2) float32 rounding of d^2 alone would move the weights' exponents by ~1e-4.
+  std::vector<double> cx(n), cy(n), cz(n), d2(n), nearest(layers);
+  std::vector<float> value(n * layers), mask(n * layers);
   std::vector<std::uint32_t> near(n);
   std::vector<float> near_d2(n), weight(n);
   for (std::size_t k = 0; k < n; ++k) {
@@ -70,36 +80,65 @@ Result<std::vector<std::vector<float>>> vertex_maps(const Mesh& mesh, std::span<
       mask[k * layers + j] = scored ? 1.0f : 0.0f;
     }
   }
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   const float inv = float(1.0 / (2 * sigma * sigma));
-  const float cutoff = float(25 * sigma * sigma);
-  const float *px = cx.data(), *py = cy.data(), *pz = cz.data();
-  float* pd = d2.data();
+  const double window = kWindowSigmas2 * sigma * sigma;
+  const double *px = cx.data(), *py = cy.data(), *pz = cz.data();
+  double* pd = d2.data();
   float* pw = weight.data();
   std::vector<float> num(layers), den(layers);
-  for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
-    const float x = mesh.vertices[v][0], y = mesh.vertices[v][1], z = mesh.vertices[v][2];
-    for (std::size_t k = 0; k < n; ++k) pd[k] = (px[k] - x) * (px[k] - x) + (py[k] - y) * (py[k] - y) + (pz[k] - z) * (pz[k] - z);
+  // Weighted average of `layer` (all layers when layer == layers) over the centres within the
+  // window of `base`, weights exp(-(d2 - base) / 2 sigma^2).
+  auto accumulate = [&](double base, std::size_t layer) {
     std::size_t within = 0;
+    const double limit = base + window;
     for (std::size_t k = 0; k < n; ++k) {
       near[within] = std::uint32_t(k);
-      near_d2[within] = pd[k];
-      within += pd[k] <= cutoff;
+      near_d2[within] = float(pd[k] - base);
+      within += pd[k] <= limit;
     }
     // The exponentials over the compacted list: a branch-free loop that vectorizes.
-    for (std::size_t i = 0; i < within; ++i) pw[i] = exp_nonpositive(-near_d2[i] * inv);
-    std::fill(num.begin(), num.end(), 0.0f);
-    std::fill(den.begin(), den.end(), 0.0f);
+    for (std::size_t i = 0; i < within; ++i) pw[i] = exp_nonpositive(-std::max(near_d2[i], 0.0f) * inv);
+    const std::size_t first = layer == layers ? 0 : layer, last = layer == layers ? layers : layer + 1;
+    for (std::size_t j = first; j < last; ++j) num[j] = den[j] = 0.0f;
     for (std::size_t i = 0; i < within; ++i) {
       const float w = pw[i];
       const float* val = value.data() + near[i] * layers;
       const float* msk = mask.data() + near[i] * layers;
-      for (std::size_t j = 0; j < layers; ++j) {
+      for (std::size_t j = first; j < last; ++j) {
         num[j] += w * val[j];
         den[j] += w * msk[j];
       }
     }
-    for (std::size_t j = 0; j < layers; ++j)
-      if (den[j] > 0) out[j][v] = num[j] / den[j];
+  };
+  for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
+    const double x = mesh.vertices[v][0], y = mesh.vertices[v][1], z = mesh.vertices[v][2];
+    for (std::size_t k = 0; k < n; ++k) pd[k] = (px[k] - x) * (px[k] - x) + (py[k] - y) * (py[k] - y) + (pz[k] - z) * (pz[k] - z);
+    std::fill(nearest.begin(), nearest.end(), kInf);
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t j = 0; j < layers; ++j)
+        if (mask[k * layers + j] != 0 && pd[k] < nearest[j]) nearest[j] = pd[k];
+    // Usually every scored layer has the same nearest centre (a mesh's regions are scored or
+    // unrankable together): one pass for all. Otherwise each layer on its own.
+    double base = kInf;
+    bool shared = true;
+    for (double d : nearest)
+      if (d != kInf) {
+        if (base != kInf && d != base) shared = false;
+        base = std::min(base, d);
+      }
+    if (base == kInf) continue;  // no scored region at all: no estimate
+    if (shared) {
+      accumulate(base, layers);
+      for (std::size_t j = 0; j < layers; ++j)
+        if (nearest[j] != kInf) out[j][v] = num[j] / den[j];
+    } else {
+      for (std::size_t j = 0; j < layers; ++j)
+        if (nearest[j] != kInf) {
+          accumulate(nearest[j], j);
+          out[j][v] = num[j] / den[j];
+        }
+    }
   }
   return out;
 }

@@ -46,12 +46,13 @@ bool descriptors_fresh(const detail::Connection& db, std::int64_t mesh, std::int
 // The run a query names, its freshness checked. Fails not_found / stale.
 RunInfo open_run(const detail::Connection& db, const detail::ParameterSetInfo& ps, const ScoreQuery& q) {
   const detail::ClassificationInfo cf = detail::resolve_classification(db, q.classification);
-  const std::optional<detail::StoredRun> run = detail::find_run(db, {ps.id, cf.id, measure_name(q.measure)});
-  if (!run)
-    fail(ErrorCode::not_found, std::string("no distinction (") + measure_name(q.measure) + ") of classification '" + cf.name +
+  const std::vector<std::int64_t> runs = detail::runs_for(db, ps.id, cf.id, measure_name(q.measure), q.method);
+  if (runs.empty())
+    fail(ErrorCode::not_found, std::string("no distinction (") + measure_name(q.measure) +
+                                   (q.method.empty() ? "" : ", " + q.method) + ") of classification '" + cf.name +
                                    "' for parameter set " + std::to_string(ps.id) + ": run `distinct recompute` first");
   Statement s = db.prepare(detail::statement("run_state"));
-  s.bind(1, run->id);
+  s.bind(1, runs.front());
   if (!s.step()) fail(ErrorCode::internal, "distinction run without status");
   RunInfo r;
   r.run_id = s.integer(0);
@@ -61,7 +62,11 @@ RunInfo open_run(const detail::Connection& db, const detail::ParameterSetInfo& p
   r.neighbors = std::size_t(s.integer(4));
   r.computed_at = s.text(5);
   r.state = s.text(6);
-  r.sigma = run->inputs.sigma;
+  {
+    Statement sig = db.prepare(detail::statement("run_sigma"));
+    sig.bind(1, r.run_id);
+    if (sig.step()) r.sigma = sig.real(0);
+  }
   r.fresh = r.state == "fresh";
   if (!r.fresh && !q.allow_stale)
     fail(ErrorCode::stale, "the distinction of classification '" + cf.name + "' is " + r.state +

@@ -77,12 +77,12 @@ class Recompute {
     meshes_ = detail::ranked_meshes(db_, ps_.id);
     report_.meshes = meshes_.size();
     labels_ = detail::class_labels(db_, cf_.id, meshes_);
-    key_ = {ps_.id, cf_.id, measure_name(o_.measure)};
+    key_ = {ps_.id, cf_.id, measure_name(o_.measure),
+            o_.approximate ? "approx checks=" + std::to_string(o_.checks) + " " + o_.ann.describe() : std::string("exact"),
+            o_.approximate ? std::int64_t(o_.neighbors) : 0};
     inputs_.classification_version = cf_.version;
     inputs_.fingerprint = meshes_.fingerprint();
     inputs_.sigma = o_.sigma;
-    inputs_.method = o_.approximate ? "approx checks=" + std::to_string(o_.checks) + " " + o_.ann.describe() : std::string("exact");
-    inputs_.neighbors = o_.approximate ? std::int64_t(o_.neighbors) : 0;
     row_mesh_.resize(meshes_.size() * ps_.points);
     for (std::size_t i = 0; i < row_mesh_.size(); ++i) row_mesh_[i] = std::uint32_t(i / ps_.points);
   }
@@ -171,7 +171,7 @@ class Recompute {
     if (!run) return false;
     const detail::RunInputs& in = run->inputs;
     if (in.classification_version != inputs_.classification_version || in.fingerprint != inputs_.fingerprint ||
-        in.sigma != inputs_.sigma || in.method != inputs_.method || in.neighbors != inputs_.neighbors)
+        in.sigma != inputs_.sigma)
       return false;
     return detail::run_score_count(db_, run->id) == meshes_.size() * ps_.points * scale_idx_.size();
   }

@@ -222,19 +222,33 @@ void ProfileWriter::put(std::size_t a, std::size_t b, const float* rows, std::si
 
 std::optional<StoredRun> find_run(const Connection& db, const RunKey& key) {
   Statement s = named(db, "find_run");
-  s.bind(1, key.parameter_set).bind(2, key.classification).bind(3, key.measure);
+  s.bind(1, key.parameter_set).bind(2, key.classification).bind(3, key.measure).bind(4, key.method).bind(5, key.neighbors);
   if (!s.step()) return std::nullopt;
-  return StoredRun{s.integer(0), {s.integer(1), s.text(2), s.real(3), s.text(4), s.integer(5)}};
+  return StoredRun{s.integer(0), {s.integer(1), s.text(2), s.real(3)}};
+}
+
+std::vector<std::int64_t> runs_for(const Connection& db, std::int64_t parameter_set, std::int64_t classification,
+                                   const std::string& measure, const std::string& method) {
+  std::vector<std::int64_t> out;
+  Statement s = named(db, "runs_of");
+  s.bind(1, parameter_set).bind(2, classification).bind(3, measure);
+  while (s.step()) {
+    const std::string m = s.text(1);
+    const bool match = method.empty() || m == method || (method == "approx" && m.rfind("approx", 0) == 0);
+    if (match) out.push_back(s.integer(0));
+  }
+  return out;
 }
 
 std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs& in, std::optional<std::int64_t> existing) {
-  Statement w = named(db, existing ? "update_run" : "insert_run");
-  w.bind(1, key.parameter_set).bind(2, key.classification).bind(3, key.measure).bind(4, in.classification_version)
-      .bind(5, in.fingerprint).bind(6, in.sigma).bind(7, in.method);
-  if (in.neighbors > 0) w.bind(8, in.neighbors);
-  else w.bind_null(8);
-  w.run();
-  return existing ? *existing : db.last_insert_rowid();
+  if (existing) {
+    named(db, "update_run").bind(4, in.classification_version).bind(5, in.fingerprint).bind(6, in.sigma).bind(9, *existing).run();
+    return *existing;
+  }
+  named(db, "insert_run").bind(1, key.parameter_set).bind(2, key.classification).bind(3, key.measure)
+      .bind(4, in.classification_version).bind(5, in.fingerprint).bind(6, in.sigma).bind(7, key.method).bind(8, key.neighbors)
+      .run();
+  return db.last_insert_rowid();
 }
 
 std::size_t run_score_count(const Connection& db, std::int64_t run) {

@@ -104,23 +104,29 @@ class ProfileWriter {
   std::size_t written_ = 0;
 };
 
-// Distinction runs: one per (parameter set, classification, measure).
+// Distinction runs: one per (parameter set, classification, measure, method, neighbours), so
+// runs of different methods stand side by side (migration 0005).
 struct RunKey {
   std::int64_t parameter_set = 0, classification = 0;
   std::string measure;
+  std::string method;          // "exact" or "approx checks=... <index parameters>"
+  std::int64_t neighbors = 0;  // approx: k; 0 for exact
 };
 struct RunInputs {
   std::int64_t classification_version = 0;
   std::string fingerprint;
   double sigma = 0;
-  std::string method;       // "exact" or "approx ..."
-  std::int64_t neighbors = 0;  // approx: k; 0 for exact (stored as NULL)
 };
 struct StoredRun {
   std::int64_t id = 0;
   RunInputs inputs;
 };
 std::optional<StoredRun> find_run(const Connection& db, const RunKey& key);
+// The runs of (parameter set, classification, measure) whose method is `method` ("exact",
+// "approx" for any approximate setting, a full method string, or "" for any): run ids, fresh
+// ones first, newest first.
+std::vector<std::int64_t> runs_for(const Connection& db, std::int64_t parameter_set, std::int64_t classification,
+                                   const std::string& measure, const std::string& method);
 // Creates the run or updates its inputs (and computed_at) in place; returns its id.
 std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs& inputs, std::optional<std::int64_t> existing);
 std::size_t run_score_count(const Connection& db, std::int64_t run);

@@ -1,11 +1,10 @@
--- Usage: sqlite3 -header -column DB ".param set :cla NAME" ".read sql/analysis/scales_by_class.sql"
--- Per class: mean distinction at each scale.
-SELECT c.class,
-  round(avg(CASE WHEN d.scale_index = 0 THEN d.value END), 3) AS s025,
-  round(avg(CASE WHEN d.scale_index = 1 THEN d.value END), 3) AS s05,
-  round(avg(CASE WHEN d.scale_index = 2 THEN d.value END), 3) AS s1,
-  round(avg(CASE WHEN d.scale_index = 3 THEN d.value END), 3) AS s2
-FROM distinctions d JOIN regions r ON r.id = d.region_id JOIN distinction_runs run ON run.id = d.run_id
-JOIN classifications cf ON cf.id = run.classification_id AND cf.name = :cla AND run.measure = 'dcg'
-JOIN mesh_classes c ON c.mesh_id = r.mesh_id AND c.classification = :cla
-GROUP BY c.class ORDER BY c.class;
+-- Usage: sqlite3 -header -column DB ".param set :cla NAME" [".param set :method approx..."] ".read sql/analysis/scales_by_class.sql"
+-- Per class: mean distinction at each scale. Fresh DCG runs only; :method defaults to 'exact'.
+SELECT class,
+  round(avg(CASE WHEN scale_index = 0 THEN distinction END), 3) AS s025,
+  round(avg(CASE WHEN scale_index = 1 THEN distinction END), 3) AS s05,
+  round(avg(CASE WHEN scale_index = 2 THEN distinction END), 3) AS s1,
+  round(avg(CASE WHEN scale_index = 3 THEN distinction END), 3) AS s2
+FROM region_distinctions
+WHERE classification = :cla AND measure = 'dcg' AND method = coalesce(:method, 'exact')
+GROUP BY class ORDER BY class;

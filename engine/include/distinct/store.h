@@ -251,6 +251,10 @@ struct ScoreQuery {
   std::int64_t parameter_set = 0;  // 0: the only parameter set
   double scale = 1.0;              // a scale of the parameter set (x radius_max)
   Measure measure = Measure::dcg;
+  // Which run, when runs of several methods stand side by side: "exact", "approx" (any
+  // approximate setting), a full method string as `distinct status` shows it, or "" (any).
+  // Of the runs that match, a fresh one is preferred, then the newest.
+  std::string method;
   // A stale run (its classification or the ranked meshes changed since it was computed) is
   // an error, ErrorCode::stale, unless this is set; then it is returned with fresh == false.
   bool allow_stale = false;
