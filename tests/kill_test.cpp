@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <thread>
@@ -147,9 +148,13 @@ TEST_CASE("SIGKILL during recompute: the database stays whole and the next run r
   detail::SplitMix64 rng(5);
   std::size_t pairs = 0, kills = 0;
   bool finished = false;
+  // Kill times are drawn from [5, 5 + window) ms. A slow build (sanitizers) or a loaded machine
+  // may not commit its first chunk within 155 ms: the window then widens by half after each
+  // round that committed nothing, so that every round can still land mid-run.
+  double window = 150;
   for (int round = 0; round < 25 && !finished; ++round) {
     const pid_t pid = spawn({DISTINCT_CLI, "recompute", db, "--chunk-meshes", "1"});
-    std::this_thread::sleep_for(std::chrono::milliseconds(5 + int(rng.uniform() * 150)));
+    std::this_thread::sleep_for(std::chrono::milliseconds(5 + int(rng.uniform() * window)));
     kill(pid, SIGKILL);
     int status = 0;
     waitpid(pid, &status, 0);
@@ -162,6 +167,7 @@ TEST_CASE("SIGKILL during recompute: the database stays whole and the next run r
     CHECK(q.rows[0][1].text == "128");  // 32 float32 per stored pair: never half-written
     CHECK(q.rows[0][2].text == "128");
     CHECK(now >= pairs);  // committed chunks are never lost
+    if (now == pairs && !finished) window = std::min(window * 1.5, 10000.0);
     pairs = now;
   }
   MESSAGE(kills << " kills during recompute, " << pairs << " profile pairs committed before the last run");

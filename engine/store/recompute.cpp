@@ -104,21 +104,29 @@ class Recompute {
     std::vector<char> dirty;
     const std::vector<std::size_t> d = detail::pair_cover(detail::fresh_profile_pairs(db_, ps_.id, scale, meshes_), m, dirty);
     if (d.empty()) return {};
+    auto t_read = Clock::now();
     const DescriptorSet set = load_descriptors(scale);
+    report_.descriptor_read_seconds += seconds_since(t_read);
     detail::ProfileWriter put(db_, ps_.id, scale, meshes_);
     ProfileOptions po;
     po.threads = o_.threads;
     const std::size_t chunk = std::max<std::size_t>(1, o_.chunk_meshes);
     const std::string stage = "profiles scale " + std::to_string(ps_.scales[scale]);
-    const std::size_t chunks = (d.size() + chunk - 1) / chunk;
+    const bool from_scratch = d.size() + 1 >= m;
+    const std::size_t chunks = ((from_scratch ? m : d.size()) + chunk - 1) / chunk;
     const std::size_t before = put.written();
-    if (d.size() == m) {
-      // From scratch: symmetric chunks (each pair of blocks once).
+    if (from_scratch) {
+      // From scratch (the cover of all pairs holds all meshes but one, and every pair has one
+      // of them): symmetric chunks over all meshes, each pair of blocks once. (Taking the
+      // cross path here computed every pair from both sides: twice the kernel time.)
       std::vector<float> prof(m * points * m, 0.0f);
       for (std::size_t c = 0; c < chunks; ++c) {
         po.chunk_begin = c * chunk;
         po.chunk_end = std::min(m, (c + 1) * chunk);
+        auto t_kernel = Clock::now();
         if (Status st = self_distance_profiles(set, prof, po); !st.ok()) return st;
+        report_.kernel_seconds += seconds_since(t_kernel);
+        const auto t_write = Clock::now();
         detail::Transaction tx(db_);
         for (std::size_t a = po.chunk_begin; a < po.chunk_end; ++a)
           for (std::size_t b = po.chunk_begin; b < m; ++b)
@@ -126,6 +134,7 @@ class Recompute {
         for (std::size_t a = po.chunk_end; a < m; ++a)
           for (std::size_t b = po.chunk_begin; b < po.chunk_end; ++b) put.put(a, b, prof.data() + a * points * m + b, m, points);
         tx.commit();
+        report_.profile_write_seconds += seconds_since(t_write);
         if (o_.progress) o_.progress({stage, c + 1, chunks});
       }
     } else {
@@ -147,7 +156,10 @@ class Recompute {
         cs.data = chunk_buf;
         out.assign(cs.rows() * m, 0.0f);
         back.assign(set.rows() * cs.meshes(), 0.0f);
+        auto t_kernel = Clock::now();
         if (Status st = cross_distance_profiles(cs, set, out, back, po); !st.ok()) return st;
+        report_.kernel_seconds += seconds_since(t_kernel);
+        const auto t_write = Clock::now();
         detail::Transaction tx(db_);
         for (std::size_t k = 0; k < members.size(); ++k)
           for (std::size_t b = 0; b < m; ++b)
@@ -157,6 +169,7 @@ class Recompute {
             for (std::size_t k = 0; k < members.size(); ++k)
               put.put(y, members[k], back.data() + y * points * members.size() + k, members.size(), points);
         tx.commit();
+        report_.profile_write_seconds += seconds_since(t_write);
         if (o_.progress) o_.progress({stage, c + 1, chunks});
       }
     }

@@ -10,13 +10,17 @@ runs AS MATERIALIZED (SELECT run_id, method, computed_at FROM distinction_status
 ra AS (SELECT run_id, method FROM runs WHERE method = coalesce(:a, 'exact')),
 rb AS (SELECT run_id, method FROM runs WHERE (:b IS NULL AND method <> coalesce(:a, 'exact')) OR method = :b
        ORDER BY computed_at DESC LIMIT 1),
-a AS (SELECT region_id, scale_index, value FROM distinctions WHERE run_id = (SELECT run_id FROM ra) AND value IS NOT NULL),
-b AS (SELECT region_id, scale_index, value FROM distinctions WHERE run_id = (SELECT run_id FROM rb) AND value IS NOT NULL),
-pairs AS (SELECT a.scale_index, a.value AS x, b.value AS y FROM a JOIN b USING (region_id, scale_index)),
-ranked AS (SELECT scale_index, x, y,
-                  rank() OVER (PARTITION BY scale_index ORDER BY x) + (count(*) OVER (PARTITION BY scale_index, x) - 1) / 2.0 AS rx,
-                  rank() OVER (PARTITION BY scale_index ORDER BY y) + (count(*) OVER (PARTITION BY scale_index, y) - 1) / 2.0 AS ry
-           FROM pairs),
+-- Matched through the distinctions primary key (run, region, scale): one lookup per score.
+pairs AS MATERIALIZED (
+  SELECT da.scale_index, da.value AS x, db.value AS y
+  FROM distinctions da
+  JOIN distinctions db ON db.run_id = (SELECT run_id FROM rb) AND db.region_id = da.region_id AND db.scale_index = da.scale_index
+  WHERE da.run_id = (SELECT run_id FROM ra) AND da.value IS NOT NULL AND db.value IS NOT NULL),
+ranked AS MATERIALIZED (
+  SELECT scale_index, x, y,
+         rank() OVER (PARTITION BY scale_index ORDER BY x) + (count(*) OVER (PARTITION BY scale_index, x) - 1) / 2.0 AS rx,
+         rank() OVER (PARTITION BY scale_index ORDER BY y) + (count(*) OVER (PARTITION BY scale_index, y) - 1) / 2.0 AS ry
+  FROM pairs),
 stats AS (SELECT scale_index, count(*) AS n, avg(abs(x - y)) AS mad, avg(x) AS mx, avg(y) AS my,
                  avg(rx) AS mrx, avg(ry) AS mry FROM ranked GROUP BY scale_index)
 SELECT (SELECT method FROM ra) AS run_a, (SELECT method FROM rb) AS run_b, s.scale_index,

@@ -4,17 +4,25 @@
 // on random descriptors; with peak memory. Random data is fine for timing: the work does not
 // depend on the values.
 //
-//   bench_distinction [--n ROWS] [--skip-shrec] [--skip-psb] [--repeat R]
+// (4) With --store DB (a store after ingest + classify, not recomputed): the same work on the
+// store's real descriptors in memory (whole matrix, then in recompute's chunks of 32 meshes),
+// beside a full `recompute` through the store on a copy of DB, so the store path's ratio to
+// the kernel is measured in one run.
+//
+//   bench_distinction [--n ROWS] [--skip-shrec] [--skip-psb] [--repeat R] [--store DB [--classification C] [--no-mmap]]
 #include <cblas.h>
 #include <sys/resource.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <string>
 #include <vector>
 
 #include "bench_util.h"
 #include "distinct/distinction.h"
+#include "distinct/store.h"
 #include "util/random.h"
 
 using namespace distinct;
@@ -74,13 +82,97 @@ void recompute(const char* name, std::size_t meshes, std::size_t per, std::size_
               double(rows) * meshes * 4 / 1e6, peak_rss_mb());
 }
 
+// (4): the kernel on a store's real descriptors, whole and chunked, against a recompute through
+// the store (on a copy), all in this run.
+int store_path(const std::string& path, const std::string& classification, bool mmap) {
+  namespace fs = std::filesystem;
+  const std::string copy = (fs::temp_directory_path() / "bench_distinction_store.db").string();
+  for (const char* ext : {"", "-wal", "-shm"}) fs::remove(copy + ext);
+  fs::copy_file(path, copy);
+  double whole = 0, chunked = 0, rank = 0;
+  std::size_t meshes = 0, rows = 0, scales = 0;
+  auto in_memory = [&]() -> int {
+    whole = chunked = rank = 0;
+    scales = 0;
+    distinct::OpenOptions ro;
+    ro.read_only = true;
+    auto db = distinct::Database::open(path, ro);
+    if (!db.ok()) {
+      std::fprintf(stderr, "%s\n", db.status().to_string().c_str());
+      return 1;
+    }
+    const distinct::QueryResult sc =
+        (*db)->query("SELECT j.value FROM parameter_sets p, json_each(p.scales) j ORDER BY p.id, j.key").value();
+    for (const auto& row : sc.rows) {
+      distinct::ScaleDescriptors d = (*db)->scale_descriptors(std::stod(row[0].text)).value();
+      const DescriptorSet set = d.set();
+      meshes = set.meshes();
+      rows = set.rows();
+      ++scales;
+      std::vector<float> prof(rows * meshes);
+      auto t0 = Clock::now();
+      if (!self_distance_profiles(set, prof).ok()) return 1;
+      whole += seconds_since(t0);
+      std::vector<std::uint32_t> row_mesh(rows);
+      for (std::size_t i = 0; i < rows; ++i) row_mesh[i] = std::uint32_t(i / d.points);
+      std::vector<int> labels(meshes);
+      for (std::size_t l = 0; l < meshes; ++l) labels[l] = int(l % 20);
+      t0 = Clock::now();
+      (void)distinctions(prof, meshes, row_mesh, labels, Measure::dcg, 2).value();
+      rank += seconds_since(t0);
+      ProfileOptions po;
+      t0 = Clock::now();
+      for (std::size_t c = 0; c < meshes; c += 32) {
+        po.chunk_begin = c;
+        po.chunk_end = std::min(meshes, c + 32);
+        if (!self_distance_profiles(set, prof, po).ok()) return 1;
+      }
+      chunked += seconds_since(t0);
+    }
+    return 0;
+  };
+  if (in_memory() != 0) return 1;
+  const double whole_before = whole, chunked_before = chunked;
+  auto db = distinct::Database::open(copy).value();
+  distinct::RecomputeOptions o;
+  o.classification = classification;
+  o.memory_map = mmap;
+  const auto t0 = Clock::now();
+  distinct::Result<distinct::RecomputeReport> r = db->recompute(o);
+  const double store = seconds_since(t0);
+  if (!r.ok()) {
+    std::fprintf(stderr, "%s\n", r.status().to_string().c_str());
+    return 1;
+  }
+  if (in_memory() != 0) return 1;
+  std::printf("store %s: %zu meshes x %zu descriptors x %zu scales (real descriptors)\n", path.c_str(), meshes, rows / meshes,
+              scales);
+  std::printf("  kernel in memory: profiles %.1f s whole, %.1f s in chunks of 32 meshes (before the store run; after it: "
+              "%.1f s, %.1f s); DCG ranking %.1f s\n",
+              whole_before, chunked_before, whole, chunked, rank);
+  std::printf("  recompute through the store: %.1f s: profiles %.1f s (reading descriptors %.1f s, kernel %.1f s, writing %zu "
+              "pairs %.1f s), scores + vertex maps %.1f s\n",
+              store, r->profile_seconds, r->descriptor_read_seconds, r->kernel_seconds, r->pairs_computed,
+              r->profile_write_seconds, r->score_seconds);
+  std::printf("  ratio store / kernel (whole profiles + ranking, mean of before and after): %.2fx\n",
+              store / (0.5 * (whole_before + whole) + rank));
+  db.reset();
+  for (const char* ext : {"", "-wal", "-shm"}) fs::remove(copy + ext);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::size_t n = 20000;
   int repeat = 3;
   bool shrec = true, psb = true;
+  std::string store, classification;
+  bool mmap = true;
   for (int i = 1; i < argc; ++i) {
+    if (i + 1 < argc && !std::strcmp(argv[i], "--store")) store = argv[++i];
+    if (i + 1 < argc && !std::strcmp(argv[i], "--classification")) classification = argv[++i];
+    if (!std::strcmp(argv[i], "--no-mmap")) mmap = false;
     if (i + 1 < argc && !std::strcmp(argv[i], "--n")) n = std::size_t(std::atol(argv[++i]));
     else if (i + 1 < argc && !std::strcmp(argv[i], "--repeat")) repeat = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--skip-shrec")) shrec = false;
@@ -114,5 +206,6 @@ int main(int argc, char** argv) {
               n, n, dim, repeat, bench::median(t_gemm), g, bench::median(t_prof), p, 100 * p / g);
   if (shrec) recompute("SHREC07-size recompute", 400, 128, 4, 20);
   if (psb) recompute("Princeton-test-size recompute", 907, 128, 4, 92);
+  if (!store.empty()) return store_path(store, classification, mmap);
   return 0;
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Incremental recompute benchmark (issue 4, figures 2, 4, 5): on a copy of a SHREC07 store
 # (real descriptors), the full recompute, then removing 1 mesh, adding 1 mesh back, and
-# relabeling 1 mesh, each as a fraction of the full recompute, with peak memory.
+# relabeling 1 mesh, each as a fraction of the full recompute, with peak memory. Each step is
+# timed as the whole commands a user runs (remove / ingest + relabel / relabel, then recompute).
 #   tests/bench/bench_incremental.sh BUILD_DIR SHREC_DB OFF_DIR
 # SHREC_DB: a database made by `distinct ingest` of OFF_DIR + `distinct classify --cla shrec07.cla`.
 set -euo pipefail
@@ -20,9 +21,8 @@ run() {  # label, command...: prints wall seconds and max RSS
 flags=${RECOMPUTE_FLAGS:-}  # e.g. --no-mmap
 full=$(run "full recompute" $D recompute "$db" --classification shrec07 --json $flags)
 rm1=$(run "remove 1 mesh" bash -c "$D remove $db 400 >/dev/null && $D recompute $db --classification shrec07 --json $flags")
-$D ingest "$db" "$off/400.off" > /dev/null
-$D relabel "$db" 400 Fourleg --classification shrec07 > /dev/null
-add1=$(run "add 1 mesh" $D recompute "$db" --classification shrec07 --json $flags)
+# Whole commands, as a user runs them: ingest the mesh, put it in its class, recompute.
+add1=$(run "add 1 mesh" bash -c "$D ingest $db $off/400.off >/dev/null && $D relabel $db 400 Fourleg --classification shrec07 >/dev/null && $D recompute $db --classification shrec07 --json $flags")
 rel=$(run "relabel 1 mesh" bash -c "$D relabel $db 1 Cup --classification shrec07 >/dev/null && $D recompute $db --classification shrec07 --json $flags")
 fresh=$(run "nothing changed" $D recompute "$db" --classification shrec07 --json $flags)
 full_s=$(echo "$full" | cut -d'|' -f2)

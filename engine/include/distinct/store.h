@@ -177,6 +177,9 @@ struct RecomputeReport {
   std::size_t vertex_maps_written = 0;  // (mesh, scale) vertex maps recomputed (meshes with a changed score)
   bool scores_were_fresh = false;   // nothing changed since the last recompute: nothing written
   double profile_seconds = 0, score_seconds = 0;
+  // Where the profile time goes: reading descriptors, the distance kernel, writing profile rows
+  // (including their commits).
+  double descriptor_read_seconds = 0, kernel_seconds = 0, profile_write_seconds = 0;
   // Approximate runs: FLANN indexes built from scratch (and why), points added to / removed
   // from stored indexes, time to load/update/build them and to search.
   std::size_t ann_built = 0, ann_added = 0, ann_removed = 0;
