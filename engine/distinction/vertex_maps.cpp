@@ -81,6 +81,21 @@ Result<std::vector<std::vector<float>>> vertex_maps(const Mesh& mesh, std::span<
     }
   }
   constexpr double kInf = std::numeric_limits<double>::infinity();
+  // The common case: every layer scores the same centres (a mesh's regions are scored or
+  // unrankable together). Then one branch-free min over the centres finds every layer's
+  // nearest scored centre; otherwise each layer's is found on its own.
+  bool uniform = true;
+  std::vector<double> penalty(n);  // 0 for a centre scored in some layer, +inf otherwise
+  std::vector<char> layer_scored(layers, 0);
+  for (std::size_t k = 0; k < n; ++k) {
+    bool any = false;
+    for (std::size_t j = 0; j < layers; ++j) {
+      any = any || mask[k * layers + j] != 0;
+      layer_scored[j] = layer_scored[j] || mask[k * layers + j] != 0;
+      uniform = uniform && mask[k * layers + j] == mask[k * layers];
+    }
+    penalty[k] = any ? 0.0 : kInf;
+  }
   const float inv = float(1.0 / (2 * sigma * sigma));
   const double window = kWindowSigmas2 * sigma * sigma;
   const double *px = cx.data(), *py = cy.data(), *pz = cz.data();
@@ -114,10 +129,16 @@ Result<std::vector<std::vector<float>>> vertex_maps(const Mesh& mesh, std::span<
   for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
     const double x = mesh.vertices[v][0], y = mesh.vertices[v][1], z = mesh.vertices[v][2];
     for (std::size_t k = 0; k < n; ++k) pd[k] = (px[k] - x) * (px[k] - x) + (py[k] - y) * (py[k] - y) + (pz[k] - z) * (pz[k] - z);
-    std::fill(nearest.begin(), nearest.end(), kInf);
-    for (std::size_t k = 0; k < n; ++k)
-      for (std::size_t j = 0; j < layers; ++j)
-        if (mask[k * layers + j] != 0 && pd[k] < nearest[j]) nearest[j] = pd[k];
+    if (uniform) {
+      double m = kInf;
+      for (std::size_t k = 0; k < n; ++k) m = std::min(m, pd[k] + penalty[k]);
+      for (std::size_t j = 0; j < layers; ++j) nearest[j] = layer_scored[j] ? m : kInf;
+    } else {
+      std::fill(nearest.begin(), nearest.end(), kInf);
+      for (std::size_t k = 0; k < n; ++k)
+        for (std::size_t j = 0; j < layers; ++j)
+          if (mask[k * layers + j] != 0 && pd[k] < nearest[j]) nearest[j] = pd[k];
+    }
     // Usually every scored layer has the same nearest centre (a mesh's regions are scored or
     // unrankable together): one pass for all. Otherwise each layer on its own.
     double base = kInf;
