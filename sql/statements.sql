@@ -164,9 +164,10 @@ SELECT id, classification_version, meshes_fingerprint, sigma, method, neighbors 
 WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3 AND method = ?4 AND neighbors = ?5;
 
 -- name: runs_of
-SELECT run.id, run.method, st.state FROM distinction_runs run JOIN distinction_status st ON st.run_id = run.id
+SELECT run.id, st.classification, run.measure, run.method, run.neighbors, run.computed_at, st.state, run.sigma
+FROM distinction_runs run JOIN distinction_status st ON st.run_id = run.id
 WHERE run.parameter_set_id = ?1 AND run.classification_id = ?2 AND run.measure = ?3
-ORDER BY st.state = 'fresh' DESC, run.computed_at DESC, run.id DESC;
+ORDER BY run.computed_at DESC, run.id DESC;
 
 -- name: insert_run
 INSERT INTO distinction_runs (parameter_set_id, classification_id, measure, classification_version,
@@ -225,13 +226,6 @@ LEFT JOIN descriptor_runs dr ON dr.mesh_id = m.id AND dr.parameter_set_id = ?2 W
 -- name: descriptors_of_mesh
 SELECT r.point_index, d.scale_index, d.value FROM regions r JOIN descriptors d ON d.region_id = r.id
 WHERE r.mesh_id = ?1 AND r.parameter_set_id = ?2;
-
--- name: run_state
-SELECT run_id, classification, measure, method, neighbors, computed_at, state
-FROM distinction_status WHERE run_id = ?1;
-
--- name: run_sigma
-SELECT sigma FROM distinction_runs WHERE id = ?1;
 
 -- name: scores_of_mesh
 SELECT r.point_index, d.value FROM regions r JOIN distinctions d ON d.region_id = r.id

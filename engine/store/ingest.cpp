@@ -18,6 +18,7 @@
 
 #include "store/database_impl.h"
 #include "store/schema.h"
+#include "store/tables.h"
 #include "util/failure.h"
 #include "util/parallel.h"
 #include "util/sha256.h"
@@ -81,12 +82,7 @@ Result<DescribeOptions> sampling_for(const detail::Connection& db, const IngestO
     return Status(ErrorCode::invalid_argument, "the database has " + std::to_string(sets) +
                                                    " parameter sets: choose one with --parameter-set (see `distinct status`), "
                                                    "or give --points, --seed and --scales");
-  if (have_base) {
-    d.scales.clear();
-    Statement sc = db.prepare(detail::statement("parameter_set_scales"));
-    sc.bind(1, base_id);
-    while (sc.step()) d.scales.push_back(sc.real(0));
-  }
+  if (have_base) d.scales = detail::resolve_parameter_set(db, base_id).scales;
   if (o.points) d.sampling.count = *o.points;
   if (o.seed) d.sampling.seed = *o.seed;
   if (o.scales) d.scales = *o.scales;

@@ -17,8 +17,8 @@ using detail::Statement;
 
 namespace {
 
-StoredMesh mesh_from(const detail::Connection& db, Statement& s) {
-  if (!s.step()) fail(ErrorCode::not_found, "");
+// The mesh of a stepped mesh_record_by_* row, with its geometry.
+StoredMesh mesh_from(const detail::Connection& db, const Statement& s) {
   StoredMesh m;
   m.id = s.integer(0);
   m.name = s.text(1);
@@ -37,36 +37,48 @@ std::int64_t mesh_id(const detail::Connection& db, const std::string& name) {
   return s.integer(0);
 }
 
+// The regions of one mesh for a parameter set, by point index (normals only when asked for).
+// Fails not_found when it has none, corruption when point indices are not 0..n-1.
+void read_mesh_regions(const detail::Connection& db, const std::string& mesh, std::int64_t mesh_id, std::int64_t ps,
+                       std::vector<std::int64_t>& ids, std::vector<Vec3>& centres, std::vector<Vec3>* normals) {
+  Statement s = db.prepare(detail::statement("regions_of_mesh"));
+  s.bind(1, mesh_id).bind(2, ps);
+  while (s.step()) {
+    if (std::size_t(s.integer(1)) != ids.size()) fail(ErrorCode::corruption, mesh + ": region point indices are not 0..n-1");
+    ids.push_back(s.integer(0));
+    centres.push_back({float(s.real(2)), float(s.real(3)), float(s.real(4))});
+    if (normals) normals->push_back({float(s.real(5)), float(s.real(6)), float(s.real(7))});
+  }
+  if (ids.empty())
+    fail(ErrorCode::not_found, mesh + ": no regions for parameter set " + std::to_string(ps) +
+                                   " (ingest it with that set's parameters)");
+}
+
 bool descriptors_fresh(const detail::Connection& db, std::int64_t mesh, std::int64_t ps) {
   Statement s = db.prepare(detail::statement("descriptor_freshness"));
   s.bind(1, mesh).bind(2, ps);
   return s.step() && s.type(0) != SQLITE_NULL && s.integer(0) != 0;
 }
 
-// The run a query names, its freshness checked. Fails not_found / stale.
+// The run a query names (fresh preferred, then newest), its freshness checked. Fails
+// not_found / stale.
 RunInfo open_run(const detail::Connection& db, const detail::ParameterSetInfo& ps, const ScoreQuery& q) {
   const detail::ClassificationInfo cf = detail::resolve_classification(db, q.classification);
-  const std::vector<std::int64_t> runs = detail::runs_for(db, ps.id, cf.id, measure_name(q.measure), q.method);
+  const std::vector<detail::RunRow> runs = detail::runs_for(db, ps.id, cf.id, measure_name(q.measure), q.method);
   if (runs.empty())
     fail(ErrorCode::not_found, std::string("no distinction (") + measure_name(q.measure) +
                                    (q.method.empty() ? "" : ", " + q.method) + ") of classification '" + cf.name +
                                    "' for parameter set " + std::to_string(ps.id) + ": run `distinct recompute` first");
-  Statement s = db.prepare(detail::statement("run_state"));
-  s.bind(1, runs.front());
-  if (!s.step()) fail(ErrorCode::internal, "distinction run without status");
+  const detail::RunRow& row = runs.front();
   RunInfo r;
-  r.run_id = s.integer(0);
-  r.classification = s.text(1);
-  r.measure = s.text(2);
-  r.method = s.text(3);
-  r.neighbors = std::size_t(s.integer(4));
-  r.computed_at = s.text(5);
-  r.state = s.text(6);
-  {
-    Statement sig = db.prepare(detail::statement("run_sigma"));
-    sig.bind(1, r.run_id);
-    if (sig.step()) r.sigma = sig.real(0);
-  }
+  r.run_id = row.id;
+  r.classification = row.classification;
+  r.measure = row.measure;
+  r.method = row.method;
+  r.neighbors = std::size_t(row.neighbors);
+  r.computed_at = row.computed_at;
+  r.state = row.state;
+  r.sigma = row.sigma;
   r.fresh = r.state == "fresh";
   if (!r.fresh && !q.allow_stale)
     fail(ErrorCode::stale, "the distinction of classification '" + cf.name + "' is " + r.state +
@@ -106,13 +118,8 @@ Result<StoredMesh> Database::mesh(const std::string& name) {
   return guarded([&]() -> Result<StoredMesh> {
     Statement s = impl_->prepare("mesh_record_by_name");
     s.bind(1, name);
-    try {
-      return mesh_from(*impl_->db, s);
-    } catch (const detail::Failure& f) {
-      if (f.status.code() == ErrorCode::not_found && f.status.message().empty())
-        return Status(ErrorCode::not_found, "no mesh named '" + name + "'");
-      throw;
-    }
+    if (!s.step()) return Status(ErrorCode::not_found, "no mesh named '" + name + "'");
+    return mesh_from(*impl_->db, s);
   });
 }
 
@@ -120,13 +127,8 @@ Result<StoredMesh> Database::mesh(std::int64_t id) {
   return guarded([&]() -> Result<StoredMesh> {
     Statement s = impl_->prepare("mesh_record_by_id");
     s.bind(1, id);
-    try {
-      return mesh_from(*impl_->db, s);
-    } catch (const detail::Failure& f) {
-      if (f.status.code() == ErrorCode::not_found && f.status.message().empty())
-        return Status(ErrorCode::not_found, "no mesh with id " + std::to_string(id));
-      throw;
-    }
+    if (!s.step()) return Status(ErrorCode::not_found, "no mesh with id " + std::to_string(id));
+    return mesh_from(*impl_->db, s);
   });
 }
 
@@ -137,17 +139,7 @@ Result<StoredRegions> Database::regions(const std::string& mesh, std::int64_t pa
     r.mesh_id = mesh_id(*impl_->db, mesh);
     r.parameter_set_id = ps.id;
     r.scales = ps.scales;
-    Statement s = impl_->prepare("regions_of_mesh");
-    s.bind(1, r.mesh_id).bind(2, ps.id);
-    while (s.step()) {
-      if (std::size_t(s.integer(1)) != r.region_ids.size()) fail(ErrorCode::corruption, mesh + ": region point indices are not 0..n-1");
-      r.region_ids.push_back(s.integer(0));
-      r.centres.push_back({float(s.real(2)), float(s.real(3)), float(s.real(4))});
-      r.normals.push_back({float(s.real(5)), float(s.real(6)), float(s.real(7))});
-    }
-    if (r.region_ids.empty())
-      return Status(ErrorCode::not_found, mesh + ": no regions for parameter set " + std::to_string(ps.id) +
-                                              " (ingest it with that set's parameters)");
+    read_mesh_regions(*impl_->db, mesh, r.mesh_id, ps.id, r.region_ids, r.centres, &r.normals);
     r.fresh = descriptors_fresh(*impl_->db, r.mesh_id, ps.id);
     return r;
   });
@@ -215,17 +207,7 @@ Result<RegionScores> Database::region_scores(const std::string& mesh, const Scor
     const ScoreSource src = score_source(*impl_->db, mesh, query);
     RegionScores r;
     r.run = src.run;
-    {
-      Statement s = impl_->prepare("regions_of_mesh");
-      s.bind(1, src.mesh).bind(2, src.ps.id);
-      while (s.step()) {
-        if (std::size_t(s.integer(1)) != r.region_ids.size()) fail(ErrorCode::corruption, mesh + ": region point indices are not 0..n-1");
-        r.region_ids.push_back(s.integer(0));
-        r.centres.push_back({float(s.real(2)), float(s.real(3)), float(s.real(4))});
-      }
-    }
-    if (r.region_ids.empty())
-      return Status(ErrorCode::not_found, mesh + ": no regions for parameter set " + std::to_string(src.ps.id));
+    read_mesh_regions(*impl_->db, mesh, src.mesh, src.ps.id, r.region_ids, r.centres, nullptr);
     r.scores.assign(r.region_ids.size(), std::nullopt);
     Statement s = impl_->prepare("scores_of_mesh");
     s.bind(1, src.mesh).bind(2, src.ps.id).bind(3, r.run.run_id).bind(4, std::int64_t(src.scale));

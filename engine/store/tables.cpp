@@ -227,16 +227,19 @@ std::optional<StoredRun> find_run(const Connection& db, const RunKey& key) {
   return StoredRun{s.integer(0), {s.integer(1), s.text(2), s.real(3)}};
 }
 
-std::vector<std::int64_t> runs_for(const Connection& db, std::int64_t parameter_set, std::int64_t classification,
-                                   const std::string& measure, const std::string& method) {
-  std::vector<std::int64_t> out;
+std::vector<RunRow> runs_for(const Connection& db, std::int64_t parameter_set, std::int64_t classification,
+                             const std::string& measure, const std::string& method) {
+  std::vector<RunRow> out;
   Statement s = named(db, "runs_of");
   s.bind(1, parameter_set).bind(2, classification).bind(3, measure);
   while (s.step()) {
-    const std::string m = s.text(1);
-    const bool match = method.empty() || m == method || (method == "approx" && m.rfind("approx", 0) == 0);
-    if (match) out.push_back(s.integer(0));
+    const std::string m = s.text(3);
+    if (!method.empty() && m != method && !(method == "approx" && m.rfind("approx", 0) == 0)) continue;
+    out.push_back({s.integer(0), s.text(1), s.text(2), m, s.text(5), s.text(6), s.integer(4), s.real(7)});
   }
+  // Fresh first, keeping newest first within each group. (Sorting here rather than in SQL:
+  // an ORDER BY on the view's state would evaluate its fingerprint check once more per run.)
+  std::stable_partition(out.begin(), out.end(), [](const RunRow& r) { return r.state == "fresh"; });
   return out;
 }
 

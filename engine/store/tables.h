@@ -123,10 +123,16 @@ struct StoredRun {
 };
 std::optional<StoredRun> find_run(const Connection& db, const RunKey& key);
 // The runs of (parameter set, classification, measure) whose method is `method` ("exact",
-// "approx" for any approximate setting, a full method string, or "" for any): run ids, fresh
-// ones first, newest first.
-std::vector<std::int64_t> runs_for(const Connection& db, std::int64_t parameter_set, std::int64_t classification,
-                                   const std::string& measure, const std::string& method);
+// "approx" for any approximate setting, a full method string, or "" for any), with their
+// state (view distinction_status), fresh ones first, newest first.
+struct RunRow {
+  std::int64_t id = 0;
+  std::string classification, measure, method, computed_at, state;
+  std::int64_t neighbors = 0;
+  double sigma = 0;
+};
+std::vector<RunRow> runs_for(const Connection& db, std::int64_t parameter_set, std::int64_t classification,
+                             const std::string& measure, const std::string& method);
 // Creates the run or updates its inputs (and computed_at) in place; returns its id.
 std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs& inputs, std::optional<std::int64_t> existing);
 std::size_t run_score_count(const Connection& db, std::int64_t run);
