@@ -89,7 +89,10 @@ void add_recompute(CLI::App& app, int& exit_code) {
                 << ",\"pairs_reused\":" << r->pairs_reused << ",\"scores\":" << r->scores
                 << ",\"unrankable\":" << r->unrankable << ",\"scores_written\":" << r->scores_written
                 << ",\"vertex_maps_written\":" << r->vertex_maps_written << ",\"scores_were_fresh\":" << (r->scores_were_fresh ? "true" : "false")
-                << ",\"profile_seconds\":" << r->profile_seconds << ",\"score_seconds\":" << r->score_seconds;
+                << ",\"profile_seconds\":" << r->profile_seconds << ",\"descriptor_read_seconds\":" << r->descriptor_read_seconds
+                << ",\"kernel_seconds\":" << r->kernel_seconds << ",\"profile_write_seconds\":" << r->profile_write_seconds
+                << ",\"profile_write_wait_seconds\":" << r->profile_write_wait_seconds << ",\"vertex_map_seconds\":" << r->vertex_map_seconds
+                << ",\"score_seconds\":" << r->score_seconds;
       if (a->approx)
         std::cout << ",\"ann_built\":" << r->ann_built << ",\"ann_added\":" << r->ann_added << ",\"ann_removed\":" << r->ann_removed
                   << ",\"ann_index_seconds\":" << r->ann_index_seconds << ",\"ann_search_seconds\":" << r->ann_search_seconds;

@@ -155,9 +155,17 @@ SELECT mesh_id, target_id, mesh_hash, target_hash FROM profiles WHERE parameter_
 -- name: profiles_of_scale
 SELECT mesh_id, target_id, distances FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2;
 
+-- A plain INSERT after deleting the old row, not INSERT OR REPLACE: with foreign keys on, a
+-- REPLACE needs a statement journal, which copied a 16 KB page per row and tripled the cost.
 -- name: put_profile
-INSERT OR REPLACE INTO profiles (parameter_set_id, scale_index, mesh_id, target_id, mesh_hash, target_hash, distances)
+INSERT INTO profiles (parameter_set_id, scale_index, mesh_id, target_id, mesh_hash, target_hash, distances)
 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7);
+
+-- name: delete_profile
+DELETE FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2 AND mesh_id = ?3 AND target_id = ?4;
+
+-- name: delete_mesh_profiles
+DELETE FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2 AND mesh_id = ?3;
 
 -- name: find_run
 SELECT id, classification_version, meshes_fingerprint, sigma, method, neighbors FROM distinction_runs
@@ -206,8 +214,12 @@ SELECT mesh_id, scale_index FROM vertex_maps WHERE run_id = ?1;
 -- name: delete_run_maps_of_mesh
 DELETE FROM vertex_maps WHERE run_id = ?1 AND mesh_id = ?2;
 
+-- (Delete, then a plain INSERT: see put_profile.)
+-- name: delete_vertex_map
+DELETE FROM vertex_maps WHERE run_id = ?1 AND mesh_id = ?2 AND scale_index = ?3;
+
 -- name: put_vertex_map
-INSERT OR REPLACE INTO vertex_maps (run_id, mesh_id, scale_index, vertex_values) VALUES (?1, ?2, ?3, ?4);
+INSERT INTO vertex_maps (run_id, mesh_id, scale_index, vertex_values) VALUES (?1, ?2, ?3, ?4);
 
 -- name: mesh_record_by_name
 SELECT id, name, centre_x, centre_y, centre_z, radius_max, radius_rms, area FROM meshes WHERE name = ?1;

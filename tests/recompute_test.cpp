@@ -2,6 +2,7 @@
 // add, remove, relabel and new classification, the incremental scores equal a from-scratch
 // recompute; adding costs only the new pairs, removing and relabeling no distance work.
 #include <doctest/doctest.h>
+#include <sqlite3.h>
 
 #include <cmath>
 #include <filesystem>
@@ -208,4 +209,66 @@ TEST_CASE("recomputing some scales drops the run's other scales rather than serv
   CHECK(count("SELECT count(*) FROM distinctions WHERE scale_index <> 1") == "0");
   CHECK(count("SELECT count(*) FROM vertex_maps WHERE scale_index <> 1") == "0");
   CHECK(count("SELECT count(*) FROM region_distinctions") == "36");
+}
+
+TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh through the upgrade to 6") {
+  Dir dir;
+  write_meshes(dir);
+  const std::string path = dir / "v5.db";
+  std::vector<std::string> files;
+  for (int i = 0; i < 6; ++i) files.push_back(dir / ("s" + std::to_string(i) + ".off"));
+  std::map<std::string, double> before;
+  std::size_t pairs = 0;
+  {
+    auto db = create(path);
+    db->ingest(files, small()).value();
+    db->classify("kinds", kinds({0, 1, 2, 3, 4, 5})).value();
+    pairs = db->recompute(in("kinds")).value().pairs_computed;
+    before = scores(*db, "kinds");
+  }
+  // Turn the profile table back into version 5's: full 64-digit hashes, the old indexes.
+  sqlite3* raw = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
+  const char* downgrade = R"(
+    CREATE TABLE p5 (parameter_set_id INTEGER NOT NULL, scale_index INTEGER NOT NULL, mesh_id INTEGER NOT NULL,
+      target_id INTEGER NOT NULL, mesh_hash TEXT NOT NULL, target_hash TEXT NOT NULL, distances BLOB NOT NULL,
+      PRIMARY KEY (parameter_set_id, scale_index, mesh_id, target_id)) WITHOUT ROWID;
+    INSERT INTO p5 SELECT p.parameter_set_id, p.scale_index, p.mesh_id, p.target_id,
+      (SELECT content_hash FROM meshes WHERE id = p.mesh_id), (SELECT content_hash FROM meshes WHERE id = p.target_id), p.distances
+      FROM profiles p;
+    DROP TABLE profiles;
+    ALTER TABLE p5 RENAME TO profiles;
+    CREATE INDEX profiles_by_target ON profiles(target_id);
+    CREATE INDEX profiles_by_mesh ON profiles(mesh_id);
+    DELETE FROM schema_migrations WHERE version = 6;
+    PRAGMA user_version = 5;)";
+  REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);
+  sqlite3_close(raw);
+
+  auto db = Database::open(path).value();
+  CHECK(db->schema_version() == 6);
+  const QueryResult q = db->query("SELECT count(*), min(length(mesh_hash)), max(length(target_hash)) FROM profiles").value();
+  CHECK(std::stoul(q.rows[0][0].text) == pairs);
+  CHECK(q.rows[0][1].text == "16");
+  CHECK(q.rows[0][2].text == "16");
+  CHECK(db->query("SELECT count(*) FROM sqlite_master WHERE type = 'index' AND tbl_name = 'profiles'").value().rows[0][0].text ==
+        "0");  // no secondary index (the primary key is the WITHOUT ROWID table itself)
+  // Every pair is still fresh: nothing is computed, and a new classification's scores equal
+  // the old ones' computed from the same profiles.
+  RecomputeReport r = db->recompute(in("kinds")).value();
+  CHECK(r.pairs_computed == 0);
+  CHECK(r.scores_were_fresh);
+  db->classify("again", kinds({0, 1, 2, 3, 4, 5})).value();
+  r = db->recompute(in("again")).value();
+  CHECK(r.pairs_computed == 0);
+  CHECK(r.pairs_reused == pairs);
+  check_equal(scores(*db, "again"), before);
+  // A changed mesh still makes its pairs stale under the shortened hashes.
+  Mesh m = synth::scaled(synth::example("cup").value(), {1.3, 1.3, 0.7});
+  REQUIRE(write_off(m, dir / "s2.off").ok());
+  IngestOptions replace = small();
+  replace.replace = true;
+  db->ingest({dir / "s2.off"}, replace).value();
+  r = db->recompute(in("again")).value();
+  CHECK(r.pairs_computed == 2 * 5 * 2);  // s2 against the other five, both ways, at two scales
 }

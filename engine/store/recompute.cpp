@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <future>
 
 #include "distinction/pair_cover.h"
 #include "store/ann_store.h"
@@ -49,7 +50,7 @@ class Recompute {
       const std::size_t m = meshes_.size(), all = m * (m - 1) * scale_idx_.size();
       report_.pairs_reused = all - std::min(report_.pairs_computed, all);
     }
-    report_.profile_seconds = seconds_since(t_prof);
+    report_.profile_seconds = seconds_since(t_prof) - early_score_seconds_;
     const auto t_score = Clock::now();
     if (run_is_fresh()) {
       report_.scores_were_fresh = true;
@@ -60,7 +61,7 @@ class Recompute {
     for (std::size_t si = 0; o_.approximate && si < scale_idx_.size(); ++si)
       if (Status s = approximate_scores(si, scores[scale_idx_[si]]); !s.ok()) return s;
     if (Status s = write_run(scores); !s.ok()) return s;
-    report_.score_seconds = seconds_since(t_score);
+    report_.score_seconds = seconds_since(t_score) + early_score_seconds_;
     return report_;
   }
 
@@ -83,6 +84,7 @@ class Recompute {
     inputs_.classification_version = cf_.version;
     inputs_.fingerprint = meshes_.fingerprint();
     inputs_.sigma = o_.sigma;
+    exact_.assign(ps_.scales.size(), {});
     row_mesh_.resize(meshes_.size() * ps_.points);
     for (std::size_t i = 0; i < row_mesh_.size(); ++i) row_mesh_[i] = std::uint32_t(i / ps_.points);
   }
@@ -118,25 +120,48 @@ class Recompute {
     if (from_scratch) {
       // From scratch (the cover of all pairs holds all meshes but one, and every pair has one
       // of them): symmetric chunks over all meshes, each pair of blocks once. (Taking the
-      // cross path here computed every pair from both sides: twice the kernel time.)
+      // cross path here computed every pair from both sides: twice the kernel time.) Chunk c
+      // completes the rows of its own meshes (their pairs with earlier meshes came from
+      // earlier chunks), and only those are written: in key order, so every insert appends.
+      // A kill loses the other direction of the chunks done; the resumed run takes the
+      // incremental path for the meshes whose rows are missing.
+      //
+      // Chunk c's rows are written on a second thread (the only one talking to SQLite
+      // meanwhile) while the kernel computes chunk c + 1, which writes only rows of later
+      // meshes: the writes take the CPU time the kernel's threads leave between block pairs
+      // instead of adding to it. Progress is reported on the calling thread.
       std::vector<float> prof(m * points * m, 0.0f);
+      std::future<void> writing;
+      auto write_chunk = [&](std::size_t begin, std::size_t end) {
+        const auto t_write = Clock::now();
+        detail::Transaction tx(db_);
+        for (std::size_t a = begin; a < end; ++a) put.put_mesh(a, prof.data() + a * points * m, points);
+        tx.commit();
+        report_.profile_write_seconds += seconds_since(t_write);
+      };
+      auto wait_for_write = [&](std::size_t done) {
+        const auto t_wait = Clock::now();
+        writing.get();
+        report_.profile_write_wait_seconds += seconds_since(t_wait);
+        if (o_.progress) o_.progress({stage, done, chunks});
+      };
       for (std::size_t c = 0; c < chunks; ++c) {
         po.chunk_begin = c * chunk;
         po.chunk_end = std::min(m, (c + 1) * chunk);
         auto t_kernel = Clock::now();
-        if (Status st = self_distance_profiles(set, prof, po); !st.ok()) return st;
+        Status st = self_distance_profiles(set, prof, po);
         report_.kernel_seconds += seconds_since(t_kernel);
-        const auto t_write = Clock::now();
-        detail::Transaction tx(db_);
-        for (std::size_t a = po.chunk_begin; a < po.chunk_end; ++a)
-          for (std::size_t b = po.chunk_begin; b < m; ++b)
-            if (a != b) put.put(a, b, prof.data() + a * points * m + b, m, points);
-        for (std::size_t a = po.chunk_end; a < m; ++a)
-          for (std::size_t b = po.chunk_begin; b < po.chunk_end; ++b) put.put(a, b, prof.data() + a * points * m + b, m, points);
-        tx.commit();
-        report_.profile_write_seconds += seconds_since(t_write);
-        if (o_.progress) o_.progress({stage, c + 1, chunks});
+        if (writing.valid()) wait_for_write(c);
+        if (!st.ok()) return st;
+        writing = std::async(std::launch::async, write_chunk, po.chunk_begin, po.chunk_end);
       }
+      wait_for_write(chunks);
+      // The whole matrix is in memory: score it now rather than read it back.
+      const auto t_score = Clock::now();
+      Result<std::vector<double>> exact = distinctions(prof, m, row_mesh_, labels_, o_.measure, o_.threads);
+      if (!exact.ok()) return exact.status();
+      exact_[scale] = std::move(*exact);
+      early_score_seconds_ += seconds_since(t_score);
     } else {
       // Incremental: pairs of the dirty meshes with everything, chunk by chunk; both
       // directions come from one pass (the dirty rows of `back` are not needed: pairs among
@@ -161,9 +186,7 @@ class Recompute {
         report_.kernel_seconds += seconds_since(t_kernel);
         const auto t_write = Clock::now();
         detail::Transaction tx(db_);
-        for (std::size_t k = 0; k < members.size(); ++k)
-          for (std::size_t b = 0; b < m; ++b)
-            if (b != members[k]) put.put(members[k], b, out.data() + k * points * m + b, m, points);
+        for (std::size_t k = 0; k < members.size(); ++k) put.put_mesh(members[k], out.data() + k * points * m, points);
         for (std::size_t y = 0; y < m; ++y)
           if (!dirty[y])
             for (std::size_t k = 0; k < members.size(); ++k)
@@ -241,7 +264,9 @@ class Recompute {
     std::vector<float> profiles;
     for (std::size_t si = 0; si < scale_idx_.size(); ++si) {
       const std::size_t scale = scale_idx_[si];
-      if (!o_.approximate) {
+      if (!o_.approximate && !exact_[scale].empty()) {
+        scores[scale] = std::move(exact_[scale]);
+      } else if (!o_.approximate) {
         detail::read_profiles(db_, ps_, scale, meshes_, profiles);
         Result<std::vector<double>> exact = distinctions(profiles, meshes_.size(), row_mesh_, labels_, o_.measure, o_.threads);
         if (!exact.ok()) return exact.status();
@@ -258,8 +283,11 @@ class Recompute {
       }
       if (o_.progress) o_.progress({"scores", si + 1, scale_idx_.size()});
     }
-    if (o_.vertex_maps)
+    if (o_.vertex_maps) {
+      const auto t_maps = Clock::now();
       if (Status s = write_vertex_maps(run, scores, changed); !s.ok()) return s;
+      report_.vertex_map_seconds = seconds_since(t_maps);
+    }
     tx.commit();
     return {};
   }
@@ -305,6 +333,8 @@ class Recompute {
   detail::RunKey key_;
   detail::RunInputs inputs_;
   std::vector<std::uint32_t> row_mesh_;  // mesh of each (mesh, point) row
+  std::vector<std::vector<double>> exact_;  // per scale: exact scores computed with the profiles, or empty
+  double early_score_seconds_ = 0;          // time spent computing exact_
   // Working state.
   std::vector<float> x_;                 // descriptors of one scale
   detail::RegionTable regions_;

@@ -179,6 +179,10 @@ Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangl
   return m;
 }
 
+namespace {
+std::string_view profile_hash(const RankedMesh& m) { return std::string_view(m.hash).substr(0, kProfileHashDigits); }
+}  // namespace
+
 std::vector<char> fresh_profile_pairs(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes) {
   const std::size_t m = meshes.size();
   std::vector<char> fresh(m * m, 0);
@@ -187,7 +191,7 @@ std::vector<char> fresh_profile_pairs(const Connection& db, std::int64_t ps, std
   while (s.step()) {
     const std::size_t a = meshes.find(s.integer(0)), b = meshes.find(s.integer(1));
     if (a == SIZE_MAX || b == SIZE_MAX) continue;
-    if (s.text(2) == meshes.meshes[a].hash && s.text(3) == meshes.meshes[b].hash) fresh[a * m + b] = 1;
+    if (s.text(2) == profile_hash(meshes.meshes[a]) && s.text(3) == profile_hash(meshes.meshes[b])) fresh[a * m + b] = 1;
   }
   return fresh;
 }
@@ -209,14 +213,33 @@ void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t
 }
 
 ProfileWriter::ProfileWriter(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes)
-    : insert_(named(db, "put_profile")), ps_(ps), scale_(scale), meshes_(meshes) {}
+    : insert_(named(db, "put_profile")), delete_(named(db, "delete_profile")), delete_mesh_(named(db, "delete_mesh_profiles")),
+      ps_(ps), scale_(scale), meshes_(meshes) {}
 
 void ProfileWriter::put(std::size_t a, std::size_t b, const float* rows, std::size_t stride, std::size_t points) {
   column_.resize(points);
   for (std::size_t p = 0; p < points; ++p) column_[p] = rows[p * stride];
+  delete_.reset();
+  delete_.bind(1, ps_).bind(2, std::int64_t(scale_)).bind(3, meshes_.meshes[a].id).bind(4, meshes_.meshes[b].id).run();
+  insert(a, b, column_.data(), points);
+}
+
+void ProfileWriter::put_mesh(std::size_t a, const float* block, std::size_t points) {
+  const std::size_t m = meshes_.size();
+  rows_.resize(m * points);
+  for (std::size_t p = 0; p < points; ++p)
+    for (std::size_t b = 0; b < m; ++b) rows_[b * points + p] = block[p * m + b];
+  delete_mesh_.reset();
+  delete_mesh_.bind(1, ps_).bind(2, std::int64_t(scale_)).bind(3, meshes_.meshes[a].id).run();
+  for (std::size_t b = 0; b < m; ++b)
+    if (b != a) insert(a, b, rows_.data() + b * points, points);
+}
+
+void ProfileWriter::insert(std::size_t a, std::size_t b, const float* distances, std::size_t points) {
   insert_.reset();
   insert_.bind(1, ps_).bind(2, std::int64_t(scale_)).bind(3, meshes_.meshes[a].id).bind(4, meshes_.meshes[b].id)
-      .bind(5, meshes_.meshes[a].hash).bind(6, meshes_.meshes[b].hash).bind_blob(7, column_.data(), points * sizeof(float)).run();
+      .bind(5, profile_hash(meshes_.meshes[a])).bind(6, profile_hash(meshes_.meshes[b]))
+      .bind_blob(7, distances, points * sizeof(float)).run();
   ++written_;
 }
 
@@ -333,6 +356,7 @@ std::vector<std::size_t> vertex_map_counts(const Connection& db, std::int64_t ru
 }
 
 void write_vertex_map(const Connection& db, std::int64_t run, std::int64_t mesh, std::size_t scale, std::span<const float> values) {
+  named(db, "delete_vertex_map").bind(1, run).bind(2, mesh).bind(3, std::int64_t(scale)).run();
   named(db, "put_vertex_map").bind(1, run).bind(2, mesh).bind(3, std::int64_t(scale))
       .bind_blob(4, values.data(), values.size() * sizeof(float)).run();
 }

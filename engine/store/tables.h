@@ -81,8 +81,11 @@ RegionTable read_regions(const Connection& db, const ParameterSetInfo& ps, const
 // The stored geometry of a mesh (vertices only unless `with_triangles`). Errors: not_found.
 Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangles);
 
-// Profiles (per ordered pair of meshes and scale; float32 per point of the query mesh).
-// fresh[a * m + b] = 1 where the stored pair (a, b) was computed from both current contents.
+// Profiles (per ordered pair of meshes and scale; float32 per point of the query mesh). A row
+// records the first kProfileHashDigits hex digits of both meshes' content hashes (migration
+// 0006). fresh[a * m + b] = 1 where the stored pair (a, b) was computed from both current
+// contents.
+inline constexpr std::size_t kProfileHashDigits = 16;
 std::vector<char> fresh_profile_pairs(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes);
 // All stored profiles of one scale into out[(a * points + p) * m + b] (m = ranked meshes).
 void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
@@ -93,14 +96,19 @@ class ProfileWriter {
   ProfileWriter(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes);
   // Stores pair (a, b): `points` floats at rows[p * stride] for p in [0, points).
   void put(std::size_t a, std::size_t b, const float* rows, std::size_t stride, std::size_t points);
+  // Replaces every stored pair (a, *) by the pairs (a, b), b != a, in b order (the primary
+  // key's: rows append): block is a's points x m profile matrix, block[p * m + b].
+  void put_mesh(std::size_t a, const float* block, std::size_t points);
   std::size_t written() const { return written_; }
 
  private:
-  Statement insert_;
+  void insert(std::size_t a, std::size_t b, const float* distances, std::size_t points);
+
+  Statement insert_, delete_, delete_mesh_;
   std::int64_t ps_;
   std::size_t scale_;
   const RankedMeshes& meshes_;
-  std::vector<float> column_;
+  std::vector<float> column_, rows_;
   std::size_t written_ = 0;
 };
 

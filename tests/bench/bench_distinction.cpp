@@ -7,7 +7,7 @@
 // (4) With --store DB (a store after ingest + classify, not recomputed): the same work on the
 // store's real descriptors in memory (whole matrix, then in recompute's chunks of 32 meshes),
 // beside a full `recompute` through the store on a copy of DB, so the store path's ratio to
-// the kernel is measured in one run.
+// the kernel is measured in one run. With --store only (4) runs.
 //
 //   bench_distinction [--n ROWS] [--skip-shrec] [--skip-psb] [--repeat R] [--store DB [--classification C] [--no-mmap]]
 #include <cblas.h>
@@ -151,9 +151,10 @@ int store_path(const std::string& path, const std::string& classification, bool 
               "%.1f s, %.1f s); DCG ranking %.1f s\n",
               whole_before, chunked_before, whole, chunked, rank);
   std::printf("  recompute through the store: %.1f s: profiles %.1f s (reading descriptors %.1f s, kernel %.1f s, writing %zu "
-              "pairs %.1f s), scores + vertex maps %.1f s\n",
+              "pairs %.1f s beside the kernel, of which it waited %.1f s), scores %.1f s, vertex maps %.1f s\n",
               store, r->profile_seconds, r->descriptor_read_seconds, r->kernel_seconds, r->pairs_computed,
-              r->profile_write_seconds, r->score_seconds);
+              r->profile_write_seconds, r->profile_write_wait_seconds, r->score_seconds - r->vertex_map_seconds,
+              r->vertex_map_seconds);
   std::printf("  ratio store / kernel (whole profiles + ranking, mean of before and after): %.2fx\n",
               store / (0.5 * (whole_before + whole) + rank));
   db.reset();
@@ -178,6 +179,7 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--skip-shrec")) shrec = false;
     else if (!std::strcmp(argv[i], "--skip-psb")) psb = false;
   }
+  if (!store.empty()) return store_path(store, classification, mmap);
   const std::size_t dim = 512, per = 128, meshes = n / per;
   n = meshes * per;
   const std::vector<float> x = random_rows(n, dim, 1);
@@ -206,6 +208,5 @@ int main(int argc, char** argv) {
               n, n, dim, repeat, bench::median(t_gemm), g, bench::median(t_prof), p, 100 * p / g);
   if (shrec) recompute("SHREC07-size recompute", 400, 128, 4, 20);
   if (psb) recompute("Princeton-test-size recompute", 907, 128, 4, 92);
-  if (!store.empty()) return store_path(store, classification, mmap);
   return 0;
 }

@@ -178,8 +178,10 @@ struct RecomputeReport {
   bool scores_were_fresh = false;   // nothing changed since the last recompute: nothing written
   double profile_seconds = 0, score_seconds = 0;
   // Where the profile time goes: reading descriptors, the distance kernel, writing profile rows
-  // (including their commits).
-  double descriptor_read_seconds = 0, kernel_seconds = 0, profile_write_seconds = 0;
+  // (including their commits; from scratch on a second thread while the kernel runs, so
+  // only the time the kernel then waited for the writes adds to the whole).
+  double descriptor_read_seconds = 0, kernel_seconds = 0, profile_write_seconds = 0, profile_write_wait_seconds = 0;
+  double vertex_map_seconds = 0;  // computing and writing vertex maps (part of score_seconds)
   // Approximate runs: FLANN indexes built from scratch (and why), points added to / removed
   // from stored indexes, time to load/update/build them and to search.
   std::size_t ann_built = 0, ann_added = 0, ann_removed = 0;
