@@ -4,14 +4,16 @@
 -- inserts cost half as long as the arithmetic that produced them. Now:
 --   * the hashes are their first 16 hex digits (64 bits: a changed mesh goes unnoticed with
 --     probability 2^-64 per pair; the hashes only decide whether a pair is fresh);
---   * no secondary indexes: removing a mesh deletes its pairs by the foreign keys' cascade,
---     which scans the table once per key (about 0.1 s per 100 MB; removal is rare, inserts
---     are not), and recompute writes rows in primary-key order, so every insert appends.
+--   * no secondary indexes, and so no foreign keys on the mesh columns (a cascade without an
+--     index scans the whole table, twice per removed mesh): removing a mesh deletes its
+--     pairs itself, by primary-key lookups (store/database.cpp, Database::remove), and
+--     recompute ignores rows of meshes it does not rank. Recompute writes rows in
+--     primary-key order, so every insert appends.
 CREATE TABLE profiles_v6 (
   parameter_set_id  INTEGER NOT NULL REFERENCES parameter_sets(id) ON DELETE CASCADE,
   scale_index       INTEGER NOT NULL,
-  mesh_id           INTEGER NOT NULL REFERENCES meshes(id) ON DELETE CASCADE,   -- a: the queries
-  target_id         INTEGER NOT NULL REFERENCES meshes(id) ON DELETE CASCADE,   -- b: the mesh ranked
+  mesh_id           INTEGER NOT NULL,   -- a: the queries (meshes.id)
+  target_id         INTEGER NOT NULL,   -- b: the mesh ranked (meshes.id)
   mesh_hash         TEXT NOT NULL,      -- first 16 hex digits of a's content hash when computed
   target_hash       TEXT NOT NULL,      -- the same for b
   distances         BLOB NOT NULL,      -- float32 per point of a, in point_index order

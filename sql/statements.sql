@@ -167,6 +167,17 @@ DELETE FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2 AND mesh_i
 -- name: delete_mesh_profiles
 DELETE FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2 AND mesh_id = ?3;
 
+-- A removed mesh's pairs, both ways, by primary-key lookups (profiles has no index on its
+-- mesh columns; written so that the plan is SEARCH ... USING PRIMARY KEY, which a row-value
+-- IN over all four columns is not): its own rows, then each other mesh's row of it.
+-- name: delete_profiles_from_mesh
+DELETE FROM profiles WHERE (parameter_set_id, scale_index) IN (SELECT ps.id, s.key FROM parameter_sets ps, json_each(ps.scales) s)
+  AND mesh_id = ?1;
+
+-- name: delete_profiles_to_mesh
+DELETE FROM profiles WHERE (parameter_set_id, scale_index) IN (SELECT ps.id, s.key FROM parameter_sets ps, json_each(ps.scales) s)
+  AND mesh_id IN (SELECT id FROM meshes) AND target_id = ?1;
+
 -- name: find_run
 SELECT id, classification_version, meshes_fingerprint, sigma, method, neighbors FROM distinction_runs
 WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3 AND method = ?4 AND neighbors = ?5;

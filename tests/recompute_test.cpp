@@ -271,4 +271,13 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
   db->ingest({dir / "s2.off"}, replace).value();
   r = db->recompute(in("again")).value();
   CHECK(r.pairs_computed == 2 * 5 * 2);  // s2 against the other five, both ways, at two scales
+  // Removing a mesh deletes its pairs both ways (no foreign key cascades into profiles now).
+  const std::string id = db->query("SELECT id FROM meshes WHERE name = 's3'").value().rows.at(0).at(0).text;
+  auto pairs_of = [&] {
+    return db->query("SELECT count(*) FROM profiles WHERE mesh_id = " + id + " OR target_id = " + id).value().rows[0][0].text;
+  };
+  CHECK(pairs_of() == std::to_string(2 * 5 * 2));
+  db->remove({"s3"}).value();
+  CHECK(pairs_of() == "0");
+  CHECK(db->query("SELECT count(*) FROM profiles").value().rows[0][0].text == std::to_string(4 * 5 * 2));
 }

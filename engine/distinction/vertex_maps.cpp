@@ -59,40 +59,43 @@ Result<std::vector<std::vector<float>>> vertex_maps(const Mesh& mesh, std::span<
       return Status(ErrorCode::invalid_argument, "vertex maps: each score layer must have one score per centre");
   const std::size_t layers = scores.size(), n = centres.size();
   std::vector<std::vector<float>> out(layers, std::vector<float>(mesh.vertices.size(), std::numeric_limits<float>::quiet_NaN()));
-  // Centres as arrays (the distance loop vectorizes), scores centre-major with NaN as 0 and
-  // a 0/1 mask of which are scored. Per vertex: all squared distances; the nearest scored
-  // centre of each layer; then only the centres within kWindow of it (6 sigma further out
-  // than the nearest: weight below exp(-18) = 1.5e-8 of the nearest's) get a weight, taken
-  // relative to the nearest so that it never underflows however far the centres are.
+  // Centres as arrays padded to a multiple of kLanes (the loops vectorize; padding centres
+  // are infinitely far), scores layer-major with NaN as 0 and a 0/1 mask of which are
+  // scored. Per vertex: all squared distances; the nearest scored centre of each layer; then
+  // a weight for every centre, zero outside the window (6 sigma further out than the
+  // nearest: weight below exp(-18) = 1.5e-8 of the nearest's), taken relative to the
+  // nearest so that it never underflows however far the centres are; then per layer the
+  // weighted sums in kLanes partial sums. Dense loops over all centres rather than a
+  // compacted list: with 128 centres the branch-free passes cost less than the compaction.
   // Squared distances in double: far from every centre (d^2 of a few R^2 against 2 sigma^2 =
   // 0.02 R^2) float32 rounding of d^2 alone would move the weights' exponents by ~1e-4.
-  std::vector<double> cx(n), cy(n), cz(n), d2(n), nearest(layers);
-  std::vector<float> value(n * layers), mask(n * layers);
-  std::vector<std::uint32_t> near(n);
-  std::vector<float> near_d2(n), weight(n);
+  constexpr std::size_t kLanes = 16;
+  const std::size_t np = (n + kLanes - 1) / kLanes * kLanes;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::vector<double> cx(np, 0.0), cy(np, 0.0), cz(np, 0.0), d2(np, kInf), nearest(layers);
+  std::vector<float> value(layers * np, 0.0f), mask(layers * np, 0.0f), weight(np, 0.0f);
   for (std::size_t k = 0; k < n; ++k) {
     cx[k] = centres[k][0];
     cy[k] = centres[k][1];
     cz[k] = centres[k][2];
     for (std::size_t j = 0; j < layers; ++j) {
       const bool scored = !std::isnan(scores[j][k]);
-      value[k * layers + j] = scored ? float(scores[j][k]) : 0.0f;
-      mask[k * layers + j] = scored ? 1.0f : 0.0f;
+      value[j * np + k] = scored ? float(scores[j][k]) : 0.0f;
+      mask[j * np + k] = scored ? 1.0f : 0.0f;
     }
   }
-  constexpr double kInf = std::numeric_limits<double>::infinity();
   // The common case: every layer scores the same centres (a mesh's regions are scored or
   // unrankable together). Then one branch-free min over the centres finds every layer's
   // nearest scored centre; otherwise each layer's is found on its own.
   bool uniform = true;
-  std::vector<double> penalty(n);  // 0 for a centre scored in some layer, +inf otherwise
+  std::vector<double> penalty(np, 0.0);  // 0 for a centre scored in some layer (and padding), +inf otherwise
   std::vector<char> layer_scored(layers, 0);
   for (std::size_t k = 0; k < n; ++k) {
     bool any = false;
     for (std::size_t j = 0; j < layers; ++j) {
-      any = any || mask[k * layers + j] != 0;
-      layer_scored[j] = layer_scored[j] || mask[k * layers + j] != 0;
-      uniform = uniform && mask[k * layers + j] == mask[k * layers];
+      any = any || mask[j * np + k] != 0;
+      layer_scored[j] = layer_scored[j] || mask[j * np + k] != 0;
+      uniform = uniform && mask[j * np + k] == mask[k];
     }
     penalty[k] = any ? 0.0 : kInf;
   }
@@ -105,39 +108,48 @@ Result<std::vector<std::vector<float>>> vertex_maps(const Mesh& mesh, std::span<
   // Weighted average of `layer` (all layers when layer == layers) over the centres within the
   // window of `base`, weights exp(-(d2 - base) / 2 sigma^2).
   auto accumulate = [&](double base, std::size_t layer) {
-    std::size_t within = 0;
     const double limit = base + window;
-    for (std::size_t k = 0; k < n; ++k) {
-      near[within] = std::uint32_t(k);
-      near_d2[within] = float(pd[k] - base);
-      within += pd[k] <= limit;
+    for (std::size_t k = 0; k < np; ++k) {
+      const float x = std::max(-std::max(float(pd[k] - base), 0.0f) * inv, -87.0f);
+      const float w = exp_nonpositive(x);
+      pw[k] = pd[k] <= limit ? w : 0.0f;
     }
-    // The exponentials over the compacted list: a branch-free loop that vectorizes.
-    for (std::size_t i = 0; i < within; ++i) pw[i] = exp_nonpositive(-std::max(near_d2[i], 0.0f) * inv);
     const std::size_t first = layer == layers ? 0 : layer, last = layer == layers ? layers : layer + 1;
-    for (std::size_t j = first; j < last; ++j) num[j] = den[j] = 0.0f;
-    for (std::size_t i = 0; i < within; ++i) {
-      const float w = pw[i];
-      const float* val = value.data() + near[i] * layers;
-      const float* msk = mask.data() + near[i] * layers;
-      for (std::size_t j = first; j < last; ++j) {
-        num[j] += w * val[j];
-        den[j] += w * msk[j];
+    for (std::size_t j = first; j < last; ++j) {
+      const float* val = value.data() + j * np;
+      const float* msk = mask.data() + j * np;
+      float sn[kLanes] = {}, sd[kLanes] = {};
+      for (std::size_t k = 0; k < np; k += kLanes)
+        for (std::size_t l = 0; l < kLanes; ++l) {
+          sn[l] += pw[k + l] * val[k + l];
+          sd[l] += pw[k + l] * msk[k + l];
+        }
+      float a = 0.0f, b = 0.0f;
+      for (std::size_t l = 0; l < kLanes; ++l) {
+        a += sn[l];
+        b += sd[l];
       }
+      num[j] = a;
+      den[j] = b;
     }
   };
   for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
     const double x = mesh.vertices[v][0], y = mesh.vertices[v][1], z = mesh.vertices[v][2];
     for (std::size_t k = 0; k < n; ++k) pd[k] = (px[k] - x) * (px[k] - x) + (py[k] - y) * (py[k] - y) + (pz[k] - z) * (pz[k] - z);
+    // (pd[k] for k >= n stays +inf: padding gets no weight.)
     if (uniform) {
-      double m = kInf;
-      for (std::size_t k = 0; k < n; ++k) m = std::min(m, pd[k] + penalty[k]);
+      // In kLanes running minima (a single one does not vectorize: min is not reassociated).
+      double lane[kLanes];
+      std::fill(lane, lane + kLanes, kInf);
+      for (std::size_t k = 0; k < np; k += kLanes)
+        for (std::size_t l = 0; l < kLanes; ++l) lane[l] = std::min(lane[l], pd[k + l] + penalty[k + l]);
+      const double m = *std::min_element(lane, lane + kLanes);
       for (std::size_t j = 0; j < layers; ++j) nearest[j] = layer_scored[j] ? m : kInf;
     } else {
       std::fill(nearest.begin(), nearest.end(), kInf);
       for (std::size_t k = 0; k < n; ++k)
         for (std::size_t j = 0; j < layers; ++j)
-          if (mask[k * layers + j] != 0 && pd[k] < nearest[j]) nearest[j] = pd[k];
+          if (mask[j * np + k] != 0 && pd[k] < nearest[j]) nearest[j] = pd[k];
     }
     // Usually every scored layer has the same nearest centre (a mesh's regions are scored or
     // unrankable together): one pass for all. Otherwise each layer on its own.

@@ -138,6 +138,8 @@ Result<std::size_t> Database::remove(const std::vector<std::string>& names) {
       if (!s.step()) return Status(ErrorCode::not_found, "no mesh named '" + name + "' (nothing was removed)");
       const std::int64_t id = s.integer(0);
       impl_->prepare("bump_classifications_of_mesh").bind(1, id).run();
+      impl_->prepare("delete_profiles_from_mesh").bind(1, id).run();
+      impl_->prepare("delete_profiles_to_mesh").bind(1, id).run();
       impl_->prepare("delete_mesh").bind(1, id).run();
       ++removed;
     }

@@ -16,18 +16,22 @@ pairs AS MATERIALIZED (
   FROM distinctions da
   JOIN distinctions db ON db.run_id = (SELECT run_id FROM rb) AND db.region_id = da.region_id AND db.scale_index = da.scale_index
   WHERE da.run_id = (SELECT run_id FROM ra) AND da.value IS NOT NULL AND db.value IS NOT NULL),
-ranked AS MATERIALIZED (
-  SELECT scale_index, x, y,
-         rank() OVER (PARTITION BY scale_index ORDER BY x) + (count(*) OVER (PARTITION BY scale_index, x) - 1) / 2.0 AS rx,
-         rank() OVER (PARTITION BY scale_index ORDER BY y) + (count(*) OVER (PARTITION BY scale_index, y) - 1) / 2.0 AS ry
-  FROM pairs),
-stats AS (SELECT scale_index, count(*) AS n, avg(abs(x - y)) AS mad, avg(x) AS mx, avg(y) AS my,
-                 avg(rx) AS mrx, avg(ry) AS mry FROM ranked GROUP BY scale_index)
+-- Ranks with ties at their mean: (first rank + last rank of the tied group) / 2, the last
+-- being cume_dist() x n; rank() and cume_dist() share one window, so each variable is sorted
+-- once. The mean of such ranks is (n + 1) / 2 exactly, so one pass gives the correlation.
+ranked AS (
+  SELECT scale_index, rank() OVER wx AS rx0, cume_dist() OVER wx AS cx, rank() OVER wy AS ry0, cume_dist() OVER wy AS cy
+  FROM pairs
+  WINDOW wx AS (PARTITION BY scale_index ORDER BY x), wy AS (PARTITION BY scale_index ORDER BY y)),
+stats AS (SELECT scale_index, count(*) AS n, avg(abs(x - y)) AS mad, avg(x) AS mx, avg(y) AS my FROM pairs GROUP BY scale_index),
+corr AS (
+  SELECT scale_index, sum((rx - m) * (ry - m)) / sqrt(sum((rx - m) * (rx - m)) * sum((ry - m) * (ry - m))) AS rho
+  FROM (SELECT r.scale_index, (r.rx0 + r.cx * s.n) / 2.0 AS rx, (r.ry0 + r.cy * s.n) / 2.0 AS ry, (s.n + 1) / 2.0 AS m
+        FROM ranked r JOIN stats s USING (scale_index))
+  GROUP BY scale_index)
 SELECT (SELECT method FROM ra) AS run_a, (SELECT method FROM rb) AS run_b, s.scale_index,
        json_extract(ps.scales, '$[' || s.scale_index || ']') AS scale, s.n AS regions,
        printf('%.4f', s.mad) AS mean_abs_diff, printf('%.4f', s.mx) AS mean_a, printf('%.4f', s.my) AS mean_b,
-       printf('%.4f', (SELECT sum((r.rx - s.mrx) * (r.ry - s.mry)) /
-                              sqrt(sum((r.rx - s.mrx) * (r.rx - s.mrx)) * sum((r.ry - s.mry) * (r.ry - s.mry)))
-                       FROM ranked r WHERE r.scale_index = s.scale_index)) AS spearman
-FROM stats s, (SELECT scales FROM parameter_sets ORDER BY id LIMIT 1) ps
+       printf('%.4f', c.rho) AS spearman
+FROM stats s JOIN corr c USING (scale_index), (SELECT scales FROM parameter_sets ORDER BY id LIMIT 1) ps
 ORDER BY s.scale_index;

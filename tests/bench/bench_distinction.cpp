@@ -9,14 +9,20 @@
 // beside a full `recompute` through the store on a copy of DB, so the store path's ratio to
 // the kernel is measured in one run. With --store only (4) runs.
 //
-//   bench_distinction [--n ROWS] [--skip-shrec] [--skip-psb] [--repeat R] [--store DB [--classification C] [--no-mmap]]
+// It also scores profiles rounded to float16 and bfloat16 (the compact forms considered for
+// storage) against the exact float32 scores, with the store's own labels.
+//
+//   bench_distinction [--n ROWS] [--skip-shrec] [--skip-psb] [--repeat R]
+//   bench_distinction --store DB [--classification C] [--no-mmap] [--no-chunked] [--kernel-scales N]
 #include <cblas.h>
 #include <sys/resource.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -84,13 +90,33 @@ void recompute(const char* name, std::size_t meshes, std::size_t per, std::size_
 
 // (4): the kernel on a store's real descriptors, whole and chunked, against a recompute through
 // the store (on a copy), all in this run.
-int store_path(const std::string& path, const std::string& classification, bool mmap) {
+// kernel_scales > 0: time the in-memory kernel on that many scales and scale the times up to
+// all of them (every scale is the same work); chunked: also time it in recompute's chunks.
+int store_path(const std::string& path, const std::string& classification, bool mmap, std::size_t kernel_scales, bool chunked_too) {
   namespace fs = std::filesystem;
   const std::string copy = (fs::temp_directory_path() / "bench_distinction_store.db").string();
   for (const char* ext : {"", "-wal", "-shm"}) fs::remove(copy + ext);
   fs::copy_file(path, copy);
   double whole = 0, chunked = 0, rank = 0;
   std::size_t meshes = 0, rows = 0, scales = 0;
+  // Compact profiles, measured once (first pass): scores from profiles rounded to half
+  // precision (and to bfloat16) against the exact ones, with the store's real labels.
+  struct Rounding {
+    const char* name;
+    float (*round)(float);
+    std::size_t differ = 0, total = 0;
+    double worst = 0, sum = 0;
+  };
+  std::vector<Rounding> roundings = {
+      {"float16", [](float v) { return float(_Float16(v)); }},
+      {"bfloat16", [](float v) {
+         std::uint32_t b;
+         std::memcpy(&b, &v, 4);
+         b = (b + 0x7fffu + ((b >> 16) & 1u)) & 0xffff0000u;  // round to nearest even
+         std::memcpy(&v, &b, 4);
+         return v;
+       }}};
+  bool measure_rounding = true;
   auto in_memory = [&]() -> int {
     whole = chunked = rank = 0;
     scales = 0;
@@ -103,23 +129,53 @@ int store_path(const std::string& path, const std::string& classification, bool 
     }
     const distinct::QueryResult sc =
         (*db)->query("SELECT j.value FROM parameter_sets p, json_each(p.scales) j ORDER BY p.id, j.key").value();
+    std::size_t timed = 0;
     for (const auto& row : sc.rows) {
+      ++scales;
+      if (kernel_scales && timed == kernel_scales) continue;
+      ++timed;
       distinct::ScaleDescriptors d = (*db)->scale_descriptors(std::stod(row[0].text)).value();
       const DescriptorSet set = d.set();
       meshes = set.meshes();
       rows = set.rows();
-      ++scales;
       std::vector<float> prof(rows * meshes);
       auto t0 = Clock::now();
       if (!self_distance_profiles(set, prof).ok()) return 1;
       whole += seconds_since(t0);
       std::vector<std::uint32_t> row_mesh(rows);
       for (std::size_t i = 0; i < rows; ++i) row_mesh[i] = std::uint32_t(i / d.points);
-      std::vector<int> labels(meshes);
-      for (std::size_t l = 0; l < meshes; ++l) labels[l] = int(l % 20);
+      std::vector<int> labels(meshes, -1);
+      {
+        std::map<std::int64_t, std::size_t> at;
+        for (std::size_t l = 0; l < meshes; ++l) at[d.mesh_ids[l]] = l;
+        std::map<std::string, int> dense;
+        const distinct::QueryResult cls =
+            (*db)->query("SELECT mesh_id, class FROM mesh_classes WHERE classification = " +
+                         (classification.empty() ? std::string("(SELECT min(name) FROM classifications)")
+                                                 : "'" + classification + "'"))
+                .value();
+        for (const auto& r : cls.rows)
+          if (auto it = at.find(std::stoll(r[0].text)); it != at.end())
+            labels[it->second] = dense.emplace(r[1].text, int(dense.size())).first->second;
+      }
       t0 = Clock::now();
-      (void)distinctions(prof, meshes, row_mesh, labels, Measure::dcg, 2).value();
+      const std::vector<double> exact = distinctions(prof, meshes, row_mesh, labels, Measure::dcg, 2).value();
       rank += seconds_since(t0);
+      for (Rounding& rd : roundings) {
+        if (!measure_rounding) break;
+        std::vector<float> rounded(prof.size());
+        for (std::size_t i = 0; i < prof.size(); ++i) rounded[i] = rd.round(prof[i]);
+        const std::vector<double> got = distinctions(rounded, meshes, row_mesh, labels, Measure::dcg, 2).value();
+        for (std::size_t i = 0; i < got.size(); ++i) {
+          if (std::isnan(exact[i]) && std::isnan(got[i])) continue;
+          const double e = std::fabs(got[i] - exact[i]);
+          ++rd.total;
+          rd.differ += e != 0;
+          rd.worst = std::max(rd.worst, e);
+          rd.sum += e;
+        }
+      }
+      if (!chunked_too) continue;
       ProfileOptions po;
       t0 = Clock::now();
       for (std::size_t c = 0; c < meshes; c += 32) {
@@ -129,9 +185,14 @@ int store_path(const std::string& path, const std::string& classification, bool 
       }
       chunked += seconds_since(t0);
     }
+    const double up = double(scales) / double(timed);
+    whole *= up;
+    chunked *= up;
+    rank *= up;
     return 0;
   };
   if (in_memory() != 0) return 1;
+  measure_rounding = false;
   const double whole_before = whole, chunked_before = chunked;
   auto db = distinct::Database::open(copy).value();
   distinct::RecomputeOptions o;
@@ -147,9 +208,15 @@ int store_path(const std::string& path, const std::string& classification, bool 
   if (in_memory() != 0) return 1;
   std::printf("store %s: %zu meshes x %zu descriptors x %zu scales (real descriptors)\n", path.c_str(), meshes, rows / meshes,
               scales);
-  std::printf("  kernel in memory: profiles %.1f s whole, %.1f s in chunks of 32 meshes (before the store run; after it: "
-              "%.1f s, %.1f s); DCG ranking %.1f s\n",
-              whole_before, chunked_before, whole, chunked, rank);
+  if (kernel_scales && kernel_scales < scales)
+    std::printf("  (in-memory kernel timed on %zu of the %zu scales, times scaled up to all)\n", kernel_scales, scales);
+  if (chunked_too)
+    std::printf("  kernel in memory: profiles %.1f s whole, %.1f s in chunks of 32 meshes (before the store run; after it: "
+                "%.1f s, %.1f s); DCG ranking %.1f s\n",
+                whole_before, chunked_before, whole, chunked, rank);
+  else
+    std::printf("  kernel in memory: profiles %.1f s (before the store run; after it: %.1f s); DCG ranking %.1f s\n",
+                whole_before, whole, rank);
   std::printf("  recompute through the store: %.1f s: profiles %.1f s (reading descriptors %.1f s, kernel %.1f s, writing %zu "
               "pairs %.1f s beside the kernel, of which it waited %.1f s), scores %.1f s, vertex maps %.1f s\n",
               store, r->profile_seconds, r->descriptor_read_seconds, r->kernel_seconds, r->pairs_computed,
@@ -157,6 +224,9 @@ int store_path(const std::string& path, const std::string& classification, bool 
               r->vertex_map_seconds);
   std::printf("  ratio store / kernel (whole profiles + ranking, mean of before and after): %.2fx\n",
               store / (0.5 * (whole_before + whole) + rank));
+  for (const Rounding& rd : roundings)
+    if (rd.total) std::printf("  profiles as %s (half the bytes): %zu of %zu DCG scores differ from float32's, largest by %.3g, mean %.3g\n",
+                rd.name, rd.differ, rd.total, rd.worst, rd.total ? rd.sum / double(rd.total) : 0.0);
   db.reset();
   for (const char* ext : {"", "-wal", "-shm"}) fs::remove(copy + ext);
   return 0;
@@ -169,17 +239,20 @@ int main(int argc, char** argv) {
   int repeat = 3;
   bool shrec = true, psb = true;
   std::string store, classification;
-  bool mmap = true;
+  bool mmap = true, chunked = true;
+  std::size_t kernel_scales = 0;
   for (int i = 1; i < argc; ++i) {
     if (i + 1 < argc && !std::strcmp(argv[i], "--store")) store = argv[++i];
     if (i + 1 < argc && !std::strcmp(argv[i], "--classification")) classification = argv[++i];
     if (!std::strcmp(argv[i], "--no-mmap")) mmap = false;
+    if (!std::strcmp(argv[i], "--no-chunked")) chunked = false;
+    if (i + 1 < argc && !std::strcmp(argv[i], "--kernel-scales")) kernel_scales = std::size_t(std::atol(argv[++i]));
     if (i + 1 < argc && !std::strcmp(argv[i], "--n")) n = std::size_t(std::atol(argv[++i]));
     else if (i + 1 < argc && !std::strcmp(argv[i], "--repeat")) repeat = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--skip-shrec")) shrec = false;
     else if (!std::strcmp(argv[i], "--skip-psb")) psb = false;
   }
-  if (!store.empty()) return store_path(store, classification, mmap);
+  if (!store.empty()) return store_path(store, classification, mmap, kernel_scales, chunked);
   const std::size_t dim = 512, per = 128, meshes = n / per;
   n = meshes * per;
   const std::vector<float> x = random_rows(n, dim, 1);
