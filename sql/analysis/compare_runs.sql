@@ -16,19 +16,22 @@ pairs AS MATERIALIZED (
   FROM distinctions da
   JOIN distinctions db ON db.run_id = (SELECT run_id FROM rb) AND db.region_id = da.region_id AND db.scale_index = da.scale_index
   WHERE da.run_id = (SELECT run_id FROM ra) AND da.value IS NOT NULL AND db.value IS NOT NULL),
--- Ranks with ties at their mean: (first rank + last rank of the tied group) / 2, the last
--- being cume_dist() x n; rank() and cume_dist() share one window, so each variable is sorted
--- once. The mean of such ranks is (n + 1) / 2 exactly, so one pass gives the correlation.
+-- Ranks with ties at their mean rank: rank() + (size of the tied group - 1) / 2, the group's
+-- size counted over the same window (RANGE of the current value), so each variable is sorted
+-- once; the correlation then takes one pass of sums. (The two rank windows are most of the
+-- time: about 0.35 s each over SHREC07's 203,776 pairs.)
 ranked AS (
-  SELECT scale_index, rank() OVER wx AS rx0, cume_dist() OVER wx AS cx, rank() OVER wy AS ry0, cume_dist() OVER wy AS cy
+  SELECT scale_index,
+         rank() OVER wx + (count(*) OVER (wx RANGE BETWEEN CURRENT ROW AND CURRENT ROW) - 1) / 2.0 AS rx,
+         rank() OVER wy + (count(*) OVER (wy RANGE BETWEEN CURRENT ROW AND CURRENT ROW) - 1) / 2.0 AS ry
   FROM pairs
   WINDOW wx AS (PARTITION BY scale_index ORDER BY x), wy AS (PARTITION BY scale_index ORDER BY y)),
 stats AS (SELECT scale_index, count(*) AS n, avg(abs(x - y)) AS mad, avg(x) AS mx, avg(y) AS my FROM pairs GROUP BY scale_index),
 corr AS (
-  SELECT scale_index, sum((rx - m) * (ry - m)) / sqrt(sum((rx - m) * (rx - m)) * sum((ry - m) * (ry - m))) AS rho
-  FROM (SELECT r.scale_index, (r.rx0 + r.cx * s.n) / 2.0 AS rx, (r.ry0 + r.cy * s.n) / 2.0 AS ry, (s.n + 1) / 2.0 AS m
-        FROM ranked r JOIN stats s USING (scale_index))
-  GROUP BY scale_index)
+  SELECT scale_index, (sxy - sx * sy / n) / sqrt((sxx - sx * sx / n) * (syy - sy * sy / n)) AS rho
+  FROM (SELECT scale_index, count(*) AS n, sum(rx) AS sx, sum(ry) AS sy, sum(rx * rx) AS sxx, sum(ry * ry) AS syy,
+               sum(rx * ry) AS sxy
+        FROM ranked GROUP BY scale_index))
 SELECT (SELECT method FROM ra) AS run_a, (SELECT method FROM rb) AS run_b, s.scale_index,
        json_extract(ps.scales, '$[' || s.scale_index || ']') AS scale, s.n AS regions,
        printf('%.4f', s.mad) AS mean_abs_diff, printf('%.4f', s.mx) AS mean_a, printf('%.4f', s.my) AS mean_b,

@@ -228,6 +228,8 @@ int store_path(const std::string& path, const std::string& classification, bool 
     if (rd.total) std::printf("  profiles as %s (half the bytes): %zu of %zu DCG scores differ from float32's, largest by %.3g, mean %.3g\n",
                 rd.name, rd.differ, rd.total, rd.worst, rd.total ? rd.sum / double(rd.total) : 0.0);
   db.reset();
+  std::printf("  database file after the recompute: %.0f MB (before: %.0f MB)\n", double(fs::file_size(copy)) / 1e6,
+              double(fs::file_size(path)) / 1e6);
   for (const char* ext : {"", "-wal", "-shm"}) fs::remove(copy + ext);
   return 0;
 }
