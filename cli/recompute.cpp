@@ -89,7 +89,8 @@ void add_recompute(CLI::App& app, int& exit_code) {
                 << ",\"pairs_reused\":" << r->pairs_reused << ",\"scores\":" << r->scores
                 << ",\"unrankable\":" << r->unrankable << ",\"scores_written\":" << r->scores_written
                 << ",\"vertex_maps_written\":" << r->vertex_maps_written << ",\"scores_were_fresh\":" << (r->scores_were_fresh ? "true" : "false")
-                << ",\"profile_seconds\":" << r->profile_seconds << ",\"descriptor_read_seconds\":" << r->descriptor_read_seconds
+                << ",\"profile_seconds\":" << r->profile_seconds << ",\"profile_read_seconds\":" << r->profile_read_seconds
+                << ",\"descriptor_read_seconds\":" << r->descriptor_read_seconds
                 << ",\"kernel_seconds\":" << r->kernel_seconds << ",\"profile_write_seconds\":" << r->profile_write_seconds
                 << ",\"profile_write_wait_seconds\":" << r->profile_write_wait_seconds << ",\"vertex_map_seconds\":" << r->vertex_map_seconds
                 << ",\"score_seconds\":" << r->score_seconds;

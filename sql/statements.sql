@@ -149,11 +149,8 @@ SELECT id, mesh_id, point_index, x, y, z, nx, ny, nz FROM regions WHERE paramete
 -- name: mesh_geometry
 SELECT vertices, CASE WHEN ?2 THEN triangles END FROM meshes WHERE id = ?1;
 
--- name: profile_hashes
-SELECT mesh_id, target_id, mesh_hash, target_hash FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2;
-
 -- name: profiles_of_scale
-SELECT mesh_id, target_id, distances FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2;
+SELECT mesh_id, target_id, distances, mesh_hash, target_hash FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2;
 
 -- A plain INSERT after deleting the old row, not INSERT OR REPLACE: with foreign keys on, a
 -- REPLACE needs a statement journal, which copied a 16 KB page per row and tripled the cost.

@@ -1,16 +1,19 @@
 // Recompute: brings a distinction run up to date, computing only what is stale (README
 // "Distinction"). Stages, each in its own place:
 //   inputs       parameter set, classification, ranked meshes, labels    store/tables.cpp
-//   profiles     which pairs are missing (distinction/pair_cover.cpp), exact distance
-//                profiles (distinction/profiles.cpp, paper Sec. 3.3), stored per pair
-//   scores       exact: distinctions() over the stored profiles (distinction/measures.cpp);
+//   profiles     per scale: the stored ones read in one pass, which pairs are missing
+//                (distinction/pair_cover.cpp), exact distance profiles for those
+//                (distinction/profiles.cpp, paper Sec. 3.3), stored per pair (on a second
+//                thread beside the kernel when from scratch) and patched into the matrix
+//   scores       exact: distinctions() over each scale's matrix in memory (distinction/measures.cpp);
 //                approx: the scale's FLANN index kept up to date (store/ann_store.cpp) and
 //                searched by approximate_distinctions() (distinction/approximate.cpp)
 //   vertex maps  distinction/vertex_maps.cpp (Sec. 3.4), for meshes with a changed score
 // This file only orders the stages and decides what is fresh: a profile pair while both
 // meshes' content hashes match; a run while its classification version, ranked meshes,
-// method and sigma match. Profiles commit per chunk of meshes (a kill loses one chunk); a
-// run is then updated in place, writing only the scores that changed.
+// method and sigma match (a fresh run ends the recompute before anything is read). Profiles
+// commit per chunk of meshes (a kill loses one chunk); a run is then updated in place,
+// writing only the scores that changed.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -43,6 +46,12 @@ class Recompute {
       return Status(ErrorCode::invalid_argument, "--neighbors and --checks must be positive");
     resolve();
     if (meshes_.size() < 2) return report_;
+    // A run computed from these very inputs is the answer: nothing is read or computed (its
+    // scores came from fresh profiles; profiles missing since are computed when next needed).
+    if (run_is_fresh()) {
+      report_.scores_were_fresh = true;
+      return report_;
+    }
     const auto t_prof = Clock::now();
     if (!o_.approximate) {
       for (std::size_t scale : scale_idx_)
@@ -52,10 +61,6 @@ class Recompute {
     }
     report_.profile_seconds = seconds_since(t_prof) - early_score_seconds_;
     const auto t_score = Clock::now();
-    if (run_is_fresh()) {
-      report_.scores_were_fresh = true;
-      return report_;
-    }
     regions_ = detail::read_regions(db_, ps_, meshes_);
     std::vector<std::vector<double>> scores(ps_.scales.size());
     for (std::size_t si = 0; o_.approximate && si < scale_idx_.size(); ++si)
@@ -100,12 +105,33 @@ class Recompute {
     return set;
   }
 
-  // Computes and stores the stale profile pairs of one scale, chunk by chunk.
+  // Brings the profiles of one scale up to date and scores them: the stored rows are read in
+  // one pass (values and freshness) into the scale's matrix, the stale pairs are computed
+  // chunk by chunk, stored and written into the matrix, and the matrix is ranked in memory.
   Status update_profiles(std::size_t scale) {
+    const std::size_t m = meshes_.size();
+    std::vector<float>& prof = matrix_;
+    std::vector<char> fresh, dirty;
+    const auto t_stored = Clock::now();
+    detail::read_profiles(db_, ps_, scale, meshes_, prof, &fresh);
+    report_.profile_read_seconds += seconds_since(t_stored);
+    const std::vector<std::size_t> d = detail::pair_cover(fresh, m, dirty);
+    fresh = {};
+    if (!d.empty())
+      if (Status st = compute_profiles(scale, d, dirty, prof); !st.ok()) return st;
+    const auto t_score = Clock::now();
+    Result<std::vector<double>> exact = distinctions(prof, m, row_mesh_, labels_, o_.measure, o_.threads);
+    if (!exact.ok()) return exact.status();
+    exact_[scale] = std::move(*exact);
+    early_score_seconds_ += seconds_since(t_score);
+    return {};
+  }
+
+  // Computes and stores the pairs of one scale that involve the meshes `d` (a cover of the
+  // stale pairs; dirty[l] marks its members), writing them into `prof` too.
+  Status compute_profiles(std::size_t scale, const std::vector<std::size_t>& d, const std::vector<char>& dirty,
+                          std::vector<float>& prof) {
     const std::size_t m = meshes_.size(), points = ps_.points, dim = ps_.dimension;
-    std::vector<char> dirty;
-    const std::vector<std::size_t> d = detail::pair_cover(detail::fresh_profile_pairs(db_, ps_.id, scale, meshes_), m, dirty);
-    if (d.empty()) return {};
     auto t_read = Clock::now();
     const DescriptorSet set = load_descriptors(scale);
     report_.descriptor_read_seconds += seconds_since(t_read);
@@ -130,7 +156,6 @@ class Recompute {
       // meanwhile) while the kernel computes chunk c + 1, which writes only rows of later
       // meshes: the writes take the CPU time the kernel's threads leave between block pairs
       // instead of adding to it. Progress is reported on the calling thread.
-      std::vector<float> prof(m * points * m, 0.0f);
       std::future<void> writing;
       auto write_chunk = [&](std::size_t begin, std::size_t end) {
         const auto t_write = Clock::now();
@@ -156,12 +181,6 @@ class Recompute {
         writing = std::async(std::launch::async, write_chunk, po.chunk_begin, po.chunk_end);
       }
       wait_for_write(chunks);
-      // The whole matrix is in memory: score it now rather than read it back.
-      const auto t_score = Clock::now();
-      Result<std::vector<double>> exact = distinctions(prof, m, row_mesh_, labels_, o_.measure, o_.threads);
-      if (!exact.ok()) return exact.status();
-      exact_[scale] = std::move(*exact);
-      early_score_seconds_ += seconds_since(t_score);
     } else {
       // Incremental: pairs of the dirty meshes with everything, chunk by chunk; both
       // directions come from one pass (the dirty rows of `back` are not needed: pairs among
@@ -193,6 +212,19 @@ class Recompute {
               put.put(y, members[k], back.data() + y * points * members.size() + k, members.size(), points);
         tx.commit();
         report_.profile_write_seconds += seconds_since(t_write);
+        // The same pairs into the matrix.
+        for (std::size_t k = 0; k < members.size(); ++k)
+          for (std::size_t p = 0; p < points; ++p) {
+            float* row = prof.data() + (members[k] * points + p) * m;
+            const float* from = out.data() + (k * points + p) * m;
+            for (std::size_t b = 0; b < m; ++b)
+              if (b != members[k]) row[b] = from[b];
+          }
+        for (std::size_t y = 0; y < m; ++y)
+          if (!dirty[y])
+            for (std::size_t p = 0; p < points; ++p)
+              for (std::size_t k = 0; k < members.size(); ++k)
+                prof[(y * points + p) * m + members[k]] = back[(y * points + p) * members.size() + k];
         if (o_.progress) o_.progress({stage, c + 1, chunks});
       }
     }
@@ -202,7 +234,6 @@ class Recompute {
 
   // Nothing to do: the stored run has the same inputs and method and all its scores.
   bool run_is_fresh() {
-    if (report_.pairs_computed != 0) return false;
     const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
     if (!run) return false;
     const detail::RunInputs& in = run->inputs;
@@ -261,17 +292,9 @@ class Recompute {
     const std::vector<std::vector<double>> old = detail::read_run_scores(db_, run, ps_.scales.size(), scale_idx_, regions_, meshes_);
     detail::ScoreWriter writer(db_, run);
     std::vector<char> changed(meshes_.size(), old_sigma != o_.sigma);  // meshes whose vertex maps are out of date
-    std::vector<float> profiles;
     for (std::size_t si = 0; si < scale_idx_.size(); ++si) {
       const std::size_t scale = scale_idx_[si];
-      if (!o_.approximate && !exact_[scale].empty()) {
-        scores[scale] = std::move(exact_[scale]);
-      } else if (!o_.approximate) {
-        detail::read_profiles(db_, ps_, scale, meshes_, profiles);
-        Result<std::vector<double>> exact = distinctions(profiles, meshes_.size(), row_mesh_, labels_, o_.measure, o_.threads);
-        if (!exact.ok()) return exact.status();
-        scores[scale] = std::move(*exact);
-      }
+      if (!o_.approximate) scores[scale] = std::move(exact_[scale]);  // ranked with the profiles
       for (std::size_t i = 0; i < scores[scale].size(); ++i) {
         const double now = scores[scale][i], before = old[scale][i];
         ++report_.scores;
@@ -333,10 +356,13 @@ class Recompute {
   detail::RunKey key_;
   detail::RunInputs inputs_;
   std::vector<std::uint32_t> row_mesh_;  // mesh of each (mesh, point) row
-  std::vector<std::vector<double>> exact_;  // per scale: exact scores computed with the profiles, or empty
+  std::vector<std::vector<double>> exact_;  // per scale: exact scores, ranked with the profiles
   double early_score_seconds_ = 0;          // time spent computing exact_
   // Working state.
   std::vector<float> x_;                 // descriptors of one scale
+  // The profile matrix of one scale, (a * points + p) * m + b: one buffer for every scale (a
+  // new 81 MB allocation per scale cost ~0.3 s of page faults on SHREC07).
+  std::vector<float> matrix_;
   detail::RegionTable regions_;
 };
 

@@ -83,13 +83,14 @@ Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangl
 
 // Profiles (per ordered pair of meshes and scale; float32 per point of the query mesh). A row
 // records the first kProfileHashDigits hex digits of both meshes' content hashes (migration
-// 0006). fresh[a * m + b] = 1 where the stored pair (a, b) was computed from both current
-// contents.
+// 0006).
 inline constexpr std::size_t kProfileHashDigits = 16;
-std::vector<char> fresh_profile_pairs(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes);
 // All stored profiles of one scale into out[(a * points + p) * m + b] (m = ranked meshes).
+// With `fresh`, also which are fresh in the same pass: (*fresh)[a * m + b] = 1 where the
+// stored pair (a, b) was computed from both current contents (stale ones are read too: the
+// caller overwrites them).
 void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
-                   std::vector<float>& out);
+                   std::vector<float>& out, std::vector<char>* fresh = nullptr);
 
 class ProfileWriter {
  public:

@@ -181,6 +181,7 @@ struct RecomputeReport {
   // (including their commits; from scratch on a second thread while the kernel runs, so
   // only the time the kernel then waited for the writes adds to the whole).
   double descriptor_read_seconds = 0, kernel_seconds = 0, profile_write_seconds = 0, profile_write_wait_seconds = 0;
+  double profile_read_seconds = 0;  // reading the stored profiles (values and freshness), one pass per scale
   double vertex_map_seconds = 0;  // computing and writing vertex maps (part of score_seconds)
   // Approximate runs: FLANN indexes built from scratch (and why), points added to / removed
   // from stored indexes, time to load/update/build them and to search.
