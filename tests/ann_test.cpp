@@ -243,7 +243,7 @@ TEST_CASE("approximate recompute: the index persists, follows the meshes, is reb
   CHECK(count("SELECT count(*) FROM distinction_status WHERE state = 'fresh'") == 2);
   CHECK(count("SELECT count(DISTINCT method) FROM region_distinctions") == 2);
   CHECK(count("SELECT count(*) FROM region_distinctions WHERE method = 'exact'") == int(want.size()));
-  {
+  auto compare_runs = [&] {
     std::ifstream in(std::string(DISTINCT_TEST_FIXTURES) + "/../../sql/analysis/compare_runs.sql");
     std::stringstream text;
     text << in.rdbuf();
@@ -252,7 +252,10 @@ TEST_CASE("approximate recompute: the index persists, follows the meshes, is reb
     for (const auto& [param, value] : {std::pair<std::string, std::string>{":cla", "'kinds'"}, {":measure", "NULL"}, {":a", "NULL"}, {":b", "NULL"}})
       for (std::size_t at; (at = sql.find(param)) != std::string::npos;) sql.replace(at, param.size(), value);
     sql = sql.substr(sql.find("WITH"));  // past the usage comment
-    const QueryResult cmp = db->query(sql).value();
+    return db->query(sql).value();
+  };
+  {
+    const QueryResult cmp = compare_runs();
     REQUIRE(cmp.rows.size() == 2);  // one row per scale
     for (const auto& row : cmp.rows) {
       CHECK(row[0].text == "exact");
@@ -260,6 +263,59 @@ TEST_CASE("approximate recompute: the index persists, follows the meshes, is reb
       CHECK(row[5].text == "0.0000");   // mean absolute difference
       CHECK(row[8].text == "1.0000");   // Spearman
     }
+  }
+  // Against a run that differs (3 neighbours: many ties and misses), the script's Spearman
+  // (mean ranks for ties) equals one computed here.
+  {
+    RecomputeOptions few = approx;
+    few.neighbors = 3;
+    db->recompute(few).value();
+    const QueryResult cmp = compare_runs();
+    REQUIRE(cmp.rows.size() == 2);
+    const std::map<std::string, double> other = [&] {
+      std::map<std::string, double> out;
+      const QueryResult q = db->query("SELECT m.name || '/' || r.point_index || '/' || d.scale_index, d.value FROM distinctions d "
+                                      "JOIN distinction_runs run ON run.id = d.run_id AND run.neighbors = 3 "
+                                      "JOIN regions r ON r.id = d.region_id JOIN meshes m ON m.id = r.mesh_id")
+                                 .value();
+      for (const auto& row : q.rows) out[row[0].text] = row[1].type == QueryResult::Type::null ? -1 : std::stod(row[1].text);
+      return out;
+    }();
+    auto mean_ranks = [](const std::vector<double>& v) {
+      std::vector<std::size_t> order(v.size());
+      for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return v[a] < v[b]; });
+      std::vector<double> rank(v.size());
+      for (std::size_t i = 0; i < order.size();) {
+        std::size_t j = i;
+        while (j < order.size() && v[order[j]] == v[order[i]]) ++j;
+        for (std::size_t k = i; k < j; ++k) rank[order[k]] = (double(i + 1) + double(j)) / 2;
+        i = j;
+      }
+      return rank;
+    };
+    std::size_t tied = 0;
+    for (const auto& row : cmp.rows) {
+      std::vector<double> x, y;
+      for (const auto& [key, a] : want)
+        if (key.substr(key.rfind('/') + 1) == row[2].text && a >= 0 && other.at(key) >= 0) {
+          x.push_back(a);
+          y.push_back(other.at(key));
+        }
+      const std::vector<double> rx = mean_ranks(x), ry = mean_ranks(y);
+      const double m = (double(x.size()) + 1) / 2;
+      double sxy = 0, sxx = 0, syy = 0;
+      for (std::size_t i = 0; i < x.size(); ++i) {
+        sxy += (rx[i] - m) * (ry[i] - m);
+        sxx += (rx[i] - m) * (rx[i] - m);
+        syy += (ry[i] - m) * (ry[i] - m);
+        tied += rx[i] != std::floor(rx[i]) || ry[i] != std::floor(ry[i]);
+      }
+      CHECK(std::stoul(row[4].text) == x.size());
+      CHECK(std::fabs(std::stod(row[8].text) - sxy / std::sqrt(sxx * syy)) <= 6e-5);  // printed to 4 decimals
+      CHECK(std::stod(row[8].text) < 0.9999);  // the runs do differ
+    }
+    CHECK(tied > 0);  // ties occur, so their handling is tested
   }
   // The view computes the fresh runs once, never per row: a correlated subquery may appear
   // only inside a materialized part of its plan.

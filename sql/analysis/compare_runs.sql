@@ -16,14 +16,13 @@ pairs AS MATERIALIZED (
   FROM distinctions da
   JOIN distinctions db ON db.run_id = (SELECT run_id FROM rb) AND db.region_id = da.region_id AND db.scale_index = da.scale_index
   WHERE da.run_id = (SELECT run_id FROM ra) AND da.value IS NOT NULL AND db.value IS NOT NULL),
--- Ranks with ties at their mean rank: rank() + (size of the tied group - 1) / 2, the group's
--- size counted over the same window (RANGE of the current value), so each variable is sorted
--- once; the correlation then takes one pass of sums. (The two rank windows are most of the
--- time: about 0.35 s each over SHREC07's 203,776 pairs.)
+-- Ranks with ties at their mean rank: (first + last rank of the tied group) / 2, where rank()
+-- is the first and count(*) over the same window (default frame: every row up to the
+-- current one's last peer) is the last, so each variable is sorted once; the correlation
+-- then takes one pass of sums. (The two windows are most of the time: about 0.3 s each over
+-- SHREC07's 203,776 pairs.)
 ranked AS (
-  SELECT scale_index,
-         rank() OVER wx + (count(*) OVER (wx RANGE BETWEEN CURRENT ROW AND CURRENT ROW) - 1) / 2.0 AS rx,
-         rank() OVER wy + (count(*) OVER (wy RANGE BETWEEN CURRENT ROW AND CURRENT ROW) - 1) / 2.0 AS ry
+  SELECT scale_index, (rank() OVER wx + count(*) OVER wx) / 2.0 AS rx, (rank() OVER wy + count(*) OVER wy) / 2.0 AS ry
   FROM pairs
   WINDOW wx AS (PARTITION BY scale_index ORDER BY x), wy AS (PARTITION BY scale_index ORDER BY y)),
 stats AS (SELECT scale_index, count(*) AS n, avg(abs(x - y)) AS mad, avg(x) AS mx, avg(y) AS my FROM pairs GROUP BY scale_index),
