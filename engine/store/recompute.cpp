@@ -154,8 +154,8 @@ class Recompute {
       //
       // Chunk c's rows are written on a second thread (the only one talking to SQLite
       // meanwhile) while the kernel computes chunk c + 1, which writes only rows of later
-      // meshes: the writes take the CPU time the kernel's threads leave between block pairs
-      // instead of adding to it. Progress is reported on the calling thread.
+      // meshes: the writes overlap the kernel instead of following it (SHREC07: 4.8 s of
+      // writes, of which the kernel waited 0.2 s). Progress is reported on the calling thread.
       std::future<void> writing;
       auto write_chunk = [&](std::size_t begin, std::size_t end) {
         const auto t_write = Clock::now();

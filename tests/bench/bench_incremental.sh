@@ -5,6 +5,8 @@
 # timed as the whole commands a user runs (remove / ingest + relabel / relabel, then recompute).
 #   tests/bench/bench_incremental.sh BUILD_DIR SHREC_DB OFF_DIR
 # SHREC_DB: a database made by `distinct ingest` of OFF_DIR + `distinct classify --cla shrec07.cla`.
+# CLA=combined PREFIX=shrec_ run it on the Princeton-size store of make_princeton_size_store.sh
+# (its classification "combined" names SHREC07's classes shrec_<class>).
 set -euo pipefail
 build=$1 src=$2 off=$3
 D=$build/cli/distinct
@@ -19,12 +21,13 @@ run() {  # label, command...: prints wall seconds and max RSS
   echo "$label|$wall|$rss|$(tr -d '\n' < "$work/out")"
 }
 flags=${RECOMPUTE_FLAGS:-}  # e.g. --no-mmap
-full=$(run "full recompute" $D recompute "$db" --classification shrec07 --json $flags)
-rm1=$(run "remove 1 mesh" bash -c "$D remove $db 400 >/dev/null && $D recompute $db --classification shrec07 --json $flags")
+cla=${CLA:-shrec07} prefix=${PREFIX:-}
+full=$(run "full recompute" $D recompute "$db" --classification $cla --json $flags)
+rm1=$(run "remove 1 mesh" bash -c "$D remove $db 400 >/dev/null && $D recompute $db --classification $cla --json $flags")
 # Whole commands, as a user runs them: ingest the mesh, put it in its class, recompute.
-add1=$(run "add 1 mesh" bash -c "$D ingest $db $off/400.off >/dev/null && $D relabel $db 400 Fourleg --classification shrec07 >/dev/null && $D recompute $db --classification shrec07 --json $flags")
-rel=$(run "relabel 1 mesh" bash -c "$D relabel $db 1 Cup --classification shrec07 >/dev/null && $D recompute $db --classification shrec07 --json $flags")
-fresh=$(run "nothing changed" $D recompute "$db" --classification shrec07 --json $flags)
+add1=$(run "add 1 mesh" bash -c "$D ingest $db $off/400.off >/dev/null && $D relabel $db 400 ${prefix}Fourleg --classification $cla >/dev/null && $D recompute $db --classification $cla --json $flags")
+rel=$(run "relabel 1 mesh" bash -c "$D relabel $db 1 ${prefix}Cup --classification $cla >/dev/null && $D recompute $db --classification $cla --json $flags")
+fresh=$(run "nothing changed" $D recompute "$db" --classification $cla --json $flags)
 full_s=$(echo "$full" | cut -d'|' -f2)
 printf "%-16s %9s %9s %10s  %s\n" step "wall (s)" "of full" "RSS (MB)" "report"
 for r in "$full" "$rm1" "$add1" "$rel" "$fresh"; do
