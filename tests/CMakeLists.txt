@@ -133,6 +133,7 @@ distinct_target_flags(bench_distinction)
 
 add_executable(bench_read bench/bench_read.cpp)
 target_link_libraries(bench_read PRIVATE distinct SQLite::SQLite3)
+target_include_directories(bench_read PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 distinct_target_flags(bench_read)
 
 add_executable(bench_flann bench/bench_flann.cpp)

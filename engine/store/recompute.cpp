@@ -113,7 +113,7 @@ class Recompute {
     std::vector<float>& prof = matrix_;
     std::vector<char> fresh, dirty;
     const auto t_stored = Clock::now();
-    detail::read_profiles(db_, ps_, scale, meshes_, prof, &fresh);
+    detail::read_profiles(db_, ps_, scale, meshes_, prof, fresh);
     report_.profile_read_seconds += seconds_since(t_stored);
     const std::vector<std::size_t> d = detail::pair_cover(fresh, m, dirty);
     fresh = {};
@@ -203,16 +203,7 @@ class Recompute {
         auto t_kernel = Clock::now();
         if (Status st = cross_distance_profiles(cs, set, out, back, po); !st.ok()) return st;
         report_.kernel_seconds += seconds_since(t_kernel);
-        const auto t_write = Clock::now();
-        detail::Transaction tx(db_);
-        for (std::size_t k = 0; k < members.size(); ++k) put.put_mesh(members[k], out.data() + k * points * m, points);
-        for (std::size_t y = 0; y < m; ++y)
-          if (!dirty[y])
-            for (std::size_t k = 0; k < members.size(); ++k)
-              put.put(y, members[k], back.data() + y * points * members.size() + k, members.size(), points);
-        tx.commit();
-        report_.profile_write_seconds += seconds_since(t_write);
-        // The same pairs into the matrix.
+        // Into the matrix, then stored from it (as the from-scratch path stores its rows).
         for (std::size_t k = 0; k < members.size(); ++k)
           for (std::size_t p = 0; p < points; ++p) {
             float* row = prof.data() + (members[k] * points + p) * m;
@@ -225,6 +216,14 @@ class Recompute {
             for (std::size_t p = 0; p < points; ++p)
               for (std::size_t k = 0; k < members.size(); ++k)
                 prof[(y * points + p) * m + members[k]] = back[(y * points + p) * members.size() + k];
+        const auto t_write = Clock::now();
+        detail::Transaction tx(db_);
+        for (std::size_t a : members) put.put_mesh(a, prof.data() + a * points * m, points);
+        for (std::size_t y = 0; y < m; ++y)
+          if (!dirty[y])
+            for (std::size_t a : members) put.put(y, a, prof.data() + y * points * m + a, m, points);
+        tx.commit();
+        report_.profile_write_seconds += seconds_since(t_write);
         if (o_.progress) o_.progress({stage, c + 1, chunks});
       }
     }

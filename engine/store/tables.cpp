@@ -184,16 +184,16 @@ std::string_view profile_hash(const RankedMesh& m) { return std::string_view(m.h
 }  // namespace
 
 void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
-                   std::vector<float>& out, std::vector<char>* fresh) {
+                   std::vector<float>& out, std::vector<char>& fresh) {
   const std::size_t m = meshes.size(), points = ps.points;
   out.assign(m * points * m, 0.0f);
-  if (fresh) fresh->assign(m * m, 0);
+  fresh.assign(m * m, 0);
   Statement s = named(db, "profiles_of_scale");
   s.bind(1, ps.id).bind(2, std::int64_t(scale));
   while (s.step()) {
     const std::size_t a = meshes.find(s.integer(0)), b = meshes.find(s.integer(1));
     if (a == SIZE_MAX || b == SIZE_MAX) continue;
-    if (fresh && s.text(3) == profile_hash(meshes.meshes[a]) && s.text(4) == profile_hash(meshes.meshes[b])) (*fresh)[a * m + b] = 1;
+    if (s.text(3) == profile_hash(meshes.meshes[a]) && s.text(4) == profile_hash(meshes.meshes[b])) fresh[a * m + b] = 1;
     const auto blob = s.blob(2);
     if (blob.size() != points * sizeof(float)) fail(ErrorCode::corruption, "profile of the wrong size");
     const float* v = reinterpret_cast<const float*>(blob.data());

@@ -85,12 +85,11 @@ Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangl
 // records the first kProfileHashDigits hex digits of both meshes' content hashes (migration
 // 0006).
 inline constexpr std::size_t kProfileHashDigits = 16;
-// All stored profiles of one scale into out[(a * points + p) * m + b] (m = ranked meshes).
-// With `fresh`, also which are fresh in the same pass: (*fresh)[a * m + b] = 1 where the
-// stored pair (a, b) was computed from both current contents (stale ones are read too: the
-// caller overwrites them).
+// All stored profiles of one scale into out[(a * points + p) * m + b] (m = ranked meshes),
+// and in the same pass which are fresh: fresh[a * m + b] = 1 where the stored pair (a, b) was
+// computed from both current contents (stale ones are read too: the caller overwrites them).
 void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
-                   std::vector<float>& out, std::vector<char>* fresh = nullptr);
+                   std::vector<float>& out, std::vector<char>& fresh);
 
 class ProfileWriter {
  public:

@@ -120,21 +120,16 @@ int store_path(const std::string& path, const std::string& classification, bool 
   auto in_memory = [&]() -> int {
     whole = chunked = rank = 0;
     scales = 0;
-    distinct::OpenOptions ro;
-    ro.read_only = true;
-    auto db = distinct::Database::open(path, ro);
-    if (!db.ok()) {
-      std::fprintf(stderr, "%s\n", db.status().to_string().c_str());
-      return 1;
-    }
+    const std::unique_ptr<distinct::Database> db = bench::open_read_only(path);
+    if (!db) return 1;
     const distinct::QueryResult sc =
-        (*db)->query("SELECT j.value FROM parameter_sets p, json_each(p.scales) j ORDER BY p.id, j.key").value();
+        db->query("SELECT j.value FROM parameter_sets p, json_each(p.scales) j ORDER BY p.id, j.key").value();
     std::size_t timed = 0;
     for (const auto& row : sc.rows) {
       ++scales;
       if (kernel_scales && timed == kernel_scales) continue;
       ++timed;
-      distinct::ScaleDescriptors d = (*db)->scale_descriptors(std::stod(row[0].text)).value();
+      distinct::ScaleDescriptors d = db->scale_descriptors(std::stod(row[0].text)).value();
       const DescriptorSet set = d.set();
       meshes = set.meshes();
       rows = set.rows();
@@ -150,7 +145,7 @@ int store_path(const std::string& path, const std::string& classification, bool 
         for (std::size_t l = 0; l < meshes; ++l) at[d.mesh_ids[l]] = l;
         std::map<std::string, int> dense;
         const distinct::QueryResult cls =
-            (*db)->query("SELECT mesh_id, class FROM mesh_classes WHERE classification = " +
+            db->query("SELECT mesh_id, class FROM mesh_classes WHERE classification = " +
                          (classification.empty() ? std::string("(SELECT min(name) FROM classifications)")
                                                  : "'" + classification + "'"))
                 .value();

@@ -17,17 +17,13 @@
 #include <string>
 #include <vector>
 
+#include "bench_util.h"
 #include "distinct/store.h"
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 // Steps every descriptor blob of one scale and sums their sizes: SQLite's own cost.
 double raw_scan(const std::string& path, std::size_t scale, std::size_t& bytes, bool fresh_buffer) {
@@ -67,14 +63,9 @@ int main(int argc, char** argv) {
   }
   const std::string path = argv[1];
   const int repeats = argc > 2 ? std::max(1, std::atoi(argv[2])) : 5;
-  distinct::OpenOptions ro;
-  ro.read_only = true;
-  auto opened = distinct::Database::open(path, ro);
-  if (!opened.ok()) {
-    std::fprintf(stderr, "%s\n", opened.status().to_string().c_str());
-    return 1;
-  }
-  distinct::Database& db = **opened;
+  const std::unique_ptr<distinct::Database> opened = bench::open_read_only(path);
+  if (!opened) return 1;
+  distinct::Database& db = *opened;
   const distinct::StoreStatus status = db.status().value();
   if (status.parameter_sets.size() != 1) {
     std::fprintf(stderr, "bench_read: expects a database with one parameter set\n");
@@ -104,8 +95,8 @@ int main(int argc, char** argv) {
       raw.push_back(raw_scan(path, s, bytes, false));
       raw_fresh.push_back(raw_scan(path, s, bytes, true));
     }
-    std::printf("%-8g %8zu %9.1f %12.3f %16.3f %16.3f %7.2fx\n", scales[s], rows, double(rows) * 2048 / 1e6, median(bulk),
-                median(raw), median(raw_fresh), median(bulk) / median(raw_fresh));
+    std::printf("%-8g %8zu %9.1f %12.3f %16.3f %16.3f %7.2fx\n", scales[s], rows, double(rows) * 2048 / 1e6, bench::median(bulk),
+                bench::median(raw), bench::median(raw_fresh), bench::median(bulk) / bench::median(raw_fresh));
   }
   // Per-mesh reads of every mesh at the smallest scale.
   distinct::ScoreQuery q;
@@ -141,7 +132,7 @@ int main(int argc, char** argv) {
   }
   std::printf("per-mesh reads of all %zu meshes (scale %g):\n", meshes.size(), q.scale);
   for (const Kind& k : kinds)
-    std::printf("  %-16s %8.3f s in all, %7.3f ms per mesh\n", k.name, median(k.seconds), 1e3 * median(k.seconds) / double(meshes.size()));
+    std::printf("  %-16s %8.3f s in all, %7.3f ms per mesh\n", k.name, bench::median(k.seconds), 1e3 * bench::median(k.seconds) / double(meshes.size()));
   if (failures) std::printf("  (%zu reads failed: run recompute first)\n", failures / std::size_t(repeats));
   return 0;
 }

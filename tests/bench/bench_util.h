@@ -9,14 +9,29 @@
 #include <vector>
 
 #include <chrono>
+#include <cstdio>
+#include <memory>
 
 #include "distinct/classification.h"
 #include "distinct/descriptor.h"
 #include "distinct/distinction.h"
 #include "distinct/retrieval.h"
+#include "distinct/store.h"
 #include "util/parallel.h"
 
 namespace bench {
+
+// Opens a store read-only; on failure prints why and returns null.
+inline std::unique_ptr<distinct::Database> open_read_only(const std::string& path) {
+  distinct::OpenOptions ro;
+  ro.read_only = true;
+  distinct::Result<std::unique_ptr<distinct::Database>> db = distinct::Database::open(path, ro);
+  if (!db.ok()) {
+    std::fprintf(stderr, "%s\n", db.status().to_string().c_str());
+    return nullptr;
+  }
+  return std::move(*db);
+}
 
 // Runs f(i) for i in [0, n) on `threads` threads (dynamic scheduling): the engine's helper.
 inline void parallel_for(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& f) {
