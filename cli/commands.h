@@ -17,5 +17,6 @@ void add_remove(CLI::App& app, int& exit_code);
 void add_sql(CLI::App& app, int& exit_code);
 void add_recompute(CLI::App& app, int& exit_code);
 void add_demo(CLI::App& app, int& exit_code);
+void add_retrieval(CLI::App& app, int& exit_code);  // eval, query
 
 }  // namespace distinct::cli

@@ -13,6 +13,9 @@ add_library(distinct SHARED
   descriptor/hsd.cpp
   classify/cla.cpp
   retrieval/metrics.cpp
+  retrieval/select.cpp
+  retrieval/match.cpp
+  retrieval/evaluate.cpp
   synth/shapes.cpp
   synth/demo.cpp
   util/sha256.cpp
@@ -50,4 +53,4 @@ distinct_target_flags(distinct)
 # GCC 12 reports a false (maybe-)uninitialized inside its own AVX-512 intrinsics when inlining
 # Eigen's packet code (Eigen issue 2558); silence only that, only where Eigen is used.
 set(DISTINCT_EIGEN_WARNING_FIX -Wno-maybe-uninitialized -Wno-uninitialized CACHE INTERNAL "")
-set_source_files_properties(descriptor/spherical_harmonics.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
+set_source_files_properties(descriptor/spherical_harmonics.cpp retrieval/evaluate.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")

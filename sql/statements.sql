@@ -279,3 +279,14 @@ ON CONFLICT (parameter_set_id, scale_index) DO UPDATE SET algorithm = excluded.a
   flann_version = excluded.flann_version, dimension = excluded.dimension, slots = excluded.slots,
   built_points = excluded.built_points, index_data = excluded.index_data, index_sha256 = excluded.index_sha256,
   updated_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now');
+
+-- Retrieval (engine/retrieval/evaluate.cpp).
+-- name: class_members_of
+SELECT ms.mesh_id, c.id, c.name FROM memberships ms JOIN classes c ON c.id = ms.class_id
+WHERE ms.classification_id = ?1;
+
+-- name: parameter_set_record
+SELECT kind, parameters, points, seed FROM parameter_sets WHERE id = ?1;
+
+-- name: region_descriptors
+SELECT scale_index, value FROM descriptors WHERE region_id = ?1;

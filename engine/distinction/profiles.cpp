@@ -16,47 +16,13 @@
 
 #include "distinct/distinction.h"
 #include "util/failure.h"
+#include "util/blas.h"
 #include "util/parallel.h"
 
 namespace distinct {
 namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
-
-// OpenBLAS's thread count is process-wide. While any profile computation runs, it is 1 (our
-// workers each run a single-threaded sgemm); the first computation to start saves the
-// caller's setting and the last to finish restores it, on every exit path. Documented in
-// distinct/distinction.h.
-class SingleThreadedBlas {
- public:
-  SingleThreadedBlas() {
-    std::lock_guard lock(mu());
-    if (users()++ == 0) {
-      saved() = openblas_get_num_threads();
-      openblas_set_num_threads(1);
-    }
-  }
-  ~SingleThreadedBlas() {
-    std::lock_guard lock(mu());
-    if (--users() == 0) openblas_set_num_threads(saved());
-  }
-  SingleThreadedBlas(const SingleThreadedBlas&) = delete;
-  SingleThreadedBlas& operator=(const SingleThreadedBlas&) = delete;
-
- private:
-  static std::mutex& mu() {
-    static std::mutex m;
-    return m;
-  }
-  static int& users() {
-    static int n = 0;
-    return n;
-  }
-  static int& saved() {
-    static int n = 1;
-    return n;
-  }
-};
 
 // Block k covers meshes [starts[k], starts[k+1]); each block holds whole meshes, at most
 // `block_rows` rows unless a single mesh is larger.
@@ -243,7 +209,7 @@ Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out,
     const Job job{q, t, qn, tn, qb, tb, out.data(),
                   symmetric ? out.data() : cross ? reverse.data() : nullptr,
                   symmetric ? t.meshes() : q.meshes(), symmetric};
-    const SingleThreadedBlas single_threaded_blas;
+    const detail::SingleThreadedBlas single_threaded_blas;
     struct alignas(64) Scratch {  // per worker, on its own cache line
       std::vector<float> g, colbest;
       std::vector<std::uint32_t> colarg;

@@ -1,12 +1,18 @@
 // Retrieval statistics of ranked lists, exactly as the Princeton Shape Benchmark tools
 // compute them (../shared/reference/psb-metrics.md). Distinction (paper Sec. 3.3) is the DCG.
+// The building blocks of the paper's retrieval application (Sec. 5): greedy selection of the
+// regions that represent a target mesh, and the multi-point match of
+// ../shared/reference/matching.md with its priority-driven search. The store-backed
+// evaluation and query are in distinct/evaluation.h.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <span>
 #include <vector>
 
+#include "distinct/mesh.h"
 #include "distinct/status.h"
 
 namespace distinct {
@@ -52,5 +58,75 @@ struct Evaluation {
 // Each query ranks every other model by distance, ties broken by model index.
 // Errors: invalid_argument on mismatched sizes.
 Result<Evaluation> evaluate_leave_one_out(std::span<const float> distances, std::span<const int> labels);
+
+// Precision at the 20 recall levels 0.05, 0.10, ..., 1.00 of one ranked list (`ranks`: 0-based
+// ranks of the relevant models, ascending; class_size = C >= 1): at level r, the highest
+// precision hits / (rank + 1) over the hits whose recall hits / C is at least r (0 beyond
+// the last hit), the usual interpolation. Averaged over queries this is the PR curve.
+inline constexpr std::size_t kRecallLevels = 20;
+std::array<double, kRecallLevels> interpolated_precision(std::span<const std::uint32_t> ranks, std::size_t class_size);
+
+// ---- Selection (Sec. 5): which regions represent a target mesh ----
+
+// Greedy selection: repeatedly takes the highest-scoring remaining region whose centre lies
+// at least `min_spacing` (Euclidean) from every centre already taken, until none is left or
+// `max_count` are taken (0: no cap). Equal scores go to the lower index; NaN scores are never
+// taken (give them a score to make them eligible). Returns region indices in the order taken.
+// REQUIRES: scores.size() == centres.size().
+std::vector<std::uint32_t> select_regions(std::span<const double> scores, std::span<const Vec3> centres,
+                                          double min_spacing, std::size_t max_count);
+
+// ---- Multi-point matching (Sec. 5, ../shared/reference/matching.md) ----
+
+// A feature point of a mesh for matching: its position divided by the mesh radius and its
+// unit normal (orientation ignored: only |cosines| enter the cost).
+struct MatchPoint {
+  Vec3 position{};
+  Vec3 normal{};
+};
+
+// One correspondence: query point `query` (index into the query's points) with target point
+// `target` (index into the target's points), at descriptor cost `cost` >= 0.
+struct Correspondence {
+  std::uint32_t query = 0, target = 0;
+  float cost = 0;
+};
+
+// The cost of a K-match (a set of K correspondences with distinct query and distinct target
+// points) is
+//   sum of the correspondences' descriptor costs
+//   + distance_weight x sum over pairs of |dq - dt| / max(dq, dt)     (inter-feature distances)
+//   + normal_weight x sum over pairs of the mean of | |n1.n2| - |m1.m2| |, | |n1.u| - |m1.v| |,
+//     | |n2.u| - |m2.v| |   (normals against each other and against the unit vectors u, v
+//     joining the pair on the query and the target),
+// and a pair whose distance term exceeds max_distance_ratio, or whose query or target points
+// are closer than min_separation (radii), makes the match invalid. Every term is >= 0, so a
+// partial match's cost bounds every completion of it from below: that is what lets the
+// priority-driven search prune and still return the optimum.
+struct MatchCost {
+  double distance_weight = 1.0;
+  double normal_weight = 0.5;
+  double max_distance_ratio = 0.5;
+  double min_separation = 0.0;
+};
+
+struct Match {
+  double cost = 0;                     // +infinity when no valid K-match exists
+  std::vector<Correspondence> pairs;   // the K correspondences, by ascending target point
+  std::size_t expanded = 0;            // partial matches popped (search effort)
+};
+
+// The cheapest valid K-match among `candidates`, by priority-driven search: a queue of
+// partial matches ordered by cost, each extended only by correspondences to target points of
+// higher index (so each set is built once); the first complete match popped is optimal, and
+// partial matches that cannot beat the best complete one found are dropped. Equal costs are
+// resolved toward the match found first. Errors: invalid_argument when K == 0 or a
+// candidate's index is out of range.
+Result<Match> best_match(std::span<const Correspondence> candidates, std::span<const MatchPoint> query,
+                         std::span<const MatchPoint> target, std::size_t K, const MatchCost& cost = {});
+
+// The same by enumerating every K-subset (for tests: the answer's cost must be equal).
+Result<Match> best_match_brute_force(std::span<const Correspondence> candidates, std::span<const MatchPoint> query,
+                                     std::span<const MatchPoint> target, std::size_t K, const MatchCost& cost = {});
 
 }  // namespace distinct

@@ -15,6 +15,7 @@
 #include "distinct/classification.h"
 #include "distinct/descriptor.h"
 #include "distinct/distinction.h"
+#include "distinct/evaluation.h"
 #include "distinct/status.h"
 
 namespace distinct {
@@ -363,6 +364,21 @@ class Database {
   // The vertex map of `mesh` from that run; errors as region_scores, and not_found when the
   // run was computed without vertex maps.
   Result<StoredVertexMap> vertex_map(const std::string& mesh, const ScoreQuery& query = {});
+
+  // ---- Retrieval (paper Sec. 5; distinct/evaluation.h, README "Retrieval") ----
+  //
+  // Leave-one-out retrieval over every classified mesh with fresh descriptors: each query
+  // ranks every other mesh, each represented by the regions its method selects, and the
+  // lists are scored as the PSB tools do. Needs the exact distinction (dcg) of the
+  // classification and its distance profiles: errors not_found / stale name the recompute
+  // command; invalid_argument for K = 0, K above the regions selected, or nothing to rank.
+  Result<EvaluationReport> evaluate(const EvaluationOptions& options = {});
+  // The meshes of the store ranked for one query: a stored mesh by name (left out of the
+  // targets), or any mesh (sampled and described like the store's meshes). Target regions
+  // are selected by the stored scores (the paper's protocol). Errors as evaluate, and
+  // invalid_argument for a mesh the descriptor cannot describe.
+  Result<RetrievalReport> retrieve(const std::string& mesh, const RetrievalQuery& query = {});
+  Result<RetrievalReport> retrieve(const Mesh& mesh, const std::string& label, const RetrievalQuery& query = {});
 
  private:
   struct Impl;

@@ -1,0 +1,293 @@
+// `distinct eval DB` (leave-one-out retrieval laid out like the paper's Table I, with PR
+// curves and Table II) and `distinct query DB (MESHFILE | --mesh NAME)`: paper Sec. 5.
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "commands.h"
+#include "options.h"
+#include "output.h"
+#include "distinct/mesh.h"
+#include "plot.h"
+
+namespace distinct::cli {
+namespace {
+
+// Settings both commands take, defaults from RetrievalSettings.
+void add_settings(CLI::App& cmd, RetrievalSettings& s) {
+  cmd.add_option("--spacing", s.spacing, "Selection: minimum distance between selected region centres, x mesh radius")
+      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
+  cmd.add_option("--regions", s.max_regions, "Selection: most regions kept per target mesh (0: no cap)")
+      ->capture_default_str()->check(CLI::Range(std::size_t(0), std::size_t(1) << 16));
+  cmd.add_option("--k1-scale", s.k1_scale, "K = 1: the scale matched (x mesh radius; one of the parameter set's)")
+      ->capture_default_str();
+  cmd.add_option("--candidates", s.candidates, "K >= 2: query points kept per selected target region")
+      ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 10));
+  cmd.add_option("--distance-weight", s.cost.distance_weight, "K >= 2: weight of inter-feature distance agreement")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd.add_option("--normal-weight", s.cost.normal_weight, "K >= 2: weight of normal agreement")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd.add_option("--max-distance-ratio", s.cost.max_distance_ratio,
+                 "K >= 2: pairs whose inter-feature distances differ by more than this fraction are rejected")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd.add_option("--seed", s.seed, "Random selection seed")->capture_default_str();
+  add_threads_option(cmd, s.threads, "Threads");
+}
+
+std::string pct(double v) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(1) << 100 * v;
+  return o.str();
+}
+
+bool write_file(const std::string& path, const std::string& data) {
+  std::ofstream f(path, std::ios::binary);
+  f << data;
+  f.close();
+  if (!f) {
+    std::cerr << "distinct eval: cannot write " << path << "\n";
+    return false;
+  }
+  return true;
+}
+
+std::string row_label(const EvaluationRow& r) {
+  return std::string(selection_name(r.method)) + " K=" + std::to_string(r.k) + " " + protocol_name(r.protocol);
+}
+
+void add_eval(CLI::App& app, int& exit_code) {
+  struct Args {
+    std::string db, classification, out, matrix;
+    std::int64_t parameter_set = 0;
+    std::vector<std::string> methods{"distinction", "random", "likelihood", "centroid", "oracle"};
+    std::vector<std::size_t> ks{1, 3};
+    std::string protocol = "both";
+    bool json = false;
+    EvaluationOptions options;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("eval", "Leave-one-out retrieval by selected regions, laid out like the paper's Table I");
+  cmd->add_option("db", a->db, "Database file (exact distinction computed: `distinct recompute`)")->required();
+  cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
+  cmd->add_option("--parameter-set", a->parameter_set, "Parameter set id (default: the only one)");
+  cmd->add_option("--methods", a->methods, "Selections: distinction, random, likelihood, centroid, oracle")
+      ->delimiter(',')->capture_default_str()->check(CLI::IsMember({"distinction", "random", "likelihood", "centroid", "oracle"}));
+  cmd->add_option("--K", a->ks, "Correspondences per match (1: single descriptor at --k1-scale; 3: multi-point)")
+      ->delimiter(',')->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(64)));
+  cmd->add_option("--protocol", a->protocol,
+                  "strict: target distinction computed without the query; paper: the stored scores (query included); both")
+      ->capture_default_str()->check(CLI::IsMember({"strict", "paper", "both"}));
+  cmd->add_option("--out", a->out, "Write pr.csv, pr.png (precision-recall), table.csv and oracle_scales.csv here");
+  cmd->add_option("--matrix", a->matrix,
+                  "Write each row's query x target distances as PREFIX.<method>.K<k>.<protocol>.f32 (float32, row-major, "
+                  "rows and columns in PREFIX.names.txt order) ");
+  cmd->add_flag("--json", a->json, "Print the rows as JSON");
+  add_settings(*cmd, a->options.settings);
+  cmd->callback([a, &exit_code] {
+    auto db = open_or_report(a->db, "eval", OpenOptions{false, true, 0});
+    if (!db) {
+      exit_code = 1;
+      return;
+    }
+    EvaluationOptions o = a->options;
+    o.classification = a->classification;
+    o.parameter_set = a->parameter_set;
+    o.methods.clear();
+    for (const std::string& m : a->methods) {
+      Selection s;
+      parse_selection(m, s);
+      o.methods.push_back(s);
+    }
+    o.ks = a->ks;
+    o.protocols.clear();
+    if (a->protocol != "paper") o.protocols.push_back(Protocol::strict);
+    if (a->protocol != "strict") o.protocols.push_back(Protocol::paper);
+    o.keep_distances = !a->matrix.empty();
+    Progress progress;
+    o.progress = [&](const std::string& stage, std::size_t done, std::size_t total) { progress.update(done, total, stage); };
+    Result<EvaluationReport> r = db->evaluate(o);
+    progress.finish();
+    if (!r.ok()) {
+      std::cerr << "distinct eval: " << r.status().message() << "\n";
+      exit_code = 1;
+      return;
+    }
+    Table t;
+    t.columns = {"method", "K", "protocol", "NN", "FT", "ST", "E", "DCG", "seconds"};
+    t.numeric = {false, true, false, true, true, true, true, true, true};
+    for (const EvaluationRow& row : r->rows) {
+      std::ostringstream secs;
+      secs << std::fixed << std::setprecision(1) << row.seconds;
+      t.rows.push_back({selection_name(row.method), std::to_string(row.k), protocol_name(row.protocol), pct(row.mean.nearest_neighbor),
+                        pct(row.mean.first_tier), pct(row.mean.second_tier), pct(row.mean.e_measure), pct(row.mean.dcg), secs.str()});
+    }
+    if (a->json) {
+      std::cout << "[";
+      for (std::size_t i = 0; i < r->rows.size(); ++i) {
+        const EvaluationRow& row = r->rows[i];
+        std::cout << (i ? "," : "") << "{\"method\":" << json_string(selection_name(row.method)) << ",\"K\":" << row.k
+                  << ",\"protocol\":" << json_string(protocol_name(row.protocol)) << ",\"NN\":" << pct(row.mean.nearest_neighbor)
+                  << ",\"FT\":" << pct(row.mean.first_tier) << ",\"ST\":" << pct(row.mean.second_tier)
+                  << ",\"E\":" << pct(row.mean.e_measure) << ",\"DCG\":" << pct(row.mean.dcg) << "}";
+      }
+      std::cout << "]\n";
+    } else {
+      std::cout << "classification " << r->classification << ": " << r->meshes << " meshes, " << r->queries << " queries ("
+                << r->skipped << " in classes without another member, not averaged); statistics in percent\n";
+      print_table(std::cout, t, "table");
+      std::cout << "oracle scale (Table II):";
+      for (std::size_t s = 0; s < r->scales.size(); ++s)
+        std::cout << "  " << r->scales[s] << ": " << pct(double(r->oracle_scale_counts[s]) / double(std::max<std::size_t>(1, r->queries))) << "%";
+      std::cout << "\n";
+    }
+    if (!a->out.empty()) {
+      std::ostringstream pr, tab, orc;
+      pr << "recall";
+      for (const EvaluationRow& row : r->rows) pr << "," << row_label(row);
+      pr << "\n";
+      for (std::size_t k = 0; k < kRecallLevels; ++k) {
+        pr << double(k + 1) / double(kRecallLevels);
+        for (const EvaluationRow& row : r->rows) pr << "," << row.precision[k];
+        pr << "\n";
+      }
+      print_table(tab, t, "csv");
+      orc << "scale,queries,percent\n";
+      for (std::size_t s = 0; s < r->scales.size(); ++s)
+        orc << r->scales[s] << "," << r->oracle_scale_counts[s] << ","
+            << pct(double(r->oracle_scale_counts[s]) / double(std::max<std::size_t>(1, r->queries))) << "\n";
+      std::vector<PlotCurve> curves;
+      for (const EvaluationRow& row : r->rows) {
+        PlotCurve c;
+        c.label = row_label(row);
+        for (std::size_t k = 0; k < kRecallLevels; ++k) c.points.push_back({double(k + 1) / kRecallLevels, row.precision[k]});
+        curves.push_back(std::move(c));
+      }
+      const std::string title = "Precision-recall, " + r->classification + " (" + std::to_string(r->queries) + " queries)";
+      if (!write_file(a->out + "/pr.csv", pr.str()) || !write_file(a->out + "/table.csv", tab.str()) ||
+          !write_file(a->out + "/oracle_scales.csv", orc.str()) ||
+          !write_file(a->out + "/pr.png", plot_png(curves, title, "recall", "precision"))) {
+        exit_code = 1;
+        return;
+      }
+    }
+    if (!a->matrix.empty()) {
+      std::ostringstream names;
+      for (const std::string& n : r->names) names << n << "\n";
+      if (!write_file(a->matrix + ".names.txt", names.str())) {
+        exit_code = 1;
+        return;
+      }
+      for (const EvaluationRow& row : r->rows) {
+        const std::string f = a->matrix + "." + selection_name(row.method) + ".K" + std::to_string(row.k) + "." + protocol_name(row.protocol) + ".f32";
+        if (!write_file(f, std::string(reinterpret_cast<const char*>(row.distances.data()), row.distances.size() * sizeof(float)))) {
+          exit_code = 1;
+          return;
+        }
+      }
+    }
+  });
+}
+
+void add_query(CLI::App& app, int& exit_code) {
+  struct Args {
+    std::string db, file, mesh, classification, method = "distinction";
+    std::int64_t parameter_set = 0;
+    bool json = false;
+    RetrievalQuery q;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("query", "Rank the database's meshes for a query mesh by matching selected regions");
+  cmd->add_option("db", a->db, "Database file")->required();
+  auto* file = cmd->add_option("meshfile", a->file, "Query mesh file (OBJ, OFF, PLY); described on the fly");
+  auto* mesh = cmd->add_option("--mesh", a->mesh, "Query with a stored mesh (left out of the results)");
+  file->excludes(mesh);
+  cmd->add_option("--classification", a->classification, "Classification whose distinction selects regions (default: the only one)");
+  cmd->add_option("--parameter-set", a->parameter_set, "Parameter set id (default: the only one)");
+  cmd->add_option("--method", a->method, "Target region selection: distinction, random or likelihood")
+      ->capture_default_str()->check(CLI::IsMember({"distinction", "random", "likelihood"}));
+  cmd->add_option("--k", a->q.k, "Correspondences per match (1: single descriptor at --k1-scale)")->capture_default_str()
+      ->check(CLI::Range(std::size_t(1), std::size_t(64)));
+  cmd->add_option("--top", a->q.top, "Results shown (0: all)")->capture_default_str();
+  cmd->add_flag("--json", a->json, "Print the results as JSON");
+  add_settings(*cmd, a->q.settings);
+  cmd->callback([a, &exit_code] {
+    if (a->file.empty() == a->mesh.empty()) {
+      std::cerr << "distinct query: give a mesh file or --mesh NAME\n";
+      exit_code = 2;
+      return;
+    }
+    auto db = open_or_report(a->db, "query", OpenOptions{false, true, 0});
+    if (!db) {
+      exit_code = 1;
+      return;
+    }
+    RetrievalQuery q = a->q;
+    q.classification = a->classification;
+    q.parameter_set = a->parameter_set;
+    parse_selection(a->method, q.method);
+    Result<RetrievalReport> r = Status();
+    if (!a->mesh.empty()) {
+      r = db->retrieve(a->mesh, q);
+    } else {
+      Result<Mesh> m = read_mesh(a->file);
+      if (!m.ok()) {
+        std::cerr << "distinct query: " << m.status().message() << "\n";
+        exit_code = 1;
+        return;
+      }
+      r = db->retrieve(*m, a->file, q);
+    }
+    if (!r.ok()) {
+      std::cerr << "distinct query: " << r.status().message() << "\n";
+      exit_code = 1;
+      return;
+    }
+    auto pairs_text = [](const RetrievalResult& res) {
+      std::ostringstream o;
+      for (std::size_t i = 0; i < res.pairs.size(); ++i)
+        o << (i ? " " : "") << res.pairs[i].query_point << "->" << res.pairs[i].target_point;
+      return o.str();
+    };
+    if (a->json) {
+      std::cout << "{\"query\":" << json_string(r->query) << ",\"targets\":" << r->targets << ",\"seconds\":" << r->seconds
+                << ",\"results\":[";
+      for (std::size_t i = 0; i < r->results.size(); ++i) {
+        const RetrievalResult& res = r->results[i];
+        std::cout << (i ? "," : "") << "{\"rank\":" << i + 1 << ",\"mesh\":" << json_string(res.mesh)
+                  << ",\"class\":" << json_string(res.class_name) << ",\"cost\":";
+        if (std::isfinite(res.cost)) std::cout << res.cost;
+        else std::cout << "null";
+        std::cout << ",\"pairs\":[";
+        for (std::size_t j = 0; j < res.pairs.size(); ++j)
+          std::cout << (j ? "," : "") << "{\"query_point\":" << res.pairs[j].query_point << ",\"target_point\":"
+                    << res.pairs[j].target_point << ",\"cost\":" << res.pairs[j].cost << "}";
+        std::cout << "]}";
+      }
+      std::cout << "]}\n";
+      return;
+    }
+    Table t;
+    t.columns = {"rank", "mesh", "class", "cost", "query->target points"};
+    t.numeric = {true, false, false, true, false};
+    for (std::size_t i = 0; i < r->results.size(); ++i) {
+      const RetrievalResult& res = r->results[i];
+      std::ostringstream c;
+      if (std::isfinite(res.cost)) c << std::setprecision(4) << res.cost;
+      else c << "no match";
+      t.rows.push_back({std::to_string(i + 1), res.mesh, res.class_name, c.str(), pairs_text(res)});
+    }
+    std::cout << r->query << ": " << r->targets << " meshes ranked by " << a->method << " K=" << q.k << " (" << r->seconds * 1000
+              << " ms)\n";
+    print_table(std::cout, t, "table");
+  });
+}
+
+}  // namespace
+
+void add_retrieval(CLI::App& app, int& exit_code) {
+  add_eval(app, exit_code);
+  add_query(app, exit_code);
+}
+
+}  // namespace distinct::cli

@@ -1,0 +1,118 @@
+// Shape retrieval focused on distinctive regions, and its leave-one-out evaluation (paper
+// Sec. 5, Table I, Figs. 11-12, Table II), over a store whose exact distinction is computed.
+// Database::evaluate and Database::retrieve (distinct/store.h) run them; the algorithms are
+// in engine/retrieval/ (selection, matching: distinct/retrieval.h).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "distinct/retrieval.h"
+
+namespace distinct {
+
+// How the regions representing each target mesh are chosen (Sec. 5), plus the two
+// reference rows of Table I.
+enum class Selection {
+  distinction,  // highest stored distinction first
+  random,       // seeded uniform order
+  likelihood,   // least likely first under a Gaussian (full covariance) of the scale's descriptors
+  centroid,     // no regions: one global descriptor per mesh (K = 1 only)
+  oracle,       // the query's own most distinctive descriptor over all scales (K = 1 only)
+};
+const char* selection_name(Selection s);
+bool parse_selection(const std::string& name, Selection& out);
+
+// Whose distinction the target regions carry when mesh q is the query.
+enum class Protocol {
+  strict,  // computed as if q were not in the database (no answer leaks into the selection)
+  paper,   // the stored scores, q included (the paper's protocol)
+};
+const char* protocol_name(Protocol p);
+
+// Selection and matching settings shared by evaluation and queries.
+struct RetrievalSettings {
+  // Greedy selection: minimum spacing of selected centres (x the target's radius_max) and the
+  // most regions kept per target.
+  double spacing = 0.3;
+  std::size_t max_regions = 10;
+  // K = 1: the scale whose descriptors are matched (the paper's single-descriptor rows: 1.0).
+  double k1_scale = 1.0;
+  // K >= 2: a region is a surface point with descriptors at every scale; its selection score
+  // is the mean over scales; a correspondence costs the sum over scales of the L2 distances;
+  // each selected target point keeps its `candidates` cheapest query points.
+  std::size_t candidates = 3;
+  MatchCost cost;
+  std::uint64_t seed = 1;  // random selection
+  unsigned threads = 2;
+};
+
+struct EvaluationOptions {
+  std::string classification;      // empty: the only one
+  std::int64_t parameter_set = 0;  // 0: the only one
+  std::vector<Selection> methods{Selection::distinction, Selection::random, Selection::likelihood,
+                                 Selection::centroid, Selection::oracle};
+  std::vector<std::size_t> ks{1, 3};
+  std::vector<Protocol> protocols{Protocol::strict, Protocol::paper};
+  RetrievalSettings settings;
+  bool keep_distances = false;     // fill EvaluationRow::distances (n x n float32 each)
+  std::function<void(const std::string& stage, std::size_t done, std::size_t total)> progress;
+};
+
+struct EvaluationRow {
+  Selection method = Selection::distinction;
+  std::size_t k = 1;
+  Protocol protocol = Protocol::strict;
+  RetrievalScores mean;                                // micro average over the queries
+  std::array<double, kRecallLevels> precision{};      // mean interpolated precision at recall 0.05 .. 1
+  double seconds = 0;                                  // wall time of the row's leave-one-out
+  std::vector<float> distances;                        // queries x meshes, row = query (keep_distances)
+};
+
+struct EvaluationReport {
+  std::string classification;
+  std::size_t meshes = 0;          // classified meshes with fresh descriptors: the database
+  std::size_t queries = 0;         // ... whose class has another member
+  std::size_t skipped = 0;         // ... whose class has no other member (not averaged)
+  std::vector<std::string> names;  // mesh names, the order of the distance matrices
+  std::vector<double> scales;
+  std::vector<std::size_t> oracle_scale_counts;  // Table II: queries whose oracle descriptor is at each scale
+  std::vector<EvaluationRow> rows;
+  double load_seconds = 0;
+};
+
+// One query against the store: a stored mesh (by name) or a mesh described on the fly.
+struct RetrievalQuery {
+  std::string classification;      // whose distinction selects the target regions; empty: the only one
+  std::int64_t parameter_set = 0;
+  Selection method = Selection::distinction;
+  std::size_t k = 3;
+  std::size_t top = 10;            // results returned (0: all)
+  RetrievalSettings settings;
+};
+
+struct RetrievalMatchPair {
+  std::size_t query_point = 0, target_point = 0;  // point indices (regions.point_index)
+  double scale = 0;                               // K = 1: the scale matched; K >= 2: 0 (all scales)
+  double cost = 0;                                // the correspondence's descriptor cost
+};
+
+struct RetrievalResult {
+  std::string mesh;
+  std::string class_name;                         // in the classification ("" if unclassified)
+  double cost = 0;                                // +infinity: no valid match
+  std::vector<RetrievalMatchPair> pairs;
+};
+
+struct RetrievalReport {
+  std::string query;                              // its name, or the file path
+  std::size_t targets = 0;
+  std::vector<RetrievalResult> results;           // best first
+  double seconds = 0;                             // matching only (data loaded before)
+};
+
+}  // namespace distinct

@@ -1,0 +1,904 @@
+// Shape retrieval focused on distinctive regions and its leave-one-out evaluation (paper
+// Sec. 5, Table I, Figs. 11-12, Table II; statistics ../shared/reference/psb-metrics.md;
+// matching ../shared/reference/matching.md). Everything is read from the store once (the
+// corpus: classified meshes with fresh descriptors, their regions, descriptors, exact
+// distance profiles and stored distinction), then each query is answered in memory:
+//
+//  * each target is represented by the regions select_regions() picks by the method's score;
+//  * K = 1: distance = min over the query's descriptors of one scale and the target's
+//    selected ones. That minimum over the query's descriptors is exactly the stored profile
+//    entry (target region, query mesh), so K = 1 needs no descriptor arithmetic at all;
+//  * K >= 2: correspondence costs by matrix products of the query's descriptors with the
+//    selected ones (all scales), then best_match() per target;
+//  * strict protocol: a target region's distinction as if the query were not in the
+//    database. From the stored profile that is the same ranked list with one mesh taken out:
+//    the relevant meshes behind it move up one rank, and if it was relevant the class shrinks
+//    by one. Each region keeps its relevant meshes' sorted keys and ranks (StrictScale), so a
+//    strict score costs O(class size), and equals distinction() with the query unlabelled
+//    bit for bit (tested).
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+#include <cblas.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <numeric>
+
+#include "distinct/evaluation.h"
+#include "distinct/store.h"
+#include "store/database_impl.h"
+#include "store/tables.h"
+#include "util/blas.h"
+#include "util/failure.h"
+#include "util/parallel.h"
+#include "util/random.h"
+
+namespace distinct {
+
+const char* selection_name(Selection s) {
+  switch (s) {
+    case Selection::distinction: return "distinction";
+    case Selection::random: return "random";
+    case Selection::likelihood: return "likelihood";
+    case Selection::centroid: return "centroid";
+    case Selection::oracle: return "oracle";
+  }
+  return "distinction";
+}
+
+bool parse_selection(const std::string& name, Selection& out) {
+  for (Selection s : {Selection::distinction, Selection::random, Selection::likelihood, Selection::centroid, Selection::oracle})
+    if (name == selection_name(s)) {
+      out = s;
+      return true;
+    }
+  return false;
+}
+
+const char* protocol_name(Protocol p) { return p == Protocol::strict ? "strict" : "paper"; }
+
+namespace {
+
+using detail::fail;
+using detail::Statement;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr float kInfF = std::numeric_limits<float>::infinity();
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// "By distance, ties by mesh index" as one integer, as the distinction ranker keys them.
+std::uint64_t rank_key(float d, std::size_t l) {
+  d = d + 0.0f;
+  std::uint32_t bits;
+  std::memcpy(&bits, &d, sizeof bits);
+  if (bits >> 31) bits = 0;
+  return (std::uint64_t(bits) << 32) | std::uint64_t(l);
+}
+
+// Uniform in [0, 1) per (seed, mesh id, point): the random selection's score.
+double random_score(std::uint64_t seed, std::int64_t mesh, std::size_t point) {
+  detail::SplitMix64 r(seed * 0x9E3779B97F4A7C15ull ^ (std::uint64_t(mesh) * 0xD1B54A32D192ED03ull) ^ (point + 1) * 0xABCDEF0123456789ull);
+  r.next();
+  return r.uniform();
+}
+
+// The HSD options of a parameter set, from its canonical parameters (kind "hsd").
+HsdOptions hsd_options(const std::string& kind, const std::string& json) {
+  if (kind != "hsd") fail(ErrorCode::not_supported, "descriptor kind '" + kind + "' has no centroid or query support");
+  auto number = [&](const char* key) -> double {
+    const std::string k = std::string("\"") + key + "\":";
+    const std::size_t at = json.find(k);
+    if (at == std::string::npos) fail(ErrorCode::corruption, "parameter set lacks '" + std::string(key) + "'");
+    const std::string rest = json.substr(at + k.size());
+    if (rest.rfind("true", 0) == 0) return 1;
+    if (rest.rfind("false", 0) == 0) return 0;
+    return std::strtod(rest.c_str(), nullptr);
+  };
+  HsdOptions o;
+  o.shells = int(number("shells"));
+  o.frequencies = int(number("frequencies"));
+  o.angular_bandwidth = int(number("angular_bandwidth"));
+  o.truncation = int(number("truncation"));
+  o.normalize = number("normalize") != 0;
+  const double sigma = number("sigma");
+  // The canonical text rounds sigma; keep the exact default when it is that value.
+  if (std::abs(sigma - o.sigma) > 1e-4) o.sigma = sigma;
+  if (HarmonicShapeDescriptor(o).info().parameters != json)
+    fail(ErrorCode::not_supported, "cannot rebuild the descriptor of parameters " + json);
+  return o;
+}
+
+// What retrieval reads from the store: the classified meshes with fresh descriptors of one
+// parameter set, in mesh id order.
+struct Corpus {
+  detail::ParameterSetInfo ps;
+  std::string classification, db_path;
+  HsdOptions hsd;
+  SamplingOptions sampling;
+  std::size_t n = 0, P = 0, S = 0, dim = 0;
+  std::vector<std::int64_t> ids;
+  std::vector<std::string> names, class_names;  // per mesh
+  std::vector<int> labels;                      // dense class per mesh
+  std::vector<std::size_t> class_size;          // per label
+  std::vector<double> radius;
+  std::vector<Vec3> centres, normals;           // n x P
+  std::vector<std::int64_t> region_ids;         // n x P
+  std::vector<std::vector<float>> desc;         // [scale] n x P x dim (when loaded)
+  std::vector<std::vector<float>> prof;         // [scale] (n x P) x n (when loaded)
+  std::vector<std::vector<double>> score;       // [scale] n x P stored distinction, NaN: unrankable
+  std::size_t scale_of(double s) const { return detail::scale_index(ps, s); }
+};
+
+struct LoadWhat {
+  bool profiles = false, descriptors = false, scores = true;
+};
+
+Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std::int64_t ps_id,
+                   const std::string& classification, const LoadWhat& what) {
+  Corpus c;
+  c.db_path = db_path;
+  c.ps = detail::resolve_parameter_set(db, ps_id);
+  const detail::ClassificationInfo cf = detail::resolve_classification(db, classification);
+  c.classification = cf.name;
+  c.P = c.ps.points;
+  c.S = c.ps.scales.size();
+  c.dim = c.ps.dimension;
+  {
+    Statement s = db.prepare(detail::statement("parameter_set_record"));
+    s.bind(1, c.ps.id);
+    if (!s.step()) fail(ErrorCode::not_found, "no parameter set " + std::to_string(c.ps.id));
+    c.sampling.count = std::uint32_t(s.integer(2));
+    c.sampling.seed = std::uint64_t(s.integer(3));
+    c.hsd = hsd_options(s.text(0), s.text(1));
+  }
+  const detail::RankedMeshes ranked = detail::ranked_meshes(db, c.ps.id);
+  std::vector<std::int64_t> class_id(ranked.size(), 0);
+  std::vector<std::string> class_name(ranked.size());
+  {
+    Statement s = db.prepare(detail::statement("class_members_of"));
+    s.bind(1, cf.id);
+    while (s.step()) {
+      const std::size_t l = ranked.find(s.integer(0));
+      if (l == SIZE_MAX) continue;
+      class_id[l] = s.integer(1);
+      class_name[l] = s.text(2);
+    }
+  }
+  std::map<std::int64_t, std::string> names;
+  {
+    Statement s = db.prepare(detail::statement("mesh_names"));
+    while (s.step()) names[s.integer(0)] = s.text(1);
+  }
+  std::vector<std::size_t> pick;  // corpus -> ranked
+  std::map<std::int64_t, int> dense;
+  for (std::size_t l = 0; l < ranked.size(); ++l) {
+    if (class_id[l] == 0) continue;
+    pick.push_back(l);
+    c.ids.push_back(ranked.meshes[l].id);
+    c.names.push_back(names[ranked.meshes[l].id]);
+    c.class_names.push_back(class_name[l]);
+    c.radius.push_back(ranked.meshes[l].radius_max);
+    c.labels.push_back(dense.emplace(class_id[l], int(dense.size())).first->second);
+  }
+  c.n = pick.size();
+  if (c.n < 2)
+    fail(ErrorCode::invalid_argument, "classification '" + cf.name + "' has " + std::to_string(c.n) +
+                                          " classified meshes with descriptors: nothing to retrieve");
+  c.class_size.assign(dense.size(), 0);
+  for (int l : c.labels) ++c.class_size[std::size_t(l)];
+  const std::size_t m = ranked.size(), n = c.n, P = c.P;
+  const detail::RegionTable regions = detail::read_regions(db, c.ps, ranked);
+  c.centres.resize(n * P);
+  c.normals.resize(n * P);
+  c.region_ids.resize(n * P);
+  for (std::size_t e = 0; e < n; ++e)
+    for (std::size_t p = 0; p < P; ++p) {
+      const std::size_t r = pick[e] * P + p;
+      c.centres[e * P + p] = regions.centres[r];
+      c.normals[e * P + p] = regions.normals[r];
+      c.region_ids[e * P + p] = regions.ids[r];
+    }
+  if (what.scores) {
+    const std::vector<detail::RunRow> runs = detail::runs_for(db, c.ps.id, cf.id, "dcg", "exact");
+    const std::string fix = "run `distinct recompute " + db_path + " --classification " + cf.name + "` (exact, not --approx)";
+    if (runs.empty()) fail(ErrorCode::not_found, "no exact distinction of classification '" + cf.name + "': " + fix);
+    if (runs.front().state != "fresh")
+      fail(ErrorCode::stale, "the distinction of classification '" + cf.name + "' is " + runs.front().state + ": " + fix);
+    std::vector<std::size_t> row_of_ranked(m * P, SIZE_MAX);
+    for (std::size_t e = 0; e < n; ++e)
+      for (std::size_t p = 0; p < P; ++p) row_of_ranked[pick[e] * P + p] = e * P + p;
+    c.score.assign(c.S, std::vector<double>(n * P, detail::kAbsent));
+    Statement s = db.prepare(detail::statement("run_scores"));
+    s.bind(1, runs.front().id);
+    while (s.step()) {
+      auto it = regions.row_of.find(s.integer(0));
+      const std::size_t scale = std::size_t(s.integer(1));
+      if (it == regions.row_of.end() || scale >= c.S || row_of_ranked[it->second] == SIZE_MAX) continue;
+      c.score[scale][row_of_ranked[it->second]] = s.type(2) == SQLITE_NULL ? kNaN : s.real(2);
+    }
+    for (const auto& v : c.score)
+      for (double x : v)
+        if (x == detail::kAbsent) fail(ErrorCode::stale, "distinction scores are missing for some regions: " + fix);
+  }
+  if (what.descriptors) {
+    std::vector<float> all;
+    c.desc.resize(c.S);
+    for (std::size_t s = 0; s < c.S; ++s) {
+      detail::read_scale_descriptors(db, c.ps, s, ranked, all);
+      c.desc[s].resize(n * P * c.dim);
+      for (std::size_t e = 0; e < n; ++e)
+        std::memcpy(c.desc[s].data() + e * P * c.dim, all.data() + pick[e] * P * c.dim, P * c.dim * sizeof(float));
+    }
+  }
+  if (what.profiles) {
+    std::vector<float> all;
+    std::vector<char> fresh;
+    c.prof.resize(c.S);
+    for (std::size_t s = 0; s < c.S; ++s) {
+      detail::read_profiles(db, c.ps, s, ranked, all, fresh);
+      for (std::size_t a : pick)
+        for (std::size_t b : pick)
+          if (a != b && !fresh[a * m + b])
+            fail(ErrorCode::stale, "distance profiles at scale " + std::to_string(c.ps.scales[s]) +
+                                       " are missing or stale: run `distinct recompute " + db_path + " --classification " +
+                                       cf.name + "` (exact, not --approx)");
+      c.prof[s].resize(n * P * n);
+      for (std::size_t e = 0; e < n; ++e)
+        for (std::size_t p = 0; p < P; ++p) {
+          const float* src = all.data() + (pick[e] * P + p) * m;
+          float* dst = c.prof[s].data() + (e * P + p) * n;
+          for (std::size_t f = 0; f < n; ++f) dst[f] = src[pick[f]];
+        }
+    }
+  }
+  return c;
+}
+
+// Strict leave-one-out support for one scale: per region row, its relevant meshes' keys
+// (ascending) and their 0-based ranks in the full list (own mesh excluded).
+struct StrictScale {
+  std::vector<std::size_t> offset;  // rows + 1
+  std::vector<std::uint64_t> keys;
+  std::vector<std::uint32_t> ranks;
+};
+
+StrictScale build_strict(const Corpus& c, std::size_t s, unsigned threads) {
+  const std::size_t n = c.n, P = c.P, rows = n * P;
+  StrictScale st;
+  st.offset.resize(rows + 1, 0);
+  for (std::size_t r = 0; r < rows; ++r) st.offset[r + 1] = st.offset[r] + c.class_size[std::size_t(c.labels[r / P])] - 1;
+  st.keys.resize(st.offset.back());
+  st.ranks.resize(st.offset.back());
+  detail::parallel_for(rows, threads, 256, [&](std::size_t begin, std::size_t end, unsigned) {
+    std::vector<std::uint64_t> others;
+    for (std::size_t r = begin; r < end; ++r) {
+      const std::size_t t = r / P;
+      const float* row = c.prof[s].data() + r * n;
+      std::uint64_t* keys = st.keys.data() + st.offset[r];
+      std::uint32_t* ranks = st.ranks.data() + st.offset[r];
+      const std::size_t C = st.offset[r + 1] - st.offset[r];
+      std::size_t k = 0;
+      others.clear();
+      for (std::size_t l = 0; l < n; ++l) {
+        if (l == t) continue;
+        if (c.labels[l] == c.labels[t]) keys[k++] = rank_key(row[l], l);
+        else others.push_back(rank_key(row[l], l));
+      }
+      std::sort(keys, keys + C);
+      std::fill(ranks, ranks + C, 0u);
+      for (std::uint64_t o : others) {
+        const std::size_t ahead = std::size_t(std::lower_bound(keys, keys + C, o) - keys);
+        if (ahead < C) ++ranks[ahead];
+      }
+      for (std::size_t j = 0, behind = 0; j < C; ++j) {
+        behind += ranks[j];
+        ranks[j] = std::uint32_t(j + behind);
+      }
+    }
+  });
+  return st;
+}
+
+// DCG distinction of region row r (of mesh t) with mesh q taken out of the database.
+double strict_score(const Corpus& c, const StrictScale& st, std::size_t s, std::size_t r, std::size_t q,
+                    std::vector<std::uint32_t>& buf) {
+  const std::size_t n = c.n, t = r / c.P;
+  const std::size_t begin = st.offset[r], C = st.offset[r + 1] - begin;
+  const std::uint64_t kq = rank_key(c.prof[s][r * n + q], q);
+  const bool relevant = c.labels[q] == c.labels[t];
+  if (relevant && C <= 1) return kNaN;
+  buf.clear();
+  for (std::size_t j = 0; j < C; ++j) {
+    const std::uint64_t k = st.keys[begin + j];
+    if (k == kq) continue;  // q itself (when relevant)
+    buf.push_back(st.ranks[begin + j] - (k > kq ? 1u : 0u));
+  }
+  (void)t;
+  return score_relevant_ranks(buf, n - 2, relevant ? C - 1 : C).dcg;
+}
+
+// Least likely first: squared Mahalanobis distance of each row of one scale under a Gaussian
+// fitted to all of them (full covariance plus a ridge of 1e-3 x the mean variance: descriptors span fewer
+// than 512 dimensions at some scales, and the plain covariance is then singular).
+std::vector<double> mahalanobis(const std::vector<float>& x, std::size_t rows, std::size_t dim) {
+  using MatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::Map<const MatF> X(x.data(), Eigen::Index(rows), Eigen::Index(dim));
+  const Eigen::VectorXd mean = X.cast<double>().colwise().mean().transpose();
+  MatF centred = X.rowwise() - mean.cast<float>().transpose();
+  Eigen::MatrixXd cov = (centred.transpose() * centred).cast<double>() / double(std::max<std::size_t>(1, rows - 1));
+  const double ridge = 1e-3 * cov.trace() / double(dim) + 1e-12;
+  cov.diagonal().array() += ridge;
+  Eigen::LLT<Eigen::MatrixXd> llt(cov);
+  if (llt.info() != Eigen::Success) fail(ErrorCode::internal, "likelihood: covariance is not positive definite");
+  // W = L^-1; whitened rows y = W (x - mean): Mahalanobis^2 = |y|^2.
+  const Eigen::MatrixXd W = llt.matrixL().solve(Eigen::MatrixXd::Identity(Eigen::Index(dim), Eigen::Index(dim)));
+  const MatF Wf = W.cast<float>();
+  std::vector<double> out(rows);
+  const std::size_t block = 4096;
+  for (std::size_t b = 0; b < rows; b += block) {
+    const Eigen::Index e = Eigen::Index(std::min(block, rows - b));
+    const MatF Y = centred.middleRows(Eigen::Index(b), e) * Wf.transpose();
+    for (Eigen::Index i = 0; i < e; ++i) out[b + std::size_t(i)] = double(Y.row(i).squaredNorm());
+  }
+  return out;
+}
+
+// Per-worker scratch of the matcher.
+struct Scratch {
+  std::vector<double> scores;
+  std::vector<std::uint32_t> buf;
+  std::vector<float> gathered, tnorm, gram, cost;
+  std::vector<MatchPoint> qpts, tpts;
+  std::vector<Correspondence> cand;
+  std::vector<std::pair<float, std::uint32_t>> best;
+};
+
+// The engine of evaluation and queries over one loaded corpus.
+class Retriever {
+ public:
+  Retriever(const Corpus& c, const RetrievalSettings& set) : c_(c), set_(set) {}
+
+  void need_strict(const std::vector<std::size_t>& scales) {
+    strict_.resize(c_.S);
+    for (std::size_t s : scales)
+      if (strict_[s].offset.empty()) strict_[s] = build_strict(c_, s, set_.threads);
+  }
+  void need_likelihood(const std::vector<std::size_t>& scales) {
+    mahal_.resize(c_.S);
+    for (std::size_t s : scales)
+      if (mahal_[s].empty()) mahal_[s] = mahalanobis(c_.desc.at(s), c_.n * c_.P, c_.dim);
+  }
+  void need_norms() {
+    if (!qnorm_.empty()) return;
+    qnorm_.resize(c_.S);
+    for (std::size_t s = 0; s < c_.S; ++s) {
+      qnorm_[s].resize(c_.n * c_.P);
+      for (std::size_t r = 0; r < c_.n * c_.P; ++r) {
+        const float* v = c_.desc[s].data() + r * c_.dim;
+        double a = 0;
+        for (std::size_t k = 0; k < c_.dim; ++k) a += double(v[k]) * v[k];
+        qnorm_[s][r] = float(a);
+      }
+    }
+  }
+
+  // The regions of target t selected by `method` (K decides the scales scored), with q the
+  // query under the strict protocol (SIZE_MAX: none left out).
+  std::vector<std::uint32_t> select(std::size_t t, Selection method, std::size_t K, Protocol protocol, std::size_t q,
+                                    Scratch& w) const {
+    const std::size_t P = c_.P;
+    w.scores.assign(P, 0.0);
+    const std::size_t s1 = c_.scale_of(set_.k1_scale);
+    for (std::size_t p = 0; p < P; ++p) {
+      double v = 0;
+      if (method == Selection::random) {
+        v = random_score(set_.seed, c_.ids[t], p);
+      } else {
+        double sum = 0;
+        std::size_t used = 0;
+        for (std::size_t s = 0; s < c_.S; ++s) {
+          if (K == 1 && s != s1) continue;
+          const std::size_t r = t * P + p;
+          double x;
+          if (method == Selection::likelihood) x = mahal_[s][r];
+          else if (protocol == Protocol::strict && q != SIZE_MAX) x = strict_score(c_, strict_[s], s, r, q, w.buf);
+          else x = c_.score[s][r];
+          if (!std::isnan(x)) {
+            sum += x;
+            ++used;
+          }
+        }
+        v = used ? sum / double(used) : kNaN;
+      }
+      // No score (a class without another member): random order, below every scored region.
+      w.scores[p] = std::isnan(v) ? -1.0 - random_score(set_.seed, c_.ids[t], p) : v;
+    }
+    return select_regions(w.scores, std::span<const Vec3>(c_.centres.data() + t * P, P), set_.spacing * c_.radius[t],
+                          set_.max_regions);
+  }
+
+  // A query: its points' descriptors (all scales: [scale][point][dim]), positions / radius and
+  // normals; `self` = its corpus index, or SIZE_MAX for an outside mesh.
+  struct Query {
+    std::size_t self = SIZE_MAX;
+    std::vector<const float*> desc;     // per scale: points x dim
+    std::vector<const float*> norm;     // per scale: points squared norms
+    std::vector<MatchPoint> points;
+  };
+
+  Query corpus_query(std::size_t q) const {
+    Query Q;
+    Q.self = q;
+    for (std::size_t s = 0; s < c_.S; ++s) {
+      Q.desc.push_back(c_.desc.empty() ? nullptr : c_.desc[s].data() + q * c_.P * c_.dim);
+      Q.norm.push_back(qnorm_.empty() ? nullptr : qnorm_[s].data() + q * c_.P);
+    }
+    Q.points.resize(c_.P);
+    for (std::size_t p = 0; p < c_.P; ++p) Q.points[p] = point(c_.centres[q * c_.P + p], c_.normals[q * c_.P + p], c_.radius[q]);
+    return Q;
+  }
+
+  static MatchPoint point(const Vec3& x, const Vec3& n, double radius) {
+    MatchPoint m;
+    for (int k = 0; k < 3; ++k) {
+      m.position[k] = float(x[k] / radius);
+      m.normal[k] = n[k];
+    }
+    return m;
+  }
+
+  // K = 1 distances from corpus mesh q by the stored profiles: d[t] = min over the selected
+  // regions r of t of profile(r, q).
+  void k1_from_profiles(std::size_t q, Selection method, Protocol protocol, std::vector<float>& d, Scratch& w) const {
+    const std::size_t s1 = c_.scale_of(set_.k1_scale);
+    d.assign(c_.n, kInfF);
+    for (std::size_t t = 0; t < c_.n; ++t) {
+      if (t == q) continue;
+      float best = kInfF;
+      for (std::uint32_t p : select(t, method, 1, protocol, q, w)) best = std::min(best, c_.prof[s1][(t * c_.P + p) * c_.n + q]);
+      d[t] = best;
+    }
+  }
+
+  // The selected regions' descriptors of the scales K uses, in one array per scale (rows in
+  // target order), with squared norms: from the loaded corpus.
+  struct Targets {
+    std::vector<std::size_t> start;             // n + 1: target t owns rows [start[t], start[t+1])
+    std::vector<std::vector<float>> desc, norm; // [scale] M x dim, M
+  };
+  bool uses_scale(std::size_t K, std::size_t s) const { return K != 1 || s == c_.scale_of(set_.k1_scale); }
+  void gather(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, Targets& T) const {
+    const std::size_t n = c_.n, dim = c_.dim;
+    T.start.assign(n + 1, 0);
+    for (std::size_t t = 0; t < n; ++t) T.start[t + 1] = T.start[t] + selected[t].size();
+    const std::size_t M = T.start[n];
+    T.desc.resize(c_.S);
+    T.norm.resize(c_.S);
+    for (std::size_t s = 0; s < c_.S; ++s) {
+      if (!uses_scale(K, s)) continue;
+      T.desc[s].resize(M * dim);
+      T.norm[s].resize(M);
+      for (std::size_t t = 0; t < n; ++t)
+        for (std::size_t j = 0; j < selected[t].size(); ++j) {
+          const std::size_t r = t * c_.P + selected[t][j];
+          std::memcpy(T.desc[s].data() + (T.start[t] + j) * dim, c_.desc[s].data() + r * dim, dim * sizeof(float));
+          T.norm[s][T.start[t] + j] = qnorm_[s][r];
+        }
+    }
+  }
+
+  // Matching by descriptors for any K (K = 1: the k1 scale only; K >= 2: all scales and
+  // best_match). `selected[t]` are target t's regions, T their descriptors; d[t] the cost
+  // (inf: no valid match).
+  void match(const Query& Q, const std::vector<std::vector<std::uint32_t>>& selected, const Targets& T, std::size_t K,
+             std::vector<float>& d, std::vector<Match>* matches, Scratch& w) const {
+    const std::size_t P = Q.points.size(), dim = c_.dim, n = c_.n;
+    const std::size_t M = T.start[n];
+    d.assign(n, kInfF);
+    if (matches) matches->assign(n, Match{});
+    if (M == 0) return;
+    w.cost.assign(P * M, 0.0f);
+    w.gram.resize(P * M);
+    for (std::size_t s = 0; s < c_.S; ++s) {
+      if (!uses_scale(K, s)) continue;
+      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(P), int(M), int(dim), 1.0f, Q.desc[s], int(dim),
+                  T.desc[s].data(), int(dim), 0.0f, w.gram.data(), int(M));
+      const float* tn = T.norm[s].data();
+      for (std::size_t i = 0; i < P; ++i) {
+        const float qn = Q.norm[s][i];
+        float* cost = w.cost.data() + i * M;
+        const float* g = w.gram.data() + i * M;
+        for (std::size_t j = 0; j < M; ++j) cost[j] += std::sqrt(std::max(0.0f, qn + tn[j] - 2.0f * g[j]));
+      }
+    }
+    const std::size_t keep = K == 1 ? 1 : std::min<std::size_t>(std::max<std::size_t>(1, set_.candidates), P);
+    for (std::size_t t = 0; t < n; ++t) {
+      if (t == Q.self || selected[t].size() < K) continue;
+      w.cand.clear();
+      w.tpts.clear();
+      for (std::size_t j = 0; j < selected[t].size(); ++j) {
+        const std::size_t r = t * c_.P + selected[t][j];
+        w.tpts.push_back(point(c_.centres[r], c_.normals[r], c_.radius[t]));
+        w.best.clear();
+        for (std::size_t i = 0; i < P; ++i) w.best.push_back({w.cost[i * M + T.start[t] + j], std::uint32_t(i)});
+        std::partial_sort(w.best.begin(), w.best.begin() + std::ptrdiff_t(keep), w.best.end());
+        for (std::size_t k = 0; k < keep; ++k) w.cand.push_back({w.best[k].second, std::uint32_t(j), w.best[k].first});
+      }
+      Result<Match> m = best_match(w.cand, Q.points, w.tpts, K, set_.cost);
+      if (!m.ok()) fail(m.status().code(), m.status().message());
+      d[t] = float(m->cost);
+      if (matches) {
+        for (Correspondence& p : m->pairs) p.target = selected[t][p.target];  // back to point indices
+        (*matches)[t] = std::move(*m);
+      }
+    }
+  }
+
+ private:
+  const Corpus& c_;
+  RetrievalSettings set_;
+  std::vector<StrictScale> strict_;
+  std::vector<std::vector<double>> mahal_;
+  std::vector<std::vector<float>> qnorm_;
+};
+
+// Ranks every other mesh by d (ties by index) and scores the list for query q.
+void score_query(const Corpus& c, std::size_t q, const std::vector<float>& d, RetrievalScores& out,
+                 std::array<double, kRecallLevels>& pr) {
+  std::vector<std::uint64_t> keys;
+  for (std::size_t t = 0; t < c.n; ++t)
+    if (t != q) keys.push_back(rank_key(std::isnan(d[t]) ? kInfF : d[t], t));
+  std::sort(keys.begin(), keys.end());
+  std::vector<std::uint32_t> ranks;
+  for (std::size_t p = 0; p < keys.size(); ++p)
+    if (c.labels[std::size_t(keys[p] & 0xffffffffu)] == c.labels[q]) ranks.push_back(std::uint32_t(p));
+  const std::size_t C = c.class_size[std::size_t(c.labels[q])] - 1;
+  out = score_relevant_ranks(ranks, c.n - 1, C);
+  pr = interpolated_precision(ranks, C);
+}
+
+// Centroid descriptors of every corpus mesh from its stored geometry, as n x n distances.
+std::vector<float> centroid_distances(const detail::Connection& db, const Corpus& c, unsigned threads) {
+  HarmonicShapeDescriptor hsd(c.hsd);
+  std::vector<Mesh> meshes(c.n);
+  for (std::size_t i = 0; i < c.n; ++i) meshes[i] = detail::read_geometry(db, c.ids[i], true);
+  std::vector<float> x(c.n * c.dim);
+  std::vector<std::string> errors(c.n);
+  detail::parallel_for(c.n, threads, 1, [&](std::size_t b, std::size_t e, unsigned) {
+    for (std::size_t i = b; i < e; ++i) {
+      Result<std::vector<float>> v = centroid_descriptor(meshes[i], hsd);
+      if (!v.ok()) errors[i] = c.names[i] + ": " + v.status().message();
+      else std::copy(v->begin(), v->end(), x.begin() + std::ptrdiff_t(i * c.dim));
+    }
+  });
+  for (const std::string& e : errors)
+    if (!e.empty()) fail(ErrorCode::invalid_argument, "centroid descriptor: " + e);
+  DescriptorSet set;
+  set.data = x;
+  set.dimension = c.dim;
+  for (std::size_t i = 0; i <= c.n; ++i) set.mesh_offsets.push_back(i);
+  std::vector<float> dist(c.n * c.n);
+  ProfileOptions po;
+  po.threads = threads;
+  if (Status s = self_distance_profiles(set, dist, po); !s.ok()) fail(s.code(), s.message());
+  return dist;
+}
+
+}  // namespace
+
+Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
+  return detail::guarded([&]() -> Result<EvaluationReport> {
+    const auto t0 = Clock::now();
+    bool want_k2 = false;
+    for (std::size_t k : o.ks) {
+      if (k == 0) return Status(ErrorCode::invalid_argument, "K must be at least 1");
+      if (k > 1) want_k2 = true;
+      if (k > o.settings.max_regions && o.settings.max_regions != 0)
+        return Status(ErrorCode::invalid_argument, "K = " + std::to_string(k) + " is larger than the " +
+                                                       std::to_string(o.settings.max_regions) + " regions selected per mesh");
+    }
+    if (o.methods.empty() || o.ks.empty() || o.protocols.empty())
+      return Status(ErrorCode::invalid_argument, "nothing to evaluate: give methods, K and protocols");
+    bool want_likelihood = false;
+    for (Selection m : o.methods) want_likelihood |= m == Selection::likelihood;
+    LoadWhat what;
+    what.profiles = true;
+    what.descriptors = want_k2 || want_likelihood;
+    const Corpus c = load_corpus(*impl_->db, impl_->path, o.parameter_set, o.classification, what);
+    const std::size_t s1 = c.scale_of(o.settings.k1_scale);
+    detail::SingleThreadedBlas blas_guard;
+    Retriever R(c, o.settings);
+    std::vector<std::size_t> all_scales(c.S), k1_scales{s1};
+    std::iota(all_scales.begin(), all_scales.end(), 0);
+    auto progress = [&](const std::string& stage, std::size_t done, std::size_t total) {
+      if (o.progress) o.progress(stage, done, total);
+    };
+    bool want_strict = false;
+    for (Protocol p : o.protocols) want_strict |= p == Protocol::strict;
+    for (Selection m : o.methods)
+      if (m == Selection::distinction && want_strict) R.need_strict(want_k2 ? all_scales : k1_scales);
+    if (want_likelihood) R.need_likelihood(want_k2 ? all_scales : k1_scales);
+    if (want_k2) R.need_norms();
+
+    EvaluationReport rep;
+    rep.classification = c.classification;
+    rep.meshes = c.n;
+    rep.names = c.names;
+    rep.scales = c.ps.scales;
+    std::vector<std::size_t> queries;
+    for (std::size_t q = 0; q < c.n; ++q) {
+      if (c.class_size[std::size_t(c.labels[q])] >= 2) queries.push_back(q);
+      else ++rep.skipped;
+    }
+    rep.queries = queries.size();
+    if (queries.empty()) return Status(ErrorCode::invalid_argument, "no class of '" + c.classification + "' has two members: nothing to evaluate");
+    // Table II: the oracle's scale per query.
+    rep.oracle_scale_counts.assign(c.S, 0);
+    std::vector<std::pair<std::size_t, std::size_t>> oracle(c.n, {SIZE_MAX, SIZE_MAX});  // (scale, point)
+    for (std::size_t q : queries) {
+      double best = -1;
+      for (std::size_t s = 0; s < c.S; ++s)
+        for (std::size_t p = 0; p < c.P; ++p) {
+          const double v = c.score[s][q * c.P + p];
+          if (!std::isnan(v) && v > best) {
+            best = v;
+            oracle[q] = {s, p};
+          }
+        }
+      if (oracle[q].first != SIZE_MAX) ++rep.oracle_scale_counts[oracle[q].first];
+    }
+    std::vector<float> centroid;
+    rep.load_seconds = seconds_since(t0);
+
+    const unsigned threads = std::max(1u, o.settings.threads);
+    std::vector<Scratch> scratch(threads);
+    std::vector<Retriever::Targets> targets(threads);
+    for (Selection method : o.methods)
+      for (std::size_t K : o.ks) {
+        if ((method == Selection::centroid || method == Selection::oracle) && K != 1) continue;
+        // Only distinction depends on the protocol; the others are computed once and reported
+        // under each protocol asked for.
+        const bool per_protocol = method == Selection::distinction;
+        std::vector<EvaluationRow> made;
+        for (Protocol protocol : o.protocols) {
+          if (!per_protocol && !made.empty()) {
+            EvaluationRow copy = made.front();
+            copy.protocol = protocol;
+            made.push_back(std::move(copy));
+            continue;
+          }
+          const auto tr = Clock::now();
+          if (method == Selection::centroid && centroid.empty()) centroid = centroid_distances(*impl_->db, c, threads);
+          EvaluationRow row;
+          row.method = method;
+          row.k = K;
+          row.protocol = protocol;
+          std::vector<RetrievalScores> per(queries.size());
+          std::vector<std::array<double, kRecallLevels>> prs(queries.size());
+          if (o.keep_distances) row.distances.assign(c.n * c.n, 0.0f);
+          const std::string stage = std::string(selection_name(method)) + " K=" + std::to_string(K) + " " + protocol_name(protocol);
+          std::atomic<std::size_t> done{0};
+          detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
+            Scratch& w = scratch[wi];
+            std::vector<float> d;
+            std::vector<std::vector<std::uint32_t>> sel(c.n);
+            for (std::size_t qi = b; qi < e; ++qi) {
+              const std::size_t q = queries[qi];
+              if (method == Selection::centroid) {
+                d.assign(centroid.begin() + std::ptrdiff_t(q * c.n), centroid.begin() + std::ptrdiff_t((q + 1) * c.n));
+              } else if (method == Selection::oracle) {
+                const auto [s, p] = oracle[q];
+                d.assign(c.n, kInfF);
+                if (s != SIZE_MAX) {
+                  const float* row_p = c.prof[s].data() + (q * c.P + p) * c.n;
+                  d.assign(row_p, row_p + c.n);
+                }
+              } else if (K == 1) {
+                R.k1_from_profiles(q, method, protocol, d, w);
+              } else {
+                for (std::size_t t = 0; t < c.n; ++t) sel[t] = t == q ? std::vector<std::uint32_t>{} : R.select(t, method, K, protocol, q, w);
+                R.gather(sel, K, targets[wi]);
+                R.match(R.corpus_query(q), sel, targets[wi], K, d, nullptr, w);
+              }
+              score_query(c, q, d, per[qi], prs[qi]);
+              if (o.keep_distances) {
+                d[q] = 0;
+                std::copy(d.begin(), d.end(), row.distances.begin() + std::ptrdiff_t(q * c.n));
+              }
+              if (wi == 0) progress(stage, done.load() + 1, queries.size());
+              ++done;
+            }
+          });
+          for (std::size_t qi = 0; qi < queries.size(); ++qi) {
+            row.mean.nearest_neighbor += per[qi].nearest_neighbor;
+            row.mean.first_tier += per[qi].first_tier;
+            row.mean.second_tier += per[qi].second_tier;
+            row.mean.e_measure += per[qi].e_measure;
+            row.mean.dcg += per[qi].dcg;
+            for (std::size_t k = 0; k < kRecallLevels; ++k) row.precision[k] += prs[qi][k];
+          }
+          const double inv = 1.0 / double(queries.size());
+          row.mean.nearest_neighbor *= inv;
+          row.mean.first_tier *= inv;
+          row.mean.second_tier *= inv;
+          row.mean.e_measure *= inv;
+          row.mean.dcg *= inv;
+          for (double& v : row.precision) v *= inv;
+          row.seconds = seconds_since(tr);
+          progress(stage, queries.size(), queries.size());
+          made.push_back(std::move(row));
+        }
+        for (EvaluationRow& r : made) rep.rows.push_back(std::move(r));
+      }
+    return rep;
+  });
+}
+
+namespace {
+
+// What a query brings: descriptors at every scale of the parameter set ([scale][point][dim]),
+// points and radius.
+struct QueryInput {
+  std::string name;
+  std::int64_t self_id = 0;  // a stored mesh: left out of the targets
+  std::vector<float> values;
+  std::vector<Vec3> centres, normals;
+  double radius = 0;
+};
+
+RetrievalReport run_query(const detail::Connection& db, const std::string& path, const QueryInput& in,
+                          const RetrievalQuery& o, const Corpus* loaded = nullptr) {
+  if (o.k == 0) fail(ErrorCode::invalid_argument, "--k must be at least 1");
+  if (o.settings.max_regions != 0 && o.k > o.settings.max_regions)
+    fail(ErrorCode::invalid_argument, "--k " + std::to_string(o.k) + " is larger than the " +
+                                          std::to_string(o.settings.max_regions) + " regions selected per mesh (--regions)");
+  if (o.method == Selection::centroid || o.method == Selection::oracle)
+    fail(ErrorCode::invalid_argument, std::string("method '") + selection_name(o.method) +
+                                          "' is an evaluation baseline (distinct eval), not a query method");
+  LoadWhat what;
+  what.descriptors = o.method == Selection::likelihood;
+  what.scores = o.method == Selection::distinction;
+  Corpus local;
+  if (!loaded) local = load_corpus(db, path, o.parameter_set, o.classification, what);
+  const Corpus& c = loaded ? *loaded : local;
+  if (in.values.size() != c.S * c.P * c.dim)
+    fail(ErrorCode::invalid_argument, in.name + ": its descriptors do not match the parameter set");
+  detail::SingleThreadedBlas blas_guard;
+  RetrievalSettings set = o.settings;
+  Retriever R(c, set);
+  if (o.method == Selection::likelihood) {
+    std::vector<std::size_t> all(c.S);
+    std::iota(all.begin(), all.end(), 0);
+    R.need_likelihood(all);
+  }
+  Scratch w;
+  std::vector<std::vector<std::uint32_t>> sel(c.n);
+  std::size_t self = SIZE_MAX;
+  for (std::size_t t = 0; t < c.n; ++t) {
+    if (c.ids[t] == in.self_id) {
+      self = t;
+      continue;
+    }
+    sel[t] = R.select(t, o.method, o.k, Protocol::paper, SIZE_MAX, w);
+  }
+  // The selected regions' descriptors, read region by region.
+  Retriever::Targets T;
+  T.start.assign(c.n + 1, 0);
+  for (std::size_t t = 0; t < c.n; ++t) T.start[t + 1] = T.start[t] + sel[t].size();
+  const std::size_t M = T.start[c.n];
+  T.desc.assign(c.S, std::vector<float>(M * c.dim));
+  T.norm.assign(c.S, std::vector<float>(M));
+  {
+    Statement s = db.prepare(detail::statement("region_descriptors"));
+    for (std::size_t t = 0; t < c.n; ++t)
+      for (std::size_t j = 0; j < sel[t].size(); ++j) {
+        s.reset();
+        s.bind(1, c.region_ids[t * c.P + sel[t][j]]);
+        std::size_t got = 0;
+        while (s.step()) {
+          const std::size_t si = std::size_t(s.integer(0));
+          const auto blob = s.blob(1);
+          if (si >= c.S || blob.size() != c.dim * sizeof(float)) fail(ErrorCode::corruption, c.names[t] + ": descriptor rows do not match the parameter set");
+          float* dst = T.desc[si].data() + (T.start[t] + j) * c.dim;
+          std::memcpy(dst, blob.data(), blob.size());
+          double a = 0;
+          for (std::size_t k = 0; k < c.dim; ++k) a += double(dst[k]) * dst[k];
+          T.norm[si][T.start[t] + j] = float(a);
+          ++got;
+        }
+        if (got != c.S) fail(ErrorCode::corruption, c.names[t] + ": descriptors missing");
+      }
+  }
+  const auto t0 = Clock::now();
+  Retriever::Query Q;
+  Q.self = self;
+  std::vector<float> qnorm(c.S * c.P);
+  for (std::size_t s = 0; s < c.S; ++s) {
+    Q.desc.push_back(in.values.data() + s * c.P * c.dim);
+    for (std::size_t p = 0; p < c.P; ++p) {
+      const float* v = Q.desc.back() + p * c.dim;
+      double a = 0;
+      for (std::size_t k = 0; k < c.dim; ++k) a += double(v[k]) * v[k];
+      qnorm[s * c.P + p] = float(a);
+    }
+  }
+  for (std::size_t s = 0; s < c.S; ++s) Q.norm.push_back(qnorm.data() + s * c.P);
+  for (std::size_t p = 0; p < c.P; ++p) Q.points.push_back(Retriever::point(in.centres[p], in.normals[p], in.radius));
+  std::vector<float> d;
+  std::vector<Match> matches;
+  R.match(Q, sel, T, o.k, d, &matches, w);
+  RetrievalReport rep;
+  rep.query = in.name;
+  std::vector<std::uint64_t> keys;
+  for (std::size_t t = 0; t < c.n; ++t)
+    if (t != self) keys.push_back(rank_key(d[t], t));
+  std::sort(keys.begin(), keys.end());
+  rep.targets = keys.size();
+  const std::size_t top = o.top == 0 ? keys.size() : std::min(o.top, keys.size());
+  const std::size_t s1 = c.scale_of(o.settings.k1_scale);
+  for (std::size_t i = 0; i < top; ++i) {
+    const std::size_t t = std::size_t(keys[i] & 0xffffffffu);
+    RetrievalResult r;
+    r.mesh = c.names[t];
+    r.class_name = c.class_names[t];
+    r.cost = d[t];
+    for (const Correspondence& p : matches[t].pairs)
+      r.pairs.push_back({p.query, p.target, o.k == 1 ? c.ps.scales[s1] : 0.0, p.cost});
+    rep.results.push_back(std::move(r));
+  }
+  rep.seconds = seconds_since(t0);
+  return rep;
+}
+
+}  // namespace
+
+Result<RetrievalReport> Database::retrieve(const std::string& mesh, const RetrievalQuery& query) {
+  return detail::guarded([&]() -> Result<RetrievalReport> {
+    Result<StoredDescriptors> d = descriptors(mesh, query.parameter_set);
+    if (!d.ok()) return d.status();
+    Result<StoredRegions> r = regions(mesh, query.parameter_set);
+    if (!r.ok()) return r.status();
+    Result<std::vector<MeshRow>> rows = meshes();
+    if (!rows.ok()) return rows.status();
+    QueryInput in;
+    in.name = mesh;
+    in.self_id = d->mesh_id;
+    for (const MeshRow& m : *rows)
+      if (m.id == d->mesh_id) in.radius = m.radius_max;
+    in.values = std::move(d->values);
+    in.centres = std::move(r->centres);
+    in.normals = std::move(r->normals);
+    return run_query(*impl_->db, impl_->path, in, query);
+  });
+}
+
+Result<RetrievalReport> Database::retrieve(const Mesh& mesh, const std::string& label, const RetrievalQuery& query) {
+  return detail::guarded([&]() -> Result<RetrievalReport> {
+    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, query.parameter_set);
+    Statement s = impl_->prepare("parameter_set_record");
+    s.bind(1, ps.id);
+    if (!s.step()) return Status(ErrorCode::not_found, "no parameter set " + std::to_string(ps.id));
+    DescribeOptions opt;
+    opt.sampling.count = std::uint32_t(s.integer(2));
+    opt.sampling.seed = std::uint64_t(s.integer(3));
+    opt.scales = ps.scales;
+    HarmonicShapeDescriptor hsd(hsd_options(s.text(0), s.text(1)));
+    Result<MeshDescriptors> md = describe_mesh(mesh, hsd, opt);
+    if (!md.ok()) return Status(md.status().code(), label + ": " + md.status().message());
+    QueryInput in;
+    in.name = label;
+    in.values = std::move(md->values);
+    in.radius = md->frame.radius_max;
+    for (const SurfacePoint& p : md->points) {
+      in.centres.push_back(p.position);
+      in.normals.push_back(p.normal);
+    }
+    return run_query(*impl_->db, impl_->path, in, query);
+  });
+}
+
+}  // namespace distinct
