@@ -15,6 +15,7 @@ add_library(distinct SHARED
   retrieval/metrics.cpp
   retrieval/select.cpp
   retrieval/match.cpp
+  retrieval/strict.cpp
   retrieval/evaluate.cpp
   synth/shapes.cpp
   synth/demo.cpp

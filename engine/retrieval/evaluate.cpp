@@ -11,11 +11,7 @@
 //  * K >= 2: correspondence costs by matrix products of the query's descriptors with the
 //    selected ones (all scales), then best_match() per target;
 //  * strict protocol: a target region's distinction as if the query were not in the
-//    database. From the stored profile that is the same ranked list with one mesh taken out:
-//    the relevant meshes behind it move up one rank, and if it was relevant the class shrinks
-//    by one. Each region keeps its relevant meshes' sorted keys and ranks (StrictScale), so a
-//    strict score costs O(class size), and equals distinction() with the query unlabelled
-//    bit for bit (tested).
+//    database, from the stored profile in O(class size) (retrieval/strict.h).
 #include <Eigen/Cholesky>
 #include <Eigen/Dense>
 #include <cblas.h>
@@ -36,6 +32,7 @@
 #include "util/failure.h"
 #include "util/parallel.h"
 #include "util/random.h"
+#include "retrieval/strict.h"
 
 namespace distinct {
 
@@ -70,14 +67,7 @@ constexpr float kInfF = std::numeric_limits<float>::infinity();
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-// "By distance, ties by mesh index" as one integer, as the distinction ranker keys them.
-std::uint64_t rank_key(float d, std::size_t l) {
-  d = d + 0.0f;
-  std::uint32_t bits;
-  std::memcpy(&bits, &d, sizeof bits);
-  if (bits >> 31) bits = 0;
-  return (std::uint64_t(bits) << 32) | std::uint64_t(l);
-}
+using detail::rank_key;
 
 // Uniform in [0, 1) per (seed, mesh id, point): the random selection's score.
 double random_score(std::uint64_t seed, std::int64_t mesh, std::size_t point) {
@@ -258,69 +248,6 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
   return c;
 }
 
-// Strict leave-one-out support for one scale: per region row, its relevant meshes' keys
-// (ascending) and their 0-based ranks in the full list (own mesh excluded).
-struct StrictScale {
-  std::vector<std::size_t> offset;  // rows + 1
-  std::vector<std::uint64_t> keys;
-  std::vector<std::uint32_t> ranks;
-};
-
-StrictScale build_strict(const Corpus& c, std::size_t s, unsigned threads) {
-  const std::size_t n = c.n, P = c.P, rows = n * P;
-  StrictScale st;
-  st.offset.resize(rows + 1, 0);
-  for (std::size_t r = 0; r < rows; ++r) st.offset[r + 1] = st.offset[r] + c.class_size[std::size_t(c.labels[r / P])] - 1;
-  st.keys.resize(st.offset.back());
-  st.ranks.resize(st.offset.back());
-  detail::parallel_for(rows, threads, 256, [&](std::size_t begin, std::size_t end, unsigned) {
-    std::vector<std::uint64_t> others;
-    for (std::size_t r = begin; r < end; ++r) {
-      const std::size_t t = r / P;
-      const float* row = c.prof[s].data() + r * n;
-      std::uint64_t* keys = st.keys.data() + st.offset[r];
-      std::uint32_t* ranks = st.ranks.data() + st.offset[r];
-      const std::size_t C = st.offset[r + 1] - st.offset[r];
-      std::size_t k = 0;
-      others.clear();
-      for (std::size_t l = 0; l < n; ++l) {
-        if (l == t) continue;
-        if (c.labels[l] == c.labels[t]) keys[k++] = rank_key(row[l], l);
-        else others.push_back(rank_key(row[l], l));
-      }
-      std::sort(keys, keys + C);
-      std::fill(ranks, ranks + C, 0u);
-      for (std::uint64_t o : others) {
-        const std::size_t ahead = std::size_t(std::lower_bound(keys, keys + C, o) - keys);
-        if (ahead < C) ++ranks[ahead];
-      }
-      for (std::size_t j = 0, behind = 0; j < C; ++j) {
-        behind += ranks[j];
-        ranks[j] = std::uint32_t(j + behind);
-      }
-    }
-  });
-  return st;
-}
-
-// DCG distinction of region row r (of mesh t) with mesh q taken out of the database.
-double strict_score(const Corpus& c, const StrictScale& st, std::size_t s, std::size_t r, std::size_t q,
-                    std::vector<std::uint32_t>& buf) {
-  const std::size_t n = c.n, t = r / c.P;
-  const std::size_t begin = st.offset[r], C = st.offset[r + 1] - begin;
-  const std::uint64_t kq = rank_key(c.prof[s][r * n + q], q);
-  const bool relevant = c.labels[q] == c.labels[t];
-  if (relevant && C <= 1) return kNaN;
-  buf.clear();
-  for (std::size_t j = 0; j < C; ++j) {
-    const std::uint64_t k = st.keys[begin + j];
-    if (k == kq) continue;  // q itself (when relevant)
-    buf.push_back(st.ranks[begin + j] - (k > kq ? 1u : 0u));
-  }
-  (void)t;
-  return score_relevant_ranks(buf, n - 2, relevant ? C - 1 : C).dcg;
-}
-
 // Least likely first: squared Mahalanobis distance of each row of one scale under a Gaussian
 // fitted to all of them (full covariance plus a ridge of 1e-3 x the mean variance: descriptors span fewer
 // than 512 dimensions at some scales, and the plain covariance is then singular).
@@ -365,7 +292,7 @@ class Retriever {
   void need_strict(const std::vector<std::size_t>& scales) {
     strict_.resize(c_.S);
     for (std::size_t s : scales)
-      if (strict_[s].offset.empty()) strict_[s] = build_strict(c_, s, set_.threads);
+      if (strict_[s].offset.empty()) strict_[s] = detail::build_strict(c_.prof[s], c_.n, c_.P, c_.labels, c_.class_size, set_.threads);
   }
   void need_likelihood(const std::vector<std::size_t>& scales) {
     mahal_.resize(c_.S);
@@ -405,7 +332,7 @@ class Retriever {
           const std::size_t r = t * P + p;
           double x;
           if (method == Selection::likelihood) x = mahal_[s][r];
-          else if (protocol == Protocol::strict && q != SIZE_MAX) x = strict_score(c_, strict_[s], s, r, q, w.buf);
+          else if (protocol == Protocol::strict && q != SIZE_MAX) x = detail::strict_score(strict_[s], c_.prof[s], c_.n, c_.P, c_.labels, r, q, w.buf);
           else x = c_.score[s][r];
           if (!std::isnan(x)) {
             sum += x;
@@ -541,7 +468,7 @@ class Retriever {
  private:
   const Corpus& c_;
   RetrievalSettings set_;
-  std::vector<StrictScale> strict_;
+  std::vector<detail::StrictScale> strict_;
   std::vector<std::vector<double>> mahal_;
   std::vector<std::vector<float>> qnorm_;
 };

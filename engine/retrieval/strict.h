@@ -1,0 +1,37 @@
+// Strict leave-one-out distinction (issue "Retrieval", README "Retrieval"): the DCG
+// distinction (paper Sec. 3.3) of a region as if one mesh q were not in the database,
+// from the stored distance profile. Taking q out of a ranked list moves every relevant mesh
+// behind it up one rank, and if q is relevant the class shrinks by one; nothing else
+// changes. Each region keeps its relevant meshes' keys (distance, mesh index: the order
+// the distinction ranker uses) and ranks, so one strict score costs O(class size) and
+// equals distinction() with q unlabelled, bit for bit (retrieval_test). Internal.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace distinct::detail {
+
+// For one scale: region rows r = mesh * P + point of a profile matrix prof[r * n + l]
+// (distance of region r to mesh l), every mesh labelled (labels dense, class_size per label).
+struct StrictScale {
+  std::vector<std::size_t> offset;   // rows + 1
+  std::vector<std::uint64_t> keys;   // per row: the relevant meshes' keys, ascending
+  std::vector<std::uint32_t> ranks;  // ... and their 0-based ranks in the full list (own mesh left out)
+};
+
+StrictScale build_strict(std::span<const float> prof, std::size_t n, std::size_t P, std::span<const int> labels,
+                         std::span<const std::size_t> class_size, unsigned threads);
+
+// DCG distinction of region row r with mesh q (!= r's mesh) taken out; NaN when r's class
+// then has no other member. `buf` is scratch.
+double strict_score(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
+                    std::span<const int> labels, std::size_t r, std::size_t q, std::vector<std::uint32_t>& buf);
+
+// The ranker's key: distance bits above the mesh index, so integer order is "by distance,
+// ties by mesh index" (non-negative floats order as their bits; -0 and negatives as 0).
+std::uint64_t rank_key(float d, std::size_t mesh);
+
+}  // namespace distinct::detail

@@ -1,0 +1,266 @@
+// Retrieval (paper Sec. 5): greedy selection, interpolated precision, the priority-driven
+// multi-point match against brute force, strict leave-one-out distinction against the
+// distinction of a database without the query, and the store-backed evaluation and query
+// end to end (with their errors).
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <random>
+
+#include "distinct/distinction.h"
+#include "distinct/store.h"
+#include "distinct/synth.h"
+#include "retrieval/strict.h"
+#include "scratch_dir.h"
+
+using namespace distinct;
+
+TEST_CASE("greedy selection takes the best regions at least D apart, up to the cap") {
+  const std::vector<double> scores{0.9, 0.8, 0.7, std::nan(""), 0.95, 0.1};
+  const std::vector<Vec3> c{{0, 0, 0}, {0.1f, 0, 0}, {1, 0, 0}, {2, 0, 0}, {0.05f, 0, 0}, {3, 0, 0}};
+  // 4 first (0.95); 0 and 1 are within 0.5 of it; then 2, then 5 (3 is NaN: never taken).
+  CHECK(select_regions(scores, c, 0.5, 0) == std::vector<std::uint32_t>{4, 2, 5});
+  CHECK(select_regions(scores, c, 0.5, 2) == std::vector<std::uint32_t>{4, 2});
+  CHECK(select_regions(scores, c, 0.0, 0) == std::vector<std::uint32_t>{4, 0, 1, 2, 5});
+  // Equal scores: the lower index first.
+  const std::vector<double> tie{0.5, 0.5, 0.5};
+  CHECK(select_regions(tie, std::vector<Vec3>{{0, 0, 0}, {5, 0, 0}, {9, 0, 0}}, 1.0, 0) == std::vector<std::uint32_t>{0, 1, 2});
+}
+
+TEST_CASE("interpolated precision at 20 recall levels, worked by hand") {
+  // C = 4; hits at ranks 0, 2, 3 (precisions 1, 2/3, 3/4), the fourth never found.
+  const std::uint32_t ranks[] = {0, 2, 3};
+  const auto p = interpolated_precision(ranks, 4);
+  for (int k = 0; k < 5; ++k) CHECK(p[std::size_t(k)] == doctest::Approx(1.0));       // recall <= 0.25: hit 1
+  for (int k = 5; k < 15; ++k) CHECK(p[std::size_t(k)] == doctest::Approx(0.75));     // recall <= 0.75: best of 2/3, 3/4
+  for (int k = 15; k < 20; ++k) CHECK(p[std::size_t(k)] == 0.0);                      // recall 1 never reached
+}
+
+namespace {
+
+std::vector<MatchPoint> random_points(std::mt19937& rng, std::size_t n) {
+  std::uniform_real_distribution<float> u(-1, 1);
+  std::vector<MatchPoint> p(n);
+  for (MatchPoint& m : p) {
+    m.position = {u(rng), u(rng), u(rng)};
+    Vec3 v{u(rng), u(rng), u(rng)};
+    const float l = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + 1e-6f;
+    m.normal = {v[0] / l, v[1] / l, v[2] / l};
+  }
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("the priority-driven match finds the brute-force optimum and expands less") {
+  std::mt19937 rng(7);
+  std::size_t searched = 0, enumerated = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::size_t nq = 4 + std::size_t(trial % 7), nt = 3 + std::size_t(trial % 5), K = 1 + std::size_t(trial % 3);
+    const auto q = random_points(rng, nq), t = random_points(rng, nt);
+    std::vector<Correspondence> cand;
+    std::uniform_real_distribution<float> cost(0, 2);
+    for (std::uint32_t j = 0; j < nt; ++j)
+      for (std::uint32_t i = 0; i < nq; ++i)
+        if (rng() % 3 == 0) cand.push_back({i, j, trial % 4 == 0 ? 1.0f : cost(rng)});  // some with all-equal costs
+    MatchCost w;
+    w.max_distance_ratio = trial % 2 ? 0.5 : 1.0;
+    w.min_separation = trial % 5 == 0 ? 0.3 : 0.0;
+    const Match a = best_match(cand, q, t, K, w).value();
+    const Match b = best_match_brute_force(cand, q, t, K, w).value();
+    CHECK(a.cost == b.cost);  // the same sums in the same order: equal, not just close
+    if (std::isfinite(a.cost)) {
+      REQUIRE(a.pairs.size() == K);
+      for (std::size_t x = 0; x < K; ++x)
+        for (std::size_t y = x + 1; y < K; ++y) {
+          CHECK(a.pairs[x].query != a.pairs[y].query);
+          CHECK(a.pairs[x].target != a.pairs[y].target);
+        }
+    } else {
+      CHECK(a.pairs.empty());
+    }
+    searched += a.expanded;
+    enumerated += b.expanded;
+  }
+  CHECK(searched < enumerated);
+  MESSAGE("partial matches expanded: priority search " << searched << ", brute force " << enumerated);
+  // A hand case: two candidates per target; geometry agrees only for the costlier pairing.
+  std::vector<MatchPoint> q(4), t(2);
+  q[0].position = {0, 0, 0};
+  q[1].position = {1, 0, 0};
+  q[2].position = {0, 0, 0};
+  q[3].position = {3, 0, 0};
+  t[0].position = {0, 0, 0};
+  t[1].position = {1, 0, 0};
+  for (auto* v : {&q, &t})
+    for (MatchPoint& m : *v) m.normal = {0, 0, 1};
+  const std::vector<Correspondence> c{{0, 0, 0.5f}, {1, 1, 0.5f}, {2, 0, 0.1f}, {3, 1, 0.1f}};
+  MatchCost w;
+  w.distance_weight = 1;
+  w.max_distance_ratio = 1;
+  // (2,0)+(3,1): 0.2 + |3 - 1| / 3 = 0.8667; (0,0)+(1,1): 1.0 + 0; (2,0)+(1,1): 0.6 + 0 (q2 = q0).
+  const Match m = best_match(c, q, t, 2, w).value();
+  CHECK(m.cost == doctest::Approx(0.6));
+  CHECK(m.pairs[0].query == 2);
+  CHECK(m.pairs[1].query == 1);
+  CHECK(best_match(c, q, t, 0, w).status().code() == ErrorCode::invalid_argument);
+  const std::vector<Correspondence> bad{{9, 0, 1.0f}};
+  CHECK(best_match(bad, q, t, 1, w).status().code() == ErrorCode::invalid_argument);
+}
+
+TEST_CASE("strict scores equal the distinction of the database without the query, bit for bit") {
+  std::mt19937 rng(3);
+  const std::size_t n = 13, P = 3;
+  std::vector<int> labels{0, 0, 0, 1, 1, 2, 2, 2, 2, 3, 3, 1, 0};
+  std::vector<std::size_t> class_size(4, 0);
+  for (int l : labels) ++class_size[std::size_t(l)];
+  std::vector<float> prof(n * P * n);
+  std::uniform_int_distribution<int> d(0, 6);  // few values: many ties
+  for (float& x : prof) x = float(d(rng)) * 0.25f;
+  const detail::StrictScale st = detail::build_strict(prof, n, P, labels, class_size, 2);
+  std::vector<std::uint32_t> buf;
+  std::size_t nan = 0, checked = 0;
+  for (std::size_t r = 0; r < n * P; ++r)
+    for (std::size_t q = 0; q < n; ++q) {
+      if (q == r / P) continue;
+      std::vector<int> without = labels;
+      without[q] = -1;
+      const double want = distinction(std::span<const float>(prof.data() + r * n, n), r / P, without, Measure::dcg);
+      const double got = detail::strict_score(st, prof, n, P, labels, r, q, buf);
+      if (std::isnan(want)) {
+        CHECK(std::isnan(got));
+        ++nan;
+      } else {
+        CHECK(got == want);
+      }
+      ++checked;
+    }
+  CHECK(nan > 0);  // class 3 has two members: without one, the other cannot be ranked
+  MESSAGE(checked << " (region, query) pairs, " << nan << " unrankable");
+}
+
+namespace {
+
+struct Dir : ScratchDir {
+  Dir() : ScratchDir("distinct_retrieval_test") {}
+};
+
+// The demo database (4 classes x 4 meshes), 12 points at 3 scales.
+std::unique_ptr<Database> build(const Dir& dir, bool recompute = true) {
+  std::string list;
+  for (const synth::DemoMesh& m : synth::demo_database(5, 4)) {
+    REQUIRE(write_off(m.mesh, dir / (m.name + ".off")).ok());
+    list += m.name + " " + m.cls + "\n";
+  }
+  OpenOptions create;
+  create.create = true;
+  auto db = Database::open(dir / "r.db", create).value();
+  IngestOptions io;
+  io.points = 12;
+  io.scales = std::vector<double>{0.5, 1.0, 2.0};
+  db->ingest({dir.path.string()}, io).value();
+  REQUIRE(db->classify("demo", parse_class_list(list, "demo").value()).ok());
+  if (recompute) REQUIRE(db->recompute().ok());
+  return db;
+}
+
+}  // namespace
+
+TEST_CASE("evaluation and queries over the store, and their errors") {
+  Dir dir;
+  auto db = build(dir);
+  EvaluationOptions o;
+  o.settings.max_regions = 4;
+  o.settings.spacing = 0.2;
+  o.keep_distances = true;
+  EvaluationReport r = db->evaluate(o).value();
+  const std::size_t n = r.meshes;
+  CHECK(n >= 16);
+  CHECK(r.queries == n);
+  std::size_t oracle_total = 0;
+  for (std::size_t c : r.oracle_scale_counts) oracle_total += c;
+  CHECK(oracle_total == r.queries);
+  // distinction, random, likelihood at K 1 and 3, centroid and oracle at K 1; two protocols each.
+  CHECK(r.rows.size() == 2 * (3 * 2 + 2));
+  for (const EvaluationRow& row : r.rows) {
+    CHECK(row.mean.nearest_neighbor >= 0);
+    CHECK(row.mean.dcg <= 1);
+    CHECK(row.precision[0] >= row.precision[19]);
+    CHECK(row.distances.size() == n * n);
+  }
+  // The oracle knows the query's class: never below the others' NN on this easy database.
+  auto find = [&](Selection m, std::size_t k, Protocol p) -> const EvaluationRow& {
+    for (const EvaluationRow& row : r.rows)
+      if (row.method == m && row.k == k && row.protocol == p) return row;
+    FAIL("row missing");
+    return r.rows.front();
+  };
+  CHECK(find(Selection::oracle, 1, Protocol::strict).mean.nearest_neighbor >= 0.9);
+  // A stored mesh queried through the library ranks as the paper protocol's row of it.
+  const EvaluationRow& k3 = find(Selection::distinction, 3, Protocol::paper);
+  RetrievalQuery q;
+  q.k = 3;
+  q.top = 0;
+  q.settings = o.settings;
+  const std::string name = r.names[2];
+  RetrievalReport rr = db->retrieve(name, q).value();
+  CHECK(rr.targets == n - 1);
+  REQUIRE(rr.results.size() == n - 1);
+  std::size_t finite = 0;
+  for (const RetrievalResult& res : rr.results) {
+    CHECK(res.mesh != name);
+    const std::size_t t = std::size_t(std::find(r.names.begin(), r.names.end(), res.mesh) - r.names.begin());
+    REQUIRE(t < n);
+    if (std::isfinite(res.cost)) {
+      ++finite;
+      CHECK(float(res.cost) == k3.distances[2 * n + t]);
+      CHECK(res.pairs.size() == 3);
+    }
+  }
+  CHECK(finite > 0);
+  for (std::size_t i = 1; i < rr.results.size(); ++i) CHECK(rr.results[i - 1].cost <= rr.results[i].cost);
+  // K = 1 from the stored profiles equals the descriptor distance recomputed from the file.
+  RetrievalQuery q1 = q;
+  q1.k = 1;
+  const RetrievalReport r1 = db->retrieve(name, q1).value();
+  const EvaluationRow& k1 = find(Selection::distinction, 1, Protocol::paper);
+  for (const RetrievalResult& res : r1.results) {
+    const std::size_t t = std::size_t(std::find(r.names.begin(), r.names.end(), res.mesh) - r.names.begin());
+    CHECK(res.cost == doctest::Approx(k1.distances[2 * n + t]).epsilon(1e-4));
+  }
+  // A mesh from outside, described on the fly: its own stored copy comes first at cost ~0.
+  const Mesh file = read_mesh(dir / (name + ".off")).value();
+  q.k = 3;
+  q.top = 3;
+  const RetrievalReport outside = db->retrieve(file, "outside.off", q).value();
+  REQUIRE(outside.results.size() == 3);
+  CHECK(outside.targets == n);
+  CHECK(outside.results[0].mesh == name);
+  CHECK(outside.results[0].cost < 1e-2);  // zero up to the rounding of |a|^2 + |b|^2 - 2 a.b
+
+  // Errors.
+  RetrievalQuery big = q;
+  big.k = 5;
+  CHECK(db->retrieve(name, big).status().code() == ErrorCode::invalid_argument);
+  EvaluationOptions bigk = o;
+  bigk.ks = {5};
+  CHECK(db->evaluate(bigk).status().code() == ErrorCode::invalid_argument);
+  EvaluationOptions nocf = o;
+  nocf.classification = "nope";
+  CHECK(db->evaluate(nocf).status().code() == ErrorCode::not_found);
+  CHECK(db->retrieve("no_such_mesh", q).status().code() == ErrorCode::not_found);
+  // Relabel: the stored distinction goes stale, and evaluation says which command fixes it.
+  REQUIRE(db->relabel("demo", r.names[0], "elsewhere").ok());
+  Result<EvaluationReport> stale = db->evaluate(o);
+  CHECK(stale.status().code() == ErrorCode::stale);
+  CHECK(stale.status().message().find("distinct recompute") != std::string::npos);
+}
+
+TEST_CASE("evaluation without a computed distinction names the command that computes it") {
+  Dir dir;
+  auto db = build(dir, false);
+  Result<EvaluationReport> r = db->evaluate();
+  CHECK(r.status().code() == ErrorCode::not_found);
+  CHECK(r.status().message().find("distinct recompute") != std::string::npos);
+  CHECK(db->retrieve(db->meshes().value().front().name).status().code() == ErrorCode::not_found);
+}
