@@ -60,7 +60,7 @@ void add_eval(CLI::App& app, int& exit_code) {
   struct Args {
     std::string db, classification, out, matrix;
     std::int64_t parameter_set = 0;
-    std::vector<std::string> methods{"distinction", "random", "likelihood", "centroid", "oracle"};
+    std::vector<std::string> methods{"distinction", "random", "likelihood", "saliency", "centroid", "oracle"};
     std::vector<std::size_t> ks{1, 3};
     std::string protocol = "both";
     bool json = false;
@@ -71,8 +71,11 @@ void add_eval(CLI::App& app, int& exit_code) {
   cmd->add_option("db", a->db, "Database file (exact distinction computed: `distinct recompute`)")->required();
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
   cmd->add_option("--parameter-set", a->parameter_set, "Parameter set id (default: the only one)");
-  cmd->add_option("--methods", a->methods, "Selections: distinction, random, likelihood, centroid, oracle")
-      ->delimiter(',')->capture_default_str()->check(CLI::IsMember({"distinction", "random", "likelihood", "centroid", "oracle"}));
+  cmd->add_option("--methods", a->methods,
+                  "Selections: distinction, random, likelihood, saliency (computed once per mesh and kept in the database), "
+                  "centroid (one global descriptor), oracle (the query's own best descriptor: an upper bound)")
+      ->delimiter(',')->capture_default_str()
+      ->check(CLI::IsMember({"distinction", "random", "likelihood", "saliency", "centroid", "oracle"}));
   cmd->add_option("--K", a->ks, "Correspondences per match (1: single descriptor at --k1-scale; 3: multi-point)")
       ->delimiter(',')->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(64)));
   cmd->add_option("--protocol", a->protocol,
@@ -85,7 +88,7 @@ void add_eval(CLI::App& app, int& exit_code) {
   cmd->add_flag("--json", a->json, "Print the rows as JSON");
   add_settings(*cmd, a->options.settings);
   cmd->callback([a, &exit_code] {
-    auto db = open_or_report(a->db, "eval", OpenOptions{false, true, 0});
+    auto db = open_or_report(a->db, "eval");  // writable: saliency is kept once computed
     if (!db) {
       exit_code = 1;
       return;
@@ -204,8 +207,8 @@ void add_query(CLI::App& app, int& exit_code) {
   file->excludes(mesh);
   cmd->add_option("--classification", a->classification, "Classification whose distinction selects regions (default: the only one)");
   cmd->add_option("--parameter-set", a->parameter_set, "Parameter set id (default: the only one)");
-  cmd->add_option("--method", a->method, "Target region selection: distinction, random or likelihood")
-      ->capture_default_str()->check(CLI::IsMember({"distinction", "random", "likelihood"}));
+  cmd->add_option("--method", a->method, "Target region selection: distinction, random, likelihood or saliency")
+      ->capture_default_str()->check(CLI::IsMember({"distinction", "random", "likelihood", "saliency"}));
   cmd->add_option("--k", a->q.k, "Correspondences per match (1: single descriptor at --k1-scale)")->capture_default_str()
       ->check(CLI::Range(std::size_t(1), std::size_t(64)));
   cmd->add_option("--top", a->q.top, "Results shown (0: all)")->capture_default_str();
@@ -217,7 +220,7 @@ void add_query(CLI::App& app, int& exit_code) {
       exit_code = 2;
       return;
     }
-    auto db = open_or_report(a->db, "query", OpenOptions{false, true, 0});
+    auto db = open_or_report(a->db, "query");
     if (!db) {
       exit_code = 1;
       return;

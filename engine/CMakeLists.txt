@@ -16,6 +16,7 @@ add_library(distinct SHARED
   retrieval/select.cpp
   retrieval/match.cpp
   retrieval/strict.cpp
+  retrieval/saliency.cpp
   retrieval/evaluate.cpp
   synth/shapes.cpp
   synth/demo.cpp

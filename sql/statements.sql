@@ -290,3 +290,12 @@ SELECT kind, parameters, points, seed FROM parameter_sets WHERE id = ?1;
 
 -- name: region_descriptors
 SELECT scale_index, value FROM descriptors WHERE region_id = ?1;
+
+-- name: saliency_of
+SELECT mesh_hash, vertex_values FROM vertex_saliency WHERE mesh_id = ?1;
+
+-- name: delete_saliency
+DELETE FROM vertex_saliency WHERE mesh_id = ?1;
+
+-- name: put_saliency
+INSERT INTO vertex_saliency (mesh_id, mesh_hash, vertex_values) VALUES (?1, ?2, ?3);

@@ -83,7 +83,7 @@ add_test(NAME cli_db_clean COMMAND ${CMAKE_COMMAND} -E rm -f ${scratch}/cli.db $
 set_tests_properties(cli_db_clean PROPERTIES FIXTURES_SETUP clidb_clean)
 add_test(NAME cli_init COMMAND ${cli} init ${scratch}/cli.db)
 set_tests_properties(cli_init PROPERTIES FIXTURES_REQUIRED clidb_clean FIXTURES_SETUP clidb
-  PASS_REGULAR_EXPRESSION "created .*cli.db \\(schema version 6\\)")
+  PASS_REGULAR_EXPRESSION "created .*cli.db \\(schema version 7\\)")
 add_test(NAME cli_ingest COMMAND ${cli} ingest ${scratch}/cli.db ${scratch}/mug.off -n 4 --class mugs --json)
 set_tests_properties(cli_ingest PROPERTIES FIXTURES_REQUIRED "clidb;mug" FIXTURES_SETUP clidb_mug
   PASS_REGULAR_EXPRESSION "\"added\":1,.*\"failed\":0")
@@ -102,10 +102,10 @@ set_tests_properties(cli_classes PROPERTIES FIXTURES_REQUIRED clidb_mug
   PASS_REGULAR_EXPRESSION "classification,class,parent,members\ndefault,mugs,,1")
 add_test(NAME cli_status COMMAND ${cli} status ${scratch}/cli.db)
 set_tests_properties(cli_status PROPERTIES FIXTURES_REQUIRED clidb_mug
-  PASS_REGULAR_EXPRESSION "schema version 6.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
+  PASS_REGULAR_EXPRESSION "schema version 7.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
 add_test(NAME cli_status_json COMMAND ${cli} status ${scratch}/cli.db --json)
 set_tests_properties(cli_status_json PROPERTIES FIXTURES_REQUIRED clidb_mug
-  PASS_REGULAR_EXPRESSION "\"schema_version\":6,\"meshes\":1,")
+  PASS_REGULAR_EXPRESSION "\"schema_version\":7,\"meshes\":1,")
 add_test(NAME cli_sql COMMAND ${cli} sql ${scratch}/cli.db "SELECT mesh, class FROM mesh_classes" -f csv)
 set_tests_properties(cli_sql PROPERTIES FIXTURES_REQUIRED clidb_mug PASS_REGULAR_EXPRESSION "mesh,class\nmug,mugs")
 # Blobs print as their length in a table, as X'hex' in CSV (or as asked).
@@ -161,3 +161,43 @@ set_tests_properties(cli_recompute_approx_again PROPERTIES FIXTURES_REQUIRED dem
 add_test(NAME cli_status_approx COMMAND ${cli} status ${scratch}/demo/demo.db)
 set_tests_properties(cli_status_approx PROPERTIES FIXTURES_REQUIRED demoapprox DEPENDS cli_recompute_approx_again
   PASS_REGULAR_EXPRESSION "distinction \\(dcg, approx checks=128 kmeans branching=64 iterations=5, 32 neighbours\\).*: fresh")
+
+# Retrieval on the demo database (exact distinction from `distinct demo`): the table, the
+# files it writes, queries by name and by file, and bad input.
+file(MAKE_DIRECTORY ${scratch}/evalout)
+add_test(NAME cli_eval COMMAND ${cli} eval ${scratch}/demo/demo.db --K 1,3 --out ${scratch}/evalout --matrix ${scratch}/evalout/m --json)
+set_tests_properties(cli_eval PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP demoeval
+  PASS_REGULAR_EXPRESSION "\\[\\{\"method\":\"distinction\",\"K\":1,\"protocol\":\"strict\",\"NN\":[0-9.]+,\"FT\":.*\"method\":\"oracle\",\"K\":1,\"protocol\":\"paper\"")
+add_test(NAME cli_eval_table COMMAND ${cli} eval ${scratch}/demo/demo.db --K 1 --methods distinction,centroid --protocol paper)
+set_tests_properties(cli_eval_table PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "method +K +protocol +NN +FT +ST +E +DCG.*\ndistinction +1 +paper.*\ncentroid +1 +paper.*oracle scale \\(Table II\\)")
+add_test(NAME cli_eval_files COMMAND ${CMAKE_COMMAND} -E cat ${scratch}/evalout/pr.csv ${scratch}/evalout/m.names.txt)
+set_tests_properties(cli_eval_files PROPERTIES FIXTURES_REQUIRED demoeval
+  PASS_REGULAR_EXPRESSION "recall,distinction K=1 strict,.*\n0.05,.*\n1,.*mug_00")
+add_test(NAME cli_eval_no_classification COMMAND ${cli} eval ${scratch}/demo/demo.db --classification nope)
+set_tests_properties(cli_eval_no_classification PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "nope")
+add_test(NAME cli_eval_no_classification_fails COMMAND ${cli} eval ${scratch}/demo/demo.db --classification nope)
+set_tests_properties(cli_eval_no_classification_fails PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
+add_test(NAME cli_eval_no_distinction COMMAND ${cli} eval ${scratch}/cli.db)
+set_tests_properties(cli_eval_no_distinction PROPERTIES FIXTURES_REQUIRED clidb_torus
+  PASS_REGULAR_EXPRESSION "no exact distinction of classification 'default': run `distinct recompute")
+add_test(NAME cli_query_mesh COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 3 --top 5)
+set_tests_properties(cli_query_mesh PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "mug_03: [0-9]+ meshes ranked by distinction K=3.*\n +1 +[a-z]+_[0-9]+ +[a-z]+ +[0-9.e-]+ +[0-9]+->[0-9]+ [0-9]+->[0-9]+ [0-9]+->[0-9]+")
+add_test(NAME cli_query_file_json COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/mug.off --k 1 --top 2 --json)
+set_tests_properties(cli_query_file_json PROPERTIES FIXTURES_REQUIRED "demodb;mug"
+  PASS_REGULAR_EXPRESSION "\"results\":\\[\\{\"rank\":1,\"mesh\":\"[a-z_0-9]+\",\"class\":\"[a-z]+\",\"cost\":[0-9.e-]+,\"pairs\":\\[\\{\"query_point\"")
+add_test(NAME cli_query_unreadable COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/broken.off)
+set_tests_properties(cli_query_unreadable PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "broken.off: line 4")
+add_test(NAME cli_query_unreadable_fails COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/broken.off)
+set_tests_properties(cli_query_unreadable_fails PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
+add_test(NAME cli_query_k_too_large COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 12 --regions 10)
+set_tests_properties(cli_query_k_too_large PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "--k 12 is larger than the 10 regions selected per mesh")
+add_test(NAME cli_query_k_too_large_fails COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 12 --regions 10)
+set_tests_properties(cli_query_k_too_large_fails PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
+
+add_executable(bench_query bench/bench_query.cpp)
+target_link_libraries(bench_query PRIVATE distinct SQLite::SQLite3)
+target_include_directories(bench_query PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+distinct_target_flags(bench_query)

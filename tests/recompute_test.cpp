@@ -240,13 +240,14 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
     ALTER TABLE p5 RENAME TO profiles;
     CREATE INDEX profiles_by_target ON profiles(target_id);
     CREATE INDEX profiles_by_mesh ON profiles(mesh_id);
-    DELETE FROM schema_migrations WHERE version = 6;
+    DROP TABLE vertex_saliency;
+    DELETE FROM schema_migrations WHERE version >= 6;
     PRAGMA user_version = 5;)";
   REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);
   sqlite3_close(raw);
 
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 6);
+  CHECK(db->schema_version() == 7);
   const QueryResult q = db->query("SELECT count(*), min(length(mesh_hash)), max(length(target_hash)) FROM profiles").value();
   CHECK(std::stoul(q.rows[0][0].text) == pairs);
   CHECK(q.rows[0][1].text == "16");

@@ -180,8 +180,11 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
   std::size_t oracle_total = 0;
   for (std::size_t c : r.oracle_scale_counts) oracle_total += c;
   CHECK(oracle_total == r.queries);
-  // distinction, random, likelihood at K 1 and 3, centroid and oracle at K 1; two protocols each.
-  CHECK(r.rows.size() == 2 * (3 * 2 + 2));
+  // distinction, random, likelihood, saliency at K 1 and 3, centroid and oracle at K 1; two
+  // protocols each.
+  CHECK(r.rows.size() == 2 * (4 * 2 + 2));
+  // Saliency was computed once per mesh and kept.
+  CHECK(db->query("SELECT count(*) FROM vertex_saliency").value().rows[0][0].text == std::to_string(n));
   for (const EvaluationRow& row : r.rows) {
     CHECK(row.mean.nearest_neighbor >= 0);
     CHECK(row.mean.dcg <= 1);

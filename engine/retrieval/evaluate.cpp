@@ -41,6 +41,7 @@ const char* selection_name(Selection s) {
     case Selection::distinction: return "distinction";
     case Selection::random: return "random";
     case Selection::likelihood: return "likelihood";
+    case Selection::saliency: return "saliency";
     case Selection::centroid: return "centroid";
     case Selection::oracle: return "oracle";
   }
@@ -48,7 +49,8 @@ const char* selection_name(Selection s) {
 }
 
 bool parse_selection(const std::string& name, Selection& out) {
-  for (Selection s : {Selection::distinction, Selection::random, Selection::likelihood, Selection::centroid, Selection::oracle})
+  for (Selection s : {Selection::distinction, Selection::random, Selection::likelihood, Selection::saliency,
+                      Selection::centroid, Selection::oracle})
     if (name == selection_name(s)) {
       out = s;
       return true;
@@ -111,7 +113,7 @@ struct Corpus {
   SamplingOptions sampling;
   std::size_t n = 0, P = 0, S = 0, dim = 0;
   std::vector<std::int64_t> ids;
-  std::vector<std::string> names, class_names;  // per mesh
+  std::vector<std::string> hashes, names, class_names;  // per mesh
   std::vector<int> labels;                      // dense class per mesh
   std::vector<std::size_t> class_size;          // per label
   std::vector<double> radius;
@@ -169,15 +171,13 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
     if (class_id[l] == 0) continue;
     pick.push_back(l);
     c.ids.push_back(ranked.meshes[l].id);
+    c.hashes.push_back(ranked.meshes[l].hash);
     c.names.push_back(names[ranked.meshes[l].id]);
     c.class_names.push_back(class_name[l]);
     c.radius.push_back(ranked.meshes[l].radius_max);
     c.labels.push_back(dense.emplace(class_id[l], int(dense.size())).first->second);
   }
   c.n = pick.size();
-  if (c.n < 2)
-    fail(ErrorCode::invalid_argument, "classification '" + cf.name + "' has " + std::to_string(c.n) +
-                                          " classified meshes with descriptors: nothing to retrieve");
   c.class_size.assign(dense.size(), 0);
   for (int l : c.labels) ++c.class_size[std::size_t(l)];
   const std::size_t m = ranked.size(), n = c.n, P = c.P;
@@ -214,6 +214,10 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
       for (double x : v)
         if (x == detail::kAbsent) fail(ErrorCode::stale, "distinction scores are missing for some regions: " + fix);
   }
+  // (After the run check: a database without distinction is told which command computes it.)
+  if (c.n < 2)
+    fail(ErrorCode::invalid_argument, "classification '" + cf.name + "' has " + std::to_string(c.n) +
+                                          " classified meshes with descriptors: nothing to retrieve");
   if (what.descriptors) {
     std::vector<float> all;
     c.desc.resize(c.S);
@@ -299,6 +303,7 @@ class Retriever {
     for (std::size_t s : scales)
       if (mahal_[s].empty()) mahal_[s] = mahalanobis(c_.desc.at(s), c_.n * c_.P, c_.dim);
   }
+  void set_saliency(std::vector<double> s) { saliency_ = std::move(s); }
   void need_norms() {
     if (!qnorm_.empty()) return;
     qnorm_.resize(c_.S);
@@ -324,6 +329,8 @@ class Retriever {
       double v = 0;
       if (method == Selection::random) {
         v = random_score(set_.seed, c_.ids[t], p);
+      } else if (method == Selection::saliency) {
+        v = saliency_[t * P + p];
       } else {
         double sum = 0;
         std::size_t used = 0;
@@ -471,7 +478,60 @@ class Retriever {
   std::vector<detail::StrictScale> strict_;
   std::vector<std::vector<double>> mahal_;
   std::vector<std::vector<float>> qnorm_;
+  std::vector<double> saliency_;  // n x P, at the region centres
 };
+
+// Saliency at every region centre of the corpus (n x P): the stored vertex saliency where it
+// is fresh, else computed (in parallel) and, when the database is writable, stored.
+std::vector<double> region_saliency(detail::Connection& db, bool writable, const Corpus& c, unsigned threads) {
+  std::vector<std::vector<float>> vs(c.n);
+  std::vector<char> fresh(c.n, 0);
+  {
+    Statement s = db.prepare(detail::statement("saliency_of"));
+    for (std::size_t i = 0; i < c.n; ++i) {
+      s.reset();
+      s.bind(1, c.ids[i]);
+      if (!s.step() || s.text(0) != c.hashes[i]) continue;
+      const auto blob = s.blob(1);
+      if (blob.size() % sizeof(float) != 0) fail(ErrorCode::corruption, c.names[i] + ": saliency of a bad size");
+      vs[i].resize(blob.size() / sizeof(float));
+      if (!blob.empty()) std::memcpy(vs[i].data(), blob.data(), blob.size());
+      fresh[i] = 1;
+    }
+  }
+  std::vector<Mesh> meshes(c.n);
+  for (std::size_t i = 0; i < c.n; ++i) meshes[i] = detail::read_geometry(db, c.ids[i], true);
+  std::vector<std::string> errors(c.n);
+  detail::parallel_for(c.n, threads, 1, [&](std::size_t b, std::size_t e, unsigned) {
+    for (std::size_t i = b; i < e; ++i) {
+      if (fresh[i] && vs[i].size() == meshes[i].vertices.size()) continue;
+      fresh[i] = 0;
+      Result<std::vector<float>> v = mesh_saliency(meshes[i]);
+      if (!v.ok()) errors[i] = c.names[i] + ": " + v.status().message();
+      else vs[i] = std::move(*v);
+    }
+  });
+  for (const std::string& e : errors)
+    if (!e.empty()) fail(ErrorCode::invalid_argument, e);
+  if (writable) {
+    detail::Transaction tx(db);
+    Statement del = db.prepare(detail::statement("delete_saliency")), put = db.prepare(detail::statement("put_saliency"));
+    for (std::size_t i = 0; i < c.n; ++i) {
+      if (fresh[i]) continue;
+      del.reset();
+      del.bind(1, c.ids[i]).run();
+      put.reset();
+      put.bind(1, c.ids[i]).bind(2, c.hashes[i]).bind_blob(3, vs[i].data(), vs[i].size() * sizeof(float)).run();
+    }
+    tx.commit();
+  }
+  std::vector<double> out(c.n * c.P);
+  for (std::size_t i = 0; i < c.n; ++i) {
+    const std::vector<double> at = saliency_at(meshes[i], vs[i], std::span<const Vec3>(c.centres.data() + i * c.P, c.P));
+    std::copy(at.begin(), at.end(), out.begin() + std::ptrdiff_t(i * c.P));
+  }
+  return out;
+}
 
 // Ranks every other mesh by d (ties by index) and scores the list for query q.
 void score_query(const Corpus& c, std::size_t q, const std::vector<float>& d, RetrievalScores& out,
@@ -549,6 +609,8 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     for (Selection m : o.methods)
       if (m == Selection::distinction && want_strict) R.need_strict(want_k2 ? all_scales : k1_scales);
     if (want_likelihood) R.need_likelihood(want_k2 ? all_scales : k1_scales);
+    for (Selection m : o.methods)
+      if (m == Selection::saliency) R.set_saliency(region_saliency(*impl_->db, !impl_->read_only, c, o.settings.threads));
     if (want_k2) R.need_norms();
 
     EvaluationReport rep;
@@ -677,7 +739,7 @@ struct QueryInput {
   double radius = 0;
 };
 
-RetrievalReport run_query(const detail::Connection& db, const std::string& path, const QueryInput& in,
+RetrievalReport run_query(detail::Connection& db, bool writable, const std::string& path, const QueryInput& in,
                           const RetrievalQuery& o, const Corpus* loaded = nullptr) {
   if (o.k == 0) fail(ErrorCode::invalid_argument, "--k must be at least 1");
   if (o.settings.max_regions != 0 && o.k > o.settings.max_regions)
@@ -702,6 +764,7 @@ RetrievalReport run_query(const detail::Connection& db, const std::string& path,
     std::iota(all.begin(), all.end(), 0);
     R.need_likelihood(all);
   }
+  if (o.method == Selection::saliency) R.set_saliency(region_saliency(db, writable, c, o.settings.threads));
   Scratch w;
   std::vector<std::vector<std::uint32_t>> sel(c.n);
   std::size_t self = SIZE_MAX;
@@ -799,7 +862,7 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Retrie
     in.values = std::move(d->values);
     in.centres = std::move(r->centres);
     in.normals = std::move(r->normals);
-    return run_query(*impl_->db, impl_->path, in, query);
+    return run_query(*impl_->db, !impl_->read_only, impl_->path, in, query);
   });
 }
 
@@ -824,7 +887,7 @@ Result<RetrievalReport> Database::retrieve(const Mesh& mesh, const std::string& 
       in.centres.push_back(p.position);
       in.normals.push_back(p.normal);
     }
-    return run_query(*impl_->db, impl_->path, in, query);
+    return run_query(*impl_->db, !impl_->read_only, impl_->path, in, query);
   });
 }
 

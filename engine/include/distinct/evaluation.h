@@ -21,6 +21,7 @@ enum class Selection {
   distinction,  // highest stored distinction first
   random,       // seeded uniform order
   likelihood,   // least likely first under a Gaussian (full covariance) of the scale's descriptors
+  saliency,     // most salient first: mesh saliency (Lee et al. 2005) at the region centre
   centroid,     // no regions: one global descriptor per mesh (K = 1 only)
   oracle,       // the query's own most distinctive descriptor over all scales (K = 1 only)
 };
@@ -55,7 +56,7 @@ struct EvaluationOptions {
   std::string classification;      // empty: the only one
   std::int64_t parameter_set = 0;  // 0: the only one
   std::vector<Selection> methods{Selection::distinction, Selection::random, Selection::likelihood,
-                                 Selection::centroid, Selection::oracle};
+                                 Selection::saliency, Selection::centroid, Selection::oracle};
   std::vector<std::size_t> ks{1, 3};
   std::vector<Protocol> protocols{Protocol::strict, Protocol::paper};
   RetrievalSettings settings;

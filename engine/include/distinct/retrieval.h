@@ -76,6 +76,14 @@ std::array<double, kRecallLevels> interpolated_precision(std::span<const std::ui
 std::vector<std::uint32_t> select_regions(std::span<const double> scores, std::span<const Vec3> centres,
                                           double min_spacing, std::size_t max_count);
 
+// ---- Mesh saliency (Lee, Varshney, Jacobs 2005): the "saliency" selection's score ----
+
+// Saliency of every vertex (retrieval/saliency.cpp says how it is computed; larger = more
+// salient). Errors: invalid_argument for a mesh without triangles or extent.
+Result<std::vector<float>> mesh_saliency(const Mesh& mesh);
+// The saliency at each centre: that of the nearest vertex (NaN if the sizes disagree).
+std::vector<double> saliency_at(const Mesh& mesh, std::span<const float> saliency, std::span<const Vec3> centres);
+
 // ---- Multi-point matching (Sec. 5, ../shared/reference/matching.md) ----
 
 // A feature point of a mesh for matching: its position divided by the mesh radius and its
