@@ -89,6 +89,13 @@ int run_status(const InspectArgs& a) {
                 << ",\"method\":" << json_string(d.method) << ",\"neighbors\":" << d.neighbors
                 << ",\"computed_at\":" << json_string(d.computed_at) << ",\"state\":" << json_string(d.state) << "}";
     }
+    std::cout << "],\"selections\":[";
+    for (std::size_t i = 0; i < s.selections.size(); ++i) {
+      const SelectionRow& r = s.selections[i];
+      std::cout << (i ? "," : "") << "{\"classification\":" << json_string(r.classification) << ",\"method\":" << json_string(r.method)
+                << ",\"scope\":" << json_string(r.scope) << ",\"settings\":" << r.settings << ",\"meshes\":" << r.meshes
+                << ",\"regions\":" << r.regions << ",\"state\":" << json_string(r.state) << "}";
+    }
     std::cout << "],\"stale\":" << s.stale_total << ",\"stale_examples\":[";
     for (std::size_t i = 0; i < s.stale.size(); ++i)
       std::cout << (i ? "," : "") << "{\"mesh\":" << json_string(s.stale[i].mesh)
@@ -112,6 +119,10 @@ int run_status(const InspectArgs& a) {
               << (d.neighbors ? ", " + std::to_string(d.neighbors) + " neighbours" : std::string()) << ") for "
               << d.classification << ", parameter set " << d.parameter_set_id << ", computed " << d.computed_at << ": " << d.state << (d.state == "fresh" ? "" : " (run `distinct recompute`)")
               << "\n";
+  for (const SelectionRow& r : s.selections)
+    std::cout << "  retrieval selection " << r.method << " (" << r.scope << ", " << r.settings << ") for " << r.classification
+              << ": " << r.regions << " regions of " << r.meshes << " meshes: " << r.state
+              << (r.state == "fresh" ? "" : " (run `distinct eval` again)") << "\n";
   if (s.stale_total == 0) {
     std::cout << "  descriptors: nothing is stale\n";
   } else {

@@ -299,3 +299,13 @@ DELETE FROM vertex_saliency WHERE mesh_id = ?1;
 
 -- name: put_saliency
 INSERT INTO vertex_saliency (mesh_id, mesh_hash, vertex_values) VALUES (?1, ?2, ?3);
+
+-- name: delete_selection_set
+DELETE FROM selections WHERE run_id = ?1 AND method = ?2 AND scope = ?3 AND settings = ?4;
+
+-- name: put_selection
+INSERT INTO selections (run_id, method, scope, settings, run_computed_at, mesh_id, mesh_hash, rank, region_id)
+VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9);
+
+-- name: list_selections
+SELECT classification, method, scope, settings, meshes, regions, state FROM selection_status ORDER BY run_id, method, scope;

@@ -85,3 +85,31 @@ JOIN meshes m ON m.id = r.mesh_id
 JOIN scales sc ON sc.parameter_set_id = r.parameter_set_id AND sc.scale_index = d.scale_index
 LEFT JOIN memberships ms ON ms.classification_id = f.classification_id AND ms.mesh_id = r.mesh_id
 LEFT JOIN classes c ON c.id = ms.class_id;
+
+-- Stored region selections for retrieval (`distinct eval`, README "Retrieval"), one row per
+-- set, with its state: stale when its run is, when the run was recomputed after the
+-- selection, or when a selected mesh changed.
+CREATE VIEW selection_status AS
+WITH st AS MATERIALIZED (SELECT run_id, classification, computed_at, state FROM distinction_status),
+agg AS MATERIALIZED (
+  SELECT s.run_id, s.method, s.scope, s.settings, count(DISTINCT s.mesh_id) AS meshes, count(*) AS regions,
+         min(s.run_computed_at) AS first_at, max(s.run_computed_at) AS last_at,
+         sum(s.mesh_hash <> m.content_hash) AS changed
+  FROM selections s JOIN meshes m ON m.id = s.mesh_id
+  GROUP BY s.run_id, s.method, s.scope, s.settings)
+SELECT agg.run_id, st.classification, agg.method, agg.scope, agg.settings, agg.meshes, agg.regions,
+       CASE
+         WHEN st.state <> 'fresh' THEN st.state
+         WHEN agg.first_at <> st.computed_at OR agg.last_at <> st.computed_at THEN 'stale: distinction recomputed'
+         WHEN agg.changed > 0 THEN 'stale: meshes changed'
+         ELSE 'fresh'
+       END AS state
+FROM agg JOIN st ON st.run_id = agg.run_id;
+
+-- The selected regions of fresh selection sets only, in the order taken.
+CREATE VIEW selected_regions AS
+WITH fresh AS MATERIALIZED (SELECT run_id, classification, method, scope, settings FROM selection_status WHERE state = 'fresh')
+SELECT f.classification, s.method, s.scope, s.settings, m.name AS mesh, s.rank, s.region_id, r.point_index, r.x, r.y, r.z
+FROM selections s
+JOIN fresh f ON f.run_id = s.run_id AND f.method = s.method AND f.scope = s.scope AND f.settings = s.settings
+JOIN meshes m ON m.id = s.mesh_id JOIN regions r ON r.id = s.region_id;

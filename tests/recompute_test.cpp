@@ -240,7 +240,10 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
     ALTER TABLE p5 RENAME TO profiles;
     CREATE INDEX profiles_by_target ON profiles(target_id);
     CREATE INDEX profiles_by_mesh ON profiles(mesh_id);
+    DROP VIEW selected_regions;
+    DROP VIEW selection_status;
     DROP TABLE vertex_saliency;
+    DROP TABLE selections;
     DELETE FROM schema_migrations WHERE version >= 6;
     PRAGMA user_version = 5;)";
   REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);

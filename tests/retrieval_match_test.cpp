@@ -252,11 +252,31 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
   nocf.classification = "nope";
   CHECK(db->evaluate(nocf).status().code() == ErrorCode::not_found);
   CHECK(db->retrieve("no_such_mesh", q).status().code() == ErrorCode::not_found);
+  // The paper-protocol selections are stored, fresh; SQL lists them.
+  CHECK(r.selection_sets == 4 * 2);
+  auto states = [&] {
+    Result<StoreStatus> st = db->status();
+    REQUIRE(st.ok());
+    std::vector<std::string> v;
+    for (std::size_t i = 0; i < st->selections.size(); ++i) v.push_back(st->selections[i].state);
+    return v;
+  };
+  CHECK(states() == std::vector<std::string>(8, "fresh"));
+  const QueryResult sel = db->query("SELECT count(*), max(rank) FROM selected_regions WHERE method = 'distinction' AND scope = 'all scales'").value();
+  CHECK(sel.rows[0][0].text == std::to_string(n * 4));  // 4 regions per mesh at spacing 0.2
+  CHECK(sel.rows[0][1].text == "3");
   // Relabel: the stored distinction goes stale, and evaluation says which command fixes it.
   REQUIRE(db->relabel("demo", r.names[0], "elsewhere").ok());
+  CHECK(states() == std::vector<std::string>(8, "stale: classification changed"));
+  CHECK(db->query("SELECT count(*) FROM selected_regions").value().rows[0][0].text == "0");
   Result<EvaluationReport> stale = db->evaluate(o);
   CHECK(stale.status().code() == ErrorCode::stale);
   CHECK(stale.status().message().find("distinct recompute") != std::string::npos);
+  // Recomputed: the run is fresh again, but the selections predate it until eval runs again.
+  REQUIRE(db->recompute().ok());
+  CHECK(states() == std::vector<std::string>(8, "stale: distinction recomputed"));
+  REQUIRE(db->evaluate(o).ok());
+  CHECK(states() == std::vector<std::string>(8, "fresh"));
 }
 
 TEST_CASE("evaluation without a computed distinction names the command that computes it") {

@@ -23,6 +23,7 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <sstream>
 
 #include "distinct/evaluation.h"
 #include "distinct/store.h"
@@ -122,6 +123,8 @@ struct Corpus {
   std::vector<std::vector<float>> desc;         // [scale] n x P x dim (when loaded)
   std::vector<std::vector<float>> prof;         // [scale] (n x P) x n (when loaded)
   std::vector<std::vector<double>> score;       // [scale] n x P stored distinction, NaN: unrankable
+  std::int64_t run_id = 0;                      // the exact dcg run the scores are from
+  std::string run_computed_at;
   std::size_t scale_of(double s) const { return detail::scale_index(ps, s); }
 };
 
@@ -198,6 +201,8 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
     if (runs.empty()) fail(ErrorCode::not_found, "no exact distinction of classification '" + cf.name + "': " + fix);
     if (runs.front().state != "fresh")
       fail(ErrorCode::stale, "the distinction of classification '" + cf.name + "' is " + runs.front().state + ": " + fix);
+    c.run_id = runs.front().id;
+    c.run_computed_at = runs.front().computed_at;
     std::vector<std::size_t> row_of_ranked(m * P, SIZE_MAX);
     for (std::size_t e = 0; e < n; ++e)
       for (std::size_t p = 0; p < P; ++p) row_of_ranked[pick[e] * P + p] = e * P + p;
@@ -639,6 +644,39 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
           }
         }
       if (oracle[q].first != SIZE_MAX) ++rep.oracle_scale_counts[oracle[q].first];
+    }
+    // The paper-protocol selections of each selecting method, kept for SQL (selection_status).
+    if (!impl_->read_only) {
+      std::ostringstream settings;
+      settings << "{\"spacing\":" << o.settings.spacing << ",\"max_regions\":" << o.settings.max_regions
+               << ",\"seed\":" << o.settings.seed << "}";
+      detail::Transaction tx(*impl_->db);
+      Statement del = impl_->prepare("delete_selection_set"), put = impl_->prepare("put_selection");
+      Scratch w;
+      bool k1 = false, k2 = false;
+      for (std::size_t k : o.ks) (k == 1 ? k1 : k2) = true;
+      for (Selection method : o.methods) {
+        if (method == Selection::centroid || method == Selection::oracle) continue;
+        for (int scope = 0; scope < 2; ++scope) {
+          if ((scope == 0 && !k1) || (scope == 1 && !k2)) continue;
+          std::ostringstream name;
+          name << (scope == 0 ? "scale " : "all scales");
+          if (scope == 0) name << c.ps.scales[s1];
+          del.reset();
+          del.bind(1, c.run_id).bind(2, selection_name(method)).bind(3, name.str()).bind(4, settings.str()).run();
+          for (std::size_t t = 0; t < c.n; ++t) {
+            const std::vector<std::uint32_t> sel = R.select(t, method, scope == 0 ? 1 : 2, Protocol::paper, SIZE_MAX, w);
+            for (std::size_t k = 0; k < sel.size(); ++k) {
+              put.reset();
+              put.bind(1, c.run_id).bind(2, selection_name(method)).bind(3, name.str()).bind(4, settings.str())
+                  .bind(5, c.run_computed_at).bind(6, c.ids[t]).bind(7, c.hashes[t]).bind(8, std::int64_t(k))
+                  .bind(9, c.region_ids[t * c.P + sel[k]]).run();
+            }
+          }
+          ++rep.selection_sets;
+        }
+      }
+      tx.commit();
     }
     std::vector<float> centroid;
     rep.load_seconds = seconds_since(t0);

@@ -207,6 +207,12 @@ Result<StoreStatus> Database::status(std::size_t stale_limit) {
         st.distinction_runs.push_back({s.text(0), s.integer(1), s.text(2), s.text(3), s.text(4), s.text(5), std::size_t(s.integer(6))});
     }
     {
+      Statement s = impl_->prepare("list_selections");
+      while (s.step())
+        st.selections.push_back({s.text(0), s.text(1), s.text(2), s.text(3), std::size_t(s.integer(4)),
+                                 std::size_t(s.integer(5)), s.text(6)});
+    }
+    {
       Statement s = impl_->prepare("stale_summary");
       while (s.step()) st.stale_total += std::size_t(s.integer(2));
     }

@@ -83,6 +83,7 @@ struct EvaluationReport {
   std::vector<double> scales;
   std::vector<std::size_t> oracle_scale_counts;  // Table II: queries whose oracle descriptor is at each scale
   std::vector<EvaluationRow> rows;
+  std::size_t selection_sets = 0;  // paper-protocol selections stored (table selections), 0 if read-only
   double load_seconds = 0;
 };
 

@@ -80,6 +80,13 @@ struct DistinctionRunRow {
   std::size_t neighbors = 0;  // approx: nearest descriptors per query
 };
 
+// A stored set of retrieval selections (view selection_status).
+struct SelectionRow {
+  std::string classification, method, scope, settings;
+  std::size_t meshes = 0, regions = 0;
+  std::string state;  // "fresh" or "stale: ..."
+};
+
 struct StoreStatus {
   int schema_version = 0;
   std::string path;
@@ -87,6 +94,7 @@ struct StoreStatus {
   std::vector<ParameterSetRow> parameter_sets;
   std::vector<ClassificationRow> classification_rows;
   std::vector<DistinctionRunRow> distinction_runs;
+  std::vector<SelectionRow> selections;  // retrieval selections kept by `distinct eval`
   std::size_t stale_total = 0;   // (mesh, parameter set) pairs needing descriptors
   std::vector<StaleRow> stale;   // the first few of them
 };
