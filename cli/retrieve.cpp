@@ -32,6 +32,7 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
                  "K >= 2: pairs whose inter-feature distances differ by more than this fraction are rejected")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd.add_option("--seed", s.seed, "Random selection seed")->capture_default_str();
+  cmd.add_flag("--sqrt", s.sqrt_descriptors, "Compare element-wise square roots of the descriptors");
   add_threads_option(cmd, s.threads, "Threads");
 }
 

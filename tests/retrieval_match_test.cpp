@@ -241,6 +241,27 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
   CHECK(outside.results[0].mesh == name);
   CHECK(outside.results[0].cost < 1e-2);  // zero up to the rounding of |a|^2 + |b|^2 - 2 a.b
 
+  // Square-rooted descriptors: the evaluation's row and a query agree the same way.
+  EvaluationOptions so = o;
+  so.settings.sqrt_descriptors = true;
+  so.methods = {Selection::distinction};
+  so.protocols = {Protocol::paper};
+  so.ks = {3};
+  const EvaluationReport sr = db->evaluate(so).value();
+  RetrievalQuery sq = q;
+  sq.settings.sqrt_descriptors = true;
+  sq.top = 0;
+  std::size_t compared = 0;
+  const RetrievalReport srr = db->retrieve(name, sq).value();
+  for (const RetrievalResult& res : srr.results) {
+    const std::size_t t = std::size_t(std::find(r.names.begin(), r.names.end(), res.mesh) - r.names.begin());
+    if (!std::isfinite(res.cost)) continue;
+    CHECK(float(res.cost) == sr.rows.at(0).distances[2 * n + t]);
+    CHECK(float(res.cost) != k3.distances[2 * n + t]);  // a different metric
+    ++compared;
+  }
+  CHECK(compared > 0);
+
   // Errors.
   RetrievalQuery big = q;
   big.k = 5;

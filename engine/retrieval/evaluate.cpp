@@ -283,6 +283,10 @@ std::vector<double> mahalanobis(const std::vector<float>& x, std::size_t rows, s
   return out;
 }
 
+void sqrt_all(std::vector<float>& v) {
+  for (float& x : v) x = std::sqrt(std::max(0.0f, x));
+}
+
 // Per-worker scratch of the matcher.
 struct Scratch {
   std::vector<double> scores;
@@ -303,10 +307,10 @@ class Retriever {
     for (std::size_t s : scales)
       if (strict_[s].offset.empty()) strict_[s] = detail::build_strict(c_.prof[s], c_.n, c_.P, c_.labels, c_.class_size, set_.threads);
   }
-  void need_likelihood(const std::vector<std::size_t>& scales) {
+  void need_likelihood(const std::vector<std::size_t>& scales, const std::vector<std::vector<float>>* raw = nullptr) {
     mahal_.resize(c_.S);
     for (std::size_t s : scales)
-      if (mahal_[s].empty()) mahal_[s] = mahalanobis(c_.desc.at(s), c_.n * c_.P, c_.dim);
+      if (mahal_[s].empty()) mahal_[s] = mahalanobis(raw && !raw->empty() ? raw->at(s) : c_.desc.at(s), c_.n * c_.P, c_.dim);
   }
   void set_saliency(std::vector<double> s) { saliency_ = std::move(s); }
   void need_norms() {
@@ -599,8 +603,14 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     for (Selection m : o.methods) want_likelihood |= m == Selection::likelihood;
     LoadWhat what;
     what.profiles = true;
-    what.descriptors = want_k2 || want_likelihood;
-    const Corpus c = load_corpus(*impl_->db, impl_->path, o.parameter_set, o.classification, what);
+    what.descriptors = want_k2 || want_likelihood || o.settings.sqrt_descriptors;
+    Corpus loaded = load_corpus(*impl_->db, impl_->path, o.parameter_set, o.classification, what);
+    std::vector<std::vector<float>> raw;  // likelihood is of the descriptors as computed
+    if (o.settings.sqrt_descriptors) {
+      if (want_likelihood) raw = loaded.desc;
+      for (auto& d : loaded.desc) sqrt_all(d);
+    }
+    const Corpus& c = loaded;
     const std::size_t s1 = c.scale_of(o.settings.k1_scale);
     detail::SingleThreadedBlas blas_guard;
     Retriever R(c, o.settings);
@@ -613,7 +623,8 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     for (Protocol p : o.protocols) want_strict |= p == Protocol::strict;
     for (Selection m : o.methods)
       if (m == Selection::distinction && want_strict) R.need_strict(want_k2 ? all_scales : k1_scales);
-    if (want_likelihood) R.need_likelihood(want_k2 ? all_scales : k1_scales);
+    if (want_likelihood) R.need_likelihood(want_k2 ? all_scales : k1_scales, &raw);
+    raw.clear();
     for (Selection m : o.methods)
       if (m == Selection::saliency) R.set_saliency(region_saliency(*impl_->db, !impl_->read_only, c, o.settings.threads));
     if (want_k2) R.need_norms();
@@ -724,7 +735,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
                   const float* row_p = c.prof[s].data() + (q * c.P + p) * c.n;
                   d.assign(row_p, row_p + c.n);
                 }
-              } else if (K == 1) {
+              } else if (K == 1 && !o.settings.sqrt_descriptors) {
                 R.k1_from_profiles(q, method, protocol, d, w);
               } else {
                 for (std::size_t t = 0; t < c.n; ++t) sel[t] = t == q ? std::vector<std::uint32_t>{} : R.select(t, method, K, protocol, q, w);
@@ -794,6 +805,8 @@ RetrievalReport run_query(detail::Connection& db, bool writable, const std::stri
   const Corpus& c = loaded ? *loaded : local;
   if (in.values.size() != c.S * c.P * c.dim)
     fail(ErrorCode::invalid_argument, in.name + ": its descriptors do not match the parameter set");
+  std::vector<float> qvalues = in.values;
+  if (o.settings.sqrt_descriptors) sqrt_all(qvalues);
   detail::SingleThreadedBlas blas_guard;
   RetrievalSettings set = o.settings;
   Retriever R(c, set);
@@ -833,6 +846,8 @@ RetrievalReport run_query(detail::Connection& db, bool writable, const std::stri
           if (si >= c.S || blob.size() != c.dim * sizeof(float)) fail(ErrorCode::corruption, c.names[t] + ": descriptor rows do not match the parameter set");
           float* dst = T.desc[si].data() + (T.start[t] + j) * c.dim;
           std::memcpy(dst, blob.data(), blob.size());
+          if (o.settings.sqrt_descriptors)
+            for (std::size_t k = 0; k < c.dim; ++k) dst[k] = std::sqrt(std::max(0.0f, dst[k]));
           double a = 0;
           for (std::size_t k = 0; k < c.dim; ++k) a += double(dst[k]) * dst[k];
           T.norm[si][T.start[t] + j] = float(a);
@@ -846,7 +861,7 @@ RetrievalReport run_query(detail::Connection& db, bool writable, const std::stri
   Q.self = self;
   std::vector<float> qnorm(c.S * c.P);
   for (std::size_t s = 0; s < c.S; ++s) {
-    Q.desc.push_back(in.values.data() + s * c.P * c.dim);
+    Q.desc.push_back(qvalues.data() + s * c.P * c.dim);
     for (std::size_t p = 0; p < c.P; ++p) {
       const float* v = Q.desc.back() + p * c.dim;
       double a = 0;

@@ -48,6 +48,10 @@ struct RetrievalSettings {
   // each selected target point keeps its `candidates` cheapest query points.
   std::size_t candidates = 3;
   MatchCost cost;
+  // Compare element-wise square roots of the descriptors (a Hellinger-like distance, which
+  // weighs small harmonic energies up). K = 1 then goes through the descriptors instead of
+  // the stored (plain L2) profiles.
+  bool sqrt_descriptors = false;
   std::uint64_t seed = 1;  // random selection
   unsigned threads = 2;
 };
