@@ -789,7 +789,7 @@ struct QueryInput {
 };
 
 RetrievalReport run_query(detail::Connection& db, bool writable, const std::string& path, const QueryInput& in,
-                          const RetrievalQuery& o, const Corpus* loaded = nullptr) {
+                          const RetrievalQuery& o) {
   if (o.k == 0) fail(ErrorCode::invalid_argument, "--k must be at least 1");
   if (o.settings.max_regions != 0 && o.k > o.settings.max_regions)
     fail(ErrorCode::invalid_argument, "--k " + std::to_string(o.k) + " is larger than the " +
@@ -800,9 +800,7 @@ RetrievalReport run_query(detail::Connection& db, bool writable, const std::stri
   LoadWhat what;
   what.descriptors = o.method == Selection::likelihood;
   what.scores = o.method == Selection::distinction;
-  Corpus local;
-  if (!loaded) local = load_corpus(db, path, o.parameter_set, o.classification, what);
-  const Corpus& c = loaded ? *loaded : local;
+  const Corpus c = load_corpus(db, path, o.parameter_set, o.classification, what);
   if (in.values.size() != c.S * c.P * c.dim)
     fail(ErrorCode::invalid_argument, in.name + ": its descriptors do not match the parameter set");
   std::vector<float> qvalues = in.values;
