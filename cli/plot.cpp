@@ -36,8 +36,9 @@ const std::map<char, std::array<std::uint8_t, 5>>& glyphs() {
 // Palette: 0 white, 1 black, 2 grid grey, then curve colours.
 const std::vector<std::array<std::uint8_t, 3>> kPalette = {
     {255, 255, 255}, {0, 0, 0}, {220, 220, 220}, {214, 39, 40}, {31, 119, 180}, {44, 160, 44}, {255, 127, 14},
-    {148, 103, 189}, {140, 86, 75}, {227, 119, 194}, {127, 127, 127}, {188, 189, 34}, {23, 190, 207}};
-constexpr int kCurveColours = 10;
+    {148, 103, 189}, {140, 86, 75}, {227, 119, 194}, {127, 127, 127}, {188, 189, 34}, {23, 190, 207},
+    {120, 0, 0}, {0, 60, 120}};
+constexpr int kCurveColours = 12;
 
 struct Image {
   std::vector<std::uint8_t> px = std::vector<std::uint8_t>(std::size_t(kW) * kH, 0);
@@ -48,12 +49,17 @@ struct Image {
     for (int dy = -r; dy <= r; ++dy)
       for (int dx = -r; dx <= r; ++dx) set(x + dx, y + dy, c);
   }
-  void line(double x0, double y0, double x1, double y1, std::uint8_t c, int r) {
+  // A line of half-width r; dashed: 8 pixels on, 6 off, continuing along a polyline by `phase`.
+  void line(double x0, double y0, double x1, double y1, std::uint8_t c, int r, bool dashed = false, double* phase = nullptr) {
     const int steps = int(std::max(std::abs(x1 - x0), std::abs(y1 - y0))) + 1;
+    const double length = std::hypot(x1 - x0, y1 - y0);
+    double p = phase ? *phase : 0;
     for (int i = 0; i <= steps; ++i) {
       const double t = double(i) / steps;
-      dot(int(std::lround(x0 + (x1 - x0) * t)), int(std::lround(y0 + (y1 - y0) * t)), c, r);
+      if (!dashed || std::fmod(p + t * length, 14.0) < 8.0)
+        dot(int(std::lround(x0 + (x1 - x0) * t)), int(std::lround(y0 + (y1 - y0) * t)), c, r);
     }
+    if (phase) *phase = p + length;
   }
   // Text at scale 2 (6 x 10 px per glyph, 8 px advance); vertical: rotated 90 degrees left.
   void text(int x, int y, const std::string& s, std::uint8_t c, bool vertical = false) {
@@ -211,12 +217,16 @@ std::string plot_png(const std::vector<PlotCurve>& curves, const std::string& ti
   img.text(kLeft + pw / 2 - int(x_label.size()) * 4, kH - 24, x_label, 1);
   img.text(12, kTop + ph / 2 + int(y_label.size()) * 4, y_label, 1, true);
   for (std::size_t c = 0; c < curves.size(); ++c) {
-    const std::uint8_t colour = std::uint8_t(3 + c % kCurveColours);
+    const int index = curves[c].colour >= 0 ? curves[c].colour : int(c);
+    const std::uint8_t colour = std::uint8_t(3 + index % kCurveColours);
+    const bool dashed = curves[c].dashed;
     const auto& p = curves[c].points;
-    for (std::size_t i = 0; i + 1 < p.size(); ++i) img.line(X(p[i].first), Y(p[i].second), X(p[i + 1].first), Y(p[i + 1].second), colour, 1);
+    double phase = 0;
+    for (std::size_t i = 0; i + 1 < p.size(); ++i)
+      img.line(X(p[i].first), Y(p[i].second), X(p[i + 1].first), Y(p[i + 1].second), colour, 1, dashed, &phase);
     for (const auto& q : p) img.dot(int(X(q.first)), int(Y(q.second)), colour, 2);
     const int ly = kTop + 10 + int(c) * 18;
-    img.line(kW - kRight + 20, ly + 4, kW - kRight + 44, ly + 4, colour, 1);
+    img.line(kW - kRight + 20, ly + 4, kW - kRight + 44, ly + 4, colour, 1, dashed);
     img.text(kW - kRight + 52, ly, curves[c].label, 1);
   }
   return encode_png(img);

@@ -160,10 +160,18 @@ void add_eval(CLI::App& app, int& exit_code) {
       for (std::size_t s = 0; s < r->scales.size(); ++s)
         orc << r->scales[s] << "," << r->oracle_scale_counts[s] << ","
             << pct(double(r->oracle_scale_counts[s]) / double(std::max<std::size_t>(1, r->queries))) << "\n";
+      // One curve per (method, K): a method other than distinction is the same under both
+      // protocols, so it is drawn once. A colour per method (distinction's paper protocol its
+      // own), K = 1 dashed.
       std::vector<PlotCurve> curves;
+      const bool both = o.protocols.size() > 1;
       for (const EvaluationRow& row : r->rows) {
+        if (row.method != Selection::distinction && row.protocol != o.protocols.front()) continue;
         PlotCurve c;
-        c.label = row_label(row);
+        c.label = std::string(selection_name(row.method)) + " K=" + std::to_string(row.k) +
+                  (row.method == Selection::distinction && both ? std::string(" ") + protocol_name(row.protocol) : "");
+        c.colour = row.method == Selection::distinction && row.protocol == Protocol::paper ? 10 : int(row.method);
+        c.dashed = row.k == 1;
         for (std::size_t k = 0; k < kRecallLevels; ++k) c.points.push_back({double(k + 1) / kRecallLevels, row.precision[k]});
         curves.push_back(std::move(c));
       }
