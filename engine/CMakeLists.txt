@@ -17,7 +17,6 @@ add_library(distinct SHARED
   retrieval/match.cpp
   retrieval/strict.cpp
   retrieval/saliency.cpp
-  retrieval/evaluate.cpp
   synth/shapes.cpp
   synth/demo.cpp
   util/sha256.cpp
@@ -30,6 +29,7 @@ add_library(distinct SHARED
   store/ann_store.cpp
   store/tables.cpp
   store/read.cpp
+  store/evaluate.cpp
   distinction/profiles.cpp
   distinction/measures.cpp
   distinction/vertex_maps.cpp
@@ -55,4 +55,4 @@ distinct_target_flags(distinct)
 # GCC 12 reports a false (maybe-)uninitialized inside its own AVX-512 intrinsics when inlining
 # Eigen's packet code (Eigen issue 2558); silence only that, only where Eigen is used.
 set(DISTINCT_EIGEN_WARNING_FIX -Wno-maybe-uninitialized -Wno-uninitialized CACHE INTERNAL "")
-set_source_files_properties(descriptor/spherical_harmonics.cpp retrieval/evaluate.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
+set_source_files_properties(descriptor/spherical_harmonics.cpp store/evaluate.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
