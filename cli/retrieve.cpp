@@ -33,6 +33,8 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd.add_option("--seed", s.seed, "Random selection seed")->capture_default_str();
   cmd.add_flag("--sqrt", s.sqrt_descriptors, "Compare element-wise square roots of the descriptors");
+  cmd.add_flag("--max-over-scales", s.max_over_scales,
+               "K >= 2: score a point by its best scale instead of the mean over scales");
   add_threads_option(cmd, s.threads, "Threads");
 }
 

@@ -341,7 +341,7 @@ class Retriever {
       } else if (method == Selection::saliency) {
         v = saliency_[t * P + p];
       } else {
-        double sum = 0;
+        double sum = 0, best = -std::numeric_limits<double>::infinity();
         std::size_t used = 0;
         for (std::size_t s = 0; s < c_.S; ++s) {
           if (K == 1 && s != s1) continue;
@@ -352,10 +352,11 @@ class Retriever {
           else x = c_.score[s][r];
           if (!std::isnan(x)) {
             sum += x;
+            best = std::max(best, x);
             ++used;
           }
         }
-        v = used ? sum / double(used) : kNaN;
+        v = used ? (set_.max_over_scales ? best : sum / double(used)) : kNaN;
       }
       // No score (a class without another member): random order, below every scored region.
       w.scores[p] = std::isnan(v) ? -1.0 - random_score(set_.seed, c_.ids[t], p) : v;

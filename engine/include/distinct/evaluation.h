@@ -44,9 +44,11 @@ struct RetrievalSettings {
   // K = 1: the scale whose descriptors are matched (the paper's single-descriptor rows: 1.0).
   double k1_scale = 1.0;
   // K >= 2: a region is a surface point with descriptors at every scale; its selection score
-  // is the mean over scales; a correspondence costs the sum over scales of the L2 distances;
-  // each selected target point keeps its `candidates` cheapest query points.
+  // is the mean over scales (max_over_scales: the largest); a correspondence costs the sum
+  // over scales of the L2 distances; each selected target point keeps its `candidates`
+  // cheapest query points.
   std::size_t candidates = 3;
+  bool max_over_scales = false;
   MatchCost cost;
   // Compare element-wise square roots of the descriptors (a Hellinger-like distance, which
   // weighs small harmonic energies up). K = 1 then goes through the descriptors instead of
