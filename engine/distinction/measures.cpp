@@ -11,6 +11,7 @@
 
 #include "distinct/distinction.h"
 #include "distinct/retrieval.h"
+#include "retrieval/strict.h"
 #include "util/parallel.h"
 
 namespace distinct {
@@ -57,13 +58,7 @@ struct alignas(64) Ranker {  // one per worker, on its own cache line
   std::vector<std::uint64_t> relevant, others;
   std::vector<std::uint32_t> ranks;
 
-  static std::uint64_t key(float d, std::size_t l) {
-    d = d + 0.0f;  // -0 -> +0
-    std::uint32_t bits;
-    std::memcpy(&bits, &d, sizeof bits);
-    if (bits >> 31) bits = 0;  // negative (never produced by a distance): rank first
-    return (std::uint64_t(bits) << 32) | std::uint64_t(l);
-  }
+  static std::uint64_t key(float d, std::size_t l) { return detail::rank_key(d, l); }
 
   double score(std::span<const float> profile, std::size_t own, std::span<const int> labels, Measure measure) {
     const int cls = labels[own];

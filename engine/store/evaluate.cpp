@@ -283,6 +283,13 @@ std::vector<double> mahalanobis(const std::vector<float>& x, std::size_t rows, s
   return out;
 }
 
+// |v|^2, accumulated in double (the products' other half must be as exact as they are).
+float squared_norm(const float* v, std::size_t dim) {
+  double a = 0;
+  for (std::size_t k = 0; k < dim; ++k) a += double(v[k]) * v[k];
+  return float(a);
+}
+
 void sqrt_all(std::vector<float>& v) {
   for (float& x : v) x = std::sqrt(std::max(0.0f, x));
 }
@@ -319,10 +326,7 @@ class Retriever {
     for (std::size_t s = 0; s < c_.S; ++s) {
       qnorm_[s].resize(c_.n * c_.P);
       for (std::size_t r = 0; r < c_.n * c_.P; ++r) {
-        const float* v = c_.desc[s].data() + r * c_.dim;
-        double a = 0;
-        for (std::size_t k = 0; k < c_.dim; ++k) a += double(v[k]) * v[k];
-        qnorm_[s][r] = float(a);
+        qnorm_[s][r] = squared_norm(c_.desc[s].data() + r * c_.dim, c_.dim);
       }
     }
   }
@@ -847,9 +851,7 @@ RetrievalReport run_query(detail::Connection& db, bool writable, const std::stri
           std::memcpy(dst, blob.data(), blob.size());
           if (o.settings.sqrt_descriptors)
             for (std::size_t k = 0; k < c.dim; ++k) dst[k] = std::sqrt(std::max(0.0f, dst[k]));
-          double a = 0;
-          for (std::size_t k = 0; k < c.dim; ++k) a += double(dst[k]) * dst[k];
-          T.norm[si][T.start[t] + j] = float(a);
+          T.norm[si][T.start[t] + j] = squared_norm(dst, c.dim);
           ++got;
         }
         if (got != c.S) fail(ErrorCode::corruption, c.names[t] + ": descriptors missing");
@@ -862,10 +864,7 @@ RetrievalReport run_query(detail::Connection& db, bool writable, const std::stri
   for (std::size_t s = 0; s < c.S; ++s) {
     Q.desc.push_back(qvalues.data() + s * c.P * c.dim);
     for (std::size_t p = 0; p < c.P; ++p) {
-      const float* v = Q.desc.back() + p * c.dim;
-      double a = 0;
-      for (std::size_t k = 0; k < c.dim; ++k) a += double(v[k]) * v[k];
-      qnorm[s * c.P + p] = float(a);
+      qnorm[s * c.P + p] = squared_norm(Q.desc.back() + p * c.dim, c.dim);
     }
   }
   for (std::size_t s = 0; s < c.S; ++s) Q.norm.push_back(qnorm.data() + s * c.P);
