@@ -15,7 +15,7 @@ CREATE TABLE vertex_saliency (
 CREATE TABLE selections (
   run_id           INTEGER NOT NULL REFERENCES distinction_runs(id) ON DELETE CASCADE,
   method           TEXT NOT NULL,    -- distinction | random | likelihood | saliency
-  scope            TEXT NOT NULL,    -- "scale 1" (K = 1: that scale's scores) or "all scales" (K >= 2)
+  scope            TEXT NOT NULL,    -- "scale 1" (K = 1: that scale's scores), "all scales" (K >= 2: mean) or "best scale"
   settings         TEXT NOT NULL,    -- {"spacing":..,"max_regions":..,"seed":..}
   run_computed_at  TEXT NOT NULL,    -- the run's computed_at when selected
   mesh_id          INTEGER NOT NULL REFERENCES meshes(id) ON DELETE CASCADE,

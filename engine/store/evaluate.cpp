@@ -676,7 +676,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
         for (int scope = 0; scope < 2; ++scope) {
           if ((scope == 0 && !k1) || (scope == 1 && !k2)) continue;
           std::ostringstream name;
-          name << (scope == 0 ? "scale " : "all scales");
+          name << (scope == 0 ? "scale " : o.settings.max_over_scales ? "best scale" : "all scales");
           if (scope == 0) name << c.ps.scales[s1];
           del.reset();
           del.bind(1, c.run_id).bind(2, selection_name(method)).bind(3, name.str()).bind(4, settings.str()).run();
