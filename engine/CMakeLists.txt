@@ -17,6 +17,7 @@ add_library(distinct SHARED
   retrieval/match.cpp
   retrieval/strict.cpp
   retrieval/saliency.cpp
+  retrieval/centroid.cpp
   synth/shapes.cpp
   synth/demo.cpp
   util/sha256.cpp

@@ -564,29 +564,12 @@ void score_query(const Corpus& c, std::size_t q, const std::vector<float>& d, Re
 
 // Centroid descriptors of every corpus mesh from its stored geometry, as n x n distances.
 std::vector<float> centroid_distances(const detail::Connection& db, const Corpus& c, unsigned threads) {
-  HarmonicShapeDescriptor hsd(c.hsd);
   std::vector<Mesh> meshes(c.n);
   for (std::size_t i = 0; i < c.n; ++i) meshes[i] = detail::read_geometry(db, c.ids[i], true);
-  std::vector<float> x(c.n * c.dim);
-  std::vector<std::string> errors(c.n);
-  detail::parallel_for(c.n, threads, 1, [&](std::size_t b, std::size_t e, unsigned) {
-    for (std::size_t i = b; i < e; ++i) {
-      Result<std::vector<float>> v = centroid_descriptor(meshes[i], hsd);
-      if (!v.ok()) errors[i] = c.names[i] + ": " + v.status().message();
-      else std::copy(v->begin(), v->end(), x.begin() + std::ptrdiff_t(i * c.dim));
-    }
-  });
-  for (const std::string& e : errors)
-    if (!e.empty()) fail(ErrorCode::invalid_argument, "centroid descriptor: " + e);
-  DescriptorSet set;
-  set.data = x;
-  set.dimension = c.dim;
-  for (std::size_t i = 0; i <= c.n; ++i) set.mesh_offsets.push_back(i);
-  std::vector<float> dist(c.n * c.n);
-  ProfileOptions po;
-  po.threads = threads;
-  if (Status s = self_distance_profiles(set, dist, po); !s.ok()) fail(s.code(), s.message());
-  return dist;
+  Result<std::vector<float>> d = centroid_distance_matrix(
+      c.n, [&](std::size_t i) -> Result<Mesh> { return meshes[i]; }, HarmonicShapeDescriptor(c.hsd), threads);
+  if (!d.ok()) fail(d.status().code(), "centroid descriptor: " + d.status().message());
+  return std::move(*d);
 }
 
 }  // namespace

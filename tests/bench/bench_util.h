@@ -71,9 +71,8 @@ inline std::vector<std::string> mesh_files(const std::string& dir) {
 struct CentroidRun {
   std::vector<std::string> files;   // models found, in classification order
   std::size_t missing = 0;          // listed in the .cla but absent from dir
-  std::vector<std::string> errors;  // per file: why it has no descriptor ("" if it has one)
   distinct::Result<distinct::Evaluation> evaluation = distinct::Status(distinct::ErrorCode::internal, "not run");
-  double descriptor_seconds = 0;
+  double descriptor_seconds = 0;    // descriptors and their distance matrix
 };
 
 inline CentroidRun centroid_retrieval(const std::string& dir, const distinct::Classification& cla,
@@ -91,30 +90,17 @@ inline CentroidRun centroid_retrieval(const std::string& dir, const distinct::Cl
       run.files.push_back(f);
       labels.push_back(int(c));
     }
-  const std::size_t n = run.files.size(), dim = descriptor.info().dimension;
-  std::vector<float> x(n * dim, 0.0f);
-  run.errors.assign(n, "");
+  const std::size_t n = run.files.size();
   const auto t0 = std::chrono::steady_clock::now();
-  parallel_for(n, threads, [&](std::size_t i) {
-    Result<Mesh> mesh = read_mesh(run.files[i]);
-    Result<std::vector<float>> d = mesh.ok() ? centroid_descriptor(*mesh, descriptor) : Result<std::vector<float>>(mesh.status());
-    if (!d.ok()) run.errors[i] = d.status().to_string();
-    else std::copy(d->begin(), d->end(), x.begin() + std::ptrdiff_t(i * dim));
-  });
+  // The engine's Centroid baseline (what `distinct eval --methods centroid` runs on a store).
+  Result<std::vector<float>> dist = centroid_distance_matrix(
+      n, [&](std::size_t i) { return read_mesh(run.files[i]); }, descriptor, threads);
   run.descriptor_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  // One descriptor per "mesh": the distance profiles are the n x n L2 distance matrix.
-  DescriptorSet set;
-  set.data = x;
-  set.dimension = dim;
-  for (std::size_t i = 0; i <= n; ++i) set.mesh_offsets.push_back(i);
-  std::vector<float> dist(n * n);
-  ProfileOptions po;
-  po.threads = threads;
-  if (Status s = self_distance_profiles(set, dist, po); !s.ok()) {
-    run.evaluation = s;
+  if (!dist.ok()) {
+    run.evaluation = dist.status();
     return run;
   }
-  run.evaluation = evaluate_leave_one_out(dist, labels);
+  run.evaluation = evaluate_leave_one_out(*dist, labels);
   return run;
 }
 

@@ -36,11 +36,6 @@ int main(int argc, char** argv) {
     return 2;
   }
   const bench::CentroidRun run = bench::centroid_retrieval(dir, *cla, **desc, threads);
-  for (const std::string& e : run.errors)
-    if (!e.empty()) {
-      std::fprintf(stderr, "%s\n", e.c_str());
-      return 1;
-    }
   const Result<Evaluation>& ev = run.evaluation;
   if (!ev.ok()) {
     std::fprintf(stderr, "%s\n", ev.status().to_string().c_str());

@@ -9,9 +9,11 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
+#include "distinct/descriptor.h"
 #include "distinct/mesh.h"
 #include "distinct/status.h"
 
@@ -65,6 +67,13 @@ Result<Evaluation> evaluate_leave_one_out(std::span<const float> distances, std:
 // the last hit), the usual interpolation. Averaged over queries this is the PR curve.
 inline constexpr std::size_t kRecallLevels = 20;
 std::array<double, kRecallLevels> interpolated_precision(std::span<const std::uint32_t> ranks, std::size_t class_size);
+
+// The Centroid baseline of Table I: one global descriptor per mesh (centroid_descriptor) and
+// their n x n L2 distances, row-major. `mesh(i)` supplies mesh i (called from `threads`
+// worker threads). Errors: the first failure, as mesh(i) reported it or "mesh i: ..." for
+// the descriptor's.
+Result<std::vector<float>> centroid_distance_matrix(std::size_t n, const std::function<Result<Mesh>(std::size_t)>& mesh,
+                                                    const RegionDescriptor& descriptor, unsigned threads = 2);
 
 // ---- Selection (Sec. 5): which regions represent a target mesh ----
 
