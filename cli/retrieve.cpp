@@ -1,6 +1,7 @@
 // `distinct eval DB` (leave-one-out retrieval laid out like the paper's Table I, with PR
 // curves and Table II) and `distinct query DB (MESHFILE | --mesh NAME)`: paper Sec. 5.
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -84,10 +85,10 @@ void add_eval(CLI::App& app, int& exit_code) {
   cmd->add_option("--protocol", a->protocol,
                   "strict: target distinction computed without the query; paper: the stored scores (query included); both")
       ->capture_default_str()->check(CLI::IsMember({"strict", "paper", "both"}));
-  cmd->add_option("--out", a->out, "Write pr.csv, pr.png (precision-recall), table.csv and oracle_scales.csv here");
+  cmd->add_option("--out", a->out, "Write pr.csv, pr.png (precision-recall), table.csv and oracle_scales.csv here (created if absent)");
   cmd->add_option("--matrix", a->matrix,
                   "Write each row's query x target distances as PREFIX.<method>.K<k>.<protocol>.f32 (float32, row-major, "
-                  "rows and columns in PREFIX.names.txt order) ");
+                  "rows and columns in PREFIX.names.txt order)");
   cmd->add_flag("--json", a->json, "Print the rows as JSON");
   add_settings(*cmd, a->options.settings);
   cmd->callback([a, &exit_code] {
@@ -148,6 +149,13 @@ void add_eval(CLI::App& app, int& exit_code) {
       std::cout << "\n";
     }
     if (!a->out.empty()) {
+      std::error_code ec;
+      std::filesystem::create_directories(a->out, ec);
+      if (ec) {
+        std::cerr << "distinct eval: cannot create " << a->out << ": " << ec.message() << "\n";
+        exit_code = 1;
+        return;
+      }
       std::ostringstream pr, tab, orc;
       pr << "recall";
       for (const EvaluationRow& row : r->rows) pr << "," << row_label(row);
