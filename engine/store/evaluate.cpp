@@ -886,13 +886,16 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Retrie
     if (!d.ok()) return d.status();
     Result<StoredRegions> r = regions(mesh, query.parameter_set);
     if (!r.ok()) return r.status();
-    Result<std::vector<MeshRow>> rows = meshes();
-    if (!rows.ok()) return rows.status();
     QueryInput in;
     in.name = mesh;
     in.self_id = d->mesh_id;
-    for (const MeshRow& m : *rows)
-      if (m.id == d->mesh_id) in.radius = m.radius_max;
+    {
+      // Its radius alone (the frame's record, not every mesh's row with its counts).
+      Statement s = impl_->prepare("mesh_record_by_id");
+      s.bind(1, d->mesh_id);
+      if (!s.step()) return Status(ErrorCode::not_found, "no mesh named '" + mesh + "'");
+      in.radius = s.real(5);
+    }
     in.values = std::move(d->values);
     in.centres = std::move(r->centres);
     in.normals = std::move(r->normals);
