@@ -105,6 +105,22 @@ HsdOptions hsd_options(const std::string& kind, const std::string& json) {
   return o;
 }
 
+// How the meshes of parameter set `ps` were sampled and described (its stored record).
+struct SetRecipe {
+  SamplingOptions sampling;
+  HsdOptions hsd;
+};
+SetRecipe set_recipe(const detail::Connection& db, std::int64_t ps) {
+  Statement s = db.prepare(detail::statement("parameter_set_record"));
+  s.bind(1, ps);
+  if (!s.step()) fail(ErrorCode::not_found, "no parameter set " + std::to_string(ps));
+  SetRecipe r;
+  r.sampling.count = std::uint32_t(s.integer(2));
+  r.sampling.seed = std::uint64_t(s.integer(3));
+  r.hsd = hsd_options(s.text(0), s.text(1));
+  return r;
+}
+
 // What retrieval reads from the store: the classified meshes with fresh descriptors of one
 // parameter set, in mesh id order.
 struct Corpus {
@@ -142,14 +158,9 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
   c.P = c.ps.points;
   c.S = c.ps.scales.size();
   c.dim = c.ps.dimension;
-  {
-    Statement s = db.prepare(detail::statement("parameter_set_record"));
-    s.bind(1, c.ps.id);
-    if (!s.step()) fail(ErrorCode::not_found, "no parameter set " + std::to_string(c.ps.id));
-    c.sampling.count = std::uint32_t(s.integer(2));
-    c.sampling.seed = std::uint64_t(s.integer(3));
-    c.hsd = hsd_options(s.text(0), s.text(1));
-  }
+  const SetRecipe recipe = set_recipe(db, c.ps.id);
+  c.sampling = recipe.sampling;
+  c.hsd = recipe.hsd;
   const detail::RankedMeshes ranked = detail::ranked_meshes(db, c.ps.id);
   std::vector<std::int64_t> class_id(ranked.size(), 0);
   std::vector<std::string> class_name(ranked.size());
@@ -906,14 +917,11 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Retrie
 Result<RetrievalReport> Database::retrieve(const Mesh& mesh, const std::string& label, const RetrievalQuery& query) {
   return detail::guarded([&]() -> Result<RetrievalReport> {
     const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, query.parameter_set);
-    Statement s = impl_->prepare("parameter_set_record");
-    s.bind(1, ps.id);
-    if (!s.step()) return Status(ErrorCode::not_found, "no parameter set " + std::to_string(ps.id));
+    const SetRecipe recipe = set_recipe(*impl_->db, ps.id);
     DescribeOptions opt;
-    opt.sampling.count = std::uint32_t(s.integer(2));
-    opt.sampling.seed = std::uint64_t(s.integer(3));
+    opt.sampling = recipe.sampling;
     opt.scales = ps.scales;
-    HarmonicShapeDescriptor hsd(hsd_options(s.text(0), s.text(1)));
+    HarmonicShapeDescriptor hsd(recipe.hsd);
     Result<MeshDescriptors> md = describe_mesh(mesh, hsd, opt);
     if (!md.ok()) return Status(md.status().code(), label + ": " + md.status().message());
     QueryInput in;
