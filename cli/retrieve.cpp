@@ -25,6 +25,20 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
       ->capture_default_str();
   cmd.add_option("--candidates", s.candidates, "K >= 2: query points kept per selected target region")
       ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 10));
+  cmd.add_option_function<std::string>(
+         "--search", [&s](const std::string& v) { parse_candidate_search(v, s.search); },
+         "Candidate correspondences: exhaustive (every pair by matrix products, exact) or flann (each query region's "
+         "--neighbors nearest selected target regions in a FLANN index); default exhaustive")
+      ->check(CLI::IsMember({"exhaustive", "flann"}));
+  cmd.add_option("--neighbors", s.neighbors, "--search flann: target regions looked up per query region")
+      ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 16));
+  cmd.add_option("--checks", s.checks, "--search flann: leaves FLANN visits per lookup")
+      ->capture_default_str()->check(CLI::Range(1, 1 << 24));
+  cmd.add_option_function<std::string>(
+         "--index",
+         [&s](const std::string& v) { s.index.kind = v == "kdtree" ? AnnParams::Kind::kdtree : AnnParams::Kind::kmeans; },
+         "--search flann: FLANN index over the selected target regions, kdtree (8 randomized trees) or kmeans (branching 64); default kdtree")
+      ->check(CLI::IsMember({"kmeans", "kdtree"}));
   cmd.add_option("--distance-weight", s.cost.distance_weight, "K >= 2: weight of inter-feature distance agreement")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd.add_option("--normal-weight", s.cost.normal_weight, "K >= 2: weight of normal agreement")

@@ -15,6 +15,7 @@ add_library(distinct SHARED
   retrieval/metrics.cpp
   retrieval/select.cpp
   retrieval/match.cpp
+  retrieval/matcher.cpp
   retrieval/strict.cpp
   retrieval/saliency.cpp
   retrieval/centroid.cpp

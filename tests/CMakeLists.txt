@@ -184,6 +184,14 @@ set_tests_properties(cli_eval_no_distinction PROPERTIES FIXTURES_REQUIRED clidb_
 add_test(NAME cli_query_mesh COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 3 --top 5)
 set_tests_properties(cli_query_mesh PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "mug_03: [0-9]+ meshes ranked by distinction K=3.*\n +1 +[a-z]+_[0-9]+ +[a-z]+ +[0-9.e-]+ +[0-9]+->[0-9]+ [0-9]+->[0-9]+ [0-9]+->[0-9]+")
+add_test(NAME cli_query_flann COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 3 --top 3 --search flann --neighbors 8 --checks 32)
+set_tests_properties(cli_query_flann PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "mug_03: [0-9]+ meshes ranked by distinction K=3.*\n +1 +[a-z]+_[0-9]+ +[a-z]+ +[0-9.e-]+ +[0-9]+->[0-9]+ [0-9]+->[0-9]+ [0-9]+->[0-9]+")
+add_test(NAME cli_eval_flann_strict COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --search flann --methods distinction)
+set_tests_properties(cli_eval_flann_strict PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "--protocol paper")
+add_test(NAME cli_eval_flann_paper COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --search flann --protocol paper --methods distinction,random)
+set_tests_properties(cli_eval_flann_paper PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "distinction +3 +paper +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+")
 add_test(NAME cli_query_file_json COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/mug.off --k 1 --top 2 --json)
 set_tests_properties(cli_query_file_json PROPERTIES FIXTURES_REQUIRED "demodb;mug"
   PASS_REGULAR_EXPRESSION "\"results\":\\[\\{\"rank\":1,\"mesh\":\"[a-z_0-9]+\",\"class\":\"[a-z]+\",\"cost\":[0-9.e-]+,\"pairs\":\\[\\{\"query_point\"")

@@ -108,6 +108,88 @@ TEST_CASE("the priority-driven match finds the brute-force optimum and expands l
   CHECK(best_match(bad, q, t, 1, w).status().code() == ErrorCode::invalid_argument);
 }
 
+TEST_CASE("the region matcher: exhaustive candidates as by hand, flann with every neighbour the same") {
+  std::mt19937 rng(11);
+  std::normal_distribution<float> g(0, 1);
+  const std::size_t S = 2, dim = 8, P = 9, K = 2, keep = 2;
+  const std::vector<std::size_t> sizes{3, 0, 4, 2, 5};  // target 1 has no points
+  TargetPoints T;
+  T.dim = dim;
+  T.start = {0};
+  for (std::size_t z : sizes) T.start.push_back(T.start.back() + z);
+  const std::size_t M = T.start.back();
+  T.desc.assign(S, std::vector<float>(M * dim));
+  for (auto& d : T.desc)
+    for (float& x : d) x = g(rng);
+  T.points = random_points(rng, M);
+  std::vector<std::vector<float>> qd(S, std::vector<float>(P * dim));
+  for (auto& d : qd)
+    for (float& x : d) x = g(rng);
+  const std::vector<MatchPoint> qp = random_points(rng, P);
+  QueryPoints Q;
+  for (auto& d : qd) Q.desc.push_back(d.data());
+  Q.points = qp;
+  MatcherOptions mo;
+  mo.candidates = keep;
+  mo.cost.max_distance_ratio = 1.0;
+  const RegionMatcher ex = RegionMatcher::build(T, mo).value();
+  std::vector<float> cost;
+  std::vector<Match> matches;
+  REQUIRE(ex.match(Q, K, cost, &matches, 3).ok());
+  REQUIRE(cost.size() == sizes.size());
+  for (std::size_t t = 0; t < sizes.size(); ++t) {
+    // By hand: each target point's `keep` cheapest query points by the summed L2 distance.
+    std::vector<Correspondence> cand;
+    for (std::size_t j = T.start[t]; j < T.start[t + 1]; ++j) {
+      std::vector<std::pair<double, std::uint32_t>> c;
+      for (std::size_t i = 0; i < P; ++i) {
+        double sum = 0;
+        for (std::size_t s = 0; s < S; ++s) {
+          double d2 = 0;
+          for (std::size_t k = 0; k < dim; ++k) d2 += std::pow(double(qd[s][i * dim + k]) - T.desc[s][j * dim + k], 2);
+          sum += std::sqrt(d2);
+        }
+        c.emplace_back(sum, std::uint32_t(i));
+      }
+      std::sort(c.begin(), c.end());
+      for (std::size_t k = 0; k < keep; ++k) cand.push_back({c[k].second, std::uint32_t(j - T.start[t]), float(c[k].first)});
+    }
+    const std::span<const MatchPoint> tp(T.points.data() + T.start[t], sizes[t]);
+    const Match want = best_match(cand, qp, tp, K, mo.cost).value();
+    if (t == 3 || sizes[t] < K) {
+      CHECK(std::isinf(cost[t]));  // left out (skip), or too few points
+      continue;
+    }
+    CHECK(cost[t] == doctest::Approx(want.cost).epsilon(1e-5));
+    REQUIRE(matches[t].pairs.size() == K);
+    CHECK(matches[t].pairs[0].query == want.pairs[0].query);
+  }
+  // FLANN looking up every target point with every leaf visited finds the same candidates.
+  MatcherOptions fo = mo;
+  fo.search = CandidateSearch::flann;
+  fo.neighbors = M;
+  fo.checks = 1 << 20;
+  std::vector<float> fcost;
+  REQUIRE(RegionMatcher::build(T, fo).value().match(Q, K, fcost, nullptr, 3, 2).ok());
+  for (std::size_t t = 0; t < sizes.size(); ++t) {
+    if (std::isinf(cost[t])) CHECK(std::isinf(fcost[t]));
+    else CHECK(fcost[t] == doctest::Approx(cost[t]).epsilon(1e-5));
+  }
+  // Few neighbours: never cheaper than exhaustive (a subset of its candidates' pairs).
+  fo.neighbors = 2;
+  REQUIRE(RegionMatcher::build(T, fo).value().match(Q, K, fcost, nullptr, 3).ok());
+  for (std::size_t t = 0; t < sizes.size(); ++t)
+    if (std::isfinite(fcost[t])) CHECK(fcost[t] >= cost[t] * (1 - 1e-5f));
+  // Errors.
+  CHECK(ex.match(Q, 0, cost).code() == ErrorCode::invalid_argument);
+  QueryPoints missing = Q;
+  missing.desc.pop_back();
+  CHECK(ex.match(missing, K, cost).code() == ErrorCode::invalid_argument);
+  TargetPoints bad = T;
+  bad.points.pop_back();
+  CHECK(RegionMatcher::build(bad, mo).status().code() == ErrorCode::invalid_argument);
+}
+
 TEST_CASE("strict scores equal the distinction of the database without the query, bit for bit") {
   std::mt19937 rng(3);
   const std::size_t n = 13, P = 3;
@@ -241,6 +323,48 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
   CHECK(outside.results[0].mesh == name);
   CHECK(outside.results[0].cost < 1e-2);  // zero up to the rounding of |a|^2 + |b|^2 - 2 a.b
 
+  // Prepared once, queried many times: the same answers as a one-off query.
+  q.top = 0;
+  const PreparedRetrieval prepared = db->prepare_retrieval(q).value();
+  CHECK(prepared.targets() == n);
+  for (const std::string& other : {r.names[0], r.names[2], r.names[n - 1]}) {
+    const RetrievalReport a = db->retrieve(other, prepared).value(), b = db->retrieve(other, q).value();
+    REQUIRE(a.results.size() == b.results.size());
+    for (std::size_t i = 0; i < a.results.size(); ++i) {
+      CHECK(a.results[i].mesh == b.results[i].mesh);
+      CHECK(a.results[i].cost == b.results[i].cost);
+    }
+  }
+  {
+    auto second = Database::open(dir / "r.db").value();
+    const Result<RetrievalReport> foreign = second->retrieve(name, prepared);
+    CHECK(foreign.status().code() == ErrorCode::invalid_argument);
+  }
+  // FLANN candidates: the paper-protocol row of eval and a query agree; with every target
+  // region looked up and every leaf visited, the costs are the exhaustive ones.
+  RetrievalQuery fq = q;
+  fq.settings.search = CandidateSearch::flann;
+  fq.settings.neighbors = 4 * n;
+  fq.settings.checks = 1 << 20;
+  const RetrievalReport fr = db->retrieve(name, fq).value();
+  for (const RetrievalResult& res : fr.results) {
+    const std::size_t t = std::size_t(std::find(r.names.begin(), r.names.end(), res.mesh) - r.names.begin());
+    if (std::isfinite(k3.distances[2 * n + t])) CHECK(res.cost == doctest::Approx(k3.distances[2 * n + t]).epsilon(1e-4));
+    else CHECK(std::isinf(res.cost));
+  }
+  EvaluationOptions fo = o;
+  fo.settings = fq.settings;
+  fo.methods = {Selection::distinction};
+  fo.ks = {3};
+  CHECK(db->evaluate(fo).status().code() == ErrorCode::invalid_argument);  // strict + flann: an index per query
+  fo.protocols = {Protocol::paper};
+  const EvaluationReport fe = db->evaluate(fo).value();
+  for (const RetrievalResult& res : fr.results) {
+    const std::size_t t = std::size_t(std::find(r.names.begin(), r.names.end(), res.mesh) - r.names.begin());
+    CHECK(float(res.cost) == fe.rows.at(0).distances[2 * n + t]);
+  }
+  q.top = 3;
+
   // Square-rooted descriptors: the evaluation's row and a query agree the same way.
   EvaluationOptions so = o;
   so.settings.sqrt_descriptors = true;
@@ -289,6 +413,9 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
   // Relabel: the stored distinction goes stale, and evaluation says which command fixes it.
   REQUIRE(db->relabel("demo", r.names[0], "elsewhere").ok());
   CHECK(states() == std::vector<std::string>(8, "stale: classification changed"));
+  const Result<RetrievalReport> stale_prepared = db->retrieve(name, prepared);
+  CHECK(stale_prepared.status().code() == ErrorCode::stale);
+  CHECK(stale_prepared.status().message().find("prepare") != std::string::npos);
   CHECK(db->query("SELECT count(*) FROM selected_regions").value().rows[0][0].text == "0");
   Result<EvaluationReport> stale = db->evaluate(o);
   CHECK(stale.status().code() == ErrorCode::stale);

@@ -223,7 +223,8 @@ Status AnnIndex::knn(std::span<const float> queries, std::size_t k, int checks, 
   return detail::guarded([&]() -> Status {
     flann::SearchParams sp(checks);
     sp.cores = 1;
-    constexpr std::size_t block = 256;
+    // Up to 256 queries per task, fewer when that would leave a thread idle.
+    const std::size_t block = std::clamp<std::size_t>(nq / std::max(1u, threads), 16, 256);
     std::atomic<bool> failed{false};
     detail::parallel_for(nq, threads, block, [&](std::size_t b, std::size_t end, unsigned) {
       const std::size_t rows = end - b;

@@ -55,12 +55,22 @@ struct Problem {
     return w.distance_weight * ratio + w.normal_weight * normal;
   }
 
+  // pair() of candidates i < j, computed once (candidate lists up to kCached long).
+  static constexpr std::size_t kCached = 2048;
+  mutable std::vector<double> cache;  // c.size()^2, -1: not yet computed
+  double pair_of(std::size_t i, std::size_t j) const {
+    if (c.size() > kCached) return pair(c[i], c[j]);
+    double& v = cache[i * c.size() + j];
+    if (v == -1.0) v = pair(c[i], c[j]);
+    return v;
+  }
+
   // What adding candidate j to `chain` adds to the cost (NaN: invalid). Both searches
   // accumulate exactly these amounts in chain order, so equal matches have equal costs.
   double added(std::span<const std::size_t> chain, std::size_t j) const {
     double a = c[j].cost;
     for (std::size_t i : chain) {
-      const double p = pair(c[i], c[j]);
+      const double p = pair_of(i, j);
       if (std::isnan(p)) return p;
       a += p;
     }
@@ -83,6 +93,7 @@ Status prepare(Problem& p, std::span<const Correspondence> candidates, std::span
     if (i + 1 < p.c.size() && p.c[i + 1].target != p.c[i].target) first = i + 1;
     p.next[i] = first;
   }
+  if (p.c.size() <= Problem::kCached) p.cache.assign(p.c.size() * p.c.size(), -1.0);
   p.q = query;
   p.t = target;
   p.w = cost;
@@ -130,6 +141,38 @@ Result<Match> best_match(std::span<const Correspondence> candidates, std::span<c
     nodes.push_back({j, parent, depth});
     queue.push({c, nodes.size() - 1});
   };
+  // A first bound: complete matches built greedily (each step the cheapest valid extension)
+  // from the few cheapest single correspondences, so that pruning starts at once. Each is a
+  // real chain summed in chain order, so the optimum's cost is unchanged.
+  {
+    std::vector<std::size_t> order(p.c.size());
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    const std::size_t starts = std::min<std::size_t>(4, order.size());
+    std::partial_sort(order.begin(), order.begin() + std::ptrdiff_t(starts), order.end(),
+                      [&](std::size_t a, std::size_t b) { return p.c[a].cost != p.c[b].cost ? p.c[a].cost < p.c[b].cost : a < b; });
+    for (std::size_t s = 0; s < starts; ++s) {
+      chain.assign(1, order[s]);
+      double c = p.c[order[s]].cost;
+      while (chain.size() < K && c < best) {
+        std::size_t pick = SIZE_MAX;
+        double pick_add = kInf;
+        for (std::size_t j = p.next[chain.back()]; j < p.c.size(); ++j) {
+          const double a = p.added(chain, j);
+          if (!std::isnan(a) && a < pick_add) {
+            pick_add = a;
+            pick = j;
+          }
+        }
+        if (pick == SIZE_MAX) break;
+        chain.push_back(pick);
+        c += pick_add;
+      }
+      if (chain.size() == K && c < best) {
+        best = c;
+        best_chain = chain;
+      }
+    }
+  }
   chain.clear();
   for (std::size_t j = 0; j < p.c.size(); ++j) offer(SIZE_MAX, 1, j, p.c[j].cost);
   std::size_t expanded = 0;

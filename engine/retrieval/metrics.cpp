@@ -2,10 +2,12 @@
 // SMI 2004) as in ../shared/reference/psb-metrics.md; DCG after Jarvelin & Kekalainen 2000
 // and the paper's Sec. 3.3.
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <numeric>
 
 #include "distinct/retrieval.h"
+#include "retrieval/strict.h"
 
 namespace distinct {
 
@@ -76,41 +78,54 @@ RetrievalScores expected_scores(std::span<const std::uint32_t> ranks, std::size_
   return s;
 }
 
+std::vector<std::uint32_t> relevant_ranks(std::span<const float> row, std::size_t query, std::span<const int> labels) {
+  std::vector<std::uint64_t> keys;
+  keys.reserve(row.size());
+  for (std::size_t t = 0; t < row.size(); ++t)
+    if (t != query) keys.push_back(detail::rank_key(std::isnan(row[t]) ? std::numeric_limits<float>::infinity() : row[t], t));
+  std::sort(keys.begin(), keys.end());
+  std::vector<std::uint32_t> ranks;
+  for (std::size_t p = 0; p < keys.size(); ++p)
+    if (labels[std::size_t(keys[p] & 0xffffffffu)] == labels[query]) ranks.push_back(std::uint32_t(p));
+  return ranks;
+}
+
+RetrievalScores mean_scores(std::span<const RetrievalScores> scores) {
+  RetrievalScores m;
+  for (const RetrievalScores& s : scores) {
+    m.nearest_neighbor += s.nearest_neighbor;
+    m.first_tier += s.first_tier;
+    m.second_tier += s.second_tier;
+    m.e_measure += s.e_measure;
+    m.dcg += s.dcg;
+  }
+  if (!scores.empty()) {
+    const double inv = 1.0 / double(scores.size());
+    m.nearest_neighbor *= inv;
+    m.first_tier *= inv;
+    m.second_tier *= inv;
+    m.e_measure *= inv;
+    m.dcg *= inv;
+  }
+  return m;
+}
+
 Result<Evaluation> evaluate_leave_one_out(std::span<const float> distances, std::span<const int> labels) {
   const std::size_t n = labels.size();
   if (distances.size() != n * n) return Status(ErrorCode::invalid_argument, "distance matrix is not labels x labels");
+  if (n >= (std::size_t(1) << 32)) return Status(ErrorCode::invalid_argument, "too many models to rank");
   Evaluation ev;
-  std::vector<std::size_t> order(n);
-  std::vector<std::uint8_t> relevant;
+  std::vector<RetrievalScores> per;
   for (std::size_t q = 0; q < n; ++q) {
     const std::size_t c = static_cast<std::size_t>(std::count(labels.begin(), labels.end(), labels[q])) - 1;
     if (c < 1) {
       ++ev.skipped;
       continue;
     }
-    const float* row = distances.data() + q * n;
-    order.clear();
-    for (std::size_t i = 0; i < n; ++i)
-      if (i != q) order.push_back(i);
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return row[a] < row[b]; });
-    relevant.resize(order.size());
-    for (std::size_t p = 0; p < order.size(); ++p) relevant[p] = labels[order[p]] == labels[q];
-    const RetrievalScores s = score_ranking(relevant, c);
-    ev.mean.nearest_neighbor += s.nearest_neighbor;
-    ev.mean.first_tier += s.first_tier;
-    ev.mean.second_tier += s.second_tier;
-    ev.mean.e_measure += s.e_measure;
-    ev.mean.dcg += s.dcg;
-    ++ev.queries;
+    per.push_back(score_relevant_ranks(relevant_ranks(distances.subspan(q * n, n), q, labels), n - 1, c));
   }
-  if (ev.queries > 0) {
-    const double inv = 1.0 / ev.queries;
-    ev.mean.nearest_neighbor *= inv;
-    ev.mean.first_tier *= inv;
-    ev.mean.second_tier *= inv;
-    ev.mean.e_measure *= inv;
-    ev.mean.dcg *= inv;
-  }
+  ev.queries = per.size();
+  ev.mean = mean_scores(per);
   return ev;
 }
 

@@ -23,6 +23,7 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <sstream>
 
 #include "distinct/evaluation.h"
@@ -294,25 +295,38 @@ std::vector<double> mahalanobis(const std::vector<float>& x, std::size_t rows, s
   return out;
 }
 
-// |v|^2, accumulated in double (the products' other half must be as exact as they are).
-float squared_norm(const float* v, std::size_t dim) {
-  double a = 0;
-  for (std::size_t k = 0; k < dim; ++k) a += double(v[k]) * v[k];
-  return float(a);
-}
-
 void sqrt_all(std::vector<float>& v) {
   for (float& x : v) x = std::sqrt(std::max(0.0f, x));
 }
 
-// Per-worker scratch of the matcher.
+// The matcher's options for K under `set` (s1: the k1 scale's index, S scales).
+MatcherOptions retrieval_matcher_options(const RetrievalSettings& set, std::size_t s1, std::size_t S, std::size_t K) {
+  MatcherOptions m;
+  if (K == 1) {
+    m.scales = {s1};
+    m.candidates = 1;
+  } else {
+    for (std::size_t s = 0; s < S; ++s) m.scales.push_back(s);
+    m.candidates = std::max<std::size_t>(1, set.candidates);
+  }
+  m.search = set.search;
+  m.neighbors = set.neighbors;
+  m.checks = set.checks;
+  m.index = set.index;
+  m.cost = set.cost;
+  return m;
+}
+
+RegionMatcher build_matcher(TargetPoints T, const MatcherOptions& m) {
+  Result<RegionMatcher> r = RegionMatcher::build(std::move(T), m);
+  if (!r.ok()) fail(r.status().code(), r.status().message());
+  return std::move(*r);
+}
+
+// Per-worker scratch of the selection.
 struct Scratch {
   std::vector<double> scores;
   std::vector<std::uint32_t> buf;
-  std::vector<float> gathered, tnorm, gram, cost;
-  std::vector<MatchPoint> qpts, tpts;
-  std::vector<Correspondence> cand;
-  std::vector<std::pair<float, std::uint32_t>> best;
 };
 
 // The engine of evaluation and queries over one loaded corpus.
@@ -331,17 +345,19 @@ class Retriever {
       if (mahal_[s].empty()) mahal_[s] = mahalanobis(raw && !raw->empty() ? raw->at(s) : c_.desc.at(s), c_.n * c_.P, c_.dim);
   }
   void set_saliency(std::vector<double> s) { saliency_ = std::move(s); }
+  // Squared norms of every corpus descriptor (for targets(), computed once).
   void need_norms() {
-    if (!qnorm_.empty()) return;
-    qnorm_.resize(c_.S);
+    if (!norm_.empty() || c_.desc.empty()) return;
+    norm_.resize(c_.S);
     for (std::size_t s = 0; s < c_.S; ++s) {
-      qnorm_[s].resize(c_.n * c_.P);
+      norm_[s].resize(c_.n * c_.P);
       for (std::size_t r = 0; r < c_.n * c_.P; ++r) {
-        qnorm_[s][r] = squared_norm(c_.desc[s].data() + r * c_.dim, c_.dim);
+        double a = 0;
+        for (std::size_t k = 0; k < c_.dim; ++k) a += double(c_.desc[s][r * c_.dim + k]) * c_.desc[s][r * c_.dim + k];
+        norm_[s][r] = float(a);
       }
     }
   }
-
   // The regions of target t selected by `method` (K decides the scales scored), with q the
   // query under the strict protocol (SIZE_MAX: none left out).
   std::vector<std::uint32_t> select(std::size_t t, Selection method, std::size_t K, Protocol protocol, std::size_t q,
@@ -380,24 +396,13 @@ class Retriever {
                           set_.max_regions);
   }
 
-  // A query: its points' descriptors (all scales: [scale][point][dim]), positions / radius and
-  // normals; `self` = its corpus index, or SIZE_MAX for an outside mesh.
-  struct Query {
-    std::size_t self = SIZE_MAX;
-    std::vector<const float*> desc;     // per scale: points x dim
-    std::vector<const float*> norm;     // per scale: points squared norms
-    std::vector<MatchPoint> points;
-  };
-
-  Query corpus_query(std::size_t q) const {
-    Query Q;
-    Q.self = q;
-    for (std::size_t s = 0; s < c_.S; ++s) {
-      Q.desc.push_back(c_.desc.empty() ? nullptr : c_.desc[s].data() + q * c_.P * c_.dim);
-      Q.norm.push_back(qnorm_.empty() ? nullptr : qnorm_[s].data() + q * c_.P);
-    }
-    Q.points.resize(c_.P);
-    for (std::size_t p = 0; p < c_.P; ++p) Q.points[p] = point(c_.centres[q * c_.P + p], c_.normals[q * c_.P + p], c_.radius[q]);
+  // Corpus mesh q as a query: its descriptors at every scale and its points.
+  QueryPoints corpus_query(std::size_t q, std::vector<MatchPoint>& points) const {
+    QueryPoints Q;
+    for (std::size_t s = 0; s < c_.S; ++s) Q.desc.push_back(c_.desc.empty() ? nullptr : c_.desc[s].data() + q * c_.P * c_.dim);
+    points.resize(c_.P);
+    for (std::size_t p = 0; p < c_.P; ++p) points[p] = point(c_.centres[q * c_.P + p], c_.normals[q * c_.P + p], c_.radius[q]);
+    Q.points = points;
     return Q;
   }
 
@@ -423,78 +428,37 @@ class Retriever {
     }
   }
 
-  // The selected regions' descriptors of the scales K uses, in one array per scale (rows in
-  // target order), with squared norms: from the loaded corpus.
-  struct Targets {
-    std::vector<std::size_t> start;             // n + 1: target t owns rows [start[t], start[t+1])
-    std::vector<std::vector<float>> desc, norm; // [scale] M x dim, M
-  };
-  bool uses_scale(std::size_t K, std::size_t s) const { return K != 1 || s == c_.scale_of(set_.k1_scale); }
-  void gather(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, Targets& T) const {
+  // How targets are matched for K: K = 1 compares the k1 scale's descriptors and keeps each
+  // target point's single nearest query point; K >= 2 sums over every scale.
+  MatcherOptions matcher_options(std::size_t K) const { return retrieval_matcher_options(set_, c_.scale_of(set_.k1_scale), c_.S, K); }
+
+  // The selected regions of every target as the matcher's target points (from the loaded corpus).
+  TargetPoints targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K) const {
     const std::size_t n = c_.n, dim = c_.dim;
+    TargetPoints T;
+    T.dim = dim;
     T.start.assign(n + 1, 0);
     for (std::size_t t = 0; t < n; ++t) T.start[t + 1] = T.start[t] + selected[t].size();
     const std::size_t M = T.start[n];
     T.desc.resize(c_.S);
     T.norm.resize(c_.S);
-    for (std::size_t s = 0; s < c_.S; ++s) {
-      if (!uses_scale(K, s)) continue;
+    for (std::size_t s : matcher_options(K).scales) {
       T.desc[s].resize(M * dim);
-      T.norm[s].resize(M);
+      if (!norm_.empty()) T.norm[s].resize(M);
       for (std::size_t t = 0; t < n; ++t)
         for (std::size_t j = 0; j < selected[t].size(); ++j) {
           const std::size_t r = t * c_.P + selected[t][j];
           std::memcpy(T.desc[s].data() + (T.start[t] + j) * dim, c_.desc[s].data() + r * dim, dim * sizeof(float));
-          T.norm[s][T.start[t] + j] = qnorm_[s][r];
+          if (!norm_.empty()) T.norm[s][T.start[t] + j] = norm_[s][r];
         }
     }
-  }
-
-  // Matching by descriptors for any K (K = 1: the k1 scale only; K >= 2: all scales and
-  // best_match). `selected[t]` are target t's regions, T their descriptors; d[t] the cost
-  // (inf: no valid match).
-  void match(const Query& Q, const std::vector<std::vector<std::uint32_t>>& selected, const Targets& T, std::size_t K,
-             std::vector<float>& d, std::vector<Match>* matches, Scratch& w) const {
-    const std::size_t P = Q.points.size(), dim = c_.dim, n = c_.n;
-    const std::size_t M = T.start[n];
-    d.assign(n, kInfF);
-    if (matches) matches->assign(n, Match{});
-    if (M == 0) return;
-    w.cost.assign(P * M, 0.0f);
-    w.gram.resize(P * M);
-    for (std::size_t s = 0; s < c_.S; ++s) {
-      if (!uses_scale(K, s)) continue;
-      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(P), int(M), int(dim), 1.0f, Q.desc[s], int(dim),
-                  T.desc[s].data(), int(dim), 0.0f, w.gram.data(), int(M));
-      const float* tn = T.norm[s].data();
-      for (std::size_t i = 0; i < P; ++i) {
-        const float qn = Q.norm[s][i];
-        float* cost = w.cost.data() + i * M;
-        const float* g = w.gram.data() + i * M;
-        for (std::size_t j = 0; j < M; ++j) cost[j] += std::sqrt(std::max(0.0f, qn + tn[j] - 2.0f * g[j]));
-      }
-    }
-    const std::size_t keep = K == 1 ? 1 : std::min<std::size_t>(std::max<std::size_t>(1, set_.candidates), P);
-    for (std::size_t t = 0; t < n; ++t) {
-      if (t == Q.self || selected[t].size() < K) continue;
-      w.cand.clear();
-      w.tpts.clear();
+    T.points.resize(M);
+    for (std::size_t t = 0; t < n; ++t)
       for (std::size_t j = 0; j < selected[t].size(); ++j) {
         const std::size_t r = t * c_.P + selected[t][j];
-        w.tpts.push_back(point(c_.centres[r], c_.normals[r], c_.radius[t]));
-        w.best.clear();
-        for (std::size_t i = 0; i < P; ++i) w.best.push_back({w.cost[i * M + T.start[t] + j], std::uint32_t(i)});
-        std::partial_sort(w.best.begin(), w.best.begin() + std::ptrdiff_t(keep), w.best.end());
-        for (std::size_t k = 0; k < keep; ++k) w.cand.push_back({w.best[k].second, std::uint32_t(j), w.best[k].first});
+        T.points[T.start[t] + j] = point(c_.centres[r], c_.normals[r], c_.radius[t]);
       }
-      Result<Match> m = best_match(w.cand, Q.points, w.tpts, K, set_.cost);
-      if (!m.ok()) fail(m.status().code(), m.status().message());
-      d[t] = float(m->cost);
-      if (matches) {
-        for (Correspondence& p : m->pairs) p.target = selected[t][p.target];  // back to point indices
-        (*matches)[t] = std::move(*m);
-      }
-    }
+    return T;
   }
 
  private:
@@ -502,7 +466,7 @@ class Retriever {
   RetrievalSettings set_;
   std::vector<detail::StrictScale> strict_;
   std::vector<std::vector<double>> mahal_;
-  std::vector<std::vector<float>> qnorm_;
+  std::vector<std::vector<float>> norm_;  // [scale] n x P (need_norms)
   std::vector<double> saliency_;  // n x P, at the region centres
 };
 
@@ -561,13 +525,7 @@ std::vector<double> region_saliency(detail::Connection& db, bool writable, const
 // Ranks every other mesh by d (ties by index) and scores the list for query q.
 void score_query(const Corpus& c, std::size_t q, const std::vector<float>& d, RetrievalScores& out,
                  std::array<double, kRecallLevels>& pr) {
-  std::vector<std::uint64_t> keys;
-  for (std::size_t t = 0; t < c.n; ++t)
-    if (t != q) keys.push_back(rank_key(std::isnan(d[t]) ? kInfF : d[t], t));
-  std::sort(keys.begin(), keys.end());
-  std::vector<std::uint32_t> ranks;
-  for (std::size_t p = 0; p < keys.size(); ++p)
-    if (c.labels[std::size_t(keys[p] & 0xffffffffu)] == c.labels[q]) ranks.push_back(std::uint32_t(p));
+  const std::vector<std::uint32_t> ranks = relevant_ranks(d, q, c.labels);
   const std::size_t C = c.class_size[std::size_t(c.labels[q])] - 1;
   out = score_relevant_ranks(ranks, c.n - 1, C);
   pr = interpolated_precision(ranks, C);
@@ -596,6 +554,13 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
         return Status(ErrorCode::invalid_argument, "K = " + std::to_string(k) + " is larger than the " +
                                                        std::to_string(o.settings.max_regions) + " regions selected per mesh");
     }
+    bool strict_distinction = false;
+    for (Selection m : o.methods)
+      for (Protocol p : o.protocols) strict_distinction |= m == Selection::distinction && p == Protocol::strict;
+    if (o.settings.search == CandidateSearch::flann && (want_k2 || o.settings.sqrt_descriptors) && strict_distinction)
+      return Status(ErrorCode::invalid_argument,
+                    "--search flann needs one index per query under the strict protocol's distinction (its selection "
+                    "leaves each query out): evaluate it with --protocol paper, or use --search exhaustive");
     if (o.methods.empty() || o.ks.empty() || o.protocols.empty())
       return Status(ErrorCode::invalid_argument, "nothing to evaluate: give methods, K and protocols");
     bool want_likelihood = false;
@@ -626,7 +591,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     raw.clear();
     for (Selection m : o.methods)
       if (m == Selection::saliency) R.set_saliency(region_saliency(*impl_->db, !impl_->read_only, c, o.settings.threads));
-    if (want_k2) R.need_norms();
+    if (want_k2 || o.settings.sqrt_descriptors) R.need_norms();
 
     EvaluationReport rep;
     rep.classification = c.classification;
@@ -693,7 +658,6 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
 
     const unsigned threads = std::max(1u, o.settings.threads);
     std::vector<Scratch> scratch(threads);
-    std::vector<Retriever::Targets> targets(threads);
     for (Selection method : o.methods)
       for (std::size_t K : o.ks) {
         if ((method == Selection::centroid || method == Selection::oracle) && K != 1) continue;
@@ -719,10 +683,23 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
           if (o.keep_distances) row.distances.assign(c.n * c.n, 0.0f);
           const std::string stage = std::string(selection_name(method)) + " K=" + std::to_string(K) + " " + protocol_name(protocol);
           std::atomic<std::size_t> done{0};
+          // Matching by descriptors: every target's selection is the same for all queries except
+          // under the strict protocol's distinction (the query is left out of its scores), so
+          // one matcher (and FLANN index) serves the whole row; otherwise one per query.
+          const bool by_descriptors = method != Selection::centroid && method != Selection::oracle &&
+                                      (K > 1 || o.settings.sqrt_descriptors);
+          const bool per_query = method == Selection::distinction && protocol == Protocol::strict;
+          std::optional<RegionMatcher> shared;
+          if (by_descriptors && !per_query) {
+            std::vector<std::vector<std::uint32_t>> sel(c.n);
+            for (std::size_t t = 0; t < c.n; ++t) sel[t] = R.select(t, method, K, protocol, SIZE_MAX, scratch[0]);
+            shared = build_matcher(R.targets(sel, K), R.matcher_options(K));
+          }
           detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
             Scratch& w = scratch[wi];
             std::vector<float> d;
             std::vector<std::vector<std::uint32_t>> sel(c.n);
+            std::vector<MatchPoint> qpoints;
             for (std::size_t qi = b; qi < e; ++qi) {
               const std::size_t q = queries[qi];
               if (method == Selection::centroid) {
@@ -734,12 +711,16 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
                   const float* row_p = c.prof[s].data() + (q * c.P + p) * c.n;
                   d.assign(row_p, row_p + c.n);
                 }
-              } else if (K == 1 && !o.settings.sqrt_descriptors) {
+              } else if (!by_descriptors) {
                 R.k1_from_profiles(q, method, protocol, d, w);
               } else {
-                for (std::size_t t = 0; t < c.n; ++t) sel[t] = t == q ? std::vector<std::uint32_t>{} : R.select(t, method, K, protocol, q, w);
-                R.gather(sel, K, targets[wi]);
-                R.match(R.corpus_query(q), sel, targets[wi], K, d, nullptr, w);
+                std::optional<RegionMatcher> own;
+                if (per_query) {
+                  for (std::size_t t = 0; t < c.n; ++t) sel[t] = t == q ? std::vector<std::uint32_t>{} : R.select(t, method, K, protocol, q, w);
+                  own = build_matcher(R.targets(sel, K), R.matcher_options(K));
+                }
+                const RegionMatcher& matcher = own ? *own : *shared;
+                if (Status st = matcher.match(R.corpus_query(q, qpoints), K, d, nullptr, q); !st.ok()) fail(st.code(), st.message());
               }
               score_query(c, q, d, per[qi], prs[qi]);
               if (o.keep_distances) {
@@ -750,21 +731,10 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
               ++done;
             }
           });
-          for (std::size_t qi = 0; qi < queries.size(); ++qi) {
-            row.mean.nearest_neighbor += per[qi].nearest_neighbor;
-            row.mean.first_tier += per[qi].first_tier;
-            row.mean.second_tier += per[qi].second_tier;
-            row.mean.e_measure += per[qi].e_measure;
-            row.mean.dcg += per[qi].dcg;
+          row.mean = mean_scores(per);
+          for (std::size_t qi = 0; qi < queries.size(); ++qi)
             for (std::size_t k = 0; k < kRecallLevels; ++k) row.precision[k] += prs[qi][k];
-          }
-          const double inv = 1.0 / double(queries.size());
-          row.mean.nearest_neighbor *= inv;
-          row.mean.first_tier *= inv;
-          row.mean.second_tier *= inv;
-          row.mean.e_measure *= inv;
-          row.mean.dcg *= inv;
-          for (double& v : row.precision) v *= inv;
+          for (double& v : row.precision) v /= double(queries.size());
           row.seconds = seconds_since(tr);
           progress(stage, queries.size(), queries.size());
           made.push_back(std::move(row));
@@ -775,20 +745,55 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
   });
 }
 
-namespace {
+// ---- Queries: targets prepared once, queried many times ----
 
-// What a query brings: descriptors at every scale of the parameter set ([scale][point][dim]),
-// points and radius.
-struct QueryInput {
-  std::string name;
-  std::int64_t self_id = 0;  // a stored mesh: left out of the targets
-  std::vector<float> values;
-  std::vector<Vec3> centres, normals;
-  double radius = 0;
+struct PreparedRetrieval::Impl {
+  const void* owner = nullptr;     // the Database::Impl it was prepared from
+  RetrievalQuery o;
+  std::string classification, db_path, fingerprint;
+  std::int64_t classification_id = 0, run_id = 0;  // run_id: the distinction selected by (0: none)
+  detail::ParameterSetInfo ps;
+  SetRecipe recipe;
+  std::size_t s1 = 0;
+  std::vector<std::int64_t> ids;
+  std::vector<std::string> names, class_names;
+  std::vector<std::vector<std::uint32_t>> selected;  // per target: region point indices
+  RegionMatcher matcher;
+  double seconds = 0;
 };
 
-RetrievalReport run_query(detail::Connection& db, bool writable, const std::string& path, const QueryInput& in,
+PreparedRetrieval::PreparedRetrieval() : impl_(std::make_unique<Impl>()) {}
+PreparedRetrieval::PreparedRetrieval(PreparedRetrieval&&) noexcept = default;
+PreparedRetrieval& PreparedRetrieval::operator=(PreparedRetrieval&&) noexcept = default;
+PreparedRetrieval::~PreparedRetrieval() = default;
+const RetrievalQuery& PreparedRetrieval::query() const { return impl_->o; }
+std::size_t PreparedRetrieval::targets() const { return impl_->ids.size(); }
+std::size_t PreparedRetrieval::target_regions() const { return impl_->matcher.points(); }
+double PreparedRetrieval::seconds() const { return impl_->seconds; }
+
+namespace {
+
+// What the targets of a prepared retrieval were read from: the meshes with fresh descriptors
+// of the parameter set (ids, contents) and their classes. A query compares it again.
+std::string corpus_fingerprint(const detail::Connection& db, std::int64_t ps, std::int64_t cf) {
+  std::ostringstream f;
+  {
+    Statement s = db.prepare(detail::statement("ranked_meshes"));
+    s.bind(1, ps);
+    while (s.step()) f << s.integer(0) << ':' << s.text(1) << ';';
+  }
+  std::vector<std::pair<std::int64_t, std::int64_t>> members;
+  Statement s = db.prepare(detail::statement("class_members_of"));
+  s.bind(1, cf);
+  while (s.step()) members.emplace_back(s.integer(0), s.integer(1));
+  std::sort(members.begin(), members.end());
+  for (const auto& [m, c] : members) f << m << '=' << c << ';';
+  return f.str();
+}
+
+std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool writable, const std::string& path, const void* owner,
                           const RetrievalQuery& o) {
+  const auto t0 = Clock::now();
   if (o.k == 0) fail(ErrorCode::invalid_argument, "--k must be at least 1");
   if (o.settings.max_regions != 0 && o.k > o.settings.max_regions)
     fail(ErrorCode::invalid_argument, "--k " + std::to_string(o.k) + " is larger than the " +
@@ -800,13 +805,22 @@ RetrievalReport run_query(detail::Connection& db, bool writable, const std::stri
   what.descriptors = o.method == Selection::likelihood;
   what.scores = o.method == Selection::distinction;
   const Corpus c = load_corpus(db, path, o.parameter_set, o.classification, what);
-  if (in.values.size() != c.S * c.P * c.dim)
-    fail(ErrorCode::invalid_argument, in.name + ": its descriptors do not match the parameter set");
-  std::vector<float> qvalues = in.values;
-  if (o.settings.sqrt_descriptors) sqrt_all(qvalues);
-  detail::SingleThreadedBlas blas_guard;
-  RetrievalSettings set = o.settings;
-  Retriever R(c, set);
+  auto out = std::make_unique<PreparedRetrieval::Impl>();
+  PreparedRetrieval::Impl& p = *out;
+  p.owner = owner;
+  p.o = o;
+  p.classification = c.classification;
+  p.classification_id = detail::resolve_classification(db, c.classification).id;
+  p.db_path = path;
+  p.run_id = c.run_id;
+  p.ps = c.ps;
+  p.recipe = set_recipe(db, c.ps.id);
+  p.s1 = c.scale_of(o.settings.k1_scale);
+  p.ids = c.ids;
+  p.names = c.names;
+  p.class_names = c.class_names;
+  p.fingerprint = corpus_fingerprint(db, c.ps.id, p.classification_id);
+  Retriever R(c, o.settings);
   if (o.method == Selection::likelihood) {
     std::vector<std::size_t> all(c.S);
     std::iota(all.begin(), all.end(), 0);
@@ -814,75 +828,108 @@ RetrievalReport run_query(detail::Connection& db, bool writable, const std::stri
   }
   if (o.method == Selection::saliency) R.set_saliency(region_saliency(db, writable, c, o.settings.threads));
   Scratch w;
-  std::vector<std::vector<std::uint32_t>> sel(c.n);
-  std::size_t self = SIZE_MAX;
-  for (std::size_t t = 0; t < c.n; ++t) {
-    if (c.ids[t] == in.self_id) {
-      self = t;
-      continue;
-    }
-    sel[t] = R.select(t, o.method, o.k, Protocol::paper, SIZE_MAX, w);
-  }
-  // The selected regions' descriptors, read region by region.
-  Retriever::Targets T;
+  p.selected.resize(c.n);
+  for (std::size_t t = 0; t < c.n; ++t) p.selected[t] = R.select(t, o.method, o.k, Protocol::paper, SIZE_MAX, w);
+  // The selected regions' descriptors (the scales the match uses), read region by region.
+  const MatcherOptions mo = R.matcher_options(o.k);
+  TargetPoints T;
+  T.dim = c.dim;
   T.start.assign(c.n + 1, 0);
-  for (std::size_t t = 0; t < c.n; ++t) T.start[t + 1] = T.start[t] + sel[t].size();
+  for (std::size_t t = 0; t < c.n; ++t) T.start[t + 1] = T.start[t] + p.selected[t].size();
   const std::size_t M = T.start[c.n];
-  T.desc.assign(c.S, std::vector<float>(M * c.dim));
-  T.norm.assign(c.S, std::vector<float>(M));
+  T.desc.assign(c.S, {});
+  for (std::size_t s : mo.scales) T.desc[s].resize(M * c.dim);
+  T.points.resize(M);
   {
     Statement s = db.prepare(detail::statement("region_descriptors"));
     for (std::size_t t = 0; t < c.n; ++t)
-      for (std::size_t j = 0; j < sel[t].size(); ++j) {
+      for (std::size_t j = 0; j < p.selected[t].size(); ++j) {
+        const std::size_t r = t * c.P + p.selected[t][j], row = T.start[t] + j;
+        T.points[row] = Retriever::point(c.centres[r], c.normals[r], c.radius[t]);
         s.reset();
-        s.bind(1, c.region_ids[t * c.P + sel[t][j]]);
+        s.bind(1, c.region_ids[r]);
         std::size_t got = 0;
         while (s.step()) {
           const std::size_t si = std::size_t(s.integer(0));
           const auto blob = s.blob(1);
-          if (si >= c.S || blob.size() != c.dim * sizeof(float)) fail(ErrorCode::corruption, c.names[t] + ": descriptor rows do not match the parameter set");
-          float* dst = T.desc[si].data() + (T.start[t] + j) * c.dim;
+          if (si >= c.S || blob.size() != c.dim * sizeof(float))
+            fail(ErrorCode::corruption, c.names[t] + ": descriptor rows do not match the parameter set");
+          ++got;
+          if (T.desc[si].empty()) continue;
+          float* dst = T.desc[si].data() + row * c.dim;
           std::memcpy(dst, blob.data(), blob.size());
           if (o.settings.sqrt_descriptors)
             for (std::size_t k = 0; k < c.dim; ++k) dst[k] = std::sqrt(std::max(0.0f, dst[k]));
-          T.norm[si][T.start[t] + j] = squared_norm(dst, c.dim);
-          ++got;
         }
         if (got != c.S) fail(ErrorCode::corruption, c.names[t] + ": descriptors missing");
       }
   }
-  const auto t0 = Clock::now();
-  Retriever::Query Q;
-  Q.self = self;
-  std::vector<float> qnorm(c.S * c.P);
-  for (std::size_t s = 0; s < c.S; ++s) {
-    Q.desc.push_back(qvalues.data() + s * c.P * c.dim);
-    for (std::size_t p = 0; p < c.P; ++p) {
-      qnorm[s * c.P + p] = squared_norm(Q.desc.back() + p * c.dim, c.dim);
-    }
+  p.matcher = build_matcher(std::move(T), mo);
+  p.seconds = seconds_since(t0);
+  return out;
+}
+
+// Fails unless `p` was prepared from this database and what it was prepared from is unchanged.
+void check_prepared(const detail::Connection& db, const void* owner, const PreparedRetrieval::Impl& p) {
+  if (p.owner != owner)
+    fail(ErrorCode::invalid_argument, "this prepared retrieval belongs to another open database (" + p.db_path + ")");
+  const std::string again = "prepare it again (distinct query reads the store afresh each time)";
+  if (p.run_id != 0) {
+    const std::vector<detail::RunRow> runs = detail::runs_for(db, p.ps.id, p.classification_id, "dcg", "exact");
+    if (runs.empty() || runs.front().id != p.run_id || runs.front().state != "fresh")
+      fail(ErrorCode::stale, "the distinction of classification '" + p.classification +
+                                 "' it selected by has changed since the retrieval was prepared: " + again);
   }
-  for (std::size_t s = 0; s < c.S; ++s) Q.norm.push_back(qnorm.data() + s * c.P);
-  for (std::size_t p = 0; p < c.P; ++p) Q.points.push_back(Retriever::point(in.centres[p], in.normals[p], in.radius));
+  if (corpus_fingerprint(db, p.ps.id, p.classification_id) != p.fingerprint)
+    fail(ErrorCode::stale, "the meshes or classes of '" + p.classification + "' have changed since the retrieval was prepared: " + again);
+}
+
+// What a query brings: descriptors at every scale of the parameter set ([scale][point][dim]),
+// points and radius.
+struct QueryInput {
+  std::string name;
+  std::int64_t self_id = 0;  // a stored mesh: left out of the targets
+  std::vector<float> values;
+  std::vector<Vec3> centres, normals;
+  double radius = 0;
+};
+
+RetrievalReport run_query(const PreparedRetrieval::Impl& p, QueryInput in) {
+  const RetrievalQuery& o = p.o;
+  const std::size_t S = p.ps.scales.size(), P = p.ps.points, dim = p.ps.dimension;
+  if (in.values.size() != S * P * dim || in.centres.size() != P || in.normals.size() != P)
+    fail(ErrorCode::invalid_argument, in.name + ": its descriptors do not match the parameter set");
+  const auto t0 = Clock::now();
+  if (o.settings.sqrt_descriptors) sqrt_all(in.values);
+  detail::SingleThreadedBlas blas_guard;
+  QueryPoints Q;
+  for (std::size_t s = 0; s < S; ++s) Q.desc.push_back(in.values.data() + s * P * dim);
+  std::vector<MatchPoint> points(P);
+  for (std::size_t i = 0; i < P; ++i) points[i] = Retriever::point(in.centres[i], in.normals[i], in.radius);
+  Q.points = points;
+  std::size_t self = SIZE_MAX;
+  for (std::size_t t = 0; t < p.ids.size(); ++t)
+    if (p.ids[t] == in.self_id) self = t;
   std::vector<float> d;
   std::vector<Match> matches;
-  R.match(Q, sel, T, o.k, d, &matches, w);
+  if (Status st = p.matcher.match(Q, o.k, d, &matches, self, std::max(1u, o.settings.threads)); !st.ok())
+    fail(st.code(), st.message());
   RetrievalReport rep;
   rep.query = in.name;
   std::vector<std::uint64_t> keys;
-  for (std::size_t t = 0; t < c.n; ++t)
+  for (std::size_t t = 0; t < p.ids.size(); ++t)
     if (t != self) keys.push_back(rank_key(d[t], t));
   std::sort(keys.begin(), keys.end());
   rep.targets = keys.size();
   const std::size_t top = o.top == 0 ? keys.size() : std::min(o.top, keys.size());
-  const std::size_t s1 = c.scale_of(o.settings.k1_scale);
   for (std::size_t i = 0; i < top; ++i) {
     const std::size_t t = std::size_t(keys[i] & 0xffffffffu);
     RetrievalResult r;
-    r.mesh = c.names[t];
-    r.class_name = c.class_names[t];
+    r.mesh = p.names[t];
+    r.class_name = p.class_names[t];
     r.cost = d[t];
-    for (const Correspondence& p : matches[t].pairs)
-      r.pairs.push_back({p.query, p.target, o.k == 1 ? c.ps.scales[s1] : 0.0, p.cost});
+    for (const Correspondence& c : matches[t].pairs)
+      r.pairs.push_back({c.query, p.selected[t][c.target], o.k == 1 ? p.ps.scales[p.s1] : 0.0, c.cost});
     rep.results.push_back(std::move(r));
   }
   rep.seconds = seconds_since(t0);
@@ -891,11 +938,20 @@ RetrievalReport run_query(detail::Connection& db, bool writable, const std::stri
 
 }  // namespace
 
-Result<RetrievalReport> Database::retrieve(const std::string& mesh, const RetrievalQuery& query) {
+Result<PreparedRetrieval> Database::prepare_retrieval(const RetrievalQuery& query) {
+  return detail::guarded([&]() -> Result<PreparedRetrieval> {
+    PreparedRetrieval p;
+    p.impl_ = prepare(*impl_->db, !impl_->read_only, impl_->path, impl_.get(), query);
+    return p;
+  });
+}
+
+Result<RetrievalReport> Database::retrieve(const std::string& mesh, const PreparedRetrieval& prepared) {
   return detail::guarded([&]() -> Result<RetrievalReport> {
-    Result<StoredDescriptors> d = descriptors(mesh, query.parameter_set);
+    check_prepared(*impl_->db, impl_.get(), *prepared.impl_);
+    Result<StoredDescriptors> d = descriptors(mesh, prepared.impl_->ps.id);
     if (!d.ok()) return d.status();
-    Result<StoredRegions> r = regions(mesh, query.parameter_set);
+    Result<StoredRegions> r = regions(mesh, prepared.impl_->ps.id);
     if (!r.ok()) return r.status();
     QueryInput in;
     in.name = mesh;
@@ -910,30 +966,42 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Retrie
     in.values = std::move(d->values);
     in.centres = std::move(r->centres);
     in.normals = std::move(r->normals);
-    return run_query(*impl_->db, !impl_->read_only, impl_->path, in, query);
+    return run_query(*prepared.impl_, std::move(in));
   });
 }
 
-Result<RetrievalReport> Database::retrieve(const Mesh& mesh, const std::string& label, const RetrievalQuery& query) {
+Result<RetrievalReport> Database::retrieve(const Mesh& mesh, const std::string& label, const PreparedRetrieval& prepared) {
   return detail::guarded([&]() -> Result<RetrievalReport> {
-    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, query.parameter_set);
-    const SetRecipe recipe = set_recipe(*impl_->db, ps.id);
+    check_prepared(*impl_->db, impl_.get(), *prepared.impl_);
+    const PreparedRetrieval::Impl& p = *prepared.impl_;
     DescribeOptions opt;
-    opt.sampling = recipe.sampling;
-    opt.scales = ps.scales;
-    HarmonicShapeDescriptor hsd(recipe.hsd);
+    opt.sampling = p.recipe.sampling;
+    opt.scales = p.ps.scales;
+    HarmonicShapeDescriptor hsd(p.recipe.hsd);
     Result<MeshDescriptors> md = describe_mesh(mesh, hsd, opt);
     if (!md.ok()) return Status(md.status().code(), label + ": " + md.status().message());
     QueryInput in;
     in.name = label;
     in.values = std::move(md->values);
     in.radius = md->frame.radius_max;
-    for (const SurfacePoint& p : md->points) {
-      in.centres.push_back(p.position);
-      in.normals.push_back(p.normal);
+    for (const SurfacePoint& sp : md->points) {
+      in.centres.push_back(sp.position);
+      in.normals.push_back(sp.normal);
     }
-    return run_query(*impl_->db, !impl_->read_only, impl_->path, in, query);
+    return run_query(p, std::move(in));
   });
+}
+
+Result<RetrievalReport> Database::retrieve(const std::string& mesh, const RetrievalQuery& query) {
+  Result<PreparedRetrieval> p = prepare_retrieval(query);
+  if (!p.ok()) return p.status();
+  return retrieve(mesh, *p);
+}
+
+Result<RetrievalReport> Database::retrieve(const Mesh& mesh, const std::string& label, const RetrievalQuery& query) {
+  Result<PreparedRetrieval> p = prepare_retrieval(query);
+  if (!p.ok()) return p.status();
+  return retrieve(mesh, label, *p);
 }
 
 }  // namespace distinct

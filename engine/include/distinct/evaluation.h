@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -49,6 +50,15 @@ struct RetrievalSettings {
   // cheapest query points.
   std::size_t candidates = 3;
   bool max_over_scales = false;
+  // Where candidate correspondences come from (MatcherOptions): every pair by matrix
+  // products (exact), or each query point's `neighbors` nearest selected target points in a
+  // FLANN index visiting `checks` leaves. Chosen by measurement on the PSB subset (README
+  // "Retrieval": flann with these settings is 8x faster per evaluation row, 2.5x per query,
+  // and 0.2 NN / 1.2 DCG below exhaustive).
+  CandidateSearch search = CandidateSearch::exhaustive;
+  std::size_t neighbors = 32;
+  int checks = 64;
+  AnnParams index{.kind = AnnParams::Kind::kdtree};  // 8 randomized trees (README "Retrieval")
   MatchCost cost;
   // Compare element-wise square roots of the descriptors (a Hellinger-like distance, which
   // weighs small harmonic energies up). K = 1 then goes through the descriptors instead of
@@ -114,6 +124,26 @@ struct RetrievalResult {
   std::string class_name;                         // in the classification ("" if unclassified)
   double cost = 0;                                // +infinity: no valid match
   std::vector<RetrievalMatchPair> pairs;
+};
+
+// Targets of one RetrievalQuery read and made ready once (Database::prepare_retrieval), for
+// answering many queries (Database::retrieve with it). Movable; use it only with the
+// Database that made it.
+class PreparedRetrieval {
+ public:
+  PreparedRetrieval();
+  PreparedRetrieval(PreparedRetrieval&&) noexcept;
+  PreparedRetrieval& operator=(PreparedRetrieval&&) noexcept;
+  ~PreparedRetrieval();
+  const RetrievalQuery& query() const;
+  std::size_t targets() const;          // meshes
+  std::size_t target_regions() const;   // selected regions in all
+  double seconds() const;               // time it took to prepare
+  struct Impl;
+
+ private:
+  friend class Database;
+  std::unique_ptr<Impl> impl_;
 };
 
 struct RetrievalReport {

@@ -10,9 +10,12 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <string>
 #include <span>
 #include <vector>
 
+#include "distinct/ann.h"
 #include "distinct/descriptor.h"
 #include "distinct/mesh.h"
 #include "distinct/status.h"
@@ -48,6 +51,14 @@ double dcg_gain(std::size_t rank);
 // lists of one length precompute it). With found == list_size this is score_relevant_ranks.
 RetrievalScores expected_scores(std::span<const std::uint32_t> ranks, std::size_t found, std::size_t unfound_relevant,
                                 std::size_t list_size, std::size_t class_size, double tail_gain);
+
+// The 0-based ranks, ascending, of the models of the query's class when `row` (the query's
+// distances to every model; entry `query` ignored) ranks every other model by distance, ties
+// by model index, NaN as +infinity. REQUIRES: distances >= 0, row.size() == labels.size() < 2^32.
+std::vector<std::uint32_t> relevant_ranks(std::span<const float> row, std::size_t query, std::span<const int> labels);
+
+// The mean of each statistic over a set of queries (micro average; zeros when empty).
+RetrievalScores mean_scores(std::span<const RetrievalScores> scores);
 
 // Leave-one-out evaluation over a full distance matrix.
 struct Evaluation {
@@ -145,5 +156,77 @@ Result<Match> best_match(std::span<const Correspondence> candidates, std::span<c
 // The same by enumerating every K-subset (for tests: the answer's cost must be equal).
 Result<Match> best_match_brute_force(std::span<const Correspondence> candidates, std::span<const MatchPoint> query,
                                      std::span<const MatchPoint> target, std::size_t K, const MatchCost& cost = {});
+
+// ---- One query against many targets: candidates, then best_match per target ----
+
+// Where a query's candidate correspondences come from.
+enum class CandidateSearch {
+  exhaustive,  // every (query point, target point) cost by matrix products: exact
+  flann,       // each query point's nearest target points in a FLANN index (approximate)
+};
+const char* candidate_search_name(CandidateSearch s);
+bool parse_candidate_search(const std::string& name, CandidateSearch& out);
+
+struct MatcherOptions {
+  // A correspondence costs the sum over these scales (indices into the descriptor arrays) of
+  // the L2 distances of its two points' descriptors. Empty: every scale given.
+  std::vector<std::size_t> scales;
+  // Each target point keeps its `candidates` cheapest query points among those found.
+  std::size_t candidates = 3;
+  CandidateSearch search = CandidateSearch::exhaustive;
+  // flann: an index over the target points' descriptors of the cost's scales, concatenated
+  // (the L2 distance there ranks pairs nearly as the summed cost does); each query point looks
+  // up its `neighbors` nearest target points, visiting at most `checks` leaves, and the pairs
+  // found are then costed exactly. Targets with fewer than K points found get no match.
+  std::size_t neighbors = 64;
+  int checks = 512;
+  AnnParams index;
+  MatchCost cost;
+};
+
+// The target side: target t owns points [start[t], start[t + 1]) of `points` and of each
+// desc[s] (M x dim, row-major; scales the cost does not use may be empty). norm[s] may hold
+// the rows' squared norms (accumulated in double) when the caller has them; else computed.
+struct TargetPoints {
+  std::size_t dim = 0;
+  std::vector<std::size_t> start;
+  std::vector<std::vector<float>> desc;
+  std::vector<MatchPoint> points;
+  std::vector<std::vector<float>> norm;
+};
+
+// The query side: its points and, per scale, their descriptors (points x dim).
+struct QueryPoints {
+  std::vector<const float*> desc;
+  std::span<const MatchPoint> points;
+};
+
+// Matches queries against a fixed set of targets (built once: the FLANN index, descriptor
+// norms). Thread-safe for concurrent match() calls.
+class RegionMatcher {
+ public:
+  RegionMatcher();
+  RegionMatcher(RegionMatcher&&) noexcept;
+  RegionMatcher& operator=(RegionMatcher&&) noexcept;
+  ~RegionMatcher();
+
+  // Errors: invalid_argument on inconsistent sizes or options.
+  static Result<RegionMatcher> build(TargetPoints targets, const MatcherOptions& options);
+
+  std::size_t targets() const;
+  std::size_t points() const;  // M
+  const MatcherOptions& options() const;
+
+  // cost[t]: the best K-match's cost with target t (+infinity: no valid K-match, and for
+  // target `skip`); matches (if given): per target, with pairs' `target` the index among that
+  // target's own points. `threads` workers split the targets. Errors: invalid_argument on
+  // K == 0 or a query without points or descriptors of a cost scale.
+  Status match(const QueryPoints& query, std::size_t K, std::vector<float>& cost, std::vector<Match>* matches = nullptr,
+               std::size_t skip = SIZE_MAX, unsigned threads = 1) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace distinct

@@ -387,6 +387,14 @@ class Database {
   // invalid_argument for a mesh the descriptor cannot describe.
   Result<RetrievalReport> retrieve(const std::string& mesh, const RetrievalQuery& query = {});
   Result<RetrievalReport> retrieve(const Mesh& mesh, const std::string& label, const RetrievalQuery& query = {});
+  // For many queries: read the targets' selection and descriptors (and build the FLANN index
+  // when `settings.search` is flann) once, then answer each query from memory. A query
+  // through `prepared` fails with `stale` when the distinction it selected by, the meshes or
+  // their classes changed since, and with invalid_argument when it was prepared from another
+  // open database. Errors of prepare_retrieval as retrieve's.
+  Result<PreparedRetrieval> prepare_retrieval(const RetrievalQuery& query = {});
+  Result<RetrievalReport> retrieve(const std::string& mesh, const PreparedRetrieval& prepared);
+  Result<RetrievalReport> retrieve(const Mesh& mesh, const std::string& label, const PreparedRetrieval& prepared);
 
  private:
   struct Impl;
