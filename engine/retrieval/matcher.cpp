@@ -44,6 +44,12 @@ float squared_norm(const float* v, std::size_t dim) {
 
 float l2_from_gram(float an, float bn, float dot) { return std::sqrt(std::max(0.0f, an + bn - 2.0f * dot)); }
 
+struct BlockScratch {
+  std::vector<float> gram, cost;
+  std::vector<std::pair<float, std::uint32_t>> best;
+  std::vector<Correspondence> cand;
+};
+
 }  // namespace
 
 struct RegionMatcher::Impl {
@@ -73,6 +79,12 @@ RegionMatcher::~RegionMatcher() = default;
 std::size_t RegionMatcher::targets() const { return impl_->n; }
 std::size_t RegionMatcher::points() const { return impl_->M; }
 const MatcherOptions& RegionMatcher::options() const { return impl_->o; }
+
+TargetPoints RegionMatcher::release() {
+  TargetPoints t = std::move(impl_->t);
+  impl_ = std::make_unique<Impl>();
+  return t;
+}
 
 Result<RegionMatcher> RegionMatcher::build(TargetPoints targets, const MatcherOptions& options) {
   return detail::guarded([&]() -> Result<RegionMatcher> {
@@ -144,31 +156,39 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
       detail::parallel_for(n, threads, kGrain, [&](std::size_t b, std::size_t e, unsigned) {
         const std::size_t j0 = m.t.start[b], Mb = m.t.start[e] - j0;
         if (Mb == 0) return;
-        std::vector<float> gram(Mb * P), c(Mb * P, 0.0f);
+        // Reused per thread: blocks are large (64 targets x 10 points x 128 query points), and
+        // fresh buffers of that size come from mmap, page-faulted in and zeroed every time.
+        static thread_local BlockScratch w;
+        w.gram.resize(Mb * P);
+        w.cost.resize(Mb * P);
+        bool first = true;
         for (std::size_t s : m.o.scales) {
           cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(Mb), int(P), int(dim), 1.0f, m.t.desc[s].data() + j0 * dim,
-                      int(dim), q.desc[s], int(dim), 0.0f, gram.data(), int(P));
+                      int(dim), q.desc[s], int(dim), 0.0f, w.gram.data(), int(P));
           const float* tn = m.t.norm[s].data() + j0;
           const float* qn = qnorm[s].data();
           for (std::size_t j = 0; j < Mb; ++j) {
-            float* row = c.data() + j * P;
-            const float* g = gram.data() + j * P;
-            for (std::size_t i = 0; i < P; ++i) row[i] += l2_from_gram(tn[j], qn[i], g[i]);
+            float* row = w.cost.data() + j * P;
+            const float* g = w.gram.data() + j * P;
+            if (first)
+              for (std::size_t i = 0; i < P; ++i) row[i] = l2_from_gram(tn[j], qn[i], g[i]);
+            else
+              for (std::size_t i = 0; i < P; ++i) row[i] += l2_from_gram(tn[j], qn[i], g[i]);
           }
+          first = false;
         }
-        std::vector<std::pair<float, std::uint32_t>> best(P);
-        std::vector<Correspondence> cand;
+        w.best.resize(P);
         for (std::size_t target = b; target < e; ++target) {
           if (target == skip) continue;
-          cand.clear();
+          w.cand.clear();
           for (std::size_t j = m.t.start[target]; j < m.t.start[target + 1]; ++j) {
-            const float* row = c.data() + (j - j0) * P;
-            for (std::size_t i = 0; i < P; ++i) best[i] = {row[i], std::uint32_t(i)};
-            std::partial_sort(best.begin(), best.begin() + std::ptrdiff_t(keep), best.end());
+            const float* row = w.cost.data() + (j - j0) * P;
+            for (std::size_t i = 0; i < P; ++i) w.best[i] = {row[i], std::uint32_t(i)};
+            std::partial_sort(w.best.begin(), w.best.begin() + std::ptrdiff_t(keep), w.best.end());
             for (std::size_t k = 0; k < keep; ++k)
-              cand.push_back({best[k].second, std::uint32_t(j - m.t.start[target]), best[k].first});
+              w.cand.push_back({w.best[k].second, std::uint32_t(j - m.t.start[target]), w.best[k].first});
           }
-          m.finish_target(target, cand, q, K, cost, matches);
+          m.finish_target(target, w.cand, q, K, cost, matches);
         }
       });
       return Status();

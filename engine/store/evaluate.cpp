@@ -432,19 +432,26 @@ class Retriever {
   // target point's single nearest query point; K >= 2 sums over every scale.
   MatcherOptions matcher_options(std::size_t K) const { return retrieval_matcher_options(set_, c_.scale_of(set_.k1_scale), c_.S, K); }
 
-  // The selected regions of every target as the matcher's target points (from the loaded corpus).
-  TargetPoints targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K) const {
+  // The selected regions of every target as the matcher's target points (from the loaded
+  // corpus), written into T's buffers (reused: 48 MB per query on the PSB subset, which fresh
+  // allocations would page-fault in and zero every time).
+  void targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T) const {
     const std::size_t n = c_.n, dim = c_.dim;
-    TargetPoints T;
     T.dim = dim;
     T.start.assign(n + 1, 0);
     for (std::size_t t = 0; t < n; ++t) T.start[t + 1] = T.start[t] + selected[t].size();
     const std::size_t M = T.start[n];
     T.desc.resize(c_.S);
     T.norm.resize(c_.S);
-    for (std::size_t s : matcher_options(K).scales) {
+    const MatcherOptions mo = matcher_options(K);
+    for (std::size_t s = 0; s < c_.S; ++s) {
+      if (std::find(mo.scales.begin(), mo.scales.end(), s) == mo.scales.end()) {
+        T.desc[s].clear();
+        T.norm[s].clear();
+        continue;
+      }
       T.desc[s].resize(M * dim);
-      if (!norm_.empty()) T.norm[s].resize(M);
+      T.norm[s].resize(norm_.empty() ? 0 : M);
       for (std::size_t t = 0; t < n; ++t)
         for (std::size_t j = 0; j < selected[t].size(); ++j) {
           const std::size_t r = t * c_.P + selected[t][j];
@@ -458,7 +465,6 @@ class Retriever {
         const std::size_t r = t * c_.P + selected[t][j];
         T.points[T.start[t] + j] = point(c_.centres[r], c_.normals[r], c_.radius[t]);
       }
-    return T;
   }
 
  private:
@@ -658,6 +664,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
 
     const unsigned threads = std::max(1u, o.settings.threads);
     std::vector<Scratch> scratch(threads);
+    std::vector<TargetPoints> target_buffers(threads);
     for (Selection method : o.methods)
       for (std::size_t K : o.ks) {
         if ((method == Selection::centroid || method == Selection::oracle) && K != 1) continue;
@@ -693,13 +700,16 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
           if (by_descriptors && !per_query) {
             std::vector<std::vector<std::uint32_t>> sel(c.n);
             for (std::size_t t = 0; t < c.n; ++t) sel[t] = R.select(t, method, K, protocol, SIZE_MAX, scratch[0]);
-            shared = build_matcher(R.targets(sel, K), R.matcher_options(K));
+            TargetPoints T;
+            R.targets(sel, K, T);
+            shared = build_matcher(std::move(T), R.matcher_options(K));
           }
           detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
             Scratch& w = scratch[wi];
             std::vector<float> d;
             std::vector<std::vector<std::uint32_t>> sel(c.n);
             std::vector<MatchPoint> qpoints;
+            TargetPoints& buffers = target_buffers[wi];  // reused from query to query (per_query)
             for (std::size_t qi = b; qi < e; ++qi) {
               const std::size_t q = queries[qi];
               if (method == Selection::centroid) {
@@ -717,10 +727,12 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
                 std::optional<RegionMatcher> own;
                 if (per_query) {
                   for (std::size_t t = 0; t < c.n; ++t) sel[t] = t == q ? std::vector<std::uint32_t>{} : R.select(t, method, K, protocol, q, w);
-                  own = build_matcher(R.targets(sel, K), R.matcher_options(K));
+                  R.targets(sel, K, buffers);
+                  own = build_matcher(std::move(buffers), R.matcher_options(K));
                 }
                 const RegionMatcher& matcher = own ? *own : *shared;
                 if (Status st = matcher.match(R.corpus_query(q, qpoints), K, d, nullptr, q); !st.ok()) fail(st.code(), st.message());
+                if (own) buffers = own->release();
               }
               score_query(c, q, d, per[qi], prs[qi]);
               if (o.keep_distances) {

@@ -216,6 +216,8 @@ class RegionMatcher {
   std::size_t targets() const;
   std::size_t points() const;  // M
   const MatcherOptions& options() const;
+  // Gives the targets back (their buffers, for reuse by the next build), leaving no targets.
+  TargetPoints release();
 
   // cost[t]: the best K-match's cost with target t (+infinity: no valid K-match, and for
   // target `skip`); matches (if given): per target, with pairs' `target` the index among that
