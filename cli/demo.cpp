@@ -149,7 +149,11 @@ int run(const std::string& dir, std::uint32_t points) {
       t.rows.push_back(row);
     }
     print_table(std::cout, t, "table");
-    if (parts.size() > 1) std::cout << "most distinctive part (scales 0.25-0.5): " << best_part << "\n";
+    if (planted[cls].empty())
+      std::cout << "no planted part: " << cls << " is its pair's other class without the extra part, so every part it has is shared"
+                << (parts.size() > 1 ? " (highest at scales 0.25-0.5: " + best_part + ")" : "") << "\n";
+    else
+      std::cout << "most distinctive part (scales 0.25-0.5): " << best_part << (best_part == planted[cls] ? " (the planted one)" : " (NOT the planted one)") << "\n";
   }
   return 0;
 }

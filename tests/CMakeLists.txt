@@ -142,9 +142,11 @@ target_link_libraries(bench_flann PRIVATE distinct ${DISTINCT_BLAS_LIBRARY} ${DI
 target_include_directories(bench_flann PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
 distinct_target_flags(bench_flann)
 
-# The README's main job: the demo runs end to end and finds the mug's handle.
+# The README's main job: the demo runs end to end and names every planted part.
 add_test(NAME cli_demo COMMAND ${cli} demo ${scratch}/demo -n 32)
-set_tests_properties(cli_demo PROPERTIES PASS_REGULAR_EXPRESSION "mug\n.*handle \\*.*most distinctive part"
+set_tests_properties(cli_demo PROPERTIES
+  PASS_REGULAR_EXPRESSION "chair\n.*back \\*.*most distinctive part [^\n]*: back \\(the planted one\\).*hammer\n.*head \\*.*: head \\(the planted one\\).*mug\n.*handle \\*.*: handle \\(the planted one\\)"
+  FAIL_REGULAR_EXPRESSION "NOT the planted one"
   FIXTURES_SETUP demodb)
 # The installed example app reads the demo database the CLI built.
 add_test(NAME consumer_on_demo COMMAND ${CMAKE_CURRENT_BINARY_DIR}/install_test/build/app ${scratch}/demo/demo.db mug_03

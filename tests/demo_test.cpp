@@ -1,5 +1,6 @@
-// The built-in database's ground truth (issue 4): distinction is highest on the planted part
-// (a mug's handle) for most mugs; the other planted parts are reported.
+// The built-in database's ground truth: on every mesh with a planted part (a mug's handle, a
+// chair's back, a hammer's head) distinction is higher on that part than on the parts its
+// class shares with its pair's other class, and clearly so on average at the small scales.
 #include <doctest/doctest.h>
 
 #include <array>
@@ -78,7 +79,12 @@ TEST_CASE("planted parts are where distinction is highest") {
   for (const auto& [k, a] : means)
     MESSAGE(k << ": mean distinction on the planted part " << a[0] / a[1] << " (" << a[1] << " regions), elsewhere "
               << a[2] / a[3]);
-  for (const auto& [cls, h] : hits)
+  for (const auto& [cls, h] : hits) {
     MESSAGE(cls << ": distinction higher on the planted part than elsewhere in " << h.first << " of " << h.second);
-  CHECK(hits["mug"].first >= 6);
+    CHECK(h.first == h.second);  // every mesh
+  }
+  CHECK(hits.size() == 3);
+  // The contrast of the class means at each small scale (chair and hammer ~0.2, mug ~0.11 at
+  // 0.25 and ~0.15 at 0.5: its shared body's regions near the handle see the handle).
+  for (const auto& [k, a] : means) CHECK(a[0] / a[1] - a[2] / a[3] >= 0.1);
 }

@@ -1,6 +1,9 @@
-// The built-in demo database: six classes of part-built shapes where pairs of classes differ
-// by one part, so the ground truth of distinction is known (the planted part should score
-// highest). Random proportions, vertex noise and pose per mesh.
+// The built-in demo database: six classes of part-built shapes in three pairs; the two classes
+// of a pair are drawn from the same distributions of the shared parts' proportions, and one
+// of them has one more part (the planted part: a mug's handle, a chair's back, a hammer's
+// head), small and inside the others' bounding sphere so that the shared parts stay the same
+// relative to the mesh radius. The ground truth of distinction is then known: the planted part
+// should score highest, the shared parts low. Random proportions, vertex noise and pose per mesh.
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -56,11 +59,11 @@ std::vector<DemoMesh> demo_database(std::uint64_t seed, int per_class) {
       if (cls == "cup" || cls == "mug") {
         // Tall bodies and a handle within the body's radius from the centre, so that the handle
         // is the only difference (it barely changes the mesh radius the scales are relative to).
-        const double r = in(0.3, 0.38), h = in(1.3, 1.6);
+        const double r = in(0.3, 0.38), h = in(1.6, 2.0);
         b.add("body", cylinder(r, h, 48, true, false));
         if (cls == "mug") {
-          const double R = in(0.18, 0.24), t = in(0.04, 0.06);
-          b.add("handle", translated(rotated(torus(R, t, 40, 12), {1, 0, 0}, kPi / 2), {r + 0.6 * R, 0, h * in(0.4, 0.6)}));
+          const double R = in(0.2, 0.26), t = in(0.05, 0.07);
+          b.add("handle", translated(rotated(scaled(torus(R, t, 40, 12), {1, 1, 2.5}), {1, 0, 0}, kPi / 2), {r + 0.85 * R, 0, h * in(0.7, 0.75)}));
           planted = "handle";
         }
       } else if (cls == "stool" || cls == "chair") {
@@ -71,18 +74,23 @@ std::vector<DemoMesh> demo_database(std::uint64_t seed, int per_class) {
           b.add("legs", translated(box(0.06, 0.06, leg), {x, y, leg / 2}));
         }
         if (cls == "chair") {
-          const double bh = in(0.6, 0.8);
-          b.add("back", translated(box(w, 0.06, bh), {0, -(d / 2 - 0.03), leg + t + bh / 2}));
+          // A ladder back of thin posts and one rail: little area and inside the stool's
+          // bounding sphere, so that it hardly moves the centroid or the radius the region
+          // scales are relative to, and seat and legs stay the same relative to it.
+          const double bh = in(0.3, 0.4), y = -(d / 2 - 0.03), top = leg + t + bh;
+          for (double x : {-0.5 * (w - 0.08), 0.5 * (w - 0.08)})
+            b.add("back", translated(box(0.04, 0.04, bh), {x, y, leg + t + bh / 2}));
+          b.add("back", translated(box(w - 0.04, 0.04, 0.06), {0, y, top - 0.03}));
           planted = "back";
         }
       } else {
-        const double len = in(0.45, 0.6), r = in(0.05, 0.07);
+        // A handle and a metal shaft of the same proportions in both; the hammer's head is a
+        // thin crossbar at the shaft's end, inside the length that sets the radius.
+        const double len = in(0.45, 0.6), r = in(0.05, 0.07), shaft = in(0.4, 0.55);
         b.add("handle", cylinder(r, len, 32));
-        if (cls == "screwdriver") {
-          b.add("shaft", translated(cylinder(0.015, in(0.45, 0.6), 16), {0, 0, len}));
-          planted = "shaft";
-        } else {
-          b.add("head", translated(box(in(0.3, 0.4), 0.1, 0.1), {0, 0, len + 0.05}));
+        b.add("shaft", translated(cylinder(0.015, shaft, 16), {0, 0, len}));
+        if (cls == "hammer") {
+          b.add("head", translated(box(in(0.22, 0.28), 0.05, 0.05), {0, 0, len + shaft - 0.025}));
           planted = "head";
         }
       }
