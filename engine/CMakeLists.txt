@@ -19,6 +19,7 @@ add_library(distinct SHARED
   retrieval/strict.cpp
   retrieval/saliency.cpp
   retrieval/centroid.cpp
+  render/export.cpp
   synth/shapes.cpp
   synth/demo.cpp
   util/sha256.cpp

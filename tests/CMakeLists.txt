@@ -13,7 +13,8 @@ find_package(doctest REQUIRED)
 include(doctest)
 add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descriptor_test.cpp retrieval_test.cpp
   store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp read_test.cpp contract_test.cpp
-  retrieval_match_test.cpp)
+  retrieval_match_test.cpp
+  render_test.cpp)
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY})
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
@@ -194,6 +195,15 @@ set_tests_properties(cli_eval_flann_strict PROPERTIES FIXTURES_REQUIRED demodb P
 add_test(NAME cli_eval_flann_paper COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --search flann --protocol paper --methods distinction,random)
 set_tests_properties(cli_eval_flann_paper PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "distinction +3 +paper +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+")
+add_test(NAME cli_export_ply COMMAND ${cli} export ${scratch}/demo/demo.db mug_03 --out ${scratch}/mug_03.ply)
+set_tests_properties(cli_export_ply PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "wrote .*mug_03.ply: [0-9]+ vertices, distinction at scale 0.25 \\(exact, fresh\\), coloured blue 0 to red 1")
+add_test(NAME cli_export_csv COMMAND ${cli} export ${scratch}/demo/demo.db mug_03 --format csv --scale 1 --out ${scratch}/mug_03.csv)
+set_tests_properties(cli_export_csv PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "wrote .*mug_03.csv: [0-9]+ vertices")
+add_test(NAME cli_export_unknown_mesh COMMAND ${cli} export ${scratch}/demo/demo.db nope --out ${scratch}/nope.ply)
+set_tests_properties(cli_export_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
+add_test(NAME cli_export_no_map COMMAND ${cli} export ${scratch}/cli.db torus --out ${scratch}/torus.ply)
+set_tests_properties(cli_export_no_map PROPERTIES FIXTURES_REQUIRED clidb_torus PASS_REGULAR_EXPRESSION "run `distinct recompute`")
 add_test(NAME cli_query_file_json COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/mug.off --k 1 --top 2 --json)
 set_tests_properties(cli_query_file_json PROPERTIES FIXTURES_REQUIRED "demodb;mug"
   PASS_REGULAR_EXPRESSION "\"results\":\\[\\{\"rank\":1,\"mesh\":\"[a-z_0-9]+\",\"class\":\"[a-z]+\",\"cost\":[0-9.e-]+,\"pairs\":\\[\\{\"query_point\"")
