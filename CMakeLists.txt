@@ -21,6 +21,9 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tinyobjloader REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(SQLite3 REQUIRED)
+# libpng (its simplified write API) for rendered images: the reference PNG encoder, with real
+# compression, rather than a writer of our own.
+find_package(PNG REQUIRED)
 # OpenBLAS: the fastest single-precision matrix product on these machines (cblas_sgemm),
 # for the exact all-pairs descriptor distances.
 find_library(DISTINCT_BLAS_LIBRARY NAMES openblas REQUIRED)

@@ -19,5 +19,6 @@ void add_recompute(CLI::App& app, int& exit_code);
 void add_demo(CLI::App& app, int& exit_code);
 void add_retrieval(CLI::App& app, int& exit_code);  // eval, query
 void add_export(CLI::App& app, int& exit_code);
+void add_render(CLI::App& app, int& exit_code);
 
 }  // namespace distinct::cli

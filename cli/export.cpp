@@ -1,8 +1,13 @@
 // `distinct export DB MESH --out FILE`: a mesh with its stored vertex map (paper Sec. 3.4) as a
 // PLY coloured by distinction (Moreland's cool-to-warm map, distinct/render.h), or the values
-// as CSV.
+// as CSV. `distinct render DB MESH --out FILE.png`: the same colours in a shaded picture, with
+// the most distinctive regions as balls (paper Figs. 1, 10).
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+
+#include "distinct/retrieval.h"
 
 #include "commands.h"
 #include "output.h"
@@ -72,6 +77,109 @@ void add_export(CLI::App& app, int& exit_code) {
               << " (" << vm->run.method << ", " << (vm->run.fresh ? "fresh" : "stale") << ")";
     if (a->format == "ply") std::cout << ", coloured blue " << lo << " to red " << hi;
     std::cout << "\n";
+  });
+}
+
+namespace {
+
+// "WxH" or "N" (square).
+bool parse_size(const std::string& s, int& w, int& h) {
+  char x = 0;
+  int a = 0, b = 0;
+  if (std::sscanf(s.c_str(), "%d%c%d", &a, &x, &b) == 3 && (x == 'x' || x == 'X')) {
+    w = a;
+    h = b;
+    return true;
+  }
+  if (std::sscanf(s.c_str(), "%d", &a) == 1 && std::to_string(a) == s) {
+    w = h = a;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+void add_render(CLI::App& app, int& exit_code) {
+  struct Args {
+    std::string db, mesh, out, classification, size = "512x512", view = "auto";
+    double scale = 0.25;
+    std::size_t regions = 0;
+    bool stretch = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("render", "Render a mesh coloured by its distinction to a PNG (on the CPU)");
+  cmd->add_option("db", a->db, "Database file")->required();
+  cmd->add_option("mesh", a->mesh, "Mesh name")->required();
+  cmd->add_option("--out", a->out, "Output PNG file")->required();
+  cmd->add_option("--size", a->size, "Image size, WxH or N")->capture_default_str();
+  cmd->add_option("--view", a->view,
+                  "auto (look at the most distinctive tenth of the surface from outside) or AZ,EL in degrees")
+      ->capture_default_str();
+  cmd->add_option("--regions", a->regions, "Draw the N most distinctive regions (0.3 radii apart) as balls")
+      ->capture_default_str()->check(CLI::Range(std::size_t(0), std::size_t(1000)));
+  cmd->add_option("--scale", a->scale, "Which scale's distinction (x mesh radius)")->capture_default_str();
+  cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
+  cmd->add_flag("--stretch", a->stretch, "Colour from the mesh's own lowest to highest value instead of 0 to 1");
+  cmd->callback([a, &exit_code] {
+    RenderOptions ro;
+    if (!parse_size(a->size, ro.width, ro.height)) {
+      std::cerr << "distinct render: --size must be WxH or N, not '" << a->size << "'\n";
+      exit_code = 2;
+      return;
+    }
+    if (a->view != "auto") {
+      View v;
+      char comma = 0;
+      if (std::sscanf(a->view.c_str(), "%lf%c%lf", &v.azimuth, &comma, &v.elevation) != 3 || comma != ',') {
+        std::cerr << "distinct render: --view must be auto or AZ,EL (degrees), not '" << a->view << "'\n";
+        exit_code = 2;
+        return;
+      }
+      ro.view = v;
+    }
+    OpenOptions oo;
+    oo.read_only = true;
+    auto db = open_or_report(a->db, "render", oo);
+    if (!db) {
+      exit_code = 1;
+      return;
+    }
+    auto fail = [&](const Status& s) {
+      std::cerr << "distinct render: " << s.message() << "\n";
+      exit_code = 1;
+    };
+    Result<StoredMesh> m = db->mesh(a->mesh);
+    if (!m.ok()) return fail(m.status());
+    ScoreQuery q;
+    q.classification = a->classification;
+    q.scale = a->scale;
+    Result<StoredVertexMap> vm = db->vertex_map(a->mesh, q);
+    if (!vm.ok()) return fail(vm.status());
+    if (a->stretch) {
+      ro.lo = HUGE_VAL;
+      ro.hi = -HUGE_VAL;
+      for (float v : vm->values)
+        if (!std::isnan(v)) ro.lo = std::min(ro.lo, double(v)), ro.hi = std::max(ro.hi, double(v));
+      if (!(ro.lo <= ro.hi)) ro.lo = 0, ro.hi = 1;
+    }
+    if (a->regions > 0) {
+      Result<RegionScores> rs = db->region_scores(a->mesh, q);
+      if (!rs.ok()) return fail(rs.status());
+      std::vector<double> score(rs->scores.size());
+      for (std::size_t i = 0; i < score.size(); ++i) score[i] = rs->scores[i] ? *rs->scores[i] : std::nan("");
+      for (std::uint32_t i : select_regions(score, rs->centres, 0.3 * m->frame.radius_max, a->regions))
+        ro.balls.push_back({rs->centres[i], 0.04 * m->frame.radius_max, score[i]});
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    Result<Image> img = render_mesh(m->mesh, vm->values, ro);
+    if (!img.ok()) return fail(img.status());
+    const double ms = 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (Status s = write_png(a->out, *img); !s.ok()) return fail(s);
+    const View used = ro.view ? *ro.view : auto_view(m->mesh, vm->values);
+    std::printf("wrote %s: %dx%d, %zu triangles in %.0f ms, view %.0f,%.0f, distinction at scale %g (%s)\n", a->out.c_str(),
+                img->width, img->height, m->mesh.triangles.size(), ms, used.azimuth, used.elevation, a->scale,
+                vm->run.fresh ? "fresh" : "stale");
   });
 }
 

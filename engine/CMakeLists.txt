@@ -20,6 +20,7 @@ add_library(distinct SHARED
   retrieval/saliency.cpp
   retrieval/centroid.cpp
   render/export.cpp
+  render/raster.cpp
   synth/shapes.cpp
   synth/demo.cpp
   util/sha256.cpp
@@ -48,7 +49,7 @@ set_target_properties(distinct PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION $
 target_include_directories(distinct
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY}
+target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader SQLite::SQLite3 PNG::PNG ${DISTINCT_BLAS_LIBRARY}
   ${DISTINCT_LZ4_LIBRARY} Threads::Threads)
 target_include_directories(distinct PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR} ${DISTINCT_FLANN_INCLUDE_DIR})
 # EIGEN_FAST_MATH=0: Eigen's vectorized float sqrt would otherwise be an approximation that

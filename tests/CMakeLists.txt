@@ -204,6 +204,13 @@ add_test(NAME cli_export_unknown_mesh COMMAND ${cli} export ${scratch}/demo/demo
 set_tests_properties(cli_export_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
 add_test(NAME cli_export_no_map COMMAND ${cli} export ${scratch}/cli.db torus --out ${scratch}/torus.ply)
 set_tests_properties(cli_export_no_map PROPERTIES FIXTURES_REQUIRED clidb_torus PASS_REGULAR_EXPRESSION "run `distinct recompute`")
+add_test(NAME cli_render COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/mug_03.png --regions 5 --size 200x150)
+set_tests_properties(cli_render PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "wrote .*mug_03.png: 200x150, [0-9]+ triangles in [0-9]+ ms, view -?[0-9]+,-?[0-9]+")
+add_test(NAME cli_render_bad_size COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/x.png --size 12by3)
+set_tests_properties(cli_render_bad_size PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "--size must be WxH")
+add_test(NAME cli_render_unknown_mesh COMMAND ${cli} render ${scratch}/demo/demo.db nope --out ${scratch}/x.png)
+set_tests_properties(cli_render_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
 add_test(NAME cli_query_file_json COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/mug.off --k 1 --top 2 --json)
 set_tests_properties(cli_query_file_json PROPERTIES FIXTURES_REQUIRED "demodb;mug"
   PASS_REGULAR_EXPRESSION "\"results\":\\[\\{\"rank\":1,\"mesh\":\"[a-z_0-9]+\",\"class\":\"[a-z]+\",\"cost\":[0-9.e-]+,\"pairs\":\\[\\{\"query_point\"")

@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -83,4 +84,47 @@ TEST_CASE("coloured PLY and CSV exports hold the mesh, the colours and the value
   std::size_t files = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir.path)) files += e.is_regular_file();
   CHECK(files == 2);  // t.ply, t.csv: no .part left over
+}
+
+TEST_CASE("the renderer draws the mesh in its colours, lit, with balls in front, and writes a PNG") {
+  const Mesh m = synth::sphere(1.0, 48);
+  std::vector<float> v(m.vertices.size());
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = 0.5f * (m.vertices[i][2] + 1.0f);  // 0 at the bottom, 1 on top
+  RenderOptions o;
+  o.width = o.height = 64;
+  o.view = View{0, 0};  // from +x, z up
+  Image img = render_mesh(m, v, o).value();
+  REQUIRE(img.rgb.size() == 64 * 64 * 3);
+  auto at = [&](int x, int y) {
+    const std::uint8_t* p = &img.rgb[(std::size_t(y) * 64 + x) * 3];
+    return Rgb{p[0], p[1], p[2]};
+  };
+  const Rgb corner = at(0, 0), top = at(32, 8), bottom = at(32, 56);
+  CHECK((corner.r == 255 && corner.g == 255 && corner.b == 255));  // background
+  CHECK(top.r > top.b);        // distinctive on top: red
+  CHECK(bottom.b > bottom.r);  // not at the bottom: blue
+  // A ball in front of the sphere's centre, coloured by its value.
+  o.balls.push_back({Vec3{1.2f, 0, 0}, 0.2, 1.0});
+  const Image with_ball = render_mesh(m, v, o).value();
+  const std::uint8_t* c = &with_ball.rgb[(std::size_t(32) * 64 + 32) * 3];
+  CHECK(c[0] > 2 * c[2]);  // red ball where the sphere's middle (grey-ish) was
+  // auto_view looks toward the high values: from above here.
+  CHECK(auto_view(m, v).elevation > 45);
+  // Errors.
+  RenderOptions bad = o;
+  bad.width = 4;
+  CHECK(render_mesh(m, v, bad).status().code() == ErrorCode::invalid_argument);
+  CHECK(render_mesh(m, std::vector<float>(3), o).status().code() == ErrorCode::invalid_argument);
+  // The PNG: signature and size in the IHDR chunk.
+  ScratchDir dir("distinct_render_png");
+  const std::string png = dir / "s.png";
+  REQUIRE(write_png(png, img).ok());
+  std::ifstream in(png, std::ios::binary);
+  unsigned char head[24];
+  in.read(reinterpret_cast<char*>(head), 24);
+  REQUIRE(in);
+  CHECK(std::memcmp(head, "\x89PNG\r\n\x1a\n", 8) == 0);
+  CHECK(((head[16] << 24) | (head[17] << 16) | (head[18] << 8) | head[19]) == 64);
+  CHECK(write_png(dir / "no/such/s.png", img).code() == ErrorCode::io_error);
+  CHECK(!std::filesystem::exists(dir.path / "no"));
 }

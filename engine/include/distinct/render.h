@@ -3,8 +3,10 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "distinct/mesh.h"
 #include "distinct/status.h"
@@ -35,5 +37,51 @@ Status write_colored_ply(const std::string& path, const Mesh& mesh, std::span<co
 // The same values as CSV: "vertex,x,y,z,<property>" (NaN as an empty field); same guarantees.
 Status write_vertex_csv(const std::string& path, const Mesh& mesh, std::span<const float> values,
                         const std::string& property = "distinction");
+
+// ---- Rendering on the CPU (engine/render/raster.cpp) ----
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;  // row-major, top row first, 3 bytes per pixel
+};
+
+// A viewing direction: the camera looks at the mesh from azimuth (degrees, about +z, from +x)
+// and elevation (degrees above the xy-plane).
+struct View {
+  double azimuth = 30, elevation = 20;
+};
+
+// A ball drawn into the image (a selected region, paper Fig. 10), coloured by `value`.
+struct Ball {
+  Vec3 centre{};
+  double radius = 0;
+  double value = 0;
+};
+
+struct RenderOptions {
+  int width = 512, height = 512;
+  std::optional<View> view;     // empty: auto_view()
+  double lo = 0, hi = 1;        // the colour map's range (cool_warm of normalized value)
+  std::vector<Ball> balls;
+  double zoom = 1;              // > 1 narrows the frame around `focus` (icons)
+  std::optional<Vec3> focus;    // the frame's centre (default: the mesh's bounding-box centre)
+  Rgb background{255, 255, 255};
+};
+
+// The direction auto rendering looks from: from the mesh's centre toward the area-weighted
+// centroid of its most distinctive surface (the triangles whose mean vertex value is in the
+// top tenth), so that part faces the camera; the default View when that centroid is within
+// 1% of the mesh's size of the centre (no direction stands out) or there are no values.
+View auto_view(const Mesh& mesh, std::span<const float> values);
+
+// An orthographic, z-buffered, 2x2-supersampled render of `mesh` (two-sided Lambert shading
+// under a light beside the camera) coloured per vertex by `values` (interpolated across
+// triangles; NaN: grey), with `balls` on top in depth. The frame fits the mesh's bounding
+// sphere. Errors: invalid_argument on a size outside 16..8192, a values count that is not the
+// vertex count, or a mesh without triangles.
+Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const RenderOptions& options);
+
+// PNG by libpng (8-bit RGB), written to path + ".part" and renamed. Errors: io_error.
+Status write_png(const std::string& path, const Image& image);
 
 }  // namespace distinct
