@@ -109,7 +109,7 @@ TEST_CASE("the renderer draws the mesh in its colours, lit, with balls in front,
   const std::uint8_t* c = &with_ball.rgb[(std::size_t(32) * 64 + 32) * 3];
   CHECK(c[0] > 2 * c[2]);  // red ball where the sphere's middle (grey-ish) was
   // auto_view looks toward the high values: from above here.
-  CHECK(auto_view(m, v).elevation > 45);
+  CHECK(auto_view(m, v).elevation == 50);  // clamped
   // Errors.
   RenderOptions bad = o;
   bad.width = 4;

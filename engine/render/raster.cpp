@@ -108,8 +108,11 @@ View auto_view(const Mesh& mesh, std::span<const float> values) {
   if (norm(d) < 0.01 * size) return fallback;
   const V3 u = unit(d);
   View v;
-  v.azimuth = std::atan2(u.y, u.x) * 180 / std::numbers::pi;
-  v.elevation = std::asin(std::clamp(u.z, -1.0, 1.0)) * 180 / std::numbers::pi;
+  // Straight above or below shows the region but flattens the rest: elevation is kept to
+  // -40..50 degrees, and a vertical offset keeps the default azimuth.
+  const double horizontal = std::hypot(u.x, u.y);
+  v.azimuth = horizontal > 0.2 ? std::atan2(u.y, u.x) * 180 / std::numbers::pi : fallback.azimuth;
+  v.elevation = std::clamp(std::asin(std::clamp(u.z, -1.0, 1.0)) * 180 / std::numbers::pi, -40.0, 50.0);
   return v;
 }
 

@@ -70,8 +70,10 @@ struct RenderOptions {
 
 // The direction auto rendering looks from: from the mesh's centre toward the area-weighted
 // centroid of its most distinctive surface (the triangles whose mean vertex value is in the
-// top tenth), so that part faces the camera; the default View when that centroid is within
-// 1% of the mesh's size of the centre (no direction stands out) or there are no values.
+// top tenth), so that part faces the camera, with the elevation kept to -40..50 degrees (and
+// the default azimuth when the offset is nearly vertical) so the rest of the shape is not seen
+// edge-on; the default View when that centroid is within 1% of the mesh's size of the centre
+// (no direction stands out) or there are no values.
 View auto_view(const Mesh& mesh, std::span<const float> values);
 
 // An orthographic, z-buffered, 2x2-supersampled render of `mesh` (two-sided Lambert shading
