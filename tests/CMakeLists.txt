@@ -228,3 +228,8 @@ add_executable(bench_query bench/bench_query.cpp)
 target_link_libraries(bench_query PRIVATE distinct SQLite::SQLite3)
 target_include_directories(bench_query PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 distinct_target_flags(bench_query)
+
+add_executable(bench_render bench/bench_render.cpp)
+target_link_libraries(bench_render PRIVATE distinct SQLite::SQLite3)
+target_include_directories(bench_render PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+distinct_target_flags(bench_render)
