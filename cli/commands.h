@@ -20,5 +20,6 @@ void add_demo(CLI::App& app, int& exit_code);
 void add_retrieval(CLI::App& app, int& exit_code);  // eval, query
 void add_export(CLI::App& app, int& exit_code);
 void add_render(CLI::App& app, int& exit_code);
+void add_icons(CLI::App& app, int& exit_code);   // icon, icons
 
 }  // namespace distinct::cli

@@ -3,35 +3,17 @@
 // which is all that flat-coloured plots need to come out small.
 #include "plot.h"
 
+#include "distinct/render.h"
+
 #include <algorithm>
 #include <array>
-#include <cctype>
 #include <cmath>
 #include <cstdint>
-#include <map>
 
 namespace distinct::cli {
 namespace {
 
 constexpr int kW = 960, kH = 640, kLeft = 70, kRight = 330, kTop = 40, kBottom = 60;
-
-// 3 x 5 glyphs, one row of 3 bits per entry (MSB left); lower case drawn as upper case.
-const std::map<char, std::array<std::uint8_t, 5>>& glyphs() {
-  static const std::map<char, std::array<std::uint8_t, 5>> g = {
-      {'0', {7, 5, 5, 5, 7}}, {'1', {2, 6, 2, 2, 7}}, {'2', {7, 1, 7, 4, 7}}, {'3', {7, 1, 7, 1, 7}},
-      {'4', {5, 5, 7, 1, 1}}, {'5', {7, 4, 7, 1, 7}}, {'6', {7, 4, 7, 5, 7}}, {'7', {7, 1, 1, 1, 1}},
-      {'8', {7, 5, 7, 5, 7}}, {'9', {7, 5, 7, 1, 7}}, {'A', {2, 5, 7, 5, 5}}, {'B', {6, 5, 6, 5, 6}},
-      {'C', {3, 4, 4, 4, 3}}, {'D', {6, 5, 5, 5, 6}}, {'E', {7, 4, 6, 4, 7}}, {'F', {7, 4, 6, 4, 4}},
-      {'G', {3, 4, 5, 5, 3}}, {'H', {5, 5, 7, 5, 5}}, {'I', {7, 2, 2, 2, 7}}, {'J', {1, 1, 1, 5, 2}},
-      {'K', {5, 5, 6, 5, 5}}, {'L', {4, 4, 4, 4, 7}}, {'M', {5, 7, 7, 5, 5}}, {'N', {6, 5, 5, 5, 5}},
-      {'O', {2, 5, 5, 5, 2}}, {'P', {6, 5, 6, 4, 4}}, {'Q', {2, 5, 5, 6, 3}}, {'R', {6, 5, 6, 5, 5}},
-      {'S', {3, 4, 2, 1, 6}}, {'T', {7, 2, 2, 2, 2}}, {'U', {5, 5, 5, 5, 7}}, {'V', {5, 5, 5, 5, 2}},
-      {'W', {5, 5, 7, 7, 5}}, {'X', {5, 5, 2, 5, 5}}, {'Y', {5, 5, 2, 2, 2}}, {'Z', {7, 1, 2, 4, 7}},
-      {'.', {0, 0, 0, 0, 2}}, {',', {0, 0, 0, 2, 4}}, {'=', {0, 7, 0, 7, 0}}, {'-', {0, 0, 7, 0, 0}},
-      {'(', {1, 2, 2, 2, 1}}, {')', {4, 2, 2, 2, 4}}, {':', {0, 2, 0, 2, 0}}, {'_', {0, 0, 0, 0, 7}},
-      {'/', {1, 1, 2, 4, 4}}, {'%', {5, 1, 2, 4, 5}}, {'+', {0, 2, 7, 2, 0}}, {' ', {0, 0, 0, 0, 0}}};
-  return g;
-}
 
 // Palette: 0 white, 1 black, 2 grid grey, then curve colours.
 const std::vector<std::array<std::uint8_t, 3>> kPalette = {
@@ -64,11 +46,11 @@ struct Image {
   // Text at scale 2 (6 x 10 px per glyph, 8 px advance); vertical: rotated 90 degrees left.
   void text(int x, int y, const std::string& s, std::uint8_t c, bool vertical = false) {
     for (std::size_t i = 0; i < s.size(); ++i) {
-      auto it = glyphs().find(char(std::toupper(static_cast<unsigned char>(s[i]))));
-      if (it == glyphs().end()) continue;
+      const std::array<std::uint8_t, 5>* g = glyph(s[i]);
+      if (!g) continue;
       for (int row = 0; row < 5; ++row)
         for (int col = 0; col < 3; ++col)
-          if (it->second[std::size_t(row)] & (4 >> col))
+          if ((*g)[std::size_t(row)] & (4 >> col))
             for (int k = 0; k < 4; ++k) {
               const int gx = col * 2 + k % 2, gy = row * 2 + k / 2;
               if (vertical) set(x + gy, y - int(i) * 8 - gx, c);

@@ -21,6 +21,7 @@ add_library(distinct SHARED
   retrieval/centroid.cpp
   render/export.cpp
   render/raster.cpp
+  render/text.cpp
   synth/shapes.cpp
   synth/demo.cpp
   util/sha256.cpp

@@ -211,6 +211,14 @@ add_test(NAME cli_render_bad_size COMMAND ${cli} render ${scratch}/demo/demo.db 
 set_tests_properties(cli_render_bad_size PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "--size must be WxH")
 add_test(NAME cli_render_unknown_mesh COMMAND ${cli} render ${scratch}/demo/demo.db nope --out ${scratch}/x.png)
 set_tests_properties(cli_render_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
+add_test(NAME cli_icon COMMAND ${cli} icon ${scratch}/demo/demo.db hammer_02 --out ${scratch}/hammer_02_icon.png --size 64)
+set_tests_properties(cli_icon PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "wrote .*hammer_02_icon.png: 64x64, its most distinctive region at scale 0.25 \\(distinction [01][.][0-9]+\\)")
+add_test(NAME cli_icons COMMAND ${cli} icons ${scratch}/demo/demo.db --out ${scratch}/icons --size 48)
+set_tests_properties(cli_icons PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "wrote 48 icons and .*contact_sheet.png \\(420x[0-9]+\\)")
+add_test(NAME cli_icon_unknown_mesh COMMAND ${cli} icon ${scratch}/demo/demo.db nope --out ${scratch}/nope_icon.png)
+set_tests_properties(cli_icon_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
 add_test(NAME cli_query_file_json COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/mug.off --k 1 --top 2 --json)
 set_tests_properties(cli_query_file_json PROPERTIES FIXTURES_REQUIRED "demodb;mug"
   PASS_REGULAR_EXPRESSION "\"results\":\\[\\{\"rank\":1,\"mesh\":\"[a-z_0-9]+\",\"class\":\"[a-z]+\",\"cost\":[0-9.e-]+,\"pairs\":\\[\\{\"query_point\"")

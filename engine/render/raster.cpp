@@ -116,6 +116,14 @@ View auto_view(const Mesh& mesh, std::span<const float> values) {
   return v;
 }
 
+View view_from(const Vec3& direction) {
+  const V3 u = unit(v3(direction));
+  View v;
+  v.azimuth = std::atan2(u.y, u.x) * 180 / std::numbers::pi;
+  v.elevation = std::asin(std::clamp(u.z, -1.0, 1.0)) * 180 / std::numbers::pi;
+  return v;
+}
+
 Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const RenderOptions& o) {
   if (o.width < 16 || o.height < 16 || o.width > 8192 || o.height > 8192)
     return Status(ErrorCode::invalid_argument, "image size must be 16..8192 pixels a side");
@@ -132,7 +140,8 @@ Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const
   for (const Vec3& p : mesh.vertices) reach = std::max(reach, norm(v3(p) - centre));
   if (!(reach > 0)) reach = 1;
   const View view = o.view ? *o.view : auto_view(mesh, values);
-  const Camera cam = make_camera(view, centre, 1.05 * reach / std::max(1e-6, o.zoom), W, H);
+  const double half = o.extent && *o.extent > 0 ? *o.extent : 1.05 * reach / std::max(1e-6, o.zoom);
+  const Camera cam = make_camera(view, centre, half, W, H);
   // Light from beside the camera (up and to the left of it), both faces lit.
   const V3 light = unit(cam.toward + 0.45 * cam.up + (-0.35) * cam.right);
   std::vector<float> zbuf(std::size_t(W) * H, -std::numeric_limits<float>::infinity());

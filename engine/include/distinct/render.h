@@ -2,6 +2,7 @@
 // not): the colour map and coloured-mesh export. engine/render/.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -63,8 +64,9 @@ struct RenderOptions {
   std::optional<View> view;     // empty: auto_view()
   double lo = 0, hi = 1;        // the colour map's range (cool_warm of normalized value)
   std::vector<Ball> balls;
-  double zoom = 1;              // > 1 narrows the frame around `focus` (icons)
+  double zoom = 1;              // > 1 narrows the frame around `focus`
   std::optional<Vec3> focus;    // the frame's centre (default: the mesh's bounding-box centre)
+  std::optional<double> extent; // half the shorter side of the frame, in mesh units (icons); overrides zoom
   Rgb background{255, 255, 255};
 };
 
@@ -76,12 +78,22 @@ struct RenderOptions {
 // (no direction stands out) or there are no values.
 View auto_view(const Mesh& mesh, std::span<const float> values);
 
+// The view from `direction` (any length > 0), e.g. along a surface normal.
+View view_from(const Vec3& direction);
+
 // An orthographic, z-buffered, 2x2-supersampled render of `mesh` (two-sided Lambert shading
 // under a light beside the camera) coloured per vertex by `values` (interpolated across
 // triangles; NaN: grey), with `balls` on top in depth. The frame fits the mesh's bounding
 // sphere. Errors: invalid_argument on a size outside 16..8192, a values count that is not the
 // vertex count, or a mesh without triangles.
 Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const RenderOptions& options);
+
+// The 3 x 5 bitmap of a character (rows of 3 bits, most significant left; lower case as upper
+// case), or nullptr for one the font lacks (engine/render/text.cpp).
+const std::array<std::uint8_t, 5>* glyph(char c);
+// Draws `s` with its top-left corner at (x, y), each font pixel `scale` x `scale`, 4 x scale
+// pixels per character; clipped to the image.
+void draw_text(Image& image, int x, int y, const std::string& s, Rgb colour, int scale = 2);
 
 // PNG by libpng (8-bit RGB), written to path + ".part" and renamed. Errors: io_error.
 Status write_png(const std::string& path, const Image& image);

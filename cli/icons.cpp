@@ -1,0 +1,200 @@
+// `distinct icon DB MESH --out FILE.png` and `distinct icons DB --out DIR`: thumbnails zoomed
+// onto each mesh's most distinctive region at the smallest scale (paper Sec. 6.2), and a
+// contact sheet of them with class names.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+
+#include "commands.h"
+#include "output.h"
+#include "distinct/render.h"
+
+namespace distinct::cli {
+namespace {
+
+struct IconInfo {
+  Image image;
+  double scale = 0, score = 0;
+};
+
+// The icon of `mesh`: its highest-scoring region at the parameter set's smallest scale,
+// framed so that the image just covers that region's sphere (half-extent 1.1 x its radius),
+// seen from outside along the sum of the region's outward normal and the direction from the
+// mesh's centre to the region, coloured by the vertex map of that scale.
+Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, const std::string& classification, bool stretch) {
+  Result<StoredMesh> m = db.mesh(mesh);
+  if (!m.ok()) return m.status();
+  Result<StoredRegions> regions = db.regions(mesh);
+  if (!regions.ok()) return regions.status();
+  if (regions->scales.empty()) return Status(ErrorCode::not_found, mesh + ": no regions");
+  ScoreQuery q;
+  q.classification = classification;
+  q.scale = *std::min_element(regions->scales.begin(), regions->scales.end());
+  Result<RegionScores> rs = db.region_scores(mesh, q);
+  if (!rs.ok()) return rs.status();
+  Result<StoredVertexMap> vm = db.vertex_map(mesh, q);
+  if (!vm.ok()) return vm.status();
+  std::size_t best = SIZE_MAX;
+  for (std::size_t i = 0; i < rs->scores.size(); ++i)
+    if (rs->scores[i] && (best == SIZE_MAX || *rs->scores[i] > *rs->scores[best])) best = i;
+  if (best == SIZE_MAX || best >= regions->normals.size())
+    return Status(ErrorCode::not_found, mesh + ": no scored region (its class has no other member?)");
+  const Vec3 c = regions->centres[best];
+  Vec3 n = regions->normals[best];
+  Vec3 out{};
+  double on = 0, oo = 0;
+  for (int k = 0; k < 3; ++k) {
+    out[k] = float(c[k] - m->frame.centre[k]);
+    on += double(out[k]) * n[k];
+    oo += double(out[k]) * out[k];
+  }
+  if (on < 0)
+    for (float& x : n) x = -x;
+  Vec3 dir{};
+  const double ol = std::sqrt(oo);
+  for (int k = 0; k < 3; ++k) dir[k] = float(n[k] + (ol > 0 ? out[k] / ol : 0.0));
+  if (std::abs(dir[0]) + std::abs(dir[1]) + std::abs(dir[2]) < 1e-6) dir = n;
+  RenderOptions ro;
+  ro.width = ro.height = size;
+  ro.focus = c;
+  ro.extent = 1.1 * q.scale * m->frame.radius_max;
+  ro.view = view_from(dir);
+  if (stretch) {
+    ro.lo = HUGE_VAL;
+    ro.hi = -HUGE_VAL;
+    for (float v : vm->values)
+      if (!std::isnan(v)) ro.lo = std::min(ro.lo, double(v)), ro.hi = std::max(ro.hi, double(v));
+    if (!(ro.lo <= ro.hi)) ro.lo = 0, ro.hi = 1;
+  }
+  Result<Image> img = render_mesh(m->mesh, vm->values, ro);
+  if (!img.ok()) return img.status();
+  return IconInfo{std::move(*img), q.scale, *rs->scores[best]};
+}
+
+std::string sql_text(const std::string& s) {
+  std::string o = "'";
+  for (char ch : s) o += ch == '\'' ? std::string("''") : std::string(1, ch);
+  return o + "'";
+}
+
+}  // namespace
+
+void add_icons(CLI::App& app, int& exit_code) {
+  struct Args {
+    std::string db, mesh, out, classification;
+    int size = 128;
+    int columns = 8;
+    bool stretch = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* one = app.add_subcommand("icon", "A thumbnail zoomed onto a mesh's most distinctive region (paper Sec. 6.2)");
+  one->add_option("db", a->db, "Database file")->required();
+  one->add_option("mesh", a->mesh, "Mesh name")->required();
+  one->add_option("--out", a->out, "Output PNG file")->required();
+  one->add_option("--size", a->size, "Icon size in pixels (square)")->capture_default_str()->check(CLI::Range(16, 4096));
+  one->add_option("--classification", a->classification, "Classification (default: the only one)");
+  one->add_flag("--stretch", a->stretch, "Colour from the mesh's own lowest to highest value instead of 0 to 1");
+  one->callback([a, &exit_code] {
+    OpenOptions oo;
+    oo.read_only = true;
+    auto db = open_or_report(a->db, "icon", oo);
+    if (!db) {
+      exit_code = 1;
+      return;
+    }
+    Result<IconInfo> icon = make_icon(*db, a->mesh, a->size, a->classification, a->stretch);
+    Status s = icon.ok() ? write_png(a->out, icon->image) : icon.status();
+    if (!s.ok()) {
+      std::cerr << "distinct icon: " << s.message() << "\n";
+      exit_code = 1;
+      return;
+    }
+    std::printf("wrote %s: %dx%d, its most distinctive region at scale %g (distinction %.3f)\n", a->out.c_str(), a->size,
+                a->size, icon->scale, icon->score);
+  });
+
+  auto b = std::make_shared<Args>();
+  auto* all = app.add_subcommand("icons", "An icon per classified mesh and a contact sheet of them (paper Sec. 6.2)");
+  all->add_option("db", b->db, "Database file")->required();
+  all->add_option("--out", b->out, "Output directory (created): MESH.png per mesh and contact_sheet.png")->required();
+  all->add_option("--classification", b->classification, "Classification (default: the only one)");
+  all->add_option("--size", b->size, "Icon size in pixels")->capture_default_str()->check(CLI::Range(16, 1024));
+  all->add_option("--columns", b->columns, "Icons per row of the contact sheet")->capture_default_str()->check(CLI::Range(1, 64));
+  all->add_flag("--stretch", b->stretch, "Colour each mesh from its own lowest to highest value");
+  all->callback([b, &exit_code] {
+    OpenOptions oo;
+    oo.read_only = true;
+    auto db = open_or_report(b->db, "icons", oo);
+    if (!db) {
+      exit_code = 1;
+      return;
+    }
+    std::string cf = b->classification;
+    if (cf.empty()) {
+      Result<QueryResult> r = db->query("SELECT DISTINCT classification FROM mesh_classes ORDER BY 1");
+      if (!r.ok() || r->rows.size() != 1) {
+        std::cerr << "distinct icons: give --classification (the database has " << (r.ok() ? r->rows.size() : 0)
+                  << " classifications)\n";
+        exit_code = 1;
+        return;
+      }
+      cf = r->rows[0][0].text;
+    }
+    Result<QueryResult> members =
+        db->query("SELECT mesh, class FROM mesh_classes WHERE classification = " + sql_text(cf) + " ORDER BY class, mesh");
+    if (!members.ok() || members->rows.empty()) {
+      std::cerr << "distinct icons: no classified meshes in '" << cf << "'\n";
+      exit_code = 1;
+      return;
+    }
+    std::error_code ec;
+    std::filesystem::create_directories(b->out, ec);
+    if (ec) {
+      std::cerr << "distinct icons: cannot create " << b->out << ": " << ec.message() << "\n";
+      exit_code = 1;
+      return;
+    }
+    const int n = int(members->rows.size()), cols = std::min(b->columns, n), rows = (n + cols - 1) / cols;
+    const int cell = b->size, caption = 26, pad = 4;
+    Image sheet;
+    sheet.width = cols * (cell + pad) + pad;
+    sheet.height = rows * (cell + caption + pad) + pad;
+    sheet.rgb.assign(std::size_t(sheet.width) * sheet.height * 3, 255);
+    Progress progress;
+    std::size_t failed = 0;
+    for (int i = 0; i < n; ++i) {
+      const std::string& mesh = members->rows[std::size_t(i)][0].text;
+      const std::string& cls = members->rows[std::size_t(i)][1].text;
+      progress.update(std::size_t(i), std::size_t(n), mesh);
+      Result<IconInfo> icon = make_icon(*db, mesh, cell, cf, b->stretch);
+      Status s = icon.ok() ? write_png((std::filesystem::path(b->out) / (mesh + ".png")).string(), icon->image) : icon.status();
+      if (!s.ok()) {
+        std::cerr << "\ndistinct icons: " << s.message() << "\n";
+        ++failed;
+        continue;
+      }
+      const int x0 = pad + (i % cols) * (cell + pad), y0 = pad + (i / cols) * (cell + caption + pad);
+      for (int y = 0; y < cell; ++y)
+        std::copy_n(&icon->image.rgb[std::size_t(y) * cell * 3], cell * 3,
+                    &sheet.rgb[(std::size_t(y0 + y) * sheet.width + x0) * 3]);
+      const std::size_t chars = std::size_t(cell / 8);
+      draw_text(sheet, x0, y0 + cell + 3, cls.substr(0, chars), Rgb{0, 0, 0}, 2);
+      draw_text(sheet, x0, y0 + cell + 16, mesh.substr(0, std::size_t(cell / 4)), Rgb{90, 90, 90}, 1);
+    }
+    progress.finish();
+    const std::string sheet_path = (std::filesystem::path(b->out) / "contact_sheet.png").string();
+    if (Status s = write_png(sheet_path, sheet); !s.ok()) {
+      std::cerr << "distinct icons: " << s.message() << "\n";
+      exit_code = 1;
+      return;
+    }
+    const std::string failures = failed ? ", " + std::to_string(failed) + " failed" : "";
+    std::printf("wrote %d icons and %s (%dx%d)%s\n", n - int(failed), sheet_path.c_str(), sheet.width, sheet.height,
+                failures.c_str());
+    if (failed) exit_code = 1;
+  });
+}
+
+}  // namespace distinct::cli
