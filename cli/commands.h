@@ -21,5 +21,6 @@ void add_retrieval(CLI::App& app, int& exit_code);  // eval, query
 void add_export(CLI::App& app, int& exit_code);
 void add_render(CLI::App& app, int& exit_code);
 void add_icons(CLI::App& app, int& exit_code);   // icon, icons
+void add_simplify(CLI::App& app, int& exit_code);
 
 }  // namespace distinct::cli

@@ -15,40 +15,6 @@
 namespace distinct::cli {
 namespace {
 
-// Squared distance from p to triangle t of m (Ericson, Real-Time Collision Detection 5.1.5).
-double point_triangle_d2(const Mesh& m, std::size_t t, const Vec3& p) {
-  auto v = [&](int k) { return m.vertices[m.triangles[t][k]]; };
-  const Vec3 a = v(0), b = v(1), c = v(2);
-  auto sub = [](const Vec3& x, const Vec3& y) { return std::array<double, 3>{double(x[0]) - y[0], double(x[1]) - y[1], double(x[2]) - y[2]}; };
-  auto dot = [](const std::array<double, 3>& x, const std::array<double, 3>& y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
-  const auto ab = sub(b, a), ac = sub(c, a), ap = sub(p, a);
-  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
-  std::array<double, 3> q;
-  auto at = [&](double u, double w) {
-    return std::array<double, 3>{a[0] + u * ab[0] + w * ac[0], a[1] + u * ab[1] + w * ac[1], a[2] + u * ab[2] + w * ac[2]};
-  };
-  if (d1 <= 0 && d2 <= 0) q = at(0, 0);
-  else {
-    const auto bp = sub(p, b);
-    const double d3 = dot(ab, bp), d4 = dot(ac, bp);
-    const auto cp = sub(p, c);
-    const double d5 = dot(ab, cp), d6 = dot(ac, cp);
-    const double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
-    if (d3 >= 0 && d4 <= d3) q = at(1, 0);
-    else if (d6 >= 0 && d5 <= d6) q = at(0, 1);
-    else if (vc <= 0 && d1 >= 0 && d3 <= 0) q = at(d1 / (d1 - d3), 0);
-    else if (vb <= 0 && d2 >= 0 && d6 <= 0) q = at(0, d2 / (d2 - d6));
-    else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-      const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-      q = at(1 - w, w);
-    } else {
-      const double den = 1 / (va + vb + vc);
-      q = at(vb * den, vc * den);
-    }
-  }
-  const double x = p[0] - q[0], y = p[1] - q[1], z = p[2] - q[2];
-  return x * x + y * y + z * z;
-}
 
 int run(const std::string& dir, std::uint32_t points) {
   namespace fs = std::filesystem;

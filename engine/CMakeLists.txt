@@ -7,6 +7,7 @@ add_library(distinct SHARED
   mesh/read_obj.cpp
   mesh/load.cpp
   mesh/frame.cpp
+  mesh/distance.cpp
   sample/stratified.cpp
   descriptor/gedt.cpp
   descriptor/spherical_harmonics.cpp
@@ -22,6 +23,7 @@ add_library(distinct SHARED
   render/export.cpp
   render/raster.cpp
   render/text.cpp
+  simplify/simplify.cpp
   synth/shapes.cpp
   synth/demo.cpp
   util/sha256.cpp

@@ -14,7 +14,8 @@ include(doctest)
 add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descriptor_test.cpp retrieval_test.cpp
   store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp read_test.cpp contract_test.cpp
   retrieval_match_test.cpp
-  render_test.cpp)
+  render_test.cpp
+  simplify_test.cpp)
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY})
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
@@ -219,6 +220,13 @@ set_tests_properties(cli_icons PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "wrote 48 icons and .*contact_sheet.png \\(420x[0-9]+\\)")
 add_test(NAME cli_icon_unknown_mesh COMMAND ${cli} icon ${scratch}/demo/demo.db nope --out ${scratch}/nope_icon.png)
 set_tests_properties(cli_icon_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
+add_test(NAME cli_simplify COMMAND ${cli} simplify ${scratch}/demo/demo.db mug_03 --faces 300 --out ${scratch}/mug_03_simple.ply)
+set_tests_properties(cli_simplify PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "wrote .*mug_03_simple.ply: [0-9]+ -> (300|2[0-9][0-9]) triangles \\(distinction weights")
+add_test(NAME cli_simplify_too_many COMMAND ${cli} simplify ${scratch}/demo/demo.db mug_03 --faces 999999 --out ${scratch}/x.ply)
+set_tests_properties(cli_simplify_too_many PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "mug_03: target face count must be 1..[0-9]+")
+add_test(NAME cli_simplify_no_map COMMAND ${cli} simplify ${scratch}/cli.db torus --faces 10 --out ${scratch}/x.ply)
+set_tests_properties(cli_simplify_no_map PROPERTIES FIXTURES_REQUIRED clidb_torus PASS_REGULAR_EXPRESSION "run `distinct recompute`")
 add_test(NAME cli_query_file_json COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/mug.off --k 1 --top 2 --json)
 set_tests_properties(cli_query_file_json PROPERTIES FIXTURES_REQUIRED "demodb;mug"
   PASS_REGULAR_EXPRESSION "\"results\":\\[\\{\"rank\":1,\"mesh\":\"[a-z_0-9]+\",\"class\":\"[a-z]+\",\"cost\":[0-9.e-]+,\"pairs\":\\[\\{\"query_point\"")
@@ -241,3 +249,8 @@ add_executable(bench_render bench/bench_render.cpp)
 target_link_libraries(bench_render PRIVATE distinct SQLite::SQLite3)
 target_include_directories(bench_render PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 distinct_target_flags(bench_render)
+
+add_executable(bench_simplify bench/bench_simplify.cpp)
+target_link_libraries(bench_simplify PRIVATE distinct SQLite::SQLite3)
+target_include_directories(bench_simplify PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+distinct_target_flags(bench_simplify)

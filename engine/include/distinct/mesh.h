@@ -5,6 +5,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -62,6 +63,12 @@ Result<Mesh> parse_mesh(std::string_view bytes, const std::string& name,
 
 // Writes an ASCII OFF file. Errors: io_error.
 Status write_off(const Mesh& mesh, const std::string& path);
+
+// Squared distance from p to triangle t of m (its closest point; REQUIRES: t < triangles).
+double point_triangle_d2(const Mesh& m, std::size_t t, const Vec3& p);
+// For each point, its distance to the closest point of `to`'s surface (brute force over the
+// triangles, on `threads` threads; +infinity for a mesh without triangles).
+std::vector<double> distances_to_surface(std::span<const Vec3> points, const Mesh& to, unsigned threads = 2);
 
 // The normalization frame of a surface (reference/hsd.md):
 //   centre      area-weighted centroid of the triangles;
