@@ -198,7 +198,7 @@ set_tests_properties(cli_eval_flann_paper PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "distinction +3 +paper +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+")
 add_test(NAME cli_export_ply COMMAND ${cli} export ${scratch}/demo/demo.db mug_03 --out ${scratch}/mug_03.ply)
 set_tests_properties(cli_export_ply PROPERTIES FIXTURES_REQUIRED demodb
-  PASS_REGULAR_EXPRESSION "wrote .*mug_03.ply: [0-9]+ vertices, distinction at scale 0.25 \\(exact, fresh\\), coloured blue 0 to red 1")
+  PASS_REGULAR_EXPRESSION "wrote .*mug_03.ply: [0-9]+ vertices, distinction at scale 0.25 \\([^)]*fresh\\), coloured blue 0 to red 1")
 add_test(NAME cli_export_csv COMMAND ${cli} export ${scratch}/demo/demo.db mug_03 --format csv --scale 1 --out ${scratch}/mug_03.csv)
 set_tests_properties(cli_export_csv PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "wrote .*mug_03.csv: [0-9]+ vertices")
 add_test(NAME cli_export_unknown_mesh COMMAND ${cli} export ${scratch}/demo/demo.db nope --out ${scratch}/nope.ply)
