@@ -1,6 +1,6 @@
 # The `distinct` command-line tool.
 add_executable(distinct_cli main.cpp output.cpp options.cpp describe.cpp generate.cpp init.cpp ingest.cpp classify.cpp
-  inspect.cpp remove.cpp sql.cpp recompute.cpp demo.cpp retrieve.cpp plot.cpp export.cpp icons.cpp simplify.cpp)
+  inspect.cpp remove.cpp sql.cpp recompute.cpp demo.cpp retrieve.cpp plot.cpp export.cpp icons.cpp simplify.cpp gallery.cpp)
 set_target_properties(distinct_cli PROPERTIES OUTPUT_NAME distinct)
 target_link_libraries(distinct_cli PRIVATE distinct CLI11::CLI11)
 distinct_target_flags(distinct_cli)

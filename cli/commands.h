@@ -22,5 +22,6 @@ void add_export(CLI::App& app, int& exit_code);
 void add_render(CLI::App& app, int& exit_code);
 void add_icons(CLI::App& app, int& exit_code);   // icon, icons
 void add_simplify(CLI::App& app, int& exit_code);
+void add_gallery(CLI::App& app, int& exit_code);
 
 }  // namespace distinct::cli

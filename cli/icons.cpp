@@ -10,14 +10,18 @@
 #include "commands.h"
 #include "output.h"
 #include "distinct/render.h"
+#include "icon.h"
 
 namespace distinct::cli {
 namespace {
 
-struct IconInfo {
-  Image image;
-  double scale = 0, score = 0;
-};
+std::string sql_text(const std::string& s) {
+  std::string o = "'";
+  for (char ch : s) o += ch == '\'' ? std::string("''") : std::string(1, ch);
+  return o + "'";
+}
+
+}  // namespace
 
 // The icon of `mesh`: its highest-scoring region at the parameter set's smallest scale,
 // framed so that the image just covers that region's sphere (half-extent 1.1 x its radius),
@@ -72,14 +76,6 @@ Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, cons
   if (!img.ok()) return img.status();
   return IconInfo{std::move(*img), q.scale, *rs->scores[best]};
 }
-
-std::string sql_text(const std::string& s) {
-  std::string o = "'";
-  for (char ch : s) o += ch == '\'' ? std::string("''") : std::string(1, ch);
-  return o + "'";
-}
-
-}  // namespace
 
 void add_icons(CLI::App& app, int& exit_code) {
   struct Args {

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   distinct::cli::add_render(app, exit_code);
   distinct::cli::add_icons(app, exit_code);
   distinct::cli::add_simplify(app, exit_code);
+  distinct::cli::add_gallery(app, exit_code);
   distinct::cli::add_describe(app, exit_code);
   distinct::cli::add_generate(app, exit_code);
   try {

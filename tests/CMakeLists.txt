@@ -227,6 +227,19 @@ add_test(NAME cli_simplify_too_many COMMAND ${cli} simplify ${scratch}/demo/demo
 set_tests_properties(cli_simplify_too_many PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "mug_03: target face count must be 1..[0-9]+")
 add_test(NAME cli_simplify_no_map COMMAND ${cli} simplify ${scratch}/cli.db torus --faces 10 --out ${scratch}/x.ply)
 set_tests_properties(cli_simplify_no_map PROPERTIES FIXTURES_REQUIRED clidb_torus PASS_REGULAR_EXPRESSION "run `distinct recompute`")
+add_test(NAME cli_gallery COMMAND ${cli} gallery ${scratch}/demo/demo.db --out ${scratch}/gallery --size 96 --icon-size 48
+  --eval ${scratch}/evalout)
+set_tests_properties(cli_gallery PROPERTIES FIXTURES_REQUIRED "demodb;demoeval" FIXTURES_SETUP gallery
+  PASS_REGULAR_EXPRESSION "wrote .*gallery/index.html: 48 meshes")
+# The page in a real (headless) browser: every image must load, and a missing one must show.
+add_test(NAME gallery_in_browser COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gallery_check.sh ${scratch}/gallery)
+set_tests_properties(gallery_in_browser PROPERTIES FIXTURES_REQUIRED gallery
+  PASS_REGULAR_EXPRESSION "gallery-status: ok 97 images" FAIL_REGULAR_EXPRESSION "missing")
+add_test(NAME gallery_in_browser_missing COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gallery_check.sh ${scratch}/gallery --remove-one)
+set_tests_properties(gallery_in_browser_missing PROPERTIES FIXTURES_REQUIRED gallery
+  PASS_REGULAR_EXPRESSION "gallery-status: missing img/")
+add_test(NAME cli_gallery_no_eval COMMAND ${cli} gallery ${scratch}/demo/demo.db --out ${scratch}/gallery2 --eval ${scratch}/nowhere)
+set_tests_properties(cli_gallery_no_eval PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "pr.png: not found")
 add_test(NAME cli_query_file_json COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/mug.off --k 1 --top 2 --json)
 set_tests_properties(cli_query_file_json PROPERTIES FIXTURES_REQUIRED "demodb;mug"
   PASS_REGULAR_EXPRESSION "\"results\":\\[\\{\"rank\":1,\"mesh\":\"[a-z_0-9]+\",\"class\":\"[a-z]+\",\"cost\":[0-9.e-]+,\"pairs\":\\[\\{\"query_point\"")

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Opens a `distinct gallery` page in headless Chromium and prints what the page reports about
+# its images ("gallery-status: ok N images" or "gallery-status: missing ..."): the page checks
+# on load that every <img> decoded. With --remove-one, a copy of the gallery loses one image
+# first (the test that the check can fail).
+#   gallery_check.sh GALLERY_DIR [--remove-one]
+set -euo pipefail
+dir=$1
+browser=$(command -v chromium || command -v chromium-browser || true)
+if [ -z "$browser" ]; then
+  echo "gallery_check: no chromium (bash .ci/install-deps installs it)"
+  exit 1
+fi
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+if [ "${2:-}" = "--remove-one" ]; then
+  cp -r "$dir"/. "$work/gallery"
+  rm "$(ls "$work"/gallery/img/*.png | head -1)"
+  dir=$work/gallery
+fi
+"$browser" --headless --no-sandbox --disable-gpu --user-data-dir="$work/profile" \
+  --dump-dom "file://$(realpath "$dir")/index.html" 2>/dev/null | grep -o 'id="gallery-status">[^<]*' | sed 's/.*>//'
