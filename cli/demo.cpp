@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "distinct/synth.h"
 #include "options.h"
+#include "gallery.h"
 #include "output.h"
 
 namespace distinct::cli {
@@ -121,6 +122,16 @@ int run(const std::string& dir, std::uint32_t points) {
     else
       std::cout << "most distinctive part (scales 0.25-0.5): " << best_part << (best_part == planted[cls] ? " (the planted one)" : " (NOT the planted one)") << "\n";
   }
+  // A small gallery of it: every mesh rendered by distinction, with its icon.
+  GalleryOptions g;
+  g.label = "the built-in demo database";
+  g.out = (fs::path(dir) / "gallery").string();
+  g.classification = "demo";
+  g.size = 160;
+  g.icon = 80;
+  std::cout << "\n";
+  if (write_gallery(*db, g) != 0) return 1;
+  std::cout << "open " << (fs::path(g.out) / "index.html").string() << " in a browser to see where distinction lies\n";
   return 0;
 }
 

@@ -1,0 +1,22 @@
+// The static HTML gallery (`distinct gallery`, and the one `distinct demo` writes).
+#pragma once
+
+#include <string>
+
+#include "distinct/store.h"
+
+namespace distinct::cli {
+
+struct GalleryOptions {
+  std::string label;           // how the page names the database
+  std::string out;             // directory: index.html and img/
+  std::string classification;  // empty: the only one
+  std::string eval_dir;        // a `distinct eval --out` directory (its pr.png), or empty
+  int size = 256, icon = 96;   // render and icon sizes in pixels
+  double scale = 0.25;         // the renders' scale
+};
+
+// Writes the gallery; prints what it wrote (or why not) and returns the exit code (0 or 1).
+int write_gallery(Database& db, const GalleryOptions& options);
+
+}  // namespace distinct::cli
