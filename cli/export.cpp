@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <tuple>
 
 #include "distinct/retrieval.h"
 
@@ -56,16 +57,7 @@ void add_export(CLI::App& app, int& exit_code) {
       return;
     }
     double lo = 0, hi = 1;
-    if (a->stretch) {
-      lo = HUGE_VAL;
-      hi = -HUGE_VAL;
-      for (float v : vm->values)
-        if (!std::isnan(v)) {
-          lo = std::min(lo, double(v));
-          hi = std::max(hi, double(v));
-        }
-      if (!(lo <= hi)) lo = 0, hi = 1;
-    }
+    if (a->stretch) std::tie(lo, hi) = value_range(vm->values);
     const Status s = a->format == "csv" ? write_vertex_csv(a->out, m->mesh, vm->values)
                                         : write_colored_ply(a->out, m->mesh, vm->values, lo, hi);
     if (!s.ok()) {
@@ -156,13 +148,7 @@ void add_render(CLI::App& app, int& exit_code) {
     q.scale = a->scale;
     Result<StoredVertexMap> vm = db->vertex_map(a->mesh, q);
     if (!vm.ok()) return fail(vm.status());
-    if (a->stretch) {
-      ro.lo = HUGE_VAL;
-      ro.hi = -HUGE_VAL;
-      for (float v : vm->values)
-        if (!std::isnan(v)) ro.lo = std::min(ro.lo, double(v)), ro.hi = std::max(ro.hi, double(v));
-      if (!(ro.lo <= ro.hi)) ro.lo = 0, ro.hi = 1;
-    }
+    if (a->stretch) std::tie(ro.lo, ro.hi) = value_range(vm->values);
     if (a->regions > 0) {
       Result<RegionScores> rs = db->region_scores(a->mesh, q);
       if (!rs.ok()) return fail(rs.status());

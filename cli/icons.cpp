@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <tuple>
 
 #include "commands.h"
 #include "output.h"
@@ -65,13 +66,7 @@ Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, cons
   ro.focus = c;
   ro.extent = 1.1 * q.scale * m->frame.radius_max;
   ro.view = view_from(dir);
-  if (stretch) {
-    ro.lo = HUGE_VAL;
-    ro.hi = -HUGE_VAL;
-    for (float v : vm->values)
-      if (!std::isnan(v)) ro.lo = std::min(ro.lo, double(v)), ro.hi = std::max(ro.hi, double(v));
-    if (!(ro.lo <= ro.hi)) ro.lo = 0, ro.hi = 1;
-  }
+  if (stretch) std::tie(ro.lo, ro.hi) = value_range(vm->values);
   Result<Image> img = render_mesh(m->mesh, vm->values, ro);
   if (!img.ok()) return img.status();
   return IconInfo{std::move(*img), q.scale, *rs->scores[best]};

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <tuple>
 
 #include "commands.h"
 #include "output.h"
@@ -69,9 +70,7 @@ void add_simplify(CLI::App& app, int& exit_code) {
     if (shown.empty()) {
       shown.assign(r->mesh.vertices.size(), std::numeric_limits<float>::quiet_NaN());
     } else {
-      lo = HUGE_VAL;
-      hi = -HUGE_VAL;
-      for (float w : shown) lo = std::min(lo, double(w)), hi = std::max(hi, double(w));
+      std::tie(lo, hi) = value_range(shown);
     }
     if (Status s = write_colored_ply(a->out, r->mesh, shown, lo, hi, "weight"); !s.ok()) return fail(s);
     std::printf("wrote %s: %zu -> %zu triangles (%s weights, %zu vertices welded, %zu collapses) in %.2f s\n", a->out.c_str(),

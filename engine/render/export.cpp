@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "distinct/render.h"
+#include "util/atomic_file.h"
 
 namespace distinct {
 namespace {
@@ -26,30 +27,6 @@ constexpr std::array<std::array<double, 3>, 9> kCoolWarm{{{59, 76, 192},
                                                           {222, 96, 77},
                                                           {180, 4, 38}}};
 
-// Writes through `fill` into path + ".part", then renames over path.
-template <class Fill>
-Status write_atomically(const std::string& path, Fill&& fill) {
-  const std::string tmp = path + ".part";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Status(ErrorCode::io_error, path + ": cannot create: " + std::strerror(errno));
-    fill(out);
-    out.flush();
-    if (!out) {
-      out.close();
-      std::remove(tmp.c_str());
-      return Status(ErrorCode::io_error, path + ": write failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    return Status(ErrorCode::io_error, path + ": cannot write: " + ec.message());
-  }
-  return {};
-}
-
 template <class T>
 void put(std::ostream& out, T v) {
   // PLY binary_little_endian; the engine targets little-endian machines (as its blobs do).
@@ -57,6 +34,13 @@ void put(std::ostream& out, T v) {
 }
 
 }  // namespace
+
+std::pair<double, double> value_range(std::span<const float> values) {
+  double lo = HUGE_VAL, hi = -HUGE_VAL;
+  for (float v : values)
+    if (!std::isnan(v)) lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
+  return lo <= hi ? std::pair{lo, hi} : std::pair{0.0, 1.0};
+}
 
 Rgb cool_warm(double t) {
   if (std::isnan(t)) return {150, 170, 150};
@@ -74,7 +58,7 @@ Status write_colored_ply(const std::string& path, const Mesh& mesh, std::span<co
   if (values.size() != mesh.vertices.size())
     return Status(ErrorCode::invalid_argument, path + ": " + std::to_string(values.size()) + " values for " +
                                                    std::to_string(mesh.vertices.size()) + " vertices");
-  return write_atomically(path, [&](std::ostream& out) {
+  return detail::write_atomically(path, [&](std::ostream& out) {
     out << "ply\nformat binary_little_endian 1.0\ncomment distinct: per-vertex " << property
         << ", coloured by Moreland's cool-to-warm map over [" << lo << ", " << hi << "]\n"
         << "element vertex " << mesh.vertices.size() << "\nproperty float x\nproperty float y\nproperty float z\n"
@@ -99,7 +83,7 @@ Status write_vertex_csv(const std::string& path, const Mesh& mesh, std::span<con
   if (values.size() != mesh.vertices.size())
     return Status(ErrorCode::invalid_argument, path + ": " + std::to_string(values.size()) + " values for " +
                                                    std::to_string(mesh.vertices.size()) + " vertices");
-  return write_atomically(path, [&](std::ostream& out) {
+  return detail::write_atomically(path, [&](std::ostream& out) {
     out << "vertex,x,y,z," << property << "\n";
     out.precision(9);
     for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {

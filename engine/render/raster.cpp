@@ -15,23 +15,18 @@
 #include <numbers>
 
 #include "distinct/render.h"
+#include "util/atomic_file.h"
+#include "util/vec3d.h"
 
 namespace distinct {
 namespace {
 
-struct V3 {
-  double x = 0, y = 0, z = 0;
-};
-V3 operator-(V3 a, V3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-V3 operator+(V3 a, V3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-V3 operator*(double s, V3 a) { return {s * a.x, s * a.y, s * a.z}; }
-double dot(V3 a, V3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-V3 cross(V3 a, V3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
-double norm(V3 a) { return std::sqrt(dot(a, a)); }
-V3 unit(V3 a) {
-  const double n = norm(a);
-  return n > 0 ? (1 / n) * a : V3{0, 0, 1};
-}
+using detail::cross;
+using detail::dot;
+using detail::norm;
+using detail::unit;
+using detail::V3;
+
 V3 v3(const Vec3& p) { return {p[0], p[1], p[2]}; }
 
 V3 bbox_centre(const Mesh& m) {
@@ -223,7 +218,7 @@ Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const
 Status write_png(const std::string& path, const Image& image) {
   if (image.width <= 0 || image.height <= 0 || image.rgb.size() != std::size_t(image.width) * image.height * 3)
     return Status(ErrorCode::invalid_argument, path + ": not an RGB image");
-  const std::string tmp = path + ".part";
+  const std::string tmp = detail::part_path(path);
   png_image p;
   std::memset(&p, 0, sizeof p);
   p.version = PNG_IMAGE_VERSION;
@@ -236,13 +231,7 @@ Status write_png(const std::string& path, const Image& image) {
     std::remove(tmp.c_str());
     return Status(ErrorCode::io_error, path + ": cannot write: " + why);
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    return Status(ErrorCode::io_error, path + ": cannot write: " + ec.message());
-  }
-  return {};
+  return detail::commit_part(path);
 }
 
 }  // namespace distinct

@@ -14,19 +14,15 @@
 
 #include "distinct/simplify.h"
 #include "util/failure.h"
+#include "util/vec3d.h"
 
 namespace distinct {
 namespace {
 
-struct P3 {
-  double x = 0, y = 0, z = 0;
-};
-P3 operator-(P3 a, P3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-P3 operator+(P3 a, P3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-P3 operator*(double s, P3 a) { return {s * a.x, s * a.y, s * a.z}; }
-double dot(P3 a, P3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-P3 cross(P3 a, P3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
-double norm(P3 a) { return std::sqrt(dot(a, a)); }
+using P3 = detail::V3;
+using detail::cross;
+using detail::dot;
+using detail::norm;
 
 // Symmetric 4x4 quadric: a[0..9] = xx xy xz xw yy yz yw zz zw ww.
 struct Quadric {

@@ -7,6 +7,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "distinct/mesh.h"
@@ -24,6 +25,10 @@ struct Rgb {
 // with a green cast (no value). Interpolated linearly between the map's 9 control points as
 // matplotlib's "coolwarm" samples it.
 Rgb cool_warm(double t);
+
+// The lowest and highest non-NaN value (for a colour map stretched to a mesh's own range);
+// (0, 1) when there is none.
+std::pair<double, double> value_range(std::span<const float> values);
 
 // The value shown at `t` of a colour map normalized to [lo, hi] (t outside clamps).
 inline double normalized(double v, double lo, double hi) { return hi > lo ? (v - lo) / (hi - lo) : 0.5; }
