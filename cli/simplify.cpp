@@ -32,9 +32,7 @@ void add_simplify(CLI::App& app, int& exit_code) {
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
   cmd->add_option("--out", a->out, "Output PLY (coloured by the weight each vertex kept)")->required();
   cmd->callback([a, &exit_code] {
-    OpenOptions oo;
-    oo.read_only = true;
-    auto db = open_or_report(a->db, "simplify", oo);
+    auto db = open_or_report(a->db, "simplify");  // writable: saliency computed is kept
     if (!db) {
       exit_code = 1;
       return;
@@ -57,7 +55,7 @@ void add_simplify(CLI::App& app, int& exit_code) {
       for (float& w : so.weights)
         if (std::isnan(w)) w = 0;
     } else if (a->weight == "saliency") {
-      Result<std::vector<float>> s = mesh_saliency(m->mesh);
+      Result<std::vector<float>> s = db->vertex_saliency(a->mesh);
       if (!s.ok()) return fail(s.status());
       so.weights = std::move(*s);
     }

@@ -291,6 +291,9 @@ SELECT kind, parameters, points, seed FROM parameter_sets WHERE id = ?1;
 -- name: region_descriptors
 SELECT scale_index, value FROM descriptors WHERE region_id = ?1;
 
+-- name: mesh_content_hash
+SELECT content_hash FROM meshes WHERE id = ?1;
+
 -- name: saliency_of
 SELECT mesh_hash, vertex_values FROM vertex_saliency WHERE mesh_id = ?1;
 

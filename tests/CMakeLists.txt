@@ -227,6 +227,9 @@ set_tests_properties(cli_icon_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb W
 add_test(NAME cli_simplify COMMAND ${cli} simplify ${scratch}/demo/demo.db mug_03 --faces 300 --out ${scratch}/mug_03_simple.ply)
 set_tests_properties(cli_simplify PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "wrote .*mug_03_simple.ply: [0-9]+ -> (300|2[0-9][0-9]) triangles \\(distinction weights")
+add_test(NAME cli_simplify_saliency COMMAND ${cli} simplify ${scratch}/demo/demo.db chair_01 --faces 40 --weight saliency --out ${scratch}/chair_01_simple.ply)
+set_tests_properties(cli_simplify_saliency PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "wrote .*chair_01_simple.ply: [0-9]+ -> [0-9]+ triangles \\(saliency weights")
 add_test(NAME cli_simplify_too_many COMMAND ${cli} simplify ${scratch}/demo/demo.db mug_03 --faces 999999 --out ${scratch}/x.ply)
 set_tests_properties(cli_simplify_too_many PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "mug_03: target face count must be 1..[0-9]+")
 add_test(NAME cli_simplify_no_map COMMAND ${cli} simplify ${scratch}/cli.db torus --faces 10 --out ${scratch}/x.ply)

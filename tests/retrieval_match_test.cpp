@@ -267,6 +267,13 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
   CHECK(r.rows.size() == 2 * (4 * 2 + 2));
   // Saliency was computed once per mesh and kept.
   CHECK(db->query("SELECT count(*) FROM vertex_saliency").value().rows[0][0].text == std::to_string(n));
+  {
+    // The library's read of it (simplification's saliency weights) is the same per-vertex values.
+    const std::vector<float> stored = db->vertex_saliency(r.names[1]).value();
+    const StoredMesh sm = db->mesh(r.names[1]).value();
+    CHECK(stored == mesh_saliency(sm.mesh).value());
+    CHECK(db->vertex_saliency("no_such_mesh").status().code() == ErrorCode::not_found);
+  }
   for (const EvaluationRow& row : r.rows) {
     CHECK(row.mean.nearest_neighbor >= 0);
     CHECK(row.mean.dcg <= 1);

@@ -476,33 +476,35 @@ class Retriever {
   std::vector<double> saliency_;  // n x P, at the region centres
 };
 
-// Saliency at every region centre of the corpus (n x P): the stored vertex saliency where it
-// is fresh, else computed (in parallel) and, when the database is writable, stored.
-std::vector<double> region_saliency(detail::Connection& db, bool writable, const Corpus& c, unsigned threads) {
-  std::vector<std::vector<float>> vs(c.n);
-  std::vector<char> fresh(c.n, 0);
+// Mesh saliency per vertex of each mesh (ids, content hashes, names, geometry): the stored
+// values where they are of the current content, else computed (in parallel) and, when the
+// database is writable, stored in vertex_saliency.
+std::vector<std::vector<float>> vertex_saliencies(detail::Connection& db, bool writable, const std::vector<std::int64_t>& ids,
+                                                  const std::vector<std::string>& hashes, const std::vector<std::string>& names,
+                                                  const std::vector<Mesh>& meshes, unsigned threads) {
+  const std::size_t n = ids.size();
+  std::vector<std::vector<float>> vs(n);
+  std::vector<char> fresh(n, 0);
   {
     Statement s = db.prepare(detail::statement("saliency_of"));
-    for (std::size_t i = 0; i < c.n; ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
       s.reset();
-      s.bind(1, c.ids[i]);
-      if (!s.step() || s.text(0) != c.hashes[i]) continue;
+      s.bind(1, ids[i]);
+      if (!s.step() || s.text(0) != hashes[i]) continue;
       const auto blob = s.blob(1);
-      if (blob.size() % sizeof(float) != 0) fail(ErrorCode::corruption, c.names[i] + ": saliency of a bad size");
+      if (blob.size() % sizeof(float) != 0) fail(ErrorCode::corruption, names[i] + ": saliency of a bad size");
       vs[i].resize(blob.size() / sizeof(float));
       if (!blob.empty()) std::memcpy(vs[i].data(), blob.data(), blob.size());
       fresh[i] = 1;
     }
   }
-  std::vector<Mesh> meshes(c.n);
-  for (std::size_t i = 0; i < c.n; ++i) meshes[i] = detail::read_geometry(db, c.ids[i], true);
-  std::vector<std::string> errors(c.n);
-  detail::parallel_for(c.n, threads, 1, [&](std::size_t b, std::size_t e, unsigned) {
+  std::vector<std::string> errors(n);
+  detail::parallel_for(n, threads, 1, [&](std::size_t b, std::size_t e, unsigned) {
     for (std::size_t i = b; i < e; ++i) {
       if (fresh[i] && vs[i].size() == meshes[i].vertices.size()) continue;
       fresh[i] = 0;
       Result<std::vector<float>> v = mesh_saliency(meshes[i]);
-      if (!v.ok()) errors[i] = c.names[i] + ": " + v.status().message();
+      if (!v.ok()) errors[i] = names[i] + ": " + v.status().message();
       else vs[i] = std::move(*v);
     }
   });
@@ -511,15 +513,23 @@ std::vector<double> region_saliency(detail::Connection& db, bool writable, const
   if (writable) {
     detail::Transaction tx(db);
     Statement del = db.prepare(detail::statement("delete_saliency")), put = db.prepare(detail::statement("put_saliency"));
-    for (std::size_t i = 0; i < c.n; ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
       if (fresh[i]) continue;
       del.reset();
-      del.bind(1, c.ids[i]).run();
+      del.bind(1, ids[i]).run();
       put.reset();
-      put.bind(1, c.ids[i]).bind(2, c.hashes[i]).bind_blob(3, vs[i].data(), vs[i].size() * sizeof(float)).run();
+      put.bind(1, ids[i]).bind(2, hashes[i]).bind_blob(3, vs[i].data(), vs[i].size() * sizeof(float)).run();
     }
     tx.commit();
   }
+  return vs;
+}
+
+// Saliency at every region centre of the corpus (n x P), from vertex_saliencies().
+std::vector<double> region_saliency(detail::Connection& db, bool writable, const Corpus& c, unsigned threads) {
+  std::vector<Mesh> meshes(c.n);
+  for (std::size_t i = 0; i < c.n; ++i) meshes[i] = detail::read_geometry(db, c.ids[i], true);
+  const std::vector<std::vector<float>> vs = vertex_saliencies(db, writable, c.ids, c.hashes, c.names, meshes, threads);
   std::vector<double> out(c.n * c.P);
   for (std::size_t i = 0; i < c.n; ++i) {
     const std::vector<double> at = saliency_at(meshes[i], vs[i], std::span<const Vec3>(c.centres.data() + i * c.P, c.P));
@@ -949,6 +959,18 @@ RetrievalReport run_query(const PreparedRetrieval::Impl& p, QueryInput in) {
 }
 
 }  // namespace
+
+Result<std::vector<float>> Database::vertex_saliency(const std::string& mesh) {
+  return detail::guarded([&]() -> Result<std::vector<float>> {
+    Result<StoredMesh> m = this->mesh(mesh);
+    if (!m.ok()) return m.status();
+    Statement s = impl_->prepare("mesh_content_hash");
+    s.bind(1, m->id);
+    if (!s.step()) return Status(ErrorCode::not_found, "no mesh named '" + mesh + "'");
+    const std::string hash = s.text(0);
+    return vertex_saliencies(*impl_->db, !impl_->read_only, {m->id}, {hash}, {mesh}, {m->mesh}, 1).front();
+  });
+}
 
 Result<PreparedRetrieval> Database::prepare_retrieval(const RetrievalQuery& query) {
   return detail::guarded([&]() -> Result<PreparedRetrieval> {

@@ -387,6 +387,10 @@ class Database {
   // invalid_argument for a mesh the descriptor cannot describe.
   Result<RetrievalReport> retrieve(const std::string& mesh, const RetrievalQuery& query = {});
   Result<RetrievalReport> retrieve(const Mesh& mesh, const std::string& label, const RetrievalQuery& query = {});
+  // Mesh saliency (Lee et al. 2005) at every vertex of `mesh`: the stored values
+  // (vertex_saliency, shared with retrieval's saliency selection) when they are of the mesh's
+  // current content, else computed and, unless the database is read-only, stored.
+  Result<std::vector<float>> vertex_saliency(const std::string& mesh);
   // For many queries: read the targets' selection and descriptors (and build the FLANN index
   // when `settings.search` is flann) once, then answer each query from memory. A query
   // through `prepared` fails with `stale` when the distinction it selected by, the meshes or
