@@ -32,11 +32,6 @@ std::string html(const std::string& s) {
   return o;
 }
 
-std::string sql_quote(const std::string& s) {
-  std::string o = "'";
-  for (char ch : s) o += ch == '\'' ? std::string("''") : std::string(1, ch);
-  return o + "'";
-}
 
 // A file name for a mesh name (the page refers to it; names may hold any character).
 std::string file_stem(const std::string& name) {
@@ -52,15 +47,9 @@ int write_gallery(Database& db, const GalleryOptions& o) {
     std::cerr << "distinct gallery: " << m << "\n";
     return 1;
   };
-  std::string cf = o.classification;
-  if (cf.empty()) {
-    Result<QueryResult> r = db.query("SELECT DISTINCT classification FROM mesh_classes ORDER BY 1");
-    if (!r.ok() || r->rows.size() != 1) return fail("give --classification (the database has " + std::to_string(r.ok() ? r->rows.size() : 0) + ")");
-    cf = r->rows[0][0].text;
-  }
-  Result<QueryResult> members =
-      db.query("SELECT mesh, class FROM mesh_classes WHERE classification = " + sql_quote(cf) + " ORDER BY class, mesh");
-  if (!members.ok() || members->rows.empty()) return fail("no classified meshes in '" + cf + "'");
+  Result<ClassifiedMeshes> members = classified_meshes(db, o.classification);
+  if (!members.ok()) return fail(members.status().message());
+  const std::string& cf = members->classification;
   namespace fs = std::filesystem;
   std::error_code ec;
   fs::create_directories(fs::path(o.out) / "img", ec);
@@ -84,9 +73,8 @@ int write_gallery(Database& db, const GalleryOptions& o) {
   Progress progress;
   std::string current;
   std::size_t done = 0, failed = 0;
-  const std::size_t n = members->rows.size();
-  for (const auto& row : members->rows) {
-    const std::string &mesh = row[0].text, &cls = row[1].text;
+  const std::size_t n = members->meshes.size();
+  for (const auto& [mesh, cls] : members->meshes) {
     progress.update(done++, n, mesh);
     if (cls != current) {
       page << (current.empty() ? "" : "</div>\n") << "<h2>" << html(cls) << "</h2>\n<div>\n";

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "distinct/render.h"
 #include "distinct/store.h"
@@ -19,5 +21,13 @@ struct IconInfo {
 // mesh's centre to the region, coloured by the vertex map of that scale (stretch: from the
 // mesh's own lowest to highest value). Errors: the store's, or not_found without a scored region.
 Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, const std::string& classification, bool stretch);
+
+// The meshes of `classification` (empty: the database's only one) with their classes, ordered
+// by class then mesh, as `icons` and `gallery` lay them out.
+struct ClassifiedMeshes {
+  std::string classification;
+  std::vector<std::pair<std::string, std::string>> meshes;  // (mesh, class)
+};
+Result<ClassifiedMeshes> classified_meshes(Database& db, const std::string& classification);
 
 }  // namespace distinct::cli

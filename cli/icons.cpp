@@ -16,11 +16,6 @@
 namespace distinct::cli {
 namespace {
 
-std::string sql_text(const std::string& s) {
-  std::string o = "'";
-  for (char ch : s) o += ch == '\'' ? std::string("''") : std::string(1, ch);
-  return o + "'";
-}
 
 }  // namespace
 
@@ -70,6 +65,28 @@ Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, cons
   Result<Image> img = render_mesh(m->mesh, vm->values, ro);
   if (!img.ok()) return img.status();
   return IconInfo{std::move(*img), q.scale, *rs->scores[best]};
+}
+
+Result<ClassifiedMeshes> classified_meshes(Database& db, const std::string& classification) {
+  ClassifiedMeshes out;
+  out.classification = classification;
+  if (out.classification.empty()) {
+    Result<QueryResult> r = db.query("SELECT DISTINCT classification FROM mesh_classes ORDER BY 1");
+    if (!r.ok()) return r.status();
+    if (r->rows.size() != 1)
+      return Status(ErrorCode::invalid_argument,
+                    "give --classification (the database has " + std::to_string(r->rows.size()) + " classifications)");
+    out.classification = r->rows[0][0].text;
+  }
+  std::string quoted = "'";
+  for (char ch : out.classification) quoted += ch == '\'' ? std::string("''") : std::string(1, ch);
+  Result<QueryResult> members =
+      db.query("SELECT mesh, class FROM mesh_classes WHERE classification = " + quoted + "' ORDER BY class, mesh");
+  if (!members.ok()) return members.status();
+  if (members->rows.empty())
+    return Status(ErrorCode::not_found, "no classified meshes in '" + out.classification + "'");
+  for (const auto& row : members->rows) out.meshes.emplace_back(row[0].text, row[1].text);
+  return out;
 }
 
 void add_icons(CLI::App& app, int& exit_code) {
@@ -122,24 +139,13 @@ void add_icons(CLI::App& app, int& exit_code) {
       exit_code = 1;
       return;
     }
-    std::string cf = b->classification;
-    if (cf.empty()) {
-      Result<QueryResult> r = db->query("SELECT DISTINCT classification FROM mesh_classes ORDER BY 1");
-      if (!r.ok() || r->rows.size() != 1) {
-        std::cerr << "distinct icons: give --classification (the database has " << (r.ok() ? r->rows.size() : 0)
-                  << " classifications)\n";
-        exit_code = 1;
-        return;
-      }
-      cf = r->rows[0][0].text;
-    }
-    Result<QueryResult> members =
-        db->query("SELECT mesh, class FROM mesh_classes WHERE classification = " + sql_text(cf) + " ORDER BY class, mesh");
-    if (!members.ok() || members->rows.empty()) {
-      std::cerr << "distinct icons: no classified meshes in '" << cf << "'\n";
+    Result<ClassifiedMeshes> members = classified_meshes(*db, b->classification);
+    if (!members.ok()) {
+      std::cerr << "distinct icons: " << members.status().message() << "\n";
       exit_code = 1;
       return;
     }
+    const std::string& cf = members->classification;
     std::error_code ec;
     std::filesystem::create_directories(b->out, ec);
     if (ec) {
@@ -147,7 +153,7 @@ void add_icons(CLI::App& app, int& exit_code) {
       exit_code = 1;
       return;
     }
-    const int n = int(members->rows.size()), cols = std::min(b->columns, n), rows = (n + cols - 1) / cols;
+    const int n = int(members->meshes.size()), cols = std::min(b->columns, n), rows = (n + cols - 1) / cols;
     const int cell = b->size, caption = 26, pad = 4;
     Image sheet;
     sheet.width = cols * (cell + pad) + pad;
@@ -156,8 +162,7 @@ void add_icons(CLI::App& app, int& exit_code) {
     Progress progress;
     std::size_t failed = 0;
     for (int i = 0; i < n; ++i) {
-      const std::string& mesh = members->rows[std::size_t(i)][0].text;
-      const std::string& cls = members->rows[std::size_t(i)][1].text;
+      const auto& [mesh, cls] = members->meshes[std::size_t(i)];
       progress.update(std::size_t(i), std::size_t(n), mesh);
       Result<IconInfo> icon = make_icon(*db, mesh, cell, cf, b->stretch);
       Status s = icon.ok() ? write_png((std::filesystem::path(b->out) / (mesh + ".png")).string(), icon->image) : icon.status();
