@@ -45,7 +45,7 @@ int run_classify(const ClassifyArgs& a) {
   if (a.json) {
     std::cout << "{\"classification\":" << json_string(name) << ",\"version\":" << r->version
               << ",\"classes\":" << r->classes << ",\"assigned\":" << r->assigned << ",\"absent\":" << r->absent
-              << "}\n";
+              << ",\"unchanged\":" << (r->unchanged ? "true" : "false") << "}\n";
   } else {
     std::cout << "classification " << name << " (version " << r->version << "): " << r->classes << " classes, "
               << r->assigned << " meshes assigned";
@@ -54,6 +54,7 @@ int run_classify(const ClassifyArgs& a) {
       for (const std::string& m : r->absent_examples) std::cout << " " << m;
       std::cout << ")";
     }
+    if (r->unchanged) std::cout << "; identical to the stored classification, nothing changed";
     std::cout << "\n";
   }
   return 0;
@@ -73,6 +74,7 @@ void add_classify(CLI::App& app, int& exit_code) {
 
   struct RelabelArgs {
     std::string db, mesh, cls, classification = "default";
+    bool create = false;
   };
   auto r = std::make_shared<RelabelArgs>();
   auto* rel = app.add_subcommand("relabel", "Move a mesh into another class of a classification");
@@ -80,13 +82,14 @@ void add_classify(CLI::App& app, int& exit_code) {
   rel->add_option("mesh", r->mesh, "Mesh name")->required();
   rel->add_option("class", r->cls, "Class name (created at the root if new)")->required();
   rel->add_option("--classification", r->classification, "Classification")->capture_default_str();
+  rel->add_flag("--create", r->create, "Create the classification if it does not exist (else: an error)");
   rel->callback([r, &exit_code] {
     auto db = open_or_report(r->db, "relabel");
     if (!db) {
       exit_code = 1;
       return;
     }
-    Status s = db->relabel(r->classification, r->mesh, r->cls);
+    Status s = db->relabel(r->classification, r->mesh, r->cls, r->create);
     if (!s.ok()) {
       std::cerr << "distinct relabel: " << s.message() << "\n";
       exit_code = 1;

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "util/atomic_file.h"
 #include "distinct/descriptor.h"
 #include "options.h"
 
@@ -138,24 +139,19 @@ int run(const DescribeArgs& a) {
     std::cerr << "distinct describe: " << a.mesh << ": " << d.status().message() << "\n";
     return 1;
   }
-  std::ofstream file;
-  if (!a.output.empty()) {
-    file.open(a.output, std::ios::binary);
-    if (!file) {
-      std::cerr << "distinct describe: cannot create " << a.output << "\n";
-      return 1;
-    }
-  } else if (a.format == "bin" && isatty(STDOUT_FILENO)) {
+  if (a.output.empty() && a.format == "bin" && isatty(STDOUT_FILENO)) {
     std::cerr << "distinct describe: refusing to write binary to a terminal; use -o FILE or a pipe\n";
     return 2;
   }
-  std::ostream& out = a.output.empty() ? std::cout : file;
-  if (a.format == "csv") write_csv(out, *d);
-  else if (a.format == "json") write_json(out, a.mesh, *d);
-  else write_binary(out, *d);
-  out.flush();
-  if (!out) {
-    std::cerr << "distinct describe: write failed\n";
+  auto fill = [&](std::ostream& out) {
+    if (a.format == "csv") write_csv(out, *d);
+    else if (a.format == "json") write_json(out, a.mesh, *d);
+    else write_binary(out, *d);
+  };
+  if (a.output.empty()) {
+    fill(std::cout);  // a failed write to standard output is reported by main
+  } else if (Status st = detail::write_atomically(a.output, fill); !st.ok()) {
+    std::cerr << "distinct describe: " << st.message() << "\n";
     return 1;
   }
   if (!a.output.empty())

@@ -7,7 +7,7 @@ namespace {
 
 struct InspectArgs {
   std::string db, classification, format = "table";
-  bool json = false;
+  bool json = false, no_check = false;
 };
 
 std::string fmt(const InspectArgs& a) { return a.json ? "json" : a.format; }
@@ -59,7 +59,7 @@ int run_status(const InspectArgs& a) {
   ro.read_only = true;
   auto db = open_or_report(a.db, "status", ro);
   if (!db) return 1;
-  Result<StoreStatus> st = db->status();
+  Result<StoreStatus> st = db->status(10, !a.no_check);
   if (!st.ok()) {
     std::cerr << "distinct status: " << st.status().message() << "\n";
     return 1;
@@ -101,8 +101,10 @@ int run_status(const InspectArgs& a) {
       std::cout << (i ? "," : "") << "{\"mesh\":" << json_string(s.stale[i].mesh)
                 << ",\"parameter_set\":" << s.stale[i].parameter_set_id << ",\"reason\":" << json_string(s.stale[i].reason)
                 << "}";
+    std::cout << "],\"checked\":" << (s.checked ? "true" : "false") << ",\"damage\":[";
+    for (std::size_t i = 0; i < s.damage.size(); ++i) std::cout << (i ? "," : "") << json_string(s.damage[i]);
     std::cout << "]}\n";
-    return 0;
+    return s.damage.empty() ? 0 : 1;
   }
   std::cout << s.path << ": schema version " << s.schema_version << "\n"
             << "  " << s.meshes << " meshes (" << s.dropped_triangles << " zero-area triangles dropped on reading), "
@@ -130,6 +132,17 @@ int run_status(const InspectArgs& a) {
     for (const StaleRow& r : s.stale)
       std::cout << "    " << r.mesh << " / parameter set " << r.parameter_set_id << ": " << r.reason << "\n";
   }
+  if (!s.checked) {
+    std::cout << "  file: not checked (--no-check)\n";
+  } else if (s.damage.empty()) {
+    std::cout << "  file: sound (PRAGMA quick_check)\n";
+  } else {
+    std::cout << "  file: DAMAGED (PRAGMA quick_check):\n";
+    for (const std::string& d : s.damage) std::cout << "    " << d << "\n";
+    std::cerr << "distinct status: " << s.path << " is damaged; do not write to it. Recover what is readable with `sqlite3 "
+              << s.path << " .recover`, or restore a copy\n";
+    return 1;
+  }
   return 0;
 }
 
@@ -153,6 +166,7 @@ void add_inspect(CLI::App& app, int& exit_code) {
   auto* c3 = app.add_subcommand("status", "Counts, parameter sets, classifications, and what is stale and why");
   c3->add_option("db", st->db, "Database file")->required();
   c3->add_flag("--json", st->json, "Print JSON");
+  c3->add_flag("--no-check", st->no_check, "Skip reading every page for damage (PRAGMA quick_check, ~1 s per GB)");
   c3->callback([st, &exit_code] { exit_code = run_status(*st); });
 }
 

@@ -1,7 +1,27 @@
 // `distinct`: command-line front end of the distinct engine (thin glue over the library API).
+// Exit codes: 0 ok, 1 failed (or some input failed), 2 bad usage (CLI11's own codes are
+// mapped to 2). A failed write to standard output (a full disk, a closed pipe) is a failure.
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <iostream>
 
 #include "commands.h"
+
+namespace {
+
+// Flushes standard output and reports whether everything written to it arrived.
+bool output_ok() {
+  errno = 0;
+  std::cout.flush();
+  const bool flushed = std::fflush(stdout) == 0;
+  if (flushed && std::cout.good() && !std::ferror(stdout)) return true;
+  const int err = errno;
+  std::cerr << "distinct: cannot write the output: " << (err ? std::strerror(err) : "write error") << "\n";
+  return false;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"distinct: distinctive regions of 3D surfaces (Shilane & Funkhouser 2007)"};
@@ -27,7 +47,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    const int rc = app.exit(e);  // prints help, the version, or the usage error
+    if (!output_ok()) return 1;
+    return rc == 0 ? 0 : 2;
   }
+  if (!output_ok()) return 1;
   return exit_code;
 }

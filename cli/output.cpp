@@ -2,12 +2,52 @@
 #include "output.h"
 
 #include <algorithm>
+#include <cctype>
+#include <cstring>
 
 namespace distinct::cli {
 
+namespace {
+
+// Length of the well-formed UTF-8 sequence at s[i] (RFC 3629: no overlong forms, no
+// surrogates, nothing above U+10FFFF), or 0 when the byte there starts none.
+std::size_t utf8_length(const std::string& s, std::size_t i) {
+  const auto b = [&](std::size_t k) { return i + k < s.size() ? static_cast<unsigned char>(s[i + k]) : 0u; };
+  const unsigned c = b(0);
+  const auto cont = [&](std::size_t k) { return (b(k) & 0xC0u) == 0x80u; };
+  if (c < 0x80) return 1;
+  if (c >= 0xC2 && c <= 0xDF) return cont(1) ? 2 : 0;
+  if (c >= 0xE0 && c <= 0xEF) {
+    const unsigned lo = c == 0xE0 ? 0xA0 : 0x80, hi = c == 0xED ? 0x9F : 0xBF;
+    return b(1) >= lo && b(1) <= hi && cont(2) ? 3 : 0;
+  }
+  if (c >= 0xF0 && c <= 0xF4) {
+    const unsigned lo = c == 0xF0 ? 0x90 : 0x80, hi = c == 0xF4 ? 0x8F : 0xBF;
+    return b(1) >= lo && b(1) <= hi && cont(2) && cont(3) ? 4 : 0;
+  }
+  return 0;
+}
+
+}  // namespace
+
+// JSON text must be UTF-8: a byte that is not part of a well-formed sequence (a file name
+// in another encoding, say) becomes U+FFFD, as a browser would show it.
 std::string json_string(const std::string& s) {
   std::string out = "\"";
-  for (char c : s) {
+  for (std::size_t i = 0; i < s.size();) {
+    const char c = s[i];
+    const std::size_t n = utf8_length(s, i);
+    if (n == 0) {
+      out += "\\ufffd";
+      ++i;
+      continue;
+    }
+    if (n > 1) {
+      out.append(s, i, n);
+      i += n;
+      continue;
+    }
+    ++i;
     switch (c) {
       case '"': out += "\\\""; break;
       case '\\': out += "\\\\"; break;
@@ -15,9 +55,9 @@ std::string json_string(const std::string& s) {
       case '\t': out += "\\t"; break;
       case '\r': out += "\\r"; break;
       default:
-        if (static_cast<unsigned char>(c) < 0x20) {
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
           char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          std::snprintf(buf, sizeof buf, "\\u%04x", unsigned(static_cast<unsigned char>(c)));
           out += buf;
         } else {
           out += c;
@@ -25,6 +65,17 @@ std::string json_string(const std::string& s) {
     }
   }
   return out + "\"";
+}
+
+// A number as JSON allows it (SQLite prints overflowed reals as "Inf" and NaN as NULL).
+bool json_number(const std::string& v) {
+  if (v.empty()) return false;
+  std::size_t i = v[0] == '-' ? 1 : 0;
+  if (i >= v.size() || !std::isdigit(static_cast<unsigned char>(v[i]))) return false;
+  if (v[i] == '0' && i + 1 < v.size() && std::isdigit(static_cast<unsigned char>(v[i + 1]))) return false;
+  for (; i < v.size(); ++i)
+    if (!std::isdigit(static_cast<unsigned char>(v[i])) && !std::strchr(".eE+-", v[i])) return false;
+  return true;
 }
 
 namespace {
@@ -45,7 +96,7 @@ void print_table(std::ostream& out, const Table& t, const std::string& format) {
       for (std::size_t c = 0; c < t.columns.size(); ++c) {
         const std::string& v = t.rows[r][c];
         out << (c ? "," : "") << json_string(t.columns[c]) << ":"
-            << (v == "\x01NULL" ? "null" : numeric(c) && !v.empty() ? v : json_string(v));
+            << (v == "\x01NULL" ? "null" : numeric(c) && json_number(v) ? v : json_string(v));
       }
       out << "}";
     }

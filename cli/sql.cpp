@@ -1,6 +1,8 @@
 // `distinct sql DB "SELECT ..."`: runs read-only SQL and prints a table, CSV or JSON. Blobs
 // print as their length ("<blob 2048 bytes>") or, with --blobs hex, as SQLite's quote() form
 // X'0A1B..' (the sqlite3 shell's quote mode); by default length in a table, hex in csv/json.
+// Read-only by construction (Database::query: authorizer, one statement) and bounded by
+// --timeout and --max-rows.
 #include "commands.h"
 #include "output.h"
 
@@ -9,6 +11,7 @@ namespace distinct::cli {
 void add_sql(CLI::App& app, int& exit_code) {
   struct SqlArgs {
     std::string db, sql, format = "table", blobs;
+    QueryLimits limits;
   };
   auto a = std::make_shared<SqlArgs>();
   auto* cmd = app.add_subcommand("sql", "Run read-only SQL (tables and views: see the README)");
@@ -18,6 +21,10 @@ void add_sql(CLI::App& app, int& exit_code) {
       ->check(CLI::IsMember({"table", "csv", "json"}));
   cmd->add_option("--blobs", a->blobs, "Blobs as hex or length (default: length in a table, hex in csv and json)")
       ->check(CLI::IsMember({"hex", "length"}));
+  cmd->add_option("--timeout", a->limits.timeout_seconds, "Stop the query after this many seconds (0: no limit)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1e7));
+  cmd->add_option("--max-rows", a->limits.max_rows, "Fail when the result has more rows (0: no limit)")
+      ->capture_default_str();
   cmd->callback([a, &exit_code] {
     OpenOptions ro;
     ro.read_only = true;
@@ -26,7 +33,7 @@ void add_sql(CLI::App& app, int& exit_code) {
       exit_code = 1;
       return;
     }
-    Result<QueryResult> r = db->query(a->sql);
+    Result<QueryResult> r = db->query(a->sql, a->limits);
     if (!r.ok()) {
       std::cerr << "distinct sql: " << r.status().message() << "\n";
       exit_code = 1;

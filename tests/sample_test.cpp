@@ -38,7 +38,7 @@ TEST_CASE("points per triangle match area: chi-square and the stratification bou
   double total = 0;
   for (double a : areas) total += a;
   SamplingOptions opt;
-  opt.count = 50000;
+  opt.count = kMaxRegionPoints;
   opt.seed = 3;
   const std::vector<SurfacePoint> pts = sample_surface(m, opt).value();
   REQUIRE(pts.size() == opt.count);
@@ -64,7 +64,7 @@ TEST_CASE("points are uniform inside a triangle") {
   m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   m.triangles = {{0, 1, 2}};
   SamplingOptions opt;
-  opt.count = 40000;
+  opt.count = kMaxRegionPoints;
   const std::vector<SurfacePoint> pts = sample_surface(m, opt).value();
   // Four congruent sub-triangles cut at the edge midpoints each hold a quarter of the area.
   double bins[4] = {0, 0, 0, 0};

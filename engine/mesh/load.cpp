@@ -7,6 +7,7 @@
 #include <string>
 
 #include "distinct/mesh.h"
+#include "util/atomic_file.h"
 #include "mesh/readers.h"
 #include "util/failure.h"
 
@@ -80,15 +81,12 @@ Result<Mesh> read_mesh(const std::string& path, LoadReport* report, const ReadLi
 }
 
 Status write_off(const Mesh& mesh, const std::string& path) {
-  std::ofstream out(path);
-  if (!out) return Status(ErrorCode::io_error, path + ": cannot create: " + std::strerror(errno));
-  out << "OFF\n" << mesh.vertices.size() << ' ' << mesh.triangles.size() << " 0\n";
-  out.precision(9);
-  for (const Vec3& v : mesh.vertices) out << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
-  for (const Triangle& t : mesh.triangles) out << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
-  out.flush();
-  if (!out) return Status(ErrorCode::io_error, path + ": write failed");
-  return {};
+  return detail::write_atomically(path, [&](std::ostream& out) {
+    out << "OFF\n" << mesh.vertices.size() << ' ' << mesh.triangles.size() << " 0\n";
+    out.precision(9);
+    for (const Vec3& v : mesh.vertices) out << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
+    for (const Triangle& t : mesh.triangles) out << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
+  });
 }
 
 Status check_mesh(const Mesh& mesh) {

@@ -3,7 +3,10 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
+#include <set>
 
 #include "store/database_impl.h"
 #include "util/failure.h"
@@ -17,6 +20,36 @@ using detail::Transaction;
 
 void Database::Impl::require_writable() const {
   if (read_only) fail(ErrorCode::invalid_argument, path + ": opened read-only");
+}
+
+std::vector<std::string> Database::Impl::damage() const {
+  std::vector<std::string> problems;
+  Statement s = db->prepare("PRAGMA quick_check(10)");
+  while (s.step()) {
+    const std::string row = s.text(0);
+    if (row == "ok") continue;
+    // Rows may hold several lines, headed "*** in database main ***": one problem per line.
+    std::size_t start = 0;
+    while (start < row.size()) {
+      std::size_t end = row.find('\n', start);
+      if (end == std::string::npos) end = row.size();
+      std::string line = row.substr(start, end - start);
+      while (!line.empty() && (line.back() == ' ' || line.back() == '\r')) line.pop_back();
+      if (!line.empty() && !line.starts_with("*** in database")) problems.push_back(std::move(line));
+      start = end + 1;
+    }
+  }
+  return problems;
+}
+
+void Database::Impl::require_undamaged() const {
+  const std::vector<std::string> problems = damage();
+  if (problems.empty()) return;
+  std::string text;
+  for (const std::string& p : problems) text += (text.empty() ? "" : "; ") + p;
+  fail(ErrorCode::corruption, path + ": the database is damaged (" + text +
+                                  "); nothing was written. Recover what is readable with `sqlite3 " + path +
+                                  " .recover`, or restore a copy");
 }
 
 std::int64_t Database::Impl::classification_id(const std::string& name, bool create, const std::string& source) {
@@ -75,6 +108,16 @@ Result<std::unique_ptr<Database>> Database::open(const std::string& path, const 
       return Status(ErrorCode::not_found, path + ": no such database (create it with `distinct init`)");
     if (exists && std::filesystem::is_directory(path, ec))
       return Status(ErrorCode::invalid_argument, path + ": is a directory");
+    // A database this call creates and cannot finish (a full disk, an I/O error) is removed
+    // rather than left as an empty or half-initialised file.
+    struct RemoveIfUnfinished {
+      std::string path;
+      bool armed;
+      ~RemoveIfUnfinished() {
+        if (!armed) return;
+        for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::remove((path + suffix).c_str());
+      }
+    } cleanup{path, !exists};
     auto impl = std::make_unique<Impl>();
     impl->path = path;
     impl->read_only = options.read_only;
@@ -88,6 +131,7 @@ Result<std::unique_ptr<Database>> Database::open(const std::string& path, const 
     }
     db.exec("PRAGMA foreign_keys = ON");
     if (options.max_pages > 0) db.exec("PRAGMA max_page_count = " + std::to_string(options.max_pages));
+    cleanup.armed = false;
     return std::unique_ptr<Database>(new Database(std::move(impl)));
   });
 }
@@ -132,7 +176,9 @@ Result<std::size_t> Database::remove(const std::vector<std::string>& names) {
     impl_->require_writable();
     Transaction tx(*impl_->db);
     std::size_t removed = 0;
+    std::set<std::string> seen;
     for (const std::string& name : names) {
+      if (!seen.insert(name).second) continue;
       Statement s = impl_->prepare("mesh_by_name");
       s.bind(1, name);
       if (!s.step()) return Status(ErrorCode::not_found, "no mesh named '" + name + "' (nothing was removed)");
@@ -148,7 +194,8 @@ Result<std::size_t> Database::remove(const std::vector<std::string>& names) {
   });
 }
 
-Status Database::relabel(const std::string& classification, const std::string& mesh, const std::string& class_name) {
+Status Database::relabel(const std::string& classification, const std::string& mesh, const std::string& class_name,
+                         bool create_classification) {
   return guarded([&]() -> Status {
     impl_->require_writable();
     if (class_name.empty()) return Status(ErrorCode::invalid_argument, "empty class name");
@@ -157,17 +204,28 @@ Status Database::relabel(const std::string& classification, const std::string& m
     s.bind(1, mesh);
     if (!s.step()) return Status(ErrorCode::not_found, "no mesh named '" + mesh + "'");
     const std::int64_t mesh_id = s.integer(0);
-    const std::int64_t cf = impl_->classification_id(classification, true);
-    impl_->prepare("set_membership").bind(1, cf).bind(2, mesh_id).bind(3, impl_->class_id(cf, class_name)).run();
+    const std::int64_t cf = impl_->classification_id(classification, create_classification);
+    if (cf == 0)
+      return Status(ErrorCode::not_found, "no classification named '" + classification +
+                                              "' (nothing was changed; to start a new one, ask to create it)");
+    const std::int64_t cls = impl_->class_id(cf, class_name);
+    Statement cur = impl_->db->prepare("SELECT class_id FROM memberships WHERE classification_id = ?1 AND mesh_id = ?2");
+    cur.bind(1, cf).bind(2, mesh_id);
+    if (cur.step() && cur.integer(0) == cls) return Status();  // already there: nothing goes stale
+    impl_->prepare("set_membership").bind(1, cf).bind(2, mesh_id).bind(3, cls).run();
     impl_->bump(cf);
     tx.commit();
     return Status();
   });
 }
 
-Result<StoreStatus> Database::status(std::size_t stale_limit) {
+Result<StoreStatus> Database::status(std::size_t stale_limit, bool check) {
   return guarded([&]() -> Result<StoreStatus> {
     StoreStatus st;
+    if (check) {
+      st.checked = true;
+      st.damage = impl_->damage();
+    }
     st.schema_version = impl_->schema_version;
     st.path = impl_->path;
     {
@@ -225,13 +283,128 @@ Result<StoreStatus> Database::status(std::size_t stale_limit) {
   });
 }
 
-Result<QueryResult> Database::query(const std::string& sql) {
+namespace {
+
+// The authorizer of Database::query (SQLite's sqlite3_set_authorizer, consulted while a
+// statement is prepared): reads and functions pass; ATTACH and DETACH (a second file, such
+// as a crafted FTS3 database), fts3_tokenizer() (it takes a raw function pointer: Debian's
+// SQLite enables it), load_extension() and any pragma outside a read-only list are denied.
+// sqlite3_stmt_readonly() then refuses writes. Chosen over SQLITE_LIMIT_ATTACHED alone
+// because it also closes the tokenizer and pragma doors, whatever the SQLite build enables.
+int query_authorizer(void*, int action, const char* a, const char* b, const char*, const char*) {
+  auto is = [](const char* s, std::initializer_list<const char*> names) {
+    if (!s) return false;
+    for (const char* n : names)
+      if (sqlite3_stricmp(s, n) == 0) return true;
+    return false;
+  };
+  switch (action) {
+    case SQLITE_ATTACH:
+    case SQLITE_DETACH: return SQLITE_DENY;
+    case SQLITE_FUNCTION: return is(b, {"fts3_tokenizer", "load_extension"}) ? SQLITE_DENY : SQLITE_OK;
+    case SQLITE_PRAGMA:
+      // Pragmas that only describe the schema or check the file, with or without an argument.
+      if (is(a, {"table_info", "table_xinfo", "table_list", "index_list", "index_info", "index_xinfo",
+                 "foreign_key_list", "foreign_key_check", "integrity_check", "quick_check", "collation_list",
+                 "function_list", "module_list", "pragma_list"}))
+        return SQLITE_OK;
+      // Pragmas that read a setting: only without a value (with one they would set it).
+      if (!b && is(a, {"user_version", "application_id", "schema_version", "page_count", "page_size",
+                       "freelist_count", "journal_mode", "encoding", "data_version", "compile_options",
+                       "max_page_count", "auto_vacuum", "foreign_keys"}))
+        return SQLITE_OK;
+      return SQLITE_DENY;
+    default: return SQLITE_OK;
+  }
+}
+
+struct QueryClock {
+  std::chrono::steady_clock::time_point deadline;
+  bool expired = false;
+};
+
+int query_progress(void* p) {
+  auto* clock = static_cast<QueryClock*>(p);
+  if (std::chrono::steady_clock::now() < clock->deadline) return 0;
+  clock->expired = true;
+  return 1;  // interrupts the statement (SQLITE_INTERRUPT)
+}
+
+// Installs the authorizer and the progress handler for one query, removes them after.
+class QueryGuard {
+ public:
+  QueryGuard(sqlite3* db, const QueryLimits& limits) : db_(db) {
+    sqlite3_set_authorizer(db_, query_authorizer, nullptr);
+    if (limits.timeout_seconds > 0) {
+      clock_.deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                            std::chrono::duration<double>(limits.timeout_seconds));
+      sqlite3_progress_handler(db_, 10000, query_progress, &clock_);
+    }
+  }
+  ~QueryGuard() {
+    sqlite3_progress_handler(db_, 0, nullptr, nullptr);
+    sqlite3_set_authorizer(db_, nullptr, nullptr);
+  }
+  QueryGuard(const QueryGuard&) = delete;
+  QueryGuard& operator=(const QueryGuard&) = delete;
+  bool expired() const { return clock_.expired; }
+
+ private:
+  sqlite3* db_;
+  QueryClock clock_;
+};
+
+std::string limit_text(double seconds) {
+  std::string t = std::to_string(seconds);
+  t.erase(t.find_last_not_of('0') + 1);
+  if (t.back() == '.') t.pop_back();
+  return t;
+}
+
+}  // namespace
+
+Result<QueryResult> Database::query(const std::string& sql, const QueryLimits& limits) {
   return guarded([&]() -> Result<QueryResult> {
-    Statement s = impl_->db->prepare(sql);
+    sqlite3* raw = impl_->db->raw();
+    QueryGuard guard(raw, limits);
+    sqlite3_stmt* stmt = nullptr;
+    const char* tail = nullptr;
+    if (const int rc = sqlite3_prepare_v2(raw, sql.c_str(), int(sql.size()), &stmt, &tail); rc != SQLITE_OK) {
+      sqlite3_finalize(stmt);
+      if (rc == SQLITE_AUTH || std::string_view(sqlite3_errmsg(raw)).starts_with("not authorized"))
+        return Status(ErrorCode::invalid_argument,
+                      std::string("not allowed in a read-only query: ") + sqlite3_errmsg(raw) +
+                          " (ATTACH, DETACH, setting pragmas, fts3_tokenizer and load_extension are refused)");
+      impl_->db->fail(rc, "preparing SQL");
+    }
+    if (!stmt) return Status(ErrorCode::invalid_argument, "empty SQL statement");
+    Statement s(*impl_->db, stmt);
+    // Only one statement: anything but whitespace and comments after it is refused, not ignored.
+    if (tail && *tail) {
+      sqlite3_stmt* next = nullptr;
+      const int rc = sqlite3_prepare_v2(raw, tail, -1, &next, nullptr);
+      sqlite3_finalize(next);
+      if (rc != SQLITE_OK || next)
+        return Status(ErrorCode::invalid_argument,
+                      "more than one SQL statement; run them one at a time (nothing was run)");
+    }
     if (!s.read_only()) return Status(ErrorCode::invalid_argument, "only read-only SQL is allowed here");
     QueryResult r;
     for (int i = 0; i < s.columns(); ++i) r.columns.emplace_back(s.column_name(i));
-    while (s.step()) {
+    std::size_t bytes = 0;
+    for (;;) {
+      const int rc = sqlite3_step(stmt);
+      if (rc == SQLITE_DONE) break;
+      if (rc != SQLITE_ROW) {
+        if (guard.expired())
+          return Status(ErrorCode::resource_limit, "query stopped after " + limit_text(limits.timeout_seconds) +
+                                                       " s, the time limit (raise it, or narrow the query)");
+        impl_->db->fail(rc, "running SQL");
+      }
+      if (limits.max_rows && r.rows.size() >= limits.max_rows)
+        return Status(ErrorCode::resource_limit, "query returns more than " + std::to_string(limits.max_rows) +
+                                                     " rows, the row limit (add LIMIT, or raise the limit)");
       std::vector<QueryResult::Value> row;
       for (int i = 0; i < s.columns(); ++i) {
         QueryResult::Value v;
@@ -247,8 +420,12 @@ Result<QueryResult> Database::query(const std::string& sql) {
           }
           default: break;
         }
+        bytes += v.text.size() + v.bytes.size() + sizeof v;
         row.push_back(std::move(v));
       }
+      if (limits.max_bytes && bytes > limits.max_bytes)
+        return Status(ErrorCode::resource_limit, "query result exceeds " + std::to_string(limits.max_bytes >> 20) +
+                                                     " MiB, the memory limit (select fewer rows or columns)");
       r.rows.push_back(std::move(row));
     }
     return r;

@@ -3,6 +3,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "distinct/store.h"
 #include "store/schema.h"
@@ -20,6 +21,11 @@ struct Database::Impl {
     return db->prepare(detail::statement(statement_name));
   }
   void require_writable() const;
+  // PRAGMA quick_check (every page and index entry, not the index-to-table correspondence):
+  // the problems found, empty when the file is sound. ~0.7 s per GB in the page cache.
+  std::vector<std::string> damage() const;
+  // Fails with corruption (naming the problems) before a write into a damaged file.
+  void require_undamaged() const;
   // Id of the classification `name`, created (version 1) if absent and `create`; 0 if absent.
   std::int64_t classification_id(const std::string& name, bool create, const std::string& source = "");
   // Id of class `name` in classification `cf`, created at the root if absent.

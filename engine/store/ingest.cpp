@@ -118,6 +118,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     const auto t0 = std::chrono::steady_clock::now();
     impl_->require_writable();
     if (Status s = validate(options.hsd); !s.ok()) return s;
+    if (options.check_integrity) impl_->require_undamaged();
     IngestReport report;
     const Result<DescribeOptions> chosen = sampling_for(*impl_->db, options, report.parameter_sets_before);
     if (!chosen.ok()) return chosen.status();

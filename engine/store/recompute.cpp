@@ -370,6 +370,7 @@ class Recompute {
 Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
   return detail::guarded([&]() -> Result<RecomputeReport> {
     impl_->require_writable();
+    if (options.check_integrity) impl_->require_undamaged();
     detail::Connection& db = *impl_->db;
     // Recompute reads the whole profile table (and all descriptors) per scale.
     const detail::ScopedMmap mapped(db, options.memory_map);

@@ -89,6 +89,10 @@ int migrate(Connection& db, bool read_only) {
   const int latest = latest_schema_version();
   const std::int64_t current = pragma(db, "user_version");
   const std::int64_t app = pragma(db, "application_id");
+  // user_version is a signed 32-bit field any byte flip can change: only 0..latest is known.
+  if (current < 0)
+    fail(ErrorCode::corruption, db.path() + ": schema version " + std::to_string(current) +
+                                    " is not one distinct writes (damaged header?); the file was not changed");
   if (current == 0) {
     Statement s = db.prepare("SELECT count(*) FROM sqlite_master");
     s.step();

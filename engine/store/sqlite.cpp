@@ -1,12 +1,19 @@
 // SQLite RAII wrapper: result codes mapped to distinct's error codes with clear messages.
 #include "store/sqlite.h"
 
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
 #include "util/failure.h"
 
 namespace distinct::detail {
 
 void Connection::fail(int rc, const std::string& what) const {
-  const std::string detail = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+  std::string detail = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+  // For I/O errors the operating system's reason (ENOSPC, EFBIG, EIO) says what to do.
+  if (db_ && ((rc & 0xff) == SQLITE_IOERR || (rc & 0xff) == SQLITE_FULL || (rc & 0xff) == SQLITE_CANTOPEN))
+    if (const int err = sqlite3_system_errno(db_); err != 0) detail += std::string(": ") + std::strerror(err);
   const std::string msg = path_ + ": " + what + ": " + detail;
   switch (rc & 0xff) {
     case SQLITE_NOTADB:
@@ -28,19 +35,72 @@ void Connection::fail(int rc, const std::string& what) const {
   }
 }
 
+namespace {
+
+sqlite3* open_handle(const std::string& name, int flags, std::string& why) {
+  sqlite3* db = nullptr;
+  const int rc = sqlite3_open_v2(name.c_str(), &db, flags, nullptr);
+  if (rc == SQLITE_OK) return db;
+  why = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
+  sqlite3_close_v2(db);
+  return nullptr;
+}
+
+// A file: URI for `path` (RFC 3986 escapes for the characters URIs give a meaning to).
+std::string file_uri(const std::string& path) {
+  std::string uri = "file:";
+  for (char c : path) {
+    if (c == '%' || c == '?' || c == '#') {
+      char buf[4];
+      std::snprintf(buf, sizeof buf, "%%%02X", unsigned(static_cast<unsigned char>(c)));
+      uri += buf;
+    } else {
+      uri += c;
+    }
+  }
+  return uri;
+}
+
+}  // namespace
+
 Connection::Connection(const std::string& path, bool create, bool read_only) : path_(path) {
   int flags = read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE;
   if (create && !read_only) flags |= SQLITE_OPEN_CREATE;
   flags |= SQLITE_OPEN_NOMUTEX;
-  const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
-  if (rc != SQLITE_OK) {
-    const std::string why = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
-    sqlite3_close_v2(db_);
-    db_ = nullptr;
-    detail::fail(ErrorCode::io_error, path + ": cannot open database (" + why + ")");
+  std::string why;
+  db_ = open_handle(path, flags, why);
+  if (!db_) detail::fail(ErrorCode::io_error, path + ": cannot open database (" + why + ")");
+  if (read_only) {
+    // A WAL database needs its -shm file to be read; SQLite cannot create one in a directory
+    // this user may not write (https://sqlite.org/wal.html#readonly). With no -wal file no
+    // writer has the database open and every committed transaction is in the main file, so
+    // it is opened immutable (no locks, no -shm). With a -wal file present, it cannot be read
+    // safely: say so.
+    const int rc = sqlite3_exec(db_, "SELECT count(*) FROM sqlite_master", nullptr, nullptr, nullptr);
+    const int primary = rc & 0xff;
+    if (primary == SQLITE_READONLY || primary == SQLITE_CANTOPEN) {
+      sqlite3_close_v2(db_);
+      db_ = nullptr;
+      std::error_code ec;
+      const bool wal = std::filesystem::exists(path + "-wal", ec) && std::filesystem::file_size(path + "-wal", ec) > 0;
+      if (wal)
+        detail::fail(ErrorCode::io_error,
+                     path + ": cannot be read: it has a write-ahead log (" + path +
+                         "-wal) that SQLite needs a -shm file to read, and this user cannot create one in its "
+                         "directory; give write access to the directory, or have a writer of the database run "
+                         "any distinct command on it so the log is folded into the file");
+      db_ = open_handle(file_uri(path) + "?immutable=1", flags | SQLITE_OPEN_URI, why);
+      if (!db_) detail::fail(ErrorCode::io_error, path + ": cannot open database (" + why + ")");
+    }
   }
   sqlite3_extended_result_codes(db_, 1);
   sqlite3_busy_timeout(db_, 10000);
+  // Defence in depth (Database::query's authorizer is the first line): the engine never
+  // attaches a database nor registers a tokenizer, so neither is possible on its connections,
+  // and DEFENSIVE refuses writes that corrupt the file (writable_schema and the like).
+  sqlite3_db_config(db_, SQLITE_DBCONFIG_ENABLE_FTS3_TOKENIZER, 0, nullptr);
+  sqlite3_db_config(db_, SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
+  sqlite3_limit(db_, SQLITE_LIMIT_ATTACHED, 0);
 }
 
 Connection::~Connection() { sqlite3_close_v2(db_); }

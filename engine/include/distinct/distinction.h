@@ -116,8 +116,8 @@ Result<std::vector<double>> approximate_distinctions(const AnnIndex& index, std:
 // average, dominated by its nearest regions, never NaN. Regions whose squared distance
 // exceeds the nearest's by more than 36 sigma^2 weigh less than exp(-18) = 1.5e-8 of the
 // nearest and are left out: the value then differs from the full average by less than
-// 1.5e-8 x (regions left out) x (score range), e.g. < 2e-6 with 128 regions, < 1e-3 at the
-// 65,536 maximum, plus float32 rounding. NaN only where a layer has no scored region at all.
+// 1.5e-8 x (regions left out) x (score range), e.g. < 2e-6 with 128 regions, < 3e-4 at the
+// 16,384 maximum, plus float32 rounding. NaN only where a layer has no scored region at all.
 // Only the mesh's vertices are read (triangles may be empty). Errors: invalid_argument when sigma is not positive or
 // scores.size() != centres.size().
 Result<std::vector<float>> vertex_map(const Mesh& mesh, std::span<const Vec3> centres, std::span<const double> scores,

@@ -97,6 +97,8 @@ struct StoreStatus {
   std::vector<SelectionRow> selections;  // retrieval selections kept by `distinct eval`
   std::size_t stale_total = 0;   // (mesh, parameter set) pairs needing descriptors
   std::vector<StaleRow> stale;   // the first few of them
+  bool checked = false;               // the file was checked (PRAGMA quick_check)
+  std::vector<std::string> damage;    // what the check found (empty: sound)
 };
 
 struct IngestProgress {
@@ -128,6 +130,7 @@ struct IngestOptions {
   std::string class_name;
   unsigned threads = 2;           // descriptor workers
   std::size_t batch = 8;          // meshes per write transaction
+  bool check_integrity = true;    // PRAGMA quick_check before writing: corruption if damaged
   std::function<void(const IngestProgress&)> progress;  // called from the calling thread
 };
 
@@ -149,6 +152,7 @@ struct ClassifyReport {
   std::size_t absent = 0;             // named models not in the database (kept pending)
   std::vector<std::string> absent_examples;  // the first few of them
   std::int64_t version = 0;           // the classification's version after the import
+  bool unchanged = false;             // the import equals what was stored: nothing was written
 };
 
 struct RecomputeProgress {
@@ -173,6 +177,7 @@ struct RecomputeOptions {
   int checks = 1024;                // FLANN leaves visited per query (recall vs time)
   AnnParams ann;
   unsigned threads = 2;
+  bool check_integrity = true;      // PRAGMA quick_check before writing: corruption if damaged
   std::function<void(const RecomputeProgress&)> progress;
 };
 
@@ -210,6 +215,14 @@ struct QueryResult {
   };
   std::vector<std::string> columns;
   std::vector<std::vector<Value>> rows;
+};
+
+// Limits of Database::query, so one statement cannot run or grow without end (a recursive
+// CTE of 1e9 rows). 0 turns a limit off.
+struct QueryLimits {
+  double timeout_seconds = 60;                  // wall time, checked every 10,000 SQLite steps
+  std::size_t max_rows = 1'000'000;             // rows returned
+  std::size_t max_bytes = std::size_t(1) << 30; // bytes of values returned (text and blobs)
 };
 
 // ---- Reading back what the store holds (README "Use it from C++"). Every read returns
@@ -332,11 +345,17 @@ class Database {
 
   Result<std::vector<MeshRow>> meshes();
   Result<std::vector<ClassRow>> classes(const std::string& classification = "");
-  // Removes meshes by name with everything derived from them; not_found names the first unknown.
+  // Removes meshes by name with everything derived from them; not_found names the first unknown
+  // (nothing is removed then). A name given twice is removed once.
   Result<std::size_t> remove(const std::vector<std::string>& names);
-  // Moves `mesh` into `class_name` of `classification` (the class is created at the root if new).
-  Status relabel(const std::string& classification, const std::string& mesh, const std::string& class_name);
-  Result<StoreStatus> status(std::size_t stale_limit = 10);
+  // Moves `mesh` into `class_name` of `classification` (the class is created at the root if
+  // new). An unknown classification is not_found unless `create_classification` is set, so a
+  // mistyped name does not silently start a new one.
+  Status relabel(const std::string& classification, const std::string& mesh, const std::string& class_name,
+                 bool create_classification = false);
+  // With `check`, also reads every page (PRAGMA quick_check, ~0.7 s per GB cached, up to
+  // ~20 s per GB from disk) and reports damage in StoreStatus::damage.
+  Result<StoreStatus> status(std::size_t stale_limit = 10, bool check = true);
   // Brings distance profiles, distinctions and vertex maps up to date for one parameter set
   // and classification, computing only what is stale: adding k meshes to m costs k x m
   // profile work, removing one none, a new or changed classification only re-ranking.
@@ -346,8 +365,13 @@ class Database {
   // parameter set or classification, or not the one named), corruption (stored rows that do
   // not match their parameter set), io_error and resource_limit (the disk or memory).
   Result<RecomputeReport> recompute(const RecomputeOptions& options = {});
-  // Runs one read-only SQL statement. Errors: invalid_argument (bad SQL or a write).
-  Result<QueryResult> query(const std::string& sql);
+  // Runs one read-only SQL statement: SELECT, WITH, EXPLAIN, and read-only PRAGMAs that
+  // inspect the schema or the file (table_info, index_list, integrity_check, user_version,
+  // ...). ATTACH, DETACH, pragmas that set anything, fts3_tokenizer() and load_extension()
+  // are refused by an authorizer before the statement runs (README "SQL"). Errors:
+  // invalid_argument (bad SQL, a write, a refused operation, more than one statement),
+  // resource_limit (a limit of `limits` was reached; the message names it).
+  Result<QueryResult> query(const std::string& sql, const QueryLimits& limits = {});
 
   // Reads (any database, read-only ones included). Errors common to all: not_found (no such
   // mesh, parameter set, classification or run), invalid_argument (an ambiguous default: the
