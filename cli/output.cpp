@@ -131,7 +131,13 @@ void print_table(std::ostream& out, const Table& t, const std::string& format) {
 }
 
 std::unique_ptr<Database> open_or_report(const std::string& path, const char* command, const OpenOptions& options) {
-  Result<std::unique_ptr<Database>> db = Database::open(path, options);
+  OpenOptions o = options;
+  if (!o.on_lock_wait)
+    o.on_lock_wait = [path, cmd = std::string(command)] {
+      std::cerr << "distinct " << cmd << ": waiting for " << path
+                << ": another process is writing to it (this runs when it is done)\n";
+    };
+  Result<std::unique_ptr<Database>> db = Database::open(path, o);
   if (!db.ok()) {
     std::cerr << "distinct " << command << ": " << db.status().message() << "\n";
     return nullptr;

@@ -3,6 +3,13 @@
 -- name: mesh_by_name
 SELECT id, content_hash FROM meshes WHERE name = ?1;
 
+-- name: mesh_by_hash
+SELECT name FROM meshes WHERE content_hash = ?1 LIMIT 1;
+
+-- name: descriptor_run_fresh
+SELECT 1 FROM descriptor_runs dr JOIN meshes m ON m.id = dr.mesh_id
+WHERE dr.mesh_id = ?1 AND dr.parameter_set_id = ?2 AND dr.mesh_hash = m.content_hash;
+
 -- name: all_mesh_hashes
 SELECT name, content_hash FROM meshes;
 

@@ -15,7 +15,8 @@ add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descri
   store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp read_test.cpp contract_test.cpp
   retrieval_match_test.cpp
   render_test.cpp
-  simplify_test.cpp)
+  simplify_test.cpp
+  hardening_test.cpp)
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY})
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})

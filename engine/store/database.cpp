@@ -123,6 +123,7 @@ Result<std::unique_ptr<Database>> Database::open(const std::string& path, const 
     impl->read_only = options.read_only;
     impl->db = std::make_unique<detail::Connection>(path, options.create, options.read_only);
     detail::Connection& db = *impl->db;
+    db.set_lock_timeout(options.lock_timeout_seconds, options.on_lock_wait);
     // Check the schema before anything writes: a newer or foreign file is left untouched.
     impl->schema_version = detail::migrate(db, options.read_only);
     if (!options.read_only) {

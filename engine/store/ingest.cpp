@@ -153,14 +153,14 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     const std::string scales = scales_json(describe.scales);
     // The parameter set: looked up now, created with the first write (so an ingest that stores
     // nothing declares nothing, and makes nothing stale).
-    std::int64_t ps = 0;
-    {
+    auto find_parameter_set = [&]() -> std::int64_t {
       Statement s = impl_->prepare("parameter_set_id");
       s.bind(1, info.kind).bind(2, std::int64_t(info.version)).bind(3, info.parameters)
           .bind(4, std::int64_t(describe.sampling.count)).bind(5, std::int64_t(describe.sampling.seed))
           .bind(6, scales);
-      if (s.step()) ps = s.integer(0);
-    }
+      return s.step() ? s.integer(0) : 0;
+    };
+    std::int64_t ps = find_parameter_set();
     auto create_parameter_set = [&] {
       impl_->prepare("insert_parameter_set").bind(1, info.kind).bind(2, std::int64_t(info.version))
           .bind(3, info.parameters).bind(4, std::int64_t(info.dimension))
@@ -271,21 +271,55 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     Statement insert_mesh = impl_->prepare("insert_mesh"), update_mesh = impl_->prepare("update_mesh");
     Statement insert_region = impl_->prepare("insert_region"), insert_desc = impl_->prepare("insert_descriptor");
     Statement upsert_run = impl_->prepare("upsert_descriptor_run"), delete_regions = impl_->prepare("delete_regions");
-    Statement by_name = impl_->prepare("mesh_by_name");
-    auto write = [&](const Prepared& p) {
+    Statement by_name = impl_->prepare("mesh_by_name"), by_hash = impl_->prepare("mesh_by_hash");
+    Statement run_fresh = impl_->prepare("descriptor_run_fresh");
+    // Decides again, inside the write transaction (which holds the database's write lock),
+    // what to do with `p`: another process may have stored, replaced or removed meshes since
+    // the snapshot the workers decided from. Returns the action taken (duplicate: nothing).
+    auto write = [&](Prepared& p) -> Action {
       std::int64_t id = 0;
-      if (p.action == Action::describe_existing || p.action == Action::replace) {
-        by_name.reset();
-        by_name.bind(1, p.name);
-        if (!by_name.step()) detail::fail(ErrorCode::internal, "mesh " + p.name + " vanished during ingest");
-        id = by_name.integer(0);
-        by_name.reset();
+      by_name.reset();
+      by_name.bind(1, p.name);
+      const bool named = by_name.step();
+      const std::int64_t named_id = named ? by_name.integer(0) : 0;
+      const std::string named_hash = named ? by_name.text(1) : std::string();
+      by_name.reset();
+      Action action;
+      if (named && named_hash == p.hash) {
+        run_fresh.reset();
+        run_fresh.bind(1, named_id).bind(2, ps);
+        const bool fresh_now = run_fresh.step();
+        run_fresh.reset();
+        if (fresh_now) {
+          p.note = p.path + ": already stored as mesh " + p.name + " (by another ingest meanwhile)";
+          return Action::duplicate;
+        }
+        action = Action::describe_existing;
+        id = named_id;
+      } else {
+        if (!options.keep_duplicates) {
+          by_hash.reset();
+          by_hash.bind(1, p.hash);
+          if (by_hash.step()) {
+            p.note = p.path + ": same content as mesh " + by_hash.text(0) + "; skipped";
+            by_hash.reset();
+            return Action::duplicate;
+          }
+          by_hash.reset();
+        }
+        if (named && !options.replace) {
+          p.status = Status(ErrorCode::invalid_argument, p.path + ": a different mesh named " + p.name +
+                                                             " is already stored (use --replace to replace it)");
+          return Action::failed;
+        }
+        action = named ? Action::replace : Action::add;
+        id = named_id;
       }
-      if (p.action == Action::add || p.action == Action::replace) {
-        Statement& s = p.action == Action::add ? insert_mesh : update_mesh;
+      if (action == Action::add || action == Action::replace) {
+        Statement& s = action == Action::add ? insert_mesh : update_mesh;
         const SurfaceFrame& f = p.descriptors.frame;
         s.reset();
-        if (p.action == Action::add) s.bind(1, p.name);
+        if (action == Action::add) s.bind(1, p.name);
         else s.bind(1, id);
         s.bind(2, p.path).bind(3, p.hash).bind(4, std::string_view(mesh_format_name(p.load.format)))
             .bind(5, std::int64_t(p.mesh.vertices.size())).bind(6, std::int64_t(p.mesh.triangles.size()))
@@ -294,7 +328,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
             .bind_blob(14, p.mesh.vertices.data(), p.mesh.vertices.size() * sizeof(Vec3))
             .bind_blob(15, p.mesh.triangles.data(), p.mesh.triangles.size() * sizeof(Triangle));
         s.run();
-        if (p.action == Action::add) id = db.last_insert_rowid();
+        if (action == Action::add) id = db.last_insert_rowid();
       }
       delete_regions.reset();
       delete_regions.bind(1, id).bind(2, ps).run();
@@ -313,8 +347,9 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
       }
       upsert_run.reset();
       upsert_run.bind(1, id).bind(2, ps).bind(3, p.hash).bind(4, p.seconds).run();
-      if (p.action == Action::add) impl_->attach_pending(id, p.name);
+      if (action == Action::add) impl_->attach_pending(id, p.name);
       if (cf) impl_->prepare("set_membership").bind(1, cf).bind(2, id).bind(3, cls).run();
+      return action;
     };
 
     std::optional<detail::Transaction> tx;
@@ -348,16 +383,22 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
         default:
           if (!tx) {
             tx.emplace(db);
+            // Another process may have created the set since it was looked up (the write
+            // lock is ours now): use it rather than fail on its uniqueness.
+            if (ps == 0) ps = find_parameter_set();
             if (ps == 0) create_parameter_set();
             if (!options.classification.empty()) {
               cf = impl_->classification_id(options.classification, true);
               cls = impl_->class_id(cf, options.class_name);
             }
           }
-          write(p);
-          if (p.action == Action::add) ++report.added;
-          else if (p.action == Action::replace) ++report.replaced;
-          else ++report.described;
+          switch (write(p)) {
+            case Action::add: ++report.added; break;
+            case Action::replace: ++report.replaced; break;
+            case Action::describe_existing: ++report.described; break;
+            case Action::duplicate: ++report.duplicates; report.notes.push_back(p.note); break;
+            case Action::failed: report.failures.push_back({p.path, p.status}); break;
+          }
           if (++in_tx >= options.batch) commit();
       }
       if (options.progress) options.progress({finished, files.size(), p.path});

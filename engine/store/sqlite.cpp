@@ -22,10 +22,11 @@ void Connection::fail(int rc, const std::string& what) const {
     case SQLITE_FULL: detail::fail(ErrorCode::io_error, path_ + ": " + what + ": disk or database full");
     case SQLITE_READONLY: detail::fail(ErrorCode::io_error, path_ + ": " + what + ": database is read-only (" + detail + ")");
     case SQLITE_CANTOPEN: detail::fail(ErrorCode::io_error, path_ + ": cannot open (" + detail + ")");
-    case SQLITE_IOERR:
-    case SQLITE_PERM:
     case SQLITE_BUSY:
-    case SQLITE_LOCKED: detail::fail(ErrorCode::io_error, msg);
+    case SQLITE_LOCKED:
+      detail::fail(ErrorCode::io_error, msg + " (another process holds the write lock; the wait for it timed out)");
+    case SQLITE_IOERR:
+    case SQLITE_PERM: detail::fail(ErrorCode::io_error, msg);
     case SQLITE_ERROR:
     case SQLITE_RANGE:
     case SQLITE_MISMATCH:
@@ -94,7 +95,7 @@ Connection::Connection(const std::string& path, bool create, bool read_only) : p
     }
   }
   sqlite3_extended_result_codes(db_, 1);
-  sqlite3_busy_timeout(db_, 10000);
+  set_lock_timeout(10, nullptr);
   // Defence in depth (Database::query's authorizer is the first line): the engine never
   // attaches a database nor registers a tokenizer, so neither is possible on its connections,
   // and DEFENSIVE refuses writes that corrupt the file (writable_schema and the like).
@@ -104,6 +105,35 @@ Connection::Connection(const std::string& path, bool create, bool read_only) : p
 }
 
 Connection::~Connection() { sqlite3_close_v2(db_); }
+
+// SQLite's busy handler: called with count = 0, 1, ... while a lock is held elsewhere;
+// returning 0 gives up (SQLITE_BUSY). Sleeps grow from 1 ms to 100 ms, as SQLite's own
+// sqlite3_busy_timeout does, but the limit may be infinite and a long wait is announced.
+int Connection::busy(void* p, int count) {
+  auto* w = static_cast<LockWait*>(p);
+  const auto now = std::chrono::steady_clock::now();
+  if (count == 0) {
+    w->started = now;
+    w->noticed = false;
+  }
+  const double waited = std::chrono::duration<double>(now - w->started).count();
+  if (waited >= w->timeout) return 0;
+  if (waited >= 1 && !w->noticed) {
+    w->noticed = true;
+    if (w->on_wait) w->on_wait();
+  }
+  static constexpr int delays[] = {1, 2, 5, 10, 15, 20, 25, 25, 25, 50, 50, 100};
+  const int ms = count < int(std::size(delays)) ? delays[count] : 100;
+  sqlite3_sleep(ms);
+  return 1;
+}
+
+void Connection::set_lock_timeout(double seconds, std::function<void()> on_wait) {
+  if (!wait_) wait_ = std::make_unique<LockWait>();
+  wait_->timeout = seconds;
+  wait_->on_wait = std::move(on_wait);
+  sqlite3_busy_handler(db_, &Connection::busy, wait_.get());
+}
 
 void Connection::exec(const std::string& sql) {
   char* err = nullptr;

@@ -4,7 +4,10 @@
 
 #include <sqlite3.h>
 
+#include <chrono>
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
@@ -28,10 +31,21 @@ class Connection {
   const std::string& path() const { return path_; }
   // Throws the Failure matching SQLite result `rc` with `what` as context.
   [[noreturn]] void fail(int rc, const std::string& what) const;
+  // How long a statement waits for a lock another connection holds (seconds, may be
+  // infinite), and what to call once the wait has lasted a second.
+  void set_lock_timeout(double seconds, std::function<void()> on_wait);
 
  private:
+  struct LockWait {
+    double timeout = 10;
+    std::function<void()> on_wait;
+    std::chrono::steady_clock::time_point started;
+    bool noticed = false;
+  };
+  static int busy(void* wait, int count);
   sqlite3* db_ = nullptr;
   std::string path_;
+  std::unique_ptr<LockWait> wait_;
 };
 
 class Statement {

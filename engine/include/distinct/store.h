@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -25,6 +26,13 @@ struct OpenOptions {
   bool read_only = false;  // never write; an out-of-date schema is then an error, not upgraded
   // Test hook: cap the file at this many pages (PRAGMA max_page_count) to simulate a full disk.
   std::int64_t max_pages = 0;
+  // One process writes at a time (SQLite's write lock; readers never wait in WAL mode). A
+  // writer that finds the lock held waits for it, up to this long (default: as long as it
+  // takes, so an ingest started during a long recompute runs after it), then fails io_error
+  // "database is locked".
+  double lock_timeout_seconds = std::numeric_limits<double>::infinity();
+  // Called once when a wait for the lock has lasted a second (the CLI says it is waiting).
+  std::function<void()> on_lock_wait;
 };
 
 struct MeshRow {
