@@ -275,3 +275,12 @@ add_executable(bench_simplify bench/bench_simplify.cpp)
 target_link_libraries(bench_simplify PRIVATE distinct SQLite::SQLite3)
 target_include_directories(bench_simplify PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 distinct_target_flags(bench_simplify)
+
+# Hardening of the command line (issue 12): exit codes, failed writes, read-only WAL access,
+# UTF-8 JSON, option ranges, concurrent writers. One ctest test per case of the script.
+foreach(case usage_exit_2 full_output partial_files readonly_wal utf8_json bad_options remove_twice two_ingests
+    wait_for_writer)
+  add_test(NAME hardening_cli_${case}
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hardening_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/hardening_cli)
+  set_tests_properties(hardening_cli_${case} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endforeach()
