@@ -14,6 +14,7 @@ option(DISTINCT_NATIVE "Optimise for this machine's CPU (-march=native)" ON)
 option(DISTINCT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DISTINCT_WERROR "Treat warnings as errors" ON)
 option(DISTINCT_BUILD_TESTS "Build tests and benchmarks" ON)
+option(DISTINCT_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; see tests/fuzz/README.md)" OFF)
 
 include(GNUInstallDirs)
 
@@ -52,6 +53,9 @@ function(distinct_target_flags target)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
       -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+  if(DISTINCT_FUZZ)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
   endif()
 endfunction()
 

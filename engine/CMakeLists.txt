@@ -54,12 +54,17 @@ target_include_directories(distinct
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader SQLite::SQLite3 PNG::PNG ${DISTINCT_BLAS_LIBRARY}
   ${DISTINCT_LZ4_LIBRARY} Threads::Threads)
-target_include_directories(distinct PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR} ${DISTINCT_FLANN_INCLUDE_DIR})
+# SYSTEM: their headers' own warnings (OpenBLAS's C99 _Complex under clang) are not ours.
+target_include_directories(distinct SYSTEM PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR} ${DISTINCT_FLANN_INCLUDE_DIR})
 # EIGEN_FAST_MATH=0: Eigen's vectorized float sqrt would otherwise be an approximation that
 # differs from the scalar one, and results would depend on buffer alignment.
 target_compile_definitions(distinct PRIVATE EIGEN_NO_DEBUG EIGEN_FAST_MATH=0)
 distinct_target_flags(distinct)
 # GCC 12 reports a false (maybe-)uninitialized inside its own AVX-512 intrinsics when inlining
 # Eigen's packet code (Eigen issue 2558); silence only that, only where Eigen is used.
-set(DISTINCT_EIGEN_WARNING_FIX -Wno-maybe-uninitialized -Wno-uninitialized CACHE INTERNAL "")
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(DISTINCT_EIGEN_WARNING_FIX -Wno-maybe-uninitialized -Wno-uninitialized CACHE INTERNAL "")
+else()
+  set(DISTINCT_EIGEN_WARNING_FIX "" CACHE INTERNAL "")
+endif()
 set_source_files_properties(descriptor/spherical_harmonics.cpp store/evaluate.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")

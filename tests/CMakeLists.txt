@@ -16,10 +16,12 @@ add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descri
   retrieval_match_test.cpp
   render_test.cpp
   simplify_test.cpp
-  hardening_test.cpp)
+  hardening_test.cpp
+  fault_test.cpp fault_vfs.cpp)
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY})
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
-target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
+target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+target_include_directories(distinct_tests SYSTEM PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR})
 distinct_target_flags(distinct_tests)
 set_source_files_properties(descriptor_test.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
 doctest_discover_tests(distinct_tests)
@@ -284,3 +286,4 @@ foreach(case usage_exit_2 full_output partial_files readonly_wal utf8_json bad_o
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hardening_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/hardening_cli)
   set_tests_properties(hardening_cli_${case} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
+add_subdirectory(fuzz)

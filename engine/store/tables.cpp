@@ -175,6 +175,12 @@ Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangl
     if (t.size() % sizeof(Triangle) != 0) fail(ErrorCode::corruption, "mesh " + std::to_string(mesh_id) + ": triangle blob of a bad size");
     m.triangles.resize(t.size() / sizeof(Triangle));
     if (!t.empty()) std::memcpy(m.triangles.data(), t.data(), t.size());
+    // Everything downstream indexes vertices by these: a damaged or crafted file must not.
+    for (const Triangle& tri : m.triangles)
+      for (std::uint32_t i : tri)
+        if (i >= m.vertices.size())
+          fail(ErrorCode::corruption, "mesh " + std::to_string(mesh_id) + ": a triangle refers to vertex " +
+                                          std::to_string(i) + " of " + std::to_string(m.vertices.size()));
   }
   return m;
 }
