@@ -354,3 +354,20 @@ TEST_CASE("bug 10: a damaged page is reported by status and stops ingest and rec
   }
   CHECK(found);
 }
+
+TEST_CASE("a stored triangle that refers past the vertices is corruption when read back, not a wild read") {
+  ScratchDir dir("distinct_hardening_triangles");
+  write_shape(dir / "a.off", "sphere");
+  const std::string path = dir / "t.db";
+  {
+    auto db = open_db(path);
+    REQUIRE(db->ingest({dir / "a.off"}, small()).ok());
+  }
+  // Triangle 0 becomes (0, 1, 2^31): what a damaged or crafted file could hold.
+  raw_sql(path, "UPDATE meshes SET triangles = x'000000000100000000000080' || substr(triangles, 13)");
+  auto db = open_db(path, false);
+  Result<StoredMesh> m = db->mesh("a");
+  REQUIRE_FALSE(m.ok());
+  CHECK(m.status().code() == ErrorCode::corruption);
+  CHECK(m.status().message().find("refers to vertex 2147483648") != std::string::npos);
+}

@@ -2,6 +2,7 @@
 // the "vertex" element's x, y, z (any numeric type; other properties ignored) and the
 // "face" element's vertex_indices / vertex_index list; other elements are skipped.
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -13,6 +14,14 @@
 
 namespace distinct::detail {
 namespace {
+
+// A count or index read as a number (PLY allows float list types): a whole number in
+// 0 .. 2^53, else false. Converting anything else to an integer would be undefined (NaN, 1e300).
+bool whole_number(double v, std::uint64_t& out) {
+  if (!(v >= 0 && v <= 9007199254740992.0) || v != std::floor(v)) return false;
+  out = static_cast<std::uint64_t>(v);
+  return true;
+}
 
 enum class Type { none, i8, u8, i16, u16, i32, u32, f32, f64 };
 
@@ -217,9 +226,10 @@ Mesh read_ply(std::string_view bytes, const std::string& name, const ReadLimits&
             if (!next_token(line, token)) builder.error(here(), e.name + " " + std::to_string(n) + " has too few values");
             if (!parse_double(token, v)) builder.error(here(), "value " + quoted(token) + " is not a number");
             if (&e == face && static_cast<int>(i) == face_list) {
-              if (!(v >= 0) || v != static_cast<double>(static_cast<std::uint64_t>(v)))
+              std::uint64_t index;
+              if (!whole_number(v, index))
                 builder.error(here(), "face index " + quoted(token) + " is not a non-negative integer");
-              corners.push_back(static_cast<std::uint64_t>(v));
+              corners.push_back(index);
             } else if (p.count_type == Type::none) {
               values.push_back(v);
             }
@@ -247,16 +257,17 @@ Mesh read_ply(std::string_view bytes, const std::string& name, const ReadLimits&
               if (&e == vertex && xyz[k] == static_cast<int>(i)) pos[k] = v;
             continue;
           }
-          double len = cur.read(p.count_type);
-          if (len < 0) builder.error(Where{"byte offset", start}, "negative list length");
-          const std::uint64_t items = static_cast<std::uint64_t>(len);
+          std::uint64_t items;
+          if (!whole_number(cur.read(p.count_type), items))
+            builder.error(Where{"byte offset", start}, "list length is not a non-negative integer");
           if (items * type_size(p.type) > bytes.size())
             builder.error(Where{"byte offset", start}, "list claims " + std::to_string(items) + " items, beyond the end of the file");
           if (&e == face && static_cast<int>(i) == face_list) {
             for (std::uint64_t k = 0; k < items; ++k) {
-              double v = cur.read(p.type);
-              if (v < 0) builder.error(Where{"byte offset", start}, "negative face index");
-              corners.push_back(static_cast<std::uint64_t>(v));
+              std::uint64_t index;
+              if (!whole_number(cur.read(p.type), index))
+                builder.error(Where{"byte offset", start}, "face index is not a non-negative integer");
+              corners.push_back(index);
             }
           } else {
             cur.skip(items * type_size(p.type));
