@@ -8,6 +8,7 @@
 #include <map>
 
 #include "commands.h"
+#include "util/atomic_file.h"
 #include "distinct/synth.h"
 #include "options.h"
 #include "gallery.h"
@@ -37,7 +38,11 @@ int run(const std::string& dir, std::uint32_t points) {
     classes += m.name + " " + m.cls + "\n";
     by_name[m.name] = &m;
   }
-  std::ofstream((fs::path(dir) / "classes.txt").string()) << classes;
+  if (Status s = detail::write_atomically((fs::path(dir) / "classes.txt").string(), [&](std::ostream& f) { f << classes; });
+      !s.ok()) {
+    std::cerr << "distinct demo: " << s.message() << "\n";
+    return 1;
+  }
   const std::string db_path = (fs::path(dir) / "demo.db").string();
   for (const char* ext : {"", "-wal", "-shm"}) fs::remove(db_path + ext, ec);
   OpenOptions create;

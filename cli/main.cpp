@@ -21,6 +21,20 @@ bool output_ok() {
   return false;
 }
 
+// Unsigned options (CLI11 type "UINT") would take "-1" as 2^64 - 1: refused, everywhere.
+void refuse_negative_unsigned(CLI::App& app) {
+  for (CLI::Option* opt : app.get_options())
+    if (opt->get_type_name().rfind("UINT", 0) == 0)
+      opt->check(CLI::Validator(
+          [](std::string& v) {
+            return v.find_first_not_of(" \t") != std::string::npos && v[v.find_first_not_of(" \t")] == '-'
+                       ? std::string("must be 0 or more")
+                       : std::string();
+          },
+          "", "non-negative"));
+  for (CLI::App* sub : app.get_subcommands({})) refuse_negative_unsigned(*sub);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -44,6 +58,7 @@ int main(int argc, char** argv) {
   distinct::cli::add_gallery(app, exit_code);
   distinct::cli::add_describe(app, exit_code);
   distinct::cli::add_generate(app, exit_code);
+  refuse_negative_unsigned(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -51,10 +51,7 @@ void add_sampling_options(CLI::App& cmd, SamplingArgs& a, bool remembered) {
                         ->check(CLI::Range(1e-6, 100.0));
   a.seed_option = cmd.add_option("--seed", a.seed,
                                  "Sampling seed: the same seed gives the same points (" + from +
-                                     std::to_string(SamplingOptions{}.seed) + ")")
-                     ->check(CLI::Validator(
-                         [](std::string& v) { return !v.empty() && v[0] == '-' ? std::string("must be 0 or more") : std::string(); },
-                         "UINT >= 0"));
+                                     std::to_string(SamplingOptions{}.seed) + ")");
 }
 
 CLI::Option* add_threads_option(CLI::App& cmd, unsigned& threads, const std::string& what) {

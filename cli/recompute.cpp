@@ -39,7 +39,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
   cmd->add_option("--measure", a->measure, "Distinction measure: dcg (the paper's), nn, ft or e")
       ->capture_default_str()->check(CLI::IsMember({"dcg", "nn", "ft", "e"}));
   cmd->add_option("--sigma", a->sigma, "Vertex-map Gaussian sigma / mesh radius")->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1e-6, 10.0));
   cmd->add_flag("--no-vertex-maps", a->no_vertex_maps, "Skip vertex maps");
   cmd->add_option("--chunk-meshes", a->chunk, "Meshes of profile work per committed chunk")->capture_default_str()
       ->check(CLI::Range(std::size_t(1), std::size_t(1) << 20));

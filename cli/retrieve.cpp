@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "util/atomic_file.h"
 #include "options.h"
 #include "output.h"
 #include "distinct/mesh.h"
@@ -60,14 +61,9 @@ std::string pct(double v) {
 }
 
 bool write_file(const std::string& path, const std::string& data) {
-  std::ofstream f(path, std::ios::binary);
-  f << data;
-  f.close();
-  if (!f) {
-    std::cerr << "distinct eval: cannot write " << path << "\n";
-    return false;
-  }
-  return true;
+  const Status st = detail::write_atomically(path, [&](std::ostream& f) { f << data; });
+  if (!st.ok()) std::cerr << "distinct eval: " << st.message() << "\n";
+  return st.ok();
 }
 
 std::string row_label(const EvaluationRow& r) {

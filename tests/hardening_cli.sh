@@ -130,6 +130,8 @@ case "$case_name" in
     expect 2 "$distinct" ingest s.db box.off --scales 1e30
     expect 2 "$distinct" describe box.off --points 16385
     expect 2 "$distinct" describe box.off --seed -1
+    expect 2 "$distinct" query s.db --mesh sphere --top -1   # every unsigned option refuses "-"
+    expect 2 "$distinct" recompute s.db --sigma 1e30
     expect 1 "$distinct" relabel s.db sphere square --classification defualt
     need_in err.txt "no classification named 'defualt'"
     [ "$("$distinct" sql s.db "SELECT count(*) FROM classifications" -f csv | tail -1)" = 1 ] || fail "a typo made a classification"
