@@ -319,3 +319,20 @@ VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9);
 
 -- name: list_selections
 SELECT classification, method, scope, settings, meshes, regions, state FROM selection_status ORDER BY run_id, method, scope;
+
+-- name: classification_contents_classes
+SELECT c.name, coalesce(p.name, '') FROM classes c LEFT JOIN classes p ON p.id = c.parent_id
+WHERE c.classification_id = ?1;
+
+-- name: classification_contents_members
+SELECT m.mesh_id, c.name FROM memberships m JOIN classes c ON c.id = m.class_id WHERE m.classification_id = ?1;
+
+-- name: classification_contents_pending
+SELECT m.model_name, c.name FROM pending_memberships m JOIN classes c ON c.id = m.class_id
+WHERE m.classification_id = ?1;
+
+-- name: membership_class
+SELECT class_id FROM memberships WHERE classification_id = ?1 AND mesh_id = ?2;
+
+-- name: quick_check
+PRAGMA quick_check(10);

@@ -25,18 +25,13 @@ struct Contents {
 
 Contents stored_contents(const detail::Connection& db, std::int64_t cf) {
   Contents c;
-  Statement cl = db.prepare(
-      "SELECT c.name, coalesce(p.name, '') FROM classes c LEFT JOIN classes p ON p.id = c.parent_id "
-      "WHERE c.classification_id = ?1");
+  Statement cl = db.prepare(detail::statement("classification_contents_classes"));
   cl.bind(1, cf);
   while (cl.step()) c.classes[cl.text(0)] = cl.text(1);
-  Statement me = db.prepare(
-      "SELECT m.mesh_id, c.name FROM memberships m JOIN classes c ON c.id = m.class_id WHERE m.classification_id = ?1");
+  Statement me = db.prepare(detail::statement("classification_contents_members"));
   me.bind(1, cf);
   while (me.step()) c.members[me.integer(0)] = me.text(1);
-  Statement pe = db.prepare(
-      "SELECT m.model_name, c.name FROM pending_memberships m JOIN classes c ON c.id = m.class_id "
-      "WHERE m.classification_id = ?1");
+  Statement pe = db.prepare(detail::statement("classification_contents_pending"));
   pe.bind(1, cf);
   while (pe.step()) c.pending[pe.text(0)] = pe.text(1);
   return c;

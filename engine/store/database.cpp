@@ -24,7 +24,7 @@ void Database::Impl::require_writable() const {
 
 std::vector<std::string> Database::Impl::damage() const {
   std::vector<std::string> problems;
-  Statement s = db->prepare("PRAGMA quick_check(10)");
+  Statement s = prepare("quick_check");
   while (s.step()) {
     const std::string row = s.text(0);
     if (row == "ok") continue;
@@ -210,7 +210,7 @@ Status Database::relabel(const std::string& classification, const std::string& m
       return Status(ErrorCode::not_found, "no classification named '" + classification +
                                               "' (nothing was changed; to start a new one, ask to create it)");
     const std::int64_t cls = impl_->class_id(cf, class_name);
-    Statement cur = impl_->db->prepare("SELECT class_id FROM memberships WHERE classification_id = ?1 AND mesh_id = ?2");
+    Statement cur = impl_->prepare("membership_class");
     cur.bind(1, cf).bind(2, mesh_id);
     if (cur.step() && cur.integer(0) == cls) return Status();  // already there: nothing goes stale
     impl_->prepare("set_membership").bind(1, cf).bind(2, mesh_id).bind(3, cls).run();
