@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <iostream>
 
 #include "commands.h"
@@ -65,6 +66,9 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);  // prints help, the version, or the usage error
     if (!output_ok()) return 1;
     return rc == 0 ? 0 : 2;
+  } catch (const std::exception& e) {  // the library returns Status; this is a bug or no memory
+    std::cerr << "distinct: internal error: " << e.what() << "\n";
+    return 1;
   }
   if (!output_ok()) return 1;
   return exit_code;

@@ -126,7 +126,7 @@ Result<std::vector<float>> mesh_saliency(const Mesh& mesh) {
   for (int i = 0; i < kScales; ++i) {
     double smin = 1e300, smax = -1e300;
     for (std::size_t v = 0; v < nv; ++v) {
-      S[v] = std::abs(G[v][std::size_t(i)] - G[v][std::size_t(kScales + i)]);
+      S[v] = std::abs(G[v][std::size_t(i)] - G[v][std::size_t(kScales) + std::size_t(i)]);
       smin = std::min(smin, S[v]);
       smax = std::max(smax, S[v]);
     }
