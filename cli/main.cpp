@@ -36,9 +36,7 @@ void refuse_negative_unsigned(CLI::App& app) {
   for (CLI::App* sub : app.get_subcommands({})) refuse_negative_unsigned(*sub);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"distinct: distinctive regions of 3D surfaces (Shilane & Funkhouser 2007)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "distinct 0.1.0");
@@ -66,10 +64,20 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);  // prints help, the version, or the usage error
     if (!output_ok()) return 1;
     return rc == 0 ? 0 : 2;
-  } catch (const std::exception& e) {  // the library returns Status; this is a bug or no memory
-    std::cerr << "distinct: internal error: " << e.what() << "\n";
-    return 1;
   }
   if (!output_ok()) return 1;
   return exit_code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {  // the library returns Status; this is a bug or no memory
+    std::cerr << "distinct: internal error: " << e.what() << "\n";
+  } catch (...) {
+    std::cerr << "distinct: internal error\n";
+  }
+  return 1;
 }
