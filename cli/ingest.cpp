@@ -13,7 +13,7 @@ struct IngestArgs {
   std::string db;
   std::vector<std::string> paths;
   std::string class_name, classification, cla;
-  bool replace = false, keep_duplicates = false, json = false;
+  bool replace = false, keep_duplicates = false, json = false, no_check = false;
   // Sampling: set only when given on the command line (else the database's parameter set).
   std::int64_t parameter_set = 0;
   SamplingArgs sampling;
@@ -27,6 +27,7 @@ int run(const IngestArgs& a) {
   o.parameter_set = a.parameter_set;
   a.sampling.apply(o);
   o.replace = a.replace;
+  o.check_integrity = !a.no_check;
   o.keep_duplicates = a.keep_duplicates;
   o.threads = a.threads;
   o.class_name = a.class_name;
@@ -94,6 +95,8 @@ void add_ingest(CLI::App& app, int& exit_code) {
                   "Describe with this stored parameter set (`distinct status` lists them); needed when there are several");
   add_threads_option(*cmd, a->threads, "Descriptor threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
+  cmd->add_flag("--no-check", a->no_check,
+                "Skip reading every page for damage before writing (PRAGMA quick_check, ~1 s per GB cached)");
   cmd->callback([a, &exit_code] { exit_code = run(*a); });
 }
 

@@ -18,7 +18,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
     bool no_vertex_maps = false, json = false;
     unsigned threads = 0;
     std::size_t chunk = 0;
-    bool approx = false, no_mmap = false;
+    bool approx = false, no_mmap = false, no_check = false;
     std::size_t neighbors = 0;
     int checks = 0;
     std::string index;
@@ -55,6 +55,8 @@ void add_recompute(CLI::App& app, int& exit_code) {
   cmd->add_flag("--no-mmap", a->no_mmap, "Read the database with read() instead of memory-mapping it");
   add_threads_option(*cmd, a->threads, "Threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
+  cmd->add_flag("--no-check", a->no_check,
+                "Skip reading every page for damage before writing (PRAGMA quick_check, ~1 s per GB cached)");
   cmd->callback([a, &exit_code] {
     auto db = open_or_report(a->db, "recompute");
     if (!db) {
@@ -72,6 +74,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
     o.chunk_meshes = a->chunk;
     o.approximate = a->approx;
     o.memory_map = !a->no_mmap;
+    o.check_integrity = !a->no_check;
     o.neighbors = a->neighbors;
     o.checks = a->checks;
     if (a->index == "kdtree") o.ann.kind = AnnParams::Kind::kdtree;
