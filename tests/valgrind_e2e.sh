@@ -23,7 +23,7 @@ steps=(
   "export v.db mug --out mug.ply"
   "render v.db mug --out mug.png --size 64x64"
   "simplify v.db mug --faces 200 --out mug_small.ply"
-  "sql v.db SELECT\ count(*)\ FROM\ meshes"
+  "sql v.db 'SELECT count(*) FROM meshes'"
 )
 for step in "${steps[@]}"; do
   eval "set -- $step"
