@@ -127,7 +127,7 @@ TEST_CASE("distinctions, neighbour distinctions, vertex maps and approximate dis
         ErrorCode::invalid_argument);
 }
 
-TEST_CASE("parallel_for covers every index once on any number of threads; worker exceptions reach the caller") {
+TEST_CASE("parallel_for covers every index once on any number of threads, worker exceptions reach the caller") {
   for (unsigned threads : {1u, 2u, 3u, 8u})
     for (std::size_t grain : {std::size_t(1), std::size_t(7), std::size_t(1000)}) {
       std::vector<std::atomic<int>> hits(997);
@@ -169,7 +169,7 @@ TEST_CASE("profile kernels restore the caller's OpenBLAS thread count") {
   openblas_set_num_threads(before);
 }
 
-TEST_CASE("pair cover: adding k meshes selects those k; every missing pair is covered") {
+TEST_CASE("pair cover: adding k meshes selects those k, every missing pair is covered") {
   const std::size_t m = 6;
   std::vector<char> fresh(m * m, 1), dirty;
   for (std::size_t l = 0; l < m; ++l) {  // meshes 2 and 5 are new

@@ -168,7 +168,7 @@ TEST_CASE("different shapes give clearly different centroid descriptors") {
   CHECK(distance(sphere.data(), torus.data(), 512) > 0.3);
 }
 
-TEST_CASE("options are validated; bad arguments are errors, not crashes") {
+TEST_CASE("options are validated, bad arguments are errors, not crashes") {
   HsdOptions o;
   o.frequencies = 0;
   CHECK(HarmonicShapeDescriptor::create(o).status().code() == ErrorCode::invalid_argument);

@@ -115,7 +115,7 @@ TEST_CASE("cross profiles give both directions of a rectangular pair in one pass
   CHECK(cross_distance_profiles(q.set, t.set, out, wrong).code() == ErrorCode::invalid_argument);
 }
 
-TEST_CASE("distinction is the DCG of the profile's ranking; unrankable gives NaN") {
+TEST_CASE("distinction is the DCG of the profile's ranking, unrankable gives NaN") {
   // Own mesh 0 (class 0); others: 1 (class 0), 2 (class 1), 3 (class 0), 4 unlabelled.
   const float profile[] = {0, 0.5f, 0.2f, 0.9f, 0.1f};
   const int labels[] = {0, 0, 1, 0, -1};

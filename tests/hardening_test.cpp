@@ -180,12 +180,14 @@ TEST_CASE("a writer waits for the write lock as long as it is held (documented),
     CHECK(r.status().code() == ErrorCode::io_error);
     CHECK(r.status().message().find("write lock") != std::string::npos);
   }
-  // Held for 1.5 s by another connection: the default waits, says so once, and succeeds.
+  // Held by another connection until the writer has waited a second and said so (however
+  // long the writer took to get there), then 0.5 s more: the default waits, and succeeds.
+  std::atomic<int> notices{0};
   std::thread release([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    for (int i = 0; i < 600 && notices == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
     sqlite3_exec(holder, "COMMIT", nullptr, nullptr, nullptr);
   });
-  int notices = 0;
   OpenOptions o;
   o.on_lock_wait = [&] { ++notices; };
   auto db = Database::open(path, o);
@@ -197,7 +199,7 @@ TEST_CASE("a writer waits for the write lock as long as it is held (documented),
   sqlite3_close(holder);
   REQUIRE_MESSAGE(r.ok(), r.status().message());
   CHECK(r->added == 2);
-  CHECK(waited >= 1.4);
+  CHECK(waited >= 1.4);  // a second before the notice, half a second after it
   CHECK(notices == 1);
 }
 
@@ -271,7 +273,7 @@ TEST_CASE("bug 7: removing a mesh named twice removes it once") {
   CHECK(count(*db, "SELECT count(*) FROM meshes") == 1);
 }
 
-TEST_CASE("bug 9: a relabel into a mistyped classification is refused; an identical import changes nothing") {
+TEST_CASE("bug 9: a relabel into a mistyped classification is refused and an identical import changes nothing") {
   ScratchDir dir("distinct_hardening_classify");
   write_shape(dir / "s0.off", "sphere");
   write_shape(dir / "s1.off", "torus");

@@ -121,7 +121,7 @@ TEST_CASE("stored meshes, regions and descriptors read back exactly as computed"
   CHECK(std::memcmp(q.rows[0][0].bytes.data(), one.at(0, 2), 512 * sizeof(float)) == 0);
 }
 
-TEST_CASE("scores and vertex maps read back as stored, with the run's freshness; stale ones only on request") {
+TEST_CASE("scores and vertex maps read back as stored, with the run's freshness, stale ones only on request") {
   Dir dir;
   auto db = build(dir);
   ScoreQuery q;

@@ -75,7 +75,7 @@ void check_within(const Evaluation& ev, const double ref[5], double tolerance) {
 
 }  // namespace
 
-TEST_CASE("every real mesh loads; dropped triangles are counted") {
+TEST_CASE("every real mesh loads, dropped triangles are counted") {
   for (const char* set : {"shrec07/off", "psb-train/obj"}) {
     const std::vector<std::string> files = bench::mesh_files(g_data + "/" + set);
     std::size_t dropped = 0, meshes_with_drops = 0, failed = 0;

@@ -82,7 +82,7 @@ TEST_CASE("points are uniform inside a triangle") {
   CHECK(chi2 < 16.3);  // p = 0.001 for 3 degrees of freedom
 }
 
-TEST_CASE("sampling is deterministic for a seed and changes with it; normals are unit") {
+TEST_CASE("sampling is deterministic for a seed and changes with it, normals are unit") {
   const Mesh m = synth::example("mug").value();
   SamplingOptions a;
   a.seed = 42;

@@ -63,7 +63,7 @@ std::string file_bytes(const std::string& path) {
 
 }  // namespace
 
-TEST_CASE("ingest stores meshes with regions and descriptors; a broken file is reported and skipped") {
+TEST_CASE("ingest stores meshes with regions and descriptors, a broken file is reported and skipped") {
   TempDir dir;
   fs::create_directories(dir.path / "in" / "sub");
   write_shape(dir / "in/sphere.off", "sphere");
@@ -159,7 +159,7 @@ TEST_CASE("same content is skipped, a name clash is an error unless replacing") 
   CHECK(m.radius_max == doctest::Approx(2.0).epsilon(0.01));
 }
 
-TEST_CASE("a new parameter set describes stored meshes; replacing a mesh makes its other descriptors stale") {
+TEST_CASE("a new parameter set describes stored meshes, replacing a mesh makes its other descriptors stale") {
   TempDir dir;
   write_shape(dir / "sphere.off", "sphere");
   write_shape(dir / "box.off", "box");
