@@ -287,3 +287,8 @@ foreach(case usage_exit_2 full_output partial_files readonly_wal utf8_json bad_o
   set_tests_properties(hardening_cli_${case} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
 add_subdirectory(fuzz)
+
+# A ';' in a doctest name splits it into two ctest tests that match nothing and pass (CMake's
+# list separator): no test name may hold one.
+add_test(NAME test_names_without_semicolons
+  COMMAND sh -c "! grep -n 'TEST_CASE(\"[^\"]*;' ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
