@@ -104,18 +104,14 @@ Result<ClassifyReport> Database::classify(const std::string& name, const Classif
       else bump.bind(2, source);
       bump.run();
     }
+    // Written as checked above: every parent is defined before its children, every mesh in
+    // one class.
     std::map<std::string, std::int64_t> class_ids;
-    std::set<std::int64_t> placed;
     for (const ClassEntry& e : classification.classes) {
       Statement ins = impl_->prepare("insert_class");
       ins.bind(1, cf).bind(2, e.name);
       if (e.parent.empty()) ins.bind_null(3);
-      else {
-        auto p = class_ids.find(e.parent);
-        if (p == class_ids.end())
-          return Status(ErrorCode::invalid_argument, "class " + e.name + ": parent " + e.parent + " is not defined before it");
-        ins.bind(3, p->second);
-      }
+      else ins.bind(3, class_ids.at(e.parent));
       ins.run();
       const std::int64_t cls = impl_->db->last_insert_rowid();
       class_ids[e.name] = cls;
@@ -128,8 +124,6 @@ Result<ClassifyReport> Database::classify(const std::string& name, const Classif
           if (report.absent_examples.size() < 5) report.absent_examples.push_back(model);
           continue;
         }
-        if (!placed.insert(m->second).second)
-          return Status(ErrorCode::invalid_argument, "model " + model + " is listed in more than one class");
         impl_->prepare("set_membership").bind(1, cf).bind(2, m->second).bind(3, cls).run();
         ++report.assigned;
       }

@@ -10,6 +10,7 @@
 
 #include "store/database_impl.h"
 #include "util/failure.h"
+#include "util/text.h"
 
 namespace distinct {
 
@@ -356,13 +357,6 @@ class QueryGuard {
   QueryClock clock_;
 };
 
-std::string limit_text(double seconds) {
-  std::string t = std::to_string(seconds);
-  t.erase(t.find_last_not_of('0') + 1);
-  if (t.back() == '.') t.pop_back();
-  return t;
-}
-
 }  // namespace
 
 Result<QueryResult> Database::query(const std::string& sql, const QueryLimits& limits) {
@@ -399,7 +393,7 @@ Result<QueryResult> Database::query(const std::string& sql, const QueryLimits& l
       if (rc == SQLITE_DONE) break;
       if (rc != SQLITE_ROW) {
         if (guard.expired())
-          return Status(ErrorCode::resource_limit, "query stopped after " + limit_text(limits.timeout_seconds) +
+          return Status(ErrorCode::resource_limit, "query stopped after " + detail::number_text(limits.timeout_seconds) +
                                                        " s, the time limit (raise it, or narrow the query)");
         impl_->db->fail(rc, "running SQL");
       }

@@ -4,12 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <map>
 
 #include "store/schema.h"
 #include "util/failure.h"
+#include "util/text.h"
 
 namespace distinct::detail {
 namespace {
@@ -51,15 +51,10 @@ ParameterSetInfo resolve_parameter_set(const Connection& db, std::int64_t reques
 std::size_t scale_index(const ParameterSetInfo& ps, double scale) {
   for (std::size_t i = 0; i < ps.scales.size(); ++i)
     if (std::fabs(ps.scales[i] - scale) < 1e-9) return i;
-  auto text = [](double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%g", v);
-    return std::string(buf);
-  };
   std::string have;
-  for (double s : ps.scales) have += (have.empty() ? "" : ", ") + text(s);
+  for (double s : ps.scales) have += (have.empty() ? "" : ", ") + number_text(s);
   fail(ErrorCode::invalid_argument,
-       "parameter set " + std::to_string(ps.id) + " has no scale " + text(scale) + " (its scales: " + have + ")");
+       "parameter set " + std::to_string(ps.id) + " has no scale " + number_text(scale) + " (its scales: " + have + ")");
 }
 
 ClassificationInfo resolve_classification(const Connection& db, const std::string& name) {

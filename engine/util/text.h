@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <string_view>
 
@@ -93,6 +94,13 @@ inline std::string quoted(std::string_view token) {
   out.append(token.substr(0, 40));
   out.append(token.size() > 40 ? "...'" : "'");
   return out;
+}
+
+// A number for a message, in the fewest characters ("%g": 0.25, 60, 1e+30).
+inline std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
 }
 
 }  // namespace distinct::detail
