@@ -51,6 +51,43 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
   cmd.add_flag("--sqrt", s.sqrt_descriptors, "Compare element-wise square roots of the descriptors");
   cmd.add_flag("--max-over-scales", s.max_over_scales,
                "K >= 2: score a point by its best scale instead of the mean over scales");
+  cmd.add_option_function<std::string>(
+         "--query-predict", [&s](const std::string& v) { parse_query_prediction(v, s.focus.predict); },
+         "Query side: predict each query region's distinction from how it ranks the targets' classes: excess-dcg, "
+         "dcg-z, class-margin or none (default none)")
+      ->check(CLI::IsMember({"none", "excess-dcg", "dcg-z", "class-margin"}));
+  cmd.add_option("--query-weight", s.focus.weight,
+                 "Query side: scale a query region's correspondence costs by 1 - W x its prediction / the best (needs --query-predict)")
+      ->capture_default_str()->check(CLI::Range(0.0, 0.99));
+  cmd.add_option("--query-regions", s.focus.regions,
+                 "Query side: match only the N query regions of highest prediction (0: all; needs --query-predict)")
+      ->capture_default_str()->check(CLI::Range(std::size_t(0), std::size_t(1) << 16));
+  cmd.add_option("--query-spacing", s.focus.spacing, "Query side: minimum distance between those regions, x mesh radius")
+      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
+  cmd.add_option("--target-weight", s.target_weight,
+                 "Target side (distinction only): scale a correspondence's cost by 1 - W x the target region's distinction")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd.add_flag_function(
+      "--no-fallback", [&s](std::int64_t) { s.fallback = false; },
+      "Rank targets without a valid K-match last (default: costed by the best match with the distance-ratio limit lifted)");
+  cmd.add_option("--centroid-weight", s.centroid_weight,
+                 "Fuse with the global shape: cost / median + W x centroid distance / median (0: off)")
+      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
+  cmd.add_option("--predicted-weight", s.predicted_weight,
+                 "Fuse with the query side: + W x the distance by the query's own descriptors of highest predicted "
+                 "distinction / its median (0: off)")
+      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
+  cmd.add_option("--predicted-regions", s.predicted_regions,
+                 "Query side: how many of the query's own descriptors (over all scales) the predicted part uses")
+      ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 16));
+  cmd.add_option_function<std::string>(
+         "--predicted-by", [&s](const std::string& v) { parse_query_prediction(v, s.predicted_kind); },
+         "Query side: the prediction that ranks the query's descriptors for the predicted part: dcg-z (default), "
+         "excess-dcg or class-margin")
+      ->check(CLI::IsMember({"excess-dcg", "dcg-z", "class-margin"}));
+  cmd.add_flag_function(
+      "--plain", [&s](std::int64_t) { s.fallback = false, s.centroid_weight = 0, s.predicted_weight = 0; },
+      "The paper's matching alone: no fallback, no fusion (give it before --centroid-weight etc. to add one back)");
   add_threads_option(cmd, s.threads, "Threads");
 }
 
@@ -77,8 +114,9 @@ void add_eval(CLI::App& app, int& exit_code) {
     std::vector<std::string> methods{"distinction", "random", "likelihood", "saliency", "centroid", "oracle"};
     std::vector<std::size_t> ks{1, 3};
     std::string protocol = "both";
-    bool json = false;
+    bool json = false, against_plain = false;
     EvaluationOptions options;
+    std::size_t resamples = 2000;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("eval", "Leave-one-out retrieval by selected regions, laid out like the paper's Table I");
@@ -87,9 +125,10 @@ void add_eval(CLI::App& app, int& exit_code) {
   cmd->add_option("--parameter-set", a->parameter_set, "Parameter set id (default: the only one)");
   cmd->add_option("--methods", a->methods,
                   "Selections: distinction, random, likelihood, saliency (computed once per mesh and kept in the database), "
-                  "centroid (one global descriptor), oracle (the query's own best descriptor: an upper bound)")
+                  "centroid (one global descriptor), oracle (the query's own best descriptor: an upper bound), predicted (the query's "
+                  "own descriptors of highest predicted distinction, K = 1)")
       ->delimiter(',')->capture_default_str()
-      ->check(CLI::IsMember({"distinction", "random", "likelihood", "saliency", "centroid", "oracle"}));
+      ->check(CLI::IsMember({"distinction", "random", "likelihood", "saliency", "centroid", "oracle", "predicted"}));
   cmd->add_option("--K", a->ks, "Correspondences per match (1: single descriptor at --k1-scale; 3: multi-point)")
       ->delimiter(',')->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(64)));
   cmd->add_option("--protocol", a->protocol,
@@ -100,6 +139,12 @@ void add_eval(CLI::App& app, int& exit_code) {
                   "Write each row's query x target distances as PREFIX.<method>.K<k>.<protocol>.f32 (float32, row-major, "
                   "rows and columns in PREFIX.names.txt order)");
   cmd->add_flag("--json", a->json, "Print the rows as JSON");
+  cmd->add_option("--seeds", a->options.seeds, "Random selection: average over this many seeds from --seed (with their spread)")
+      ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(100)));
+  cmd->add_option("--resamples", a->resamples, "Bootstrap resamplings of the queries for the paired comparisons")
+      ->capture_default_str()->check(CLI::Range(std::size_t(100), std::size_t(1000000)));
+  cmd->add_flag("--against-plain", a->against_plain,
+                "Also evaluate distinction with --plain settings and compare the two, paired over the queries");
   add_settings(*cmd, a->options.settings);
   cmd->callback([a, &exit_code] {
     auto db = open_or_report(a->db, "eval");  // writable: saliency is kept once computed
@@ -124,6 +169,19 @@ void add_eval(CLI::App& app, int& exit_code) {
     Progress progress;
     o.progress = [&](const std::string& stage, std::size_t done, std::size_t total) { progress.update(done, total, stage); };
     Result<EvaluationReport> r = db->evaluate(o);
+    std::vector<EvaluationRow> plain_rows;
+    if (r.ok() && a->against_plain) {
+      EvaluationOptions p = o;
+      const RetrievalSettings keep = p.settings;
+      p.settings = RetrievalSettings::plain();
+      p.settings.spacing = keep.spacing, p.settings.max_regions = keep.max_regions, p.settings.k1_scale = keep.k1_scale;
+      p.settings.candidates = keep.candidates, p.settings.cost = keep.cost, p.settings.threads = keep.threads;
+      p.methods = {Selection::distinction};
+      p.keep_distances = false;
+      Result<EvaluationReport> pr = db->evaluate(p);
+      if (!pr.ok()) r = pr.status();
+      else plain_rows = std::move(pr->rows);
+    }
     progress.finish();
     if (!r.ok()) {
       std::cerr << "distinct eval: " << r.status().message() << "\n";
@@ -131,13 +189,54 @@ void add_eval(CLI::App& app, int& exit_code) {
       return;
     }
     Table t;
-    t.columns = {"method", "K", "protocol", "NN", "FT", "ST", "E", "DCG", "seconds"};
-    t.numeric = {false, true, false, true, true, true, true, true, true};
+    t.columns = {"method", "K", "protocol", "NN", "FT", "ST", "E", "DCG", "unmatched", "fallback", "seconds"};
+    t.numeric = {false, true, false, true, true, true, true, true, true, true, true};
     for (const EvaluationRow& row : r->rows) {
       std::ostringstream secs;
       secs << std::fixed << std::setprecision(1) << row.seconds;
-      t.rows.push_back({selection_name(row.method), std::to_string(row.k), protocol_name(row.protocol), pct(row.mean.nearest_neighbor),
-                        pct(row.mean.first_tier), pct(row.mean.second_tier), pct(row.mean.e_measure), pct(row.mean.dcg), secs.str()});
+      auto cell = [&](double RetrievalScores::*f) {
+        return row.seeds > 1 ? pct(row.mean.*f) + " ±" + pct(row.seed_sd.*f) : pct(row.mean.*f);
+      };
+      t.rows.push_back({selection_name(row.method) + std::string(row.seeds > 1 ? " (" + std::to_string(row.seeds) + " seeds)" : ""),
+                        std::to_string(row.k), protocol_name(row.protocol), cell(&RetrievalScores::nearest_neighbor),
+                        cell(&RetrievalScores::first_tier), cell(&RetrievalScores::second_tier), cell(&RetrievalScores::e_measure),
+                        cell(&RetrievalScores::dcg), std::to_string(row.unmatched), std::to_string(row.fallback), secs.str()});
+    }
+    // Paired comparisons over the queries: distinction against each other row of its K and
+    // protocol (the baselines of K = 1 against distinction K = 1).
+    struct Pair {
+      std::string label;
+      PairedComparison c;
+    };
+    std::vector<Pair> paired;
+    for (const EvaluationRow& d : r->rows) {
+      if (d.method != Selection::distinction) continue;
+      for (const EvaluationRow& x : plain_rows) {
+        if (x.k != d.k || x.protocol != d.protocol) continue;
+        Result<PairedComparison> c = paired_comparison(d.per_query, x.per_query, a->resamples, 1);
+        if (c.ok()) paired.push_back({"distinction - distinction --plain K=" + std::to_string(d.k) + " " + protocol_name(d.protocol), *c});
+        t.rows.push_back({"distinction (--plain)", std::to_string(x.k), protocol_name(x.protocol), pct(x.mean.nearest_neighbor),
+                          pct(x.mean.first_tier), pct(x.mean.second_tier), pct(x.mean.e_measure), pct(x.mean.dcg),
+                          std::to_string(x.unmatched), std::to_string(x.fallback), ""});
+      }
+      for (const EvaluationRow& x : r->rows) {
+        if (x.method == Selection::distinction || x.k != d.k || x.protocol != d.protocol) continue;
+        Result<PairedComparison> c = paired_comparison(d.per_query, x.per_query, a->resamples, 1);
+        if (c.ok()) paired.push_back({"distinction - " + std::string(selection_name(x.method)) + " K=" + std::to_string(d.k) + " " +
+                                          protocol_name(d.protocol), *c});
+      }
+    }
+    Table pt;
+    pt.columns = {"comparison", "NN", "FT", "ST", "E", "DCG"};
+    pt.numeric = {false, true, true, true, true, true};
+    for (const Pair& p : paired) {
+      auto cell = [](const PairedStatistic& s) {
+        std::ostringstream text;
+        text << std::showpos << std::fixed << std::setprecision(1) << 100 * s.mean << " [" << 100 * s.low << ", " << 100 * s.high << "]";
+        return text.str();
+      };
+      pt.rows.push_back({p.label, cell(p.c.nearest_neighbor), cell(p.c.first_tier), cell(p.c.second_tier), cell(p.c.e_measure),
+                         cell(p.c.dcg)});
     }
     if (a->json) {
       std::cout << "[";
@@ -146,13 +245,19 @@ void add_eval(CLI::App& app, int& exit_code) {
         std::cout << (i ? "," : "") << "{\"method\":" << json_string(selection_name(row.method)) << ",\"K\":" << row.k
                   << ",\"protocol\":" << json_string(protocol_name(row.protocol)) << ",\"NN\":" << pct(row.mean.nearest_neighbor)
                   << ",\"FT\":" << pct(row.mean.first_tier) << ",\"ST\":" << pct(row.mean.second_tier)
-                  << ",\"E\":" << pct(row.mean.e_measure) << ",\"DCG\":" << pct(row.mean.dcg) << "}";
+                  << ",\"E\":" << pct(row.mean.e_measure) << ",\"DCG\":" << pct(row.mean.dcg) << ",\"seeds\":" << row.seeds
+                  << ",\"unmatched\":" << row.unmatched << ",\"fallback\":" << row.fallback << "}";
       }
       std::cout << "]\n";
     } else {
       std::cout << "classification " << r->classification << ": " << r->meshes << " meshes, " << r->queries << " queries ("
                 << r->skipped << " in classes without another member, not averaged); statistics in percent\n";
       print_table(std::cout, t, "table");
+      if (!pt.rows.empty()) {
+        std::cout << "paired over the queries: mean difference in points [95% bootstrap interval, " << a->resamples
+                  << " resamplings]\n";
+        print_table(std::cout, pt, "table");
+      }
       std::cout << "oracle scale (Table II):";
       for (std::size_t s = 0; s < r->scales.size(); ++s)
         std::cout << "  " << r->scales[s] << ": " << pct(double(r->oracle_scale_counts[s]) / double(std::max<std::size_t>(1, r->queries))) << "%";

@@ -17,6 +17,8 @@ add_library(distinct SHARED
   retrieval/select.cpp
   retrieval/match.cpp
   retrieval/matcher.cpp
+  retrieval/predict.cpp
+  retrieval/paired.cpp
   retrieval/strict.cpp
   retrieval/saliency.cpp
   retrieval/centroid.cpp

@@ -252,6 +252,7 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
   Dir dir;
   auto db = build(dir);
   EvaluationOptions o;
+  o.settings = RetrievalSettings::plain();  // exact equalities below; the fused default is tested apart
   o.settings.max_regions = 4;
   o.settings.spacing = 0.2;
   o.keep_distances = true;
@@ -441,4 +442,73 @@ TEST_CASE("evaluation without a computed distinction names the command that comp
   CHECK(r.status().code() == ErrorCode::not_found);
   CHECK(r.status().message().find("distinct recompute") != std::string::npos);
   CHECK(db->retrieve(db->meshes().value().front().name).status().code() == ErrorCode::not_found);
+}
+
+TEST_CASE("fused retrieval: the evaluation's row and a query agree, random over seeds, the predicted row") {
+  Dir dir;
+  auto db = build(dir);
+  EvaluationOptions o;
+  o.settings.max_regions = 4;
+  o.settings.spacing = 0.2;
+  o.settings.fallback = true;
+  o.settings.predicted_weight = 1.0;
+  o.settings.predicted_regions = 5;
+  o.settings.centroid_weight = 0.5;
+  o.methods = {Selection::distinction, Selection::random, Selection::predicted};
+  o.ks = {1, 3};
+  o.protocols = {Protocol::paper};
+  o.seeds = 3;
+  o.keep_distances = true;
+  const EvaluationReport r = db->evaluate(o).value();
+  const std::size_t n = r.meshes;
+  REQUIRE(r.rows.size() == 5);  // distinction and random at K 1 and 3, predicted at K 1
+  CHECK(r.query_index.size() == r.queries);
+  for (const EvaluationRow& row : r.rows) {
+    CHECK(row.per_query.size() == r.queries);
+    CHECK(row.seeds == (row.method == Selection::random ? 3u : 1u));
+    CHECK(row.unmatched == row.fallback);  // the fallback costs every target without a valid K-match
+  }
+  const EvaluationRow& k3 = r.rows.at(1);
+  REQUIRE((k3.method == Selection::distinction && k3.k == 3));
+  // A stored mesh as a query: the same fused distances (the query's profile rows are computed
+  // from its descriptors there, from the stored profiles here: equal up to rounding).
+  RetrievalQuery q;
+  q.k = 3;
+  q.top = 0;
+  q.settings = o.settings;
+  for (std::size_t probe : {std::size_t(0), std::size_t(2), n - 1}) {
+    const RetrievalReport rr = db->retrieve(r.names[probe], q).value();
+    REQUIRE(rr.results.size() == n - 1);
+    for (const RetrievalResult& res : rr.results) {
+      const std::size_t t = std::size_t(std::find(r.names.begin(), r.names.end(), res.mesh) - r.names.begin());
+      REQUIRE(t < n);
+      CHECK(std::isfinite(res.cost));
+      CHECK(res.cost == doctest::Approx(k3.distances[probe * n + t]).epsilon(1e-3));
+    }
+  }
+  // The fused rows differ from the plain ones (both parts take effect).
+  EvaluationOptions plain = o;
+  plain.settings.predicted_weight = 0;
+  plain.settings.centroid_weight = 0;
+  plain.methods = {Selection::distinction};
+  plain.ks = {3};
+  const EvaluationReport pr = db->evaluate(plain).value();
+  CHECK(pr.rows.at(0).distances != k3.distances);
+  // Random over 3 seeds: the mean of three one-seed rows.
+  double nn = 0;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    EvaluationOptions one = o;
+    one.seeds = 1;
+    one.settings.seed = seed;
+    one.methods = {Selection::random};
+    one.ks = {3};
+    nn += db->evaluate(one).value().rows.at(0).mean.nearest_neighbor / 3;
+  }
+  CHECK(r.rows.at(3).method == Selection::random);
+  CHECK(r.rows.at(3).mean.nearest_neighbor == doctest::Approx(nn));
+  // The predicted row is a K = 1 row of its own and cannot be a query method.
+  CHECK(r.rows.at(4).method == Selection::predicted);
+  RetrievalQuery bad = q;
+  bad.method = Selection::predicted;
+  CHECK(db->retrieve(r.names[0], bad).status().code() == ErrorCode::invalid_argument);
 }

@@ -8,6 +8,7 @@
 #include <cblas.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -59,15 +60,45 @@ struct RegionMatcher::Impl {
   std::vector<std::uint32_t> target_of;   // M -> target
   std::optional<AnnIndex> index;          // flann
 
-  // Per target: its candidates (indices among its own points) and best_match.
-  void finish_target(std::size_t target, std::vector<Correspondence>& cand, const QueryPoints& q, std::size_t K,
+  // Per target: its candidates (indices among its own points) and best_match, then the
+  // fallback (MatcherOptions::fallback) when no valid K-match exists. Returns whether the
+  // fallback gave the cost.
+  bool finish_target(std::size_t target, std::vector<Correspondence>& cand, const QueryPoints& q, std::size_t K,
                      std::vector<float>& cost, std::vector<Match>* matches) const {
     const std::size_t first = t.start[target];
     std::span<const MatchPoint> tp(t.points.data() + first, t.start[target + 1] - first);
     Result<Match> m = best_match(cand, q.points, tp, K, o.cost);
     if (!m.ok()) detail::fail(m.status().code(), m.status().message());
+    bool fell = false;
+    if (!std::isfinite(m->cost) && o.fallback && !cand.empty()) {
+      MatchCost relaxed = o.cost;
+      relaxed.max_distance_ratio = std::numeric_limits<double>::infinity();
+      relaxed.min_separation = 0;
+      Result<Match> r = best_match(cand, q.points, tp, K, relaxed);
+      if (r.ok() && !std::isfinite(r->cost)) {
+        // Fewer than K distinct points on one side: the best match of as many as there are.
+        std::vector<std::uint32_t> qs, ts;
+        for (const Correspondence& c : cand) {
+          qs.push_back(c.query);
+          ts.push_back(c.target);
+        }
+        std::sort(qs.begin(), qs.end());
+        std::sort(ts.begin(), ts.end());
+        const std::size_t k = std::min({K, std::size_t(std::unique(qs.begin(), qs.end()) - qs.begin()),
+                                        std::size_t(std::unique(ts.begin(), ts.end()) - ts.begin())});
+        if (k >= 1 && k < K) {
+          r = best_match(cand, q.points, tp, k, relaxed);
+          if (r.ok()) r->cost *= double(K) / double(k);
+        }
+      }
+      if (r.ok() && std::isfinite(r->cost)) {
+        m = std::move(r);
+        fell = true;
+      }
+    }
     cost[target] = float(m->cost);
     if (matches) (*matches)[target] = std::move(*m);
+    return fell;
   }
 };
 
@@ -111,6 +142,20 @@ Result<RegionMatcher> RegionMatcher::build(TargetPoints targets, const MatcherOp
       m.t.norm[s].resize(m.M);
       for (std::size_t j = 0; j < m.M; ++j) m.t.norm[s][j] = squared_norm(t.desc[s].data() + j * t.dim, t.dim);
     }
+    if (!t.weight.empty() && t.weight.size() != m.M)
+      return Status(ErrorCode::invalid_argument, "matcher: target weights must be empty or one per target point");
+    for (float w : t.weight)
+      if (!(w >= 0) || !std::isfinite(w)) return Status(ErrorCode::invalid_argument, "matcher: target weights must be finite and >= 0");
+    if (!t.label.empty() && t.label.size() != m.n)
+      return Status(ErrorCode::invalid_argument, "matcher: target labels must be empty or one per target");
+    const QueryFocus& f = m.o.focus;
+    if (f.predict != QueryPrediction::none) {
+      if (m.o.search != CandidateSearch::exhaustive)
+        return Status(ErrorCode::invalid_argument, "matcher: the query focus needs exhaustive candidates");
+      if (t.label.size() != m.n) return Status(ErrorCode::invalid_argument, "matcher: the query focus needs the targets' classes");
+      if (!(f.weight >= 0 && f.weight < 1)) return Status(ErrorCode::invalid_argument, "matcher: the query focus weight must be in [0, 1)");
+      if (!(f.spacing >= 0)) return Status(ErrorCode::invalid_argument, "matcher: the query focus spacing must be >= 0");
+    }
     m.target_of.resize(m.M);
     for (std::size_t k = 0; k < m.n; ++k)
       for (std::size_t j = t.start[k]; j < t.start[k + 1]; ++j) m.target_of[j] = std::uint32_t(k);
@@ -131,7 +176,7 @@ Result<RegionMatcher> RegionMatcher::build(TargetPoints targets, const MatcherOp
 }
 
 Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<float>& cost, std::vector<Match>* matches,
-                            std::size_t skip, unsigned threads) const {
+                            std::size_t skip, unsigned threads, MatchStats* stats) const {
   const Impl& m = *impl_;
   const std::size_t P = q.points.size(), dim = m.t.dim, n = m.n;
   if (K == 0) return Status(ErrorCode::invalid_argument, "match: K must be at least 1");
@@ -141,26 +186,41 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
   return detail::guarded([&]() -> Status {
     cost.assign(n, kInfF);
     if (matches) matches->assign(n, Match{});
-    if (m.M == 0) return Status();
+    MatchStats local;
+    MatchStats& st = stats ? *stats : local;
+    st = MatchStats{};
+    std::atomic<std::size_t> fell{0};
+    auto count = [&] {
+      st.fallback = fell.load();
+      st.unmatched = 0;
+      for (std::size_t t = 0; t < n; ++t) st.unmatched += t != skip && !std::isfinite(cost[t]);
+    };
+    if (m.M == 0) {
+      count();
+      return Status();
+    }
     std::vector<std::vector<float>> qnorm(m.t.norm.size());
     for (std::size_t s : m.o.scales) {
       qnorm[s].resize(P);
       for (std::size_t i = 0; i < P; ++i) qnorm[s][i] = squared_norm(q.desc[s] + i * dim, dim);
     }
     const std::size_t keep = std::min(m.o.candidates, P);
+    const std::vector<float>& tw = m.t.weight;
 
     if (m.o.search == CandidateSearch::exhaustive) {
-      // Blocks of targets: per block and scale one product (block points x query points), the
-      // summed costs, then each target point's cheapest query points and the targets' matches.
+      // 1. Every (target point, query point) cost: per block of targets and scale one product
+      // (block points x query points), summed over scales into all[j * P + i]. Reused per
+      // calling thread: fresh buffers of this size come from mmap, page-faulted in and zeroed
+      // every time.
       constexpr std::size_t kGrain = 64;
+      static thread_local std::vector<float> buffer;
+      std::vector<float>& all = buffer;  // (a reference: the workers below must see this thread's)
+      all.resize(m.M * P);
       detail::parallel_for(n, threads, kGrain, [&](std::size_t b, std::size_t e, unsigned) {
         const std::size_t j0 = m.t.start[b], Mb = m.t.start[e] - j0;
         if (Mb == 0) return;
-        // Reused per thread: blocks are large (64 targets x 10 points x 128 query points), and
-        // fresh buffers of that size come from mmap, page-faulted in and zeroed every time.
         static thread_local BlockScratch w;
         w.gram.resize(Mb * P);
-        w.cost.resize(Mb * P);
         bool first = true;
         for (std::size_t s : m.o.scales) {
           cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(Mb), int(P), int(dim), 1.0f, m.t.desc[s].data() + j0 * dim,
@@ -168,7 +228,7 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           const float* tn = m.t.norm[s].data() + j0;
           const float* qn = qnorm[s].data();
           for (std::size_t j = 0; j < Mb; ++j) {
-            float* row = w.cost.data() + j * P;
+            float* row = all.data() + (j0 + j) * P;
             const float* g = w.gram.data() + j * P;
             if (first)
               for (std::size_t i = 0; i < P; ++i) row[i] = l2_from_gram(tn[j], qn[i], g[i]);
@@ -177,20 +237,69 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           }
           first = false;
         }
+      });
+      // 2. The query focus: each query point's predicted distinction, from its cheapest
+      // correspondence with every target, and what that makes of its costs.
+      std::vector<float> mult(P, 1.0f);
+      const QueryFocus& f = m.o.focus;
+      if (f.predict != QueryPrediction::none && (f.weight > 0 || f.regions > 0)) {
+        std::vector<float> best(P * n, kInfF);
+        for (std::size_t t = 0; t < n; ++t)
+          for (std::size_t j = m.t.start[t]; j < m.t.start[t + 1]; ++j) {
+            const float* row = all.data() + j * P;
+            for (std::size_t i = 0; i < P; ++i) best[i * n + t] = std::min(best[i * n + t], row[i]);
+          }
+        std::vector<std::uint8_t> left_out(n, 0);
+        if (skip < n) left_out[skip] = 1;
+        Result<std::vector<double>> pred = predict_query_points(best, P, m.t.label, f.predict, left_out);
+        if (!pred.ok()) return pred.status();
+        st.prediction = std::move(*pred);
+        st.used.assign(P, 1);
+        if (f.regions > 0 && f.regions < P) {
+          std::vector<Vec3> at(P);
+          for (std::size_t i = 0; i < P; ++i) at[i] = q.points[i].position;
+          std::vector<double> score(st.prediction);
+          for (double& v : score)
+            if (std::isnan(v)) v = -1e300;  // eligible, after every predicted point
+          st.used.assign(P, 0);
+          for (std::uint32_t i : select_regions(score, at, f.spacing, f.regions)) st.used[i] = 1;
+        }
+        double top = 0;
+        for (double v : st.prediction)
+          if (std::isfinite(v)) top = std::max(top, v);
+        for (std::size_t i = 0; i < P; ++i) {
+          if (!st.used[i]) {
+            mult[i] = kInfF;
+            continue;
+          }
+          const double v = st.prediction[i];
+          if (f.weight > 0 && top > 0 && std::isfinite(v)) mult[i] = float(1.0 - f.weight * std::max(0.0, v) / top);
+        }
+      }
+      // 3. Per target: each of its points keeps its cheapest query points, then the match.
+      detail::parallel_for(n, threads, 16, [&](std::size_t b, std::size_t e, unsigned) {
+        static thread_local BlockScratch w;
         w.best.resize(P);
         for (std::size_t target = b; target < e; ++target) {
           if (target == skip) continue;
           w.cand.clear();
           for (std::size_t j = m.t.start[target]; j < m.t.start[target + 1]; ++j) {
-            const float* row = w.cost.data() + (j - j0) * P;
-            for (std::size_t i = 0; i < P; ++i) w.best[i] = {row[i], std::uint32_t(i)};
-            std::partial_sort(w.best.begin(), w.best.begin() + std::ptrdiff_t(keep), w.best.end());
-            for (std::size_t k = 0; k < keep; ++k)
-              w.cand.push_back({w.best[k].second, std::uint32_t(j - m.t.start[target]), w.best[k].first});
+            const float* row = all.data() + j * P;
+            const float scale = tw.empty() ? 1.0f : tw[j];
+            std::size_t live = 0;
+            for (std::size_t i = 0; i < P; ++i) {
+              if (mult[i] == kInfF) continue;
+              w.best[live++] = {row[i] * scale * mult[i], std::uint32_t(i)};
+            }
+            const std::size_t k = std::min(keep, live);
+            std::partial_sort(w.best.begin(), w.best.begin() + std::ptrdiff_t(k), w.best.begin() + std::ptrdiff_t(live));
+            for (std::size_t c = 0; c < k; ++c)
+              w.cand.push_back({w.best[c].second, std::uint32_t(j - m.t.start[target]), w.best[c].first});
           }
-          m.finish_target(target, w.cand, q, K, cost, matches);
+          if (m.finish_target(target, w.cand, q, K, cost, matches)) ++fell;
         }
       });
+      count();
       return Status();
     }
 
@@ -202,7 +311,7 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
         std::memcpy(rows.data() + i * D + a * dim, q.desc[m.o.scales[a]] + i * dim, dim * sizeof(float));
     std::vector<std::size_t> ids(P * k);
     std::vector<float> d2(P * k);
-    if (Status st = m.index->knn(rows, k, m.o.checks, ids, d2, threads); !st.ok()) return st;
+    if (Status found = m.index->knn(rows, k, m.o.checks, ids, d2, threads); !found.ok()) return found;
     struct Hit {
       std::uint32_t point, query;
       float cost;
@@ -217,7 +326,7 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           for (std::size_t s : m.o.scales)
             c += l2_from_gram(qnorm[s][i], m.t.norm[s][j],
                               cblas_sdot(int(dim), q.desc[s] + i * dim, 1, m.t.desc[s].data() + j * dim, 1));
-          hits[i * k + r] = {std::uint32_t(j), std::uint32_t(i), c};
+          hits[i * k + r] = {std::uint32_t(j), std::uint32_t(i), tw.empty() ? c : c * tw[j]};
         }
     });
     std::erase_if(hits, [](const Hit& h) { return h.cost == kInfF; });
@@ -238,9 +347,10 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           run = h > from[target] && hits[h].point == hits[h - 1].point ? run + 1 : 0;
           if (run < keep) cand.push_back({hits[h].query, std::uint32_t(hits[h].point - m.t.start[target]), hits[h].cost});
         }
-        m.finish_target(target, cand, q, K, cost, matches);
+        if (m.finish_target(target, cand, q, K, cost, matches)) ++fell;
       }
     });
+    count();
     return Status();
   });
 }

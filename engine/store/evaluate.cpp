@@ -46,13 +46,14 @@ const char* selection_name(Selection s) {
     case Selection::saliency: return "saliency";
     case Selection::centroid: return "centroid";
     case Selection::oracle: return "oracle";
+    case Selection::predicted: return "predicted";
   }
   return "distinction";
 }
 
 bool parse_selection(const std::string& name, Selection& out) {
   for (Selection s : {Selection::distinction, Selection::random, Selection::likelihood, Selection::saliency,
-                      Selection::centroid, Selection::oracle})
+                      Selection::centroid, Selection::oracle, Selection::predicted})
     if (name == selection_name(s)) {
       out = s;
       return true;
@@ -314,6 +315,8 @@ MatcherOptions retrieval_matcher_options(const RetrievalSettings& set, std::size
   m.checks = set.checks;
   m.index = set.index;
   m.cost = set.cost;
+  m.fallback = set.fallback;
+  m.focus = set.focus;
   return m;
 }
 
@@ -345,6 +348,7 @@ class Retriever {
       if (mahal_[s].empty()) mahal_[s] = mahalanobis(raw && !raw->empty() ? raw->at(s) : c_.desc.at(s), c_.n * c_.P, c_.dim);
   }
   void set_saliency(std::vector<double> s) { saliency_ = std::move(s); }
+  void set_seed(std::uint64_t seed) { set_.seed = seed; }
   // Squared norms of every corpus descriptor (for targets(), computed once).
   void need_norms() {
     if (!norm_.empty() || c_.desc.empty()) return;
@@ -360,8 +364,9 @@ class Retriever {
   }
   // The regions of target t selected by `method` (K decides the scales scored), with q the
   // query under the strict protocol (SIZE_MAX: none left out).
+  // values (if given): the selected regions' scores (NaN: none).
   std::vector<std::uint32_t> select(std::size_t t, Selection method, std::size_t K, Protocol protocol, std::size_t q,
-                                    Scratch& w) const {
+                                    Scratch& w, std::vector<double>* values = nullptr) const {
     const std::size_t P = c_.P;
     w.scores.assign(P, 0.0);
     const std::size_t s1 = c_.scale_of(set_.k1_scale);
@@ -392,8 +397,13 @@ class Retriever {
       // No score (a class without another member): random order, below every scored region.
       w.scores[p] = std::isnan(v) ? -1.0 - random_score(set_.seed, c_.ids[t], p) : v;
     }
-    return select_regions(w.scores, std::span<const Vec3>(c_.centres.data() + t * P, P), set_.spacing * c_.radius[t],
-                          set_.max_regions);
+    std::vector<std::uint32_t> sel = select_regions(w.scores, std::span<const Vec3>(c_.centres.data() + t * P, P),
+                                                    set_.spacing * c_.radius[t], set_.max_regions);
+    if (values) {
+      values->clear();
+      for (std::uint32_t p : sel) values->push_back(w.scores[p] < 0 ? kNaN : w.scores[p]);
+    }
+    return sel;
   }
 
   // Corpus mesh q as a query: its descriptors at every scale and its points.
@@ -435,9 +445,13 @@ class Retriever {
   // The selected regions of every target as the matcher's target points (from the loaded
   // corpus), written into T's buffers (reused: 48 MB per query on the PSB subset, which fresh
   // allocations would page-fault in and zero every time).
-  void targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T) const {
+  // values[t] (if given): the selected regions' distinction, for the target weight.
+  void targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T,
+               const std::vector<std::vector<double>>* values = nullptr) const {
     const std::size_t n = c_.n, dim = c_.dim;
     T.dim = dim;
+    T.label = c_.labels;
+    T.weight.clear();
     T.start.assign(n + 1, 0);
     for (std::size_t t = 0; t < n; ++t) T.start[t + 1] = T.start[t] + selected[t].size();
     const std::size_t M = T.start[n];
@@ -465,6 +479,15 @@ class Retriever {
         const std::size_t r = t * c_.P + selected[t][j];
         T.points[T.start[t] + j] = point(c_.centres[r], c_.normals[r], c_.radius[t]);
       }
+    if (values && set_.target_weight > 0) T.weight = target_weights(*values, set_.target_weight);
+  }
+
+  // 1 - w x distinction per selected region (1 where it has none).
+  static std::vector<float> target_weights(const std::vector<std::vector<double>>& values, double w) {
+    std::vector<float> out;
+    for (const auto& v : values)
+      for (double x : v) out.push_back(std::isnan(x) ? 1.0f : float(std::max(0.0, 1.0 - w * x)));
+    return out;
   }
 
  private:
@@ -547,6 +570,112 @@ void score_query(const Corpus& c, std::size_t q, const std::vector<float>& d, Re
   pr = interpolated_precision(ranks, C);
 }
 
+// The "predicted" row (paper Sec. 5's future work, the query side): the query's own
+// descriptors ranked by predicted distinction, from its profile rows (rows[s]: P x n, the
+// distance of each of its scale-s descriptors to the closest descriptor of each mesh): how each
+// ranks the meshes' classes, the query's own class unknown and mesh `self` (the query, if
+// stored) left out. The best `predicted_regions` of them are each matched against every
+// descriptor of their scale (their profile rows), divided by the row's median and summed.
+void predicted_from_rows(const std::vector<const float*>& rows, std::size_t P, std::span<const int> labels, std::size_t self,
+                         const RetrievalSettings& set, std::vector<float>& d, std::vector<float>& tmp) {
+  const std::size_t n = labels.size();
+  const QueryPrediction kind = set.predicted_kind == QueryPrediction::none ? QueryPrediction::dcg_z : set.predicted_kind;
+  std::vector<std::uint8_t> skip(n, 0);
+  if (self < n) skip[self] = 1;
+  std::vector<std::pair<double, std::size_t>> ranked;  // (-prediction, scale x P + point)
+  for (std::size_t s = 0; s < rows.size(); ++s) {
+    Result<std::vector<double>> pr = predict_query_points(std::span<const float>(rows[s], P * n), P, labels, kind, skip);
+    if (!pr.ok()) fail(pr.status().code(), pr.status().message());
+    for (std::size_t p = 0; p < P; ++p)
+      if (!std::isnan((*pr)[p])) ranked.emplace_back(-(*pr)[p], s * P + p);
+  }
+  std::sort(ranked.begin(), ranked.end());
+  d.assign(n, 0.0f);
+  const std::size_t take = std::min(ranked.size(), std::max<std::size_t>(1, set.predicted_regions));
+  if (take == 0) d.assign(n, kInfF);
+  for (std::size_t k = 0; k < take; ++k) {
+    const float* row = rows[ranked[k].second / P] + (ranked[k].second % P) * n;
+    tmp.clear();
+    for (std::size_t t = 0; t < n; ++t)
+      if (t != self) tmp.push_back(row[t]);
+    std::nth_element(tmp.begin(), tmp.begin() + std::ptrdiff_t(tmp.size() / 2), tmp.end());
+    const float med = tmp.empty() || tmp[tmp.size() / 2] <= 0 ? 1.0f : tmp[tmp.size() / 2];
+    for (std::size_t t = 0; t < n; ++t) d[t] += row[t] / med;
+  }
+}
+
+// The same for corpus mesh q, from the stored profiles.
+void predicted_distances(const Corpus& c, std::size_t q, const RetrievalSettings& set, std::vector<float>& d,
+                         std::vector<float>& tmp) {
+  std::vector<const float*> rows;
+  for (std::size_t s = 0; s < c.S; ++s) rows.push_back(c.prof[s].data() + q * c.P * c.n);
+  predicted_from_rows(rows, c.P, c.labels, q, set, d, tmp);
+}
+
+// Fusion: d[t] <- d[t] / median d + sum over the parts of w x part[t] / median part, medians
+// over the query's finite entries (t != q); an infinite d stays infinite.
+struct FusionPart {
+  const float* row;
+  double weight;
+};
+void fuse(std::vector<float>& d, std::size_t q, const std::vector<FusionPart>& parts, std::vector<float>& tmp) {
+  auto median = [&](const float* v) {
+    tmp.clear();
+    for (std::size_t t = 0; t < d.size(); ++t)
+      if (t != q && std::isfinite(v[t])) tmp.push_back(v[t]);
+    if (tmp.empty()) return 1.0;
+    std::nth_element(tmp.begin(), tmp.begin() + std::ptrdiff_t(tmp.size() / 2), tmp.end());
+    const double m = tmp[tmp.size() / 2];
+    return m > 0 ? m : 1.0;
+  };
+  const double md = median(d.data());
+  std::vector<double> scale;
+  for (const FusionPart& p : parts) scale.push_back(p.weight / median(p.row));
+  for (std::size_t t = 0; t < d.size(); ++t) {
+    if (!std::isfinite(d[t])) continue;
+    double v = d[t] / md;
+    for (std::size_t k = 0; k < parts.size(); ++k) v += scale[k] * parts[k].row[t];
+    d[t] = float(v);
+  }
+}
+
+// The mean of rows of the same (method, K, protocol) under several seeds: per query and
+// overall, with the standard deviation of the overall means.
+EvaluationRow average_rows(std::vector<EvaluationRow>& each) {
+  EvaluationRow row = each.front();
+  const double k = double(each.size());
+  auto fields = {&RetrievalScores::nearest_neighbor, &RetrievalScores::first_tier, &RetrievalScores::second_tier,
+                 &RetrievalScores::e_measure, &RetrievalScores::dcg};
+  for (std::size_t qi = 0; qi < row.per_query.size(); ++qi)
+    for (auto f : fields) {
+      double sum = 0;
+      for (const EvaluationRow& r : each) sum += r.per_query[qi].*f;
+      row.per_query[qi].*f = sum / k;
+    }
+  row.mean = mean_scores(row.per_query);
+  for (auto f : fields) {
+    double ss = 0;
+    for (const EvaluationRow& r : each) ss += (r.mean.*f - row.mean.*f) * (r.mean.*f - row.mean.*f);
+    row.seed_sd.*f = each.size() > 1 ? std::sqrt(ss / (k - 1)) : 0.0;
+  }
+  for (std::size_t l = 0; l < kRecallLevels; ++l) {
+    double sum = 0;
+    for (const EvaluationRow& r : each) sum += r.precision[l];
+    row.precision[l] = sum / k;
+  }
+  row.unmatched = row.fallback = 0;
+  for (const EvaluationRow& r : each) {  // per seed, on average
+    row.unmatched += r.unmatched;
+    row.fallback += r.fallback;
+  }
+  row.unmatched /= each.size();
+  row.fallback /= each.size();
+  row.seeds = each.size();
+  row.distances.clear();  // (keep_distances: the first seed's)
+  if (!each.front().distances.empty()) row.distances = std::move(each.front().distances);
+  return row;
+}
+
 // Centroid descriptors of every corpus mesh from its stored geometry, as n x n distances.
 std::vector<float> centroid_distances(const detail::Connection& db, const Corpus& c, unsigned threads) {
   std::vector<Mesh> meshes(c.n);
@@ -583,7 +712,9 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     for (Selection m : o.methods) want_likelihood |= m == Selection::likelihood;
     LoadWhat what;
     what.profiles = true;
-    what.descriptors = want_k2 || want_likelihood || o.settings.sqrt_descriptors;
+    const bool focus_asked = o.settings.focus.predict != QueryPrediction::none &&
+                             (o.settings.focus.weight > 0 || o.settings.focus.regions > 0);
+    what.descriptors = want_k2 || want_likelihood || o.settings.sqrt_descriptors || focus_asked;
     Corpus loaded = load_corpus(*impl_->db, impl_->path, o.parameter_set, o.classification, what);
     std::vector<std::vector<float>> raw;  // likelihood is of the descriptors as computed
     if (o.settings.sqrt_descriptors) {
@@ -647,7 +778,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
       bool k1 = false, k2 = false;
       for (std::size_t k : o.ks) (k == 1 ? k1 : k2) = true;
       for (Selection method : o.methods) {
-        if (method == Selection::centroid || method == Selection::oracle) continue;
+        if (method == Selection::centroid || method == Selection::oracle || method == Selection::predicted) continue;
         for (int scope = 0; scope < 2; ++scope) {
           if ((scope == 0 && !k1) || (scope == 1 && !k2)) continue;
           std::ostringstream name;
@@ -675,9 +806,114 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     const unsigned threads = std::max(1u, o.settings.threads);
     std::vector<Scratch> scratch(threads);
     std::vector<TargetPoints> target_buffers(threads);
+    const bool focused = o.settings.focus.predict != QueryPrediction::none &&
+                         (o.settings.focus.weight > 0 || o.settings.focus.regions > 0);
+    bool want_centroid = o.settings.centroid_weight > 0;
+    for (Selection m : o.methods) want_centroid |= m == Selection::centroid;
+    if (want_centroid) centroid = centroid_distances(*impl_->db, c, threads);
+    for (std::size_t qi = 0; qi < queries.size(); ++qi) rep.query_index.push_back(queries[qi]);
+    // One leave-one-out pass of (method, K, protocol) under the retriever's seed.
+    auto run_row = [&](Selection method, std::size_t K, Protocol protocol, const std::string& stage) {
+      EvaluationRow row;
+      row.method = method;
+      row.k = K;
+      row.protocol = protocol;
+      std::vector<RetrievalScores> per(queries.size());
+      std::vector<std::array<double, kRecallLevels>> prs(queries.size());
+      if (o.keep_distances) row.distances.assign(c.n * c.n, 0.0f);
+      std::atomic<std::size_t> done{0}, unmatched{0}, fell{0};
+      // Matching by descriptors: every target's selection is the same for all queries except
+      // under the strict protocol's distinction (the query is left out of its scores), so
+      // one matcher (and FLANN index) serves the whole row; otherwise one per query.
+      const bool by_descriptors = method != Selection::centroid && method != Selection::oracle && method != Selection::predicted &&
+                                  (K > 1 || o.settings.sqrt_descriptors || focused);
+      const bool per_query = method == Selection::distinction && protocol == Protocol::strict;
+      const bool weighted = method == Selection::distinction && o.settings.target_weight > 0;
+      std::optional<RegionMatcher> shared;
+      if (by_descriptors && !per_query) {
+        std::vector<std::vector<std::uint32_t>> sel(c.n);
+        std::vector<std::vector<double>> val(c.n);
+        for (std::size_t t = 0; t < c.n; ++t) sel[t] = R.select(t, method, K, protocol, SIZE_MAX, scratch[0], &val[t]);
+        TargetPoints T;
+        R.targets(sel, K, T, weighted ? &val : nullptr);
+        shared = build_matcher(std::move(T), R.matcher_options(K));
+      }
+      detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
+        Scratch& w = scratch[wi];
+        std::vector<float> d, tmp, pd;
+        std::vector<std::vector<std::uint32_t>> sel(c.n);
+        std::vector<std::vector<double>> val(c.n);
+        std::vector<MatchPoint> qpoints;
+        TargetPoints& buffers = target_buffers[wi];  // reused from query to query (per_query)
+        for (std::size_t qi = b; qi < e; ++qi) {
+          const std::size_t q = queries[qi];
+          if (method == Selection::centroid) {
+            d.assign(centroid.begin() + std::ptrdiff_t(q * c.n), centroid.begin() + std::ptrdiff_t((q + 1) * c.n));
+          } else if (method == Selection::oracle) {
+            const auto [s, p] = oracle[q];
+            d.assign(c.n, kInfF);
+            if (s != SIZE_MAX) {
+              const float* row_p = c.prof[s].data() + (q * c.P + p) * c.n;
+              d.assign(row_p, row_p + c.n);
+            }
+          } else if (method == Selection::predicted) {
+            predicted_distances(c, q, o.settings, d, tmp);
+          } else if (!by_descriptors) {
+            R.k1_from_profiles(q, method, protocol, d, w);
+          } else {
+            std::optional<RegionMatcher> own;
+            if (per_query) {
+              for (std::size_t t = 0; t < c.n; ++t) {
+                if (t == q) {
+                  sel[t].clear();
+                  val[t].clear();
+                } else {
+                  sel[t] = R.select(t, method, K, protocol, q, w, &val[t]);
+                }
+              }
+              R.targets(sel, K, buffers, weighted ? &val : nullptr);
+              own = build_matcher(std::move(buffers), R.matcher_options(K));
+            }
+            const RegionMatcher& matcher = own ? *own : *shared;
+            MatchStats stats;
+            if (Status st = matcher.match(R.corpus_query(q, qpoints), K, d, nullptr, q, 1, &stats); !st.ok())
+              fail(st.code(), st.message());
+            unmatched += stats.unmatched + stats.fallback;
+            fell += stats.fallback;
+            if (own) buffers = own->release();
+          }
+          if ((o.settings.centroid_weight > 0 || o.settings.predicted_weight > 0) && method != Selection::centroid &&
+              method != Selection::predicted && method != Selection::oracle) {
+            std::vector<FusionPart> parts;
+            if (o.settings.centroid_weight > 0) parts.push_back({centroid.data() + q * c.n, o.settings.centroid_weight});
+            if (o.settings.predicted_weight > 0) {
+              predicted_distances(c, q, o.settings, pd, tmp);
+              parts.push_back({pd.data(), o.settings.predicted_weight});
+            }
+            fuse(d, q, parts, tmp);
+          }
+          score_query(c, q, d, per[qi], prs[qi]);
+          if (o.keep_distances) {
+            d[q] = 0;
+            std::copy(d.begin(), d.end(), row.distances.begin() + std::ptrdiff_t(q * c.n));
+          }
+          if (wi == 0) progress(stage, done.load() + 1, queries.size());
+          ++done;
+        }
+      });
+      row.mean = mean_scores(per);
+      row.per_query = std::move(per);
+      for (std::size_t qi = 0; qi < queries.size(); ++qi)
+        for (std::size_t k = 0; k < kRecallLevels; ++k) row.precision[k] += prs[qi][k];
+      for (double& v : row.precision) v /= double(queries.size());
+      row.unmatched = unmatched.load();
+      row.fallback = fell.load();
+      progress(stage, queries.size(), queries.size());
+      return row;
+    };
     for (Selection method : o.methods)
       for (std::size_t K : o.ks) {
-        if ((method == Selection::centroid || method == Selection::oracle) && K != 1) continue;
+        if ((method == Selection::centroid || method == Selection::oracle || method == Selection::predicted) && K != 1) continue;
         // Only distinction depends on the protocol; the others are computed once and reported
         // under each protocol asked for.
         const bool per_protocol = method == Selection::distinction;
@@ -690,75 +926,21 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
             continue;
           }
           const auto tr = Clock::now();
-          if (method == Selection::centroid && centroid.empty()) centroid = centroid_distances(*impl_->db, c, threads);
-          EvaluationRow row;
-          row.method = method;
-          row.k = K;
-          row.protocol = protocol;
-          std::vector<RetrievalScores> per(queries.size());
-          std::vector<std::array<double, kRecallLevels>> prs(queries.size());
-          if (o.keep_distances) row.distances.assign(c.n * c.n, 0.0f);
           const std::string stage = std::string(selection_name(method)) + " K=" + std::to_string(K) + " " + protocol_name(protocol);
-          std::atomic<std::size_t> done{0};
-          // Matching by descriptors: every target's selection is the same for all queries except
-          // under the strict protocol's distinction (the query is left out of its scores), so
-          // one matcher (and FLANN index) serves the whole row; otherwise one per query.
-          const bool by_descriptors = method != Selection::centroid && method != Selection::oracle &&
-                                      (K > 1 || o.settings.sqrt_descriptors);
-          const bool per_query = method == Selection::distinction && protocol == Protocol::strict;
-          std::optional<RegionMatcher> shared;
-          if (by_descriptors && !per_query) {
-            std::vector<std::vector<std::uint32_t>> sel(c.n);
-            for (std::size_t t = 0; t < c.n; ++t) sel[t] = R.select(t, method, K, protocol, SIZE_MAX, scratch[0]);
-            TargetPoints T;
-            R.targets(sel, K, T);
-            shared = build_matcher(std::move(T), R.matcher_options(K));
-          }
-          detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
-            Scratch& w = scratch[wi];
-            std::vector<float> d;
-            std::vector<std::vector<std::uint32_t>> sel(c.n);
-            std::vector<MatchPoint> qpoints;
-            TargetPoints& buffers = target_buffers[wi];  // reused from query to query (per_query)
-            for (std::size_t qi = b; qi < e; ++qi) {
-              const std::size_t q = queries[qi];
-              if (method == Selection::centroid) {
-                d.assign(centroid.begin() + std::ptrdiff_t(q * c.n), centroid.begin() + std::ptrdiff_t((q + 1) * c.n));
-              } else if (method == Selection::oracle) {
-                const auto [s, p] = oracle[q];
-                d.assign(c.n, kInfF);
-                if (s != SIZE_MAX) {
-                  const float* row_p = c.prof[s].data() + (q * c.P + p) * c.n;
-                  d.assign(row_p, row_p + c.n);
-                }
-              } else if (!by_descriptors) {
-                R.k1_from_profiles(q, method, protocol, d, w);
-              } else {
-                std::optional<RegionMatcher> own;
-                if (per_query) {
-                  for (std::size_t t = 0; t < c.n; ++t) sel[t] = t == q ? std::vector<std::uint32_t>{} : R.select(t, method, K, protocol, q, w);
-                  R.targets(sel, K, buffers);
-                  own = build_matcher(std::move(buffers), R.matcher_options(K));
-                }
-                const RegionMatcher& matcher = own ? *own : *shared;
-                if (Status st = matcher.match(R.corpus_query(q, qpoints), K, d, nullptr, q); !st.ok()) fail(st.code(), st.message());
-                if (own) buffers = own->release();
-              }
-              score_query(c, q, d, per[qi], prs[qi]);
-              if (o.keep_distances) {
-                d[q] = 0;
-                std::copy(d.begin(), d.end(), row.distances.begin() + std::ptrdiff_t(q * c.n));
-              }
-              if (wi == 0) progress(stage, done.load() + 1, queries.size());
-              ++done;
+          EvaluationRow row;
+          if (method == Selection::random && o.seeds > 1) {
+            // Every seed's row; the mean per query and overall, the spread of the row means.
+            std::vector<EvaluationRow> each;
+            for (std::size_t k = 0; k < o.seeds; ++k) {
+              R.set_seed(o.settings.seed + k);
+              each.push_back(run_row(method, K, protocol, stage + " seed " + std::to_string(o.settings.seed + k)));
             }
-          });
-          row.mean = mean_scores(per);
-          for (std::size_t qi = 0; qi < queries.size(); ++qi)
-            for (std::size_t k = 0; k < kRecallLevels; ++k) row.precision[k] += prs[qi][k];
-          for (double& v : row.precision) v /= double(queries.size());
+            R.set_seed(o.settings.seed);
+            row = average_rows(each);
+          } else {
+            row = run_row(method, K, protocol, stage);
+          }
           row.seconds = seconds_since(tr);
-          progress(stage, queries.size(), queries.size());
           made.push_back(std::move(row));
         }
         for (EvaluationRow& r : made) rep.rows.push_back(std::move(r));
@@ -781,6 +963,13 @@ struct PreparedRetrieval::Impl {
   std::vector<std::string> names, class_names;
   std::vector<std::vector<std::uint32_t>> selected;  // per target: region point indices
   RegionMatcher matcher;
+  // Fusion (RetrievalSettings::predicted_weight, centroid_weight): every descriptor of every
+  // target ([scale] targets x points x dim, with squared norms) and the classes; the targets'
+  // centroid descriptors (targets x dim).
+  std::vector<int> labels;
+  std::vector<std::vector<float>> all_desc, all_norm;
+  std::vector<float> centroid;
+  std::size_t centroid_dim = 0;
   double seconds = 0;
 };
 
@@ -820,13 +1009,13 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   if (o.settings.max_regions != 0 && o.k > o.settings.max_regions)
     fail(ErrorCode::invalid_argument, "--k " + std::to_string(o.k) + " is larger than the " +
                                           std::to_string(o.settings.max_regions) + " regions selected per mesh (--regions)");
-  if (o.method == Selection::centroid || o.method == Selection::oracle)
+  if (o.method == Selection::centroid || o.method == Selection::oracle || o.method == Selection::predicted)
     fail(ErrorCode::invalid_argument, std::string("method '") + selection_name(o.method) +
                                           "' is an evaluation baseline (distinct eval), not a query method");
   LoadWhat what;
-  what.descriptors = o.method == Selection::likelihood;
+  what.descriptors = o.method == Selection::likelihood || o.settings.predicted_weight > 0;
   what.scores = o.method == Selection::distinction;
-  const Corpus c = load_corpus(db, path, o.parameter_set, o.classification, what);
+  Corpus c = load_corpus(db, path, o.parameter_set, o.classification, what);
   auto out = std::make_unique<PreparedRetrieval::Impl>();
   PreparedRetrieval::Impl& p = *out;
   p.owner = owner;
@@ -851,7 +1040,8 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   if (o.method == Selection::saliency) R.set_saliency(region_saliency(db, writable, c, o.settings.threads));
   Scratch w;
   p.selected.resize(c.n);
-  for (std::size_t t = 0; t < c.n; ++t) p.selected[t] = R.select(t, o.method, o.k, Protocol::paper, SIZE_MAX, w);
+  std::vector<std::vector<double>> values(c.n);
+  for (std::size_t t = 0; t < c.n; ++t) p.selected[t] = R.select(t, o.method, o.k, Protocol::paper, SIZE_MAX, w, &values[t]);
   // The selected regions' descriptors (the scales the match uses), read region by region.
   const MatcherOptions mo = R.matcher_options(o.k);
   TargetPoints T;
@@ -862,6 +1052,9 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   T.desc.assign(c.S, {});
   for (std::size_t s : mo.scales) T.desc[s].resize(M * c.dim);
   T.points.resize(M);
+  T.label = c.labels;
+  if (o.method == Selection::distinction && o.settings.target_weight > 0)
+    T.weight = Retriever::target_weights(values, o.settings.target_weight);
   {
     Statement s = db.prepare(detail::statement("region_descriptors"));
     for (std::size_t t = 0; t < c.n; ++t)
@@ -887,6 +1080,37 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
       }
   }
   p.matcher = build_matcher(std::move(T), mo);
+  p.labels = c.labels;
+  if (o.settings.predicted_weight > 0) {
+    p.all_norm.resize(c.S);
+    for (std::size_t s = 0; s < c.S; ++s) {
+      if (o.settings.sqrt_descriptors) sqrt_all(c.desc[s]);
+      p.all_norm[s].resize(c.n * c.P);
+      for (std::size_t r = 0; r < c.n * c.P; ++r) {
+        double a = 0;
+        for (std::size_t k = 0; k < c.dim; ++k) a += double(c.desc[s][r * c.dim + k]) * c.desc[s][r * c.dim + k];
+        p.all_norm[s][r] = float(a);
+      }
+    }
+    p.all_desc = std::move(c.desc);
+  }
+  if (o.settings.centroid_weight > 0) {
+    const HarmonicShapeDescriptor hsd(p.recipe.hsd);
+    p.centroid_dim = hsd.info().dimension;
+    p.centroid.assign(c.n * p.centroid_dim, 0.0f);
+    std::vector<Mesh> meshes(c.n);
+    for (std::size_t i = 0; i < c.n; ++i) meshes[i] = detail::read_geometry(db, c.ids[i], true);
+    std::vector<std::string> errors(c.n);
+    detail::parallel_for(c.n, std::max(1u, o.settings.threads), 1, [&](std::size_t b, std::size_t e, unsigned) {
+      for (std::size_t i = b; i < e; ++i) {
+        Result<std::vector<float>> v = centroid_descriptor(meshes[i], hsd);
+        if (!v.ok()) errors[i] = c.names[i] + ": centroid descriptor: " + v.status().message();
+        else std::copy(v->begin(), v->end(), p.centroid.begin() + std::ptrdiff_t(i * p.centroid_dim));
+      }
+    });
+    for (const std::string& e : errors)
+      if (!e.empty()) fail(ErrorCode::invalid_argument, e);
+  }
   p.seconds = seconds_since(t0);
   return out;
 }
@@ -914,7 +1138,41 @@ struct QueryInput {
   std::vector<float> values;
   std::vector<Vec3> centres, normals;
   double radius = 0;
+  std::vector<float> centroid;  // its centroid descriptor (centroid fusion)
 };
+
+// The query's profile rows against every target ([scale] P x n: the distance of each query
+// descriptor to the closest descriptor of each target), by one product per scale and block.
+std::vector<std::vector<float>> query_profile_rows(const PreparedRetrieval::Impl& p, const QueryInput& in, unsigned threads) {
+  const std::size_t S = p.ps.scales.size(), P = p.ps.points, dim = p.ps.dimension, n = p.ids.size();
+  std::vector<std::vector<float>> rows(S, std::vector<float>(P * n, kInfF));
+  std::vector<float> qn(P);
+  for (std::size_t s = 0; s < S; ++s) {
+    const float* Q = in.values.data() + s * P * dim;
+    for (std::size_t i = 0; i < P; ++i) {
+      double a = 0;
+      for (std::size_t k = 0; k < dim; ++k) a += double(Q[i * dim + k]) * Q[i * dim + k];
+      qn[i] = float(a);
+    }
+    constexpr std::size_t kBlock = 16;  // targets per product
+    detail::parallel_for(n, threads, kBlock, [&](std::size_t b, std::size_t e, unsigned) {
+      std::vector<float> g(P * (e - b) * P);
+      const std::size_t cols = (e - b) * P;
+      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(P), int(cols), int(dim), 1.0f, Q, int(dim),
+                  p.all_desc[s].data() + b * P * dim, int(dim), 0.0f, g.data(), int(cols));
+      for (std::size_t i = 0; i < P; ++i)
+        for (std::size_t t = b; t < e; ++t) {
+          float best = kInfF;
+          for (std::size_t j = 0; j < P; ++j) {
+            const std::size_t col = (t - b) * P + j;
+            best = std::min(best, qn[i] + p.all_norm[s][t * P + j] - 2.0f * g[i * cols + col]);
+          }
+          rows[s][i * n + t] = std::sqrt(std::max(0.0f, best));
+        }
+    });
+  }
+  return rows;
+}
 
 RetrievalReport run_query(const PreparedRetrieval::Impl& p, QueryInput in) {
   const RetrievalQuery& o = p.o;
@@ -936,6 +1194,27 @@ RetrievalReport run_query(const PreparedRetrieval::Impl& p, QueryInput in) {
   std::vector<Match> matches;
   if (Status st = p.matcher.match(Q, o.k, d, &matches, self, std::max(1u, o.settings.threads)); !st.ok())
     fail(st.code(), st.message());
+  const std::size_t n = p.ids.size();
+  std::vector<float> pd, cd, tmp;
+  std::vector<FusionPart> parts;
+  if (o.settings.centroid_weight > 0) {
+    if (in.centroid.size() != p.centroid_dim) fail(ErrorCode::internal, in.name + ": no centroid descriptor for the fusion");
+    cd.assign(n, 0.0f);
+    for (std::size_t t = 0; t < n; ++t) {
+      double a = 0;
+      for (std::size_t k = 0; k < p.centroid_dim; ++k) a += std::pow(double(in.centroid[k]) - p.centroid[t * p.centroid_dim + k], 2);
+      cd[t] = float(std::sqrt(a));
+    }
+    parts.push_back({cd.data(), o.settings.centroid_weight});
+  }
+  if (o.settings.predicted_weight > 0) {
+    const std::vector<std::vector<float>> rows = query_profile_rows(p, in, std::max(1u, o.settings.threads));
+    std::vector<const float*> ptr;
+    for (const auto& r : rows) ptr.push_back(r.data());
+    predicted_from_rows(ptr, P, p.labels, self, o.settings, pd, tmp);
+    parts.push_back({pd.data(), o.settings.predicted_weight});
+  }
+  if (!parts.empty()) fuse(d, self, parts, tmp);
   RetrievalReport rep;
   rep.query = in.name;
   std::vector<std::uint64_t> keys;
@@ -1000,6 +1279,13 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Prepar
     in.values = std::move(d->values);
     in.centres = std::move(r->centres);
     in.normals = std::move(r->normals);
+    if (prepared.impl_->o.settings.centroid_weight > 0) {
+      Result<StoredMesh> m = this->mesh(mesh);
+      if (!m.ok()) return m.status();
+      Result<std::vector<float>> c = centroid_descriptor(m->mesh, HarmonicShapeDescriptor(prepared.impl_->recipe.hsd));
+      if (!c.ok()) return Status(c.status().code(), mesh + ": centroid descriptor: " + c.status().message());
+      in.centroid = std::move(*c);
+    }
     return run_query(*prepared.impl_, std::move(in));
   });
 }
@@ -1021,6 +1307,11 @@ Result<RetrievalReport> Database::retrieve(const Mesh& mesh, const std::string& 
     for (const SurfacePoint& sp : md->points) {
       in.centres.push_back(sp.position);
       in.normals.push_back(sp.normal);
+    }
+    if (p.o.settings.centroid_weight > 0) {
+      Result<std::vector<float>> c = centroid_descriptor(mesh, hsd);
+      if (!c.ok()) return Status(c.status().code(), label + ": centroid descriptor: " + c.status().message());
+      in.centroid = std::move(*c);
     }
     return run_query(p, std::move(in));
   });

@@ -25,6 +25,8 @@ enum class Selection {
   saliency,     // most salient first: mesh saliency (Lee et al. 2005) at the region centre
   centroid,     // no regions: one global descriptor per mesh (K = 1 only)
   oracle,       // the query's own most distinctive descriptor over all scales (K = 1 only)
+  predicted,    // the query's own descriptors of highest *predicted* distinction (its class unknown),
+                // each matched against every descriptor of its scale (K = 1 only)
 };
 const char* selection_name(Selection s);
 bool parse_selection(const std::string& name, Selection& out);
@@ -64,8 +66,39 @@ struct RetrievalSettings {
   // weighs small harmonic energies up). K = 1 then goes through the descriptors instead of
   // the stored (plain L2) profiles.
   bool sqrt_descriptors = false;
+  // The query side: weight or select the query's points by predicted distinction
+  // (QueryFocus, distinct/retrieval.h); exhaustive candidates only.
+  QueryFocus focus;
+  // The target side: a correspondence's cost x (1 - target_weight x the target region's
+  // distinction), distinction selection only (the others carry no distinction).
+  double target_weight = 0;
+  // Targets without a valid K-match are costed by the fallback (MatcherOptions::fallback)
+  // instead of ranking last in index order.
+  bool fallback = true;
+  // Fusion with the global shape: a target's distance becomes cost / median cost + w x
+  // centroid distance / median centroid distance (medians over the query's targets).
+  double centroid_weight = 0.5;
+  // Fusion with the query side (the "predicted" row: the query's own `predicted_regions`
+  // descriptors of highest predicted distinction by `predicted_kind`, each against every
+  // descriptor of its scale): + predicted_weight x its distance / its median.
+  // The defaults (fallback, centroid 0.5, predicted 1 by class margin over 60 descriptors)
+  // were chosen on the PSB training subset and confirmed on SHREC07 (README "Retrieval").
+  // Plain() gives the paper's matching alone (the defaults before them).
+  double predicted_weight = 1.0;
+  std::size_t predicted_regions = 60;
+  QueryPrediction predicted_kind = QueryPrediction::class_margin;
   std::uint64_t seed = 1;  // random selection
   unsigned threads = 2;
+
+  // The paper's selection and matching without this project's additions (no fallback, no
+  // fusion): the default configuration before the fused one.
+  static RetrievalSettings plain() {
+    RetrievalSettings s;
+    s.fallback = false;
+    s.centroid_weight = 0;
+    s.predicted_weight = 0;
+    return s;
+  }
 };
 
 struct EvaluationOptions {
@@ -76,6 +109,9 @@ struct EvaluationOptions {
   std::vector<std::size_t> ks{1, 3};
   std::vector<Protocol> protocols{Protocol::strict, Protocol::paper};
   RetrievalSettings settings;
+  // Random selection is evaluated with seeds settings.seed .. settings.seed + seeds - 1; its
+  // row is the mean (per query too), with the spread over seeds.
+  std::size_t seeds = 1;
   bool keep_distances = false;     // fill EvaluationRow::distances (n x n float32 each)
   std::function<void(const std::string& stage, std::size_t done, std::size_t total)> progress;
 };
@@ -88,6 +124,11 @@ struct EvaluationRow {
   std::array<double, kRecallLevels> precision{};      // mean interpolated precision at recall 0.05 .. 1
   double seconds = 0;                                  // wall time of the row's leave-one-out
   std::vector<float> distances;                        // queries x meshes, row = query (keep_distances)
+  std::vector<RetrievalScores> per_query;              // in EvaluationReport::query_index order
+  std::size_t seeds = 1;                               // random: seeds averaged
+  RetrievalScores seed_sd;                             // random: standard deviation of the mean over seeds
+  std::size_t unmatched = 0;                           // (query, target) pairs without a valid K-match (random: per seed)
+  std::size_t fallback = 0;                            // ... of which the fallback costed
 };
 
 struct EvaluationReport {
@@ -96,6 +137,7 @@ struct EvaluationReport {
   std::size_t queries = 0;         // ... whose class has another member
   std::size_t skipped = 0;         // ... whose class has no other member (not averaged)
   std::vector<std::string> names;  // mesh names, the order of the distance matrices
+  std::vector<std::size_t> query_index;  // the queries, as indices into names
   std::vector<double> scales;
   std::vector<std::size_t> oracle_scale_counts;  // Table II: queries whose oracle descriptor is at each scale
   std::vector<EvaluationRow> rows;

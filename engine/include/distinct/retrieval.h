@@ -86,6 +86,22 @@ std::array<double, kRecallLevels> interpolated_precision(std::span<const std::ui
 Result<std::vector<float>> centroid_distance_matrix(std::size_t n, const std::function<Result<Mesh>(std::size_t)>& mesh,
                                                     const RegionDescriptor& descriptor, unsigned threads = 2);
 
+// A paired comparison of two methods over the same queries: per statistic the mean of the
+// per-query differences a - b, its 95% bootstrap confidence interval (percentile method,
+// `resamples` resamplings of the queries, seeded), and the sign test's counts and two-sided
+// p-value (ties dropped). Errors: invalid_argument when the sizes differ or are 0.
+struct PairedStatistic {
+  double mean = 0, low = 0, high = 0;
+  std::size_t wins = 0, losses = 0;
+  double sign_p = 1;
+};
+struct PairedComparison {
+  PairedStatistic nearest_neighbor, first_tier, second_tier, e_measure, dcg;
+  std::size_t queries = 0;
+};
+Result<PairedComparison> paired_comparison(std::span<const RetrievalScores> a, std::span<const RetrievalScores> b,
+                                           std::size_t resamples = 2000, std::uint64_t seed = 1);
+
 // ---- Selection (Sec. 5): which regions represent a target mesh ----
 
 // Greedy selection: repeatedly takes the highest-scoring remaining region whose centre lies
@@ -167,6 +183,46 @@ enum class CandidateSearch {
 const char* candidate_search_name(CandidateSearch s);
 bool parse_candidate_search(const std::string& name, CandidateSearch& out);
 
+// ---- The query side (the paper's Sec. 5 future work: "improving the selection of descriptors
+// from the query shape"): how distinctive each query point is likely to be, predicted from
+// how its descriptors match the labelled targets (the query's own class is unknown) ----
+
+// How a query point's distinction is predicted from best[i * n + t], the cost of its cheapest
+// correspondence with target t (min over t's points; +infinity: none), and the targets' classes.
+enum class QueryPrediction {
+  none,
+  // max over classes c of DCG_c - E[DCG_c]: the DCG the ranked list of targets (by best[i, .])
+  // would score if the query were in class c, less what a random order scores for a class of
+  // that size. High when one class's targets come first: the point retrieves a class.
+  excess_dcg,
+  // max over classes of the z-score of sum_c = the summed DCG gains of class c's targets,
+  // under a random order (mean n_c g, variance n_c var(g) (N - n_c) / (N - 1), g the gains
+  // of the N ranks): excess DCG made comparable across class sizes.
+  dcg_z,
+  // 1 - d1 / d2, d1 and d2 the cheapest correspondences with targets of the best and of the
+  // second-best class: Lowe's ratio test, taken between classes instead of between points.
+  class_margin,
+};
+const char* query_prediction_name(QueryPrediction p);
+bool parse_query_prediction(const std::string& name, QueryPrediction& out);
+
+// best: P x n (row = query point); labels: n classes (>= 0; negative: unlabelled, ignored);
+// targets with skip[t] != 0 (if given) are left out. Returns one prediction per query point, NaN
+// where no class is reachable. Errors: invalid_argument on mismatched sizes.
+Result<std::vector<double>> predict_query_points(std::span<const float> best, std::size_t P, std::span<const int> labels,
+                                                 QueryPrediction kind, std::span<const std::uint8_t> skip = {});
+
+// Focus the match on the query points predicted distinctive. With weight w > 0 each query
+// point's correspondence costs are multiplied by 1 - w * pred_i / max_j pred_j (the best point's
+// costs shrink most); with regions N > 0 only the N points of highest prediction, greedily at
+// least `spacing` (mesh radii) apart, take part at all.
+struct QueryFocus {
+  QueryPrediction predict = QueryPrediction::none;
+  double weight = 0;
+  std::size_t regions = 0;
+  double spacing = 0.3;
+};
+
 struct MatcherOptions {
   // A correspondence costs the sum over these scales (indices into the descriptor arrays) of
   // the L2 distances of its two points' descriptors. Empty: every scale given.
@@ -182,6 +238,13 @@ struct MatcherOptions {
   int checks = 512;
   AnnParams index;
   MatchCost cost;
+  // A target with no valid K-match (the inter-feature distance ratio rejects every set, or it
+  // has fewer than K points) gets the best match with the ratio constraint lifted (its
+  // distance terms still count), or, failing that, its best match of as many points as it has,
+  // scaled by K / k; without fallback it gets +infinity and ranks last.
+  bool fallback = false;
+  // Exhaustive search only: weight or select query points by predicted distinction.
+  QueryFocus focus;
 };
 
 // The target side: target t owns points [start[t], start[t + 1]) of `points` and of each
@@ -193,6 +256,18 @@ struct TargetPoints {
   std::vector<std::vector<float>> desc;
   std::vector<MatchPoint> points;
   std::vector<std::vector<float>> norm;
+  // Optional: per point a multiplier of its correspondence costs (empty: 1), e.g. lower for a
+  // more distinctive target region; per target its class (the query focus needs them).
+  std::vector<float> weight;
+  std::vector<int> label;
+};
+
+// What a match() call did besides the costs.
+struct MatchStats {
+  std::size_t fallback = 0;        // targets costed by the fallback
+  std::size_t unmatched = 0;       // targets left at +infinity (skip excluded)
+  std::vector<double> prediction;  // the query focus: per query point (NaN: none)
+  std::vector<std::uint8_t> used;  // the query focus: per query point, taking part
 };
 
 // The query side: its points and, per scale, their descriptors (points x dim).
@@ -224,7 +299,7 @@ class RegionMatcher {
   // target's own points. `threads` workers split the targets. Errors: invalid_argument on
   // K == 0 or a query without points or descriptors of a cost scale.
   Status match(const QueryPoints& query, std::size_t K, std::vector<float>& cost, std::vector<Match>* matches = nullptr,
-               std::size_t skip = SIZE_MAX, unsigned threads = 1) const;
+               std::size_t skip = SIZE_MAX, unsigned threads = 1, MatchStats* stats = nullptr) const;
 
  private:
   struct Impl;
