@@ -87,7 +87,7 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
       ->check(CLI::IsMember({"excess-dcg", "dcg-z", "class-margin"}));
   cmd.add_flag_function(
       "--plain", [&s](std::int64_t) { s.fallback = false, s.centroid_weight = 0, s.predicted_weight = 0; },
-      "The paper's matching alone: no fallback, no fusion (give it before --centroid-weight etc. to add one back)");
+      "The paper's matching alone: no fallback, no fusion (overrides --centroid-weight, --predicted-weight)");
   add_threads_option(cmd, s.threads, "Threads");
 }
 
@@ -347,6 +347,15 @@ void add_query(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(std::size_t(1), std::size_t(64)));
   cmd->add_option("--top", a->q.top, "Results shown (0: all)")->capture_default_str();
   cmd->add_flag("--json", a->json, "Print the results as JSON");
+  cmd->add_flag_function(
+      "--fused",
+      [a](std::int64_t) {
+        const RetrievalSettings fused;
+        a->q.settings.fallback = fused.fallback, a->q.settings.centroid_weight = fused.centroid_weight;
+        a->q.settings.predicted_weight = fused.predicted_weight;
+      },
+      "Rank as `distinct eval` does by default: fallback, fusion with the centroid and the query's predicted descriptors "
+      "(slower: every target's centroid descriptor and descriptors are read or computed); --centroid-weight etc. still apply");
   add_settings(*cmd, a->q.settings);
   cmd->callback([a, &exit_code] {
     if (a->file.empty() == a->mesh.empty()) {

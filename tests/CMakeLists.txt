@@ -292,3 +292,17 @@ add_subdirectory(fuzz)
 # list separator): no test name may hold one.
 add_test(NAME test_names_without_semicolons
   COMMAND sh -c "! grep -n 'TEST_CASE(\"[^\"]*;' ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+
+# Smoke runs of the query benchmark the README names (default fused settings and --plain).
+add_test(NAME bench_query_smoke COMMAND bench_query ${scratch}/demo/demo.db --queries 2)
+set_tests_properties(bench_query_smoke PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "whole call")
+add_test(NAME bench_query_smoke_plain COMMAND bench_query ${scratch}/demo/demo.db --queries 2 --plain)
+set_tests_properties(bench_query_smoke_plain PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "whole call")
+
+# The fused default of eval, its paired comparisons and seeds, and query --fused.
+add_test(NAME cli_eval_paired COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --methods distinction,random --protocol strict
+  --seeds 2 --against-plain)
+set_tests_properties(cli_eval_paired PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "random \\(2 seeds\\).*distinction \\(--plain\\).*distinction - distinction --plain K=3 strict.*distinction - random K=3 strict")
+add_test(NAME cli_query_fused COMMAND ${cli} query ${scratch}/demo/demo.db --mesh chair_00 --fused --top 1)
+set_tests_properties(cli_query_fused PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "1  chair_")

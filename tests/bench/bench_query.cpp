@@ -9,6 +9,7 @@
 // call as one `distinct query` makes it (prepare + query) for a few meshes.
 //
 //   bench_query DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree]
+//   [--plain]  (the paper's matching without the default's fusion and fallback)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -31,12 +32,19 @@ double since(std::chrono::steady_clock::time_point t) {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree] [--plain]\n", argv[0]);
     return 2;
   }
   std::size_t queries = 40;
   RetrievalQuery base;
-  for (int i = 2; i + 1 < argc; i += 2) {
+  for (int i = 2; i < argc; ++i)
+    if (!std::strcmp(argv[i], "--plain")) base.settings = RetrievalSettings::plain();  // no fusion, no fallback
+  for (int i = 2; i < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--plain")) {
+      --i;  // a flag: no value
+      continue;
+    }
+    if (i + 1 >= argc) break;
     if (!std::strcmp(argv[i], "--queries")) queries = std::size_t(std::atoi(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--classification")) base.classification = argv[i + 1];
     else if (!std::strcmp(argv[i], "--threads")) base.settings.threads = unsigned(std::atoi(argv[i + 1]));

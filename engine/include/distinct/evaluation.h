@@ -152,7 +152,10 @@ struct RetrievalQuery {
   Selection method = Selection::distinction;
   std::size_t k = 3;
   std::size_t top = 10;            // results returned (0: all)
-  RetrievalSettings settings;
+  // The paper's matching by default: the fused settings (RetrievalSettings{}, eval's default)
+  // cost a one-off query centroid descriptors of every target and every target's descriptors
+  // (README "Retrieval": 12 s instead of 0.7 s on the PSB subset), so they are asked for.
+  RetrievalSettings settings = RetrievalSettings::plain();
 };
 
 struct RetrievalMatchPair {
