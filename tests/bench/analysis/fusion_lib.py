@@ -1,0 +1,33 @@
+# Offline fusion grid over eval --matrix dumps (analysis only; the product does it in C++).
+import numpy as np, sqlite3, sys, itertools
+def load(db, prefix):
+    names = open(prefix + '.names.txt').read().split('\n')[:-1]
+    con = sqlite3.connect(db)
+    cls = dict(con.execute("select mesh, class from mesh_classes").fetchall())
+    lab = np.array([hash(cls[n]) for n in names])
+    _, lab = np.unique(lab, return_inverse=True)
+    return names, lab
+def mat(path, n):
+    return np.fromfile(path, dtype=np.float32).reshape(n, n).astype(np.float64)
+def scores(D, lab):
+    n = len(lab); out = []
+    gains = np.concatenate([[1.0], 1.0 / np.log2(np.arange(2, n + 1))])
+    for q in range(n):
+        C = (lab == lab[q]).sum() - 1
+        if C < 1: continue
+        d = D[q].copy(); d[q] = np.inf
+        d = np.where(np.isnan(d), np.inf, d)
+        order = np.lexsort((np.arange(n), d))
+        order = order[order != q]
+        rel = (lab[order] == lab[q]).astype(float)
+        nn = rel[0]; ft = rel[:C].sum() / C; st = rel[:min(2 * C, n - 1)].sum() / C
+        dcg = (rel * gains[:n - 1]).sum() / gains[:C].sum()
+        out.append((nn, ft, st, dcg))
+    return np.array(out)
+def norm(D):
+    D = D.copy(); n = D.shape[0]
+    for q in range(n):
+        r = np.delete(D[q], q); r = r[np.isfinite(r)]
+        m = np.median(r) if len(r) else 1.0
+        D[q] /= (m if m > 0 else 1.0)
+    return D
