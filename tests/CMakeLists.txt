@@ -293,11 +293,11 @@ add_subdirectory(fuzz)
 add_test(NAME test_names_without_semicolons
   COMMAND sh -c "! grep -n 'TEST_CASE(\"[^\"]*;' ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
 
-# Smoke runs of the query benchmark the README names (default fused settings and --plain).
+# Smoke runs of the query benchmark the README names (the query's default settings and --fused).
 add_test(NAME bench_query_smoke COMMAND bench_query ${scratch}/demo/demo.db --queries 2)
 set_tests_properties(bench_query_smoke PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "whole call")
-add_test(NAME bench_query_smoke_plain COMMAND bench_query ${scratch}/demo/demo.db --queries 2 --plain)
-set_tests_properties(bench_query_smoke_plain PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "whole call")
+add_test(NAME bench_query_smoke_fused COMMAND bench_query ${scratch}/demo/demo.db --queries 2 --fused)
+set_tests_properties(bench_query_smoke_fused PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "whole call")
 
 # The fused default of eval, its paired comparisons and seeds, and query --fused.
 add_test(NAME cli_eval_paired COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --methods distinction,random --protocol strict

@@ -9,7 +9,8 @@
 // call as one `distinct query` makes it (prepare + query) for a few meshes.
 //
 //   bench_query DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree]
-//   [--plain]  (the paper's matching without the default's fusion and fallback)
+//   [--fused]  (eval's default settings: fusion with the centroid and the predicted part, fallback;
+//              without it, the paper's matching, what `distinct query` does by default)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -32,15 +33,15 @@ double since(std::chrono::steady_clock::time_point t) {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree] [--plain]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree] [--fused]\n", argv[0]);
     return 2;
   }
   std::size_t queries = 40;
   RetrievalQuery base;
   for (int i = 2; i < argc; ++i)
-    if (!std::strcmp(argv[i], "--plain")) base.settings = RetrievalSettings::plain();  // no fusion, no fallback
+    if (!std::strcmp(argv[i], "--fused")) base.settings = RetrievalSettings{};  // eval's default: fusion, fallback
   for (int i = 2; i < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--plain")) {
+    if (!std::strcmp(argv[i], "--fused")) {
       --i;  // a flag: no value
       continue;
     }
