@@ -82,8 +82,8 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
       ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 16));
   cmd.add_option_function<std::string>(
          "--predicted-by", [&s](const std::string& v) { parse_query_prediction(v, s.predicted_kind); },
-         "Query side: the prediction that ranks the query's descriptors for the predicted part: dcg-z (default), "
-         "excess-dcg or class-margin")
+         "Query side: the prediction that ranks the query's descriptors for the predicted part: class-margin (default), "
+         "dcg-z or excess-dcg")
       ->check(CLI::IsMember({"excess-dcg", "dcg-z", "class-margin"}));
   cmd.add_flag_function(
       "--plain", [&s](std::int64_t) { s.fallback = false, s.centroid_weight = 0, s.predicted_weight = 0; },
