@@ -86,7 +86,7 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
          "dcg-z or excess-dcg")
       ->check(CLI::IsMember({"excess-dcg", "dcg-z", "class-margin"}));
   cmd.add_flag_function(
-      "--plain", [&s](std::int64_t) { s.fallback = false, s.centroid_weight = 0, s.predicted_weight = 0; },
+      "--plain", [&s](std::int64_t) { s = s.as_plain(); },
       "The paper's matching alone: no fallback, no fusion (overrides --centroid-weight, --predicted-weight)");
   add_threads_option(cmd, s.threads, "Threads");
 }
@@ -172,10 +172,7 @@ void add_eval(CLI::App& app, int& exit_code) {
     std::vector<EvaluationRow> plain_rows;
     if (r.ok() && a->against_plain) {
       EvaluationOptions p = o;
-      const RetrievalSettings keep = p.settings;
-      p.settings = RetrievalSettings::plain();
-      p.settings.spacing = keep.spacing, p.settings.max_regions = keep.max_regions, p.settings.k1_scale = keep.k1_scale;
-      p.settings.candidates = keep.candidates, p.settings.cost = keep.cost, p.settings.threads = keep.threads;
+      p.settings = o.settings.as_plain();  // every other setting as given (--sqrt, --search, ...)
       p.methods = {Selection::distinction};
       p.keep_distances = false;
       Result<EvaluationReport> pr = db->evaluate(p);

@@ -9,8 +9,8 @@
 
 namespace distinct {
 
-Result<std::vector<float>> centroid_distance_matrix(std::size_t n, const std::function<Result<Mesh>(std::size_t)>& mesh,
-                                                    const RegionDescriptor& descriptor, unsigned threads) {
+Result<std::vector<float>> centroid_descriptors(std::size_t n, const std::function<Result<Mesh>(std::size_t)>& mesh,
+                                                const RegionDescriptor& descriptor, unsigned threads) {
   const std::size_t dim = descriptor.info().dimension;
   std::vector<float> x(n * dim, 0.0f);
   std::vector<Status> errors(n);
@@ -28,9 +28,17 @@ Result<std::vector<float>> centroid_distance_matrix(std::size_t n, const std::fu
   });
   for (const Status& s : errors)
     if (!s.ok()) return s;
+  return x;
+}
+
+Result<std::vector<float>> centroid_distance_matrix(std::size_t n, const std::function<Result<Mesh>(std::size_t)>& mesh,
+                                                    const RegionDescriptor& descriptor, unsigned threads) {
+  const std::size_t dim = descriptor.info().dimension;
+  Result<std::vector<float>> x = centroid_descriptors(n, mesh, descriptor, threads);
+  if (!x.ok()) return x.status();
   // One descriptor per "mesh": the distance profiles are the n x n distance matrix.
   DescriptorSet set;
-  set.data = x;
+  set.data = std::move(*x);
   set.dimension = dim;
   for (std::size_t i = 0; i <= n; ++i) set.mesh_offsets.push_back(i);
   std::vector<float> dist(n * n);

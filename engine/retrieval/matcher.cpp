@@ -242,7 +242,7 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
       // correspondence with every target, and what that makes of its costs.
       std::vector<float> mult(P, 1.0f);
       const QueryFocus& f = m.o.focus;
-      if (f.predict != QueryPrediction::none && (f.weight > 0 || f.regions > 0)) {
+      if (f.active()) {
         std::vector<float> best(P * n, kInfF);
         for (std::size_t t = 0; t < n; ++t)
           for (std::size_t j = m.t.start[t]; j < m.t.start[t + 1]; ++j) {

@@ -570,6 +570,18 @@ void score_query(const Corpus& c, std::size_t q, const std::vector<float>& d, Re
   pr = interpolated_precision(ranks, C);
 }
 
+// The median of row[t] over the finite entries t != skip; 1 when there are none or it is not
+// positive (a divisor that leaves the row as it is).
+double median_except(const float* row, std::size_t n, std::size_t skip, std::vector<float>& tmp) {
+  tmp.clear();
+  for (std::size_t t = 0; t < n; ++t)
+    if (t != skip && std::isfinite(row[t])) tmp.push_back(row[t]);
+  if (tmp.empty()) return 1.0;
+  std::nth_element(tmp.begin(), tmp.begin() + std::ptrdiff_t(tmp.size() / 2), tmp.end());
+  const double m = tmp[tmp.size() / 2];
+  return m > 0 ? m : 1.0;
+}
+
 // The "predicted" row (paper Sec. 5's future work, the query side): the query's own
 // descriptors ranked by predicted distinction, from its profile rows (rows[s]: P x n, the
 // distance of each of its scale-s descriptors to the closest descriptor of each mesh): how each
@@ -595,11 +607,7 @@ void predicted_from_rows(const std::vector<const float*>& rows, std::size_t P, s
   if (take == 0) d.assign(n, kInfF);
   for (std::size_t k = 0; k < take; ++k) {
     const float* row = rows[ranked[k].second / P] + (ranked[k].second % P) * n;
-    tmp.clear();
-    for (std::size_t t = 0; t < n; ++t)
-      if (t != self) tmp.push_back(row[t]);
-    std::nth_element(tmp.begin(), tmp.begin() + std::ptrdiff_t(tmp.size() / 2), tmp.end());
-    const float med = tmp.empty() || tmp[tmp.size() / 2] <= 0 ? 1.0f : tmp[tmp.size() / 2];
+    const float med = float(median_except(row, n, self, tmp));
     for (std::size_t t = 0; t < n; ++t) d[t] += row[t] / med;
   }
 }
@@ -619,18 +627,9 @@ struct FusionPart {
   double weight;
 };
 void fuse(std::vector<float>& d, std::size_t q, const std::vector<FusionPart>& parts, std::vector<float>& tmp) {
-  auto median = [&](const float* v) {
-    tmp.clear();
-    for (std::size_t t = 0; t < d.size(); ++t)
-      if (t != q && std::isfinite(v[t])) tmp.push_back(v[t]);
-    if (tmp.empty()) return 1.0;
-    std::nth_element(tmp.begin(), tmp.begin() + std::ptrdiff_t(tmp.size() / 2), tmp.end());
-    const double m = tmp[tmp.size() / 2];
-    return m > 0 ? m : 1.0;
-  };
-  const double md = median(d.data());
+  const double md = median_except(d.data(), d.size(), q, tmp);
   std::vector<double> scale;
-  for (const FusionPart& p : parts) scale.push_back(p.weight / median(p.row));
+  for (const FusionPart& p : parts) scale.push_back(p.weight / median_except(p.row, d.size(), q, tmp));
   for (std::size_t t = 0; t < d.size(); ++t) {
     if (!std::isfinite(d[t])) continue;
     double v = d[t] / md;
@@ -670,9 +669,7 @@ EvaluationRow average_rows(std::vector<EvaluationRow>& each) {
   }
   row.unmatched /= each.size();
   row.fallback /= each.size();
-  row.seeds = each.size();
-  row.distances.clear();  // (keep_distances: the first seed's)
-  if (!each.front().distances.empty()) row.distances = std::move(each.front().distances);
+  row.seeds = each.size();  // (keep_distances: the first seed's, copied with the row)
   return row;
 }
 
@@ -712,9 +709,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     for (Selection m : o.methods) want_likelihood |= m == Selection::likelihood;
     LoadWhat what;
     what.profiles = true;
-    const bool focus_asked = o.settings.focus.predict != QueryPrediction::none &&
-                             (o.settings.focus.weight > 0 || o.settings.focus.regions > 0);
-    what.descriptors = want_k2 || want_likelihood || o.settings.sqrt_descriptors || focus_asked;
+    what.descriptors = want_k2 || want_likelihood || o.settings.sqrt_descriptors || o.settings.focus.active();
     Corpus loaded = load_corpus(*impl_->db, impl_->path, o.parameter_set, o.classification, what);
     std::vector<std::vector<float>> raw;  // likelihood is of the descriptors as computed
     if (o.settings.sqrt_descriptors) {
@@ -806,11 +801,25 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     const unsigned threads = std::max(1u, o.settings.threads);
     std::vector<Scratch> scratch(threads);
     std::vector<TargetPoints> target_buffers(threads);
-    const bool focused = o.settings.focus.predict != QueryPrediction::none &&
-                         (o.settings.focus.weight > 0 || o.settings.focus.regions > 0);
+    const bool focused = o.settings.focus.active();
     bool want_centroid = o.settings.centroid_weight > 0;
     for (Selection m : o.methods) want_centroid |= m == Selection::centroid;
     if (want_centroid) centroid = centroid_distances(*impl_->db, c, threads);
+    // The predicted part (its row, and the fusion of every other row) depends on the query
+    // alone: computed once per query here, not once per row and seed.
+    std::vector<float> predicted;
+    bool want_predicted = o.settings.predicted_weight > 0;
+    for (Selection m : o.methods) want_predicted |= m == Selection::predicted;
+    if (want_predicted) {
+      predicted.assign(c.n * c.n, 0.0f);
+      detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned) {
+        std::vector<float> d, tmp;
+        for (std::size_t qi = b; qi < e; ++qi) {
+          predicted_distances(c, queries[qi], o.settings, d, tmp);
+          std::copy(d.begin(), d.end(), predicted.begin() + std::ptrdiff_t(queries[qi] * c.n));
+        }
+      });
+    }
     for (std::size_t qi = 0; qi < queries.size(); ++qi) rep.query_index.push_back(queries[qi]);
     // One leave-one-out pass of (method, K, protocol) under the retriever's seed.
     auto run_row = [&](Selection method, std::size_t K, Protocol protocol, const std::string& stage) {
@@ -840,7 +849,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
       }
       detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
         Scratch& w = scratch[wi];
-        std::vector<float> d, tmp, pd;
+        std::vector<float> d, tmp;
         std::vector<std::vector<std::uint32_t>> sel(c.n);
         std::vector<std::vector<double>> val(c.n);
         std::vector<MatchPoint> qpoints;
@@ -857,7 +866,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
               d.assign(row_p, row_p + c.n);
             }
           } else if (method == Selection::predicted) {
-            predicted_distances(c, q, o.settings, d, tmp);
+            d.assign(predicted.begin() + std::ptrdiff_t(q * c.n), predicted.begin() + std::ptrdiff_t((q + 1) * c.n));
           } else if (!by_descriptors) {
             R.k1_from_profiles(q, method, protocol, d, w);
           } else {
@@ -886,10 +895,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
               method != Selection::predicted && method != Selection::oracle) {
             std::vector<FusionPart> parts;
             if (o.settings.centroid_weight > 0) parts.push_back({centroid.data() + q * c.n, o.settings.centroid_weight});
-            if (o.settings.predicted_weight > 0) {
-              predicted_distances(c, q, o.settings, pd, tmp);
-              parts.push_back({pd.data(), o.settings.predicted_weight});
-            }
+            if (o.settings.predicted_weight > 0) parts.push_back({predicted.data() + q * c.n, o.settings.predicted_weight});
             fuse(d, q, parts, tmp);
           }
           score_query(c, q, d, per[qi], prs[qi]);
@@ -1097,19 +1103,12 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   if (o.settings.centroid_weight > 0) {
     const HarmonicShapeDescriptor hsd(p.recipe.hsd);
     p.centroid_dim = hsd.info().dimension;
-    p.centroid.assign(c.n * p.centroid_dim, 0.0f);
     std::vector<Mesh> meshes(c.n);
     for (std::size_t i = 0; i < c.n; ++i) meshes[i] = detail::read_geometry(db, c.ids[i], true);
-    std::vector<std::string> errors(c.n);
-    detail::parallel_for(c.n, std::max(1u, o.settings.threads), 1, [&](std::size_t b, std::size_t e, unsigned) {
-      for (std::size_t i = b; i < e; ++i) {
-        Result<std::vector<float>> v = centroid_descriptor(meshes[i], hsd);
-        if (!v.ok()) errors[i] = c.names[i] + ": centroid descriptor: " + v.status().message();
-        else std::copy(v->begin(), v->end(), p.centroid.begin() + std::ptrdiff_t(i * p.centroid_dim));
-      }
-    });
-    for (const std::string& e : errors)
-      if (!e.empty()) fail(ErrorCode::invalid_argument, e);
+    Result<std::vector<float>> x = centroid_descriptors(
+        c.n, [&](std::size_t i) -> Result<Mesh> { return meshes[i]; }, hsd, std::max(1u, o.settings.threads));
+    if (!x.ok()) fail(x.status().code(), "centroid descriptor: " + x.status().message());
+    p.centroid = std::move(*x);
   }
   p.seconds = seconds_since(t0);
   return out;

@@ -92,13 +92,15 @@ struct RetrievalSettings {
 
   // The paper's selection and matching without this project's additions (no fallback, no
   // fusion): the default configuration before the fused one.
-  static RetrievalSettings plain() {
-    RetrievalSettings s;
+  // as_plain(): these settings with the three additions (fallback, both fusions) turned off.
+  RetrievalSettings as_plain() const {
+    RetrievalSettings s = *this;
     s.fallback = false;
     s.centroid_weight = 0;
     s.predicted_weight = 0;
     return s;
   }
+  static RetrievalSettings plain() { return RetrievalSettings{}.as_plain(); }
 };
 
 struct EvaluationOptions {

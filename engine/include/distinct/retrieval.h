@@ -83,6 +83,9 @@ std::array<double, kRecallLevels> interpolated_precision(std::span<const std::ui
 // their n x n L2 distances, row-major. `mesh(i)` supplies mesh i (called from `threads`
 // worker threads). Errors: the first failure, as mesh(i) reported it or "mesh i: ..." for
 // the descriptor's.
+// The global descriptors themselves, n x dimension row-major (the same mesh(i) and errors).
+Result<std::vector<float>> centroid_descriptors(std::size_t n, const std::function<Result<Mesh>(std::size_t)>& mesh,
+                                                const RegionDescriptor& descriptor, unsigned threads = 2);
 Result<std::vector<float>> centroid_distance_matrix(std::size_t n, const std::function<Result<Mesh>(std::size_t)>& mesh,
                                                     const RegionDescriptor& descriptor, unsigned threads = 2);
 
@@ -221,6 +224,7 @@ struct QueryFocus {
   double weight = 0;
   std::size_t regions = 0;
   double spacing = 0.3;
+  bool active() const { return predict != QueryPrediction::none && (weight > 0 || regions > 0); }
 };
 
 struct MatcherOptions {
