@@ -22,6 +22,9 @@ add_library(distinct SHARED
   retrieval/strict.cpp
   retrieval/saliency.cpp
   retrieval/centroid.cpp
+  retrieval/retriever.cpp
+  retrieval/fusion.cpp
+  retrieval/leave_one_out.cpp
   render/export.cpp
   render/raster.cpp
   render/text.cpp

@@ -287,7 +287,7 @@ ON CONFLICT (parameter_set_id, scale_index) DO UPDATE SET algorithm = excluded.a
   built_points = excluded.built_points, index_data = excluded.index_data, index_sha256 = excluded.index_sha256,
   updated_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now');
 
--- Retrieval (engine/retrieval/evaluate.cpp).
+-- Retrieval (engine/store/evaluate.cpp).
 -- name: class_members_of
 SELECT ms.mesh_id, c.id, c.name FROM memberships ms JOIN classes c ON c.id = ms.class_id
 WHERE ms.classification_id = ?1;
@@ -316,6 +316,21 @@ DELETE FROM selections WHERE run_id = ?1 AND method = ?2 AND scope = ?3 AND sett
 -- name: put_selection
 INSERT INTO selections (run_id, method, scope, settings, run_computed_at, mesh_id, mesh_hash, rank, region_id)
 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9);
+
+-- name: target_set_of
+SELECT id, corpus_sha256, run_id FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 AND selection = ?3;
+
+-- name: target_set_meshes_of
+SELECT mesh_id, regions, scores, points, descriptors, norms FROM target_set_meshes WHERE set_id = ?1 ORDER BY mesh_id;
+
+-- name: delete_target_set
+DELETE FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 AND selection = ?3;
+
+-- name: put_target_set
+INSERT INTO target_sets (parameter_set_id, classification_id, selection, corpus_sha256, run_id) VALUES (?1, ?2, ?3, ?4, ?5);
+
+-- name: put_target_set_mesh
+INSERT INTO target_set_meshes (set_id, mesh_id, regions, scores, points, descriptors, norms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7);
 
 -- name: list_selections
 SELECT classification, method, scope, settings, meshes, regions, state FROM selection_status ORDER BY run_id, method, scope;

@@ -13,7 +13,7 @@ find_package(doctest REQUIRED)
 include(doctest)
 add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descriptor_test.cpp retrieval_test.cpp
   store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp read_test.cpp contract_test.cpp
-  retrieval_match_test.cpp retrieval_focus_test.cpp
+  retrieval_match_test.cpp retrieval_focus_test.cpp retrieval_corpus_test.cpp
   render_test.cpp
   simplify_test.cpp
   hardening_test.cpp

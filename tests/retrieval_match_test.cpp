@@ -3,9 +3,11 @@
 // distinction of a database without the query, and the store-backed evaluation and query
 // end to end (with their errors).
 #include <doctest/doctest.h>
+#include <sqlite3.h>
 
 #include <cmath>
 #include <random>
+#include <sstream>
 
 #include "distinct/distinction.h"
 #include "distinct/store.h"
@@ -511,4 +513,110 @@ TEST_CASE("fused retrieval: the evaluation's row and a query agree, random over 
   RetrievalQuery bad = q;
   bad.method = Selection::predicted;
   CHECK(db->retrieve(r.names[0], bad).status().code() == ErrorCode::invalid_argument);
+}
+
+namespace {
+
+// Every result of a query (rank order, costs, correspondences) as one comparable value.
+std::vector<std::string> ranking(const RetrievalReport& r) {
+  std::vector<std::string> v;
+  for (const RetrievalResult& x : r.results) {
+    std::ostringstream s;
+    s << x.mesh << ' ' << x.cost;
+    for (const RetrievalMatchPair& p : x.pairs) s << ' ' << p.query_point << '>' << p.target_point << ':' << p.cost;
+    v.push_back(s.str());
+  }
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("target sets: a query from a stored set equals one selected afresh, and a changed input is never served") {
+  Dir dir;
+  auto db = build(dir);
+  auto count = [&](const std::string& table) { return std::stoul(db->query("SELECT count(*) FROM " + table).value().rows[0][0].text); };
+  RetrievalQuery q;
+  q.settings = RetrievalSettings::plain();
+  q.settings.max_regions = 4;
+  q.settings.spacing = 0.2;
+  q.top = 0;
+  const std::vector<std::string> names = [&] {
+    const QueryResult rows = db->query("SELECT name FROM meshes ORDER BY id").value();
+    std::vector<std::string> v;
+    for (const auto& row : rows.rows) v.push_back(row[0].text);
+    return v;
+  }();
+  const std::size_t n = names.size();
+  // The first prepare selects afresh and stores the set; the next is served from it, the same.
+  const PreparedRetrieval fresh = db->prepare_retrieval(q).value();
+  CHECK_FALSE(fresh.from_target_set());
+  CHECK(count("target_sets") == 1);
+  CHECK(count("target_set_meshes") == n);
+  const PreparedRetrieval stored = db->prepare_retrieval(q).value();
+  CHECK(stored.from_target_set());
+  CHECK(stored.target_regions() == fresh.target_regions());
+  for (const std::string& m : {names[0], names[5], names[n - 1]})
+    CHECK(ranking(db->retrieve(m, stored).value()) == ranking(db->retrieve(m, fresh).value()));
+  // Settings that do not change the selection share it (K = 2 and 3, --sqrt); those that do, not.
+  RetrievalQuery k2 = q, rooted = q, k1 = q, spaced = q, random = q;
+  k2.k = 2;
+  rooted.settings.sqrt_descriptors = true;
+  k1.k = 1;
+  spaced.settings.spacing = 0.4;
+  random.method = Selection::random;
+  CHECK(db->prepare_retrieval(k2).value().from_target_set());
+  CHECK(db->prepare_retrieval(rooted).value().from_target_set());
+  CHECK_FALSE(db->prepare_retrieval(spaced).value().from_target_set());
+  for (const RetrievalQuery& other : {k1, random}) {
+    // K = 1 and random: from their sets as afresh, also through a read-only open.
+    const PreparedRetrieval a = db->prepare_retrieval(other).value(), b = db->prepare_retrieval(other).value();
+    CHECK_FALSE(a.from_target_set());
+    CHECK(b.from_target_set());
+    CHECK(ranking(db->retrieve(names[3], a).value()) == ranking(db->retrieve(names[3], b).value()));
+    OpenOptions ro;
+    ro.read_only = true;
+    auto reader = Database::open(dir / "r.db", ro).value();
+    CHECK(ranking(reader->retrieve(names[3], other).value()) == ranking(db->retrieve(names[3], a).value()));
+  }
+  CHECK(count("target_sets") == 4);
+  // A damaged row is not served: the set is selected afresh and replaced.
+  {
+    sqlite3* raw = nullptr;
+    REQUIRE(sqlite3_open((dir / "r.db").c_str(), &raw) == SQLITE_OK);
+    CHECK(sqlite3_exec(raw, "UPDATE target_set_meshes SET regions = x'0102' WHERE mesh_id = (SELECT min(mesh_id) FROM target_set_meshes)",
+                       nullptr, nullptr, nullptr) == SQLITE_OK);
+    CHECK(sqlite3_changes(raw) == 4);  // one row per set
+    sqlite3_close(raw);
+  }
+  const PreparedRetrieval repaired = db->prepare_retrieval(q).value();
+  CHECK_FALSE(repaired.from_target_set());
+  CHECK(ranking(db->retrieve(names[5], repaired).value()) == ranking(db->retrieve(names[5], fresh).value()));
+  CHECK(db->prepare_retrieval(q).value().from_target_set());
+  // A class changed: distinction is stale (an error naming the fix, as without sets); random's
+  // set was made from other classes, so it is selected afresh.
+  REQUIRE(db->relabel("demo", names[1], "elsewhere").ok());
+  CHECK(db->prepare_retrieval(q).status().code() == ErrorCode::stale);
+  CHECK_FALSE(db->prepare_retrieval(random).value().from_target_set());
+  CHECK(db->prepare_retrieval(random).value().from_target_set());
+  // Recomputed: a new run, so the distinction set is selected afresh once.
+  REQUIRE(db->recompute().ok());
+  CHECK_FALSE(db->prepare_retrieval(q).value().from_target_set());
+  CHECK(db->prepare_retrieval(q).value().from_target_set());
+  // A mesh removed: its row goes with it, and the set is made from other targets.
+  REQUIRE(db->remove({names[7]}).ok());
+  REQUIRE(db->recompute().ok());
+  const PreparedRetrieval after = db->prepare_retrieval(q).value();
+  CHECK_FALSE(after.from_target_set());
+  CHECK(after.targets() == n - 1);
+  CHECK(count("target_set_meshes WHERE mesh_id NOT IN (SELECT id FROM meshes)") == 0);
+  // Read-only, with the set out of date: selected afresh, nothing written.
+  REQUIRE(db->relabel("demo", names[2], "elsewhere").ok());
+  REQUIRE(db->recompute().ok());
+  const std::size_t sets = count("target_sets");
+  OpenOptions ro;
+  ro.read_only = true;
+  auto reader = Database::open(dir / "r.db", ro).value();
+  CHECK_FALSE(reader->prepare_retrieval(q).value().from_target_set());
+  CHECK(count("target_sets") == sets);
+  CHECK_FALSE(db->prepare_retrieval(q).value().from_target_set());
 }

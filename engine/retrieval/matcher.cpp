@@ -16,6 +16,7 @@
 
 #include "distinct/retrieval.h"
 #include "util/failure.h"
+#include "util/norms.h"
 #include "util/parallel.h"
 
 namespace distinct {
@@ -35,15 +36,8 @@ namespace {
 
 constexpr float kInfF = std::numeric_limits<float>::infinity();
 
-// |v|^2 accumulated in double: the other half of |a - b|^2 = |a|^2 + |b|^2 - 2 a.b must be as
-// exact as the products are.
-float squared_norm(const float* v, std::size_t dim) {
-  double a = 0;
-  for (std::size_t k = 0; k < dim; ++k) a += double(v[k]) * v[k];
-  return float(a);
-}
-
-float l2_from_gram(float an, float bn, float dot) { return std::sqrt(std::max(0.0f, an + bn - 2.0f * dot)); }
+using detail::l2_from_gram;
+using detail::squared_norm;
 
 struct BlockScratch {
   std::vector<float> gram, cost;
@@ -208,28 +202,19 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
     const std::vector<float>& tw = m.t.weight;
 
     if (m.o.search == CandidateSearch::exhaustive) {
-      // 1. Every (target point, query point) cost: per block of targets and scale one product
-      // (block points x query points), summed over scales into all[j * P + i]. Reused per
-      // calling thread: fresh buffers of this size come from mmap, page-faulted in and zeroed
-      // every time.
-      constexpr std::size_t kGrain = 64;
-      static thread_local std::vector<float> buffer;
-      std::vector<float>& all = buffer;  // (a reference: the workers below must see this thread's)
-      all.resize(m.M * P);
-      detail::parallel_for(n, threads, kGrain, [&](std::size_t b, std::size_t e, unsigned) {
-        const std::size_t j0 = m.t.start[b], Mb = m.t.start[e] - j0;
-        if (Mb == 0) return;
-        static thread_local BlockScratch w;
-        w.gram.resize(Mb * P);
+      // The costs of target points [j0, j0 + Mb) against every query point, summed over
+      // scales into out[(j - j0) * P + i]: per scale one product (block points x query points).
+      auto block_costs = [&](std::size_t j0, std::size_t Mb, float* out, std::vector<float>& gram) {
+        gram.resize(Mb * P);
         bool first = true;
         for (std::size_t s : m.o.scales) {
           cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(Mb), int(P), int(dim), 1.0f, m.t.desc[s].data() + j0 * dim,
-                      int(dim), q.desc[s], int(dim), 0.0f, w.gram.data(), int(P));
+                      int(dim), q.desc[s], int(dim), 0.0f, gram.data(), int(P));
           const float* tn = m.t.norm[s].data() + j0;
           const float* qn = qnorm[s].data();
           for (std::size_t j = 0; j < Mb; ++j) {
-            float* row = all.data() + (j0 + j) * P;
-            const float* g = w.gram.data() + j * P;
+            float* row = out + j * P;
+            const float* g = gram.data() + j * P;
             if (first)
               for (std::size_t i = 0; i < P; ++i) row[i] = l2_from_gram(tn[j], qn[i], g[i]);
             else
@@ -237,12 +222,61 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           }
           first = false;
         }
-      });
-      // 2. The query focus: each query point's predicted distinction, from its cheapest
-      // correspondence with every target, and what that makes of its costs.
+      };
+      // Per target: each of its points keeps its cheapest query points (costs x its weight x
+      // the query point's multiplier; an infinite multiplier leaves the query point out), then
+      // the match. rows: the target's first point's cost row.
       std::vector<float> mult(P, 1.0f);
+      auto finish = [&](std::size_t target, const float* rows, BlockScratch& w) {
+        w.best.resize(P);
+        w.cand.clear();
+        for (std::size_t j = m.t.start[target]; j < m.t.start[target + 1]; ++j) {
+          const float* row = rows + (j - m.t.start[target]) * P;
+          const float scale = tw.empty() ? 1.0f : tw[j];
+          std::size_t live = 0;
+          for (std::size_t i = 0; i < P; ++i) {
+            if (mult[i] == kInfF) continue;
+            w.best[live++] = {row[i] * scale * mult[i], std::uint32_t(i)};
+          }
+          const std::size_t k = std::min(keep, live);
+          std::partial_sort(w.best.begin(), w.best.begin() + std::ptrdiff_t(k), w.best.begin() + std::ptrdiff_t(live));
+          for (std::size_t c = 0; c < k; ++c)
+            w.cand.push_back({w.best[c].second, std::uint32_t(j - m.t.start[target]), w.best[c].first});
+        }
+        if (m.finish_target(target, w.cand, q, K, cost, matches)) ++fell;
+      };
+      constexpr std::size_t kGrain = 64;
       const QueryFocus& f = m.o.focus;
-      if (f.active()) {
+      if (!f.active()) {
+        // One pass over blocks of targets: their costs (a block's fit in cache), candidates and matches.
+        detail::parallel_for(n, threads, kGrain, [&](std::size_t b, std::size_t e, unsigned) {
+          const std::size_t j0 = m.t.start[b], Mb = m.t.start[e] - j0;
+          if (Mb == 0) return;
+          // Reused per thread: fresh buffers of this size come from mmap, page-faulted in and
+          // zeroed every time.
+          static thread_local BlockScratch w;
+          w.cost.resize(Mb * P);
+          block_costs(j0, Mb, w.cost.data(), w.gram);
+          for (std::size_t target = b; target < e; ++target)
+            if (target != skip) finish(target, w.cost.data() + (m.t.start[target] - j0) * P, w);
+        });
+        count();
+        return Status();
+      }
+      // The query focus needs every cost first: each query point's predicted distinction comes
+      // from its cheapest correspondence with every target. 1. all[j * P + i], reused per
+      // calling thread.
+      static thread_local std::vector<float> buffer;
+      std::vector<float>& all = buffer;  // (a reference: the workers below must see this thread's)
+      all.resize(m.M * P);
+      detail::parallel_for(n, threads, kGrain, [&](std::size_t b, std::size_t e, unsigned) {
+        const std::size_t j0 = m.t.start[b], Mb = m.t.start[e] - j0;
+        if (Mb == 0) return;
+        static thread_local BlockScratch w;
+        block_costs(j0, Mb, all.data() + j0 * P, w.gram);
+      });
+      // 2. The prediction, and what it makes of the query points' costs.
+      {
         std::vector<float> best(P * n, kInfF);
         for (std::size_t t = 0; t < n; ++t)
           for (std::size_t j = m.t.start[t]; j < m.t.start[t + 1]; ++j) {
@@ -276,28 +310,11 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           if (f.weight > 0 && top > 0 && std::isfinite(v)) mult[i] = float(1.0 - f.weight * std::max(0.0, v) / top);
         }
       }
-      // 3. Per target: each of its points keeps its cheapest query points, then the match.
+      // 3. Per target: candidates and the match.
       detail::parallel_for(n, threads, 16, [&](std::size_t b, std::size_t e, unsigned) {
         static thread_local BlockScratch w;
-        w.best.resize(P);
-        for (std::size_t target = b; target < e; ++target) {
-          if (target == skip) continue;
-          w.cand.clear();
-          for (std::size_t j = m.t.start[target]; j < m.t.start[target + 1]; ++j) {
-            const float* row = all.data() + j * P;
-            const float scale = tw.empty() ? 1.0f : tw[j];
-            std::size_t live = 0;
-            for (std::size_t i = 0; i < P; ++i) {
-              if (mult[i] == kInfF) continue;
-              w.best[live++] = {row[i] * scale * mult[i], std::uint32_t(i)};
-            }
-            const std::size_t k = std::min(keep, live);
-            std::partial_sort(w.best.begin(), w.best.begin() + std::ptrdiff_t(k), w.best.begin() + std::ptrdiff_t(live));
-            for (std::size_t c = 0; c < k; ++c)
-              w.cand.push_back({w.best[c].second, std::uint32_t(j - m.t.start[target]), w.best[c].first});
-          }
-          if (m.finish_target(target, w.cand, q, K, cost, matches)) ++fell;
-        }
+        for (std::size_t target = b; target < e; ++target)
+          if (target != skip) finish(target, all.data() + m.t.start[target] * P, w);
       });
       count();
       return Status();

@@ -1,19 +1,9 @@
-// Shape retrieval focused on distinctive regions and its leave-one-out evaluation (paper
-// Sec. 5, Table I, Figs. 11-12, Table II; statistics ../shared/reference/psb-metrics.md;
-// matching ../shared/reference/matching.md). Everything is read from the store once (the
-// corpus: classified meshes with fresh descriptors, their regions, descriptors, exact
-// distance profiles and stored distinction), then each query is answered in memory:
-//
-//  * each target is represented by the regions select_regions() picks by the method's score;
-//  * K = 1: distance = min over the query's descriptors of one scale and the target's
-//    selected ones. That minimum over the query's descriptors is exactly the stored profile
-//    entry (target region, query mesh), so K = 1 needs no descriptor arithmetic at all;
-//  * K >= 2: correspondence costs by matrix products of the query's descriptors with the
-//    selected ones (all scales), then best_match() per target;
-//  * strict protocol: a target region's distinction as if the query were not in the
-//    database, from the stored profile in O(class size) (retrieval/strict.h).
-#include <Eigen/Cholesky>
-#include <Eigen/Dense>
+// The store's side of retrieval (paper Sec. 5, Table I; README "Retrieval"): the corpus read
+// from the store once (classified meshes with fresh descriptors, their regions,
+// descriptors, exact distance profiles and stored distinction), the paper-protocol selections
+// persisted for SQL, mesh saliency kept per mesh content, the centroid descriptors from the
+// stored geometry; then the evaluation itself runs in memory (retrieval/leave_one_out.cpp) and
+// queries against prepared targets (PreparedRetrieval).
 #include <cblas.h>
 
 #include <algorithm>
@@ -32,8 +22,13 @@
 #include "store/tables.h"
 #include "util/blas.h"
 #include "util/failure.h"
+#include "util/huge_pages.h"
+#include "util/norms.h"
 #include "util/parallel.h"
+#include "util/sha256.h"
+#include "util/text.h"
 #include "util/random.h"
+#include "retrieval/retriever.h"
 #include "retrieval/strict.h"
 
 namespace distinct {
@@ -73,13 +68,15 @@ using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 using detail::rank_key;
-
-// Uniform in [0, 1) per (seed, mesh id, point): the random selection's score.
-double random_score(std::uint64_t seed, std::int64_t mesh, std::size_t point) {
-  detail::SplitMix64 r(seed * 0x9E3779B97F4A7C15ull ^ (std::uint64_t(mesh) * 0xD1B54A32D192ED03ull) ^ (point + 1) * 0xABCDEF0123456789ull);
-  r.next();
-  return r.uniform();
-}
+using detail::Retriever;
+using detail::FusionPart;
+using detail::build_matcher;
+using detail::fuse;
+using detail::predicted_from_rows;
+using detail::sqrt_all;
+using detail::squared_norm;
+using detail::number_text;
+using detail::retrieval_matcher_options;
 
 // The HSD options of a parameter set, from its canonical parameters (kind "hsd").
 HsdOptions hsd_options(const std::string& kind, const std::string& json) {
@@ -125,30 +122,33 @@ SetRecipe set_recipe(const detail::Connection& db, std::int64_t ps) {
 
 // What retrieval reads from the store: the classified meshes with fresh descriptors of one
 // parameter set, in mesh id order.
-struct Corpus {
+struct Corpus : detail::RetrievalCorpus {
   detail::ParameterSetInfo ps;
   std::string classification, db_path;
   HsdOptions hsd;
   SamplingOptions sampling;
-  std::size_t n = 0, P = 0, S = 0, dim = 0;
-  std::vector<std::int64_t> ids;
   std::vector<std::string> hashes, names, class_names;  // per mesh
-  std::vector<int> labels;                      // dense class per mesh
-  std::vector<std::size_t> class_size;          // per label
-  std::vector<double> radius;
-  std::vector<Vec3> centres, normals;           // n x P
   std::vector<std::int64_t> region_ids;         // n x P
-  std::vector<std::vector<float>> desc;         // [scale] n x P x dim (when loaded)
-  std::vector<std::vector<float>> prof;         // [scale] (n x P) x n (when loaded)
-  std::vector<std::vector<double>> score;       // [scale] n x P stored distinction, NaN: unrankable
   std::int64_t run_id = 0;                      // the exact dcg run the scores are from
   std::string run_computed_at;
-  std::size_t scale_of(double s) const { return detail::scale_index(ps, s); }
 };
 
+// What load_corpus reads beyond the meshes and their classes. `run`: only check that the
+// classification's exact distinction is fresh (and note its id), as `scores` does.
 struct LoadWhat {
-  bool profiles = false, descriptors = false, scores = true;
+  bool regions = true, profiles = false, descriptors = false, scores = true, run = false;
 };
+
+// The classification's exact dcg run, failing unless it is fresh.
+detail::RunRow fresh_run(const detail::Connection& db, const std::string& db_path, std::int64_t ps,
+                         const detail::ClassificationInfo& cf) {
+  const std::vector<detail::RunRow> runs = detail::runs_for(db, ps, cf.id, "dcg", "exact");
+  const std::string fix = "run `distinct recompute " + db_path + " --classification " + cf.name + "` (exact, not --approx)";
+  if (runs.empty()) fail(ErrorCode::not_found, "no exact distinction of classification '" + cf.name + "': " + fix);
+  if (runs.front().state != "fresh")
+    fail(ErrorCode::stale, "the distinction of classification '" + cf.name + "' is " + runs.front().state + ": " + fix);
+  return runs.front();
+}
 
 Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std::int64_t ps_id,
                    const std::string& classification, const LoadWhat& what) {
@@ -159,6 +159,7 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
   c.classification = cf.name;
   c.P = c.ps.points;
   c.S = c.ps.scales.size();
+  c.scales = c.ps.scales;
   c.dim = c.ps.dimension;
   const SetRecipe recipe = set_recipe(db, c.ps.id);
   c.sampling = recipe.sampling;
@@ -197,45 +198,46 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
   c.class_size.assign(dense.size(), 0);
   for (int l : c.labels) ++c.class_size[std::size_t(l)];
   const std::size_t m = ranked.size(), n = c.n, P = c.P;
-  const detail::RegionTable regions = detail::read_regions(db, c.ps, ranked);
-  c.centres.resize(n * P);
-  c.normals.resize(n * P);
-  c.region_ids.resize(n * P);
-  for (std::size_t e = 0; e < n; ++e)
-    for (std::size_t p = 0; p < P; ++p) {
-      const std::size_t r = pick[e] * P + p;
-      c.centres[e * P + p] = regions.centres[r];
-      c.normals[e * P + p] = regions.normals[r];
-      c.region_ids[e * P + p] = regions.ids[r];
-    }
-  if (what.scores) {
-    const std::vector<detail::RunRow> runs = detail::runs_for(db, c.ps.id, cf.id, "dcg", "exact");
-    const std::string fix = "run `distinct recompute " + db_path + " --classification " + cf.name + "` (exact, not --approx)";
-    if (runs.empty()) fail(ErrorCode::not_found, "no exact distinction of classification '" + cf.name + "': " + fix);
-    if (runs.front().state != "fresh")
-      fail(ErrorCode::stale, "the distinction of classification '" + cf.name + "' is " + runs.front().state + ": " + fix);
-    c.run_id = runs.front().id;
-    c.run_computed_at = runs.front().computed_at;
-    std::vector<std::size_t> row_of_ranked(m * P, SIZE_MAX);
-    for (std::size_t e = 0; e < n; ++e)
-      for (std::size_t p = 0; p < P; ++p) row_of_ranked[pick[e] * P + p] = e * P + p;
-    c.score.assign(c.S, std::vector<double>(n * P, detail::kAbsent));
-    Statement s = db.prepare(detail::statement("run_scores"));
-    s.bind(1, runs.front().id);
-    while (s.step()) {
-      auto it = regions.row_of.find(s.integer(0));
-      const std::size_t scale = std::size_t(s.integer(1));
-      if (it == regions.row_of.end() || scale >= c.S || row_of_ranked[it->second] == SIZE_MAX) continue;
-      c.score[scale][row_of_ranked[it->second]] = s.type(2) == SQLITE_NULL ? kNaN : s.real(2);
-    }
-    for (const auto& v : c.score)
-      for (double x : v)
-        if (x == detail::kAbsent) fail(ErrorCode::stale, "distinction scores are missing for some regions: " + fix);
+  if (what.scores || what.run) {
+    const detail::RunRow run = fresh_run(db, db_path, c.ps.id, cf);
+    c.run_id = run.id;
+    c.run_computed_at = run.computed_at;
   }
   // (After the run check: a database without distinction is told which command computes it.)
   if (c.n < 2)
     fail(ErrorCode::invalid_argument, "classification '" + cf.name + "' has " + std::to_string(c.n) +
                                           " classified meshes with descriptors: nothing to retrieve");
+  if (what.regions) {
+    const detail::RegionTable regions = detail::read_regions(db, c.ps, ranked);
+    c.centres.resize(n * P);
+    c.normals.resize(n * P);
+    c.region_ids.resize(n * P);
+    for (std::size_t e = 0; e < n; ++e)
+      for (std::size_t p = 0; p < P; ++p) {
+        const std::size_t r = pick[e] * P + p;
+        c.centres[e * P + p] = regions.centres[r];
+        c.normals[e * P + p] = regions.normals[r];
+        c.region_ids[e * P + p] = regions.ids[r];
+      }
+    if (what.scores) {
+      const std::string fix = "run `distinct recompute " + db_path + " --classification " + cf.name + "` (exact, not --approx)";
+      std::vector<std::size_t> row_of_ranked(m * P, SIZE_MAX);
+      for (std::size_t e = 0; e < n; ++e)
+        for (std::size_t p = 0; p < P; ++p) row_of_ranked[pick[e] * P + p] = e * P + p;
+      c.score.assign(c.S, std::vector<double>(n * P, detail::kAbsent));
+      Statement s = db.prepare(detail::statement("run_scores"));
+      s.bind(1, c.run_id);
+      while (s.step()) {
+        auto it = regions.row_of.find(s.integer(0));
+        const std::size_t scale = std::size_t(s.integer(1));
+        if (it == regions.row_of.end() || scale >= c.S || row_of_ranked[it->second] == SIZE_MAX) continue;
+        c.score[scale][row_of_ranked[it->second]] = s.type(2) == SQLITE_NULL ? kNaN : s.real(2);
+      }
+      for (const auto& v : c.score)
+        for (double x : v)
+          if (x == detail::kAbsent) fail(ErrorCode::stale, "distinction scores are missing for some regions: " + fix);
+    }
+  }
   if (what.descriptors) {
     std::vector<float> all;
     c.desc.resize(c.S);
@@ -269,235 +271,6 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
   }
   return c;
 }
-
-// Least likely first: squared Mahalanobis distance of each row of one scale under a Gaussian
-// fitted to all of them (full covariance plus a ridge of 1e-3 x the mean variance: descriptors span fewer
-// than 512 dimensions at some scales, and the plain covariance is then singular).
-std::vector<double> mahalanobis(const std::vector<float>& x, std::size_t rows, std::size_t dim) {
-  using MatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  Eigen::Map<const MatF> X(x.data(), Eigen::Index(rows), Eigen::Index(dim));
-  const Eigen::VectorXd mean = X.cast<double>().colwise().mean().transpose();
-  MatF centred = X.rowwise() - mean.cast<float>().transpose();
-  Eigen::MatrixXd cov = (centred.transpose() * centred).cast<double>() / double(std::max<std::size_t>(1, rows - 1));
-  const double ridge = 1e-3 * cov.trace() / double(dim) + 1e-12;
-  cov.diagonal().array() += ridge;
-  Eigen::LLT<Eigen::MatrixXd> llt(cov);
-  if (llt.info() != Eigen::Success) fail(ErrorCode::internal, "likelihood: covariance is not positive definite");
-  // W = L^-1; whitened rows y = W (x - mean): Mahalanobis^2 = |y|^2.
-  const Eigen::MatrixXd W = llt.matrixL().solve(Eigen::MatrixXd::Identity(Eigen::Index(dim), Eigen::Index(dim)));
-  const MatF Wf = W.cast<float>();
-  std::vector<double> out(rows);
-  const std::size_t block = 4096;
-  for (std::size_t b = 0; b < rows; b += block) {
-    const Eigen::Index e = Eigen::Index(std::min(block, rows - b));
-    const MatF Y = centred.middleRows(Eigen::Index(b), e) * Wf.transpose();
-    for (Eigen::Index i = 0; i < e; ++i) out[b + std::size_t(i)] = double(Y.row(i).squaredNorm());
-  }
-  return out;
-}
-
-void sqrt_all(std::vector<float>& v) {
-  for (float& x : v) x = std::sqrt(std::max(0.0f, x));
-}
-
-// The matcher's options for K under `set` (s1: the k1 scale's index, S scales).
-MatcherOptions retrieval_matcher_options(const RetrievalSettings& set, std::size_t s1, std::size_t S, std::size_t K) {
-  MatcherOptions m;
-  if (K == 1) {
-    m.scales = {s1};
-    m.candidates = 1;
-  } else {
-    for (std::size_t s = 0; s < S; ++s) m.scales.push_back(s);
-    m.candidates = std::max<std::size_t>(1, set.candidates);
-  }
-  m.search = set.search;
-  m.neighbors = set.neighbors;
-  m.checks = set.checks;
-  m.index = set.index;
-  m.cost = set.cost;
-  m.fallback = set.fallback;
-  m.focus = set.focus;
-  return m;
-}
-
-RegionMatcher build_matcher(TargetPoints T, const MatcherOptions& m) {
-  Result<RegionMatcher> r = RegionMatcher::build(std::move(T), m);
-  if (!r.ok()) fail(r.status().code(), r.status().message());
-  return std::move(*r);
-}
-
-// Per-worker scratch of the selection.
-struct Scratch {
-  std::vector<double> scores;
-  std::vector<std::uint32_t> buf;
-};
-
-// The engine of evaluation and queries over one loaded corpus.
-class Retriever {
- public:
-  Retriever(const Corpus& c, const RetrievalSettings& set) : c_(c), set_(set) {}
-
-  void need_strict(const std::vector<std::size_t>& scales) {
-    strict_.resize(c_.S);
-    for (std::size_t s : scales)
-      if (strict_[s].offset.empty()) strict_[s] = detail::build_strict(c_.prof[s], c_.n, c_.P, c_.labels, c_.class_size, set_.threads);
-  }
-  void need_likelihood(const std::vector<std::size_t>& scales, const std::vector<std::vector<float>>* raw = nullptr) {
-    mahal_.resize(c_.S);
-    for (std::size_t s : scales)
-      if (mahal_[s].empty()) mahal_[s] = mahalanobis(raw && !raw->empty() ? raw->at(s) : c_.desc.at(s), c_.n * c_.P, c_.dim);
-  }
-  void set_saliency(std::vector<double> s) { saliency_ = std::move(s); }
-  void set_seed(std::uint64_t seed) { set_.seed = seed; }
-  // Squared norms of every corpus descriptor (for targets(), computed once).
-  void need_norms() {
-    if (!norm_.empty() || c_.desc.empty()) return;
-    norm_.resize(c_.S);
-    for (std::size_t s = 0; s < c_.S; ++s) {
-      norm_[s].resize(c_.n * c_.P);
-      for (std::size_t r = 0; r < c_.n * c_.P; ++r) {
-        double a = 0;
-        for (std::size_t k = 0; k < c_.dim; ++k) a += double(c_.desc[s][r * c_.dim + k]) * c_.desc[s][r * c_.dim + k];
-        norm_[s][r] = float(a);
-      }
-    }
-  }
-  // The regions of target t selected by `method` (K decides the scales scored), with q the
-  // query under the strict protocol (SIZE_MAX: none left out).
-  // values (if given): the selected regions' scores (NaN: none).
-  std::vector<std::uint32_t> select(std::size_t t, Selection method, std::size_t K, Protocol protocol, std::size_t q,
-                                    Scratch& w, std::vector<double>* values = nullptr) const {
-    const std::size_t P = c_.P;
-    w.scores.assign(P, 0.0);
-    const std::size_t s1 = c_.scale_of(set_.k1_scale);
-    for (std::size_t p = 0; p < P; ++p) {
-      double v = 0;
-      if (method == Selection::random) {
-        v = random_score(set_.seed, c_.ids[t], p);
-      } else if (method == Selection::saliency) {
-        v = saliency_[t * P + p];
-      } else {
-        double sum = 0, best = -std::numeric_limits<double>::infinity();
-        std::size_t used = 0;
-        for (std::size_t s = 0; s < c_.S; ++s) {
-          if (K == 1 && s != s1) continue;
-          const std::size_t r = t * P + p;
-          double x;
-          if (method == Selection::likelihood) x = mahal_[s][r];
-          else if (protocol == Protocol::strict && q != SIZE_MAX) x = detail::strict_score(strict_[s], c_.prof[s], c_.n, c_.P, c_.labels, r, q, w.buf);
-          else x = c_.score[s][r];
-          if (!std::isnan(x)) {
-            sum += x;
-            best = std::max(best, x);
-            ++used;
-          }
-        }
-        v = used ? (set_.max_over_scales ? best : sum / double(used)) : kNaN;
-      }
-      // No score (a class without another member): random order, below every scored region.
-      w.scores[p] = std::isnan(v) ? -1.0 - random_score(set_.seed, c_.ids[t], p) : v;
-    }
-    std::vector<std::uint32_t> sel = select_regions(w.scores, std::span<const Vec3>(c_.centres.data() + t * P, P),
-                                                    set_.spacing * c_.radius[t], set_.max_regions);
-    if (values) {
-      values->clear();
-      for (std::uint32_t p : sel) values->push_back(w.scores[p] < 0 ? kNaN : w.scores[p]);
-    }
-    return sel;
-  }
-
-  // Corpus mesh q as a query: its descriptors at every scale and its points.
-  QueryPoints corpus_query(std::size_t q, std::vector<MatchPoint>& points) const {
-    QueryPoints Q;
-    for (std::size_t s = 0; s < c_.S; ++s) Q.desc.push_back(c_.desc.empty() ? nullptr : c_.desc[s].data() + q * c_.P * c_.dim);
-    points.resize(c_.P);
-    for (std::size_t p = 0; p < c_.P; ++p) points[p] = point(c_.centres[q * c_.P + p], c_.normals[q * c_.P + p], c_.radius[q]);
-    Q.points = points;
-    return Q;
-  }
-
-  static MatchPoint point(const Vec3& x, const Vec3& n, double radius) {
-    MatchPoint m;
-    for (int k = 0; k < 3; ++k) {
-      m.position[k] = float(x[k] / radius);
-      m.normal[k] = n[k];
-    }
-    return m;
-  }
-
-  // K = 1 distances from corpus mesh q by the stored profiles: d[t] = min over the selected
-  // regions r of t of profile(r, q).
-  void k1_from_profiles(std::size_t q, Selection method, Protocol protocol, std::vector<float>& d, Scratch& w) const {
-    const std::size_t s1 = c_.scale_of(set_.k1_scale);
-    d.assign(c_.n, kInfF);
-    for (std::size_t t = 0; t < c_.n; ++t) {
-      if (t == q) continue;
-      float best = kInfF;
-      for (std::uint32_t p : select(t, method, 1, protocol, q, w)) best = std::min(best, c_.prof[s1][(t * c_.P + p) * c_.n + q]);
-      d[t] = best;
-    }
-  }
-
-  // How targets are matched for K: K = 1 compares the k1 scale's descriptors and keeps each
-  // target point's single nearest query point; K >= 2 sums over every scale.
-  MatcherOptions matcher_options(std::size_t K) const { return retrieval_matcher_options(set_, c_.scale_of(set_.k1_scale), c_.S, K); }
-
-  // The selected regions of every target as the matcher's target points (from the loaded
-  // corpus), written into T's buffers (reused: 48 MB per query on the PSB subset, which fresh
-  // allocations would page-fault in and zero every time).
-  // values[t] (if given): the selected regions' distinction, for the target weight.
-  void targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T,
-               const std::vector<std::vector<double>>* values = nullptr) const {
-    const std::size_t n = c_.n, dim = c_.dim;
-    T.dim = dim;
-    T.label = c_.labels;
-    T.weight.clear();
-    T.start.assign(n + 1, 0);
-    for (std::size_t t = 0; t < n; ++t) T.start[t + 1] = T.start[t] + selected[t].size();
-    const std::size_t M = T.start[n];
-    T.desc.resize(c_.S);
-    T.norm.resize(c_.S);
-    const MatcherOptions mo = matcher_options(K);
-    for (std::size_t s = 0; s < c_.S; ++s) {
-      if (std::find(mo.scales.begin(), mo.scales.end(), s) == mo.scales.end()) {
-        T.desc[s].clear();
-        T.norm[s].clear();
-        continue;
-      }
-      T.desc[s].resize(M * dim);
-      T.norm[s].resize(norm_.empty() ? 0 : M);
-      for (std::size_t t = 0; t < n; ++t)
-        for (std::size_t j = 0; j < selected[t].size(); ++j) {
-          const std::size_t r = t * c_.P + selected[t][j];
-          std::memcpy(T.desc[s].data() + (T.start[t] + j) * dim, c_.desc[s].data() + r * dim, dim * sizeof(float));
-          if (!norm_.empty()) T.norm[s][T.start[t] + j] = norm_[s][r];
-        }
-    }
-    T.points.resize(M);
-    for (std::size_t t = 0; t < n; ++t)
-      for (std::size_t j = 0; j < selected[t].size(); ++j) {
-        const std::size_t r = t * c_.P + selected[t][j];
-        T.points[T.start[t] + j] = point(c_.centres[r], c_.normals[r], c_.radius[t]);
-      }
-    if (values && set_.target_weight > 0) T.weight = target_weights(*values, set_.target_weight);
-  }
-
-  // 1 - w x distinction per selected region (1 where it has none).
-  static std::vector<float> target_weights(const std::vector<std::vector<double>>& values, double w) {
-    std::vector<float> out;
-    for (const auto& v : values)
-      for (double x : v) out.push_back(std::isnan(x) ? 1.0f : float(std::max(0.0, 1.0 - w * x)));
-    return out;
-  }
-
- private:
-  const Corpus& c_;
-  RetrievalSettings set_;
-  std::vector<detail::StrictScale> strict_;
-  std::vector<std::vector<double>> mahal_;
-  std::vector<std::vector<float>> norm_;  // [scale] n x P (need_norms)
-  std::vector<double> saliency_;  // n x P, at the region centres
-};
 
 // Mesh saliency per vertex of each mesh (ids, content hashes, names, geometry): the stored
 // values where they are of the current content, else computed (in parallel) and, when the
@@ -561,118 +334,6 @@ std::vector<double> region_saliency(detail::Connection& db, bool writable, const
   return out;
 }
 
-// Ranks every other mesh by d (ties by index) and scores the list for query q.
-void score_query(const Corpus& c, std::size_t q, const std::vector<float>& d, RetrievalScores& out,
-                 std::array<double, kRecallLevels>& pr) {
-  const std::vector<std::uint32_t> ranks = relevant_ranks(d, q, c.labels);
-  const std::size_t C = c.class_size[std::size_t(c.labels[q])] - 1;
-  out = score_relevant_ranks(ranks, c.n - 1, C);
-  pr = interpolated_precision(ranks, C);
-}
-
-// The median of row[t] over the finite entries t != skip; 1 when there are none or it is not
-// positive (a divisor that leaves the row as it is).
-double median_except(const float* row, std::size_t n, std::size_t skip, std::vector<float>& tmp) {
-  tmp.clear();
-  for (std::size_t t = 0; t < n; ++t)
-    if (t != skip && std::isfinite(row[t])) tmp.push_back(row[t]);
-  if (tmp.empty()) return 1.0;
-  std::nth_element(tmp.begin(), tmp.begin() + std::ptrdiff_t(tmp.size() / 2), tmp.end());
-  const double m = tmp[tmp.size() / 2];
-  return m > 0 ? m : 1.0;
-}
-
-// The "predicted" row (paper Sec. 5's future work, the query side): the query's own
-// descriptors ranked by predicted distinction, from its profile rows (rows[s]: P x n, the
-// distance of each of its scale-s descriptors to the closest descriptor of each mesh): how each
-// ranks the meshes' classes, the query's own class unknown and mesh `self` (the query, if
-// stored) left out. The best `predicted_regions` of them are each matched against every
-// descriptor of their scale (their profile rows), divided by the row's median and summed.
-void predicted_from_rows(const std::vector<const float*>& rows, std::size_t P, std::span<const int> labels, std::size_t self,
-                         const RetrievalSettings& set, std::vector<float>& d, std::vector<float>& tmp) {
-  const std::size_t n = labels.size();
-  const QueryPrediction kind = set.predicted_kind == QueryPrediction::none ? QueryPrediction::dcg_z : set.predicted_kind;
-  std::vector<std::uint8_t> skip(n, 0);
-  if (self < n) skip[self] = 1;
-  std::vector<std::pair<double, std::size_t>> ranked;  // (-prediction, scale x P + point)
-  for (std::size_t s = 0; s < rows.size(); ++s) {
-    Result<std::vector<double>> pr = predict_query_points(std::span<const float>(rows[s], P * n), P, labels, kind, skip);
-    if (!pr.ok()) fail(pr.status().code(), pr.status().message());
-    for (std::size_t p = 0; p < P; ++p)
-      if (!std::isnan((*pr)[p])) ranked.emplace_back(-(*pr)[p], s * P + p);
-  }
-  std::sort(ranked.begin(), ranked.end());
-  d.assign(n, 0.0f);
-  const std::size_t take = std::min(ranked.size(), std::max<std::size_t>(1, set.predicted_regions));
-  if (take == 0) d.assign(n, kInfF);
-  for (std::size_t k = 0; k < take; ++k) {
-    const float* row = rows[ranked[k].second / P] + (ranked[k].second % P) * n;
-    const float med = float(median_except(row, n, self, tmp));
-    for (std::size_t t = 0; t < n; ++t) d[t] += row[t] / med;
-  }
-}
-
-// The same for corpus mesh q, from the stored profiles.
-void predicted_distances(const Corpus& c, std::size_t q, const RetrievalSettings& set, std::vector<float>& d,
-                         std::vector<float>& tmp) {
-  std::vector<const float*> rows;
-  for (std::size_t s = 0; s < c.S; ++s) rows.push_back(c.prof[s].data() + q * c.P * c.n);
-  predicted_from_rows(rows, c.P, c.labels, q, set, d, tmp);
-}
-
-// Fusion: d[t] <- d[t] / median d + sum over the parts of w x part[t] / median part, medians
-// over the query's finite entries (t != q); an infinite d stays infinite.
-struct FusionPart {
-  const float* row;
-  double weight;
-};
-void fuse(std::vector<float>& d, std::size_t q, const std::vector<FusionPart>& parts, std::vector<float>& tmp) {
-  const double md = median_except(d.data(), d.size(), q, tmp);
-  std::vector<double> scale;
-  for (const FusionPart& p : parts) scale.push_back(p.weight / median_except(p.row, d.size(), q, tmp));
-  for (std::size_t t = 0; t < d.size(); ++t) {
-    if (!std::isfinite(d[t])) continue;
-    double v = d[t] / md;
-    for (std::size_t k = 0; k < parts.size(); ++k) v += scale[k] * parts[k].row[t];
-    d[t] = float(v);
-  }
-}
-
-// The mean of rows of the same (method, K, protocol) under several seeds: per query and
-// overall, with the standard deviation of the overall means.
-EvaluationRow average_rows(std::vector<EvaluationRow>& each) {
-  EvaluationRow row = each.front();
-  const double k = double(each.size());
-  auto fields = {&RetrievalScores::nearest_neighbor, &RetrievalScores::first_tier, &RetrievalScores::second_tier,
-                 &RetrievalScores::e_measure, &RetrievalScores::dcg};
-  for (std::size_t qi = 0; qi < row.per_query.size(); ++qi)
-    for (auto f : fields) {
-      double sum = 0;
-      for (const EvaluationRow& r : each) sum += r.per_query[qi].*f;
-      row.per_query[qi].*f = sum / k;
-    }
-  row.mean = mean_scores(row.per_query);
-  for (auto f : fields) {
-    double ss = 0;
-    for (const EvaluationRow& r : each) ss += (r.mean.*f - row.mean.*f) * (r.mean.*f - row.mean.*f);
-    row.seed_sd.*f = each.size() > 1 ? std::sqrt(ss / (k - 1)) : 0.0;
-  }
-  for (std::size_t l = 0; l < kRecallLevels; ++l) {
-    double sum = 0;
-    for (const EvaluationRow& r : each) sum += r.precision[l];
-    row.precision[l] = sum / k;
-  }
-  row.unmatched = row.fallback = 0;
-  for (const EvaluationRow& r : each) {  // per seed, on average
-    row.unmatched += r.unmatched;
-    row.fallback += r.fallback;
-  }
-  row.unmatched /= each.size();
-  row.fallback /= each.size();
-  row.seeds = each.size();  // (keep_distances: the first seed's, copied with the row)
-  return row;
-}
-
 // Centroid descriptors of every corpus mesh from its stored geometry, as n x n distances.
 std::vector<float> centroid_distances(const detail::Connection& db, const Corpus& c, unsigned threads) {
   std::vector<Mesh> meshes(c.n);
@@ -709,58 +370,31 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     for (Selection m : o.methods) want_likelihood |= m == Selection::likelihood;
     LoadWhat what;
     what.profiles = true;
-    what.descriptors = want_k2 || want_likelihood || o.settings.sqrt_descriptors || o.settings.focus.active();
+    what.descriptors = detail::evaluation_needs_descriptors(o);
     Corpus loaded = load_corpus(*impl_->db, impl_->path, o.parameter_set, o.classification, what);
     std::vector<std::vector<float>> raw;  // likelihood is of the descriptors as computed
     if (o.settings.sqrt_descriptors) {
       if (want_likelihood) raw = loaded.desc;
-      for (auto& d : loaded.desc) sqrt_all(d);
+      for (auto& d : loaded.desc) detail::sqrt_all(d);
     }
     const Corpus& c = loaded;
-    const std::size_t s1 = c.scale_of(o.settings.k1_scale);
-    detail::SingleThreadedBlas blas_guard;
+    const std::size_t s1 = detail::scale_index(c.ps, o.settings.k1_scale);
     Retriever R(c, o.settings);
-    std::vector<std::size_t> all_scales(c.S), k1_scales{s1};
-    std::iota(all_scales.begin(), all_scales.end(), 0);
-    auto progress = [&](const std::string& stage, std::size_t done, std::size_t total) {
-      if (o.progress) o.progress(stage, done, total);
-    };
-    bool want_strict = false;
-    for (Protocol p : o.protocols) want_strict |= p == Protocol::strict;
-    for (Selection m : o.methods)
-      if (m == Selection::distinction && want_strict) R.need_strict(want_k2 ? all_scales : k1_scales);
-    if (want_likelihood) R.need_likelihood(want_k2 ? all_scales : k1_scales, &raw);
+    detail::prepare_retriever(c, R, o, raw);
     raw.clear();
     for (Selection m : o.methods)
       if (m == Selection::saliency) R.set_saliency(region_saliency(*impl_->db, !impl_->read_only, c, o.settings.threads));
-    if (want_k2 || o.settings.sqrt_descriptors) R.need_norms();
 
     EvaluationReport rep;
     rep.classification = c.classification;
     rep.meshes = c.n;
     rep.names = c.names;
     rep.scales = c.ps.scales;
-    std::vector<std::size_t> queries;
-    for (std::size_t q = 0; q < c.n; ++q) {
-      if (c.class_size[std::size_t(c.labels[q])] >= 2) queries.push_back(q);
-      else ++rep.skipped;
-    }
-    rep.queries = queries.size();
-    if (queries.empty()) return Status(ErrorCode::invalid_argument, "no class of '" + c.classification + "' has two members: nothing to evaluate");
-    // Table II: the oracle's scale per query.
-    rep.oracle_scale_counts.assign(c.S, 0);
-    std::vector<std::pair<std::size_t, std::size_t>> oracle(c.n, {SIZE_MAX, SIZE_MAX});  // (scale, point)
-    for (std::size_t q : queries) {
-      double best = -1;
-      for (std::size_t s = 0; s < c.S; ++s)
-        for (std::size_t p = 0; p < c.P; ++p) {
-          const double v = c.score[s][q * c.P + p];
-          if (!std::isnan(v) && v > best) {
-            best = v;
-            oracle[q] = {s, p};
-          }
-        }
-      if (oracle[q].first != SIZE_MAX) ++rep.oracle_scale_counts[oracle[q].first];
+    {
+      std::size_t queries = 0;
+      for (std::size_t q = 0; q < c.n; ++q) queries += c.class_size[std::size_t(c.labels[q])] >= 2;
+      if (queries == 0)
+        return Status(ErrorCode::invalid_argument, "no class of '" + c.classification + "' has two members: nothing to evaluate");
     }
     // The paper-protocol selections of each selecting method, kept for SQL (selection_status).
     if (!impl_->read_only) {
@@ -769,7 +403,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
                << ",\"seed\":" << o.settings.seed << "}";
       detail::Transaction tx(*impl_->db);
       Statement del = impl_->prepare("delete_selection_set"), put = impl_->prepare("put_selection");
-      Scratch w;
+      detail::SelectionScratch w;
       bool k1 = false, k2 = false;
       for (std::size_t k : o.ks) (k == 1 ? k1 : k2) = true;
       for (Selection method : o.methods) {
@@ -795,162 +429,15 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
       }
       tx.commit();
     }
-    std::vector<float> centroid;
     rep.load_seconds = seconds_since(t0);
-
-    const unsigned threads = std::max(1u, o.settings.threads);
-    std::vector<Scratch> scratch(threads);
-    std::vector<TargetPoints> target_buffers(threads);
-    const bool focused = o.settings.focus.active();
     bool want_centroid = o.settings.centroid_weight > 0;
     for (Selection m : o.methods) want_centroid |= m == Selection::centroid;
-    if (want_centroid) centroid = centroid_distances(*impl_->db, c, threads);
-    // The predicted part (its row, and the fusion of every other row) depends on the query
-    // alone: computed once per query here, not once per row and seed.
-    std::vector<float> predicted;
-    bool want_predicted = o.settings.predicted_weight > 0;
-    for (Selection m : o.methods) want_predicted |= m == Selection::predicted;
-    if (want_predicted) {
-      predicted.assign(c.n * c.n, 0.0f);
-      detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned) {
-        std::vector<float> d, tmp;
-        for (std::size_t qi = b; qi < e; ++qi) {
-          predicted_distances(c, queries[qi], o.settings, d, tmp);
-          std::copy(d.begin(), d.end(), predicted.begin() + std::ptrdiff_t(queries[qi] * c.n));
-        }
-      });
-    }
-    for (std::size_t qi = 0; qi < queries.size(); ++qi) rep.query_index.push_back(queries[qi]);
-    // One leave-one-out pass of (method, K, protocol) under the retriever's seed.
-    auto run_row = [&](Selection method, std::size_t K, Protocol protocol, const std::string& stage) {
-      EvaluationRow row;
-      row.method = method;
-      row.k = K;
-      row.protocol = protocol;
-      std::vector<RetrievalScores> per(queries.size());
-      std::vector<std::array<double, kRecallLevels>> prs(queries.size());
-      if (o.keep_distances) row.distances.assign(c.n * c.n, 0.0f);
-      std::atomic<std::size_t> done{0}, unmatched{0}, fell{0};
-      // Matching by descriptors: every target's selection is the same for all queries except
-      // under the strict protocol's distinction (the query is left out of its scores), so
-      // one matcher (and FLANN index) serves the whole row; otherwise one per query.
-      const bool by_descriptors = method != Selection::centroid && method != Selection::oracle && method != Selection::predicted &&
-                                  (K > 1 || o.settings.sqrt_descriptors || focused);
-      const bool per_query = method == Selection::distinction && protocol == Protocol::strict;
-      const bool weighted = method == Selection::distinction && o.settings.target_weight > 0;
-      std::optional<RegionMatcher> shared;
-      if (by_descriptors && !per_query) {
-        std::vector<std::vector<std::uint32_t>> sel(c.n);
-        std::vector<std::vector<double>> val(c.n);
-        for (std::size_t t = 0; t < c.n; ++t) sel[t] = R.select(t, method, K, protocol, SIZE_MAX, scratch[0], &val[t]);
-        TargetPoints T;
-        R.targets(sel, K, T, weighted ? &val : nullptr);
-        shared = build_matcher(std::move(T), R.matcher_options(K));
-      }
-      detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
-        Scratch& w = scratch[wi];
-        std::vector<float> d, tmp;
-        std::vector<std::vector<std::uint32_t>> sel(c.n);
-        std::vector<std::vector<double>> val(c.n);
-        std::vector<MatchPoint> qpoints;
-        TargetPoints& buffers = target_buffers[wi];  // reused from query to query (per_query)
-        for (std::size_t qi = b; qi < e; ++qi) {
-          const std::size_t q = queries[qi];
-          if (method == Selection::centroid) {
-            d.assign(centroid.begin() + std::ptrdiff_t(q * c.n), centroid.begin() + std::ptrdiff_t((q + 1) * c.n));
-          } else if (method == Selection::oracle) {
-            const auto [s, p] = oracle[q];
-            d.assign(c.n, kInfF);
-            if (s != SIZE_MAX) {
-              const float* row_p = c.prof[s].data() + (q * c.P + p) * c.n;
-              d.assign(row_p, row_p + c.n);
-            }
-          } else if (method == Selection::predicted) {
-            d.assign(predicted.begin() + std::ptrdiff_t(q * c.n), predicted.begin() + std::ptrdiff_t((q + 1) * c.n));
-          } else if (!by_descriptors) {
-            R.k1_from_profiles(q, method, protocol, d, w);
-          } else {
-            std::optional<RegionMatcher> own;
-            if (per_query) {
-              for (std::size_t t = 0; t < c.n; ++t) {
-                if (t == q) {
-                  sel[t].clear();
-                  val[t].clear();
-                } else {
-                  sel[t] = R.select(t, method, K, protocol, q, w, &val[t]);
-                }
-              }
-              R.targets(sel, K, buffers, weighted ? &val : nullptr);
-              own = build_matcher(std::move(buffers), R.matcher_options(K));
-            }
-            const RegionMatcher& matcher = own ? *own : *shared;
-            MatchStats stats;
-            if (Status st = matcher.match(R.corpus_query(q, qpoints), K, d, nullptr, q, 1, &stats); !st.ok())
-              fail(st.code(), st.message());
-            unmatched += stats.unmatched + stats.fallback;
-            fell += stats.fallback;
-            if (own) buffers = own->release();
-          }
-          if ((o.settings.centroid_weight > 0 || o.settings.predicted_weight > 0) && method != Selection::centroid &&
-              method != Selection::predicted && method != Selection::oracle) {
-            std::vector<FusionPart> parts;
-            if (o.settings.centroid_weight > 0) parts.push_back({centroid.data() + q * c.n, o.settings.centroid_weight});
-            if (o.settings.predicted_weight > 0) parts.push_back({predicted.data() + q * c.n, o.settings.predicted_weight});
-            fuse(d, q, parts, tmp);
-          }
-          score_query(c, q, d, per[qi], prs[qi]);
-          if (o.keep_distances) {
-            d[q] = 0;
-            std::copy(d.begin(), d.end(), row.distances.begin() + std::ptrdiff_t(q * c.n));
-          }
-          if (wi == 0) progress(stage, done.load() + 1, queries.size());
-          ++done;
-        }
-      });
-      row.mean = mean_scores(per);
-      row.per_query = std::move(per);
-      for (std::size_t qi = 0; qi < queries.size(); ++qi)
-        for (std::size_t k = 0; k < kRecallLevels; ++k) row.precision[k] += prs[qi][k];
-      for (double& v : row.precision) v /= double(queries.size());
-      row.unmatched = unmatched.load();
-      row.fallback = fell.load();
-      progress(stage, queries.size(), queries.size());
-      return row;
-    };
-    for (Selection method : o.methods)
-      for (std::size_t K : o.ks) {
-        if ((method == Selection::centroid || method == Selection::oracle || method == Selection::predicted) && K != 1) continue;
-        // Only distinction depends on the protocol; the others are computed once and reported
-        // under each protocol asked for.
-        const bool per_protocol = method == Selection::distinction;
-        std::vector<EvaluationRow> made;
-        for (Protocol protocol : o.protocols) {
-          if (!per_protocol && !made.empty()) {
-            EvaluationRow copy = made.front();
-            copy.protocol = protocol;
-            made.push_back(std::move(copy));
-            continue;
-          }
-          const auto tr = Clock::now();
-          const std::string stage = std::string(selection_name(method)) + " K=" + std::to_string(K) + " " + protocol_name(protocol);
-          EvaluationRow row;
-          if (method == Selection::random && o.seeds > 1) {
-            // Every seed's row; the mean per query and overall, the spread of the row means.
-            std::vector<EvaluationRow> each;
-            for (std::size_t k = 0; k < o.seeds; ++k) {
-              R.set_seed(o.settings.seed + k);
-              each.push_back(run_row(method, K, protocol, stage + " seed " + std::to_string(o.settings.seed + k)));
-            }
-            R.set_seed(o.settings.seed);
-            row = average_rows(each);
-          } else {
-            row = run_row(method, K, protocol, stage);
-          }
-          row.seconds = seconds_since(tr);
-          made.push_back(std::move(row));
-        }
-        for (EvaluationRow& r : made) rep.rows.push_back(std::move(r));
-      }
+    std::vector<float> centroid;
+    if (want_centroid) centroid = centroid_distances(*impl_->db, c, std::max(1u, o.settings.threads));
+    detail::EvaluationInputs in;
+    in.centroid = &centroid;
+    in.progress = o.progress;
+    detail::evaluate_corpus(c, R, o, in, rep);
     return rep;
   });
 }
@@ -976,6 +463,7 @@ struct PreparedRetrieval::Impl {
   std::vector<std::vector<float>> all_desc, all_norm;
   std::vector<float> centroid;
   std::size_t centroid_dim = 0;
+  bool from_target_set = false;  // the targets came from a stored target set
   double seconds = 0;
 };
 
@@ -987,6 +475,7 @@ const RetrievalQuery& PreparedRetrieval::query() const { return impl_->o; }
 std::size_t PreparedRetrieval::targets() const { return impl_->ids.size(); }
 std::size_t PreparedRetrieval::target_regions() const { return impl_->matcher.points(); }
 double PreparedRetrieval::seconds() const { return impl_->seconds; }
+bool PreparedRetrieval::from_target_set() const { return impl_->from_target_set; }
 
 namespace {
 
@@ -1008,6 +497,190 @@ std::string corpus_fingerprint(const detail::Connection& db, std::int64_t ps, st
   return f.str();
 }
 
+// A target set (migrations/0008_target_sets.sql): every target's selected regions (point
+// indices in the order taken, their selection scores) and, for the scales the match uses,
+// their descriptors as stored (before --sqrt), squared norms and match points.
+struct TargetSet {
+  std::vector<std::vector<std::uint32_t>> selected;
+  std::vector<std::vector<double>> values;
+  TargetPoints targets;  // start, points, desc (the matched scales; the others empty)
+};
+
+// Where a target set is kept and what it must have been made from.
+struct TargetSetKey {
+  std::int64_t ps = 0, classification = 0, run_id = 0;  // run_id 0: not by distinction
+  std::string selection, corpus_sha256;
+};
+
+std::string sha256_text(const std::string& s) {
+  detail::Sha256 h;
+  h.update(s.data(), s.size());
+  return h.hex();
+}
+
+// Everything a target's selection depends on besides the targets and the run: the method,
+// the scores it ranks by (K = 1: one scale's; else the mean or best over scales), the
+// greedy selection's settings, and the seed (random, and the order of unscored regions).
+std::string target_set_selection(const RetrievalQuery& o, const detail::ParameterSetInfo& ps) {
+  std::ostringstream k;
+  k << selection_name(o.method) << "; ";
+  if (o.k == 1) k << "scale " << number_text(ps.scales[detail::scale_index(ps, o.settings.k1_scale)]);
+  else k << (o.settings.max_over_scales ? "best scale" : "all scales");
+  k << "; spacing " << number_text(o.settings.spacing) << "; regions " << o.settings.max_regions << "; seed " << o.settings.seed;
+  return k.str();
+}
+
+// The stored target set of `key` for targets `ids` (in order), or nothing when there is
+// none, it was made from other targets or another run, or a row is malformed (derived data:
+// selected afresh then). One pass, each blob copied once, straight into the matcher's arrays
+// (reserved for `most` regions per target: no reallocation).
+std::optional<TargetSet> read_target_set(const detail::Connection& db, const TargetSetKey& key, const std::vector<std::int64_t>& ids,
+                                         std::size_t P, std::size_t dim, std::size_t most, const std::vector<std::size_t>& scales) {
+  Statement head = db.prepare(detail::statement("target_set_of"));
+  head.bind(1, key.ps).bind(2, key.classification).bind(3, key.selection);
+  if (!head.step()) return std::nullopt;
+  const std::int64_t id = head.integer(0);
+  const std::int64_t run = head.type(2) == SQLITE_NULL ? 0 : head.integer(2);
+  if (head.text(1) != key.corpus_sha256 || run != key.run_id) return std::nullopt;
+  const std::size_t n = ids.size(), S = scales.size(), top = scales.empty() ? 0 : *std::max_element(scales.begin(), scales.end());
+  TargetSet set;
+  set.selected.resize(n);
+  set.values.resize(n);
+  TargetPoints& T = set.targets;
+  T.dim = dim;
+  T.start.assign(n + 1, 0);
+  T.points.reserve(n * most);
+  T.desc.assign(top + 1, {});
+  T.norm.assign(top + 1, {});
+  for (std::size_t s : scales) {
+    T.desc[s].reserve(n * most * dim);
+    detail::advise_huge_pages(T.desc[s].data(), n * most * dim * sizeof(float));
+    T.norm[s].reserve(n * most);
+  }
+  Statement s = db.prepare(detail::statement("target_set_meshes_of"));
+  s.bind(1, id);
+  std::size_t t = 0;
+  for (; s.step(); ++t) {
+    if (t >= n || s.integer(0) != ids[t]) return std::nullopt;
+    const auto regions = s.blob(1), scores = s.blob(2), points = s.blob(3), desc = s.blob(4), norms = s.blob(5);
+    const std::size_t k = regions.size() / sizeof(std::uint32_t);
+    if (regions.size() != k * sizeof(std::uint32_t) || k > most || scores.size() != k * sizeof(double) ||
+        points.size() != 6 * k * sizeof(float) || desc.size() != S * k * dim * sizeof(float) || norms.size() != S * k * sizeof(float))
+      return std::nullopt;
+    set.selected[t].resize(k);
+    set.values[t].resize(k);
+    if (k == 0) continue;
+    std::memcpy(set.selected[t].data(), regions.data(), regions.size());
+    std::memcpy(set.values[t].data(), scores.data(), scores.size());
+    for (std::uint32_t r : set.selected[t])
+      if (r >= P) return std::nullopt;
+    const float* pt = reinterpret_cast<const float*>(points.data());
+    for (std::size_t j = 0; j < k; ++j) {
+      MatchPoint m;
+      for (int e = 0; e < 3; ++e) {
+        m.position[e] = pt[6 * j + std::size_t(e)];
+        m.normal[e] = pt[6 * j + 3 + std::size_t(e)];
+      }
+      T.points.push_back(m);
+    }
+    const float* d = reinterpret_cast<const float*>(desc.data());
+    const float* nm = reinterpret_cast<const float*>(norms.data());
+    for (std::size_t a = 0; a < S; ++a) {
+      T.desc[scales[a]].insert(T.desc[scales[a]].end(), d + a * k * dim, d + (a + 1) * k * dim);
+      T.norm[scales[a]].insert(T.norm[scales[a]].end(), nm + a * k, nm + (a + 1) * k);
+    }
+    T.start[t + 1] = T.start[t] + k;
+  }
+  if (t != n) return std::nullopt;
+  for (t = 0; t < n; ++t) T.start[t + 1] = T.start[t] + set.selected[t].size();
+  return set;
+}
+
+// Replaces the target set of `key` in one transaction.
+void write_target_set(detail::Connection& db, const TargetSetKey& key, const std::vector<std::int64_t>& ids,
+                      const std::vector<std::size_t>& scales, const TargetSet& set) {
+  const TargetPoints& T = set.targets;
+  detail::Transaction tx(db);
+  db.prepare(detail::statement("delete_target_set")).bind(1, key.ps).bind(2, key.classification).bind(3, key.selection).run();
+  Statement head = db.prepare(detail::statement("put_target_set"));
+  head.bind(1, key.ps).bind(2, key.classification).bind(3, key.selection).bind(4, key.corpus_sha256);
+  if (key.run_id == 0) head.bind_null(5);
+  else head.bind(5, key.run_id);
+  head.run();
+  const std::int64_t id = db.last_insert_rowid();
+  Statement put = db.prepare(detail::statement("put_target_set_mesh"));
+  std::vector<float> points, desc, norms;
+  for (std::size_t t = 0; t < ids.size(); ++t) {
+    const std::size_t first = T.start[t], k = T.start[t + 1] - first;
+    points.clear();
+    for (std::size_t j = 0; j < k; ++j) {
+      const MatchPoint& m = T.points[first + j];
+      points.insert(points.end(), {m.position[0], m.position[1], m.position[2], m.normal[0], m.normal[1], m.normal[2]});
+    }
+    desc.clear();
+    norms.clear();
+    for (std::size_t s : scales) {
+      const float* d = T.desc[s].data() + first * T.dim;
+      desc.insert(desc.end(), d, d + k * T.dim);
+      for (std::size_t j = 0; j < k; ++j) norms.push_back(squared_norm(d + j * T.dim, T.dim));
+    }
+    put.reset();
+    put.bind(1, id).bind(2, ids[t]);
+    put.bind_blob(3, set.selected[t].data(), k * sizeof(std::uint32_t));
+    put.bind_blob(4, set.values[t].data(), k * sizeof(double));
+    put.bind_blob(5, points.data(), points.size() * sizeof(float));
+    put.bind_blob(6, desc.data(), desc.size() * sizeof(float));
+    put.bind_blob(7, norms.data(), norms.size() * sizeof(float));
+    put.run();
+  }
+  tx.commit();
+}
+
+// Every target's selection from the loaded corpus (regions, and the scores, descriptors or
+// saliency the method ranks by), with the selected regions' descriptors read region by region.
+TargetSet select_target_set(detail::Connection& db, bool writable, const Corpus& c, const RetrievalQuery& o,
+                            const MatcherOptions& mo) {
+  Retriever R(c, o.settings);
+  if (o.method == Selection::likelihood) {
+    std::vector<std::size_t> all(c.S);
+    std::iota(all.begin(), all.end(), 0);
+    R.need_likelihood(all);
+  }
+  if (o.method == Selection::saliency) R.set_saliency(region_saliency(db, writable, c, o.settings.threads));
+  detail::SelectionScratch w;
+  TargetSet set;
+  set.selected.resize(c.n);
+  set.values.resize(c.n);
+  for (std::size_t t = 0; t < c.n; ++t) set.selected[t] = R.select(t, o.method, o.k, Protocol::paper, SIZE_MAX, w, &set.values[t]);
+  TargetPoints& T = set.targets;
+  T.dim = c.dim;
+  T.start.assign(c.n + 1, 0);
+  for (std::size_t t = 0; t < c.n; ++t) T.start[t + 1] = T.start[t] + set.selected[t].size();
+  const std::size_t M = T.start[c.n];
+  T.desc.assign(c.S, {});
+  for (std::size_t s : mo.scales) T.desc[s].resize(M * c.dim);
+  T.points.resize(M);
+  Statement s = db.prepare(detail::statement("region_descriptors"));
+  for (std::size_t t = 0; t < c.n; ++t)
+    for (std::size_t j = 0; j < set.selected[t].size(); ++j) {
+      const std::size_t r = t * c.P + set.selected[t][j], row = T.start[t] + j;
+      T.points[row] = Retriever::point(c.centres[r], c.normals[r], c.radius[t]);
+      s.reset();
+      s.bind(1, c.region_ids[r]);
+      std::size_t got = 0;
+      while (s.step()) {
+        const std::size_t si = std::size_t(s.integer(0));
+        const auto blob = s.blob(1);
+        if (si >= c.S || blob.size() != c.dim * sizeof(float))
+          fail(ErrorCode::corruption, c.names[t] + ": descriptor rows do not match the parameter set");
+        ++got;
+        if (!T.desc[si].empty()) std::memcpy(T.desc[si].data() + row * c.dim, blob.data(), blob.size());
+      }
+      if (got != c.S) fail(ErrorCode::corruption, c.names[t] + ": descriptors missing");
+    }
+  return set;
+}
+
 std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool writable, const std::string& path, const void* owner,
                           const RetrievalQuery& o) {
   const auto t0 = Clock::now();
@@ -1018,10 +691,12 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   if (o.method == Selection::centroid || o.method == Selection::oracle || o.method == Selection::predicted)
     fail(ErrorCode::invalid_argument, std::string("method '") + selection_name(o.method) +
                                           "' is an evaluation baseline (distinct eval), not a query method");
-  LoadWhat what;
-  what.descriptors = o.method == Selection::likelihood || o.settings.predicted_weight > 0;
-  what.scores = o.method == Selection::distinction;
-  Corpus c = load_corpus(db, path, o.parameter_set, o.classification, what);
+  // The meshes, classes and run first: enough to serve the targets from a stored target set.
+  LoadWhat header;
+  header.regions = false;
+  header.scores = false;
+  header.run = o.method == Selection::distinction;
+  Corpus c = load_corpus(db, path, o.parameter_set, o.classification, header);
   auto out = std::make_unique<PreparedRetrieval::Impl>();
   PreparedRetrieval::Impl& p = *out;
   p.owner = owner;
@@ -1032,71 +707,53 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   p.run_id = c.run_id;
   p.ps = c.ps;
   p.recipe = set_recipe(db, c.ps.id);
-  p.s1 = c.scale_of(o.settings.k1_scale);
+  p.s1 = detail::scale_index(c.ps, o.settings.k1_scale);
   p.ids = c.ids;
   p.names = c.names;
   p.class_names = c.class_names;
-  p.fingerprint = corpus_fingerprint(db, c.ps.id, p.classification_id);
-  Retriever R(c, o.settings);
-  if (o.method == Selection::likelihood) {
-    std::vector<std::size_t> all(c.S);
-    std::iota(all.begin(), all.end(), 0);
-    R.need_likelihood(all);
-  }
-  if (o.method == Selection::saliency) R.set_saliency(region_saliency(db, writable, c, o.settings.threads));
-  Scratch w;
-  p.selected.resize(c.n);
-  std::vector<std::vector<double>> values(c.n);
-  for (std::size_t t = 0; t < c.n; ++t) p.selected[t] = R.select(t, o.method, o.k, Protocol::paper, SIZE_MAX, w, &values[t]);
-  // The selected regions' descriptors (the scales the match uses), read region by region.
-  const MatcherOptions mo = R.matcher_options(o.k);
-  TargetPoints T;
-  T.dim = c.dim;
-  T.start.assign(c.n + 1, 0);
-  for (std::size_t t = 0; t < c.n; ++t) T.start[t + 1] = T.start[t] + p.selected[t].size();
-  const std::size_t M = T.start[c.n];
-  T.desc.assign(c.S, {});
-  for (std::size_t s : mo.scales) T.desc[s].resize(M * c.dim);
-  T.points.resize(M);
-  T.label = c.labels;
-  if (o.method == Selection::distinction && o.settings.target_weight > 0)
-    T.weight = Retriever::target_weights(values, o.settings.target_weight);
-  {
-    Statement s = db.prepare(detail::statement("region_descriptors"));
-    for (std::size_t t = 0; t < c.n; ++t)
-      for (std::size_t j = 0; j < p.selected[t].size(); ++j) {
-        const std::size_t r = t * c.P + p.selected[t][j], row = T.start[t] + j;
-        T.points[row] = Retriever::point(c.centres[r], c.normals[r], c.radius[t]);
-        s.reset();
-        s.bind(1, c.region_ids[r]);
-        std::size_t got = 0;
-        while (s.step()) {
-          const std::size_t si = std::size_t(s.integer(0));
-          const auto blob = s.blob(1);
-          if (si >= c.S || blob.size() != c.dim * sizeof(float))
-            fail(ErrorCode::corruption, c.names[t] + ": descriptor rows do not match the parameter set");
-          ++got;
-          if (T.desc[si].empty()) continue;
-          float* dst = T.desc[si].data() + row * c.dim;
-          std::memcpy(dst, blob.data(), blob.size());
-          if (o.settings.sqrt_descriptors)
-            for (std::size_t k = 0; k < c.dim; ++k) dst[k] = std::sqrt(std::max(0.0f, dst[k]));
-        }
-        if (got != c.S) fail(ErrorCode::corruption, c.names[t] + ": descriptors missing");
-      }
-  }
-  p.matcher = build_matcher(std::move(T), mo);
   p.labels = c.labels;
+  p.fingerprint = corpus_fingerprint(db, c.ps.id, p.classification_id);
+  const MatcherOptions mo = retrieval_matcher_options(o.settings, p.s1, c.S, o.k);
+  TargetSetKey key;
+  key.ps = c.ps.id;
+  key.classification = p.classification_id;
+  key.selection = target_set_selection(o, c.ps);
+  key.corpus_sha256 = sha256_text(p.fingerprint);
+  key.run_id = c.run_id;
+  const std::size_t most = o.settings.max_regions == 0 ? c.P : std::min(c.P, o.settings.max_regions);
+  std::optional<TargetSet> set = read_target_set(db, key, c.ids, c.P, c.dim, most, mo.scales);
+  p.from_target_set = set.has_value();
+  if (!set) {
+    // Select afresh: every region (and, for distinction, its stored score) of every target.
+    LoadWhat what;
+    what.descriptors = o.method == Selection::likelihood || o.settings.predicted_weight > 0;
+    what.scores = o.method == Selection::distinction;
+    c = load_corpus(db, path, o.parameter_set, o.classification, what);
+    set = select_target_set(db, writable, c, o, mo);
+    if (writable) write_target_set(db, key, c.ids, mo.scales, *set);
+  }
+  p.selected = std::move(set->selected);
+  TargetPoints T = std::move(set->targets);
+  T.label = c.labels;
+  if (o.settings.sqrt_descriptors) {
+    for (auto& d : T.desc) sqrt_all(d);
+    T.norm.clear();  // of the stored descriptors: the matcher computes those of the roots
+  }
+  if (o.method == Selection::distinction && o.settings.target_weight > 0)
+    T.weight = Retriever::target_weights(set->values, o.settings.target_weight);
+  p.matcher = build_matcher(std::move(T), mo);
+  if (o.settings.predicted_weight > 0 && c.desc.empty()) {
+    LoadWhat all;
+    all.regions = all.scores = false;
+    all.descriptors = true;
+    c = load_corpus(db, path, o.parameter_set, o.classification, all);
+  }
   if (o.settings.predicted_weight > 0) {
     p.all_norm.resize(c.S);
     for (std::size_t s = 0; s < c.S; ++s) {
       if (o.settings.sqrt_descriptors) sqrt_all(c.desc[s]);
       p.all_norm[s].resize(c.n * c.P);
-      for (std::size_t r = 0; r < c.n * c.P; ++r) {
-        double a = 0;
-        for (std::size_t k = 0; k < c.dim; ++k) a += double(c.desc[s][r * c.dim + k]) * c.desc[s][r * c.dim + k];
-        p.all_norm[s][r] = float(a);
-      }
+      for (std::size_t r = 0; r < c.n * c.P; ++r) p.all_norm[s][r] = squared_norm(c.desc[s].data() + r * c.dim, c.dim);
     }
     p.all_desc = std::move(c.desc);
   }
@@ -1148,11 +805,7 @@ std::vector<std::vector<float>> query_profile_rows(const PreparedRetrieval::Impl
   std::vector<float> qn(P);
   for (std::size_t s = 0; s < S; ++s) {
     const float* Q = in.values.data() + s * P * dim;
-    for (std::size_t i = 0; i < P; ++i) {
-      double a = 0;
-      for (std::size_t k = 0; k < dim; ++k) a += double(Q[i * dim + k]) * Q[i * dim + k];
-      qn[i] = float(a);
-    }
+    for (std::size_t i = 0; i < P; ++i) qn[i] = squared_norm(Q + i * dim, dim);
     constexpr std::size_t kBlock = 16;  // targets per product
     detail::parallel_for(n, threads, kBlock, [&](std::size_t b, std::size_t e, unsigned) {
       std::vector<float> g(P * (e - b) * P);

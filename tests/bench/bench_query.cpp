@@ -2,7 +2,8 @@
 // descriptor) against a store, stored meshes as queries (each left out of the targets).
 //
 // For K = 3 and K = 1 and each candidate search (exhaustive, flann), the targets are prepared
-// once (Database::prepare_retrieval: selection, selected descriptors, FLANN index) and then
+// once (Database::prepare_retrieval: selection, selected descriptors, FLANN index; read from
+// the stored target set when there is a valid one, migrations/0008_target_sets.sql) and then
 // every query is timed through Database::retrieve: reading the query's descriptors and
 // regions, matching, ranking. Prints the median and 95th percentile per query, the flann /
 // exhaustive ratio of medians in the same run, and the preparation time; then the whole cold
@@ -84,19 +85,21 @@ int main(int argc, char** argv) {
       }
       const double med = bench::median(call);
       if (search == CandidateSearch::exhaustive) exhaustive_median = med;
-      std::printf("K=%zu %-10s against %zu meshes (%zu regions): per query median %.1f ms, p95 %.1f ms (%.2fx exhaustive); prepared in %.2f s\n",
+      std::printf("K=%zu %-10s against %zu meshes (%zu regions): per query median %.1f ms, p95 %.1f ms (%.2fx exhaustive); prepared in %.2f s (%s)\n",
                   k, candidate_search_name(search), prepared->targets() - 1, prepared->target_regions(), 1000 * med,
-                  1000 * p95(call), med / exhaustive_median, prep);
+                  1000 * p95(call), med / exhaustive_median, prep, prepared->from_target_set() ? "from the stored target set" : "selected afresh");
     }
   }
   std::vector<double> cold;
   RetrievalQuery q = base;
+  const bool stored = db->prepare_retrieval(q).value().from_target_set();
   for (std::size_t i = 0; i < std::min<std::size_t>(5, names.size()); ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     if (!db->retrieve(names[i], q).ok()) return 1;
     cold.push_back(since(t0));
   }
-  std::printf("whole call (prepare + query, as one `distinct query`), K=3 exhaustive: median %.0f ms over %zu\n",
-              1000 * bench::median(cold), cold.size());
+  std::printf("whole call (prepare + query, as one `distinct query`), K=3 exhaustive: median %.0f ms over %zu (%s)\n",
+              1000 * bench::median(cold), cold.size(),
+              stored ? "targets from the stored target set" : "targets selected afresh: no target set stored yet, which a writable query makes");
   return 0;
 }

@@ -186,6 +186,9 @@ class PreparedRetrieval {
   std::size_t targets() const;          // meshes
   std::size_t target_regions() const;   // selected regions in all
   double seconds() const;               // time it took to prepare
+  // Whether the targets came from a stored target set (table target_sets) rather than a
+  // selection made afresh from every region, score and descriptor.
+  bool from_target_set() const;
   struct Impl;
 
  private:

@@ -1,0 +1,230 @@
+// Selection of each target's regions and the matcher's targets over a corpus in memory
+// (paper Sec. 5: "distinction", "random", "likelihood" and "saliency" selections, Table I;
+// likelihood after Shilane & Funkhouser's Gaussian of all descriptors, saliency after Lee,
+// Varshney & Jacobs 2005 at the region centres; strict distinction retrieval/strict.h).
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "retrieval/retriever.h"
+#include "util/failure.h"
+#include "util/norms.h"
+#include "util/random.h"
+#include "util/text.h"
+
+namespace distinct::detail {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr float kInfF = std::numeric_limits<float>::infinity();
+}  // namespace
+
+std::size_t RetrievalCorpus::scale_of(double s) const {
+  for (std::size_t i = 0; i < scales.size(); ++i)
+    if (std::fabs(scales[i] - s) < 1e-9) return i;
+  std::string have;
+  for (double x : scales) have += (have.empty() ? "" : ", ") + number_text(x);
+  fail(ErrorCode::invalid_argument, "no scale " + number_text(s) + " among the descriptors' scales (" + have + ")");
+}
+
+double random_score(std::uint64_t seed, std::int64_t mesh, std::size_t point) {
+  SplitMix64 r(seed * 0x9E3779B97F4A7C15ull ^ (std::uint64_t(mesh) * 0xD1B54A32D192ED03ull) ^ (point + 1) * 0xABCDEF0123456789ull);
+  r.next();
+  return r.uniform();
+}
+
+// Full covariance plus a ridge of 1e-3 x the mean variance: descriptors span fewer than 512
+// dimensions at some scales, and the plain covariance is then singular.
+std::vector<double> mahalanobis(const std::vector<float>& x, std::size_t rows, std::size_t dim) {
+  using MatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::Map<const MatF> X(x.data(), Eigen::Index(rows), Eigen::Index(dim));
+  const Eigen::VectorXd mean = X.cast<double>().colwise().mean().transpose();
+  MatF centred = X.rowwise() - mean.cast<float>().transpose();
+  Eigen::MatrixXd cov = (centred.transpose() * centred).cast<double>() / double(std::max<std::size_t>(1, rows - 1));
+  const double ridge = 1e-3 * cov.trace() / double(dim) + 1e-12;
+  cov.diagonal().array() += ridge;
+  Eigen::LLT<Eigen::MatrixXd> llt(cov);
+  if (llt.info() != Eigen::Success) fail(ErrorCode::internal, "likelihood: covariance is not positive definite");
+  // W = L^-1; whitened rows y = W (x - mean): Mahalanobis^2 = |y|^2.
+  const Eigen::MatrixXd W = llt.matrixL().solve(Eigen::MatrixXd::Identity(Eigen::Index(dim), Eigen::Index(dim)));
+  const MatF Wf = W.cast<float>();
+  std::vector<double> out(rows);
+  const std::size_t block = 4096;
+  for (std::size_t b = 0; b < rows; b += block) {
+    const Eigen::Index e = Eigen::Index(std::min(block, rows - b));
+    const MatF Y = centred.middleRows(Eigen::Index(b), e) * Wf.transpose();
+    for (Eigen::Index i = 0; i < e; ++i) out[b + std::size_t(i)] = double(Y.row(i).squaredNorm());
+  }
+  return out;
+}
+
+void sqrt_all(std::vector<float>& v) {
+  for (float& x : v) x = std::sqrt(std::max(0.0f, x));
+}
+
+MatcherOptions retrieval_matcher_options(const RetrievalSettings& set, std::size_t s1, std::size_t S, std::size_t K) {
+  MatcherOptions m;
+  if (K == 1) {
+    m.scales = {s1};
+    m.candidates = 1;
+  } else {
+    for (std::size_t s = 0; s < S; ++s) m.scales.push_back(s);
+    m.candidates = std::max<std::size_t>(1, set.candidates);
+  }
+  m.search = set.search;
+  m.neighbors = set.neighbors;
+  m.checks = set.checks;
+  m.index = set.index;
+  m.cost = set.cost;
+  m.fallback = set.fallback;
+  m.focus = set.focus;
+  return m;
+}
+
+RegionMatcher build_matcher(TargetPoints T, const MatcherOptions& m) {
+  Result<RegionMatcher> r = RegionMatcher::build(std::move(T), m);
+  if (!r.ok()) fail(r.status().code(), r.status().message());
+  return std::move(*r);
+}
+
+void Retriever::need_strict(const std::vector<std::size_t>& scales) {
+  strict_.resize(c_.S);
+  for (std::size_t s : scales)
+    if (strict_[s].offset.empty()) strict_[s] = build_strict(c_.prof.at(s), c_.n, c_.P, c_.labels, c_.class_size, set_.threads);
+}
+
+void Retriever::need_likelihood(const std::vector<std::size_t>& scales, const std::vector<std::vector<float>>* raw) {
+  mahal_.resize(c_.S);
+  for (std::size_t s : scales)
+    if (mahal_[s].empty()) mahal_[s] = mahalanobis(raw && !raw->empty() ? raw->at(s) : c_.desc.at(s), c_.n * c_.P, c_.dim);
+}
+
+void Retriever::need_norms() {
+  if (!norm_.empty() || c_.desc.empty()) return;
+  norm_.resize(c_.S);
+  for (std::size_t s = 0; s < c_.S; ++s) {
+    norm_[s].resize(c_.n * c_.P);
+    for (std::size_t r = 0; r < c_.n * c_.P; ++r) norm_[s][r] = squared_norm(c_.desc[s].data() + r * c_.dim, c_.dim);
+  }
+}
+
+std::vector<std::uint32_t> Retriever::select(std::size_t t, Selection method, std::size_t K, Protocol protocol, std::size_t q,
+                                             SelectionScratch& w, std::vector<double>* values) const {
+  const std::size_t P = c_.P;
+  w.scores.assign(P, 0.0);
+  const std::size_t s1 = c_.scale_of(set_.k1_scale);
+  for (std::size_t p = 0; p < P; ++p) {
+    double v = 0;
+    if (method == Selection::random) {
+      v = random_score(set_.seed, c_.ids[t], p);
+    } else if (method == Selection::saliency) {
+      if (saliency_.size() != c_.n * P) fail(ErrorCode::internal, "saliency selection without saliency values");
+      v = saliency_[t * P + p];
+    } else {
+      double sum = 0, best = -std::numeric_limits<double>::infinity();
+      std::size_t used = 0;
+      for (std::size_t s = 0; s < c_.S; ++s) {
+        if (K == 1 && s != s1) continue;
+        const std::size_t r = t * P + p;
+        double x;
+        if (method == Selection::likelihood) x = mahal_.at(s).at(r);
+        else if (protocol == Protocol::strict && q != SIZE_MAX) x = strict_score(strict_.at(s), c_.prof[s], c_.n, c_.P, c_.labels, r, q, w.buf);
+        else x = c_.score.at(s).at(r);
+        if (!std::isnan(x)) {
+          sum += x;
+          best = std::max(best, x);
+          ++used;
+        }
+      }
+      v = used ? (set_.max_over_scales ? best : sum / double(used)) : kNaN;
+    }
+    // No score (a class without another member): random order, below every scored region.
+    w.scores[p] = std::isnan(v) ? -1.0 - random_score(set_.seed, c_.ids[t], p) : v;
+  }
+  std::vector<std::uint32_t> sel = select_regions(w.scores, std::span<const Vec3>(c_.centres.data() + t * P, P),
+                                                  set_.spacing * c_.radius[t], set_.max_regions);
+  if (values) {
+    values->clear();
+    for (std::uint32_t p : sel) values->push_back(w.scores[p] < 0 ? kNaN : w.scores[p]);
+  }
+  return sel;
+}
+
+QueryPoints Retriever::corpus_query(std::size_t q, std::vector<MatchPoint>& points) const {
+  QueryPoints Q;
+  for (std::size_t s = 0; s < c_.S; ++s) Q.desc.push_back(c_.desc.empty() ? nullptr : c_.desc[s].data() + q * c_.P * c_.dim);
+  points.resize(c_.P);
+  for (std::size_t p = 0; p < c_.P; ++p) points[p] = point(c_.centres[q * c_.P + p], c_.normals[q * c_.P + p], c_.radius[q]);
+  Q.points = points;
+  return Q;
+}
+
+MatchPoint Retriever::point(const Vec3& x, const Vec3& n, double radius) {
+  MatchPoint m;
+  for (int k = 0; k < 3; ++k) {
+    m.position[k] = float(x[k] / radius);
+    m.normal[k] = n[k];
+  }
+  return m;
+}
+
+void Retriever::k1_from_profiles(std::size_t q, Selection method, Protocol protocol, std::vector<float>& d,
+                                 SelectionScratch& w) const {
+  const std::size_t s1 = c_.scale_of(set_.k1_scale);
+  d.assign(c_.n, kInfF);
+  for (std::size_t t = 0; t < c_.n; ++t) {
+    if (t == q) continue;
+    float best = kInfF;
+    for (std::uint32_t p : select(t, method, 1, protocol, q, w)) best = std::min(best, c_.prof[s1][(t * c_.P + p) * c_.n + q]);
+    d[t] = best;
+  }
+}
+
+void Retriever::targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T,
+                        const std::vector<std::vector<double>>* values) const {
+  const std::size_t n = c_.n, dim = c_.dim;
+  T.dim = dim;
+  T.label = c_.labels;
+  T.weight.clear();
+  T.start.assign(n + 1, 0);
+  for (std::size_t t = 0; t < n; ++t) T.start[t + 1] = T.start[t] + selected[t].size();
+  const std::size_t M = T.start[n];
+  T.desc.resize(c_.S);
+  T.norm.resize(c_.S);
+  const MatcherOptions mo = matcher_options(K);
+  for (std::size_t s = 0; s < c_.S; ++s) {
+    if (std::find(mo.scales.begin(), mo.scales.end(), s) == mo.scales.end()) {
+      T.desc[s].clear();
+      T.norm[s].clear();
+      continue;
+    }
+    T.desc[s].resize(M * dim);
+    T.norm[s].resize(norm_.empty() ? 0 : M);
+    for (std::size_t t = 0; t < n; ++t)
+      for (std::size_t j = 0; j < selected[t].size(); ++j) {
+        const std::size_t r = t * c_.P + selected[t][j];
+        std::memcpy(T.desc[s].data() + (T.start[t] + j) * dim, c_.desc[s].data() + r * dim, dim * sizeof(float));
+        if (!norm_.empty()) T.norm[s][T.start[t] + j] = norm_[s][r];
+      }
+  }
+  T.points.resize(M);
+  for (std::size_t t = 0; t < n; ++t)
+    for (std::size_t j = 0; j < selected[t].size(); ++j) {
+      const std::size_t r = t * c_.P + selected[t][j];
+      T.points[T.start[t] + j] = point(c_.centres[r], c_.normals[r], c_.radius[t]);
+    }
+  if (values && set_.target_weight > 0) T.weight = target_weights(*values, set_.target_weight);
+}
+
+std::vector<float> Retriever::target_weights(const std::vector<std::vector<double>>& values, double w) {
+  std::vector<float> out;
+  for (const auto& v : values)
+    for (double x : v) out.push_back(std::isnan(x) ? 1.0f : float(std::max(0.0, 1.0 - w * x)));
+  return out;
+}
+
+}  // namespace distinct::detail

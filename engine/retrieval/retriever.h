@@ -1,0 +1,166 @@
+// Retrieval over a corpus held in memory (paper Sec. 5, Table I; README "Retrieval"):
+// the arrays the store loads (RetrievalCorpus), the selection of each target's regions by
+// every method's score (distinction, strict distinction, random, likelihood, saliency),
+// the matcher's targets, the query side's predicted part, the fusion of distances, and the
+// leave-one-out evaluation loop (evaluate_corpus). Pure: no database, tested with corpora
+// built by hand (tests/retrieval_corpus_test.cpp). Internal; the store's
+// Database::evaluate and prepare_retrieval are its users.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "distinct/evaluation.h"
+#include "distinct/retrieval.h"
+#include "retrieval/strict.h"
+
+namespace distinct::detail {
+
+// What retrieval reads from a store: the classified meshes with descriptors of one parameter
+// set, in one order (the store's: mesh id). Rows of n x P arrays are mesh * P + point.
+struct RetrievalCorpus {
+  std::size_t n = 0, P = 0, S = 0, dim = 0;
+  std::vector<double> scales;                 // region radii / radius_max, per scale index
+  std::vector<std::int64_t> ids;              // per mesh: a stable id (the random selection's seed)
+  std::vector<int> labels;                    // dense class per mesh
+  std::vector<std::size_t> class_size;        // per label
+  std::vector<double> radius;                 // per mesh: radius_max
+  std::vector<Vec3> centres, normals;         // n x P region centres and normals
+  std::vector<std::vector<float>> desc;       // [scale] n x P x dim (when loaded)
+  std::vector<std::vector<float>> prof;       // [scale] (n x P) x n: distance of region r to mesh l (when loaded)
+  std::vector<std::vector<double>> score;     // [scale] n x P stored distinction, NaN: unrankable
+
+  // The index of scale s; invalid_argument naming the scales when it is not one of them.
+  std::size_t scale_of(double s) const;
+};
+
+// Uniform in [0, 1) per (seed, mesh id, point): the random selection's score.
+double random_score(std::uint64_t seed, std::int64_t mesh, std::size_t point);
+
+// Least likely first: squared Mahalanobis distance of each of `rows` rows of x under a Gaussian
+// fitted to all of them (the likelihood selection, paper Sec. 5).
+std::vector<double> mahalanobis(const std::vector<float>& x, std::size_t rows, std::size_t dim);
+
+void sqrt_all(std::vector<float>& v);
+
+// The matcher's options for K under `set` (s1: the K = 1 scale's index, S scales).
+MatcherOptions retrieval_matcher_options(const RetrievalSettings& set, std::size_t s1, std::size_t S, std::size_t K);
+
+// RegionMatcher::build, failing (detail::fail) on an error.
+RegionMatcher build_matcher(TargetPoints T, const MatcherOptions& m);
+
+// Per-worker scratch of the selection.
+struct SelectionScratch {
+  std::vector<double> scores;
+  std::vector<std::uint32_t> buf;
+};
+
+// Selection, targets and K = 1 distances over one corpus (which must outlive it).
+class Retriever {
+ public:
+  Retriever(const RetrievalCorpus& c, const RetrievalSettings& set) : c_(c), set_(set) {}
+
+  // What the selections need, computed once: strict distinction of these scales (from the
+  // profiles), the likelihood of these scales (of `raw` when given, else the corpus's
+  // descriptors), the squared norms of every descriptor (for targets()), saliency at every
+  // region centre (n x P).
+  void need_strict(const std::vector<std::size_t>& scales);
+  void need_likelihood(const std::vector<std::size_t>& scales, const std::vector<std::vector<float>>* raw = nullptr);
+  void need_norms();
+  void set_saliency(std::vector<double> s) { saliency_ = std::move(s); }
+  void set_seed(std::uint64_t seed) { set_.seed = seed; }
+  const RetrievalSettings& settings() const { return set_; }
+
+  // The regions of target t selected by `method` (K decides the scales scored), with q the
+  // query under the strict protocol (SIZE_MAX: none left out). values (if given): the
+  // selected regions' scores (NaN: none).
+  std::vector<std::uint32_t> select(std::size_t t, Selection method, std::size_t K, Protocol protocol, std::size_t q,
+                                    SelectionScratch& w, std::vector<double>* values = nullptr) const;
+
+  // Corpus mesh q as a query: its descriptors at every scale and its points (in `points`).
+  QueryPoints corpus_query(std::size_t q, std::vector<MatchPoint>& points) const;
+
+  // A region centre and normal as the matcher's point (position in units of the radius).
+  static MatchPoint point(const Vec3& x, const Vec3& n, double radius);
+
+  // K = 1 distances from corpus mesh q by the stored profiles: d[t] = min over the selected
+  // regions r of t of profile(r, q).
+  void k1_from_profiles(std::size_t q, Selection method, Protocol protocol, std::vector<float>& d, SelectionScratch& w) const;
+
+  // How targets are matched for K: K = 1 compares the K = 1 scale's descriptors and keeps each
+  // target point's single nearest query point; K >= 2 sums over every scale.
+  MatcherOptions matcher_options(std::size_t K) const { return retrieval_matcher_options(set_, c_.scale_of(set_.k1_scale), c_.S, K); }
+
+  // The selected regions of every target as the matcher's target points, written into T's
+  // buffers (reused: 48 MB per query on the PSB subset, which fresh allocations would
+  // page-fault in and zero every time). values (if given): the selected regions'
+  // distinction, for the target weight.
+  void targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T,
+               const std::vector<std::vector<double>>* values = nullptr) const;
+
+  // 1 - w x distinction per selected region (1 where it has none).
+  static std::vector<float> target_weights(const std::vector<std::vector<double>>& values, double w);
+
+ private:
+  const RetrievalCorpus& c_;
+  RetrievalSettings set_;
+  std::vector<StrictScale> strict_;
+  std::vector<std::vector<double>> mahal_;
+  std::vector<std::vector<float>> norm_;  // [scale] n x P (need_norms)
+  std::vector<double> saliency_;          // n x P, at the region centres
+};
+
+// ---- Fusion and the query side (fusion.cpp) ----
+
+// The median of row[t] over the finite entries t != skip; 1 when there are none or it is not
+// positive (a divisor that leaves the row as it is).
+double median_except(const float* row, std::size_t n, std::size_t skip, std::vector<float>& tmp);
+
+// Fusion: d[t] <- d[t] / median d + sum over the parts of w x part[t] / median part, medians
+// over the query's finite entries (t != q); an infinite d stays infinite.
+struct FusionPart {
+  const float* row;
+  double weight;
+};
+void fuse(std::vector<float>& d, std::size_t q, const std::vector<FusionPart>& parts, std::vector<float>& tmp);
+
+// The "predicted" distances (paper Sec. 5's future work, the query side): the query's own
+// descriptors ranked by predicted distinction, from its profile rows (rows[s]: P x n, the
+// distance of each of its scale-s descriptors to the closest descriptor of each mesh): how each
+// ranks the meshes' classes, the query's own class unknown and mesh `self` (the query, if
+// stored; SIZE_MAX: none) left out. The best set.predicted_regions of them are each matched
+// against every descriptor of their scale (their profile rows), divided by the row's median
+// and summed into d (n).
+void predicted_from_rows(const std::vector<const float*>& rows, std::size_t P, std::span<const int> labels, std::size_t self,
+                         const RetrievalSettings& set, std::vector<float>& d, std::vector<float>& tmp);
+
+// ---- The leave-one-out evaluation (evaluate.cpp) ----
+
+// What evaluate_corpus needs beyond the corpus: the centroid distances (n x n, row = query;
+// needed by the centroid row and the centroid fusion) and progress.
+struct EvaluationInputs {
+  const std::vector<float>* centroid = nullptr;
+  std::function<void(const std::string& stage, std::size_t done, std::size_t total)> progress;
+};
+
+// Every (method, K, protocol) row of o over corpus c (descriptors loaded when a row matches
+// by descriptors, profiles always), with R built on c and o.settings, its strict,
+// likelihood, norms and saliency already computed for what o asks (prepare_retriever).
+// Fills the report's queries, skipped, query_index, oracle_scale_counts and rows.
+void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOptions& o, const EvaluationInputs& in,
+                     EvaluationReport& rep);
+
+// R's strict distinction, likelihood and norms for what o asks (saliency is the caller's:
+// it needs the meshes). raw: the descriptors as computed, for the likelihood, when c's are
+// square-rooted (empty: c's own).
+void prepare_retriever(const RetrievalCorpus& c, Retriever& R, const EvaluationOptions& o,
+                       const std::vector<std::vector<float>>& raw);
+
+// Whether o's rows need the corpus's descriptors (else profiles and scores suffice).
+bool evaluation_needs_descriptors(const EvaluationOptions& o);
+
+}  // namespace distinct::detail
