@@ -17,6 +17,8 @@ struct IngestArgs {
   // Sampling: set only when given on the command line (else the database's parameter set).
   std::int64_t parameter_set = 0;
   SamplingArgs sampling;
+  HsdOptions hsd;  // --sigma, --no-normalize
+  bool no_normalize = false;
   unsigned threads = IngestOptions{}.threads;
 };
 
@@ -26,6 +28,8 @@ int run(const IngestArgs& a) {
   IngestOptions o;
   o.parameter_set = a.parameter_set;
   a.sampling.apply(o);
+  o.hsd = a.hsd;
+  o.hsd.normalize = !a.no_normalize;
   o.replace = a.replace;
   o.check_integrity = !a.no_check;
   o.keep_duplicates = a.keep_duplicates;
@@ -93,6 +97,11 @@ void add_ingest(CLI::App& app, int& exit_code) {
   add_sampling_options(*cmd, a->sampling, true);
   cmd->add_option("--parameter-set", a->parameter_set,
                   "Describe with this stored parameter set (`distinct status` lists them); needed when there are several");
+  const std::string unremembered = " (not remembered: other values are another parameter set, so give the same on every ingest into it)";
+  cmd->add_option("--sigma", a->hsd.sigma, "Descriptor: width of the GEDT's Gaussian, in voxels (a region's radius is 32)" + unremembered)
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 32.0));
+  cmd->add_flag("--no-normalize", a->no_normalize, "Descriptor: keep each descriptor's own L2 norm instead of scaling it to 1" + unremembered);
   add_threads_option(*cmd, a->threads, "Descriptor threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_flag("--no-check", a->no_check,
