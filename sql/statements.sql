@@ -332,6 +332,13 @@ INSERT INTO target_sets (parameter_set_id, classification_id, selection, corpus_
 -- name: put_target_set_mesh
 INSERT INTO target_set_meshes (set_id, mesh_id, regions, scores, points, descriptors, norms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7);
 
+-- name: centroid_descriptor_of
+SELECT mesh_hash, value FROM centroid_descriptors WHERE mesh_id = ?1 AND descriptor = ?2;
+
+-- name: put_centroid_descriptor
+INSERT INTO centroid_descriptors (mesh_id, descriptor, mesh_hash, value) VALUES (?1, ?2, ?3, ?4)
+ON CONFLICT (mesh_id, descriptor) DO UPDATE SET mesh_hash = excluded.mesh_hash, value = excluded.value;
+
 -- name: list_selections
 SELECT classification, method, scope, settings, meshes, regions, state FROM selection_status ORDER BY run_id, method, scope;
 

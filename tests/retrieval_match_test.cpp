@@ -620,3 +620,45 @@ TEST_CASE("target sets: a query from a stored set equals one selected afresh, an
   CHECK(count("target_sets") == sets);
   CHECK_FALSE(db->prepare_retrieval(q).value().from_target_set());
 }
+
+TEST_CASE("centroid descriptors are kept per mesh content and descriptor, and recomputed when either changes") {
+  Dir dir;
+  auto db = build(dir);
+  auto count = [&](const std::string& sql) { return std::stoul(db->query(sql).value().rows[0][0].text); };
+  EvaluationOptions o;
+  o.methods = {Selection::centroid};
+  o.ks = {1};
+  o.protocols = {Protocol::paper};
+  o.keep_distances = true;
+  const EvaluationReport first = db->evaluate(o).value();
+  const std::size_t n = first.meshes;
+  CHECK(count("SELECT count(*) FROM centroid_descriptors") == n);
+  // The stored value is the descriptor of the stored mesh.
+  const StoredMesh sm = db->mesh(first.names[3]).value();
+  const std::vector<float> want = centroid_descriptor(sm.mesh, HarmonicShapeDescriptor()).value();
+  const QueryResult row = db->query("SELECT hex(value) FROM centroid_descriptors WHERE mesh_id = " + std::to_string(sm.id)).value();
+  std::string hex;
+  for (float f : want) {
+    const auto* b = reinterpret_cast<const unsigned char*>(&f);
+    for (int k = 0; k < 4; ++k) {
+      static const char* digits = "0123456789ABCDEF";
+      hex += digits[b[k] >> 4];
+      hex += digits[b[k] & 15];
+    }
+  }
+  CHECK(row.rows.at(0).at(0).text == hex);
+  // A row of other content is not used: recomputed, the same distances.
+  {
+    sqlite3* raw = nullptr;
+    REQUIRE(sqlite3_open((dir / "r.db").c_str(), &raw) == SQLITE_OK);
+    CHECK(sqlite3_exec(raw, "UPDATE centroid_descriptors SET mesh_hash = 'other', value = zeroblob(2048)", nullptr, nullptr, nullptr) ==
+          SQLITE_OK);
+    sqlite3_close(raw);
+  }
+  const EvaluationReport again = db->evaluate(o).value();
+  CHECK(again.rows.at(0).distances == first.rows.at(0).distances);
+  CHECK(count("SELECT count(*) FROM centroid_descriptors WHERE mesh_hash = 'other'") == 0);
+  // A removed mesh's row goes with it.
+  REQUIRE(db->remove({first.names[0]}).ok());
+  CHECK(count("SELECT count(*) FROM centroid_descriptors") == n - 1);
+}

@@ -33,13 +33,19 @@ Result<std::vector<float>> centroid_descriptors(std::size_t n, const std::functi
 
 Result<std::vector<float>> centroid_distance_matrix(std::size_t n, const std::function<Result<Mesh>(std::size_t)>& mesh,
                                                     const RegionDescriptor& descriptor, unsigned threads) {
-  const std::size_t dim = descriptor.info().dimension;
   Result<std::vector<float>> x = centroid_descriptors(n, mesh, descriptor, threads);
   if (!x.ok()) return x.status();
+  return centroid_distance_matrix(std::move(*x), descriptor.info().dimension, threads);
+}
+
+Result<std::vector<float>> centroid_distance_matrix(std::vector<float> descriptors, std::size_t dimension, unsigned threads) {
+  if (dimension == 0 || descriptors.size() % dimension != 0)
+    return Status(ErrorCode::invalid_argument, "centroid distances: descriptors are not n x dimension");
+  const std::size_t n = descriptors.size() / dimension;
   // One descriptor per "mesh": the distance profiles are the n x n distance matrix.
   DescriptorSet set;
-  set.data = std::move(*x);
-  set.dimension = dim;
+  set.data = std::move(descriptors);
+  set.dimension = dimension;
   for (std::size_t i = 0; i <= n; ++i) set.mesh_offsets.push_back(i);
   std::vector<float> dist(n * n);
   ProfileOptions po;

@@ -334,12 +334,58 @@ std::vector<double> region_saliency(detail::Connection& db, bool writable, const
   return out;
 }
 
-// Centroid descriptors of every corpus mesh from its stored geometry, as n x n distances.
-std::vector<float> centroid_distances(const detail::Connection& db, const Corpus& c, unsigned threads) {
-  std::vector<Mesh> meshes(c.n);
-  for (std::size_t i = 0; i < c.n; ++i) meshes[i] = detail::read_geometry(db, c.ids[i], true);
-  Result<std::vector<float>> d = centroid_distance_matrix(
-      c.n, [&](std::size_t i) -> Result<Mesh> { return meshes[i]; }, HarmonicShapeDescriptor(c.hsd), threads);
+// The centroid descriptor of each mesh (ids, content hashes, names), n x dim: the stored ones
+// where they are of the current content and descriptor, else computed from the stored
+// geometry (in parallel) and, when the database is writable, stored in centroid_descriptors.
+std::vector<float> stored_centroids(detail::Connection& db, bool writable, const std::vector<std::int64_t>& ids,
+                                    const std::vector<std::string>& hashes, const std::vector<std::string>& names,
+                                    const HsdOptions& options, unsigned threads) {
+  const HarmonicShapeDescriptor hsd(options);
+  const DescriptorInfo info = hsd.info();
+  const std::string key = info.kind + " v" + std::to_string(info.version) + " " + info.parameters;
+  const std::size_t n = ids.size(), dim = info.dimension;
+  std::vector<float> x(n * dim, 0.0f);
+  std::vector<std::size_t> missing;
+  {
+    Statement s = db.prepare(detail::statement("centroid_descriptor_of"));
+    for (std::size_t i = 0; i < n; ++i) {
+      s.reset();
+      s.bind(1, ids[i]).bind(2, key);
+      if (s.step() && s.text(0) == hashes[i] && s.blob(1).size() == dim * sizeof(float))
+        std::memcpy(x.data() + i * dim, s.blob(1).data(), dim * sizeof(float));
+      else
+        missing.push_back(i);
+    }
+  }
+  if (missing.empty()) return x;
+  std::vector<Mesh> meshes(missing.size());
+  for (std::size_t k = 0; k < missing.size(); ++k) meshes[k] = detail::read_geometry(db, ids[missing[k]], true);
+  std::vector<std::string> errors(missing.size());
+  detail::parallel_for(missing.size(), std::max(1u, threads), 1, [&](std::size_t b, std::size_t e, unsigned) {
+    for (std::size_t k = b; k < e; ++k) {
+      Result<std::vector<float>> v = centroid_descriptor(meshes[k], hsd);
+      if (!v.ok()) errors[k] = names[missing[k]] + ": centroid descriptor: " + v.status().message();
+      else std::memcpy(x.data() + missing[k] * dim, v->data(), dim * sizeof(float));
+    }
+  });
+  for (const std::string& e : errors)
+    if (!e.empty()) fail(ErrorCode::invalid_argument, e);
+  if (writable) {
+    detail::Transaction tx(db);
+    Statement put = db.prepare(detail::statement("put_centroid_descriptor"));
+    for (std::size_t i : missing) {
+      put.reset();
+      put.bind(1, ids[i]).bind(2, key).bind(3, hashes[i]).bind_blob(4, x.data() + i * dim, dim * sizeof(float)).run();
+    }
+    tx.commit();
+  }
+  return x;
+}
+
+// Centroid descriptors of every corpus mesh, as n x n distances.
+std::vector<float> centroid_distances(detail::Connection& db, bool writable, const Corpus& c, unsigned threads) {
+  std::vector<float> x = stored_centroids(db, writable, c.ids, c.hashes, c.names, c.hsd, threads);
+  Result<std::vector<float>> d = centroid_distance_matrix(std::move(x), HarmonicShapeDescriptor(c.hsd).info().dimension, threads);
   if (!d.ok()) fail(d.status().code(), "centroid descriptor: " + d.status().message());
   return std::move(*d);
 }
@@ -433,7 +479,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     bool want_centroid = o.settings.centroid_weight > 0;
     for (Selection m : o.methods) want_centroid |= m == Selection::centroid;
     std::vector<float> centroid;
-    if (want_centroid) centroid = centroid_distances(*impl_->db, c, std::max(1u, o.settings.threads));
+    if (want_centroid) centroid = centroid_distances(*impl_->db, !impl_->read_only, c, std::max(1u, o.settings.threads));
     detail::EvaluationInputs in;
     in.centroid = &centroid;
     in.progress = o.progress;
@@ -758,14 +804,8 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
     p.all_desc = std::move(c.desc);
   }
   if (o.settings.centroid_weight > 0) {
-    const HarmonicShapeDescriptor hsd(p.recipe.hsd);
-    p.centroid_dim = hsd.info().dimension;
-    std::vector<Mesh> meshes(c.n);
-    for (std::size_t i = 0; i < c.n; ++i) meshes[i] = detail::read_geometry(db, c.ids[i], true);
-    Result<std::vector<float>> x = centroid_descriptors(
-        c.n, [&](std::size_t i) -> Result<Mesh> { return meshes[i]; }, hsd, std::max(1u, o.settings.threads));
-    if (!x.ok()) fail(x.status().code(), "centroid descriptor: " + x.status().message());
-    p.centroid = std::move(*x);
+    p.centroid_dim = HarmonicShapeDescriptor(p.recipe.hsd).info().dimension;
+    p.centroid = stored_centroids(db, writable, c.ids, c.hashes, c.names, p.recipe.hsd, o.settings.threads);
   }
   p.seconds = seconds_since(t0);
   return out;

@@ -88,6 +88,8 @@ Result<std::vector<float>> centroid_descriptors(std::size_t n, const std::functi
                                                 const RegionDescriptor& descriptor, unsigned threads = 2);
 Result<std::vector<float>> centroid_distance_matrix(std::size_t n, const std::function<Result<Mesh>(std::size_t)>& mesh,
                                                     const RegionDescriptor& descriptor, unsigned threads = 2);
+// The same from the descriptors themselves (n x dimension, row-major).
+Result<std::vector<float>> centroid_distance_matrix(std::vector<float> descriptors, std::size_t dimension, unsigned threads = 2);
 
 // A paired comparison of two methods over the same queries: per statistic the mean of the
 // per-query differences a - b, its 95% bootstrap confidence interval (percentile method,
