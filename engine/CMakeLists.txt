@@ -41,7 +41,9 @@ add_library(distinct SHARED
   store/ann_store.cpp
   store/tables.cpp
   store/read.cpp
+  store/corpus.cpp
   store/evaluate.cpp
+  store/query.cpp
   distinction/profiles.cpp
   distinction/measures.cpp
   distinction/vertex_maps.cpp
@@ -72,4 +74,4 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
 else()
   set(DISTINCT_EIGEN_WARNING_FIX "" CACHE INTERNAL "")
 endif()
-set_source_files_properties(descriptor/spherical_harmonics.cpp store/evaluate.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
+set_source_files_properties(descriptor/spherical_harmonics.cpp retrieval/retriever.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")

@@ -287,7 +287,7 @@ ON CONFLICT (parameter_set_id, scale_index) DO UPDATE SET algorithm = excluded.a
   built_points = excluded.built_points, index_data = excluded.index_data, index_sha256 = excluded.index_sha256,
   updated_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now');
 
--- Retrieval (engine/store/evaluate.cpp).
+-- Retrieval (engine/store/corpus.cpp, evaluate.cpp, query.cpp).
 -- name: class_members_of
 SELECT ms.mesh_id, c.id, c.name FROM memberships ms JOIN classes c ON c.id = ms.class_id
 WHERE ms.classification_id = ?1;
