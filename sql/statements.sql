@@ -329,6 +329,10 @@ DELETE FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 A
 -- name: put_target_set
 INSERT INTO target_sets (parameter_set_id, classification_id, selection, corpus_sha256, run_id) VALUES (?1, ?2, ?3, ?4, ?5);
 
+-- name: evict_target_sets
+DELETE FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 AND id NOT IN
+  (SELECT id FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 ORDER BY id DESC LIMIT ?3);
+
 -- name: put_target_set_mesh
 INSERT INTO target_set_meshes (set_id, mesh_id, regions, scores, points, descriptors, norms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7);
 

@@ -619,6 +619,17 @@ TEST_CASE("target sets: a query from a stored set equals one selected afresh, an
   CHECK_FALSE(reader->prepare_retrieval(q).value().from_target_set());
   CHECK(count("target_sets") == sets);
   CHECK_FALSE(db->prepare_retrieval(q).value().from_target_set());
+  // At most 4 sets per classification are kept, the newest: a fifth selection evicts the oldest.
+  const auto newest = [&] { return db->query("SELECT min(id), max(id), count(*) FROM target_sets").value().rows.at(0); };
+  for (std::size_t r : {1, 2, 3, 5}) {
+    RetrievalQuery other = q;
+    other.k = 1;
+    other.settings.max_regions = r;
+    REQUIRE(db->prepare_retrieval(other).ok());
+  }
+  CHECK(newest()[2].text == "4");
+  CHECK(std::stoul(newest()[1].text) - std::stoul(newest()[0].text) == 3);  // the four made last
+  CHECK_FALSE(db->prepare_retrieval(q).value().from_target_set());  // evicted: selected afresh
 }
 
 TEST_CASE("centroid descriptors are kept per mesh content and descriptor, and recomputed when either changes") {

@@ -210,6 +210,7 @@ std::optional<TargetSet> read_target_set(const detail::Connection& db, const Tar
 }
 
 // Replaces the target set of `key` in one transaction.
+constexpr std::size_t kTargetSetsKept = 4;
 void write_target_set(detail::Connection& db, const TargetSetKey& key, const std::vector<std::int64_t>& ids,
                       const std::vector<std::size_t>& scales, const TargetSet& set) {
   const TargetPoints& T = set.targets;
@@ -221,6 +222,14 @@ void write_target_set(detail::Connection& db, const TargetSetKey& key, const std
   else head.bind(5, key.run_id);
   head.run();
   const std::int64_t id = db.last_insert_rowid();
+  // At most kTargetSetsKept sets per parameter set and classification, the newest: each holds
+  // every target's selected descriptors (~70 MB at 907 meshes), and a user trying settings
+  // would otherwise keep one per try. An evicted set is selected afresh when next used.
+  db.prepare(detail::statement("evict_target_sets"))
+      .bind(1, key.ps)
+      .bind(2, key.classification)
+      .bind(3, std::int64_t(kTargetSetsKept))
+      .run();
   Statement put = db.prepare(detail::statement("put_target_set_mesh"));
   std::vector<float> points, desc, norms;
   for (std::size_t t = 0; t < ids.size(); ++t) {
