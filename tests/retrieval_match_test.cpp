@@ -547,6 +547,19 @@ TEST_CASE("target sets: a query from a stored set equals one selected afresh, an
     return v;
   }();
   const std::size_t n = names.size();
+  {
+    // Another process holds the write lock (an ingest, say): the query neither waits for it
+    // nor fails; it just does not store the set.
+    sqlite3* raw = nullptr;
+    REQUIRE(sqlite3_open((dir / "r.db").c_str(), &raw) == SQLITE_OK);
+    REQUIRE(sqlite3_exec(raw, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) == SQLITE_OK);
+    const Result<PreparedRetrieval> locked = db->prepare_retrieval(q);
+    REQUIRE(locked.ok());
+    CHECK_FALSE(locked->from_target_set());
+    sqlite3_exec(raw, "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_close(raw);
+    CHECK(count("target_sets") == 0);
+  }
   // The first prepare selects afresh and stores the set; the next is served from it, the same.
   const PreparedRetrieval fresh = db->prepare_retrieval(q).value();
   CHECK_FALSE(fresh.from_target_set());

@@ -280,15 +280,16 @@ std::vector<float> stored_centroids(detail::Connection& db, bool writable, const
   });
   for (const std::string& e : errors)
     if (!e.empty()) fail(ErrorCode::invalid_argument, e);
-  if (writable) {
-    detail::Transaction tx(db);
-    Statement put = db.prepare(detail::statement("put_centroid_descriptor"));
-    for (std::size_t i : missing) {
-      put.reset();
-      put.bind(1, ids[i]).bind(2, key).bind(3, hashes[i]).bind_blob(4, x.data() + i * dim, dim * sizeof(float)).run();
-    }
-    tx.commit();
-  }
+  if (writable)  // derived data: stored if the write lock is free now, never waited for
+    try_write_derived(db, [&] {
+      Transaction tx(db);
+      Statement put = db.prepare(statement("put_centroid_descriptor"));
+      for (std::size_t i : missing) {
+        put.reset();
+        put.bind(1, ids[i]).bind(2, key).bind(3, hashes[i]).bind_blob(4, x.data() + i * dim, dim * sizeof(float)).run();
+      }
+      tx.commit();
+    });
   return x;
 }
 

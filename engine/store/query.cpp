@@ -352,7 +352,8 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
     what.scores = o.method == Selection::distinction;
     c = load_corpus(db, path, o.parameter_set, o.classification, what);
     set = select_target_set(db, writable, c, o, mo);
-    if (writable) write_target_set(db, key, c.ids, mo.scales, *set);
+    // Stored if the write lock is free now (detail::try_write_derived): never waited for.
+    if (writable) detail::try_write_derived(db, [&] { write_target_set(db, key, c.ids, mo.scales, *set); });
   }
   p.selected = std::move(set->selected);
   TargetPoints T = std::move(set->targets);

@@ -12,6 +12,8 @@
 #include <string>
 #include <string_view>
 
+#include "util/failure.h"
+
 namespace distinct::detail {
 
 class Statement;
@@ -34,6 +36,8 @@ class Connection {
   // How long a statement waits for a lock another connection holds (seconds, may be
   // infinite), and what to call once the wait has lasted a second.
   void set_lock_timeout(double seconds, std::function<void()> on_wait);
+  double lock_timeout() const { return wait_ ? wait_->timeout : 10; }
+  std::function<void()> on_lock_wait() const { return wait_ ? wait_->on_wait : nullptr; }
 
  private:
   struct LockWait {
@@ -109,5 +113,28 @@ class Transaction {
   Connection& db_;
   bool done_ = false;
 };
+
+// Runs write() (which writes through `db`) unless another connection holds the write lock
+// now, and gives up quietly if it fails for want of room, permission or the lock (io_error):
+// for derived data a reader stores on the way (target sets, centroid descriptors), made
+// again when missing, which a query must neither wait for nor fail on. Other failures pass.
+// Returns whether it was written.
+template <class F>
+bool try_write_derived(Connection& db, F&& write) {
+  const double timeout = db.lock_timeout();
+  std::function<void()> on_wait = db.on_lock_wait();
+  db.set_lock_timeout(0, nullptr);
+  bool written = false;
+  try {
+    write();
+    written = true;
+  } catch (const Failure& f) {
+    db.set_lock_timeout(timeout, std::move(on_wait));
+    if (f.status.code() != ErrorCode::io_error) throw;
+    return false;
+  }
+  db.set_lock_timeout(timeout, std::move(on_wait));
+  return written;
+}
 
 }  // namespace distinct::detail
