@@ -1,4 +1,6 @@
 // `distinct ls DB`, `distinct classes DB`, `distinct status DB`: what the database holds.
+#include <iomanip>
+
 #include "commands.h"
 #include "output.h"
 
@@ -96,6 +98,13 @@ int run_status(const InspectArgs& a) {
                 << ",\"scope\":" << json_string(r.scope) << ",\"settings\":" << r.settings << ",\"meshes\":" << r.meshes
                 << ",\"regions\":" << r.regions << ",\"state\":" << json_string(r.state) << "}";
     }
+    std::cout << "],\"target_sets\":[";
+    for (std::size_t i = 0; i < s.target_sets.size(); ++i) {
+      const TargetSetRow& t = s.target_sets[i];
+      std::cout << (i ? "," : "") << "{\"classification\":" << json_string(t.classification)
+                << ",\"selection\":" << json_string(t.selection) << ",\"meshes\":" << t.meshes << ",\"bytes\":" << t.bytes
+                << ",\"created_at\":" << json_string(t.created_at) << "}";
+    }
     std::cout << "],\"stale\":" << s.stale_total << ",\"stale_examples\":[";
     for (std::size_t i = 0; i < s.stale.size(); ++i)
       std::cout << (i ? "," : "") << "{\"mesh\":" << json_string(s.stale[i].mesh)
@@ -125,6 +134,10 @@ int run_status(const InspectArgs& a) {
     std::cout << "  retrieval selection " << r.method << " (" << r.scope << ", " << r.settings << ") for " << r.classification
               << ": " << r.regions << " regions of " << r.meshes << " meshes: " << r.state
               << (r.state == "fresh" ? "" : " (run `distinct eval` again)") << "\n";
+  for (const TargetSetRow& t : s.target_sets)
+    std::cout << "  query target set (" << t.selection << ") for " << t.classification << ": " << t.meshes << " meshes, "
+              << std::fixed << std::setprecision(1) << double(t.bytes) / 1e6 << std::defaultfloat << " MB, made " << t.created_at
+              << " (used while its targets and distinction are unchanged)\n";
   if (s.stale_total == 0) {
     std::cout << "  descriptors: nothing is stale\n";
   } else {

@@ -343,6 +343,12 @@ SELECT mesh_hash, value FROM centroid_descriptors WHERE mesh_id = ?1 AND descrip
 INSERT INTO centroid_descriptors (mesh_id, descriptor, mesh_hash, value) VALUES (?1, ?2, ?3, ?4)
 ON CONFLICT (mesh_id, descriptor) DO UPDATE SET mesh_hash = excluded.mesh_hash, value = excluded.value;
 
+-- name: list_target_sets
+SELECT c.name, t.selection, t.created_at, count(m.mesh_id),
+  coalesce(sum(length(m.regions) + length(m.scores) + length(m.points) + length(m.descriptors) + length(m.norms)), 0)
+FROM target_sets t JOIN classifications c ON c.id = t.classification_id LEFT JOIN target_set_meshes m ON m.set_id = t.id
+GROUP BY t.id ORDER BY t.id;
+
 -- name: list_selections
 SELECT classification, method, scope, settings, meshes, regions, state FROM selection_status ORDER BY run_id, method, scope;
 

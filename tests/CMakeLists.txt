@@ -196,6 +196,10 @@ set_tests_properties(cli_eval_no_distinction PROPERTIES FIXTURES_REQUIRED clidb_
 add_test(NAME cli_query_mesh COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 3 --top 5)
 set_tests_properties(cli_query_mesh PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "mug_03: [0-9]+ meshes ranked by distinction K=3.*\n +1 +[a-z]+_[0-9]+ +[a-z]+ +[0-9.e-]+ +[0-9]+->[0-9]+ [0-9]+->[0-9]+ [0-9]+->[0-9]+")
+# The query stored its target set; status lists it.
+add_test(NAME cli_status_target_set COMMAND ${cli} status ${scratch}/demo/demo.db)
+set_tests_properties(cli_status_target_set PROPERTIES FIXTURES_REQUIRED demodb DEPENDS cli_query_mesh
+  PASS_REGULAR_EXPRESSION "query target set \\(distinction; all scales; spacing 0\\.3; regions 10; seed 1\\) for [a-z]+: [0-9]+ meshes, [0-9.]+ MB")
 add_test(NAME cli_query_flann COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 3 --top 3 --search flann --neighbors 8 --checks 32)
 set_tests_properties(cli_query_flann PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "mug_03: [0-9]+ meshes ranked by distinction K=3.*\n +1 +[a-z]+_[0-9]+ +[a-z]+ +[0-9.e-]+ +[0-9]+->[0-9]+ [0-9]+->[0-9]+ [0-9]+->[0-9]+")

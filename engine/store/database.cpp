@@ -273,6 +273,10 @@ Result<StoreStatus> Database::status(std::size_t stale_limit, bool check) {
                                  std::size_t(s.integer(5)), s.text(6)});
     }
     {
+      Statement s = impl_->prepare("list_target_sets");
+      while (s.step()) st.target_sets.push_back({s.text(0), s.text(1), s.text(2), std::size_t(s.integer(3)), std::size_t(s.integer(4))});
+    }
+    {
       Statement s = impl_->prepare("stale_summary");
       while (s.step()) st.stale_total += std::size_t(s.integer(2));
     }

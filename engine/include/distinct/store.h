@@ -95,6 +95,13 @@ struct SelectionRow {
   std::string state;  // "fresh" or "stale: ..."
 };
 
+// A stored query target set (table target_sets): what a one-off query reads instead of
+// selecting the targets' regions afresh.
+struct TargetSetRow {
+  std::string classification, selection, created_at;
+  std::size_t meshes = 0, bytes = 0;
+};
+
 struct StoreStatus {
   int schema_version = 0;
   std::string path;
@@ -103,6 +110,7 @@ struct StoreStatus {
   std::vector<ClassificationRow> classification_rows;
   std::vector<DistinctionRunRow> distinction_runs;
   std::vector<SelectionRow> selections;  // retrieval selections kept by `distinct eval`
+  std::vector<TargetSetRow> target_sets;  // kept by queries (README "Queries from the store")
   std::size_t stale_total = 0;   // (mesh, parameter set) pairs needing descriptors
   std::vector<StaleRow> stale;   // the first few of them
   bool checked = false;               // the file was checked (PRAGMA quick_check)
