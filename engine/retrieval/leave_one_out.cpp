@@ -80,27 +80,33 @@ EvaluationRow average_rows(std::vector<EvaluationRow>& each) {
 
 }  // namespace
 
-bool evaluation_needs_descriptors(const EvaluationOptions& o) {
-  bool v = o.settings.sqrt_descriptors || o.settings.focus.active();
-  for (std::size_t k : o.ks) v |= k > 1;
-  for (Selection m : o.methods) v |= m == Selection::likelihood;
-  return v;
+EvaluationNeeds evaluation_needs(const EvaluationOptions& o) {
+  EvaluationNeeds w;
+  bool distinction = false, strict = false;
+  for (std::size_t k : o.ks) w.k2 |= k > 1;
+  for (Protocol p : o.protocols) strict |= p == Protocol::strict;
+  w.centroid = o.settings.centroid_weight > 0;
+  w.predicted = o.settings.predicted_weight > 0;
+  for (Selection m : o.methods) {
+    distinction |= m == Selection::distinction;
+    w.likelihood |= m == Selection::likelihood;
+    w.saliency |= m == Selection::saliency;
+    w.centroid |= m == Selection::centroid;
+    w.predicted |= m == Selection::predicted;
+  }
+  w.strict_distinction = distinction && strict;
+  w.descriptors = w.k2 || w.likelihood || o.settings.sqrt_descriptors || o.settings.focus.active();
+  return w;
 }
 
 void prepare_retriever(const RetrievalCorpus& c, Retriever& R, const EvaluationOptions& o,
                        const std::vector<std::vector<float>>& raw) {
-  bool want_k2 = false, want_strict = false, want_likelihood = false, want_distinction = false;
-  for (std::size_t k : o.ks) want_k2 |= k > 1;
-  for (Protocol p : o.protocols) want_strict |= p == Protocol::strict;
-  for (Selection m : o.methods) {
-    want_likelihood |= m == Selection::likelihood;
-    want_distinction |= m == Selection::distinction;
-  }
+  const EvaluationNeeds w = evaluation_needs(o);
   std::vector<std::size_t> all_scales(c.S), k1_scales{c.scale_of(o.settings.k1_scale)};
   std::iota(all_scales.begin(), all_scales.end(), 0);
-  if (want_distinction && want_strict) R.need_strict(want_k2 ? all_scales : k1_scales);
-  if (want_likelihood) R.need_likelihood(want_k2 ? all_scales : k1_scales, &raw);
-  if (want_k2 || o.settings.sqrt_descriptors) R.need_norms();
+  if (w.strict_distinction) R.need_strict(w.k2 ? all_scales : k1_scales);
+  if (w.likelihood) R.need_likelihood(w.k2 ? all_scales : k1_scales, &raw);
+  if (w.k2 || o.settings.sqrt_descriptors) R.need_norms();
 }
 
 void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOptions& o, const EvaluationInputs& in,
@@ -131,164 +137,161 @@ void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOpt
       }
     if (oracle[q].first != SIZE_MAX) ++rep.oracle_scale_counts[oracle[q].first];
   }
-    const unsigned threads = std::max(1u, o.settings.threads);
-    std::vector<SelectionScratch> scratch(threads);
-    std::vector<TargetPoints> target_buffers(threads);
-    const bool focused = o.settings.focus.active();
-    bool want_centroid = o.settings.centroid_weight > 0;
-    for (Selection m : o.methods) want_centroid |= m == Selection::centroid;
-    if (want_centroid && (!in.centroid || in.centroid->size() != c.n * c.n))
-      fail(ErrorCode::internal, "evaluation: the centroid distances were not given");
-    const std::vector<float> no_centroid;
-    const std::vector<float>& centroid = want_centroid ? *in.centroid : no_centroid;
-    // The predicted part (its row, and the fusion of every other row) depends on the query
-    // alone: computed once per query here, not once per row and seed.
-    std::vector<float> predicted;
-    bool want_predicted = o.settings.predicted_weight > 0;
-    for (Selection m : o.methods) want_predicted |= m == Selection::predicted;
-    if (want_predicted) {
-      predicted.assign(c.n * c.n, 0.0f);
-      detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned) {
-        std::vector<float> d, tmp;
-        for (std::size_t qi = b; qi < e; ++qi) {
-          std::vector<const float*> rows;
-          for (std::size_t s = 0; s < c.S; ++s) rows.push_back(c.prof[s].data() + queries[qi] * c.P * c.n);
-          predicted_from_rows(rows, c.P, c.labels, queries[qi], o.settings, d, tmp);
-          std::copy(d.begin(), d.end(), predicted.begin() + std::ptrdiff_t(queries[qi] * c.n));
-        }
-      });
+  const unsigned threads = std::max(1u, o.settings.threads);
+  std::vector<SelectionScratch> scratch(threads);
+  std::vector<TargetPoints> target_buffers(threads);
+  const bool focused = o.settings.focus.active();
+  const EvaluationNeeds needs = evaluation_needs(o);
+  if (needs.centroid && (!in.centroid || in.centroid->size() != c.n * c.n))
+    fail(ErrorCode::internal, "evaluation: the centroid distances were not given");
+  const std::vector<float> no_centroid;
+  const std::vector<float>& centroid = needs.centroid ? *in.centroid : no_centroid;
+  // The predicted part (its row, and the fusion of every other row) depends on the query
+  // alone: computed once per query here, not once per row and seed.
+  std::vector<float> predicted;
+  if (needs.predicted) {
+    predicted.assign(c.n * c.n, 0.0f);
+    detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned) {
+      std::vector<float> d, tmp;
+      for (std::size_t qi = b; qi < e; ++qi) {
+        std::vector<const float*> rows;
+        for (std::size_t s = 0; s < c.S; ++s) rows.push_back(c.prof[s].data() + queries[qi] * c.P * c.n);
+        predicted_from_rows(rows, c.P, c.labels, queries[qi], o.settings, d, tmp);
+        std::copy(d.begin(), d.end(), predicted.begin() + std::ptrdiff_t(queries[qi] * c.n));
+      }
+    });
+  }
+  for (std::size_t qi = 0; qi < queries.size(); ++qi) rep.query_index.push_back(queries[qi]);
+  // One leave-one-out pass of (method, K, protocol) under the retriever's seed.
+  auto run_row = [&](Selection method, std::size_t K, Protocol protocol, const std::string& stage) {
+    EvaluationRow row;
+    row.method = method;
+    row.k = K;
+    row.protocol = protocol;
+    std::vector<RetrievalScores> per(queries.size());
+    std::vector<std::array<double, kRecallLevels>> prs(queries.size());
+    if (o.keep_distances) row.distances.assign(c.n * c.n, 0.0f);
+    std::atomic<std::size_t> done{0}, unmatched{0}, fell{0};
+    // Matching by descriptors: every target's selection is the same for all queries except
+    // under the strict protocol's distinction (the query is left out of its scores), so
+    // one matcher (and FLANN index) serves the whole row; otherwise one per query.
+    const bool by_descriptors = method != Selection::centroid && method != Selection::oracle && method != Selection::predicted &&
+                                (K > 1 || o.settings.sqrt_descriptors || focused);
+    const bool per_query = method == Selection::distinction && protocol == Protocol::strict;
+    const bool weighted = method == Selection::distinction && o.settings.target_weight > 0;
+    std::optional<RegionMatcher> shared;
+    if (by_descriptors && !per_query) {
+      std::vector<std::vector<std::uint32_t>> sel(c.n);
+      std::vector<std::vector<double>> val(c.n);
+      for (std::size_t t = 0; t < c.n; ++t) sel[t] = R.select(t, method, K, protocol, SIZE_MAX, scratch[0], &val[t]);
+      TargetPoints T;
+      R.targets(sel, K, T, weighted ? &val : nullptr);
+      shared = build_matcher(std::move(T), R.matcher_options(K));
     }
-    for (std::size_t qi = 0; qi < queries.size(); ++qi) rep.query_index.push_back(queries[qi]);
-    // One leave-one-out pass of (method, K, protocol) under the retriever's seed.
-    auto run_row = [&](Selection method, std::size_t K, Protocol protocol, const std::string& stage) {
-      EvaluationRow row;
-      row.method = method;
-      row.k = K;
-      row.protocol = protocol;
-      std::vector<RetrievalScores> per(queries.size());
-      std::vector<std::array<double, kRecallLevels>> prs(queries.size());
-      if (o.keep_distances) row.distances.assign(c.n * c.n, 0.0f);
-      std::atomic<std::size_t> done{0}, unmatched{0}, fell{0};
-      // Matching by descriptors: every target's selection is the same for all queries except
-      // under the strict protocol's distinction (the query is left out of its scores), so
-      // one matcher (and FLANN index) serves the whole row; otherwise one per query.
-      const bool by_descriptors = method != Selection::centroid && method != Selection::oracle && method != Selection::predicted &&
-                                  (K > 1 || o.settings.sqrt_descriptors || focused);
-      const bool per_query = method == Selection::distinction && protocol == Protocol::strict;
-      const bool weighted = method == Selection::distinction && o.settings.target_weight > 0;
-      std::optional<RegionMatcher> shared;
-      if (by_descriptors && !per_query) {
-        std::vector<std::vector<std::uint32_t>> sel(c.n);
-        std::vector<std::vector<double>> val(c.n);
-        for (std::size_t t = 0; t < c.n; ++t) sel[t] = R.select(t, method, K, protocol, SIZE_MAX, scratch[0], &val[t]);
-        TargetPoints T;
-        R.targets(sel, K, T, weighted ? &val : nullptr);
-        shared = build_matcher(std::move(T), R.matcher_options(K));
-      }
-      detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
-        SelectionScratch& w = scratch[wi];
-        std::vector<float> d, tmp;
-        std::vector<std::vector<std::uint32_t>> sel(c.n);
-        std::vector<std::vector<double>> val(c.n);
-        std::vector<MatchPoint> qpoints;
-        TargetPoints& buffers = target_buffers[wi];  // reused from query to query (per_query)
-        for (std::size_t qi = b; qi < e; ++qi) {
-          const std::size_t q = queries[qi];
-          if (method == Selection::centroid) {
-            d.assign(centroid.begin() + std::ptrdiff_t(q * c.n), centroid.begin() + std::ptrdiff_t((q + 1) * c.n));
-          } else if (method == Selection::oracle) {
-            const auto [s, p] = oracle[q];
-            d.assign(c.n, kInfF);
-            if (s != SIZE_MAX) {
-              const float* row_p = c.prof[s].data() + (q * c.P + p) * c.n;
-              d.assign(row_p, row_p + c.n);
-            }
-          } else if (method == Selection::predicted) {
-            d.assign(predicted.begin() + std::ptrdiff_t(q * c.n), predicted.begin() + std::ptrdiff_t((q + 1) * c.n));
-          } else if (!by_descriptors) {
-            R.k1_from_profiles(q, method, protocol, d, w);
-          } else {
-            std::optional<RegionMatcher> own;
-            if (per_query) {
-              for (std::size_t t = 0; t < c.n; ++t) {
-                if (t == q) {
-                  sel[t].clear();
-                  val[t].clear();
-                } else {
-                  sel[t] = R.select(t, method, K, protocol, q, w, &val[t]);
-                }
+    detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
+      SelectionScratch& w = scratch[wi];
+      std::vector<float> d, tmp;
+      std::vector<std::vector<std::uint32_t>> sel(c.n);
+      std::vector<std::vector<double>> val(c.n);
+      std::vector<MatchPoint> qpoints;
+      TargetPoints& buffers = target_buffers[wi];  // reused from query to query (per_query)
+      for (std::size_t qi = b; qi < e; ++qi) {
+        const std::size_t q = queries[qi];
+        if (method == Selection::centroid) {
+          d.assign(centroid.begin() + std::ptrdiff_t(q * c.n), centroid.begin() + std::ptrdiff_t((q + 1) * c.n));
+        } else if (method == Selection::oracle) {
+          const auto [s, p] = oracle[q];
+          d.assign(c.n, kInfF);
+          if (s != SIZE_MAX) {
+            const float* row_p = c.prof[s].data() + (q * c.P + p) * c.n;
+            d.assign(row_p, row_p + c.n);
+          }
+        } else if (method == Selection::predicted) {
+          d.assign(predicted.begin() + std::ptrdiff_t(q * c.n), predicted.begin() + std::ptrdiff_t((q + 1) * c.n));
+        } else if (!by_descriptors) {
+          R.k1_from_profiles(q, method, protocol, d, w);
+        } else {
+          std::optional<RegionMatcher> own;
+          if (per_query) {
+            for (std::size_t t = 0; t < c.n; ++t) {
+              if (t == q) {
+                sel[t].clear();
+                val[t].clear();
+              } else {
+                sel[t] = R.select(t, method, K, protocol, q, w, &val[t]);
               }
-              R.targets(sel, K, buffers, weighted ? &val : nullptr);
-              own = build_matcher(std::move(buffers), R.matcher_options(K));
             }
-            const RegionMatcher& matcher = own ? *own : *shared;
-            MatchStats stats;
-            if (Status st = matcher.match(R.corpus_query(q, qpoints), K, d, nullptr, q, 1, &stats); !st.ok())
-              fail(st.code(), st.message());
-            unmatched += stats.unmatched + stats.fallback;
-            fell += stats.fallback;
-            if (own) buffers = own->release();
+            R.targets(sel, K, buffers, weighted ? &val : nullptr);
+            own = build_matcher(std::move(buffers), R.matcher_options(K));
           }
-          if ((o.settings.centroid_weight > 0 || o.settings.predicted_weight > 0) && method != Selection::centroid &&
-              method != Selection::predicted && method != Selection::oracle) {
-            std::vector<FusionPart> parts;
-            if (o.settings.centroid_weight > 0) parts.push_back({centroid.data() + q * c.n, o.settings.centroid_weight});
-            if (o.settings.predicted_weight > 0) parts.push_back({predicted.data() + q * c.n, o.settings.predicted_weight});
-            fuse(d, q, parts, tmp);
-          }
-          score_query(c, q, d, per[qi], prs[qi]);
-          if (o.keep_distances) {
-            d[q] = 0;
-            std::copy(d.begin(), d.end(), row.distances.begin() + std::ptrdiff_t(q * c.n));
-          }
-          if (wi == 0) progress(stage, done.load() + 1, queries.size());
-          ++done;
+          const RegionMatcher& matcher = own ? *own : *shared;
+          MatchStats stats;
+          if (Status st = matcher.match(R.corpus_query(q, qpoints), K, d, nullptr, q, 1, &stats); !st.ok())
+            fail(st.code(), st.message());
+          unmatched += stats.unmatched + stats.fallback;
+          fell += stats.fallback;
+          if (own) buffers = own->release();
         }
-      });
-      row.mean = mean_scores(per);
-      row.per_query = std::move(per);
-      for (std::size_t qi = 0; qi < queries.size(); ++qi)
-        for (std::size_t k = 0; k < kRecallLevels; ++k) row.precision[k] += prs[qi][k];
-      for (double& v : row.precision) v /= double(queries.size());
-      row.unmatched = unmatched.load();
-      row.fallback = fell.load();
-      progress(stage, queries.size(), queries.size());
-      return row;
-    };
-    for (Selection method : o.methods)
-      for (std::size_t K : o.ks) {
-        if ((method == Selection::centroid || method == Selection::oracle || method == Selection::predicted) && K != 1) continue;
-        // Only distinction depends on the protocol; the others are computed once and reported
-        // under each protocol asked for.
-        const bool per_protocol = method == Selection::distinction;
-        std::vector<EvaluationRow> made;
-        for (Protocol protocol : o.protocols) {
-          if (!per_protocol && !made.empty()) {
-            EvaluationRow copy = made.front();
-            copy.protocol = protocol;
-            made.push_back(std::move(copy));
-            continue;
-          }
-          const auto tr = Clock::now();
-          const std::string stage = std::string(selection_name(method)) + " K=" + std::to_string(K) + " " + protocol_name(protocol);
-          EvaluationRow row;
-          if (method == Selection::random && o.seeds > 1) {
-            // Every seed's row; the mean per query and overall, the spread of the row means.
-            std::vector<EvaluationRow> each;
-            for (std::size_t k = 0; k < o.seeds; ++k) {
-              R.set_seed(o.settings.seed + k);
-              each.push_back(run_row(method, K, protocol, stage + " seed " + std::to_string(o.settings.seed + k)));
-            }
-            R.set_seed(o.settings.seed);
-            row = average_rows(each);
-          } else {
-            row = run_row(method, K, protocol, stage);
-          }
-          row.seconds = seconds_since(tr);
-          made.push_back(std::move(row));
+        if ((o.settings.centroid_weight > 0 || o.settings.predicted_weight > 0) && method != Selection::centroid &&
+            method != Selection::predicted && method != Selection::oracle) {
+          std::vector<FusionPart> parts;
+          if (o.settings.centroid_weight > 0) parts.push_back({centroid.data() + q * c.n, o.settings.centroid_weight});
+          if (o.settings.predicted_weight > 0) parts.push_back({predicted.data() + q * c.n, o.settings.predicted_weight});
+          fuse(d, q, parts, tmp);
         }
-        for (EvaluationRow& r : made) rep.rows.push_back(std::move(r));
+        score_query(c, q, d, per[qi], prs[qi]);
+        if (o.keep_distances) {
+          d[q] = 0;
+          std::copy(d.begin(), d.end(), row.distances.begin() + std::ptrdiff_t(q * c.n));
+        }
+        if (wi == 0) progress(stage, done.load() + 1, queries.size());
+        ++done;
       }
+    });
+    row.mean = mean_scores(per);
+    row.per_query = std::move(per);
+    for (std::size_t qi = 0; qi < queries.size(); ++qi)
+      for (std::size_t k = 0; k < kRecallLevels; ++k) row.precision[k] += prs[qi][k];
+    for (double& v : row.precision) v /= double(queries.size());
+    row.unmatched = unmatched.load();
+    row.fallback = fell.load();
+    progress(stage, queries.size(), queries.size());
+    return row;
+  };
+  for (Selection method : o.methods)
+    for (std::size_t K : o.ks) {
+      if ((method == Selection::centroid || method == Selection::oracle || method == Selection::predicted) && K != 1) continue;
+      // Only distinction depends on the protocol; the others are computed once and reported
+      // under each protocol asked for.
+      const bool per_protocol = method == Selection::distinction;
+      std::vector<EvaluationRow> made;
+      for (Protocol protocol : o.protocols) {
+        if (!per_protocol && !made.empty()) {
+          EvaluationRow copy = made.front();
+          copy.protocol = protocol;
+          made.push_back(std::move(copy));
+          continue;
+        }
+        const auto tr = Clock::now();
+        const std::string stage = std::string(selection_name(method)) + " K=" + std::to_string(K) + " " + protocol_name(protocol);
+        EvaluationRow row;
+        if (method == Selection::random && o.seeds > 1) {
+          // Every seed's row; the mean per query and overall, the spread of the row means.
+          std::vector<EvaluationRow> each;
+          for (std::size_t k = 0; k < o.seeds; ++k) {
+            R.set_seed(o.settings.seed + k);
+            each.push_back(run_row(method, K, protocol, stage + " seed " + std::to_string(o.settings.seed + k)));
+          }
+          R.set_seed(o.settings.seed);
+          row = average_rows(each);
+        } else {
+          row = run_row(method, K, protocol, stage);
+        }
+        row.seconds = seconds_since(tr);
+        made.push_back(std::move(row));
+      }
+      for (EvaluationRow& r : made) rep.rows.push_back(std::move(r));
+    }
 }
 
 }  // namespace distinct::detail

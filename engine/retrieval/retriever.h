@@ -160,7 +160,15 @@ void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOpt
 void prepare_retriever(const RetrievalCorpus& c, Retriever& R, const EvaluationOptions& o,
                        const std::vector<std::vector<float>>& raw);
 
-// Whether o's rows need the corpus's descriptors (else profiles and scores suffice).
-bool evaluation_needs_descriptors(const EvaluationOptions& o);
+// What the rows of an evaluation need, from its methods, K, protocols and settings.
+struct EvaluationNeeds {
+  bool k2 = false;                  // a row with K >= 2
+  bool strict_distinction = false;  // distinction under the strict protocol
+  bool likelihood = false, saliency = false;
+  bool centroid = false;            // the centroid row or the centroid fusion
+  bool predicted = false;           // the predicted row or the predicted fusion
+  bool descriptors = false;         // the corpus's descriptors (else profiles and scores suffice)
+};
+EvaluationNeeds evaluation_needs(const EvaluationOptions& o);
 
 }  // namespace distinct::detail

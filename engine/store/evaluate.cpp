@@ -58,32 +58,26 @@ double seconds_since(Clock::time_point t) { return std::chrono::duration<double>
 Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
   return detail::guarded([&]() -> Result<EvaluationReport> {
     const auto t0 = Clock::now();
-    bool want_k2 = false;
     for (std::size_t k : o.ks) {
       if (k == 0) return Status(ErrorCode::invalid_argument, "K must be at least 1");
-      if (k > 1) want_k2 = true;
       if (k > o.settings.max_regions && o.settings.max_regions != 0)
         return Status(ErrorCode::invalid_argument, "K = " + std::to_string(k) + " is larger than the " +
                                                        std::to_string(o.settings.max_regions) + " regions selected per mesh");
     }
-    bool strict_distinction = false;
-    for (Selection m : o.methods)
-      for (Protocol p : o.protocols) strict_distinction |= m == Selection::distinction && p == Protocol::strict;
-    if (o.settings.search == CandidateSearch::flann && (want_k2 || o.settings.sqrt_descriptors) && strict_distinction)
+    const detail::EvaluationNeeds needs = detail::evaluation_needs(o);
+    if (o.settings.search == CandidateSearch::flann && (needs.k2 || o.settings.sqrt_descriptors) && needs.strict_distinction)
       return Status(ErrorCode::invalid_argument,
                     "--search flann needs one index per query under the strict protocol's distinction (its selection "
                     "leaves each query out): evaluate it with --protocol paper, or use --search exhaustive");
     if (o.methods.empty() || o.ks.empty() || o.protocols.empty())
       return Status(ErrorCode::invalid_argument, "nothing to evaluate: give methods, K and protocols");
-    bool want_likelihood = false;
-    for (Selection m : o.methods) want_likelihood |= m == Selection::likelihood;
     LoadWhat what;
     what.profiles = true;
-    what.descriptors = detail::evaluation_needs_descriptors(o);
+    what.descriptors = needs.descriptors;
     Corpus loaded = load_corpus(*impl_->db, impl_->path, o.parameter_set, o.classification, what);
     std::vector<std::vector<float>> raw;  // likelihood is of the descriptors as computed
     if (o.settings.sqrt_descriptors) {
-      if (want_likelihood) raw = loaded.desc;
+      if (needs.likelihood) raw = loaded.desc;
       for (auto& d : loaded.desc) detail::sqrt_all(d);
     }
     const Corpus& c = loaded;
@@ -91,8 +85,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     Retriever R(c, o.settings);
     detail::prepare_retriever(c, R, o, raw);
     raw.clear();
-    for (Selection m : o.methods)
-      if (m == Selection::saliency) R.set_saliency(region_saliency(*impl_->db, !impl_->read_only, c, o.settings.threads));
+    if (needs.saliency) R.set_saliency(region_saliency(*impl_->db, !impl_->read_only, c, o.settings.threads));
 
     EvaluationReport rep;
     rep.classification = c.classification;
@@ -139,10 +132,8 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
       tx.commit();
     }
     rep.load_seconds = seconds_since(t0);
-    bool want_centroid = o.settings.centroid_weight > 0;
-    for (Selection m : o.methods) want_centroid |= m == Selection::centroid;
     std::vector<float> centroid;
-    if (want_centroid) centroid = centroid_distances(*impl_->db, !impl_->read_only, c, std::max(1u, o.settings.threads));
+    if (needs.centroid) centroid = centroid_distances(*impl_->db, !impl_->read_only, c, std::max(1u, o.settings.threads));
     detail::EvaluationInputs in;
     in.centroid = &centroid;
     in.progress = o.progress;
