@@ -54,8 +54,7 @@ detail::RunRow fresh_run(const detail::Connection& db, const std::string& db_pat
   return runs.front();
 }
 
-}  // namespace
-
+// How parameter set `ps` samples and describes (its stored record).
 SetRecipe set_recipe(const detail::Connection& db, std::int64_t ps) {
   Statement s = db.prepare(detail::statement("parameter_set_record"));
   s.bind(1, ps);
@@ -67,6 +66,8 @@ SetRecipe set_recipe(const detail::Connection& db, std::int64_t ps) {
   return r;
 }
 
+}  // namespace
+
 Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std::int64_t ps_id,
                    const std::string& classification, const LoadWhat& what) {
   Corpus c;
@@ -74,6 +75,7 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
   c.ps = detail::resolve_parameter_set(db, ps_id);
   const detail::ClassificationInfo cf = detail::resolve_classification(db, classification);
   c.classification = cf.name;
+  c.classification_id = cf.id;
   c.P = c.ps.points;
   c.S = c.ps.scales.size();
   c.scales = c.ps.scales;

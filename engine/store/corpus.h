@@ -17,18 +17,18 @@
 
 namespace distinct::detail {
 
-// How the meshes of parameter set `ps` were sampled and described (its stored record).
+// How the meshes of a parameter set were sampled and described (its stored record).
 struct SetRecipe {
   SamplingOptions sampling;
   HsdOptions hsd;
 };
-SetRecipe set_recipe(const Connection& db, std::int64_t ps);
 
 // What retrieval reads from the store: the classified meshes with fresh descriptors of one
 // parameter set, in mesh id order.
 struct Corpus : RetrievalCorpus {
   ParameterSetInfo ps;
   std::string classification, db_path;
+  std::int64_t classification_id = 0;
   HsdOptions hsd;
   SamplingOptions sampling;
   std::vector<std::string> hashes, names, class_names;  // per mesh

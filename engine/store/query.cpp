@@ -47,7 +47,6 @@ using detail::Statement;
 using detail::Corpus;
 using detail::LoadWhat;
 using detail::load_corpus;
-using detail::set_recipe;
 using detail::SetRecipe;
 using detail::region_saliency;
 using detail::stored_centroids;
@@ -182,6 +181,7 @@ std::optional<TargetSet> read_target_set(const detail::Connection& db, const Tar
       return std::nullopt;
     set.selected[t].resize(k);
     set.values[t].resize(k);
+    T.start[t + 1] = T.start[t] + k;
     if (k == 0) continue;
     std::memcpy(set.selected[t].data(), regions.data(), regions.size());
     std::memcpy(set.values[t].data(), scores.data(), scores.size());
@@ -202,10 +202,8 @@ std::optional<TargetSet> read_target_set(const detail::Connection& db, const Tar
       T.desc[scales[a]].insert(T.desc[scales[a]].end(), d + a * k * dim, d + (a + 1) * k * dim);
       T.norm[scales[a]].insert(T.norm[scales[a]].end(), nm + a * k, nm + (a + 1) * k);
     }
-    T.start[t + 1] = T.start[t] + k;
   }
   if (t != n) return std::nullopt;
-  for (t = 0; t < n; ++t) T.start[t + 1] = T.start[t] + set.selected[t].size();
   return set;
 }
 
@@ -244,7 +242,7 @@ void write_target_set(detail::Connection& db, const TargetSetKey& key, const std
     for (std::size_t s : scales) {
       const float* d = T.desc[s].data() + first * T.dim;
       desc.insert(desc.end(), d, d + k * T.dim);
-      for (std::size_t j = 0; j < k; ++j) norms.push_back(squared_norm(d + j * T.dim, T.dim));
+      norms.insert(norms.end(), T.norm[s].begin() + std::ptrdiff_t(first), T.norm[s].begin() + std::ptrdiff_t(first + k));
     }
     put.reset();
     put.bind(1, id).bind(2, ids[t]);
@@ -259,7 +257,8 @@ void write_target_set(detail::Connection& db, const TargetSetKey& key, const std
 }
 
 // Every target's selection from the loaded corpus (regions, and the scores, descriptors or
-// saliency the method ranks by), with the selected regions' descriptors read region by region.
+// saliency the method ranks by), with the selected regions' descriptors read region by region
+// and their squared norms.
 TargetSet select_target_set(detail::Connection& db, bool writable, const Corpus& c, const RetrievalQuery& o,
                             const MatcherOptions& mo) {
   Retriever R(c, o.settings);
@@ -282,17 +281,17 @@ TargetSet select_target_set(detail::Connection& db, bool writable, const Corpus&
   T.desc.assign(c.S, {});
   for (std::size_t s : mo.scales) T.desc[s].resize(M * c.dim);
   T.points.resize(M);
-  Statement s = db.prepare(detail::statement("region_descriptors"));
+  Statement rd = db.prepare(detail::statement("region_descriptors"));
   for (std::size_t t = 0; t < c.n; ++t)
     for (std::size_t j = 0; j < set.selected[t].size(); ++j) {
       const std::size_t r = t * c.P + set.selected[t][j], row = T.start[t] + j;
       T.points[row] = Retriever::point(c.centres[r], c.normals[r], c.radius[t]);
-      s.reset();
-      s.bind(1, c.region_ids[r]);
+      rd.reset();
+      rd.bind(1, c.region_ids[r]);
       std::size_t got = 0;
-      while (s.step()) {
-        const std::size_t si = std::size_t(s.integer(0));
-        const auto blob = s.blob(1);
+      while (rd.step()) {
+        const std::size_t si = std::size_t(rd.integer(0));
+        const auto blob = rd.blob(1);
         if (si >= c.S || blob.size() != c.dim * sizeof(float))
           fail(ErrorCode::corruption, c.names[t] + ": descriptor rows do not match the parameter set");
         ++got;
@@ -300,6 +299,11 @@ TargetSet select_target_set(detail::Connection& db, bool writable, const Corpus&
       }
       if (got != c.S) fail(ErrorCode::corruption, c.names[t] + ": descriptors missing");
     }
+  T.norm.assign(c.S, {});
+  for (std::size_t s : mo.scales) {
+    T.norm[s].resize(M);
+    for (std::size_t j = 0; j < M; ++j) T.norm[s][j] = squared_norm(T.desc[s].data() + j * c.dim, c.dim);
+  }
   return set;
 }
 
@@ -324,11 +328,11 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   p.owner = owner;
   p.o = o;
   p.classification = c.classification;
-  p.classification_id = detail::resolve_classification(db, c.classification).id;
+  p.classification_id = c.classification_id;
   p.db_path = path;
   p.run_id = c.run_id;
   p.ps = c.ps;
-  p.recipe = set_recipe(db, c.ps.id);
+  p.recipe = {c.sampling, c.hsd};
   p.s1 = detail::scale_index(c.ps, o.settings.k1_scale);
   p.ids = c.ids;
   p.names = c.names;
