@@ -222,18 +222,19 @@ std::vector<std::vector<float>> vertex_saliencies(detail::Connection& db, bool w
   });
   for (const std::string& e : errors)
     if (!e.empty()) fail(ErrorCode::invalid_argument, e);
-  if (writable) {
-    detail::Transaction tx(db);
-    Statement del = db.prepare(detail::statement("delete_saliency")), put = db.prepare(detail::statement("put_saliency"));
-    for (std::size_t i = 0; i < n; ++i) {
-      if (fresh[i]) continue;
-      del.reset();
-      del.bind(1, ids[i]).run();
-      put.reset();
-      put.bind(1, ids[i]).bind(2, hashes[i]).bind_blob(3, vs[i].data(), vs[i].size() * sizeof(float)).run();
-    }
-    tx.commit();
-  }
+  if (writable)  // derived data: stored if the write lock is free now, never waited for
+    try_write_derived(db, [&] {
+      Transaction tx(db);
+      Statement del = db.prepare(statement("delete_saliency")), put = db.prepare(statement("put_saliency"));
+      for (std::size_t i = 0; i < n; ++i) {
+        if (fresh[i]) continue;
+        del.reset();
+        del.bind(1, ids[i]).run();
+        put.reset();
+        put.bind(1, ids[i]).bind(2, hashes[i]).bind_blob(3, vs[i].data(), vs[i].size() * sizeof(float)).run();
+      }
+      tx.commit();
+    });
   return vs;
 }
 

@@ -116,25 +116,25 @@ class Transaction {
 
 // Runs write() (which writes through `db`) unless another connection holds the write lock
 // now, and gives up quietly if it fails for want of room, permission or the lock (io_error):
-// for derived data a reader stores on the way (target sets, centroid descriptors), made
-// again when missing, which a query must neither wait for nor fail on. Other failures pass.
-// Returns whether it was written.
+// for derived data a reader stores on the way (target sets, centroid descriptors, saliency),
+// made again when missing, which a query must neither wait for nor fail on. Other failures
+// pass. Returns whether it was written. The connection's lock timeout is restored either way.
 template <class F>
 bool try_write_derived(Connection& db, F&& write) {
-  const double timeout = db.lock_timeout();
-  std::function<void()> on_wait = db.on_lock_wait();
+  struct Restore {
+    Connection& db;
+    double timeout;
+    std::function<void()> on_wait;
+    ~Restore() { db.set_lock_timeout(timeout, std::move(on_wait)); }
+  } restore{db, db.lock_timeout(), db.on_lock_wait()};
   db.set_lock_timeout(0, nullptr);
-  bool written = false;
   try {
     write();
-    written = true;
   } catch (const Failure& f) {
-    db.set_lock_timeout(timeout, std::move(on_wait));
     if (f.status.code() != ErrorCode::io_error) throw;
     return false;
   }
-  db.set_lock_timeout(timeout, std::move(on_wait));
-  return written;
+  return true;
 }
 
 }  // namespace distinct::detail
