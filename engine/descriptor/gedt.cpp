@@ -14,13 +14,12 @@
 #include <cmath>
 #include <cstdint>
 
+#include "util/clock.h"
 #include "util/failure.h"
 
 namespace distinct::detail {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 struct P3 {
   double x, y, z;

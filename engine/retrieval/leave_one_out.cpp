@@ -23,6 +23,7 @@
 
 #include "retrieval/retriever.h"
 #include "util/blas.h"
+#include "util/clock.h"
 #include "util/failure.h"
 #include "util/parallel.h"
 
@@ -31,8 +32,6 @@ namespace distinct::detail {
 namespace {
 
 constexpr float kInfF = std::numeric_limits<float>::infinity();
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // Ranks every other mesh by d (ties by index) and scores the list for query q.
 void score_query(const RetrievalCorpus& c, std::size_t q, const std::vector<float>& d, RetrievalScores& out,

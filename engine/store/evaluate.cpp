@@ -12,6 +12,7 @@
 #include "retrieval/retriever.h"
 #include "store/corpus.h"
 #include "store/database_impl.h"
+#include "util/clock.h"
 #include "util/failure.h"
 
 namespace distinct {
@@ -50,8 +51,8 @@ using detail::LoadWhat;
 using detail::region_saliency;
 using detail::Retriever;
 using detail::Statement;
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+using detail::Clock;
+using detail::seconds_since;
 
 }  // namespace
 

@@ -21,6 +21,7 @@
 #include "store/corpus.h"
 #include "store/database_impl.h"
 #include "util/blas.h"
+#include "util/clock.h"
 #include "util/failure.h"
 #include "util/huge_pages.h"
 #include "util/norms.h"
@@ -51,8 +52,8 @@ using detail::SetRecipe;
 using detail::region_saliency;
 using detail::stored_centroids;
 constexpr float kInfF = std::numeric_limits<float>::infinity();
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+using detail::Clock;
+using detail::seconds_since;
 
 }  // namespace
 

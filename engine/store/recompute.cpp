@@ -24,17 +24,18 @@
 #include "store/ann_store.h"
 #include "store/database_impl.h"
 #include "store/tables.h"
+#include "util/clock.h"
 #include "util/failure.h"
 #include "util/parallel.h"
 
 namespace distinct {
 
 using detail::fail;
-using Clock = std::chrono::steady_clock;
+using detail::Clock;
+using detail::seconds_since;
 
 namespace {
 
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 class Recompute {
  public:
