@@ -1,7 +1,8 @@
 // Transparent huge pages for large buffers filled once (Linux madvise(MADV_HUGEPAGE); the
 // default THP mode "madvise" backs only regions asked for). A one-off query copies ~70 MB of
-// target descriptors into fresh memory: with 4 KiB pages that is 17,000 page faults, ~50 ms of
-// a 250 ms process on a virtual machine (README "Queries from the store").
+// target descriptors into fresh memory: with 4 KiB pages, measured at 907 meshes, 19,900 page
+// faults per query and 100 ms to read the set; with huge pages 4,500 and 45 ms (README
+// "Queries from the store").
 #pragma once
 
 #include <cstddef>
