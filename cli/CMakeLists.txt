@@ -6,3 +6,28 @@ target_link_libraries(distinct_cli PRIVATE distinct CLI11::CLI11)
 # Header-only helpers shared with the engine (util/atomic_file.h: output files never half written).
 target_include_directories(distinct_cli PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 distinct_target_flags(distinct_cli)
+
+# `distinct-mpi`: recompute with the exact profiles over MPI ranks (README "Recompute over MPI"),
+# built where MPI is found (DISTINCT_MPI=AUTO), always (ON: MPI required) or never (OFF).
+set(DISTINCT_MPI AUTO CACHE STRING "Build distinct-mpi: AUTO (where MPI is found), ON or OFF")
+set_property(CACHE DISTINCT_MPI PROPERTY STRINGS AUTO ON OFF)
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API only: not the deprecated C++ bindings
+if(NOT DISTINCT_MPI STREQUAL "OFF")
+  if(DISTINCT_MPI STREQUAL "ON")
+    find_package(MPI REQUIRED COMPONENTS CXX)
+  else()
+    find_package(MPI COMPONENTS CXX)
+  endif()
+endif()
+set(DISTINCT_HAVE_MPI ${MPI_CXX_FOUND} PARENT_SCOPE)
+if(MPI_CXX_FOUND AND NOT DISTINCT_MPI STREQUAL "OFF")
+  add_executable(distinct_mpi mpi/main.cpp mpi/mpi_runner.cpp recompute.cpp output.cpp options.cpp)
+  set_target_properties(distinct_mpi PROPERTIES OUTPUT_NAME distinct-mpi)
+  target_link_libraries(distinct_mpi PRIVATE distinct CLI11::CLI11 MPI::MPI_CXX Threads::Threads)
+  target_include_directories(distinct_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/engine)
+  distinct_target_flags(distinct_mpi)
+  install(TARGETS distinct_mpi RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  message(STATUS "distinct-mpi: building with MPI ${MPI_CXX_VERSION}")
+else()
+  message(STATUS "distinct-mpi: not built (DISTINCT_MPI=${DISTINCT_MPI}, MPI found: ${MPI_CXX_FOUND})")
+endif()

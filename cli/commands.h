@@ -5,6 +5,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "distinct/profile_runner.h"
+
 namespace distinct::cli {
 
 void add_describe(CLI::App& app, int& exit_code);
@@ -15,7 +17,8 @@ void add_classify(CLI::App& app, int& exit_code);   // classify, relabel
 void add_inspect(CLI::App& app, int& exit_code);    // ls, classes, status
 void add_remove(CLI::App& app, int& exit_code);
 void add_sql(CLI::App& app, int& exit_code);
-void add_recompute(CLI::App& app, int& exit_code);
+// `runner`: who computes the exact profiles' chunks (distinct-mpi passes its MPI runner).
+void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner = nullptr);
 void add_demo(CLI::App& app, int& exit_code);
 void add_retrieval(CLI::App& app, int& exit_code);  // eval, query
 void add_export(CLI::App& app, int& exit_code);

@@ -8,7 +8,7 @@
 
 namespace distinct::cli {
 
-void add_recompute(CLI::App& app, int& exit_code) {
+void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
   const RecomputeOptions defaults;
   struct Args {
     std::string db, classification, measure;
@@ -57,7 +57,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_flag("--no-check", a->no_check,
                 "Skip reading every page for damage before writing (PRAGMA quick_check, ~1 s per GB cached)");
-  cmd->callback([a, &exit_code] {
+  cmd->callback([a, &exit_code, runner] {
     auto db = open_or_report(a->db, "recompute");
     if (!db) {
       exit_code = 1;
@@ -78,6 +78,7 @@ void add_recompute(CLI::App& app, int& exit_code) {
     o.neighbors = a->neighbors;
     o.checks = a->checks;
     if (a->index == "kdtree") o.ann.kind = AnnParams::Kind::kdtree;
+    o.runner = runner;
     Progress progress;
     o.progress = [&](const RecomputeProgress& p) { progress.update(p.done, p.total, p.stage); };
     Result<RecomputeReport> r = db->recompute(o);

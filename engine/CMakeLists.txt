@@ -45,6 +45,7 @@ add_library(distinct SHARED
   store/evaluate.cpp
   store/query.cpp
   distinction/profiles.cpp
+  distinction/profile_runner.cpp
   distinction/measures.cpp
   distinction/vertex_maps.cpp
   distinction/approximate.cpp

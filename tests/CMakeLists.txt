@@ -315,3 +315,19 @@ set_tests_properties(cli_eval_paired PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "random \\(2 seeds\\).*distinction \\(--plain\\).*distinction - distinction --plain K=3 strict.*distinction - random K=3 strict")
 add_test(NAME cli_query_fused COMMAND ${cli} query ${scratch}/demo/demo.db --mesh chair_00 --fused --top 1)
 set_tests_properties(cli_query_fused PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "1  chair_")
+
+# distinct-mpi with 2 ranks (README "Recompute over MPI"): bit-identical to one process, from
+# scratch and incrementally; a kill during a 2-rank run loses only uncommitted chunks.
+if(TARGET distinct_mpi)
+  set(mpi_work ${CMAKE_CURRENT_BINARY_DIR}/mpi_test)
+  set(mpi_args $<TARGET_FILE:distinct_cli> $<TARGET_FILE:distinct_mpi> ${MPIEXEC_EXECUTABLE} ${mpi_work})
+  add_test(NAME mpi_setup COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh setup ${mpi_args}
+    ${scratch}/demo/meshes ${scratch}/demo/classes.txt)
+  set_tests_properties(mpi_setup PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP mpidb TIMEOUT 600)
+  add_test(NAME mpi_identical COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh identical ${mpi_args})
+  add_test(NAME mpi_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh kill ${mpi_args})
+  # Not at once: each runs 2 ranks on this machine's 2 cores. OpenMPI's own allocations are
+  # not ours to free: no leak report for it under the sanitizers.
+  set_tests_properties(mpi_identical mpi_kill PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi TIMEOUT 900
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+endif()

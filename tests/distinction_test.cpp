@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "distinct/distinction.h"
+#include "distinct/profile_runner.h"
 #include "distinct/retrieval.h"
 #include "util/random.h"
 
@@ -113,6 +114,68 @@ TEST_CASE("cross profiles give both directions of a rectangular pair in one pass
   }
   std::vector<float> out(q.set.rows() * t.set.meshes()), wrong(5);
   CHECK(cross_distance_profiles(q.set, t.set, out, wrong).code() == ErrorCode::invalid_argument);
+}
+
+// Clusters of near-identical unit descriptors (512 dimensions, as stored): within a mesh the
+// rows differ by ~3e-3, so their squared distances to a query differ by about what the
+// product formula's rounding can move them, and the nearest by the product is often not the
+// nearest. Every path that computes a profile must give the nearest's distance, bit for bit.
+TEST_CASE("profiles of near-tied descriptors: the nearest's distance, the same on every path") {
+  constexpr std::size_t dim = 512;
+  const std::vector<std::size_t> sizes = {9, 4, 12, 7, 10, 3, 8};
+  RandomSet r = random_set(sizes, dim, 77);
+  detail::SplitMix64 rng(78);
+  std::vector<float> centre(dim);
+  for (float& v : centre) v = float(rng.uniform() - 0.5);
+  for (std::size_t i = 0; i < r.set.rows(); ++i) {
+    float* x = r.data.data() + i * dim;
+    double n = 0;
+    for (std::size_t k = 0; k < dim; ++k) {
+      x[k] = centre[k] + 1.3e-4f * float(rng.uniform() - 0.5);
+      n += double(x[k]) * x[k];
+    }
+    for (std::size_t k = 0; k < dim; ++k) x[k] = float(x[k] / std::sqrt(n));
+  }
+  const std::size_t m = r.set.meshes(), rows = r.set.rows();
+  std::vector<float> whole(rows * m);
+  REQUIRE(self_distance_profiles(r.set, whole).ok());
+  // Against the double-precision nearest: the product's pick alone is off by up to ~1e-4 here.
+  const std::vector<float> brute = brute_force(r.set, r.set);
+  double worst = 0;
+  for (std::size_t i = 0; i < rows; ++i)
+    for (std::size_t l = 0; l < m; ++l)
+      if (l != std::size_t(std::upper_bound(r.set.mesh_offsets.begin(), r.set.mesh_offsets.end(), i) -
+                           r.set.mesh_offsets.begin() - 1))
+        worst = std::max(worst, std::fabs(double(whole[i * m + l]) - brute[i * m + l]));
+  MESSAGE("near ties: worst difference from the double-precision nearest " << worst);
+  CHECK(worst < 1e-7);
+  // Other blockings, threads, symmetric chunks of 1 and 3 meshes, and the incremental path.
+  for (std::size_t block : {std::size_t(5), std::size_t(13)})
+    for (unsigned threads : {1u, 2u}) {
+      ProfileOptions o;
+      o.block_rows = block;
+      o.threads = threads;
+      std::vector<float> out(rows * m);
+      REQUIRE(self_distance_profiles(r.set, out, o).ok());
+      CHECK(out == whole);
+      for (std::size_t chunk : {std::size_t(1), std::size_t(3)}) {
+        std::vector<float> by_chunk(rows * m, -1.0f);
+        for (const SymmetricChunk& c : symmetric_chunks(m, chunk)) REQUIRE(compute_symmetric_chunk(r.set, c, o, by_chunk).ok());
+        CHECK(by_chunk == whole);
+      }
+      for (std::size_t l = 0; l < m; ++l) {
+        std::vector<float> out_rows, back;
+        const std::vector<std::size_t> members = {l};
+        REQUIRE(compute_cross_chunk(r.set, members, o, out_rows, back).ok());
+        const std::size_t r0 = r.set.mesh_offsets[l], n = r.set.mesh_offsets[l + 1] - r0;
+        bool same = true;
+        for (std::size_t i = 0; i < n; ++i)
+          for (std::size_t b = 0; b < m; ++b) same = same && (b == l || out_rows[i * m + b] == whole[(r0 + i) * m + b]);
+        for (std::size_t y = 0; y < rows; ++y)
+          if (y < r0 || y >= r0 + n) same = same && back[y] == whole[y * m + l];
+        CHECK_MESSAGE(same, "incremental rows of mesh " << l << " differ from the whole matrix's");
+      }
+    }
 }
 
 TEST_CASE("distinction is the DCG of the profile's ranking, unrankable gives NaN") {

@@ -3,8 +3,11 @@
 // OpenBLAS sgemm, then |q|^2 + |t|^2 - 2 G reduced to the minimum per target mesh inside the
 // block. Only one block of G per thread is ever held. For a set against itself each pair of
 // blocks is computed once and reduced both ways (rows per target mesh, columns per query
-// mesh), since distances are symmetric. The product locates each nearest descriptor; its
-// distance is then computed directly (see exact_distance). Threads take block pairs from a shared counter and
+// mesh), since distances are symmetric. The product only narrows down each nearest
+// descriptor: the value is the smallest directly computed distance (exact_distance) among the
+// candidates the product cannot tell apart from the nearest (see candidate_tolerance), so it
+// does not depend on how rows were blocked, nor on the path (from scratch, incremental,
+// other MPI ranks) that computed it. Threads take block pairs from a shared counter and
 // run single-threaded sgemm each, so that the reductions run in parallel too.
 #include <cblas.h>
 
@@ -66,13 +69,14 @@ Status check(const DescriptorSet& s, const char* what) {
 }
 
 // Index of the minimum of v[j] - 2 g[j] over j < n, with independent lanes so the loop
-// vectorizes without fast-math (ties: the lowest index).
-inline std::size_t lane_argmin(const float* v, const float* g, std::size_t n) {
+// vectorizes without fast-math (ties: the lowest index); `second` gets the second smallest
+// value (a tie with the minimum counts), +inf when n < 2.
+inline std::size_t lane_argmin(const float* v, const float* g, std::size_t n, float& second) {
   constexpr int W = 16;
-  float acc[W];
+  float acc[W], sec[W];
   std::uint32_t arg[W];
   for (int k = 0; k < W; ++k) {
-    acc[k] = kInf;
+    acc[k] = sec[k] = kInf;
     arg[k] = std::uint32_t(k);
   }
   std::size_t j = 0;
@@ -80,21 +84,29 @@ inline std::size_t lane_argmin(const float* v, const float* g, std::size_t n) {
     for (int k = 0; k < W; ++k) {
       const float x = v[j + k] - 2.0f * g[j + k];
       const bool better = x < acc[k];
+      sec[k] = std::min(sec[k], better ? acc[k] : x);
       acc[k] = better ? x : acc[k];
       arg[k] = better ? std::uint32_t(j + k) : arg[k];
     }
   float best = kInf;
   std::size_t where = 0;
+  int lane = -1;
   for (int k = 0; k < W; ++k)
     if (acc[k] < best || (acc[k] == best && arg[k] < where)) {
       best = acc[k];
       where = arg[k];
+      lane = k;
     }
+  second = kInf;
+  for (int k = 0; k < W; ++k) second = std::min(second, k == lane ? sec[k] : std::min(sec[k], acc[k]));
   for (; j < n; ++j) {
     const float x = v[j] - 2.0f * g[j];
     if (x < best) {
+      second = best;
       best = x;
       where = j;
+    } else {
+      second = std::min(second, x);
     }
   }
   return where;
@@ -118,11 +130,31 @@ inline float exact_distance(const float* a, const float* b, std::size_t d) {
   return float(std::sqrt(s));
 }
 
+// How far apart two candidates' product-formula values |t|^2 - 2 q.t may be and still be in
+// either order in truth: twice the worst-case rounding of the value (sgemm's dot product of
+// length d errs by at most about d u |q| |t| <= d u (|q|^2 + |t|^2) / 2, u = 2^-24; the
+// subtraction and the float norms add a few u), plus that of exact_distance itself. Every
+// candidate within it of the product's best gets its distance computed directly, so the
+// smallest direct distance is found whatever the product's rounding (which differs with the
+// block shapes sgemm is called on). `norms` bounds |q|^2 + |t|^2 over the candidates.
+inline float candidate_tolerance(std::size_t d, float norms) {
+  return float(4 * d + 8) * 0x1p-24f * norms;
+}
+
+std::vector<float> max_per_mesh(const DescriptorSet& s, const std::vector<float>& norms) {
+  std::vector<float> out(s.meshes(), 0.0f);
+  for (std::size_t l = 0; l < s.meshes(); ++l)
+    for (std::size_t r = s.mesh_offsets[l]; r < s.mesh_offsets[l + 1]; ++r) out[l] = std::max(out[l], norms[r]);
+  return out;
+}
+
 struct Job {
   const DescriptorSet& q;
   const DescriptorSet& t;
   const std::vector<float>& qn;
   const std::vector<float>& tn;
+  const std::vector<float>& qmax;      // largest squared norm per query mesh
+  const std::vector<float>& tmax;      // ... per target mesh
   const std::vector<std::size_t>& qb;  // query blocks (mesh starts)
   const std::vector<std::size_t>& tb;  // target blocks
   float* out;                          // q.rows() x t.meshes()
@@ -133,7 +165,7 @@ struct Job {
 
 // One block pair: query block a, target block b.
 void run_pair(const Job& job, std::size_t a, std::size_t b, std::vector<float>& g, std::vector<float>& colbest,
-              std::vector<std::uint32_t>& colarg) {
+              std::vector<std::uint32_t>& colarg, std::vector<float>& colsecond) {
   const DescriptorSet& q = job.q;
   const DescriptorSet& t = job.t;
   const std::size_t qm0 = job.qb[a], qm1 = job.qb[a + 1], tm0 = job.tb[b], tm1 = job.tb[b + 1];
@@ -157,17 +189,27 @@ void run_pair(const Job& job, std::size_t a, std::size_t b, std::vector<float>& 
         o[l] = kInf;
         continue;
       }
-      const std::size_t j = j0 + lane_argmin(job.tn.data() + c0 + j0, gi + j0, j1 - j0);
-      o[l] = exact_distance(qx + (r0 + i) * d, tx + (c0 + j) * d, d);
+      const float* tn = job.tn.data() + c0;
+      float second;
+      const std::size_t j = j0 + lane_argmin(tn + j0, gi + j0, j1 - j0, second);
+      const float* qi = qx + (r0 + i) * d;
+      float best = exact_distance(qi, tx + (c0 + j) * d, d);
+      const float limit = (tn[j] - 2.0f * gi[j]) + candidate_tolerance(d, job.qn[r0 + i] + job.tmax[l]);
+      if (second <= limit)  // another candidate the product cannot tell from the nearest (rare)
+        for (std::size_t k = j0; k < j1; ++k)
+          if (k != j && tn[k] - 2.0f * gi[k] <= limit) best = std::min(best, exact_distance(qi, tx + (c0 + k) * d, d));
+      o[l] = best;
     }
   }
   if (job.col_out == nullptr || (job.symmetric && a == b)) return;
   // Columns: for each target row, its nearest row of each query mesh (the transposed pairs).
   colbest.resize(rc);
+  colsecond.resize(rc);
   colarg.resize(rc);
   for (std::size_t k = qm0; k < qm1; ++k) {
     const std::size_t i0 = q.mesh_offsets[k] - r0, i1 = q.mesh_offsets[k + 1] - r0;
     std::fill(colbest.begin(), colbest.end(), kInf);
+    std::fill(colsecond.begin(), colsecond.end(), kInf);
     std::fill(colarg.begin(), colarg.end(), std::uint32_t(i0));
     for (std::size_t i = i0; i < i1; ++i) {
       const float* gi = g.data() + i * rc;
@@ -175,12 +217,26 @@ void run_pair(const Job& job, std::size_t a, std::size_t b, std::vector<float>& 
       for (std::size_t j = 0; j < rc; ++j) {
         const float x = ni - 2.0f * gi[j];
         const bool better = x < colbest[j];
+        colsecond[j] = std::min(colsecond[j], better ? colbest[j] : x);
         colbest[j] = better ? x : colbest[j];
         colarg[j] = better ? std::uint32_t(i) : colarg[j];
       }
     }
-    for (std::size_t j = 0; j < rc; ++j)
-      job.col_out[(c0 + j) * job.col_stride + k] = i0 == i1 ? kInf : exact_distance(tx + (c0 + j) * d, qx + (r0 + colarg[j]) * d, d);
+    if (i0 == i1) {
+      for (std::size_t j = 0; j < rc; ++j) job.col_out[(c0 + j) * job.col_stride + k] = kInf;
+      continue;
+    }
+    // The candidates within the tolerance of each column's best, by their direct distances.
+    for (std::size_t j = 0; j < rc; ++j) {
+      const float* tj = tx + (c0 + j) * d;
+      float best = exact_distance(tj, qx + (r0 + colarg[j]) * d, d);
+      const float limit = colbest[j] + candidate_tolerance(d, job.qmax[k] + job.tn[c0 + j]);
+      if (colsecond[j] <= limit)  // rare: walk the column
+        for (std::size_t i = i0; i < i1; ++i)
+          if (i != colarg[j] && job.qn[r0 + i] - 2.0f * g[i * rc + j] <= limit)
+            best = std::min(best, exact_distance(tj, qx + (r0 + i) * d, d));
+      job.col_out[(c0 + j) * job.col_stride + k] = best;
+    }
   }
 }
 
@@ -198,6 +254,8 @@ Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out,
   return detail::guarded([&]() -> Status {
     const std::vector<float> qn = squared_norms(q);
     const std::vector<float> tn = symmetric ? qn : squared_norms(t);
+    const std::vector<float> qmax = max_per_mesh(q, qn);
+    const std::vector<float> tmax = symmetric ? qmax : max_per_mesh(t, tn);
     const std::size_t chunk_end = std::min(o.chunk_end, q.meshes());
     const std::vector<std::size_t> qb = make_blocks(q, o.block_rows, o.chunk_begin, chunk_end);
     const std::vector<std::size_t> tb = symmetric ? qb : make_blocks(t, o.block_rows);
@@ -206,17 +264,17 @@ Status run(const DescriptorSet& q, const DescriptorSet& t, std::span<float> out,
       if (symmetric && (qb[a] < o.chunk_begin || qb[a] >= chunk_end)) continue;
       for (std::size_t b = symmetric ? a : 0; b + 1 < tb.size(); ++b) pairs.emplace_back(a, b);
     }
-    const Job job{q, t, qn, tn, qb, tb, out.data(),
+    const Job job{q, t, qn, tn, qmax, tmax, qb, tb, out.data(),
                   symmetric ? out.data() : cross ? reverse.data() : nullptr,
                   symmetric ? t.meshes() : q.meshes(), symmetric};
     const detail::SingleThreadedBlas single_threaded_blas;
     struct alignas(64) Scratch {  // per worker, on its own cache line
-      std::vector<float> g, colbest;
+      std::vector<float> g, colbest, colsecond;
       std::vector<std::uint32_t> colarg;
     };
     std::vector<Scratch> scratch(std::max(1u, o.threads));
     detail::parallel_for(pairs.size(), o.threads, 1, [&](std::size_t p, std::size_t, unsigned w) {
-      run_pair(job, pairs[p].first, pairs[p].second, scratch[w].g, scratch[w].colbest, scratch[w].colarg);
+      run_pair(job, pairs[p].first, pairs[p].second, scratch[w].g, scratch[w].colbest, scratch[w].colarg, scratch[w].colsecond);
     });
     return Status();
   });

@@ -20,6 +20,7 @@
 #include <cstring>
 #include <future>
 
+#include "distinct/profile_runner.h"
 #include "distinction/pair_cover.h"
 #include "store/ann_store.h"
 #include "store/database_impl.h"
@@ -129,22 +130,26 @@ class Recompute {
   }
 
   // Computes and stores the pairs of one scale that involve the meshes `d` (a cover of the
-  // stale pairs; dirty[l] marks its members), writing them into `prof` too.
+  // stale pairs; dirty[l] marks its members), writing them into `prof` too. The chunks are
+  // computed by the options' ProfileRunner (this process unless distinct-mpi gives its own);
+  // each is stored here, in chunk order, as the runner hands it back.
   Status compute_profiles(std::size_t scale, const std::vector<std::size_t>& d, const std::vector<char>& dirty,
                           std::vector<float>& prof) {
-    const std::size_t m = meshes_.size(), points = ps_.points, dim = ps_.dimension;
+    const std::size_t m = meshes_.size(), points = ps_.points;
     auto t_read = Clock::now();
     const DescriptorSet set = load_descriptors(scale);
     report_.descriptor_read_seconds += seconds_since(t_read);
     detail::ProfileWriter put(db_, ps_.id, scale, meshes_);
+    ProfileRunner local;
+    ProfileRunner& runner = o_.runner ? *o_.runner : local;
     ProfileOptions po;
     po.threads = o_.threads;
     const std::size_t chunk = std::max<std::size_t>(1, o_.chunk_meshes);
     const std::string stage = "profiles scale " + std::to_string(ps_.scales[scale]);
-    const bool from_scratch = d.size() + 1 >= m;
-    const std::size_t chunks = ((from_scratch ? m : d.size()) + chunk - 1) / chunk;
     const std::size_t before = put.written();
-    if (from_scratch) {
+    double stored_seconds = 0;  // time inside the ready callbacks: not the kernel's
+    const auto t_run = Clock::now();
+    if (d.size() + 1 >= m) {
       // From scratch (the cover of all pairs holds all meshes but one, and every pair has one
       // of them): symmetric chunks over all meshes, each pair of blocks once. (Taking the
       // cross path here computed every pair from both sides: twice the kernel time.) Chunk c
@@ -157,11 +162,12 @@ class Recompute {
       // meanwhile) while the kernel computes chunk c + 1, which writes only rows of later
       // meshes: the writes overlap the kernel instead of following it (SHREC07: 4.8 s of
       // writes, of which the kernel waited 0.2 s). Progress is reported on the calling thread.
+      const std::vector<SymmetricChunk> chunks = symmetric_chunks(m, chunk);
       std::future<void> writing;
-      auto write_chunk = [&](std::size_t begin, std::size_t end) {
+      auto write_chunk = [&](SymmetricChunk c) {
         const auto t_write = Clock::now();
         detail::Transaction tx(db_);
-        for (std::size_t a = begin; a < end; ++a) put.put_mesh(a, prof.data() + a * points * m, points);
+        for (std::size_t a = c.begin; a < c.end; ++a) put.put_mesh(a, prof.data() + a * points * m, points);
         tx.commit();
         report_.profile_write_seconds += seconds_since(t_write);
       };
@@ -169,65 +175,58 @@ class Recompute {
         const auto t_wait = Clock::now();
         writing.get();
         report_.profile_write_wait_seconds += seconds_since(t_wait);
-        if (o_.progress) o_.progress({stage, done, chunks});
+        if (o_.progress) o_.progress({stage, done, chunks.size()});
       };
-      for (std::size_t c = 0; c < chunks; ++c) {
-        po.chunk_begin = c * chunk;
-        po.chunk_end = std::min(m, (c + 1) * chunk);
-        auto t_kernel = Clock::now();
-        Status st = self_distance_profiles(set, prof, po);
-        report_.kernel_seconds += seconds_since(t_kernel);
+      Status st = runner.symmetric(set, chunks, po, prof, [&](std::size_t c) -> Status {
+        const auto t_ready = Clock::now();
         if (writing.valid()) wait_for_write(c);
-        if (!st.ok()) return st;
-        writing = std::async(std::launch::async, write_chunk, po.chunk_begin, po.chunk_end);
-      }
-      wait_for_write(chunks);
+        writing = std::async(std::launch::async, write_chunk, chunks[c]);
+        stored_seconds += seconds_since(t_ready);
+        return {};
+      });
+      const auto t_last = Clock::now();
+      if (writing.valid()) wait_for_write(chunks.size());  // also when the runner failed: no write left running
+      stored_seconds += seconds_since(t_last);
+      if (!st.ok()) return st;
     } else {
       // Incremental: pairs of the dirty meshes with everything, chunk by chunk; both
       // directions come from one pass (the dirty rows of `back` are not needed: pairs among
       // dirty meshes are rows of their own chunk's `out`).
-      std::vector<float> chunk_buf, out, back;
-      for (std::size_t c = 0; c < chunks; ++c) {
-        const std::vector<std::size_t> members(d.begin() + std::ptrdiff_t(c * chunk),
-                                               d.begin() + std::ptrdiff_t(std::min(d.size(), (c + 1) * chunk)));
-        DescriptorSet cs;
-        cs.dimension = dim;
-        chunk_buf.resize(members.size() * points * dim);
-        cs.mesh_offsets = {0};
-        for (std::size_t k = 0; k < members.size(); ++k) {
-          std::memcpy(chunk_buf.data() + k * points * dim, x_.data() + members[k] * points * dim, points * dim * sizeof(float));
-          cs.mesh_offsets.push_back((k + 1) * points);
-        }
-        cs.data = chunk_buf;
-        out.assign(cs.rows() * m, 0.0f);
-        back.assign(set.rows() * cs.meshes(), 0.0f);
-        auto t_kernel = Clock::now();
-        if (Status st = cross_distance_profiles(cs, set, out, back, po); !st.ok()) return st;
-        report_.kernel_seconds += seconds_since(t_kernel);
+      std::vector<std::vector<std::size_t>> members;
+      for (std::size_t b = 0; b < d.size(); b += chunk)
+        members.emplace_back(d.begin() + std::ptrdiff_t(b), d.begin() + std::ptrdiff_t(std::min(d.size(), b + chunk)));
+      Status st = runner.cross(set, members, po,
+                               [&](std::size_t c, std::span<const float> out, std::span<const float> back) -> Status {
+        const auto t_ready = Clock::now();
+        const std::vector<std::size_t>& mem = members[c];
         // Into the matrix, then stored from it (as the from-scratch path stores its rows).
-        for (std::size_t k = 0; k < members.size(); ++k)
+        for (std::size_t k = 0; k < mem.size(); ++k)
           for (std::size_t p = 0; p < points; ++p) {
-            float* row = prof.data() + (members[k] * points + p) * m;
+            float* row = prof.data() + (mem[k] * points + p) * m;
             const float* from = out.data() + (k * points + p) * m;
             for (std::size_t b = 0; b < m; ++b)
-              if (b != members[k]) row[b] = from[b];
+              if (b != mem[k]) row[b] = from[b];
           }
         for (std::size_t y = 0; y < m; ++y)
           if (!dirty[y])
             for (std::size_t p = 0; p < points; ++p)
-              for (std::size_t k = 0; k < members.size(); ++k)
-                prof[(y * points + p) * m + members[k]] = back[(y * points + p) * members.size() + k];
+              for (std::size_t k = 0; k < mem.size(); ++k)
+                prof[(y * points + p) * m + mem[k]] = back[(y * points + p) * mem.size() + k];
         const auto t_write = Clock::now();
         detail::Transaction tx(db_);
-        for (std::size_t a : members) put.put_mesh(a, prof.data() + a * points * m, points);
+        for (std::size_t a : mem) put.put_mesh(a, prof.data() + a * points * m, points);
         for (std::size_t y = 0; y < m; ++y)
           if (!dirty[y])
-            for (std::size_t a : members) put.put(y, a, prof.data() + y * points * m + a, m, points);
+            for (std::size_t a : mem) put.put(y, a, prof.data() + y * points * m + a, m, points);
         tx.commit();
         report_.profile_write_seconds += seconds_since(t_write);
-        if (o_.progress) o_.progress({stage, c + 1, chunks});
-      }
+        if (o_.progress) o_.progress({stage, c + 1, members.size()});
+        stored_seconds += seconds_since(t_ready);
+        return {};
+      });
+      if (!st.ok()) return st;
     }
+    report_.kernel_seconds += seconds_since(t_run) - stored_seconds;
     report_.pairs_computed += put.written() - before;
     return {};
   }

@@ -17,6 +17,7 @@
 #include "distinct/descriptor.h"
 #include "distinct/distinction.h"
 #include "distinct/evaluation.h"
+#include "distinct/profile_runner.h"
 #include "distinct/status.h"
 
 namespace distinct {
@@ -195,6 +196,9 @@ struct RecomputeOptions {
   unsigned threads = 2;
   bool check_integrity = true;      // PRAGMA quick_check before writing: corruption if damaged
   std::function<void(const RecomputeProgress&)> progress;
+  // Who computes the exact profiles' chunks (distinct/profile_runner.h); null: this process.
+  // Not owned; distinct-mpi passes its MPI runner. Approximate runs do not use it.
+  ProfileRunner* runner = nullptr;
 };
 
 struct RecomputeReport {

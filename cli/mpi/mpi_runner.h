@@ -1,0 +1,73 @@
+// The profile chunks of an exact recompute spread over MPI ranks (README "Recompute over
+// MPI"; the chunks and the kernel are distinct/profile_runner.h's, paper Sec. 3.3).
+//
+// Rank 0 runs the recompute and is the only process that opens the database: it reads the
+// descriptors and the stored profiles, decides what is stale, broadcasts each scale's
+// descriptors and chunk plan, computes its own share of the chunks, receives the others'
+// (a receiver thread: the only thread calling MPI meanwhile), and hands every chunk to the
+// recompute in chunk order, which commits it. Chunk c is computed by rank c mod N, each with
+// the same kernel call as one process makes, so the results are bit-identical to a
+// single-process recompute (tested) and do not depend on N.
+//
+// Waiting ranks poll (MPI_Test and a short sleep) instead of spinning in MPI's blocking calls,
+// so that a rank waiting for work leaves its core to the ranks that compute (OpenMPI's blocking
+// calls busy-wait).
+#pragma once
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "distinct/profile_runner.h"
+
+namespace distinct::mpi {
+
+// What one rank did, for the per-rank report.
+struct RankTimes {
+  double kernel_seconds = 0;   // computing its chunks
+  double send_seconds = 0;     // handing results to rank 0 (waiting for it to take them)
+  double wait_seconds = 0;     // rank 0: waiting for other ranks' chunks; others: waiting for work
+  double chunks = 0;
+  double bytes_sent = 0;       // results sent to rank 0
+};
+
+class MpiRunner : public ProfileRunner {
+ public:
+  // `threads_cap`: at most this many kernel threads per rank (its share of its node's cores).
+  MpiRunner(MPI_Comm comm, unsigned threads_cap);
+  ~MpiRunner() override;
+
+  Status symmetric(const DescriptorSet& set, const std::vector<SymmetricChunk>& chunks, const ProfileOptions& options,
+                   std::span<float> prof, const std::function<Status(std::size_t)>& ready) override;
+  Status cross(const DescriptorSet& set, const std::vector<std::vector<std::size_t>>& members,
+               const ProfileOptions& options,
+               const std::function<Status(std::size_t, std::span<const float>, std::span<const float>)>& ready) override;
+
+  // Rank 0: ends the workers' loops (call once the recompute returned). False when a phase
+  // ended early (an error on rank 0 or a rank): the workers may still be sending, and the
+  // caller must MPI_Abort instead.
+  bool finish();
+  // Ranks > 0: computes what rank 0 sends until finish().
+  void serve();
+  // Every rank: the per-rank report, gathered on rank 0 (empty elsewhere). Call after finish/serve.
+  std::vector<RankTimes> gather_times();
+
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+
+ private:
+  MPI_Comm comm_;
+  int rank_ = 0, size_ = 1;
+  unsigned threads_cap_;
+  bool broken_ = false;        // a phase ended early on rank 0
+  std::thread receiver_;       // left running only when broken_
+  RankTimes times_;
+  // Worker state of the current job.
+  std::vector<float> data_;
+  std::vector<std::size_t> offsets_;
+};
+
+}  // namespace distinct::mpi

@@ -1,0 +1,68 @@
+// The chunks of an exact recompute's profiles (paper Sec. 3.3) and the runner that computes
+// them in this process (distinct/profile_runner.h). distinct-mpi's runner (cli/mpi/) computes
+// the same chunks with the same two functions on other ranks.
+#include "distinct/profile_runner.h"
+
+#include <algorithm>
+#include <cstring>
+
+namespace distinct {
+
+std::vector<SymmetricChunk> symmetric_chunks(std::size_t meshes, std::size_t chunk) {
+  chunk = std::max<std::size_t>(1, chunk);
+  std::vector<SymmetricChunk> out;
+  for (std::size_t b = 0; b < meshes; b += chunk) out.push_back({b, std::min(meshes, b + chunk)});
+  return out;
+}
+
+Status compute_symmetric_chunk(const DescriptorSet& set, SymmetricChunk c, const ProfileOptions& options,
+                               std::span<float> prof) {
+  if (c.begin >= c.end || c.end > set.meshes())
+    return Status(ErrorCode::invalid_argument, "profile chunk outside the descriptor set's meshes");
+  ProfileOptions po = options;
+  po.chunk_begin = c.begin;
+  po.chunk_end = c.end;
+  return self_distance_profiles(set, prof, po);
+}
+
+Status compute_cross_chunk(const DescriptorSet& set, std::span<const std::size_t> members,
+                           const ProfileOptions& options, std::vector<float>& out, std::vector<float>& back) {
+  const std::size_t dim = set.dimension;
+  std::vector<float> rows;
+  DescriptorSet cs;
+  cs.dimension = dim;
+  cs.mesh_offsets = {0};
+  for (std::size_t l : members) {
+    if (l >= set.meshes()) return Status(ErrorCode::invalid_argument, "profile chunk member outside the descriptor set");
+    const std::size_t r0 = set.mesh_offsets[l], r1 = set.mesh_offsets[l + 1];
+    rows.insert(rows.end(), set.data.begin() + std::ptrdiff_t(r0 * dim), set.data.begin() + std::ptrdiff_t(r1 * dim));
+    cs.mesh_offsets.push_back(cs.mesh_offsets.back() + (r1 - r0));
+  }
+  cs.data = rows;
+  out.assign(cs.rows() * set.meshes(), 0.0f);
+  back.assign(set.rows() * cs.meshes(), 0.0f);
+  return cross_distance_profiles(cs, set, out, back, options);
+}
+
+Status ProfileRunner::symmetric(const DescriptorSet& set, const std::vector<SymmetricChunk>& chunks,
+                                const ProfileOptions& options, std::span<float> prof,
+                                const std::function<Status(std::size_t)>& ready) {
+  for (std::size_t c = 0; c < chunks.size(); ++c) {
+    if (Status s = compute_symmetric_chunk(set, chunks[c], options, prof); !s.ok()) return s;
+    if (Status s = ready(c); !s.ok()) return s;
+  }
+  return {};
+}
+
+Status ProfileRunner::cross(const DescriptorSet& set, const std::vector<std::vector<std::size_t>>& members,
+                            const ProfileOptions& options,
+                            const std::function<Status(std::size_t, std::span<const float>, std::span<const float>)>& ready) {
+  std::vector<float> out, back;
+  for (std::size_t c = 0; c < members.size(); ++c) {
+    if (Status s = compute_cross_chunk(set, members[c], options, out, back); !s.ok()) return s;
+    if (Status s = ready(c, out, back); !s.ok()) return s;
+  }
+  return {};
+}
+
+}  // namespace distinct

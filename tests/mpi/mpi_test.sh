@@ -1,0 +1,125 @@
+#!/usr/bin/env bash
+# distinct-mpi (README "Recompute over MPI"), run by ctest with 2 ranks:
+#   mpi_test.sh setup     DISTINCT DISTINCT_MPI MPIEXEC WORK MESHES CLASSES
+#   mpi_test.sh identical DISTINCT DISTINCT_MPI MPIEXEC WORK
+#   mpi_test.sh kill      DISTINCT DISTINCT_MPI MPIEXEC WORK
+# setup: a 24-mesh database (4 per demo class, 64 points) without profiles or runs.
+# identical: a 2-rank recompute equals the single-process one bit for bit (profile bytes,
+#   scores, vertex maps), from scratch and after an added mesh, a removed one and a relabel.
+# kill: a 2-rank run killed (first one rank, then the whole mpirun) keeps what it committed
+#   and opens sound; resumed with 2 ranks and with 1 process it completes to the very result
+#   of an uninterrupted single-process recompute.
+set -euo pipefail
+what=$1 distinct=$2 distinct_mpi=$3 mpiexec=$4 work=$5
+mpi=("$mpiexec" -np 2 --oversubscribe)
+[ "$(id -u)" -eq 0 ] && mpi+=(--allow-run-as-root)
+base=$work/base.db
+
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+# Same profiles (bytes), scores (exact REAL equality, NULLs alike) and vertex maps.
+same() {
+  local a=$1 b=$2 d
+  d=$(sqlite3 "$a" "attach '$b' as o;
+    select (select count(*) from profiles) - (select count(*) from o.profiles);
+    select count(*) from (select parameter_set_id, scale_index, mesh_id, target_id, mesh_hash, target_hash, distances
+      from profiles except select parameter_set_id, scale_index, mesh_id, target_id, mesh_hash, target_hash, distances
+      from o.profiles);
+    select (select count(*) from distinctions) - (select count(*) from o.distinctions);
+    select count(*) from distinctions x join o.distinctions y using (region_id, scale_index)
+      where x.value is not y.value;
+    select (select count(*) from vertex_maps) - (select count(*) from o.vertex_maps);
+    select count(*) from (select mesh_id, scale_index, vertex_values from vertex_maps
+      except select mesh_id, scale_index, vertex_values from o.vertex_maps);" | tr '\n' ' ')
+  [ "$d" = "0 0 0 0 0 0 " ] || fail "$a and $b differ (profile rows, profiles differing, score rows, scores differing, map rows, maps differing: $d)"
+  local n
+  n=$(sqlite3 "$a" "select count(*) from profiles; select count(*) from distinctions where value is not null;" | tr '\n' ' ')
+  echo "same: $a $b ($n profile rows, scores)"
+}
+
+serial() { "$distinct" recompute "$1" --chunk-meshes 2 >/dev/null; }
+ranks() { "${mpi[@]}" "$distinct_mpi" recompute "$1" --chunk-meshes 2 --threads 1; }
+
+case $what in
+setup)
+  meshes=$6 classes=$7
+  rm -rf "$work" && mkdir -p "$work/meshes"
+  for c in $(awk '{print $2}' "$classes" | sort -u); do
+    for m in $(awk -v c="$c" '$2 == c {print $1}' "$classes" | head -4); do cp "$meshes/$m.off" "$work/meshes/"; done
+  done
+  for m in $(awk -v c=cup '$2 == c {print $1}' "$classes" | sed -n 5p); do cp "$meshes/$m.off" "$work/extra.off"; done
+  awk 'NR == FNR {keep[$1] = 1; next} ($1 in keep)' <(ls "$work/meshes" | sed 's/[.]off$//') "$classes" >"$work/classes.txt"
+  "$distinct" init "$base" >/dev/null
+  "$distinct" ingest "$base" "$work/meshes" -n 64 >/dev/null
+  "$distinct" classify "$base" --list "$work/classes.txt" --name demo
+  ;;
+identical)
+  cp "$base" "$work/serial.db" && cp "$base" "$work/ranks.db"
+  serial "$work/serial.db"
+  ranks "$work/ranks.db"
+  same "$work/serial.db" "$work/ranks.db"
+  # Incremental steps, each with ranks against the same step in one process.
+  for step in add remove relabel; do
+    for db in serial ranks; do
+      case $step in
+      add) "$distinct" ingest "$work/$db.db" "$work/extra.off" >/dev/null
+           "$distinct" relabel "$work/$db.db" extra cup --classification demo >/dev/null ;;
+      remove) "$distinct" remove "$work/$db.db" "$(awk 'NR == 1 {print $1}' "$work/classes.txt")" >/dev/null ;;
+      relabel) "$distinct" relabel "$work/$db.db" "$(awk 'NR == 2 {print $1}' "$work/classes.txt")" hammer \
+                 --classification demo >/dev/null ;;
+      esac
+    done
+    serial "$work/serial.db"
+    out=$(ranks "$work/ranks.db")
+    echo "$step with 2 ranks: $out"
+    same "$work/serial.db" "$work/ranks.db"
+  done
+  # The ranks computed only what was missing: the relabel computed no profile pair.
+  echo "$out" | grep -q "^24 meshes: 0 profile pairs computed" || fail "the relabel recomputed profiles: $out"
+  ;;
+kill)
+  cp "$base" "$work/reference.db"
+  serial "$work/reference.db"
+  total=$(sqlite3 "$work/reference.db" "select count(*) from profiles")
+  # Kills `victim` (rank1: that rank's process; all: mpirun and every rank) once the run has
+  # committed some profiles and not all.
+  killed_run() {
+    local db=$1 victim=$2 n=0 pid
+    rm -f "$work/run.log"
+    DISTINCT_MPI_TEST_DELAY_MS=150 setsid "${mpi[@]}" -x DISTINCT_MPI_TEST_DELAY_MS "$distinct_mpi" recompute "$db" \
+      --chunk-meshes 2 --threads 1 >"$work/run.log" 2>&1 &
+    local group=$!
+    for _ in $(seq 1 600); do
+      n=$(sqlite3 "$db" "select count(*) from profiles" 2>/dev/null || echo 0)
+      [ "$n" -gt 0 ] && break
+      sleep 0.05
+    done
+    [ "$n" -gt 0 ] || fail "no profile was committed in 30 s: $(cat "$work/run.log")"
+    if [ "$victim" = rank1 ]; then
+      pid=""
+      for p in $(pgrep -f "distinct-mpi recompute $db" || true); do
+        tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx OMPI_COMM_WORLD_RANK=1 && pid=$p
+      done
+      [ -n "$pid" ] || fail "rank 1 not found"
+      kill -9 "$pid"
+    else
+      kill -9 -- "-$group"
+    fi
+    wait "$group" && fail "the run ended normally: it was not killed (its log: $(cat "$work/run.log"))"
+    sleep 0.5  # mpirun's clean-up of the other rank
+    n=$(sqlite3 "$db" "select count(*) from profiles")
+    [ "$n" -gt 0 ] && [ "$n" -lt "$total" ] || fail "after the kill $n of $total profile rows (expected some, not all)"
+    [ "$(sqlite3 "$db" "pragma quick_check")" = ok ] || fail "$db is damaged after the kill"
+    echo "killed ($victim) with $n of $total profile rows committed"
+  }
+  cp "$base" "$work/a.db"
+  killed_run "$work/a.db" rank1
+  ranks "$work/a.db"
+  same "$work/reference.db" "$work/a.db"
+  cp "$base" "$work/b.db"
+  killed_run "$work/b.db" all
+  serial "$work/b.db"
+  same "$work/reference.db" "$work/b.db"
+  ;;
+*) fail "unknown case $what" ;;
+esac
