@@ -159,6 +159,11 @@ SELECT vertices, CASE WHEN ?2 THEN triangles END FROM meshes WHERE id = ?1;
 -- name: profiles_of_scale
 SELECT mesh_id, target_id, distances, mesh_hash, target_hash FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2;
 
+-- One mesh's stored profile rows (a primary-key range): a relabel re-ranks a few meshes' rows.
+-- name: profiles_of_mesh
+SELECT target_id, distances, mesh_hash, target_hash FROM profiles
+WHERE parameter_set_id = ?1 AND scale_index = ?2 AND mesh_id = ?3;
+
 -- A plain INSERT after deleting the old row, not INSERT OR REPLACE: with foreign keys on, a
 -- REPLACE needs a statement journal, which copied a 16 KB page per row and tripled the cost.
 -- name: put_profile
@@ -183,7 +188,7 @@ DELETE FROM profiles WHERE (parameter_set_id, scale_index) IN (SELECT ps.id, s.k
   AND mesh_id IN (SELECT id FROM meshes) AND target_id = ?1;
 
 -- name: find_run
-SELECT id, classification_version, meshes_fingerprint, sigma, method, neighbors FROM distinction_runs
+SELECT id, classification_version, meshes_fingerprint, sigma, method, neighbors, labels FROM distinction_runs
 WHERE parameter_set_id = ?1 AND classification_id = ?2 AND measure = ?3 AND method = ?4 AND neighbors = ?5;
 
 -- name: runs_of
@@ -194,11 +199,11 @@ ORDER BY run.computed_at DESC, run.id DESC;
 
 -- name: insert_run
 INSERT INTO distinction_runs (parameter_set_id, classification_id, measure, classification_version,
-                              meshes_fingerprint, sigma, method, neighbors)
-VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8);
+                              meshes_fingerprint, sigma, method, neighbors, labels)
+VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?10);
 
 -- name: update_run
-UPDATE distinction_runs SET classification_version = ?4, meshes_fingerprint = ?5, sigma = ?6,
+UPDATE distinction_runs SET classification_version = ?4, meshes_fingerprint = ?5, sigma = ?6, labels = ?10,
   computed_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
 WHERE id = ?9;
 

@@ -145,6 +145,19 @@ TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel,
   CHECK(r.scores_written < r.scores);
   CHECK(r.vertex_maps_written > 0);
   CHECK(r.vertex_maps_written <= (9 - 3) * 2);
+  // ... and only theirs are read and ranked (the run recorded the labels it was ranked with):
+  // the 5 mugs (s2 among them) and the 2 tori left, not the 2 cups.
+  CHECK(r.rows_ranked == 7 * 6 * 2);
+  CHECK(r.scores == 9 * 6 * 2);
+  // Into a new class and back: the meshes of the two classes involved (s1; s7, the other cup).
+  REQUIRE(db->relabel("kinds", "s1", "plate").ok());
+  r = db->recompute(in("kinds")).value();
+  CHECK(r.rows_ranked == 2 * 6 * 2);
+  CHECK(r.unrankable == 2 * 6 * 2);  // each now alone in its class
+  REQUIRE(db->relabel("kinds", "s1", "cup").ok());
+  r = db->recompute(in("kinds")).value();
+  CHECK(r.rows_ranked == 2 * 6 * 2);
+  CHECK(r.unrankable == 0);
   // A new classification: no distance work.
   db->classify("coarse", kinds({0, 1, 2, 3, 5, 6, 7, 8, 9}, {{0, "vessel"}, {1, "vessel"}, {3, "vessel"}, {6, "vessel"},
                                                              {7, "vessel"}, {9, "vessel"}, {2, "ring"}, {5, "ring"}, {8, "ring"}}))

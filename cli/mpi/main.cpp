@@ -11,7 +11,9 @@
 // `distinct`'s; a failure inside a running phase ends every rank (MPI_Abort) after rank 0 has
 // reported it, and the database keeps every chunk committed before it.
 #include <mpi.h>
+#include <sched.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -60,8 +62,17 @@ int main(int argc, char** argv) {
     MPI_Finalize();
     return 1;
   }
+  // Each rank's threads: its share of its node's cores, and no more than the cores it may run
+  // on (mpirun binds each of 2 or fewer ranks to one core unless told --bind-to none).
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-  distinct::mpi::MpiRunner runner(MPI_COMM_WORLD, std::max(1u, cores / unsigned(ranks_on_node(MPI_COMM_WORLD))));
+  const unsigned share = std::max(1u, cores / unsigned(ranks_on_node(MPI_COMM_WORLD)));
+  cpu_set_t mask;
+  const unsigned usable = sched_getaffinity(0, sizeof mask, &mask) == 0 ? unsigned(CPU_COUNT(&mask)) : cores;
+  if (rank == 0 && usable < share)
+    std::cerr << "distinct-mpi: rank 0 may run on " << usable << " of the " << share
+              << " cores that are its share of the node (mpirun binds ranks to cores): each rank uses " << usable
+              << " thread(s); `mpirun --bind-to none` lets each use its share\n";
+  distinct::mpi::MpiRunner runner(MPI_COMM_WORLD, std::max(1u, std::min(usable, share)));
   int rc = 0;
   try {
     if (rank == 0) {

@@ -55,16 +55,18 @@ class Recompute {
       return report_;
     }
     const auto t_prof = Clock::now();
-    if (!o_.approximate) {
+    std::vector<std::vector<double>> scores(ps_.scales.size());
+    if (!o_.approximate && !rerank_relabelled()) {
       for (std::size_t scale : scale_idx_)
         if (Status s = update_profiles(scale); !s.ok()) return s;
+    }
+    if (!o_.approximate) {
       const std::size_t m = meshes_.size(), all = m * (m - 1) * scale_idx_.size();
       report_.pairs_reused = all - std::min(report_.pairs_computed, all);
     }
     report_.profile_seconds = seconds_since(t_prof) - early_score_seconds_;
     const auto t_score = Clock::now();
-    regions_ = detail::read_regions(db_, ps_, meshes_);
-    std::vector<std::vector<double>> scores(ps_.scales.size());
+    if (regions_.ids.empty()) regions_ = detail::read_regions(db_, ps_, meshes_);
     for (std::size_t si = 0; o_.approximate && si < scale_idx_.size(); ++si)
       if (Status s = approximate_scores(si, scores[scale_idx_[si]]); !s.ok()) return s;
     if (Status s = write_run(scores); !s.ok()) return s;
@@ -85,6 +87,7 @@ class Recompute {
     meshes_ = detail::ranked_meshes(db_, ps_.id);
     report_.meshes = meshes_.size();
     labels_ = detail::class_labels(db_, cf_.id, meshes_);
+    inputs_.labels = detail::class_ids(db_, cf_.id, meshes_);
     key_ = {ps_.id, cf_.id, measure_name(o_.measure),
             o_.approximate ? "approx checks=" + std::to_string(o_.checks) + " " + o_.ann.describe() : std::string("exact"),
             o_.approximate ? std::int64_t(o_.neighbors) : 0};
@@ -125,6 +128,7 @@ class Recompute {
     Result<std::vector<double>> exact = distinctions(prof, m, row_mesh_, labels_, o_.measure, o_.threads);
     if (!exact.ok()) return exact.status();
     exact_[scale] = std::move(*exact);
+    report_.rows_ranked += m * ps_.points;
     early_score_seconds_ += seconds_since(t_score);
     return {};
   }
@@ -231,6 +235,53 @@ class Recompute {
     return {};
   }
 
+  // After a relabel (the same meshes and sigma; the stored run complete, with the labels it
+  // was ranked with): only regions of the classes a mesh left or joined can score otherwise.
+  // Every measure depends only on where a region's own class lies in its ranked list, and the
+  // list (every other labelled mesh, by distance) is the same while no mesh gained or lost a
+  // label; so only those meshes' profile rows are read and ranked, and every other region
+  // keeps its stored score. At 907 meshes that reads ~2% of the profiles instead of all.
+  // False when this does not apply (or a row is not fresh): then every region is ranked.
+  bool rerank_relabelled() {
+    if (!o_.scales.empty()) return false;
+    const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
+    if (!run || run->inputs.fingerprint != inputs_.fingerprint || run->inputs.sigma != inputs_.sigma) return false;
+    const std::vector<std::int64_t>&was = run->inputs.labels, &now = inputs_.labels;
+    const std::size_t m = meshes_.size(), points = ps_.points, scales = ps_.scales.size();
+    if (was.size() != m || detail::run_score_count(db_, run->id) != m * points * scales) return false;
+    std::vector<std::int64_t> moved;  // the classes a mesh left or joined
+    for (std::size_t l = 0; l < m; ++l)
+      if (was[l] != now[l]) {
+        if (was[l] < 0 || now[l] < 0) return false;  // the ranked meshes change: every list
+        moved.insert(moved.end(), {was[l], now[l]});
+      }
+    std::vector<std::size_t> rows;  // the meshes whose scores can change
+    for (std::size_t l = 0; l < m; ++l)
+      if (std::find(moved.begin(), moved.end(), now[l]) != moved.end()) rows.push_back(l);
+    regions_ = detail::read_regions(db_, ps_, meshes_);
+    old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions_, meshes_);
+    for (const std::vector<double>& o : old_)
+      if (std::find(o.begin(), o.end(), detail::kAbsent) != o.end()) return false;
+    std::vector<std::uint32_t> row_mesh(rows.size() * points);
+    for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(rows[i / points]);
+    std::vector<std::vector<double>> ranked(scales);
+    std::vector<float> sub;
+    for (std::size_t scale : scale_idx_) {
+      const auto t_read = Clock::now();
+      if (!detail::read_profile_rows(db_, ps_, scale, meshes_, rows, sub)) return false;
+      report_.profile_read_seconds += seconds_since(t_read);
+      const auto t_rank = Clock::now();
+      Result<std::vector<double>> r = distinctions(sub, m, row_mesh, labels_, o_.measure, o_.threads);
+      if (!r.ok()) fail(r.status().code(), r.status().message());
+      early_score_seconds_ += seconds_since(t_rank);
+      ranked[scale] = old_[scale];
+      for (std::size_t i = 0; i < row_mesh.size(); ++i) ranked[scale][rows[i / points] * points + i % points] = (*r)[i];
+    }
+    for (std::size_t scale : scale_idx_) exact_[scale] = std::move(ranked[scale]);
+    report_.rows_ranked = rows.size() * points * scale_idx_.size();
+    return true;
+  }
+
   // Nothing to do: the stored run has the same inputs and method and all its scores.
   bool run_is_fresh() {
     const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
@@ -275,6 +326,7 @@ class Recompute {
     report_.ann_search_seconds += seconds_since(t_knn);
     if (!scores.ok()) return scores.status();
     out = std::move(*scores);
+    report_.rows_ranked += out.size();
     return {};
   }
 
@@ -288,7 +340,8 @@ class Recompute {
     const std::int64_t run = detail::upsert_run(db_, key_, inputs_, stored ? std::optional(stored->id) : std::nullopt);
     // Scales not computed now leave the run: the run's inputs no longer describe them.
     if (stored) detail::drop_run_scales(db_, run, scale_idx_, o_.vertex_maps);
-    const std::vector<std::vector<double>> old = detail::read_run_scores(db_, run, ps_.scales.size(), scale_idx_, regions_, meshes_);
+    const std::vector<std::vector<double>> old =
+        old_.empty() ? detail::read_run_scores(db_, run, ps_.scales.size(), scale_idx_, regions_, meshes_) : std::move(old_);
     detail::ScoreWriter writer(db_, run);
     std::vector<char> changed(meshes_.size(), old_sigma != o_.sigma);  // meshes whose vertex maps are out of date
     for (std::size_t si = 0; si < scale_idx_.size(); ++si) {
@@ -357,6 +410,7 @@ class Recompute {
   std::vector<std::uint32_t> row_mesh_;  // mesh of each (mesh, point) row
   std::vector<std::vector<double>> exact_;  // per scale: exact scores, ranked with the profiles
   double early_score_seconds_ = 0;          // time spent computing exact_
+  std::vector<std::vector<double>> old_;    // the stored run's scores, when already read
   // Working state.
   std::vector<float> x_;                 // descriptors of one scale
   // The profile matrix of one scale, (a * points + p) * m + b: one buffer for every scale (a

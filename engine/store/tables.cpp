@@ -101,6 +101,17 @@ std::vector<int> class_labels(const Connection& db, std::int64_t cf, const Ranke
   return labels;
 }
 
+std::vector<std::int64_t> class_ids(const Connection& db, std::int64_t cf, const RankedMeshes& meshes) {
+  std::vector<std::int64_t> ids(meshes.size(), -1);
+  Statement s = named(db, "memberships_of");
+  s.bind(1, cf);
+  while (s.step()) {
+    const std::size_t l = meshes.find(s.integer(0));
+    if (l != SIZE_MAX) ids[l] = s.integer(1);
+  }
+  return ids;
+}
+
 void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
                             std::vector<float>& out) {
   const std::size_t points = ps.points, dim = ps.dimension, rows = meshes.size() * points;
@@ -208,6 +219,31 @@ void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t
   }
 }
 
+bool read_profile_rows(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
+                       std::span<const std::size_t> rows, std::vector<float>& out) {
+  const std::size_t m = meshes.size(), points = ps.points;
+  out.assign(rows.size() * points * m, 0.0f);
+  Statement s = named(db, "profiles_of_mesh");
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const std::size_t a = rows[k];
+    std::size_t fresh = 0;
+    s.reset();
+    s.bind(1, ps.id).bind(2, std::int64_t(scale)).bind(3, meshes.meshes[a].id);
+    while (s.step()) {
+      const std::size_t b = meshes.find(s.integer(0));
+      if (b == SIZE_MAX || b == a) continue;
+      if (s.text(2) != profile_hash(meshes.meshes[a]) || s.text(3) != profile_hash(meshes.meshes[b])) return false;
+      const auto blob = s.blob(1);
+      if (blob.size() != points * sizeof(float)) fail(ErrorCode::corruption, "profile of the wrong size");
+      const float* v = reinterpret_cast<const float*>(blob.data());
+      for (std::size_t p = 0; p < points; ++p) out[(k * points + p) * m + b] = v[p];
+      ++fresh;
+    }
+    if (fresh != m - 1) return false;
+  }
+  return true;
+}
+
 ProfileWriter::ProfileWriter(const Connection& db, std::int64_t ps, std::size_t scale, const RankedMeshes& meshes)
     : insert_(named(db, "put_profile")), delete_(named(db, "delete_profile")), delete_mesh_(named(db, "delete_mesh_profiles")),
       ps_(ps), scale_(scale), meshes_(meshes) {}
@@ -243,7 +279,13 @@ std::optional<StoredRun> find_run(const Connection& db, const RunKey& key) {
   Statement s = named(db, "find_run");
   s.bind(1, key.parameter_set).bind(2, key.classification).bind(3, key.measure).bind(4, key.method).bind(5, key.neighbors);
   if (!s.step()) return std::nullopt;
-  return StoredRun{s.integer(0), {s.integer(1), s.text(2), s.real(3)}};
+  StoredRun run{s.integer(0), {s.integer(1), s.text(2), s.real(3), {}}};
+  const auto labels = s.blob(6);
+  if (!labels.empty() && labels.size() % sizeof(std::int64_t) == 0) {
+    run.inputs.labels.resize(labels.size() / sizeof(std::int64_t));
+    std::memcpy(run.inputs.labels.data(), labels.data(), labels.size());
+  }
+  return run;
 }
 
 std::vector<RunRow> runs_for(const Connection& db, std::int64_t parameter_set, std::int64_t classification,
@@ -263,13 +305,15 @@ std::vector<RunRow> runs_for(const Connection& db, std::int64_t parameter_set, s
 }
 
 std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs& in, std::optional<std::int64_t> existing) {
+  const std::size_t label_bytes = in.labels.size() * sizeof(std::int64_t);
   if (existing) {
-    named(db, "update_run").bind(4, in.classification_version).bind(5, in.fingerprint).bind(6, in.sigma).bind(9, *existing).run();
+    named(db, "update_run").bind(4, in.classification_version).bind(5, in.fingerprint).bind(6, in.sigma).bind(9, *existing)
+        .bind_blob(10, in.labels.data(), label_bytes).run();
     return *existing;
   }
   named(db, "insert_run").bind(1, key.parameter_set).bind(2, key.classification).bind(3, key.measure)
       .bind(4, in.classification_version).bind(5, in.fingerprint).bind(6, in.sigma).bind(7, key.method).bind(8, key.neighbors)
-      .run();
+      .bind_blob(10, in.labels.data(), label_bytes).run();
   return db.last_insert_rowid();
 }
 

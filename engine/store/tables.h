@@ -63,6 +63,8 @@ RankedMeshes ranked_meshes(const Connection& db, std::int64_t ps);
 
 // Dense class label per ranked mesh in classification `cf` (-1: unclassified).
 std::vector<int> class_labels(const Connection& db, std::int64_t cf, const RankedMeshes& meshes);
+// The class id per ranked mesh (-1: unclassified): what a run records as its labels.
+std::vector<std::int64_t> class_ids(const Connection& db, std::int64_t cf, const RankedMeshes& meshes);
 
 // The descriptors of one scale of every ranked mesh, rows grouped by mesh (in `meshes`
 // order) then by point: out is meshes x points x dimension. Errors: corruption when a ranked
@@ -90,6 +92,11 @@ inline constexpr std::size_t kProfileHashDigits = 16;
 // computed from both current contents (stale ones are read too: the caller overwrites them).
 void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
                    std::vector<float>& out, std::vector<char>& fresh);
+// The stored rows of the meshes `rows` only: out is rows.size() x points x m, as
+// read_profiles lays out a mesh's rows (own-mesh column 0). False when a pair (a, b != a) of
+// them is missing or not fresh.
+bool read_profile_rows(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
+                       std::span<const std::size_t> rows, std::vector<float>& out);
 
 class ProfileWriter {
  public:
@@ -124,6 +131,7 @@ struct RunInputs {
   std::int64_t classification_version = 0;
   std::string fingerprint;
   double sigma = 0;
+  std::vector<std::int64_t> labels;  // class id per ranked mesh (empty: not recorded, before schema 10)
 };
 struct StoredRun {
   std::int64_t id = 0;

@@ -15,7 +15,9 @@ ranks=("$@")
 [ ${#ranks[@]} -gt 0 ] || ranks=(1 2)
 D=$build/cli/distinct M=$build/cli/distinct-mpi
 mpirun=${MPIEXEC:-mpirun}
-mpi_flags=(--oversubscribe)
+# --bind-to none: OpenMPI binds each of 2 or fewer ranks to one core by default, which would
+# leave a lone rank's second thread without a core of its own.
+mpi_flags=(--oversubscribe --bind-to none)
 [ "$(id -u)" -eq 0 ] && mpi_flags+=(--allow-run-as-root)
 work=$(mktemp -d "${TMPDIR:-/tmp}/bench_mpi.XXXXXX")
 trap 'rm -rf "$work"' EXIT
@@ -59,8 +61,8 @@ for n in "${ranks[@]}"; do
   row "distinct-mpi, $n rank$([ "$n" -gt 1 ] && echo s)" "$work/r$n.json" "$(cat "$work/wall")"
   sed -n 's/^distinct-mpi: /    /p' "$work/r$n.err"
   d=$(sqlite3 "$work/base.db" "attach '$work/r$n.db' as o;
-    select count(*) from (select scale_index, mesh_id, target_id, distances from profiles
-      except select scale_index, mesh_id, target_id, distances from o.profiles)
+    select (select count(*) from (select scale_index, mesh_id, target_id, distances from profiles
+      except select scale_index, mesh_id, target_id, distances from o.profiles))
     + (select count(*) from distinctions x join o.distinctions y using (region_id, scale_index)
        where x.value is not y.value)
     + abs((select count(*) from profiles) - (select count(*) from o.profiles));")

@@ -208,6 +208,9 @@ struct RecomputeReport {
   std::size_t scores = 0;           // (region, scale) distinctions computed
   std::size_t unrankable = 0;       // ... of which NULL (class without another member)
   std::size_t scores_written = 0;   // ... of which differed from the stored run and were written
+  // (region, scale) profile rows ranked now: all of them, but after a relabel only those of
+  // the classes a mesh left or joined (the others cannot change; README "Incremental steps").
+  std::size_t rows_ranked = 0;
   std::size_t vertex_maps_written = 0;  // (mesh, scale) vertex maps recomputed (meshes with a changed score)
   bool scores_were_fresh = false;   // nothing changed since the last recompute: nothing written
   double profile_seconds = 0, score_seconds = 0;
