@@ -24,8 +24,32 @@ std::string sha256_hex(std::span<const std::uint8_t> bytes) {
 
 }  // namespace
 
+void build_ann_index(AnnSync& sync, std::span<const float> rows, std::size_t dimension, const AnnParams& params) {
+  Result<AnnIndex> r = AnnIndex::build(rows, dimension, params);
+  if (!r.ok()) fail(r.status().code(), r.status().message());
+  sync.index = std::move(r).value();
+}
+
+void store_ann_index(Connection& db, std::int64_t parameter_set, std::size_t scale, const AnnParams& params,
+                     std::size_t dimension, const AnnSync& sync) {
+  Result<std::vector<std::uint8_t>> saved = sync.index.save();
+  if (!saved.ok()) fail(saved.status().code(), saved.status().message());
+  db.prepare(statement("put_ann_index"))
+      .bind(1, parameter_set)
+      .bind(2, std::int64_t(scale))
+      .bind(3, params.describe())
+      .bind(4, std::string(AnnIndex::flann_version()))
+      .bind(5, std::int64_t(dimension))
+      .bind_blob(6, sync.slots.data(), sync.slots.size() * sizeof(std::int64_t))
+      .bind(7, std::int64_t(sync.built_points))
+      .bind_blob(8, saved->data(), saved->size())
+      .bind(9, sha256_hex(*saved))
+      .run();
+}
+
 AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t scale, const AnnParams& params,
-                       std::span<const float> rows, std::size_t dimension, std::span<const std::int64_t> region_ids) {
+                       std::span<const float> rows, std::size_t dimension, std::span<const std::int64_t> region_ids,
+                       bool defer_build) {
   AnnSync out;
   const std::size_t n = region_ids.size();
   if (rows.size() != n * dimension) fail(ErrorCode::internal, "sync_ann_index: rows do not match region ids");
@@ -111,29 +135,15 @@ AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t s
   }
   if (!loaded) {
     if (n == 0) fail(ErrorCode::invalid_argument, "no descriptors to index");
-    Result<AnnIndex> r = AnnIndex::build(rows, dimension, params);
-    if (!r.ok()) fail(r.status().code(), r.status().message());
-    out.index = std::move(r).value();
     out.slots.assign(region_ids.begin(), region_ids.end());
     out.built = true;
     out.added = n;
     built_points = n;
   }
-  if (out.built || out.added > 0 || out.removed > 0) {
-    Result<std::vector<std::uint8_t>> saved = out.index.save();
-    if (!saved.ok()) fail(saved.status().code(), saved.status().message());
-    db.prepare(statement("put_ann_index"))
-        .bind(1, parameter_set)
-        .bind(2, std::int64_t(scale))
-        .bind(3, params.describe())
-        .bind(4, std::string(AnnIndex::flann_version()))
-        .bind(5, std::int64_t(dimension))
-        .bind_blob(6, out.slots.data(), out.slots.size() * sizeof(std::int64_t))
-        .bind(7, std::int64_t(built_points))
-        .bind_blob(8, saved->data(), saved->size())
-        .bind(9, sha256_hex(*saved))
-        .run();
-  }
+  out.built_points = built_points;
+  if (out.built && defer_build) return out;
+  if (out.built) build_ann_index(out, rows, dimension, params);
+  if (out.built || out.added > 0 || out.removed > 0) store_ann_index(db, parameter_set, scale, params, dimension, out);
   return out;
 }
 

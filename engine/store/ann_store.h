@@ -16,7 +16,8 @@ struct AnnSync {
   AnnIndex index;
   std::vector<std::int64_t> slots;  // region id per FLANN point, 0 where removed
   std::size_t added = 0, removed = 0;
-  bool built = false;               // built from scratch now
+  bool built = false;               // built from scratch now (or to be, when deferred)
+  std::size_t built_points = 0;     // points of the tree
   std::string why_built;            // "no index", "parameters changed", "damaged: ...", "grew 2x", ...
 };
 
@@ -26,7 +27,17 @@ struct AnnSync {
 // scratch when the points added since the build reach 1/8 of the tree's or half of the
 // tree's points are gone, and stores the result if anything changed (inside the caller's
 // transaction). `rows` holds the descriptors of `region_ids`, in that order.
+//
+// With `defer_build`, a needed build is left to the caller (`built` set, `index` empty,
+// nothing stored): recompute builds several scales' indexes at once, one per thread (a FLANN
+// k-means build runs on one core), then calls build_ann_index and store_ann_index for each.
 AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t scale, const AnnParams& params,
-                       std::span<const float> rows, std::size_t dimension, std::span<const std::int64_t> region_ids);
+                       std::span<const float> rows, std::size_t dimension, std::span<const std::int64_t> region_ids,
+                       bool defer_build = false);
+// Builds a deferred index over `rows` (no database: safe on any thread). Throws on failure.
+void build_ann_index(AnnSync& sync, std::span<const float> rows, std::size_t dimension, const AnnParams& params);
+// Stores a built index (inside the caller's transaction).
+void store_ann_index(Connection& db, std::int64_t parameter_set, std::size_t scale, const AnnParams& params,
+                     std::size_t dimension, const AnnSync& sync);
 
 }  // namespace distinct::detail

@@ -67,8 +67,8 @@ class Recompute {
     report_.profile_seconds = seconds_since(t_prof) - early_score_seconds_;
     const auto t_score = Clock::now();
     if (regions_.ids.empty()) regions_ = detail::read_regions(db_, ps_, meshes_);
-    for (std::size_t si = 0; o_.approximate && si < scale_idx_.size(); ++si)
-      if (Status s = approximate_scores(si, scores[scale_idx_[si]]); !s.ok()) return s;
+    if (o_.approximate)
+      if (Status s = approximate_scores(scores); !s.ok()) return s;
     if (Status s = write_run(scores); !s.ok()) return s;
     report_.score_seconds = seconds_since(t_score) + early_score_seconds_;
     return report_;
@@ -293,20 +293,64 @@ class Recompute {
     return detail::run_score_count(db_, run->id) == meshes_.size() * ps_.points * scale_idx_.size();
   }
 
-  // Approximate distinction of one scale: the scale's FLANN index is brought up to date and
-  // committed first, on its own (a kill keeps the indexes already built), then searched.
-  Status approximate_scores(std::size_t si, std::vector<double>& out) {
+  // Approximate distinction: each scale's FLANN index is brought up to date and committed
+  // on its own (a kill keeps the indexes already built), then searched. A FLANN k-means build
+  // runs on one core, so the next scale's index is built on a second thread while this
+  // scale's search runs (one build at a time: FLANN seeds its k-means from the process's one
+  // rand() state, and two at once would make the indexes depend on timing). Only this
+  // thread talks to SQLite.
+  struct ScaleIndex {
+    std::vector<float> x;  // the scale's descriptors
+    detail::AnnSync sync;
+    std::future<void> building;
+  };
+
+  // Reads scale si's descriptors and stored index; a needed build starts on its own thread.
+  void open_scale_index(std::size_t si, ScaleIndex& out) {
     const std::size_t scale = scale_idx_[si];
     const auto t_ann = Clock::now();
-    load_descriptors(scale);
+    detail::read_scale_descriptors(db_, ps_, scale, meshes_, out.x);
     detail::Transaction itx(db_);
-    detail::AnnSync sync = detail::sync_ann_index(db_, ps_.id, scale, o_.ann, x_, ps_.dimension, regions_.ids);
+    out.sync = detail::sync_ann_index(db_, ps_.id, scale, o_.ann, out.x, ps_.dimension, regions_.ids, true);
     itx.commit();
+    if (out.sync.built)  // deferred: built here, beside the search of the scale before
+      out.building = std::async(std::launch::async, [this, &out] { detail::build_ann_index(out.sync, out.x, ps_.dimension, o_.ann); });
+    report_.ann_index_seconds += seconds_since(t_ann);
+  }
+
+  Status approximate_scores(std::vector<std::vector<double>>& scores) {
+    std::vector<ScaleIndex> idx(scale_idx_.size());
+    if (!idx.empty()) open_scale_index(0, idx[0]);
+    for (std::size_t si = 0; si < scale_idx_.size(); ++si) {
+      ScaleIndex& cur = idx[si];
+      const auto t_ann = Clock::now();
+      if (cur.building.valid()) {
+        cur.building.get();  // rethrows a failed build
+        detail::Transaction itx(db_);
+        detail::store_ann_index(db_, ps_.id, scale_idx_[si], o_.ann, ps_.dimension, cur.sync);
+        itx.commit();
+      }
+      report_.ann_index_seconds += seconds_since(t_ann);
+      // Wait for nothing else: the next scale's index builds beside this search.
+      if (si + 1 < idx.size()) open_scale_index(si + 1, idx[si + 1]);
+      if (Status s = search_scale(si, cur, scores[scale_idx_[si]]); !s.ok()) {
+        for (ScaleIndex& other : idx)
+          if (other.building.valid()) other.building.wait();  // no build outlives its buffers
+        return s;
+      }
+      cur = ScaleIndex{};  // frees the descriptors and the index
+    }
+    return {};
+  }
+
+  // Searches scale si's index for every descriptor and scores the neighbour lists.
+  Status search_scale(std::size_t si, const ScaleIndex& in, std::vector<double>& out) {
+    const std::size_t scale = scale_idx_[si];
+    const detail::AnnSync& sync = in.sync;
     report_.ann_built += sync.built;
     report_.ann_added += sync.built ? 0 : sync.added;
     report_.ann_removed += sync.removed;
     if (sync.built) report_.ann_build_reasons.push_back(sync.why_built);
-    report_.ann_index_seconds += seconds_since(t_ann);
     const std::string where = " scale " + std::to_string(ps_.scales[scale]);
     if (o_.progress) o_.progress({"index" + where, si + 1, scale_idx_.size()});
     // Index point -> ranked mesh (UINT32_MAX: removed, or a region of no ranked mesh).
@@ -322,7 +366,7 @@ class Recompute {
     ao.threads = o_.threads;
     if (o_.progress) ao.progress = [&](std::size_t done, std::size_t total) { o_.progress({"search" + where, done, total}); };
     const auto t_knn = Clock::now();
-    Result<std::vector<double>> scores = approximate_distinctions(sync.index, x_, point_mesh, row_mesh_, labels_, ao);
+    Result<std::vector<double>> scores = approximate_distinctions(sync.index, in.x, point_mesh, row_mesh_, labels_, ao);
     report_.ann_search_seconds += seconds_since(t_knn);
     if (!scores.ok()) return scores.status();
     out = std::move(*scores);

@@ -4,7 +4,8 @@
 # relabeling 1 mesh, each as a fraction of the full recompute, with peak memory. Each step is
 # timed as the whole commands a user runs (remove / ingest + relabel / relabel, then recompute).
 #   tests/bench/bench_incremental.sh BUILD_DIR SHREC_DB OFF_DIR
-# SHREC_DB: a database made by `distinct ingest` of OFF_DIR + `distinct classify --cla shrec07.cla`.
+# SHREC_DB: a database made by `distinct ingest` of OFF_DIR + `distinct classify --cla shrec07.cla`
+# (recomputed or not).
 # CLA=combined PREFIX=shrec_ run it on the Princeton-size store of make_princeton_size_store.sh
 # (its classification "combined" names SHREC07's classes shrec_<class>).
 set -euo pipefail
@@ -14,6 +15,9 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cp "$src" "$work/inc.db"
 db=$work/inc.db
+# A recomputed store works too: its profiles and runs are dropped from the copy, so that the
+# full recompute is one.
+sqlite3 "$db" "pragma foreign_keys = on; delete from profiles; delete from distinction_runs;"
 run() {  # label, command...: prints wall seconds and max RSS
   local label=$1; shift
   /usr/bin/time -f "%e %M" -o "$work/t" "$@" > "$work/out"

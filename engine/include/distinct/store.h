@@ -224,6 +224,8 @@ struct RecomputeReport {
   // from stored indexes, time to load/update/build them and to search.
   std::size_t ann_built = 0, ann_added = 0, ann_removed = 0;
   std::vector<std::string> ann_build_reasons;
+  // ann_index_seconds: reading, updating and storing indexes, and waiting for builds (a scale's
+  // index is built on a second thread while the scale before it is searched).
   double ann_index_seconds = 0, ann_search_seconds = 0;
 };
 
