@@ -207,6 +207,10 @@ UPDATE distinction_runs SET classification_version = ?4, meshes_fingerprint = ?5
   computed_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
 WHERE id = ?9;
 
+-- A fresh run of an earlier schema gets the labels it was ranked with (they are the current ones).
+-- name: set_run_labels
+UPDATE distinction_runs SET labels = ?2 WHERE id = ?1 AND labels IS NULL;
+
 -- name: run_score_count
 SELECT count(*) FROM distinctions WHERE run_id = ?1;
 

@@ -301,3 +301,30 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
   CHECK(pairs_of() == "0");
   CHECK(db->query("SELECT count(*) FROM profiles").value().rows[0][0].text == std::to_string(4 * 5 * 2));
 }
+
+TEST_CASE("a run computed before schema 10 gets its labels when found fresh; a relabel then re-ranks two classes") {
+  Dir dir;
+  write_meshes(dir);
+  const std::string path = dir / "labels.db";
+  {
+    auto db = create(path);
+    std::vector<std::string> files;
+    for (int i = 0; i < 9; ++i) files.push_back(dir / ("s" + std::to_string(i) + ".off"));
+    db->ingest(files, small()).value();
+    db->classify("kinds", kinds({0, 1, 2, 3, 4, 5, 6, 7, 8})).value();
+    db->recompute(in("kinds")).value();
+  }
+  sqlite3* raw = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
+  REQUIRE(sqlite3_exec(raw, "UPDATE distinction_runs SET labels = NULL", nullptr, nullptr, nullptr) == SQLITE_OK);
+  sqlite3_close(raw);
+  auto db = Database::open(path).value();
+  auto labelled = [&] { return db->query("SELECT labels IS NOT NULL FROM distinction_runs").value().rows[0][0].text; };
+  CHECK(labelled() == "0");
+  CHECK(db->recompute(in("kinds")).value().scores_were_fresh);
+  CHECK(labelled() == "1");
+  REQUIRE(db->relabel("kinds", "s0", "cup").ok());  // a mug becomes a cup: 3 + 3 meshes re-ranked, not the 3 tori
+  const RecomputeReport r = db->recompute(in("kinds")).value();
+  CHECK(r.rows_ranked == 6 * 6 * 2);
+  CHECK(r.scores == 9 * 6 * 2);
+}

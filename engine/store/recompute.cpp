@@ -290,7 +290,10 @@ class Recompute {
     if (in.classification_version != inputs_.classification_version || in.fingerprint != inputs_.fingerprint ||
         in.sigma != inputs_.sigma)
       return false;
-    return detail::run_score_count(db_, run->id) == meshes_.size() * ps_.points * scale_idx_.size();
+    if (detail::run_score_count(db_, run->id) != meshes_.size() * ps_.points * scale_idx_.size()) return false;
+    // A run of an earlier schema: its labels are the current ones (the version is the same).
+    if (in.labels.empty()) detail::set_run_labels(db_, run->id, inputs_.labels);
+    return true;
   }
 
   // Approximate distinction: each scale's FLANN index is brought up to date and committed

@@ -317,6 +317,10 @@ std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs
   return db.last_insert_rowid();
 }
 
+void set_run_labels(const Connection& db, std::int64_t run, std::span<const std::int64_t> labels) {
+  named(db, "set_run_labels").bind(1, run).bind_blob(2, labels.data(), labels.size() * sizeof(std::int64_t)).run();
+}
+
 std::size_t run_score_count(const Connection& db, std::int64_t run) {
   Statement n = named(db, "run_score_count");
   n.bind(1, run);

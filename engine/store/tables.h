@@ -152,6 +152,8 @@ std::vector<RunRow> runs_for(const Connection& db, std::int64_t parameter_set, s
 // Creates the run or updates its inputs (and computed_at) in place; returns its id.
 std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs& inputs, std::optional<std::int64_t> existing);
 std::size_t run_score_count(const Connection& db, std::int64_t run);
+// Records the labels of a fresh run that has none (computed before schema 10).
+void set_run_labels(const Connection& db, std::int64_t run, std::span<const std::int64_t> labels);
 // Drops the run's scores and vertex maps of scales not in `kept` (all maps when !keep_maps).
 void drop_run_scales(const Connection& db, std::int64_t run, std::span<const std::size_t> kept, bool keep_maps);
 
