@@ -328,6 +328,10 @@ if(TARGET distinct_mpi)
   add_test(NAME mpi_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh kill ${mpi_args})
   # Not at once: each runs 2 ranks on this machine's 2 cores. OpenMPI's own allocations are
   # not ours to free: no leak report for it under the sanitizers.
-  set_tests_properties(mpi_identical mpi_kill PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi TIMEOUT 900
-    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  # The README's MPI benchmark, on the same small database.
+  add_test(NAME bench_mpi_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_mpi.sh ${PROJECT_BINARY_DIR}
+    ${mpi_work}/base.db demo 2)
+  set_tests_properties(mpi_identical mpi_kill bench_mpi_smoke PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi
+    TIMEOUT 900 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0;MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  set_tests_properties(bench_mpi_smoke PROPERTIES PASS_REGULAR_EXPRESSION "2 ranks.*identical to the single process")
 endif()

@@ -260,13 +260,14 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
     DROP TABLE target_set_meshes;
     DROP TABLE target_sets;
     DROP TABLE centroid_descriptors;
+    ALTER TABLE distinction_runs DROP COLUMN labels;
     DELETE FROM schema_migrations WHERE version >= 6;
     PRAGMA user_version = 5;)";
   REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);
   sqlite3_close(raw);
 
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 9);
+  CHECK(db->schema_version() == 10);
   const QueryResult q = db->query("SELECT count(*), min(length(mesh_hash)), max(length(target_hash)) FROM profiles").value();
   CHECK(std::stoul(q.rows[0][0].text) == pairs);
   CHECK(q.rows[0][1].text == "16");
@@ -302,7 +303,7 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
   CHECK(db->query("SELECT count(*) FROM profiles").value().rows[0][0].text == std::to_string(4 * 5 * 2));
 }
 
-TEST_CASE("a run computed before schema 10 gets its labels when found fresh; a relabel then re-ranks two classes") {
+TEST_CASE("a run computed before schema 10 gets its labels when found fresh, and a relabel then re-ranks two classes") {
   Dir dir;
   write_meshes(dir);
   const std::string path = dir / "labels.db";

@@ -103,10 +103,16 @@ kill)
       [ -n "$pid" ] || fail "rank 1 not found"
       kill -9 "$pid"
     else
-      kill -9 -- "-$group"
+      # mpirun and every rank (OpenMPI may start ranks in process groups of their own).
+      kill -9 -- "-$group" $(pgrep -f "distinct-mpi recompute $db" || true) 2>/dev/null || true
     fi
     wait "$group" && fail "the run ended normally: it was not killed (its log: $(cat "$work/run.log"))"
-    sleep 0.5  # mpirun's clean-up of the other rank
+    # Until no rank of the run is left (mpirun ends the other rank after a killed one).
+    for _ in $(seq 1 300); do
+      pgrep -f "distinct-mpi recompute $db" >/dev/null || break
+      sleep 0.1
+    done
+    ! pgrep -f "distinct-mpi recompute $db" >/dev/null || fail "a rank outlived the kill by 30 s"
     n=$(sqlite3 "$db" "select count(*) from profiles")
     [ "$n" -gt 0 ] && [ "$n" -lt "$total" ] || fail "after the kill $n of $total profile rows (expected some, not all)"
     [ "$(sqlite3 "$db" "pragma quick_check")" = ok ] || fail "$db is damaged after the kill"
