@@ -90,7 +90,9 @@ int main(int argc, char** argv) {
     MPI_Abort(MPI_COMM_WORLD, 1);
   }
   const std::vector<distinct::mpi::RankTimes> times = runner.gather_times();
-  for (std::size_t r = 0; r < times.size() && size > 1; ++r)
+  double chunks = 0;  // no per-rank report when no profile was computed
+  for (const auto& t : times) chunks += t.chunks;
+  for (std::size_t r = 0; r < times.size() && size > 1 && chunks > 0; ++r)
     std::fprintf(stderr, "distinct-mpi: rank %zu: %.0f chunks, kernel %.2f s, sending %.2f s, waiting %.2f s, %.1f MB sent\n",
                  r, times[r].chunks, times[r].kernel_seconds, times[r].send_seconds, times[r].wait_seconds,
                  times[r].bytes_sent / 1e6);
