@@ -334,4 +334,9 @@ if(TARGET distinct_mpi)
   set_tests_properties(mpi_identical mpi_kill bench_mpi_smoke PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi
     TIMEOUT 900 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0;MPIEXEC=${MPIEXEC_EXECUTABLE}")
   set_tests_properties(bench_mpi_smoke PROPERTIES PASS_REGULAR_EXPRESSION "2 ranks.*identical to the single process")
+  # The README's crossover benchmark (exact against --approx by size), on the same database.
+  add_test(NAME bench_crossover_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_crossover.sh ${PROJECT_BINARY_DIR}
+    ${mpi_work}/base.db demo 24)
+  set_tests_properties(bench_crossover_smoke PROPERTIES FIXTURES_REQUIRED mpidb PASS_REGULAR_EXPRESSION
+    "\n +24 [|] +[0-9.]+ +[0-9]+ [|] +[0-9.]+ +[0-9]+ [|] +[0-9]+ [|] [01][.][0-9]+ / ")
 endif()
