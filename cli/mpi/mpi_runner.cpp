@@ -19,11 +19,13 @@
 #include <memory>
 #include <mutex>
 
+#include "util/clock.h"
+
 namespace distinct::mpi {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+using detail::Clock;
+using detail::seconds_since;
 
 enum Kind : std::uint64_t { kExit = 0, kSymmetric = 1, kCross = 2 };
 enum Tag : int { kHeaderTag = 1, kDataTag = 2, kMessageTag = 3 };
@@ -79,6 +81,14 @@ struct JobHeader {
   std::uint64_t kind = kExit, rows = 0, dimension = 0, meshes = 0, threads = 1, block_rows = 0, chunks = 0, members = 0;
 };
 constexpr std::size_t kHeaderWords = sizeof(JobHeader) / sizeof(std::uint64_t);
+
+// Rank 0: a job's header, mesh offsets and descriptors (its plan follows).
+void send_job(JobHeader h, const DescriptorSet& set, MPI_Comm comm) {
+  bcast(reinterpret_cast<std::uint64_t*>(&h), kHeaderWords, comm);
+  std::vector<std::uint64_t> off(set.mesh_offsets.begin(), set.mesh_offsets.end());
+  bcast(off.data(), off.size(), comm);
+  bcast(const_cast<float*>(set.data.data()), set.data.size(), comm);
+}
 
 // The sizes of chunk results, from the set's mesh offsets.
 std::size_t symmetric_result_floats(const std::vector<std::size_t>& off, SymmetricChunk c) {
@@ -219,7 +229,7 @@ Status run_phase(MPI_Comm comm, const std::vector<int>& owner, const std::shared
     if (owner[c] != 0) continue;
     const auto t = Clock::now();
     Status s = compute(c);
-    times.kernel_seconds += since(t);
+    times.kernel_seconds += seconds_since(t);
     times.chunks += 1;
     if (!s.ok()) return give_up(s);
     {
@@ -234,7 +244,7 @@ Status run_phase(MPI_Comm comm, const std::vector<int>& owner, const std::shared
       std::unique_lock lock(inbox->mu);
       inbox->cv.wait(lock, [&] { return !inbox->error.ok() || inbox->arrived[next]; });
     }
-    times.wait_seconds += since(t);
+    times.wait_seconds += seconds_since(t);
     if (Status d = deliver_ready(); !d.ok()) return give_up(d);
   }
   receiver.join();
@@ -250,11 +260,7 @@ Status MpiRunner::symmetric(const DescriptorSet& set, const std::vector<Symmetri
   po.threads = std::min(std::max(1u, options.threads), threads_cap_);
   if (size_ == 1) return ProfileRunner::symmetric(set, chunks, po, prof, ready);
   if (broken_) return Status(ErrorCode::internal, "an earlier MPI phase ended early");
-  JobHeader h{kSymmetric, set.rows(), set.dimension, set.meshes(), po.threads, po.block_rows, chunks.size(), 0};
-  bcast(reinterpret_cast<std::uint64_t*>(&h), kHeaderWords, comm_);
-  std::vector<std::uint64_t> off(set.mesh_offsets.begin(), set.mesh_offsets.end());
-  bcast(off.data(), off.size(), comm_);
-  bcast(const_cast<float*>(set.data.data()), set.data.size(), comm_);
+  send_job({kSymmetric, set.rows(), set.dimension, set.meshes(), po.threads, po.block_rows, chunks.size(), 0}, set, comm_);
   std::vector<std::uint64_t> plan;
   for (const SymmetricChunk& c : chunks) plan.insert(plan.end(), {c.begin, c.end});
   bcast(plan.data(), plan.size(), comm_);
@@ -285,11 +291,8 @@ Status MpiRunner::cross(const DescriptorSet& set, const std::vector<std::vector<
     counts.push_back(mem.size());
     flat.insert(flat.end(), mem.begin(), mem.end());
   }
-  JobHeader h{kCross, set.rows(), set.dimension, set.meshes(), po.threads, po.block_rows, members.size(), flat.size()};
-  bcast(reinterpret_cast<std::uint64_t*>(&h), kHeaderWords, comm_);
-  std::vector<std::uint64_t> off(set.mesh_offsets.begin(), set.mesh_offsets.end());
-  bcast(off.data(), off.size(), comm_);
-  bcast(const_cast<float*>(set.data.data()), set.data.size(), comm_);
+  send_job({kCross, set.rows(), set.dimension, set.meshes(), po.threads, po.block_rows, members.size(), flat.size()}, set,
+           comm_);
   bcast(counts.data(), counts.size(), comm_);
   bcast(flat.data(), flat.size(), comm_);
   // Sizes of chunk c's out (its members' rows x meshes) and back (rows x members).
@@ -346,17 +349,17 @@ void MpiRunner::serve() {
     JobHeader h;
     const auto t_wait = Clock::now();
     bcast(reinterpret_cast<std::uint64_t*>(&h), kHeaderWords, comm_);
-    times_.wait_seconds += since(t_wait);
+    times_.wait_seconds += seconds_since(t_wait);
     if (h.kind == kExit) return;
     std::vector<std::uint64_t> off(h.meshes + 1);
     bcast(off.data(), off.size(), comm_);
-    data_.resize(h.rows * h.dimension);
-    bcast(data_.data(), data_.size(), comm_);
-    offsets_.assign(off.begin(), off.end());
+    std::vector<float> data(h.rows * h.dimension);
+    bcast(data.data(), data.size(), comm_);
     DescriptorSet set;
-    set.data = data_;
+    set.data = data;
     set.dimension = h.dimension;
-    set.mesh_offsets = offsets_;
+    set.mesh_offsets.assign(off.begin(), off.end());
+    const std::vector<std::size_t>& offsets = set.mesh_offsets;
     ProfileOptions po;
     po.threads = std::min<unsigned>(unsigned(h.threads), threads_cap_);
     po.block_rows = h.block_rows;
@@ -379,7 +382,7 @@ void MpiRunner::serve() {
     if (h.kind == kSymmetric) prof.resize(h.rows * h.meshes);  // only this rank's chunks' entries are written
     std::vector<float> packed;
     const std::vector<int> owner =
-        chunk_owners(h.kind == kSymmetric ? symmetric_work(offsets_, chunks) : cross_work(offsets_, members), size_);
+        chunk_owners(h.kind == kSymmetric ? symmetric_work(offsets, chunks) : cross_work(offsets, members), size_);
     for (std::size_t c = 0; c < h.chunks; ++c) {
       if (owner[c] != rank_) continue;
       const auto t = Clock::now();
@@ -387,8 +390,8 @@ void MpiRunner::serve() {
       if (h.kind == kSymmetric) {
         s = compute_symmetric_chunk(set, chunks[c], po, prof);
         if (s.ok()) {
-          packed.resize(symmetric_result_floats(offsets_, chunks[c]));
-          walk_symmetric(offsets_, chunks[c], [&](std::size_t from, std::size_t to, std::size_t n) {
+          packed.resize(symmetric_result_floats(offsets, chunks[c]));
+          walk_symmetric(offsets, chunks[c], [&](std::size_t from, std::size_t to, std::size_t n) {
             std::memcpy(packed.data() + to, prof.data() + from, n * sizeof(float));
           });
         }
@@ -397,7 +400,7 @@ void MpiRunner::serve() {
         packed = std::move(out);
         packed.insert(packed.end(), back.begin(), back.end());
       }
-      times_.kernel_seconds += since(t);
+      times_.kernel_seconds += seconds_since(t);
       times_.chunks += 1;
       if (delay_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
       const auto t_send = Clock::now();
@@ -409,7 +412,7 @@ void MpiRunner::serve() {
       }
       send(packed.data(), packed.size(), 0, kDataTag, comm_);
       times_.bytes_sent += double(packed.size() * sizeof(float));
-      times_.send_seconds += since(t_send);
+      times_.send_seconds += seconds_since(t_send);
     }
   }
 }

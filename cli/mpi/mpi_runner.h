@@ -65,9 +65,6 @@ class MpiRunner : public ProfileRunner {
   bool broken_ = false;        // a phase ended early on rank 0
   std::thread receiver_;       // left running only when broken_
   RankTimes times_;
-  // Worker state of the current job.
-  std::vector<float> data_;
-  std::vector<std::size_t> offsets_;
 };
 
 }  // namespace distinct::mpi

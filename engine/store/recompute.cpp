@@ -86,8 +86,8 @@ class Recompute {
     }
     meshes_ = detail::ranked_meshes(db_, ps_.id);
     report_.meshes = meshes_.size();
-    labels_ = detail::class_labels(db_, cf_.id, meshes_);
     inputs_.labels = detail::class_ids(db_, cf_.id, meshes_);
+    labels_ = detail::dense_labels(inputs_.labels);
     key_ = {ps_.id, cf_.id, measure_name(o_.measure),
             o_.approximate ? "approx checks=" + std::to_string(o_.checks) + " " + o_.ann.describe() : std::string("exact"),
             o_.approximate ? std::int64_t(o_.neighbors) : 0};
@@ -336,11 +336,9 @@ class Recompute {
       report_.ann_index_seconds += seconds_since(t_ann);
       // Wait for nothing else: the next scale's index builds beside this search.
       if (si + 1 < idx.size()) open_scale_index(si + 1, idx[si + 1]);
-      if (Status s = search_scale(si, cur, scores[scale_idx_[si]]); !s.ok()) {
-        for (ScaleIndex& other : idx)
-          if (other.building.valid()) other.building.wait();  // no build outlives its buffers
-        return s;
-      }
+      // On an error (or a throw) the next scale's build is waited for by its future's destructor
+      // (std::async's), before its buffers go.
+      if (Status s = search_scale(si, cur, scores[scale_idx_[si]]); !s.ok()) return s;
       cur = ScaleIndex{};  // frees the descriptors and the index
     }
     return {};

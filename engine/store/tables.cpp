@@ -89,18 +89,6 @@ RankedMeshes ranked_meshes(const Connection& db, std::int64_t ps) {
   return r;
 }
 
-std::vector<int> class_labels(const Connection& db, std::int64_t cf, const RankedMeshes& meshes) {
-  std::vector<int> labels(meshes.size(), -1);
-  std::map<std::int64_t, int> dense;
-  Statement s = named(db, "memberships_of");
-  s.bind(1, cf);
-  while (s.step()) {
-    const std::size_t l = meshes.find(s.integer(0));
-    if (l != SIZE_MAX) labels[l] = dense.emplace(s.integer(1), int(dense.size())).first->second;
-  }
-  return labels;
-}
-
 std::vector<std::int64_t> class_ids(const Connection& db, std::int64_t cf, const RankedMeshes& meshes) {
   std::vector<std::int64_t> ids(meshes.size(), -1);
   Statement s = named(db, "memberships_of");
@@ -110,6 +98,14 @@ std::vector<std::int64_t> class_ids(const Connection& db, std::int64_t cf, const
     if (l != SIZE_MAX) ids[l] = s.integer(1);
   }
   return ids;
+}
+
+std::vector<int> dense_labels(std::span<const std::int64_t> ids) {
+  std::vector<int> labels(ids.size(), -1);
+  std::map<std::int64_t, int> dense;
+  for (std::size_t l = 0; l < ids.size(); ++l)
+    if (ids[l] >= 0) labels[l] = dense.emplace(ids[l], int(dense.size())).first->second;
+  return labels;
 }
 
 void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,

@@ -61,10 +61,12 @@ struct RankedMeshes {
 };
 RankedMeshes ranked_meshes(const Connection& db, std::int64_t ps);
 
-// Dense class label per ranked mesh in classification `cf` (-1: unclassified).
-std::vector<int> class_labels(const Connection& db, std::int64_t cf, const RankedMeshes& meshes);
-// The class id per ranked mesh (-1: unclassified): what a run records as its labels.
+// The class id per ranked mesh in classification `cf` (-1: unclassified): what a run records
+// as its labels.
 std::vector<std::int64_t> class_ids(const Connection& db, std::int64_t cf, const RankedMeshes& meshes);
+// Dense labels of those ids (0, 1, ... in order of first appearance; -1 stays -1), as
+// distinctions() takes them.
+std::vector<int> dense_labels(std::span<const std::int64_t> ids);
 
 // The descriptors of one scale of every ranked mesh, rows grouped by mesh (in `meshes`
 // order) then by point: out is meshes x points x dimension. Errors: corruption when a ranked
