@@ -100,7 +100,8 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
                 << ",\"score_seconds\":" << r->score_seconds;
       if (a->approx)
         std::cout << ",\"ann_built\":" << r->ann_built << ",\"ann_added\":" << r->ann_added << ",\"ann_removed\":" << r->ann_removed
-                  << ",\"ann_index_seconds\":" << r->ann_index_seconds << ",\"ann_search_seconds\":" << r->ann_search_seconds;
+                  << ",\"ann_lists_searched\":" << r->ann_lists_searched << ",\"ann_lists_merged\":" << r->ann_lists_merged
+                  << ",\"ann_lists_kept\":" << r->ann_lists_kept << ",\"ann_index_seconds\":" << r->ann_index_seconds << ",\"ann_search_seconds\":" << r->ann_search_seconds;
       std::cout << "}\n";
       return;
     }
@@ -108,7 +109,9 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
       std::cout << r->meshes << " meshes, approximate (" << a->neighbors << " neighbours, " << a->checks << " checks)";
       if (!r->scores_were_fresh) {
         std::cout << ": FLANN indexes " << r->ann_built << " built, +" << r->ann_added << " / -" << r->ann_removed
-                  << " points in stored ones (" << r->ann_index_seconds << " s), search " << r->ann_search_seconds << " s";
+                  << " points in stored ones (" << r->ann_index_seconds << " s); neighbour lists " << r->ann_lists_searched
+                  << " searched, " << r->ann_lists_merged << " merged with added points, " << r->ann_lists_kept << " kept ("
+                  << r->ann_search_seconds << " s)";
         // Reasons for building, each once.
         std::vector<std::string> why;
         for (const std::string& w : r->ann_build_reasons)

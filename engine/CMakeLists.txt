@@ -75,4 +75,8 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
 else()
   set(DISTINCT_EIGEN_WARNING_FIX "" CACHE INTERNAL "")
 endif()
+# Neighbour lists are merged with points added later, their distances recomputed with
+# FLANN's L2 functor: the bits must be those FLANN's search computed, so no FMA contraction
+# (which the compiler may apply differently where the functor is inlined).
+set_source_files_properties(ann/flann_index.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 set_source_files_properties(descriptor/spherical_harmonics.cpp retrieval/retriever.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")

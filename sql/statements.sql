@@ -377,3 +377,32 @@ SELECT class_id FROM memberships WHERE classification_id = ?1 AND mesh_id = ?2;
 
 -- name: quick_check
 PRAGMA quick_check(10);
+
+-- Approximate distinction's neighbour lists (engine/store/ann_store.cpp).
+-- name: neighbor_lists
+SELECT mesh_id, content_hash, index_sha256, index_points, lists FROM ann_neighbor_lists
+WHERE parameter_set_id = ?1 AND scale_index = ?2 AND search = ?3;
+
+-- name: put_neighbor_lists
+INSERT INTO ann_neighbor_lists (parameter_set_id, scale_index, search, mesh_id, content_hash, index_sha256, index_points, lists)
+VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)
+ON CONFLICT (parameter_set_id, scale_index, search, mesh_id) DO UPDATE SET content_hash = excluded.content_hash,
+  index_sha256 = excluded.index_sha256, index_points = excluded.index_points, lists = excluded.lists;
+
+-- name: drop_neighbor_lists_of_other_builds
+DELETE FROM ann_neighbor_lists WHERE parameter_set_id = ?1 AND scale_index = ?2 AND index_sha256 <> ?3;
+
+-- name: drop_neighbor_lists_of_mesh
+DELETE FROM ann_neighbor_lists WHERE parameter_set_id = ?1 AND scale_index = ?2 AND search = ?3 AND mesh_id = ?4;
+
+-- name: ann_removed_points
+SELECT id, region_id, point, value FROM ann_removed_points WHERE parameter_set_id = ?1 AND scale_index = ?2;
+
+-- name: set_ann_removed_point
+UPDATE ann_removed_points SET point = ?2 WHERE id = ?1;
+
+-- name: drop_ann_removed_point
+DELETE FROM ann_removed_points WHERE id = ?1;
+
+-- name: drop_ann_removed_points
+DELETE FROM ann_removed_points WHERE parameter_set_id = ?1 AND scale_index = ?2;

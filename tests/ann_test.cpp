@@ -104,15 +104,16 @@ TEST_CASE("FLANN index: recall, removal, additions, and a save/load round trip")
     for (std::size_t j = 0; j < k; ++j) CHECK(removed.count(ids2[q * k + j]) == 0);
   }
 
-  // Round trip: the loaded index (vectors handed back in point order, removed ones as zeros)
-  // answers exactly as before.
+  // Round trip: the loaded index (vectors handed back in point order, removed ones of the
+  // tree as built; removals marked again) answers exactly as before.
   const std::vector<std::uint8_t> saved = index.save().value();
   std::vector<float> dataset(data);
   dataset.insert(dataset.end(), extra.begin(), extra.end());
-  for (std::size_t i : removed) std::fill(dataset.begin() + std::ptrdiff_t(i * kDim), dataset.begin() + std::ptrdiff_t((i + 1) * kDim), 0.0f);
   AnnIndex loaded = AnnIndex::load(saved, dataset, kDim, kmeans(), 2000).value();
   CHECK(loaded.base_points() == 2000);
   CHECK(loaded.points() == 2050);
+  CHECK(loaded.live() == 2050);
+  for (std::size_t i : removed) loaded.remove(i);
   CHECK(loaded.live() == index.live());
   std::vector<std::size_t> a(nq * k), b(nq * k);
   std::vector<float> da(nq * k), db(nq * k);
@@ -147,6 +148,61 @@ TEST_CASE("FLANN index: recall, removal, additions, and a save/load round trip")
   AnnParams bad;
   bad.branching = 1;
   CHECK(AnnIndex::build(data, kDim, bad).status().code() == ErrorCode::invalid_argument);
+}
+
+TEST_CASE("removing points changes only the lists that held them, and a merged list equals a new search") {
+  // Few checks: the search is approximate, so what FLANN visits matters.
+  const std::vector<float> data = clustered(1500, 11);
+  const std::vector<float> queries = clustered(300, 12);
+  const std::size_t k = 12, nq = 300;
+  AnnIndex index = AnnIndex::build(data, kDim, kmeans()).value();
+  std::vector<std::size_t> before(nq * k);
+  std::vector<float> dist(nq * k);
+  REQUIRE(index.knn(queries, k, 24, before, dist, 1).ok());
+  // Remove tree points, add points beside the tree, remove one of those too.
+  std::set<std::size_t> removed;
+  for (std::size_t i = 3; i < 1500; i += 37) removed.insert(i);
+  for (std::size_t i : removed) index.remove(i);
+  const std::vector<float> extra = clustered(40, 13);
+  REQUIRE(index.add(extra).ok());
+  index.remove(1500 + 5);
+  std::vector<std::size_t> now(nq * k);
+  std::vector<float> now_dist(nq * k);
+  REQUIRE(index.knn(queries, k, 24, now, now_dist, 2).ok());
+  std::size_t kept = 0, held = 0;
+  for (std::size_t q = 0; q < nq; ++q) {
+    const auto row = std::span<const std::size_t>(before).subspan(q * k, k);
+    if (std::any_of(row.begin(), row.end(), [&](std::size_t id) { return removed.count(id) > 0; })) {
+      ++held;
+      continue;
+    }
+    // Not holding a removed point: the old list merged with the added points is the new search.
+    std::vector<std::size_t> merged(row.begin(), row.end());
+    std::vector<float> merged_dist(k);
+    REQUIRE(index.merge(std::span<const float>(queries).subspan(q * kDim, kDim), k, 1500, merged, merged_dist, 1).ok());
+    CHECK(merged == std::vector<std::size_t>(now.begin() + std::ptrdiff_t(q * k), now.begin() + std::ptrdiff_t((q + 1) * k)));
+    CHECK(merged_dist == std::vector<float>(now_dist.begin() + std::ptrdiff_t(q * k), now_dist.begin() + std::ptrdiff_t((q + 1) * k)));
+    ++kept;
+  }
+  MESSAGE(kept << " lists merged, " << held << " held a removed point");
+  CHECK(kept > 100);
+  CHECK(held > 0);
+  // Added points do enter lists (each is its own nearest), and the removed one never.
+  std::vector<std::size_t> own(40 * k);
+  std::vector<float> own_dist(40 * k);
+  REQUIRE(index.knn(extra, k, 24, own, own_dist).ok());
+  for (std::size_t q = 0; q < 40; ++q) {
+    if (q != 5) CHECK(own[q * k] == 1500 + q);
+    for (std::size_t j = 0; j < k; ++j) CHECK(own[q * k + j] != 1500 + 5);
+  }
+  // Bad arguments: a `from` inside the tree, a list holding a point from `from` on, sizes.
+  std::vector<std::size_t> one(before.begin(), before.begin() + std::ptrdiff_t(k));
+  std::vector<float> one_dist(k);
+  const auto q0 = std::span<const float>(queries).first(kDim);
+  CHECK(index.merge(q0, k, 100, one, one_dist).code() == ErrorCode::invalid_argument);
+  one[0] = 1500 + 1;
+  CHECK(index.merge(q0, k, 1500, one, one_dist).code() == ErrorCode::invalid_argument);
+  CHECK(index.merge(q0, k, 1500, std::span<std::size_t>(one).first(3), one_dist).code() == ErrorCode::invalid_argument);
 }
 
 TEST_CASE("a damaged or mismatched index stream is refused before FLANN reads it") {
@@ -374,4 +430,133 @@ TEST_CASE("approximate recompute: the index persists, follows the meshes, is reb
   r = db->recompute(exact).value();
   CHECK_FALSE(r.scores_were_fresh);
   CHECK(count("SELECT count(*) FROM distinction_runs WHERE method = 'exact'") == 1);
+}
+
+namespace {
+
+// Runs `sql` on the database file through a connection of its own.
+void exec_on(const std::string& path, const std::string& sql) {
+  sqlite3* raw = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
+  char* err = nullptr;
+  const int rc = sqlite3_exec(raw, sql.c_str(), nullptr, nullptr, &err);
+  CHECK_MESSAGE(rc == SQLITE_OK, (err ? err : ""));
+  sqlite3_free(err);
+  sqlite3_close(raw);
+}
+
+std::string neighbor_lists(Database& db) {
+  std::string out;
+  const QueryResult q =
+      db.query("SELECT mesh_id, scale_index, search, hex(lists) FROM ann_neighbor_lists ORDER BY mesh_id, scale_index, search").value();
+  for (const auto& row : q.rows)
+    out += row[0].text + "/" + row[1].text + "/" + row[2].text + ":" + row[3].text + "\n";
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("approximate incremental steps (add, remove, relabel) equal a run of the same index without stored lists") {
+  Dir dir;
+  const char* kinds[] = {"mug", "cup", "torus", "box"};
+  std::vector<std::string> files;
+  std::string cla;
+  detail::SplitMix64 rng(21);
+  for (int i = 0; i < 18; ++i) {
+    const double a = 0.7 + 0.6 * rng.uniform(), b = 0.8 + 0.4 * rng.uniform();
+    const std::string f = dir / ("s" + std::to_string(i) + ".off");
+    REQUIRE(write_off(synth::scaled(synth::example(kinds[i % 4]).value(), {a, b, 1.0}), f).ok());
+    files.push_back(f);
+    cla += "s" + std::to_string(i) + " " + kinds[i % 4] + "\n";
+  }
+  const std::string path = dir / "a.db";
+  OpenOptions create;
+  create.create = true;
+  auto db = Database::open(path, create).value();
+  IngestOptions io;
+  const std::size_t P = 24;
+  io.points = P;
+  io.scales = std::vector<double>{0.5, 1.0};
+  db->ingest(std::vector<std::string>(files.begin(), files.begin() + 16), io).value();
+  db->classify("kinds", parse_class_list(cla, "kinds").value()).value();
+  // Few neighbours and few checks: the lists are approximate and short, so which points a
+  // search visits, and which are removed, matter (at these settings the test fails if the
+  // removed points' vectors are not kept, or if a reused region id passes for the old point).
+  RecomputeOptions approx;
+  approx.classification = "kinds";
+  approx.approximate = true;
+  approx.neighbors = 12;
+  approx.checks = 16;
+  approx.ann.branching = 4;
+  RecomputeReport r = db->recompute(approx).value();
+  CHECK(r.ann_built == 2);
+  CHECK(r.ann_lists_searched == 16 * P * 2);
+  CHECK(db->query("SELECT count(*) FROM ann_neighbor_lists").value().rows[0][0].text == "32");
+
+  // The same database without stored lists or run, recomputed: the same index, searched anew.
+  int step = 0;
+  auto same_as_fresh_search = [&](const std::string& what) {
+    INFO(what);
+    const std::string copy = dir / ("copy" + std::to_string(++step) + ".db");
+    exec_on(path, "VACUUM INTO '" + copy + "'");
+    exec_on(copy, "DELETE FROM ann_neighbor_lists; DELETE FROM distinction_runs WHERE method LIKE 'approx%'");
+    auto fresh = Database::open(copy).value();
+    const RecomputeReport f = fresh->recompute(approx).value();
+    CHECK(f.ann_built == 0);
+    CHECK(f.ann_lists_merged == 0);
+    CHECK(f.ann_lists_kept == 0);
+    CHECK(neighbor_lists(*fresh) == neighbor_lists(*db));
+    const std::map<std::string, double> want = scores(*fresh, "approx%"), got = scores(*db, "approx%");
+    CHECK(got.size() == want.size());
+    CHECK(got == want);
+  };
+  same_as_fresh_search("from scratch");
+
+  // Add: the new mesh's lists are searched, every other list merged with its points.
+  db->ingest({files[16]}, io).value();
+  r = db->recompute(approx).value();
+  CHECK(r.ann_built == 0);
+  CHECK(r.ann_added == P * 2);
+  CHECK(r.ann_lists_searched == P * 2);
+  CHECK(r.ann_lists_merged == 16 * P * 2);
+  same_as_fresh_search("after an add");
+
+  // Remove: only the lists that held one of its points are searched again.
+  db->remove({"s2"}).value();
+  r = db->recompute(approx).value();
+  CHECK(r.ann_built == 0);
+  CHECK(r.ann_removed == P * 2);
+  CHECK(r.ann_lists_searched > 0);
+  CHECK(r.ann_lists_searched < 16 * P * 2);
+  CHECK(r.ann_lists_searched + r.ann_lists_merged + r.ann_lists_kept == 16 * P * 2);
+  same_as_fresh_search("after a remove");
+
+  // Relabel: nothing is searched; the scores of the classes it moves a mesh between change.
+  const std::map<std::string, double> before = scores(*db, "approx%");
+  REQUIRE(db->relabel("kinds", "s5", "torus").ok());
+  r = db->recompute(approx).value();
+  CHECK(r.ann_lists_searched == 0);
+  CHECK(r.scores_written > 0);
+  CHECK(scores(*db, "approx%") != before);
+  same_as_fresh_search("after a relabel");
+
+  // Remove the newest mesh and add another: SQLite gives the new regions the removed ones'
+  // ids, which must not pass for the old points.
+  db->remove({"s16"}).value();
+  db->ingest({files[17]}, io).value();
+  const std::string reused = db->query("SELECT count(*) FROM ann_removed_points a JOIN regions g ON g.id = a.region_id")
+                                 .value().rows[0][0].text;
+  CHECK(reused != "0");
+  r = db->recompute(approx).value();
+  CHECK(r.ann_built == 0);
+  CHECK(r.ann_lists_searched >= P * 2);
+  same_as_fresh_search("after a remove and an add that reuse region ids");
+
+  // An index rebuild drops the lists of the old build: everything is searched.
+  approx.ann.branching = 3;
+  r = db->recompute(approx).value();
+  CHECK(r.ann_built == 2);
+  CHECK(r.ann_lists_searched == 16 * P * 2);
+  CHECK(db->query("SELECT count(*) FROM ann_removed_points").value().rows[0][0].text == "0");
+  same_as_fresh_search("after a rebuild");
 }

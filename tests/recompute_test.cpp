@@ -261,13 +261,16 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
     DROP TABLE target_sets;
     DROP TABLE centroid_descriptors;
     ALTER TABLE distinction_runs DROP COLUMN labels;
+    DROP TRIGGER regions_keep_indexed_descriptors;
+    DROP TABLE ann_removed_points;
+    DROP TABLE ann_neighbor_lists;
     DELETE FROM schema_migrations WHERE version >= 6;
     PRAGMA user_version = 5;)";
   REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);
   sqlite3_close(raw);
 
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 10);
+  CHECK(db->schema_version() == 11);
   const QueryResult q = db->query("SELECT count(*), min(length(mesh_hash)), max(length(target_hash)) FROM profiles").value();
   CHECK(std::stoul(q.rows[0][0].text) == pairs);
   CHECK(q.rows[0][1].text == "16");

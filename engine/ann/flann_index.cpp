@@ -30,6 +30,9 @@ struct AnnIndex::Impl {
   std::vector<float> base;         // the tree's vectors: FLANN points into them, never moved
   std::unique_ptr<Base> index;
   std::size_t base_n = 0;
+  // Tree points removed: marked here, never in FLANN (see remove()).
+  std::vector<char> base_removed;
+  std::size_t base_removed_count = 0;
   std::vector<float> extra;        // points added since the build, searched exhaustively
   std::vector<char> extra_removed;
   std::size_t extra_live = 0;
@@ -77,6 +80,7 @@ Result<AnnIndex> AnnIndex::build(std::span<const float> rows, std::size_t dimens
     a.impl_->base.assign(rows.begin(), rows.end());
     const std::size_t n = rows.size() / dimension;
     a.impl_->base_n = n;
+    a.impl_->base_removed.assign(n, 0);
     flann::Matrix<float> data(a.impl_->base.data(), n, dimension);
     // k-means picks its initial centres with FLANN's own generator: seed it, so that the
     // same descriptors give the same index.
@@ -125,6 +129,7 @@ Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector
     dataset.resize(n * dimension);
     a.impl_->base = std::move(dataset);
     a.impl_->base_n = n;
+    a.impl_->base_removed.assign(n, 0);
     flann::Matrix<float> data(a.impl_->base.data(), n, dimension);
     a.impl_->index = make_index(data, params);
     FILE* f = fmemopen(const_cast<std::uint8_t*>(saved.data()), saved.size(), "rb");
@@ -175,8 +180,15 @@ Status AnnIndex::add(std::span<const float> rows) {
 
 void AnnIndex::remove(std::size_t id) {
   if (!impl_->index) return;
+  // A tree point is only marked, never removed from FLANN: FLANN's search skips its removed
+  // points uncounted, so what it visits (and so every list) would depend on which points are
+  // gone. Marked here, a point is still visited and dropped from the results afterwards: a
+  // query's list changes only if it held the point (README "Approximate distinction").
   if (id < impl_->base_n) {
-    impl_->index->removePoint(id);  // FLANN ignores repeats
+    if (!impl_->base_removed[id]) {
+      impl_->base_removed[id] = 1;
+      ++impl_->base_removed_count;
+    }
   } else if (id - impl_->base_n < impl_->extra_removed.size() && !impl_->extra_removed[id - impl_->base_n]) {
     impl_->extra_removed[id - impl_->base_n] = 1;
     --impl_->extra_live;
@@ -185,22 +197,35 @@ void AnnIndex::remove(std::size_t id) {
 
 std::size_t AnnIndex::points() const { return impl_->base_n + impl_->extra_removed.size(); }
 std::size_t AnnIndex::base_points() const { return impl_->base_n; }
-std::size_t AnnIndex::live() const { return (impl_->index ? impl_->index->size() : 0) + impl_->extra_live; }
+std::size_t AnnIndex::live() const { return impl_->base_n - impl_->base_removed_count + impl_->extra_live; }
+bool AnnIndex::is_live(std::size_t id) const {
+  if (id < impl_->base_n) return !impl_->base_removed[id];
+  return id - impl_->base_n < impl_->extra_removed.size() && !impl_->extra_removed[id - impl_->base_n];
+}
 std::size_t AnnIndex::dimension() const { return impl_->dim; }
 
-// Merges the exhaustive results over the points added since the build into FLANN's lists,
-// with FLANN's own distance so that points of the tree and points beside it compare alike.
-void AnnIndex::merge_extra(const float* queries, std::size_t rows, std::size_t k, std::size_t* ids, float* dists) const {
-  const std::size_t d = impl_->dim, ne = impl_->extra_removed.size();
+// The k nearest of each query's candidates, nearest first (ties by point number: the order
+// does not depend on how the candidates were found): the live points among ids[q * k ..]
+// (FLANN's tree results, or a list searched before) and the live points numbered from
+// `from` on, searched exhaustively; candidates' distances are FLANN's own (its L2 functor,
+// symmetric, and this file is compiled without FMA contraction: the same bits as in FLANN's
+// tree search), so that a list can be merged with later points and equal a new search.
+void AnnIndex::merge_from(const float* queries, std::size_t rows, std::size_t k, std::size_t from, std::size_t* ids,
+                          float* dists, bool recompute) const {
+  const std::size_t d = impl_->dim, ne = impl_->extra_removed.size(), first = from - impl_->base_n;
   const Distance distance;
   std::vector<std::pair<float, std::size_t>> cand;
   for (std::size_t r = 0; r < rows; ++r) {
     cand.clear();
-    for (std::size_t j = 0; j < k; ++j)
-      if (ids[r * k + j] != SIZE_MAX) cand.emplace_back(dists[r * k + j], ids[r * k + j]);
-    for (std::size_t e = 0; e < ne; ++e)
-      if (!impl_->extra_removed[e])
-        cand.emplace_back(distance(queries + r * d, impl_->extra.data() + e * d, d), impl_->base_n + e);
+    const float* q = queries + r * d;
+    for (std::size_t j = 0; j < k; ++j) {
+      const std::size_t id = ids[r * k + j];
+      if (id == SIZE_MAX || !is_live(id)) continue;
+      const float* v = id < impl_->base_n ? impl_->base.data() + id * d : impl_->extra.data() + (id - impl_->base_n) * d;
+      cand.emplace_back(recompute ? distance(q, v, d) : dists[r * k + j], id);
+    }
+    for (std::size_t e = first; e < ne; ++e)
+      if (!impl_->extra_removed[e]) cand.emplace_back(distance(q, impl_->extra.data() + e * d, d), impl_->base_n + e);
     const std::size_t keep = std::min(k, cand.size());
     std::partial_sort(cand.begin(), cand.begin() + std::ptrdiff_t(keep), cand.end());
     for (std::size_t j = 0; j < k; ++j) {
@@ -208,6 +233,25 @@ void AnnIndex::merge_extra(const float* queries, std::size_t rows, std::size_t k
       dists[r * k + j] = j < keep ? cand[j].first : std::numeric_limits<float>::infinity();
     }
   }
+}
+
+Status AnnIndex::merge(std::span<const float> queries, std::size_t k, std::size_t from, std::span<std::size_t> ids,
+                       std::span<float> dists, unsigned threads) const {
+  if (!impl_->index) return Status(ErrorCode::invalid_argument, "index: nothing built");
+  const std::size_t d = impl_->dim;
+  if (k == 0 || queries.size() % d != 0) return Status(ErrorCode::invalid_argument, "merge: k must be positive, queries whole rows");
+  const std::size_t nq = queries.size() / d;
+  if (ids.size() != nq * k || dists.size() != nq * k) return Status(ErrorCode::invalid_argument, "merge: lists must hold queries x k");
+  if (from < impl_->base_n || from > points())
+    return Status(ErrorCode::invalid_argument, "merge: only points added since the build can be merged into a list");
+  for (std::size_t id : ids)
+    if (id != SIZE_MAX && id >= from) return Status(ErrorCode::invalid_argument, "merge: a list holds a point numbered from `from` on");
+  return detail::guarded([&]() -> Status {
+    detail::parallel_for(nq, threads, 64, [&](std::size_t b, std::size_t end, unsigned) {
+      merge_from(queries.data() + b * d, end - b, k, from, ids.data() + b * k, dists.data() + b * k, true);
+    });
+    return Status();
+  });
 }
 
 Status AnnIndex::knn(std::span<const float> queries, std::size_t k, int checks, std::span<std::size_t> ids,
@@ -236,7 +280,8 @@ Status AnnIndex::knn(std::span<const float> queries, std::size_t k, int checks, 
       } catch (...) {
         failed = true;
       }
-      if (impl_->extra_live > 0) merge_extra(queries.data() + b * d, rows, k, ids.data() + b * k, dists.data() + b * k);
+      // FLANN's list without the removed points, merged with every point added since the build.
+      merge_from(queries.data() + b * d, rows, k, impl_->base_n, ids.data() + b * k, dists.data() + b * k, false);
     });
     if (failed) return Status(ErrorCode::internal, "FLANN search failed");
     return Status();

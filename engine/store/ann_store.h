@@ -9,6 +9,7 @@
 
 #include "distinct/ann.h"
 #include "store/sqlite.h"
+#include "store/tables.h"
 
 namespace distinct::detail {
 
@@ -19,6 +20,7 @@ struct AnnSync {
   bool built = false;               // built from scratch now (or to be, when deferred)
   std::size_t built_points = 0;     // points of the tree
   std::string why_built;            // "no index", "parameters changed", "damaged: ...", "grew 2x", ...
+  std::string sha256;               // of the stored tree (empty while a deferred build is pending)
 };
 
 // Loads the stored index (after checking its checksum, FLANN version, parameters and shape;
@@ -36,8 +38,27 @@ AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t s
                        bool defer_build = false);
 // Builds a deferred index over `rows` (no database: safe on any thread). Throws on failure.
 void build_ann_index(AnnSync& sync, std::span<const float> rows, std::size_t dimension, const AnnParams& params);
-// Stores a built index (inside the caller's transaction).
+// Stores a built index (inside the caller's transaction) and sets sync.sha256.
 void store_ann_index(Connection& db, std::int64_t parameter_set, std::size_t scale, const AnnParams& params,
-                     std::size_t dimension, const AnnSync& sync);
+                     std::size_t dimension, AnnSync& sync);
+
+// Stored neighbour lists of one scale and search setting (migrations/0011): per ranked mesh,
+// whether it has lists and what they were searched against; `ids` (ranked meshes x points x
+// k, SIZE_MAX past a short list) holds them. Lists of meshes no longer ranked are deleted.
+struct NeighborListStamp {
+  bool present = false;
+  std::string content_hash, index_sha256;
+  std::size_t index_points = 0;
+};
+std::vector<NeighborListStamp> read_neighbor_lists(Connection& db, std::int64_t parameter_set, std::size_t scale,
+                                                   const std::string& search, const RankedMeshes& meshes, std::size_t points,
+                                                   std::size_t k, std::vector<std::size_t>& ids);
+// Stores the lists of ranked mesh `l` (its points x k ids) with its stamp.
+void write_neighbor_lists(Connection& db, std::int64_t parameter_set, std::size_t scale, const std::string& search,
+                          const RankedMesh& mesh, const std::string& index_sha256, std::size_t index_points,
+                          std::span<const std::size_t> ids);
+// Drops every list of this scale searched in another index build than `index_sha256`.
+void drop_neighbor_lists_of_other_builds(Connection& db, std::int64_t parameter_set, std::size_t scale,
+                                         const std::string& index_sha256);
 
 }  // namespace distinct::detail

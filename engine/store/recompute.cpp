@@ -344,10 +344,17 @@ class Recompute {
     return {};
   }
 
-  // Searches scale si's index for every descriptor and scores the neighbour lists.
+  // Brings scale si's neighbour lists up to date and scores them. A stored list stays valid
+  // while its mesh's content and the index build are the same: a list holding a point removed
+  // since is searched again, the others are merged with the points added since they were
+  // searched (AnnIndex::merge: the result is what a new search gives, since removed points are
+  // still visited by FLANN and points added since the build are searched exhaustively), and
+  // the lists of new meshes are searched. So an incremental run equals a run of the same index
+  // with no stored list (tested), and a relabel searches nothing. Lists that changed are stored.
   Status search_scale(std::size_t si, const ScaleIndex& in, std::vector<double>& out) {
     const std::size_t scale = scale_idx_[si];
     const detail::AnnSync& sync = in.sync;
+    const AnnIndex& index = sync.index;
     report_.ann_built += sync.built;
     report_.ann_added += sync.built ? 0 : sync.added;
     report_.ann_removed += sync.removed;
@@ -360,14 +367,95 @@ class Recompute {
       auto it = sync.slots[k] == 0 ? regions_.row_of.end() : regions_.row_of.find(sync.slots[k]);
       if (it != regions_.row_of.end()) point_mesh[k] = std::uint32_t(it->second / ps_.points);
     }
-    ApproximateOptions ao;
-    ao.neighbors = o_.neighbors;
-    ao.checks = o_.checks;
-    ao.measure = o_.measure;
-    ao.threads = o_.threads;
-    if (o_.progress) ao.progress = [&](std::size_t done, std::size_t total) { o_.progress({"search" + where, done, total}); };
+    const std::size_t m = meshes_.size(), points = ps_.points, k = o_.neighbors, d = ps_.dimension;
+    const std::size_t now = index.points();
     const auto t_knn = Clock::now();
-    Result<std::vector<double>> scores = approximate_distinctions(sync.index, in.x, point_mesh, row_mesh_, labels_, ao);
+    // The stored lists; those of an earlier index build are gone with it.
+    if (sync.built) detail::drop_neighbor_lists_of_other_builds(db_, ps_.id, scale, sync.sha256);
+    const std::string search = "checks=" + std::to_string(o_.checks) + " neighbors=" + std::to_string(k);
+    std::vector<std::size_t> ids;
+    const std::vector<detail::NeighborListStamp> stamp =
+        detail::read_neighbor_lists(db_, ps_.id, scale, search, meshes_, points, k, ids);
+    std::vector<float> dists(ids.size());
+    // Per mesh: searched (all its rows), or valid, and then per row searched or merged.
+    std::vector<std::size_t> to_search;                           // rows
+    std::vector<std::pair<std::size_t, std::size_t>> to_merge;    // (points searched against, row)
+    std::vector<char> write(m, 0);
+    for (std::size_t l = 0; l < m; ++l) {
+      const detail::NeighborListStamp& st = stamp[l];
+      const bool valid = st.present && st.content_hash == meshes_.meshes[l].hash && st.index_sha256 == sync.sha256 &&
+                         st.index_points >= index.base_points() && st.index_points <= now;
+      if (!valid) write[l] = 1;
+      for (std::size_t p = 0; p < points; ++p) {
+        const std::size_t row = l * points + p;
+        bool again = !valid;
+        for (std::size_t j = 0; j < k && !again; ++j) {
+          const std::size_t id = ids[row * k + j];
+          again = id != SIZE_MAX && (id >= st.index_points || !index.is_live(id));
+        }
+        if (again) {
+          to_search.push_back(row);
+          write[l] = 1;
+        } else if (st.index_points < now) {
+          to_merge.emplace_back(st.index_points, row);
+        }
+      }
+    }
+    report_.ann_lists_searched += to_search.size();
+    report_.ann_lists_merged += to_merge.size();
+    report_.ann_lists_kept += m * points - to_search.size() - to_merge.size();
+    // Search, in blocks of queries gathered from the scale's descriptors.
+    const std::size_t block = 8192, blocks = (to_search.size() + block - 1) / block;
+    std::vector<float> q;
+    std::vector<std::size_t> bid;
+    std::vector<float> bdist;
+    for (std::size_t b = 0; b < to_search.size(); b += block) {
+      const std::size_t n = std::min(block, to_search.size() - b);
+      q.resize(n * d);
+      bid.resize(n * k);
+      bdist.resize(n * k);
+      for (std::size_t i = 0; i < n; ++i)
+        std::copy_n(in.x.data() + to_search[b + i] * d, d, q.data() + i * d);
+      if (Status st = index.knn(q, k, o_.checks, bid, bdist, o_.threads); !st.ok()) return st;
+      for (std::size_t i = 0; i < n; ++i) std::copy_n(bid.data() + i * k, k, ids.data() + to_search[b + i] * k);
+      if (o_.progress) o_.progress({"search" + where, b / block + 1, blocks});
+    }
+    // Merge, grouped by the points each list was searched against.
+    std::sort(to_merge.begin(), to_merge.end());
+    for (std::size_t b = 0; b < to_merge.size();) {
+      std::size_t e = b;
+      while (e < to_merge.size() && e - b < block && to_merge[e].first == to_merge[b].first) ++e;
+      const std::size_t n = e - b;
+      q.resize(n * d);
+      bid.resize(n * k);
+      bdist.resize(n * k);
+      for (std::size_t i = 0; i < n; ++i) {
+        std::copy_n(in.x.data() + to_merge[b + i].second * d, d, q.data() + i * d);
+        std::copy_n(ids.data() + to_merge[b + i].second * k, k, bid.data() + i * k);
+      }
+      if (Status st = index.merge(q, k, to_merge[b].first, bid, bdist, o_.threads); !st.ok()) return st;
+      for (std::size_t i = 0; i < n; ++i) {
+        std::size_t* list = ids.data() + to_merge[b + i].second * k;
+        if (!std::equal(list, list + k, bid.data() + i * k)) {
+          std::copy_n(bid.data() + i * k, k, list);
+          write[to_merge[b + i].second / points] = 1;
+        }
+      }
+      b = e;
+    }
+    {
+      detail::Transaction tx(db_);
+      for (std::size_t l = 0; l < m; ++l)
+        if (write[l])
+          detail::write_neighbor_lists(db_, ps_.id, scale, search, meshes_.meshes[l], sync.sha256, now,
+                                       std::span<const std::size_t>(ids).subspan(l * points * k, points * k));
+      tx.commit();
+    }
+    // Score every list (cheap beside a search: it depends on the labels, the lists do not).
+    std::vector<std::uint32_t> nb(ids.size());
+    for (std::size_t j = 0; j < ids.size(); ++j) nb[j] = ids[j] < point_mesh.size() ? point_mesh[ids[j]] : std::uint32_t(-1);
+    ids = {};
+    Result<std::vector<double>> scores = neighbor_distinctions(nb, k, row_mesh_, labels_, o_.measure, o_.threads);
     report_.ann_search_seconds += seconds_since(t_knn);
     if (!scores.ok()) return scores.status();
     out = std::move(*scores);

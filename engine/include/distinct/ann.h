@@ -48,8 +48,10 @@ class AnnIndex {
   static Result<AnnIndex> build(std::span<const float> rows, std::size_t dimension, const AnnParams& params);
 
   // Reads an index written by save(). `dataset` holds the vectors of every point in number
-  // order, removed ones included (any values: they are never compared); its first
-  // `base_points` rows are the tree's. The saved header is checked first (FLANN terminates the
+  // order; its first `base_points` rows are the tree's, removed ones included with the
+  // vectors they were built with (a search still visits them); removed points beside the
+  // tree may hold any values. Removals are the caller's to keep: save() does not hold them,
+  // so call remove() again after loading. The saved header is checked first (FLANN terminates the
   // process on a malformed stream): FLANN signature and version, float data, the index kind
   // of `params`, point count = base_points, dimension, a first block within the bytes. The
   // rest of the stream is trusted: callers keep a checksum of it (the store does).
@@ -63,8 +65,11 @@ class AnnIndex {
 
   // Appends points (numbered from points()), searched exhaustively until a rebuild.
   Status add(std::span<const float> rows);
-  // Marks point `id` removed. Out-of-range ids are ignored.
+  // Marks point `id` removed. Out-of-range ids are ignored. A removed point of the tree is
+  // still visited by a search (and dropped from its results), so removing points changes
+  // only the lists that held them: every other list is what a new search returns.
   void remove(std::size_t id);
+  bool is_live(std::size_t id) const;  // numbered and not removed
 
   std::size_t points() const;       // numbered points, removed ones included
   std::size_t base_points() const;  // ... of which in FLANN's tree (the rest added since the build)
@@ -78,10 +83,20 @@ class AnnIndex {
   Status knn(std::span<const float> queries, std::size_t k, int checks, std::span<std::size_t> ids, std::span<float> dists,
              unsigned threads = 2) const;
 
+  // Brings lists that knn() returned up to date with the points added since (numbered from
+  // `from` >= base_points() on): each becomes what knn() returns now, provided no point it
+  // holds was removed since (a removed point's place in a list cannot be filled from the
+  // list: such a list must be searched again). `ids` as knn() wrote them; `dists` is
+  // overwritten (recomputed). Errors: invalid_argument on bad sizes, `from` out of range, or a
+  // list holding a point numbered from `from` on.
+  Status merge(std::span<const float> queries, std::size_t k, std::size_t from, std::span<std::size_t> ids,
+               std::span<float> dists, unsigned threads = 2) const;
+
   static const char* flann_version();
 
  private:
-  void merge_extra(const float* queries, std::size_t rows, std::size_t k, std::size_t* ids, float* dists) const;
+  void merge_from(const float* queries, std::size_t rows, std::size_t k, std::size_t from, std::size_t* ids, float* dists,
+                  bool recompute) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -224,6 +224,11 @@ struct RecomputeReport {
   // from stored indexes, time to load/update/build them and to search.
   std::size_t ann_built = 0, ann_added = 0, ann_removed = 0;
   std::vector<std::string> ann_build_reasons;
+  // Approximate runs' neighbour lists (one per region and scale; README "Approximate
+  // distinction"): searched in the index (new meshes, lists holding a removed point, all after
+  // a rebuild), merged with the points added since they were searched (the other lists
+  // when points were added), and kept as stored (the rest: a relabel searches nothing).
+  std::size_t ann_lists_searched = 0, ann_lists_merged = 0, ann_lists_kept = 0;
   // ann_index_seconds: reading, updating and storing indexes, and waiting for builds (a scale's
   // index is built on a second thread while the scale before it is searched).
   double ann_index_seconds = 0, ann_search_seconds = 0;
