@@ -124,6 +124,13 @@ set_tests_properties(cli_sql_blob_length PROPERTIES FIXTURES_REQUIRED clidb_mug 
 add_test(NAME cli_sql_blob_hex COMMAND ${cli} sql ${scratch}/cli.db "SELECT x'00ff10' AS b, value FROM descriptors LIMIT 1" -f csv)
 set_tests_properties(cli_sql_blob_hex PROPERTIES FIXTURES_REQUIRED clidb_mug PASS_REGULAR_EXPRESSION "b,value\nX'00FF10',X'[0-9A-F]+'")
 # A later ingest without sampling options uses the database's parameter set (-n 4 above).
+# The built-in database at another size: 6 classes x 3 meshes and their class list, which
+# ingest + classify take as they are.
+add_test(NAME cli_generate_database COMMAND sh -c "rm -rf '${scratch}/gen' && '${cli}' generate --database '${scratch}/gen' --per-class 3 --seed 7 && ls '${scratch}/gen/meshes' | wc -l && wc -l < '${scratch}/gen/classes.txt' && '${cli}' init '${scratch}/gen/g.db' >/dev/null && '${cli}' ingest '${scratch}/gen/g.db' '${scratch}/gen/meshes' -n 4 >/dev/null && '${cli}' classify '${scratch}/gen/g.db' --list '${scratch}/gen/classes.txt' --name demo")
+set_tests_properties(cli_generate_database PROPERTIES
+  PASS_REGULAR_EXPRESSION "wrote 18 meshes \\(3 per class, seed 7\\).*\n18\n18\n.*18 meshes")
+add_test(NAME cli_generate_both COMMAND ${cli} generate mug ${scratch}/x.off --database ${scratch}/gen2)
+set_tests_properties(cli_generate_both PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli_generate_torus COMMAND ${cli} generate torus ${scratch}/torus.off)
 set_tests_properties(cli_generate_torus PROPERTIES FIXTURES_SETUP torus)
 add_test(NAME cli_ingest_remembers COMMAND ${cli} ingest ${scratch}/cli.db ${scratch}/torus.off)

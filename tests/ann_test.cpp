@@ -169,7 +169,7 @@ TEST_CASE("removing points changes only the lists that held them, and a merged l
   std::vector<std::size_t> now(nq * k);
   std::vector<float> now_dist(nq * k);
   REQUIRE(index.knn(queries, k, 24, now, now_dist, 2).ok());
-  std::size_t kept = 0, held = 0;
+  std::size_t kept = 0, held = 0, changed = 0;
   for (std::size_t q = 0; q < nq; ++q) {
     const auto row = std::span<const std::size_t>(before).subspan(q * k, k);
     if (std::any_of(row.begin(), row.end(), [&](std::size_t id) { return removed.count(id) > 0; })) {
@@ -178,14 +178,15 @@ TEST_CASE("removing points changes only the lists that held them, and a merged l
     }
     // Not holding a removed point: the old list merged with the added points is the new search.
     std::vector<std::size_t> merged(row.begin(), row.end());
-    std::vector<float> merged_dist(k);
-    REQUIRE(index.merge(std::span<const float>(queries).subspan(q * kDim, kDim), k, 1500, merged, merged_dist, 1).ok());
+    REQUIRE(index.merge(std::span<const float>(queries).subspan(q * kDim, kDim), k, 1500, merged, 1).ok());
     CHECK(merged == std::vector<std::size_t>(now.begin() + std::ptrdiff_t(q * k), now.begin() + std::ptrdiff_t((q + 1) * k)));
-    CHECK(merged_dist == std::vector<float>(now_dist.begin() + std::ptrdiff_t(q * k), now_dist.begin() + std::ptrdiff_t((q + 1) * k)));
+    changed += !std::equal(row.begin(), row.end(), merged.begin());
     ++kept;
   }
-  MESSAGE(kept << " lists merged, " << held << " held a removed point");
+  MESSAGE(kept << " lists merged (" << changed << " took an added point), " << held << " held a removed point");
   CHECK(kept > 100);
+  CHECK(changed > 0);
+  CHECK(changed < kept);
   CHECK(held > 0);
   // Added points do enter lists (each is its own nearest), and the removed one never.
   std::vector<std::size_t> own(40 * k);
@@ -197,12 +198,11 @@ TEST_CASE("removing points changes only the lists that held them, and a merged l
   }
   // Bad arguments: a `from` inside the tree, a list holding a point from `from` on, sizes.
   std::vector<std::size_t> one(before.begin(), before.begin() + std::ptrdiff_t(k));
-  std::vector<float> one_dist(k);
   const auto q0 = std::span<const float>(queries).first(kDim);
-  CHECK(index.merge(q0, k, 100, one, one_dist).code() == ErrorCode::invalid_argument);
+  CHECK(index.merge(q0, k, 100, one).code() == ErrorCode::invalid_argument);
   one[0] = 1500 + 1;
-  CHECK(index.merge(q0, k, 1500, one, one_dist).code() == ErrorCode::invalid_argument);
-  CHECK(index.merge(q0, k, 1500, std::span<std::size_t>(one).first(3), one_dist).code() == ErrorCode::invalid_argument);
+  CHECK(index.merge(q0, k, 1500, one).code() == ErrorCode::invalid_argument);
+  CHECK(index.merge(q0, k, 1500, std::span<std::size_t>(one).first(3)).code() == ErrorCode::invalid_argument);
 }
 
 TEST_CASE("a damaged or mismatched index stream is refused before FLANN reads it") {

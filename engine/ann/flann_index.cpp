@@ -12,6 +12,7 @@
 #include <limits>
 
 #include "distinct/ann.h"
+#include "util/blas.h"
 #include "util/failure.h"
 #include "util/parallel.h"
 
@@ -235,20 +236,67 @@ void AnnIndex::merge_from(const float* queries, std::size_t rows, std::size_t k,
   }
 }
 
+// Merging lists with points added since: most lists take none of them (a new point enters
+// only if nearer than the list's last entry; its number is larger than every entry's, so
+// ties keep the list). So every list's last distance is computed with FLANN's functor, every
+// new point's with the product formula |q|^2 + |x|^2 - 2 q.x (one sgemm per block); only
+// points within the product's worst-case rounding of the last distance (both directions,
+// as in distinction/profiles.cpp) get the functor, and only lists a point then enters are
+// merged in full (merge_from). So the result is merge_from's, at sgemm speed for the rest.
 Status AnnIndex::merge(std::span<const float> queries, std::size_t k, std::size_t from, std::span<std::size_t> ids,
-                       std::span<float> dists, unsigned threads) const {
+                       unsigned threads) const {
   if (!impl_->index) return Status(ErrorCode::invalid_argument, "index: nothing built");
   const std::size_t d = impl_->dim;
   if (k == 0 || queries.size() % d != 0) return Status(ErrorCode::invalid_argument, "merge: k must be positive, queries whole rows");
   const std::size_t nq = queries.size() / d;
-  if (ids.size() != nq * k || dists.size() != nq * k) return Status(ErrorCode::invalid_argument, "merge: lists must hold queries x k");
+  if (ids.size() != nq * k) return Status(ErrorCode::invalid_argument, "merge: lists must hold queries x k");
   if (from < impl_->base_n || from > points())
     return Status(ErrorCode::invalid_argument, "merge: only points added since the build can be merged into a list");
   for (std::size_t id : ids)
     if (id != SIZE_MAX && id >= from) return Status(ErrorCode::invalid_argument, "merge: a list holds a point numbered from `from` on");
   return detail::guarded([&]() -> Status {
-    detail::parallel_for(nq, threads, 64, [&](std::size_t b, std::size_t end, unsigned) {
-      merge_from(queries.data() + b * d, end - b, k, from, ids.data() + b * k, dists.data() + b * k, true);
+    std::vector<float> added;  // the live points from `from` on, and their squared norms
+    std::vector<float> added_norm;
+    for (std::size_t e = from - impl_->base_n; e < impl_->extra_removed.size(); ++e)
+      if (!impl_->extra_removed[e]) {
+        const float* v = impl_->extra.data() + e * d;
+        added.insert(added.end(), v, v + d);
+        double n = 0;
+        for (std::size_t i = 0; i < d; ++i) n += double(v[i]) * v[i];
+        added_norm.push_back(float(n));
+      }
+    const std::size_t na = added_norm.size();
+    if (na == 0) return Status();  // nothing to merge: the lists are what a search gives
+    const detail::SingleThreadedBlas single;
+    const Distance distance;
+    const float tol = float(4 * d + 8) * 0x1p-24f;
+    const std::size_t block = 256;
+    detail::parallel_for(nq, threads, block, [&](std::size_t b, std::size_t end, unsigned) {
+      const std::size_t rows = end - b;
+      std::vector<float> dot(rows * na);
+      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(rows), int(na), int(d), 1.0f, queries.data() + b * d, int(d),
+                  added.data(), int(d), 0.0f, dot.data(), int(na));
+      for (std::size_t r = 0; r < rows; ++r) {
+        const float* q = queries.data() + (b + r) * d;
+        std::size_t* list = ids.data() + (b + r) * k;
+        bool enters = list[k - 1] == SIZE_MAX;  // a short list takes every new point
+        if (!enters) {
+          const std::size_t last = list[k - 1];
+          const float* v = last < impl_->base_n ? impl_->base.data() + last * d : impl_->extra.data() + (last - impl_->base_n) * d;
+          const float worst = distance(q, v, d);
+          double qn = 0;
+          for (std::size_t i = 0; i < d; ++i) qn += double(q[i]) * q[i];
+          for (std::size_t j = 0; j < na && !enters; ++j) {
+            const float approx = (float(qn) + added_norm[j]) - 2.0f * dot[r * na + j];
+            if (approx > worst + tol * (float(qn) + added_norm[j] + 2.0f * worst)) continue;  // cannot be nearer
+            enters = distance(q, added.data() + j * d, d) < worst;
+          }
+        }
+        if (enters) {
+          std::vector<float> dists(k);
+          merge_from(q, 1, k, from, list, dists.data(), true);
+        }
+      }
     });
     return Status();
   });

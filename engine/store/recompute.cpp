@@ -376,7 +376,6 @@ class Recompute {
     std::vector<std::size_t> ids;
     const std::vector<detail::NeighborListStamp> stamp =
         detail::read_neighbor_lists(db_, ps_.id, scale, search, meshes_, points, k, ids);
-    std::vector<float> dists(ids.size());
     // Per mesh: searched (all its rows), or valid, and then per row searched or merged.
     std::vector<std::size_t> to_search;                           // rows
     std::vector<std::pair<std::size_t, std::size_t>> to_merge;    // (points searched against, row)
@@ -428,12 +427,11 @@ class Recompute {
       const std::size_t n = e - b;
       q.resize(n * d);
       bid.resize(n * k);
-      bdist.resize(n * k);
       for (std::size_t i = 0; i < n; ++i) {
         std::copy_n(in.x.data() + to_merge[b + i].second * d, d, q.data() + i * d);
         std::copy_n(ids.data() + to_merge[b + i].second * k, k, bid.data() + i * k);
       }
-      if (Status st = index.merge(q, k, to_merge[b].first, bid, bdist, o_.threads); !st.ok()) return st;
+      if (Status st = index.merge(q, k, to_merge[b].first, bid, o_.threads); !st.ok()) return st;
       for (std::size_t i = 0; i < n; ++i) {
         std::size_t* list = ids.data() + to_merge[b + i].second * k;
         if (!std::equal(list, list + k, bid.data() + i * k)) {

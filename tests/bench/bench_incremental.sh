@@ -17,7 +17,8 @@ cp "$src" "$work/inc.db"
 db=$work/inc.db
 # A recomputed store works too: its profiles and runs are dropped from the copy, so that the
 # full recompute is one.
-sqlite3 "$db" "pragma foreign_keys = on; delete from profiles; delete from distinction_runs;"
+# With RECOMPUTE_FLAGS=--approx its FLANN indexes go too (and with them their neighbour lists).
+sqlite3 "$db" "pragma foreign_keys = on; delete from profiles; delete from distinction_runs; delete from ann_indexes;"
 run() {  # label, command...: prints wall seconds and max RSS
   local label=$1; shift
   /usr/bin/time -f "%e %M" -o "$work/t" "$@" > "$work/out"

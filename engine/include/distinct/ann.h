@@ -86,11 +86,12 @@ class AnnIndex {
   // Brings lists that knn() returned up to date with the points added since (numbered from
   // `from` >= base_points() on): each becomes what knn() returns now, provided no point it
   // holds was removed since (a removed point's place in a list cannot be filled from the
-  // list: such a list must be searched again). `ids` as knn() wrote them; `dists` is
-  // overwritten (recomputed). Errors: invalid_argument on bad sizes, `from` out of range, or a
-  // list holding a point numbered from `from` on.
+  // list: such a list must be searched again). `ids` as knn() wrote them. Most lists take no
+  // new point, and those cost one product per point (sgemm), not a merge. Errors:
+  // invalid_argument on bad sizes, `from` out of range, or a list holding a point numbered
+  // from `from` on.
   Status merge(std::span<const float> queries, std::size_t k, std::size_t from, std::span<std::size_t> ids,
-               std::span<float> dists, unsigned threads = 2) const;
+               unsigned threads = 2) const;
 
   static const char* flann_version();
 
