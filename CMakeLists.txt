@@ -76,6 +76,12 @@ install(TARGETS distinct EXPORT distinctTargets
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS distinct_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY engine/include/distinct DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${PROJECT_BINARY_DIR}/engine/include/distinct/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/distinct)
+# pkg-config, relocatable: the prefix is found from the .pc file's own directory.
+file(RELATIVE_PATH DISTINCT_PC_TO_PREFIX /prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig /prefix)
+string(REGEX REPLACE "/$" "" DISTINCT_PC_TO_PREFIX "${DISTINCT_PC_TO_PREFIX}")
+configure_file(cmake/distinct.pc.in ${PROJECT_BINARY_DIR}/distinct.pc @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/distinct.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 install(EXPORT distinctTargets NAMESPACE distinct:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/distinct)
 configure_package_config_file(cmake/distinctConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/distinctConfig.cmake

@@ -57,9 +57,15 @@ include(${PROJECT_SOURCE_DIR}/cmake/embed_sql.cmake)
 distinct_embed_sql(${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp)
 add_library(distinct::distinct ALIAS distinct)
 set_target_properties(distinct PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+# distinct/version.h, generated beside the headers (installed with them).
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/distinct/version.h @ONLY)
 target_include_directories(distinct
-  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# The headers use C++20 (std::span): a consumer gets the standard with the target,
+# whatever it sets itself.
+target_compile_features(distinct PUBLIC cxx_std_20)
 target_link_libraries(distinct PRIVATE Eigen3::Eigen tinyobjloader::tinyobjloader SQLite::SQLite3 PNG::PNG ${DISTINCT_BLAS_LIBRARY}
   ${DISTINCT_LZ4_LIBRARY} Threads::Threads)
 # SYSTEM: their headers' own warnings (OpenBLAS's C99 _Complex under clang) are not ours.

@@ -6,8 +6,9 @@
 //                (distinction/profiles.cpp, paper Sec. 3.3), stored per pair (on a second
 //                thread beside the kernel when from scratch) and patched into the matrix
 //   scores       exact: distinctions() over each scale's matrix in memory (distinction/measures.cpp);
-//                approx: the scale's FLANN index kept up to date (store/ann_store.cpp) and
-//                searched by approximate_distinctions() (distinction/approximate.cpp)
+//                approx: the scale's FLANN index kept up to date (store/ann_store.cpp), the
+//                stored neighbour lists brought up to date with it (searched or merged,
+//                search_scale) and scored by neighbor_distinctions() (distinction/measures.cpp)
 //   vertex maps  distinction/vertex_maps.cpp (Sec. 3.4), for meshes with a changed score
 // This file only orders the stages and decides what is fresh: a profile pair while both
 // meshes' content hashes match; a run while its classification version, ranked meshes,

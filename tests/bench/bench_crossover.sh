@@ -8,6 +8,9 @@
 # correlation and mean absolute difference, the two runs matched by region and scale).
 #   tests/bench/bench_crossover.sh BUILD_DIR STORE CLASSIFICATION M [M ...]
 # STORE: a database after ingest + classify (recomputed or not); M at most its mesh count.
+# ORDER: which M meshes, an SQL expression over meshes.id (default: the first M by id);
+# ORDER='(id * 2654435761) % 4294967296' spreads them over a store ingested class by class
+# (`distinct generate --database`).
 set -euo pipefail
 build=$1 src=$2 cla=$3
 shift 3
@@ -29,7 +32,7 @@ for m in "$@"; do
   cp "$src" "$work/base.db"
   sqlite3 "$work/base.db" "pragma foreign_keys = on;
     delete from profiles; delete from distinction_runs; delete from ann_indexes; delete from target_sets;
-    delete from meshes where id not in (select id from meshes order by id limit $m);
+    delete from meshes where id not in (select id from meshes order by ${ORDER:-id} limit $m);
     vacuum;"
   cp "$work/base.db" "$work/exact.db"
   cp "$work/base.db" "$work/approx.db"

@@ -13,6 +13,7 @@
 
 #include <distinct/store.h>
 #include <distinct/synth.h>
+#include <distinct/version.h>
 
 namespace fs = std::filesystem;
 
@@ -49,6 +50,8 @@ distinct::Status build_demo(const fs::path& dir) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  static_assert(DISTINCT_VERSION >= 100, "distinct 0.1 or later");
+  std::fprintf(stderr, "app: linked against distinct %s\n", DISTINCT_VERSION_STRING);
   std::string db_path, mesh_name = "mug_00", out_path;
   const fs::path scratch = fs::temp_directory_path() / "distinct_consumer";
   if (argc >= 3) {

@@ -92,8 +92,9 @@ Result<std::vector<double>> neighbor_distinctions(std::span<const std::uint32_t>
                                                   std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
                                                   Measure measure, unsigned threads = 2);
 
-// Approximate distinction: search `index` for each row of `queries` and score the lists
-// with neighbor_distinctions. `point_mesh[p]` is the mesh of index point p (UINT32_MAX: a
+// Approximate distinction in one call: search `index` for each row of `queries` and score the
+// lists with neighbor_distinctions (the store's `recompute --approx` keeps the lists instead,
+// so that later runs search only what changed). `point_mesh[p]` is the mesh of index point p (UINT32_MAX: a
 // point of no ranked mesh, e.g. removed), `row_mesh[i]` the mesh of query row i, `labels`
 // the class per mesh as in distinctions(). Searched in blocks of `block_rows` queries.
 struct ApproximateOptions {
