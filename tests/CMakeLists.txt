@@ -347,3 +347,17 @@ if(TARGET distinct_mpi)
   set_tests_properties(bench_crossover_smoke PROPERTIES FIXTURES_REQUIRED mpidb PASS_REGULAR_EXPRESSION
     "\n +24 [|] +[0-9.]+ +[0-9]+ [|] +[0-9.]+ +[0-9]+ [|] +[0-9]+ [|] [01][.][0-9]+ / ")
 endif()
+
+# The Python module (tests/python, pytest from Debian's python3-pytest): values equal the C++
+# read API's, SQL's and the CLI's; every bad input is an exception.
+if(DISTINCT_HAVE_PYTHON)
+  add_test(NAME python_tests COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_tests PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DISTINCT_CLI=$<TARGET_FILE:distinct_cli>"
+    PASS_REGULAR_EXPRESSION "[0-9]+ passed" FAIL_REGULAR_EXPRESSION "[0-9]+ (failed|error)")
+  # The README's example on the demo database: each class's best region, a coloured PLY that
+  # the library reads back.
+  add_test(NAME python_example COMMAND sh -c "'${Python_EXECUTABLE}' '${PROJECT_SOURCE_DIR}/examples/distinctive_regions.py' '${scratch}/demo/demo.db' mug_03 '${scratch}/mug_03_distinction.ply' && '$<TARGET_FILE:distinct_cli>' describe '${scratch}/mug_03_distinction.ply' -n 1 -s 1 -f json | head -c 20")
+  set_tests_properties(python_example PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+    PASS_REGULAR_EXPRESSION "chair +chair_[0-9]+ +region +[0-9]+ +distinction [01][.][0-9]+.*mug +mug_.*wrote .*mug_03_distinction.ply.*\\{\"mesh\"")
+endif()

@@ -250,6 +250,14 @@ TEST_CASE("SQL access is read-only and the views work") {
   CHECK(db->query("SELEC nonsense").status().code() == ErrorCode::invalid_argument);
   CHECK(count(*db, "SELECT count(*) FROM region_descriptors WHERE mesh = 'a' AND scale = 0.5") == 4);
   CHECK(count(*db, "SELECT count(*) FROM stale_descriptors") == 0);
+  // Numbers come back as values too, not only as SQLite's text (15 digits for a real).
+  const QueryResult q = db->query("SELECT 0.1 + 0.2, 9007199254740993, 1.0 / 3").value();
+  REQUIRE(q.rows.size() == 1);
+  CHECK(q.rows[0][0].type == QueryResult::Type::real);
+  CHECK(q.rows[0][0].real == 0.1 + 0.2);
+  CHECK(q.rows[0][0].text == "0.3");
+  CHECK(q.rows[0][1].integer == 9007199254740993LL);
+  CHECK(q.rows[0][2].real == 1.0 / 3);
 }
 
 TEST_CASE("a version-1 database upgrades, reads and writes") {

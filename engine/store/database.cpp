@@ -408,8 +408,16 @@ Result<QueryResult> Database::query(const std::string& sql, const QueryLimits& l
       for (int i = 0; i < s.columns(); ++i) {
         QueryResult::Value v;
         switch (s.type(i)) {
-          case SQLITE_INTEGER: v.type = QueryResult::Type::integer; v.text = s.text(i); break;
-          case SQLITE_FLOAT: v.type = QueryResult::Type::real; v.text = s.text(i); break;
+          case SQLITE_INTEGER:
+            v.type = QueryResult::Type::integer;
+            v.text = s.text(i);
+            v.integer = s.integer(i);
+            break;
+          case SQLITE_FLOAT:
+            v.type = QueryResult::Type::real;
+            v.text = s.text(i);
+            v.real = s.real(i);
+            break;
           case SQLITE_TEXT: v.type = QueryResult::Type::text; v.text = s.text(i); break;
           case SQLITE_BLOB: {
             v.type = QueryResult::Type::blob;

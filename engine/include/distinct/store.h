@@ -242,6 +242,9 @@ struct QueryResult {
     Type type = Type::null;
     std::string text;                 // integer / real / text (empty for NULL and blobs)
     std::vector<std::uint8_t> bytes;  // blob: its bytes (empty otherwise)
+    // integer / real: the value itself (text is SQLite's form, 15 significant digits for reals)
+    std::int64_t integer = 0;
+    double real = 0;
   };
   std::vector<std::string> columns;
   std::vector<std::vector<Value>> rows;

@@ -1,0 +1,526 @@
+// The Python module over the library (issue 21): `import distinct`. A thin layer: every call
+// goes to the C++ API of distinct/store.h, mesh.h, descriptor.h, and arrays cross as numpy
+// arrays copied once from the library's own (which are themselves copied once from SQLite).
+// Errors cross as Python exceptions carrying the ErrorCode (distinct.Error and its
+// subclasses, see __init__.py's docstring); the GIL is released while the library works.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "distinct/classification.h"
+#include "distinct/descriptor.h"
+#include "distinct/mesh.h"
+#include "distinct/store.h"
+
+namespace py = pybind11;
+using namespace distinct;
+
+namespace {
+
+// ---- Errors: one Python class per ErrorCode, all under distinct.Error. ----
+struct Exceptions {
+  PyObject* base = nullptr;
+  PyObject* by_code[16] = {};
+};
+Exceptions& exceptions() {
+  static Exceptions e;
+  return e;
+}
+
+[[noreturn]] void raise(const Status& s) {
+  Exceptions& ex = exceptions();
+  const int code = int(s.code());
+  PyObject* type = code >= 0 && code < 16 && ex.by_code[code] ? ex.by_code[code] : ex.base;
+  py::object instance = py::reinterpret_borrow<py::object>(type)(s.message());
+  instance.attr("code") = error_code_name(s.code());
+  PyErr_SetObject(type, instance.ptr());
+  throw py::error_already_set();
+}
+
+template <typename T>
+T take(Result<T>&& r) {
+  if (!r.ok()) raise(r.status());
+  return std::move(r).value();
+}
+void check(const Status& s) {
+  if (!s.ok()) raise(s);
+}
+
+Measure measure_of(const std::string& name) {
+  Measure m;
+  if (!parse_measure(name, m)) raise(Status(ErrorCode::invalid_argument, "unknown measure '" + name + "' (dcg, nn, ft, e)"));
+  return m;
+}
+
+// ---- Arrays. ----
+template <typename T>
+py::array_t<T> array(std::vector<T>&& v, std::vector<py::ssize_t> shape) {
+  auto* owner = new std::vector<T>(std::move(v));
+  py::capsule free_it(owner, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+  return py::array_t<T>(shape, owner->data(), free_it);  // no copy: numpy owns the vector
+}
+
+py::array_t<double> vec3s(const std::vector<Vec3>& v) {
+  std::vector<double> out(v.size() * 3);
+  for (std::size_t i = 0; i < v.size(); ++i)
+    for (int c = 0; c < 3; ++c) out[i * 3 + c] = v[i][c];
+  return array(std::move(out), {py::ssize_t(v.size()), 3});
+}
+
+// A Mesh from (vertices (n, 3), triangles (t, 3)) arrays of any numeric dtype; bad shapes,
+// non-finite values and out-of-range or negative indices are ValueErrors (via invalid_argument).
+Mesh mesh_from(const py::handle& vertices, const py::handle& triangles) {
+  py::array_t<double, py::array::c_style | py::array::forcecast> v;
+  py::array_t<std::int64_t, py::array::c_style | py::array::forcecast> t;
+  try {
+    v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(vertices);
+    t = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(triangles);
+  } catch (const py::error_already_set&) {
+    raise(Status(ErrorCode::invalid_argument, "vertices and triangles must be numeric arrays"));
+  }
+  if (!v || !t) {
+    PyErr_Clear();
+    raise(Status(ErrorCode::invalid_argument, "vertices and triangles must be numeric arrays"));
+  }
+  if (v.ndim() != 2 || v.shape(1) != 3) raise(Status(ErrorCode::invalid_argument, "vertices must have shape (n, 3)"));
+  if (t.ndim() != 2 || t.shape(1) != 3) raise(Status(ErrorCode::invalid_argument, "triangles must have shape (t, 3)"));
+  if (py::isinstance<py::array>(triangles)) {
+    const auto kind = py::reinterpret_borrow<py::array>(triangles).dtype().kind();
+    if (kind != 'i' && kind != 'u') raise(Status(ErrorCode::invalid_argument, "triangles must be an integer array"));
+  }
+  Mesh m;
+  m.vertices.resize(std::size_t(v.shape(0)));
+  const double* pv = v.data();
+  for (std::size_t i = 0; i < m.vertices.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const double x = pv[i * 3 + c];
+      if (!std::isfinite(x) || std::fabs(x) > double(std::numeric_limits<float>::max()))
+        raise(Status(ErrorCode::invalid_argument, "vertex " + std::to_string(i) + " is not finite (or not a float32)"));
+      m.vertices[i][c] = float(x);
+    }
+  m.triangles.resize(std::size_t(t.shape(0)));
+  const std::int64_t* pt = t.data();
+  for (std::size_t i = 0; i < m.triangles.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const std::int64_t x = pt[i * 3 + c];
+      if (x < 0 || std::size_t(x) >= m.vertices.size())
+        raise(Status(ErrorCode::invalid_argument, "triangle " + std::to_string(i) + " has vertex index " + std::to_string(x) +
+                                                      " out of range (" + std::to_string(m.vertices.size()) + " vertices)"));
+      m.triangles[i][c] = std::uint32_t(x);
+    }
+  if (Status s = check_mesh(m); !s.ok()) raise(s);
+  return m;
+}
+
+py::tuple mesh_arrays(const Mesh& m) {
+  std::vector<std::int32_t> tri(m.triangles.size() * 3);
+  for (std::size_t i = 0; i < m.triangles.size(); ++i)
+    for (int c = 0; c < 3; ++c) tri[i * 3 + c] = std::int32_t(m.triangles[i][c]);
+  return py::make_tuple(vec3s(m.vertices), array(std::move(tri), {py::ssize_t(m.triangles.size()), 3}));
+}
+
+py::dict frame_dict(const SurfaceFrame& f) {
+  py::dict d;
+  d["centre"] = py::make_tuple(f.centre[0], f.centre[1], f.centre[2]);
+  d["radius_max"] = f.radius_max;
+  d["radius_rms"] = f.radius_rms;
+  d["area"] = f.area;
+  return d;
+}
+
+py::dict run_dict(const RunInfo& r) {
+  py::dict d;
+  d["run_id"] = r.run_id;
+  d["classification"] = r.classification;
+  d["measure"] = r.measure;
+  d["method"] = r.method;
+  d["neighbors"] = r.neighbors;
+  d["computed_at"] = r.computed_at;
+  d["sigma"] = r.sigma;
+  d["state"] = r.state;
+  d["fresh"] = r.fresh;
+  return d;
+}
+
+// ---- The database. ----
+class PyDatabase {
+ public:
+  explicit PyDatabase(std::unique_ptr<Database> db) : db_(std::move(db)) {}
+
+  Database& db() {
+    if (!db_) raise(Status(ErrorCode::invalid_argument, "the database is closed"));
+    return *db_;
+  }
+  void close() { db_.reset(); }
+  bool closed() const { return !db_; }
+  std::string path() { return db().path(); }
+
+  py::list meshes() {
+    py::list out;
+    for (const MeshRow& m : take(db().meshes())) {
+      py::dict d;
+      d["id"] = m.id;
+      d["name"] = m.name;
+      d["source_path"] = m.source_path;
+      d["format"] = m.format;
+      d["content_hash"] = m.content_hash;
+      d["vertices"] = m.vertices;
+      d["triangles"] = m.triangles;
+      d["radius_max"] = m.radius_max;
+      d["regions"] = m.regions;
+      out.append(d);
+    }
+    return out;
+  }
+
+  py::tuple mesh(const std::string& name) {
+    StoredMesh m = take(db().mesh(name));
+    py::tuple arrays = mesh_arrays(m.mesh);
+    return py::make_tuple(arrays[0], arrays[1], frame_dict(m.frame));
+  }
+
+  py::dict regions(const std::string& name, std::int64_t parameter_set) {
+    StoredRegions r = take(db().regions(name, parameter_set));
+    py::dict d;
+    d["region_ids"] = array(std::move(r.region_ids), {py::ssize_t(r.centres.size())});
+    d["centres"] = vec3s(r.centres);
+    d["normals"] = vec3s(r.normals);
+    d["scales"] = r.scales;
+    d["fresh"] = r.fresh;
+    d["parameter_set"] = r.parameter_set_id;
+    return d;
+  }
+
+  py::array_t<float> descriptors(const std::string& name, std::optional<double> scale, std::int64_t parameter_set) {
+    StoredDescriptors d;
+    if (scale) {
+      // The scale's index in the parameter set, as the C++ API takes it.
+      StoredRegions r = take(db().regions(name, parameter_set));
+      std::optional<std::size_t> idx;
+      for (std::size_t i = 0; i < r.scales.size(); ++i)
+        if (std::fabs(r.scales[i] - *scale) < 1e-9) idx = i;
+      if (!idx) raise(Status(ErrorCode::invalid_argument, "scale " + std::to_string(*scale) + " is not a scale of the parameter set"));
+      d = take(db().descriptors(name, parameter_set, *idx));
+    } else {
+      d = take(db().descriptors(name, parameter_set));
+    }
+    const py::ssize_t s = py::ssize_t(d.scale_indices.size()), p = py::ssize_t(d.points), n = py::ssize_t(d.dimension);
+    return array(std::move(d.values), {s, p, n});
+  }
+
+  py::tuple scale_descriptors(double scale, std::int64_t parameter_set) {
+    ScaleDescriptors s = take(db().scale_descriptors(scale, parameter_set));
+    const py::ssize_t rows = py::ssize_t(s.region_ids.size()), n = py::ssize_t(s.dimension);
+    const py::ssize_t meshes = py::ssize_t(s.mesh_ids.size());
+    return py::make_tuple(array(std::move(s.values), {rows, n}), array(std::move(s.mesh_ids), {meshes}),
+                          array(std::move(s.region_ids), {rows}));
+  }
+
+  static ScoreQuery score_query(double scale, const std::string& measure, const std::string& classification,
+                                const std::string& method, bool allow_stale, std::int64_t parameter_set) {
+    ScoreQuery q;
+    q.scale = scale;
+    q.measure = measure_of(measure);
+    q.classification = classification;
+    q.method = method;
+    q.allow_stale = allow_stale;
+    q.parameter_set = parameter_set;
+    return q;
+  }
+
+  py::array_t<double> region_scores(const std::string& name, double scale, const std::string& measure,
+                                    const std::string& classification, bool allow_stale, const std::string& method,
+                                    std::int64_t parameter_set) {
+    RegionScores r = take(db().region_scores(name, score_query(scale, measure, classification, method, allow_stale, parameter_set)));
+    std::vector<double> v(r.scores.size());
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = r.scores[i] ? *r.scores[i] : std::nan("");
+    return array(std::move(v), {py::ssize_t(r.scores.size())});
+  }
+
+  py::dict run_of(const std::string& name, double scale, const std::string& measure, const std::string& classification,
+                  bool allow_stale, const std::string& method, std::int64_t parameter_set) {
+    RegionScores r = take(db().region_scores(name, score_query(scale, measure, classification, method, allow_stale, parameter_set)));
+    return run_dict(r.run);
+  }
+
+  py::array_t<float> vertex_map(const std::string& name, double scale, const std::string& measure,
+                                const std::string& classification, bool allow_stale, const std::string& method,
+                                std::int64_t parameter_set) {
+    StoredVertexMap m = take(db().vertex_map(name, score_query(scale, measure, classification, method, allow_stale, parameter_set)));
+    const py::ssize_t n = py::ssize_t(m.values.size());
+    return array(std::move(m.values), {n});
+  }
+
+  py::list query(const std::string& sql) {
+    QueryResult r = take(db().query(sql));
+    py::list rows;
+    for (const auto& row : r.rows) {
+      py::tuple t(row.size());
+      for (std::size_t i = 0; i < row.size(); ++i) {
+        const QueryResult::Value& v = row[i];
+        switch (v.type) {
+          case QueryResult::Type::null: t[i] = py::none(); break;
+          case QueryResult::Type::integer: t[i] = py::int_(v.integer); break;
+          case QueryResult::Type::real: t[i] = py::float_(v.real); break;
+          case QueryResult::Type::text: t[i] = py::str(v.text); break;
+          case QueryResult::Type::blob:
+            t[i] = py::bytes(reinterpret_cast<const char*>(v.bytes.data()), v.bytes.size());
+            break;
+        }
+      }
+      rows.append(t);
+    }
+    return rows;
+  }
+
+  py::dict ingest(const std::vector<std::string>& paths, std::optional<std::uint32_t> points, std::optional<std::uint64_t> seed,
+                  std::optional<std::vector<double>> scales, unsigned threads) {
+    IngestOptions o;
+    o.points = points;
+    o.seed = seed;
+    o.scales = scales;
+    o.threads = threads;
+    Result<IngestReport> r = [&] {
+      py::gil_scoped_release unlocked;
+      return db().ingest(paths, o);
+    }();
+    IngestReport rep = take(std::move(r));
+    py::dict d;
+    d["files"] = rep.files;
+    d["added"] = rep.added;
+    d["replaced"] = rep.replaced;
+    d["duplicates"] = rep.duplicates;
+    d["described"] = rep.described;
+    d["parameter_set"] = rep.parameter_set_id;
+    py::list failures;
+    for (const IngestFailure& f : rep.failures) failures.append(py::make_tuple(f.path, error_code_name(f.status.code()), f.status.message()));
+    d["failures"] = failures;
+    d["notes"] = rep.notes;
+    return d;
+  }
+
+  py::dict classify(const std::string& name, const py::object& source) {
+    Classification c;
+    if (py::isinstance<py::dict>(source)) {
+      // name -> class: one class per distinct value, at the root.
+      std::map<std::string, std::size_t> index;
+      for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(source)) {
+        if (!py::isinstance<py::str>(k) || !py::isinstance<py::str>(v))
+          raise(Status(ErrorCode::invalid_argument, "classify: a dict of mesh name -> class name (both str)"));
+        const std::string cls = v.cast<std::string>();
+        auto [it, added] = index.emplace(cls, c.classes.size());
+        if (added) c.classes.push_back(ClassEntry{cls, "", {}});
+        c.classes[it->second].models.push_back(k.cast<std::string>());
+      }
+    } else if (py::isinstance<py::str>(source) || py::hasattr(source, "__fspath__")) {
+      const std::string path = py::str(py::module_::import("os").attr("fspath")(source)).cast<std::string>();
+      c = take(read_cla(path));
+    } else {
+      raise(Status(ErrorCode::invalid_argument, "classify: give a dict of mesh name -> class name or a .cla path"));
+    }
+    ClassifyReport r = take(db().classify(name, c));
+    py::dict d;
+    d["classes"] = r.classes;
+    d["assigned"] = r.assigned;
+    d["absent"] = r.absent;
+    d["version"] = r.version;
+    d["unchanged"] = r.unchanged;
+    return d;
+  }
+
+  void relabel(const std::string& classification, const std::string& mesh, const std::string& cls, bool create) {
+    check(db().relabel(classification, mesh, cls, create));
+  }
+
+  std::size_t remove(const std::vector<std::string>& names) { return take(db().remove(names)); }
+
+  py::dict recompute(const std::string& classification, bool approx, std::size_t neighbors, int checks, const std::string& measure,
+                     bool vertex_maps, unsigned threads, std::int64_t parameter_set) {
+    RecomputeOptions o;
+    o.classification = classification;
+    o.approximate = approx;
+    o.neighbors = neighbors;
+    o.checks = checks;
+    o.measure = measure_of(measure);
+    o.vertex_maps = vertex_maps;
+    o.threads = threads;
+    o.parameter_set = parameter_set;
+    Result<RecomputeReport> r = [&] {
+      py::gil_scoped_release unlocked;
+      return db().recompute(o);
+    }();
+    RecomputeReport rep = take(std::move(r));
+    py::dict d;
+    d["meshes"] = rep.meshes;
+    d["pairs_computed"] = rep.pairs_computed;
+    d["pairs_reused"] = rep.pairs_reused;
+    d["scores"] = rep.scores;
+    d["scores_written"] = rep.scores_written;
+    d["unrankable"] = rep.unrankable;
+    d["vertex_maps_written"] = rep.vertex_maps_written;
+    d["scores_were_fresh"] = rep.scores_were_fresh;
+    d["ann_lists_searched"] = rep.ann_lists_searched;
+    return d;
+  }
+
+  py::list retrieve(const py::object& what, std::size_t k, std::size_t top, const std::string& classification) {
+    RetrievalQuery q;
+    q.k = k;
+    q.top = top;
+    q.classification = classification;
+    Result<RetrievalReport> r = Status(ErrorCode::internal, "unset");
+    if (py::isinstance<py::str>(what)) {
+      const std::string name = what.cast<std::string>();
+      py::gil_scoped_release unlocked;
+      r = db().retrieve(name, q);
+    } else if (py::isinstance<py::tuple>(what) && py::len(what) == 2) {
+      const py::tuple t = what.cast<py::tuple>();
+      const Mesh m = mesh_from(t[0], t[1]);
+      py::gil_scoped_release unlocked;
+      r = db().retrieve(m, "query", q);
+    } else {
+      raise(Status(ErrorCode::invalid_argument, "retrieve: give a mesh name or (vertices, triangles)"));
+    }
+    RetrievalReport rep = take(std::move(r));
+    py::list out;
+    for (const RetrievalResult& x : rep.results) out.append(py::make_tuple(x.mesh, x.class_name, x.cost));
+    return out;
+  }
+
+ private:
+  std::unique_ptr<Database> db_;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_distinct, m) {
+  m.doc() = "distinct: distinctive regions of 3D surfaces (Shilane & Funkhouser, ACM TOG 2007)";
+
+  // Exceptions: Error(Exception) with .code; subclasses also derive from the built-in a
+  // Python user expects (ValueError for bad arguments and inputs, OSError for files).
+  Exceptions& ex = exceptions();
+  ex.base = PyErr_NewExceptionWithDoc("distinct.Error", "A distinct error; .code names the ErrorCode", PyExc_Exception, nullptr);
+  auto sub = [&](ErrorCode code, const char* name, PyObject* builtin) {
+    py::tuple bases = builtin ? py::make_tuple(py::handle(ex.base), py::handle(builtin)) : py::make_tuple(py::handle(ex.base));
+    PyObject* type = PyErr_NewException((std::string("distinct.") + name).c_str(), bases.ptr(), nullptr);
+    ex.by_code[int(code)] = type;
+    m.add_object(name, py::handle(type));
+  };
+  m.add_object("Error", py::handle(ex.base));
+  sub(ErrorCode::invalid_argument, "InvalidArgumentError", PyExc_ValueError);
+  sub(ErrorCode::parse_error, "ParseError", PyExc_ValueError);
+  sub(ErrorCode::not_found, "NotFoundError", PyExc_FileNotFoundError);
+  sub(ErrorCode::io_error, "IOError", PyExc_OSError);
+  sub(ErrorCode::corruption, "CorruptionError", nullptr);
+  sub(ErrorCode::not_supported, "NotSupportedError", nullptr);
+  sub(ErrorCode::resource_limit, "ResourceLimitError", nullptr);
+  sub(ErrorCode::internal, "InternalError", nullptr);
+  sub(ErrorCode::stale, "StaleError", nullptr);
+
+  m.def(
+      "open",
+      [](const std::string& path, bool create, bool read_only) {
+        OpenOptions o;
+        o.create = create;
+        o.read_only = read_only;
+        return PyDatabase(take(Database::open(path, o)));
+      },
+      py::arg("path"), py::arg("create") = false, py::arg("read_only") = false,
+      "Opens (create=True: creates) a distinct database.");
+
+  m.def(
+      "read_mesh",
+      [](const std::string& path) {
+        Result<Mesh> r = [&] {
+          py::gil_scoped_release unlocked;
+          return read_mesh(path);
+        }();
+        return mesh_arrays(take(std::move(r)));
+      },
+      py::arg("path"), "Reads an OBJ, OFF or PLY file: (vertices (n, 3) float64, triangles (t, 3) int32).");
+
+  m.def(
+      "describe",
+      [](const py::object& vertices, const py::object& triangles, std::uint32_t points, std::uint64_t seed,
+         std::vector<double> scales) {
+        const Mesh mesh = mesh_from(vertices, triangles);
+        Result<MeshDescriptors> r = Status(ErrorCode::internal, "unset");
+        {
+          py::gil_scoped_release unlocked;
+          Result<std::shared_ptr<HarmonicShapeDescriptor>> hsd = HarmonicShapeDescriptor::create(HsdOptions{});
+          if (!hsd.ok()) {
+            r = hsd.status();
+          } else {
+            DescribeOptions o;
+            o.sampling.count = points;
+            o.sampling.seed = seed;
+            o.scales = scales;
+            r = describe_mesh(mesh, **hsd, o);
+          }
+        }
+        MeshDescriptors d = take(std::move(r));
+        std::vector<Vec3> centres(d.points.size()), normals(d.points.size());
+        for (std::size_t i = 0; i < d.points.size(); ++i) {
+          centres[i] = d.points[i].position;
+          normals[i] = d.points[i].normal;
+        }
+        const py::ssize_t s = py::ssize_t(d.scales.size()), p = py::ssize_t(d.points.size()), n = py::ssize_t(d.info.dimension);
+        py::dict out;
+        out["centres"] = vec3s(centres);
+        out["normals"] = vec3s(normals);
+        out["scales"] = d.scales;
+        out["frame"] = frame_dict(d.frame);
+        out["descriptors"] = array(std::move(d.values), {s, p, n});
+        return out;
+      },
+      py::arg("vertices"), py::arg("triangles"), py::arg("points") = 128, py::arg("seed") = 1,
+      py::arg("scales") = std::vector<double>{0.25, 0.5, 1.0, 2.0},
+      "Region descriptors of one mesh, as `distinct describe` computes them: a dict with centres, normals, "
+      "scales, frame and descriptors (scales, points, 512) float32.");
+
+  py::class_<PyDatabase>(m, "Database")
+      .def_property_readonly("path", &PyDatabase::path)
+      .def_property_readonly("closed", &PyDatabase::closed)
+      .def("close", &PyDatabase::close)
+      .def("__enter__", [](PyDatabase& d) -> PyDatabase& { return d; }, py::return_value_policy::reference)
+      .def("__exit__", [](PyDatabase& d, const py::args&) { d.close(); })
+      .def("meshes", &PyDatabase::meshes, "One dict per mesh: id, name, source_path, format, vertices, triangles, ...")
+      .def("mesh", &PyDatabase::mesh, py::arg("name"), "(vertices (n, 3) float64, triangles (t, 3) int32, frame dict)")
+      .def("regions", &PyDatabase::regions, py::arg("name"), py::arg("parameter_set") = 0)
+      .def("descriptors", &PyDatabase::descriptors, py::arg("name"), py::arg("scale") = py::none(), py::arg("parameter_set") = 0,
+           "(scales, points, 512) float32: every scale, or the one given")
+      .def("scale_descriptors", &PyDatabase::scale_descriptors, py::arg("scale"), py::arg("parameter_set") = 0,
+           "(values (rows, 512) float32, mesh_ids, region_ids) of every fresh mesh at one scale")
+      .def("region_scores", &PyDatabase::region_scores, py::arg("name"), py::arg("scale") = 1.0, py::arg("measure") = "dcg",
+           py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "", py::arg("parameter_set") = 0,
+           "Distinction per region (by point index), NaN where it cannot be ranked; StaleError unless allow_stale")
+      .def("run", &PyDatabase::run_of, py::arg("name"), py::arg("scale") = 1.0, py::arg("measure") = "dcg",
+           py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "", py::arg("parameter_set") = 0,
+           "The run region_scores reads, as a dict (method, state, fresh, ...)")
+      .def("vertex_map", &PyDatabase::vertex_map, py::arg("name"), py::arg("scale") = 1.0, py::arg("measure") = "dcg",
+           py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "", py::arg("parameter_set") = 0,
+           "Distinction per vertex (float32), NaN where no region is near")
+      .def("query", &PyDatabase::query, py::arg("sql"), "Rows of one read-only SQL statement (blobs as bytes)")
+      .def("ingest", &PyDatabase::ingest, py::arg("paths"), py::arg("points") = py::none(), py::arg("seed") = py::none(),
+           py::arg("scales") = py::none(), py::arg("threads") = 2)
+      .def("classify", &PyDatabase::classify, py::arg("name"), py::arg("classes"),
+           "A classification from a dict (mesh name -> class name) or a .cla path")
+      .def("relabel", &PyDatabase::relabel, py::arg("classification"), py::arg("mesh"), py::arg("class_name"),
+           py::arg("create") = false)
+      .def("remove", &PyDatabase::remove, py::arg("names"))
+      .def("recompute", &PyDatabase::recompute, py::arg("classification") = "", py::arg("approx") = false,
+           py::arg("neighbors") = 256, py::arg("checks") = 1024, py::arg("measure") = "dcg", py::arg("vertex_maps") = true,
+           py::arg("threads") = 2, py::arg("parameter_set") = 0)
+      .def("retrieve", &PyDatabase::retrieve, py::arg("query"), py::arg("k") = 3, py::arg("top") = 10,
+           py::arg("classification") = "",
+           "The database ranked for a mesh name or (vertices, triangles): [(mesh, class, cost)], as `distinct query`");
+}
