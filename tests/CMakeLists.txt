@@ -360,4 +360,9 @@ if(DISTINCT_HAVE_PYTHON)
   add_test(NAME python_example COMMAND sh -c "'${Python_EXECUTABLE}' '${PROJECT_SOURCE_DIR}/examples/distinctive_regions.py' '${scratch}/demo/demo.db' mug_03 '${scratch}/mug_03_distinction.ply' && '$<TARGET_FILE:distinct_cli>' describe '${scratch}/mug_03_distinction.ply' -n 1 -s 1 -f json | head -c 20")
   set_tests_properties(python_example PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
     PASS_REGULAR_EXPRESSION "chair +chair_[0-9]+ +region +[0-9]+ +distinction [01][.][0-9]+.*mug +mug_.*wrote .*mug_03_distinction.ply.*\\{\"mesh\"")
+  # The README's Python benchmark, on the demo database.
+  add_test(NAME bench_python_smoke COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_python.py ${PROJECT_BINARY_DIR}
+    ${scratch}/demo/demo.db 1)
+  set_tests_properties(bench_python_smoke PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+    PASS_REGULAR_EXPRESSION "0.25 +1536 .*x\n.*region_scores +[0-9.]+ ms per call from Python.*vertex_map")
 endif()
