@@ -61,3 +61,9 @@ string(REGEX MATCH "-L([^ ;]+)" libdir_flag "${pcflags}")
 run(c++ ${SOURCE_DIR}/tests/consumer/main.cpp -o ${WORK_DIR}/app-pkgconfig ${pcflags} -Wl,-rpath,${CMAKE_MATCH_1} ${LINK_FLAGS})
 run(${WORK_DIR}/app-pkgconfig)
 message(STATUS "pkg-config: distinct ${pcversion}")
+# The Python package, where built: imports from the moved prefix and finds its library there
+# (no ';' in the code: run() would split the argument there).
+if(PYTHON AND EXISTS ${WORK_DIR}/prefix/lib/python3/dist-packages/distinct)
+  run(${CMAKE_COMMAND} -E env PYTHONPATH=${WORK_DIR}/prefix/lib/python3/dist-packages ${PYTHON} -c
+      "import distinct\nprint('python: distinct', distinct.__version__, 'from', distinct.__file__)\nassert distinct.__file__.startswith('${WORK_DIR}/prefix/')")
+endif()
