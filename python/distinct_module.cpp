@@ -18,6 +18,7 @@
 
 #include "distinct/classification.h"
 #include "distinct/descriptor.h"
+#include "distinct/evaluation.h"
 #include "distinct/mesh.h"
 #include "distinct/store.h"
 
@@ -372,6 +373,49 @@ class PyDatabase {
     return d;
   }
 
+  // Leave-one-out retrieval (`distinct eval`), with eval's defaults: the rows of `eval --json`
+  // (statistics in percent, unrounded).
+  py::list evaluate(const std::vector<std::string>& methods, const std::vector<std::size_t>& ks, const std::string& protocol,
+                    const std::string& classification, std::size_t seeds) {
+    EvaluationOptions o;
+    o.classification = classification;
+    o.methods.clear();
+    for (const std::string& m : methods) {
+      Selection sel;
+      if (!parse_selection(m, sel)) raise(Status(ErrorCode::invalid_argument, "unknown selection method '" + m + "'"));
+      o.methods.push_back(sel);
+    }
+    o.ks = ks;
+    o.protocols.clear();
+    if (protocol != "strict" && protocol != "paper" && protocol != "both")
+      raise(Status(ErrorCode::invalid_argument, "protocol must be strict, paper or both"));
+    if (protocol != "paper") o.protocols.push_back(Protocol::strict);
+    if (protocol != "strict") o.protocols.push_back(Protocol::paper);
+    o.seeds = seeds;
+    Result<EvaluationReport> r = [&] {
+      py::gil_scoped_release unlocked;
+      return db().evaluate(o);
+    }();
+    EvaluationReport rep = take(std::move(r));
+    py::list out;
+    for (const EvaluationRow& row : rep.rows) {
+      py::dict d;
+      d["method"] = selection_name(row.method);
+      d["K"] = row.k;
+      d["protocol"] = protocol_name(row.protocol);
+      d["NN"] = 100 * row.mean.nearest_neighbor;
+      d["FT"] = 100 * row.mean.first_tier;
+      d["ST"] = 100 * row.mean.second_tier;
+      d["E"] = 100 * row.mean.e_measure;
+      d["DCG"] = 100 * row.mean.dcg;
+      d["seeds"] = row.seeds;
+      d["unmatched"] = row.unmatched;
+      d["fallback"] = row.fallback;
+      out.append(d);
+    }
+    return out;
+  }
+
   py::list retrieve(const py::object& what, std::size_t k, std::size_t top, const std::string& classification) {
     RetrievalQuery q;
     q.k = k;
@@ -520,6 +564,10 @@ PYBIND11_MODULE(_distinct, m) {
       .def("recompute", &PyDatabase::recompute, py::arg("classification") = "", py::arg("approx") = false,
            py::arg("neighbors") = 256, py::arg("checks") = 1024, py::arg("measure") = "dcg", py::arg("vertex_maps") = true,
            py::arg("threads") = 2, py::arg("parameter_set") = 0)
+      .def("evaluate", &PyDatabase::evaluate,
+           py::arg("methods") = std::vector<std::string>{"distinction", "random", "likelihood", "saliency", "centroid", "oracle"},
+           py::arg("K") = std::vector<std::size_t>{1, 3}, py::arg("protocol") = "both", py::arg("classification") = "",
+           py::arg("seeds") = 1, "Leave-one-out retrieval, the rows of `distinct eval --json` (statistics in percent)")
       .def("retrieve", &PyDatabase::retrieve, py::arg("query"), py::arg("k") = 3, py::arg("top") = 10,
            py::arg("classification") = "",
            "The database ranked for a mesh name or (vertices, triangles): [(mesh, class, cost)], as `distinct query`");

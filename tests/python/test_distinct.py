@@ -83,6 +83,21 @@ def test_retrieval_equals_the_cli(demo):
         assert len(outside) == 5 and all(a[2] <= b[2] for a, b in zip(outside, outside[1:]))
 
 
+def test_evaluate_equals_eval_json(demo, tmp_path):
+    path = str(tmp_path / "eval.db")
+    shutil.copy(demo["path"], path)  # eval keeps its selections: a copy of its own
+    with distinct.open(path) as db:
+        got = db.evaluate(methods=["distinction", "random", "oracle"], K=[1, 3], protocol="both")
+    want = json.loads(cli("eval", path, "--methods", "distinction,random,oracle", "--K", "1,3", "--json"))
+    assert [(g["method"], g["K"], g["protocol"]) for g in got] == [(w["method"], w["K"], w["protocol"]) for w in want]
+    for g, w in zip(got, want):
+        for stat in ("NN", "FT", "ST", "E", "DCG"):
+            assert abs(g[stat] - w[stat]) <= 0.05 + 1e-9, (g, w)  # the CLI prints one decimal
+        assert g["unmatched"] == w["unmatched"] and g["seeds"] == w["seeds"]
+    with pytest.raises(ValueError):
+        distinct.open(path).evaluate(methods=["best"])
+
+
 def test_write_side_relabel_stale_and_remove(demo, tmp_path):
     path = str(tmp_path / "copy.db")
     shutil.copy(demo["path"], path)
