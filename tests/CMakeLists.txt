@@ -41,6 +41,7 @@ add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BI
   -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
   -DLINK_FLAGS=$<$<BOOL:${DISTINCT_SANITIZE}>:-fsanitize=address,undefined>
   -DPYTHON=$<$<BOOL:${DISTINCT_HAVE_PYTHON}>:${Python_EXECUTABLE}>
+  -DCHECK_BINARIES=$<OR:$<CONFIG:Release>,$<CONFIG:MinSizeRel>>
   -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(install_consumer PROPERTIES FIXTURES_SETUP consumer_app
   PASS_REGULAR_EXPRESSION "mug_00: 16 regions at scale 0.25, classification demo \\(exact, fresh\\).*\n +1 +[0-9]+ +[01][.][0-9]+ .*\n +10 .*wrote the vertex map of [0-9]+ vertices")

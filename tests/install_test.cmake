@@ -14,7 +14,8 @@ function(run)
 endfunction()
 run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/staged)
 file(RENAME ${WORK_DIR}/staged ${WORK_DIR}/prefix)
-# No build or source path anywhere in the installed files (binaries included: their strings).
+# No build or source path anywhere in the installed files (binaries included, their strings,
+# when CHECK_BINARIES: a build without debug information).
 file(GLOB_RECURSE installed LIST_DIRECTORIES false ${WORK_DIR}/prefix/*)
 list(LENGTH installed n)
 if(n LESS 5)
@@ -26,6 +27,12 @@ foreach(p ${BUILD_DIR} ${SOURCE_DIR} ${WORK_DIR}/staged)
   list(APPEND paths "${p}")
 endforeach()
 foreach(f ${installed})
+  # Binaries with debug information (-g: RelWithDebInfo, Debug) name their compilation
+  # directory by design; they are checked only in builds without it.
+  file(READ ${f} magic LIMIT 4 HEX)
+  if(magic STREQUAL "7f454c46" AND NOT CHECK_BINARIES)
+    continue()
+  endif()
   foreach(p ${paths})
     file(STRINGS ${f} hits REGEX "${p}")
     if(hits)
