@@ -5,7 +5,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include <string>
+#include <vector>
+
 #include "distinct/profile_runner.h"
+#include "distinct/synth.h"
 
 namespace distinct::cli {
 
@@ -26,5 +30,10 @@ void add_render(CLI::App& app, int& exit_code);
 void add_icons(CLI::App& app, int& exit_code);   // icon, icons
 void add_simplify(CLI::App& app, int& exit_code);
 void add_gallery(CLI::App& app, int& exit_code);
+
+// Writes built-in database meshes as DIR/meshes/NAME.off and their classes as DIR/classes.txt
+// ('MESH CLASS' lines, for classify --list), creating the directories (generate.cpp; `demo`
+// and `generate --database` both write them). Returns the class list's text. Errors name the path.
+Result<std::string> write_demo_files(const std::string& dir, const std::vector<synth::DemoMesh>& meshes);
 
 }  // namespace distinct::cli

@@ -8,7 +8,6 @@
 #include <map>
 
 #include "commands.h"
-#include "util/atomic_file.h"
 #include "distinct/synth.h"
 #include "options.h"
 #include "gallery.h"
@@ -20,29 +19,16 @@ namespace {
 
 int run(const std::string& dir, std::uint32_t points) {
   namespace fs = std::filesystem;
-  std::error_code ec;
-  fs::create_directories(fs::path(dir) / "meshes", ec);
-  if (ec) {
-    std::cerr << "distinct demo: cannot create " << dir << ": " << ec.message() << "\n";
-    return 1;
-  }
   const std::vector<synth::DemoMesh> demo = synth::demo_database();
-  std::map<std::string, const synth::DemoMesh*> by_name;
-  std::string classes;
-  for (const synth::DemoMesh& m : demo) {
-    const std::string path = (fs::path(dir) / "meshes" / (m.name + ".off")).string();
-    if (Status s = write_off(m.mesh, path); !s.ok()) {
-      std::cerr << "distinct demo: " << s.message() << "\n";
-      return 1;
-    }
-    classes += m.name + " " + m.cls + "\n";
-    by_name[m.name] = &m;
-  }
-  if (Status s = detail::write_atomically((fs::path(dir) / "classes.txt").string(), [&](std::ostream& f) { f << classes; });
-      !s.ok()) {
-    std::cerr << "distinct demo: " << s.message() << "\n";
+  Result<std::string> written = write_demo_files(dir, demo);
+  if (!written.ok()) {
+    std::cerr << "distinct demo: " << written.status().message() << "\n";
     return 1;
   }
+  const std::string& classes = *written;
+  std::map<std::string, const synth::DemoMesh*> by_name;
+  for (const synth::DemoMesh& m : demo) by_name[m.name] = &m;
+  std::error_code ec;
   const std::string db_path = (fs::path(dir) / "demo.db").string();
   for (const char* ext : {"", "-wal", "-shm"}) fs::remove(db_path + ext, ec);
   OpenOptions create;

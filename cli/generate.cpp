@@ -12,33 +12,33 @@
 
 namespace distinct::cli {
 
+Result<std::string> write_demo_files(const std::string& dir, const std::vector<synth::DemoMesh>& meshes) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path to = fs::path(dir) / "meshes";
+  fs::create_directories(to, ec);
+  if (ec) return Status(ErrorCode::io_error, "cannot create " + to.string() + ": " + ec.message());
+  std::string classes;
+  for (const synth::DemoMesh& m : meshes) {
+    if (Status s = write_off(m.mesh, (to / (m.name + ".off")).string()); !s.ok()) return s;
+    classes += m.name + " " + m.cls + "\n";
+  }
+  if (Status s = detail::write_atomically((fs::path(dir) / "classes.txt").string(), [&](std::ostream& f) { f << classes; });
+      !s.ok())
+    return s;
+  return classes;
+}
+
 namespace {
 
 int write_database(const std::string& dir, int per_class, std::uint64_t seed) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  fs::create_directories(fs::path(dir) / "meshes", ec);
-  if (ec) {
-    std::cerr << "distinct generate: cannot create " << dir << "/meshes: " << ec.message() << "\n";
-    return 1;
-  }
   const std::vector<synth::DemoMesh> demo = synth::demo_database(seed, per_class);
-  std::string classes;
-  for (const synth::DemoMesh& m : demo) {
-    const std::string path = (fs::path(dir) / "meshes" / (m.name + ".off")).string();
-    if (Status s = write_off(m.mesh, path); !s.ok()) {
-      std::cerr << "distinct generate: " << s.message() << "\n";
-      return 1;
-    }
-    classes += m.name + " " + m.cls + "\n";
-  }
-  const std::string list = (fs::path(dir) / "classes.txt").string();
-  if (Status s = detail::write_atomically(list, [&](std::ostream& f) { f << classes; }); !s.ok()) {
-    std::cerr << "distinct generate: " << s.message() << "\n";
+  if (Result<std::string> written = write_demo_files(dir, demo); !written.ok()) {
+    std::cerr << "distinct generate: " << written.status().message() << "\n";
     return 1;
   }
   std::cerr << "wrote " << demo.size() << " meshes (" << per_class << " per class, seed " << seed << ") under " << dir
-            << "/meshes and their classes in " << list << "\n";
+            << "/meshes and their classes in " << dir << "/classes.txt\n";
   return 0;
 }
 
