@@ -7,7 +7,7 @@ target_link_libraries(distinct_cli PRIVATE distinct CLI11::CLI11)
 target_include_directories(distinct_cli PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 distinct_target_flags(distinct_cli)
 
-# `distinct-mpi`: recompute with the exact profiles over MPI ranks (README "Recompute over MPI"),
+# `distinct-mpi`: recompute with the exact profiles over MPI ranks (docs/mpi.md "Recompute over MPI"),
 # built where MPI is found (DISTINCT_MPI=AUTO), always (ON: MPI required) or never (OFF).
 set(DISTINCT_MPI AUTO CACHE STRING "Build distinct-mpi: AUTO (where MPI is found), ON or OFF")
 set_property(CACHE DISTINCT_MPI PROPERTY STRINGS AUTO ON OFF)

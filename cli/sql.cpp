@@ -14,7 +14,7 @@ void add_sql(CLI::App& app, int& exit_code) {
     QueryLimits limits;
   };
   auto a = std::make_shared<SqlArgs>();
-  auto* cmd = app.add_subcommand("sql", "Run read-only SQL (tables and views: see the README)");
+  auto* cmd = app.add_subcommand("sql", "Run read-only SQL (tables and views: sql/README.md)");
   cmd->add_option("db", a->db, "Database file")->required();
   cmd->add_option("query", a->sql, "One SQL statement")->required();
   cmd->add_option("-f,--format", a->format, "table, csv or json")->capture_default_str()

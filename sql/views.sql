@@ -86,7 +86,7 @@ JOIN scales sc ON sc.parameter_set_id = r.parameter_set_id AND sc.scale_index = 
 LEFT JOIN memberships ms ON ms.classification_id = f.classification_id AND ms.mesh_id = r.mesh_id
 LEFT JOIN classes c ON c.id = ms.class_id;
 
--- Stored region selections for retrieval (`distinct eval`, README "Retrieval"), one row per
+-- Stored region selections for retrieval (`distinct eval`, docs/retrieval.md "Retrieval"), one row per
 -- set, with its state: stale when its run is, when the run was recomputed after the
 -- selection, or when a selected mesh changed.
 CREATE VIEW selection_status AS

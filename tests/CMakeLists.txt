@@ -325,7 +325,7 @@ set_tests_properties(cli_eval_paired PROPERTIES FIXTURES_REQUIRED demodb
 add_test(NAME cli_query_fused COMMAND ${cli} query ${scratch}/demo/demo.db --mesh chair_00 --fused --top 1)
 set_tests_properties(cli_query_fused PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "1  chair_")
 
-# distinct-mpi with 2 ranks (README "Recompute over MPI"): bit-identical to one process, from
+# distinct-mpi with 2 ranks (docs/mpi.md "Recompute over MPI"): bit-identical to one process, from
 # scratch and incrementally; a kill during a 2-rank run loses only uncommitted chunks.
 if(TARGET distinct_mpi)
   set(mpi_work ${CMAKE_CURRENT_BINARY_DIR}/mpi_test)
@@ -367,4 +367,27 @@ if(DISTINCT_HAVE_PYTHON)
     ${scratch}/demo/demo.db 1)
   set_tests_properties(bench_python_smoke PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
     PASS_REGULAR_EXPRESSION "0.25 +1536 .*x\n.*region_scores +[0-9.]+ ms per call from Python.*vertex_map")
+endif()
+
+# The README and docs/ (issue 21): every relative link and image resolves, every command of
+# the README's tour is a real subcommand with real options (and every subcommand is shown),
+# and docs/commands.md names only real options. Debian's interpreter, standard library only.
+if(DEFINED Python_EXECUTABLE)
+  set(docs_python ${Python_EXECUTABLE})
+else()
+  find_program(docs_python NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(NOT docs_python)
+    find_program(docs_python NAMES python3)
+  endif()
+endif()
+if(docs_python)
+  set(docs_mpi "")
+  if(TARGET distinct_mpi)
+    set(docs_mpi $<TARGET_FILE:distinct_mpi>)
+  endif()
+  add_test(NAME docs_links_and_tour COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.py ${PROJECT_SOURCE_DIR}
+    $<TARGET_FILE:distinct_cli> ${docs_mpi})
+  set_tests_properties(docs_links_and_tour PROPERTIES PASS_REGULAR_EXPRESSION "pages checked, 0 problems")
+else()
+  message(WARNING "no python3: the docs check (docs_links_and_tour) is not registered")
 endif()

@@ -1,4 +1,4 @@
-// Retrieval beyond the paper's Sec. 5 (README "Retrieval", "What each choice adds"): the
+// Retrieval beyond the paper's Sec. 5 (docs/retrieval.md "Retrieval", "What each choice adds"): the
 // query side's predicted distinction, the query focus and target weights in the matcher, the
 // fallback for targets without a valid K-match, and the paired comparison eval prints.
 #include <doctest/doctest.h>

@@ -1,5 +1,5 @@
 // `distinct-mpi recompute DB ...`: `distinct recompute` with the exact profiles computed over
-// MPI ranks (README "Recompute over MPI"; mpi_runner.h says how the work is split).
+// MPI ranks (docs/mpi.md "Recompute over MPI"; mpi_runner.h says how the work is split).
 //
 //   mpirun -np N distinct-mpi recompute DB [the options of distinct recompute]
 //

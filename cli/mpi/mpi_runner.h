@@ -1,4 +1,4 @@
-// The profile chunks of an exact recompute spread over MPI ranks (README "Recompute over
+// The profile chunks of an exact recompute spread over MPI ranks (docs/mpi.md "Recompute over
 // MPI"; the chunks and the kernel are distinct/profile_runner.h's, paper Sec. 3.3).
 //
 // Rank 0 runs the recompute and is the only process that opens the database: it reads the

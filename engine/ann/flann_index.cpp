@@ -184,7 +184,7 @@ void AnnIndex::remove(std::size_t id) {
   // A tree point is only marked, never removed from FLANN: FLANN's search skips its removed
   // points uncounted, so what it visits (and so every list) would depend on which points are
   // gone. Marked here, a point is still visited and dropped from the results afterwards: a
-  // query's list changes only if it held the point (README "Approximate distinction").
+  // query's list changes only if it held the point (docs/approximate.md "Approximate distinction").
   if (id < impl_->base_n) {
     if (!impl_->base_removed[id]) {
       impl_->base_removed[id] = 1;

@@ -1,4 +1,4 @@
-// Approximate distinction (README "Approximate distinction"; the paper's Sec. 7 suggests
+// Approximate distinction (docs/approximate.md "Approximate distinction"; the paper's Sec. 7 suggests
 // measures computed from a few nearest neighbours, accelerated by an index): each query
 // descriptor's k nearest descriptors from an ANN index (FLANN) are mapped to their meshes,
 // and the ranked list they imply is scored by neighbor_distinctions (measures.cpp), the

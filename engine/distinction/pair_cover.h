@@ -1,4 +1,4 @@
-// Scheduling an incremental profile update (README "Distinction", step 1): which meshes'
+// Scheduling an incremental profile update (docs/distinction.md "Distinction", step 1): which meshes'
 // profiles to recompute so that every missing (mesh, mesh) pair is covered. Internal.
 #pragma once
 

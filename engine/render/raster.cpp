@@ -3,7 +3,7 @@
 // two-sided Lambert shading, 2x2 supersampling, balls for selected regions (Fig. 10). No
 // display, no GPU: a z-buffer is all these pictures need (no shadows, reflections or
 // transparency), so it is ~200 lines of our own instead of a ray tracer or OpenGL stack
-// (README "Seeing distinction" says why). PNG output by libpng's simplified API.
+// (docs/pictures.md "Seeing distinction" says why). PNG output by libpng's simplified API.
 #include <png.h>
 
 #include <algorithm>

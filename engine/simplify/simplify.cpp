@@ -3,7 +3,7 @@
 // D_a Q_a(v) + D_b Q_b(v); the lowest 65% of D are set to the smallest D; the new vertex takes
 // Q_a + Q_b and max(D_a, D_b). Plane quadrics are area-weighted; boundary edges get a
 // perpendicular plane (G&H Sec. 6); collapses that would flip a triangle are refused. Written
-// here rather than with OpenMesh's decimater (README "Simplification" says why).
+// here rather than with OpenMesh's decimater (docs/pictures.md "Simplification" says why).
 #include <algorithm>
 #include <array>
 #include <cmath>

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Exact-with-profiles against approximate-without-profiles by database size (issue 20;
-# README "Approximate distinction"): for each size M, a copy of the store cut to its first M
+# docs/approximate.md "Approximate distinction"): for each size M, a copy of the store cut to its first M
 # meshes (by id; profiles, runs and indexes dropped, then VACUUM), a from-scratch
 # `recompute` (exact: profiles stored) and a from-scratch `recompute --approx` (FLANN indexes
 # built, no profiles) on their own copies, in one session: wall time, file size before and

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Exact recompute over MPI ranks (issue 20; README "Recompute over MPI"): a from-scratch
+# Exact recompute over MPI ranks (issue 20; docs/mpi.md "Recompute over MPI"): a from-scratch
 # recompute of a store by `distinct recompute` (one process, the baseline) and by
 # `mpirun -np N distinct-mpi recompute` for each N given, each on its own copy of the store
 # without profiles or runs, in one session. Prints wall time, where rank 0's time goes (the

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # A store of the Princeton Shape Benchmark test split's size (907 meshes) from the data we
-# have, for the store-path benchmark (README "The store path against the kernel"): a copy of
+# have, for the store-path benchmark (docs/measurements.md "The store path against the kernel"): a copy of
 # an ingested + classified SHREC07 store (398 meshes) plus the first PSB training meshes by
 # name until there are 907, classified as one classification "combined" (SHREC07's classes
 # and PSB train.cla's leaf classes, prefixed shrec_ / psb_). Ingest takes ~2 minutes.

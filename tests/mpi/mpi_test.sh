@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# distinct-mpi (README "Recompute over MPI"), run by ctest with 2 ranks:
+# distinct-mpi (docs/mpi.md "Recompute over MPI"), run by ctest with 2 ranks:
 #   mpi_test.sh setup     DISTINCT DISTINCT_MPI MPIEXEC WORK MESHES CLASSES
 #   mpi_test.sh identical DISTINCT DISTINCT_MPI MPIEXEC WORK
 #   mpi_test.sh kill      DISTINCT DISTINCT_MPI MPIEXEC WORK

@@ -1,4 +1,4 @@
-"""Fixtures of the Python tests (run by ctest: python_tests; README "Tests").
+"""Fixtures of the Python tests (run by ctest: python_tests; docs/testing.md "Tests").
 
 DISTINCT_CLI names the `distinct` executable of the same build; PYTHONPATH holds build/python.
 """

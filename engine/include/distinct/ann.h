@@ -24,7 +24,7 @@ namespace distinct {
 
 struct AnnParams {
   enum class Kind { kmeans, kdtree };
-  // Chosen by measured recall on SHREC07 descriptors (README "Approximate distinction",
+  // Chosen by measured recall on SHREC07 descriptors (docs/approximate.md "Approximate distinction",
   // `bench_flann`): hierarchical k-means beats randomized kd-trees at every query budget on
   // this 512-dimensional data.
   Kind kind = Kind::kmeans;

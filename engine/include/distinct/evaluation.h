@@ -60,7 +60,7 @@ struct RetrievalSettings {
   CandidateSearch search = CandidateSearch::exhaustive;
   std::size_t neighbors = 32;
   int checks = 64;
-  AnnParams index{.kind = AnnParams::Kind::kdtree};  // 8 randomized trees (README "Retrieval")
+  AnnParams index{.kind = AnnParams::Kind::kdtree};  // 8 randomized trees (docs/retrieval.md "Retrieval")
   MatchCost cost;
   // Compare element-wise square roots of the descriptors (a Hellinger-like distance, which
   // weighs small harmonic energies up). K = 1 then goes through the descriptors instead of
@@ -82,7 +82,7 @@ struct RetrievalSettings {
   // descriptors of highest predicted distinction by `predicted_kind`, each against every
   // descriptor of its scale): + predicted_weight x its distance / its median.
   // The defaults (fallback, centroid 0.5, predicted 1 by class margin over 60 descriptors)
-  // were chosen on the PSB training subset and confirmed on SHREC07 (README "Retrieval").
+  // were chosen on the PSB training subset and confirmed on SHREC07 (docs/retrieval.md "Retrieval").
   // Plain() gives the paper's matching alone (the defaults before them).
   double predicted_weight = 1.0;
   std::size_t predicted_regions = 60;
@@ -156,7 +156,7 @@ struct RetrievalQuery {
   std::size_t top = 10;            // results returned (0: all)
   // The paper's matching by default: the fused settings (RetrievalSettings{}, eval's default)
   // cost a one-off query centroid descriptors of every target and every target's descriptors
-  // (README "Retrieval": 12 s instead of 0.7 s on the PSB subset), so they are asked for.
+  // (docs/retrieval.md "Retrieval": 12 s instead of 0.7 s on the PSB subset), so they are asked for.
   RetrievalSettings settings = RetrievalSettings::plain();
 };
 

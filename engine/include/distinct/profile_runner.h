@@ -1,4 +1,4 @@
-// Who computes the distance-profile chunks of a recompute (paper Sec. 3.3; README "Recompute
+// Who computes the distance-profile chunks of a recompute (paper Sec. 3.3; docs/mpi.md "Recompute
 // over MPI"). `Database::recompute` plans the exact profiles of each scale as chunks and hands
 // them to a ProfileRunner: this base class computes them here, on `ProfileOptions::threads`;
 // `distinct-mpi` (cli/mpi/) gives its own runner that spreads the chunks over MPI ranks. The

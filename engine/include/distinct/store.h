@@ -111,7 +111,7 @@ struct StoreStatus {
   std::vector<ClassificationRow> classification_rows;
   std::vector<DistinctionRunRow> distinction_runs;
   std::vector<SelectionRow> selections;  // retrieval selections kept by `distinct eval`
-  std::vector<TargetSetRow> target_sets;  // kept by queries (README "Queries from the store")
+  std::vector<TargetSetRow> target_sets;  // kept by queries (docs/retrieval.md "Queries from the store")
   std::size_t stale_total = 0;   // (mesh, parameter set) pairs needing descriptors
   std::vector<StaleRow> stale;   // the first few of them
   bool checked = false;               // the file was checked (PRAGMA quick_check)
@@ -186,7 +186,7 @@ struct RecomputeOptions {
   bool vertex_maps = true;
   std::size_t chunk_meshes = 32;    // profile work committed per transaction
   bool memory_map = true;           // read the database through mmap (faster; see recompute.cpp)
-  // Approximate distinction (README "Approximate distinction"): rank meshes by each
+  // Approximate distinction (docs/approximate.md "Approximate distinction"): rank meshes by each
   // descriptor's `neighbors` nearest descriptors from the scale's FLANN index instead of
   // all-pairs profiles. No profiles are computed or stored; the index is kept in the database.
   bool approximate = false;
@@ -209,7 +209,7 @@ struct RecomputeReport {
   std::size_t unrankable = 0;       // ... of which NULL (class without another member)
   std::size_t scores_written = 0;   // ... of which differed from the stored run and were written
   // (region, scale) profile rows ranked now: all of them, but after a relabel only those of
-  // the classes a mesh left or joined (the others cannot change; README "Incremental steps").
+  // the classes a mesh left or joined (the others cannot change; docs/measurements.md "Incremental steps").
   std::size_t rows_ranked = 0;
   std::size_t vertex_maps_written = 0;  // (mesh, scale) vertex maps recomputed (meshes with a changed score)
   bool scores_were_fresh = false;   // nothing changed since the last recompute: nothing written
@@ -224,7 +224,7 @@ struct RecomputeReport {
   // from stored indexes, time to load/update/build them and to search.
   std::size_t ann_built = 0, ann_added = 0, ann_removed = 0;
   std::vector<std::string> ann_build_reasons;
-  // Approximate runs' neighbour lists (one per region and scale; README "Approximate
+  // Approximate runs' neighbour lists (one per region and scale; docs/approximate.md "Approximate
   // distinction"): searched in the index (new meshes, lists holding a removed point, all after
   // a rebuild), merged with the points added since they were searched (the other lists
   // when points were added), and kept as stored (the rest: a relabel searches nothing).
@@ -401,7 +401,7 @@ class Database {
   // Runs one read-only SQL statement: SELECT, WITH, EXPLAIN, and read-only PRAGMAs that
   // inspect the schema or the file (table_info, index_list, integrity_check, user_version,
   // ...). ATTACH, DETACH, pragmas that set anything, fts3_tokenizer() and load_extension()
-  // are refused by an authorizer before the statement runs (README "SQL"). Errors:
+  // are refused by an authorizer before the statement runs (docs/store.md "SQL"). Errors:
   // invalid_argument (bad SQL, a write, a refused operation, more than one statement),
   // resource_limit (a limit of `limits` was reached; the message names it).
   Result<QueryResult> query(const std::string& sql, const QueryLimits& limits = {});
@@ -430,7 +430,7 @@ class Database {
   // run was computed without vertex maps.
   Result<StoredVertexMap> vertex_map(const std::string& mesh, const ScoreQuery& query = {});
 
-  // ---- Retrieval (paper Sec. 5; distinct/evaluation.h, README "Retrieval") ----
+  // ---- Retrieval (paper Sec. 5; distinct/evaluation.h, docs/retrieval.md "Retrieval") ----
   //
   // Leave-one-out retrieval over every classified mesh with fresh descriptors: each query
   // ranks every other mesh, each represented by the regions its method selects, and the

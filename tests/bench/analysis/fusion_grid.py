@@ -1,4 +1,4 @@
-# The offline fusion grid behind the default (README "The query side and fusion"): reads the
+# The offline fusion grid behind the default (docs/retrieval.md "The query side and fusion"): reads the
 # `distinct eval DB --K 1,3 --protocol strict --methods distinction,random,centroid --plain --matrix P`
 # dumps and the two `--methods predicted --predicted-by dcg-z|class-margin --matrix P_<kind>` ones,
 # and prints NN / FT / ST / DCG of each weighted sum. Analysis by hand (needs python3-numpy).

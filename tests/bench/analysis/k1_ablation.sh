@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 19 item 4, the K = 1 gap to the paper (README "The K = 1 gap"): the strict and paper
+# Issue 19 item 4, the K = 1 gap to the paper (docs/retrieval.md "The K = 1 gap"): the strict and paper
 # K = 1 rows of distinction, random (3 seeds) and the oracle, --plain, for
 #  * each scale of an existing store (--k1-scale) and the square root (--sqrt), and
 #  * descriptor variants at scale 1 alone, each a fresh store: GEDT Gaussian half and twice
