@@ -311,6 +311,44 @@ add_subdirectory(fuzz)
 add_test(NAME test_names_without_semicolons
   COMMAND sh -c "! grep -n 'TEST_CASE(\"[^\"]*;' ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
 
+# Smoke runs of every other program in tests/bench/ (issue 22): each documented command runs on
+# the built-in database, so a later change cannot break it silently; errors are messages.
+set(bench_demo ${scratch}/demo)
+add_test(NAME bench_describe_smoke COMMAND bench_describe ${bench_demo}/meshes --limit 3 --points 8)
+set_tests_properties(bench_describe_smoke PROPERTIES PASS_REGULAR_EXPRESSION "per mesh throughput")
+add_test(NAME bench_describe_bad_dir COMMAND bench_describe ${scratch}/no-such-dir)
+set_tests_properties(bench_describe_bad_dir PROPERTIES WILL_FAIL TRUE)
+add_test(NAME bench_describe_bad_dir_message COMMAND bench_describe ${scratch}/no-such-dir)
+set_tests_properties(bench_describe_bad_dir_message PROPERTIES PASS_REGULAR_EXPRESSION "bench_describe: error: .*no-such-dir")
+add_test(NAME bench_distinction_smoke COMMAND bench_distinction --store ${bench_demo}/demo.db --kernel-scales 1)
+add_test(NAME bench_flann_smoke COMMAND bench_flann ${bench_demo}/demo.db 20 16 0)
+add_test(NAME bench_read_smoke COMMAND bench_read ${bench_demo}/demo.db 1)
+add_test(NAME bench_render_smoke COMMAND bench_render ${bench_demo}/demo.db mug_03 --runs 1)
+add_test(NAME bench_simplify_smoke COMMAND bench_simplify ${bench_demo}/demo.db --count 2 --samples 2000 --no-speed)
+add_test(NAME bench_simplify_bad_samples COMMAND bench_simplify ${bench_demo}/demo.db --samples 20000 --no-speed)
+add_test(NAME centroid_retrieval_smoke COMMAND centroid_retrieval ${bench_demo}/meshes ${bench_demo}/classes.txt)
+add_test(NAME bench_approx_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_approx.sh ${PROJECT_BINARY_DIR}
+  ${bench_demo}/demo.db demo)
+add_test(NAME bench_incremental_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_incremental.sh ${PROJECT_BINARY_DIR}
+  ${bench_demo}/demo.db ${bench_demo}/meshes)
+add_test(NAME make_princeton_size_store_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/smoke_make_store.sh
+  ${PROJECT_BINARY_DIR} ${bench_demo}/demo.db ${CMAKE_CURRENT_BINARY_DIR}/make_store_smoke)
+set_tests_properties(bench_describe_bad_dir bench_describe_bad_dir_message bench_distinction_smoke bench_flann_smoke
+  bench_read_smoke bench_render_smoke bench_simplify_smoke bench_simplify_bad_samples centroid_retrieval_smoke
+  bench_approx_smoke bench_incremental_smoke make_princeton_size_store_smoke PROPERTIES FIXTURES_REQUIRED demodb)
+set_tests_properties(bench_describe_smoke PROPERTIES FIXTURES_REQUIRED demodb)
+set_tests_properties(bench_distinction_smoke PROPERTIES PASS_REGULAR_EXPRESSION "ratio store / kernel")
+set_tests_properties(bench_flann_smoke PROPERTIES PASS_REGULAR_EXPRESSION "checks|recall")
+set_tests_properties(bench_read_smoke PROPERTIES PASS_REGULAR_EXPRESSION "vertex_map .* ms per mesh")
+set_tests_properties(bench_render_smoke PROPERTIES PASS_REGULAR_EXPRESSION "mug_03, [0-9]+ triangles, 512x512: render median")
+set_tests_properties(bench_simplify_smoke PROPERTIES PASS_REGULAR_EXPRESSION "inside mean below plain Garland-Heckbert's on [0-9]+ of 2")
+set_tests_properties(bench_simplify_bad_samples PROPERTIES PASS_REGULAR_EXPRESSION "--samples must be 1 to 16384")
+set_tests_properties(centroid_retrieval_smoke PROPERTIES PASS_REGULAR_EXPRESSION "NN [0-9.]+ +FT")
+set_tests_properties(bench_approx_smoke PROPERTIES PASS_REGULAR_EXPRESSION "approx checks=")
+set_tests_properties(bench_incremental_smoke PROPERTIES ENVIRONMENT "CLA=demo;MESH=mug_07;MESH_CLASS=mug;RELABEL=cup_00;RELABEL_CLASS=mug"
+  PASS_REGULAR_EXPRESSION "relabel 1 mesh .*nothing changed")
+set_tests_properties(make_princeton_size_store_smoke PROPERTIES PASS_REGULAR_EXPRESSION "combined +psb_")
+
 # Smoke runs of the query benchmark the README names (the query's default settings and --fused).
 add_test(NAME bench_query_smoke COMMAND bench_query ${scratch}/demo/demo.db --queries 2)
 set_tests_properties(bench_query_smoke PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "whole call")

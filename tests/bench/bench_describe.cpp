@@ -18,7 +18,7 @@
 using namespace distinct;
 using Clock = std::chrono::steady_clock;
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   std::vector<std::string> dirs;
   DescribeOptions opts;
   HsdOptions hsd;
@@ -99,4 +99,8 @@ int main(int argc, char** argv) {
                 triangles_read, split_polys, dropped, meshes_with_drops);
   }
   return failures ? 1 : 0;
+}
+
+int main(int argc, char** argv) {
+  return bench::guarded_main(argv[0], [&] { return run(argc, argv); });
 }

@@ -231,7 +231,7 @@ int store_path(const std::string& path, const std::string& classification, bool 
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   std::size_t n = 20000;
   int repeat = 3;
   bool shrec = true, psb = true;
@@ -279,4 +279,8 @@ int main(int argc, char** argv) {
   if (shrec) recompute("SHREC07-size recompute", 400, 128, 4, 20);
   if (psb) recompute("Princeton-test-size recompute", 907, 128, 4, 92);
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return bench::guarded_main(argv[0], [&] { return run(argc, argv); });
 }

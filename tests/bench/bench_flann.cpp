@@ -57,7 +57,7 @@ struct Config {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench_flann DB [QUERIES=1000] [K=256] [SCALES=0,1,2,3]\n");
     return 2;
@@ -158,4 +158,8 @@ int main(int argc, char** argv) {
     }
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return bench::guarded_main(argv[0], [&] { return run(argc, argv); });
 }

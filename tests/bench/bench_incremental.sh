@@ -27,11 +27,14 @@ run() {  # label, command...: prints wall seconds and max RSS
 }
 flags=${RECOMPUTE_FLAGS:-}  # e.g. --no-mmap
 cla=${CLA:-shrec07} prefix=${PREFIX:-}
+# The meshes the steps touch (SHREC07's by default): MESH is removed and added back into
+# MESH_CLASS, RELABEL moves into RELABEL_CLASS.
+mesh=${MESH:-400} mesh_class=${MESH_CLASS:-Fourleg} relabel=${RELABEL:-1} relabel_class=${RELABEL_CLASS:-Cup}
 full=$(run "full recompute" $D recompute "$db" --classification $cla --json $flags)
-rm1=$(run "remove 1 mesh" bash -c "$D remove $db 400 >/dev/null && $D recompute $db --classification $cla --json $flags")
+rm1=$(run "remove 1 mesh" bash -c "$D remove $db $mesh >/dev/null && $D recompute $db --classification $cla --json $flags")
 # Whole commands, as a user runs them: ingest the mesh, put it in its class, recompute.
-add1=$(run "add 1 mesh" bash -c "$D ingest $db $off/400.off >/dev/null && $D relabel $db 400 ${prefix}Fourleg --classification $cla >/dev/null && $D recompute $db --classification $cla --json $flags")
-rel=$(run "relabel 1 mesh" bash -c "$D relabel $db 1 ${prefix}Cup --classification $cla >/dev/null && $D recompute $db --classification $cla --json $flags")
+add1=$(run "add 1 mesh" bash -c "$D ingest $db $off/$mesh.off >/dev/null && $D relabel $db $mesh ${prefix}$mesh_class --classification $cla >/dev/null && $D recompute $db --classification $cla --json $flags")
+rel=$(run "relabel 1 mesh" bash -c "$D relabel $db $relabel ${prefix}$relabel_class --classification $cla >/dev/null && $D recompute $db --classification $cla --json $flags")
 fresh=$(run "nothing changed" $D recompute "$db" --classification $cla --json $flags)
 full_s=$(echo "$full" | cut -d'|' -f2)
 printf "%-16s %9s %9s %10s  %s\n" step "wall (s)" "of full" "RSS (MB)" "report"

@@ -32,7 +32,7 @@ double since(std::chrono::steady_clock::time_point t) {
 }
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: %s DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree] [--fused]\n", argv[0]);
     return 2;
@@ -102,4 +102,8 @@ int main(int argc, char** argv) {
               1000 * bench::median(cold), cold.size(),
               stored ? "targets from the stored target set" : "targets selected afresh: no target set stored yet, which a writable query makes");
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return bench::guarded_main(argv[0], [&] { return run(argc, argv); });
 }

@@ -56,7 +56,7 @@ double raw_scan(const std::string& path, std::size_t scale, std::size_t& bytes, 
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench_read DB [REPEATS=5] [CLASSIFICATION]\n");
     return 2;
@@ -135,4 +135,8 @@ int main(int argc, char** argv) {
     std::printf("  %-16s %8.3f s in all, %7.3f ms per mesh\n", k.name, bench::median(k.seconds), 1e3 * bench::median(k.seconds) / double(meshes.size()));
   if (failures) std::printf("  (%zu reads failed: run recompute first)\n", failures / std::size_t(repeats));
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return bench::guarded_main(argv[0], [&] { return run(argc, argv); });
 }

@@ -46,7 +46,7 @@ void time_it(const char* what, const Mesh& m, const std::vector<float>& v, int r
 }
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   int runs = 21;
   std::vector<std::string> pos;
   for (int i = 1; i < argc; ++i) {
@@ -67,4 +67,8 @@ int main(int argc, char** argv) {
     time_it(pos[1].c_str(), m.mesh, vm.values, runs);
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return bench::guarded_main(argv[0], [&] { return run(argc, argv); });
 }

@@ -5,7 +5,7 @@
 // each one's distance to the simplified mesh (one-sided; Hausdorff = the largest), in percent
 // of the mesh radius. Meshes: the first of each class, up to `--count`.
 //
-//   bench_simplify DB [--count 10] [--fraction 0.05] [--samples 20000] [--render DIR] [--time MESH]
+//   bench_simplify DB [--count 10] [--fraction 0.05] [--samples 16000] [--render DIR] [--no-speed]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -24,21 +24,32 @@
 
 using namespace distinct;
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s DB [--count 10] [--fraction 0.05] [--samples 20000] [--render DIR]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s DB [--count 10] [--fraction 0.05] [--samples 16000] [--render DIR] [--no-speed]\n", argv[0]);
     return 2;
   }
-  std::size_t count = 10, samples = 20000;
+  std::size_t count = 10, samples = 16000;
   double fraction = 0.05;
   std::string render_dir;
+  bool speed = true;
+  for (int i = 2; i < argc; ++i)
+    if (!std::strcmp(argv[i], "--no-speed")) speed = false;
   for (int i = 2; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--no-speed")) {
+      --i;
+      continue;
+    }
     if (!std::strcmp(argv[i], "--count")) count = std::size_t(std::atoi(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--fraction")) fraction = std::atof(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--samples")) samples = std::size_t(std::atoi(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--render")) render_dir = argv[i + 1];
   }
-  {
+  if (samples < 1 || samples > kMaxRegionPoints) {
+    std::fprintf(stderr, "bench_simplify: --samples must be 1 to %u (the sampler's limit)\n", unsigned(kMaxRegionPoints));
+    return 2;
+  }
+  if (speed) {
     // Speed: a built-in 100,000-triangle torus to 2,000, with and without weights (3 runs each).
     const Mesh big = synth::torus(1.0, 0.3, 500, 100);
     std::vector<float> w(big.vertices.size());
@@ -146,4 +157,8 @@ int main(int argc, char** argv) {
                 bench::median(inside_max[w]), bench::median(inside_mean[w]), bench::median(outside_mean[w]));
   std::printf("distinction's inside mean below plain Garland-Heckbert's on %zu of %zu meshes\n", wins_over_none, meshes);
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return bench::guarded_main(argv[0], [&] { return run(argc, argv); });
 }

@@ -38,6 +38,20 @@ inline void parallel_for(std::size_t n, unsigned threads, const std::function<vo
   distinct::detail::parallel_for(n, threads, 1, [&](std::size_t i, std::size_t, unsigned) { f(i); });
 }
 
+// Runs a benchmark's main body; an exception (a failed Result read without a check, a
+// filesystem error on a bad directory, ...) is printed as "NAME: error: ..." with status 1,
+// never an abort, so a broken documented command says what broke.
+inline int guarded_main(const char* name, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", std::filesystem::path(name).filename().c_str(), e.what());
+  } catch (...) {
+    std::fprintf(stderr, "%s: error: unknown exception\n", std::filesystem::path(name).filename().c_str());
+  }
+  return 1;
+}
+
 inline double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());

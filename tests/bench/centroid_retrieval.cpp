@@ -3,8 +3,11 @@
 // (../shared/reference/psb-metrics.md). Leaf classes of the .cla are the labels; queries whose
 // class has no other member are skipped and counted.
 //
-//   centroid_retrieval MESH_DIR FILE.cla [--bandwidth B] [--threads T]
+//   centroid_retrieval MESH_DIR (FILE.cla | CLASSES.txt) [--bandwidth B] [--threads T]
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <cstring>
 
 #include "bench_util.h"
@@ -13,9 +16,9 @@
 
 using namespace distinct;
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: %s MESH_DIR FILE.cla [--bandwidth B] [--threads T]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s MESH_DIR (FILE.cla | CLASSES.txt) [--bandwidth B] [--threads T]\n", argv[0]);
     return 2;
   }
   const std::string dir = argv[1];
@@ -25,7 +28,15 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--bandwidth")) hsd.angular_bandwidth = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--threads")) threads = unsigned(std::atoi(argv[i + 1]));
   }
-  Result<Classification> cla = read_cla(argv[2]);
+  // A Princeton .cla, or a plain "mesh class" list (what `distinct generate --database` writes).
+  const std::string cla_path = argv[2];
+  Result<Classification> cla = read_cla(cla_path);
+  if (std::filesystem::path(cla_path).extension() != ".cla") {
+    std::ifstream in(cla_path);
+    std::stringstream text;
+    text << in.rdbuf();
+    cla = in ? parse_class_list(text.str(), "list") : Result<Classification>(Status(ErrorCode::io_error, cla_path + ": cannot read"));
+  }
   if (!cla.ok()) {
     std::fprintf(stderr, "%s\n", cla.status().to_string().c_str());
     return 1;
@@ -50,4 +61,8 @@ int main(int argc, char** argv) {
               100 * ev->mean.first_tier, 100 * ev->mean.second_tier, 100 * ev->mean.e_measure, 100 * ev->mean.dcg);
   std::printf("descriptor time: %.2f s total, %.4f s per mesh (%u threads)\n", secs, secs / n, threads);
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return bench::guarded_main(argv[0], [&] { return run(argc, argv); });
 }
