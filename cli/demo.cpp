@@ -118,8 +118,8 @@ int run(const std::string& dir, std::uint32_t points) {
   g.label = "the built-in demo database";
   g.out = (fs::path(dir) / "gallery").string();
   g.classification = "demo";
-  g.size = 160;
-  g.icon = 80;
+  g.size = 384;
+  g.icon = 96;
   std::cout << "\n";
   if (write_gallery(*db, g) != 0) return 1;
   std::cout << "open " << (fs::path(g.out) / "index.html").string() << " in a browser to see where distinction lies\n";

@@ -13,6 +13,7 @@
 #include "commands.h"
 #include "output.h"
 #include "distinct/render.h"
+#include "icon.h"
 
 namespace distinct::cli {
 
@@ -94,10 +95,10 @@ bool parse_size(const std::string& s, int& w, int& h) {
 
 void add_render(CLI::App& app, int& exit_code) {
   struct Args {
-    std::string db, mesh, out, classification, size = "512x512", view = "auto";
+    std::string db, mesh, out, classification, size = "512x512", view = "auto", range = "shared";
     double scale = 0.25;
     std::size_t regions = 0;
-    bool stretch = false;
+    bool stretch = false, no_bar = false;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("render", "Render a mesh coloured by its distinction to a PNG (on the CPU)");
@@ -112,7 +113,8 @@ void add_render(CLI::App& app, int& exit_code) {
       ->capture_default_str()->check(CLI::Range(std::size_t(0), std::size_t(1000)));
   cmd->add_option("--scale", a->scale, "Which scale's distinction (x mesh radius)")->capture_default_str();
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
-  cmd->add_flag("--stretch", a->stretch, "Colour from the mesh's own lowest to highest value instead of 0 to 1");
+  add_range_options(cmd, a->range, a->stretch);
+  cmd->add_flag("--no-colour-bar", a->no_bar, "Leave out the colour bar below the picture");
   cmd->callback([a, &exit_code] {
     RenderOptions ro;
     if (!parse_size(a->size, ro.width, ro.height)) {
@@ -148,7 +150,10 @@ void add_render(CLI::App& app, int& exit_code) {
     q.scale = a->scale;
     Result<StoredVertexMap> vm = db->vertex_map(a->mesh, q);
     if (!vm.ok()) return fail(vm.status());
-    if (a->stretch) std::tie(ro.lo, ro.hi) = value_range(vm->values);
+    ColourRanges colours(*db, a->stretch ? "mesh" : a->range, a->classification);
+    Result<std::pair<double, double>> range = colours.range(a->scale, vm->values);
+    if (!range.ok()) return fail(range.status());
+    std::tie(ro.lo, ro.hi) = *range;
     if (a->regions > 0) {
       Result<RegionScores> rs = db->region_scores(a->mesh, q);
       if (!rs.ok()) return fail(rs.status());
@@ -158,14 +163,18 @@ void add_render(CLI::App& app, int& exit_code) {
         ro.balls.push_back({rs->centres[i], 0.04 * m->frame.radius_max, score[i]});
     }
     const auto t0 = std::chrono::steady_clock::now();
+    if (!ro.view) ro.view = auto_view(m->mesh, vm->values);
     Result<Image> img = render_mesh(m->mesh, vm->values, ro);
     if (!img.ok()) return fail(img.status());
     const double ms = 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!a->no_bar)
+      if (Status s = add_colour_bar(*img, ro.lo, ro.hi, colours.caption()); !s.ok()) return fail(s);
     if (Status s = write_png(a->out, *img); !s.ok()) return fail(s);
-    const View used = ro.view ? *ro.view : auto_view(m->mesh, vm->values);
-    std::printf("wrote %s: %dx%d, %zu triangles in %.0f ms, view %.0f,%.0f, distinction at scale %g (%s)\n", a->out.c_str(),
-                img->width, img->height, m->mesh.triangles.size(), ms, used.azimuth, used.elevation, a->scale,
-                vm->run.fresh ? "fresh" : "stale");
+    const View used = *ro.view;
+    std::printf("wrote %s: %dx%d, %zu triangles in %.0f ms, view %.0f,%.0f, distinction at scale %g (%s), "
+                "colours %s: blue %.3f to red %.3f\n",
+                a->out.c_str(), img->width, img->height, m->mesh.triangles.size(), ms, used.azimuth, used.elevation,
+                a->scale, vm->run.fresh ? "fresh" : "stale", colours.mode().c_str(), ro.lo, ro.hi);
   });
 }
 

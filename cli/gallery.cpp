@@ -42,6 +42,39 @@ std::string file_stem(const std::string& name) {
 
 }  // namespace
 
+namespace {
+
+// Halves an image by 2 x 2 box filtering (the gallery's thumbnails of its renders).
+Image half_size(const Image& a) {
+  Image b;
+  b.width = a.width / 2;
+  b.height = a.height / 2;
+  b.rgb.resize(std::size_t(b.width) * b.height * 3);
+  for (int y = 0; y < b.height; ++y)
+    for (int x = 0; x < b.width; ++x)
+      for (int k = 0; k < 3; ++k) {
+        int s = 0;
+        for (int dy = 0; dy < 2; ++dy)
+          for (int dx = 0; dx < 2; ++dx) s += a.rgb[(std::size_t(2 * y + dy) * a.width + 2 * x + dx) * 3 + k];
+        b.rgb[(std::size_t(y) * b.width + x) * 3 + k] = std::uint8_t((s + 2) / 4);
+      }
+  return b;
+}
+
+// The colour map as a CSS gradient through its own control points (what the PNGs use).
+std::string css_gradient() {
+  std::string g = "linear-gradient(90deg";
+  for (int i = 0; i <= 8; ++i) {
+    const Rgb c = cool_warm(i / 8.0);
+    char buf[40];
+    std::snprintf(buf, sizeof buf, ",rgb(%d,%d,%d) %d%%", c.r, c.g, c.b, i * 100 / 8);
+    g += buf;
+  }
+  return g + ")";
+}
+
+}  // namespace
+
 int write_gallery(Database& db, const GalleryOptions& o) {
   auto fail = [&](const std::string& m) {
     std::cerr << "distinct gallery: " << m << "\n";
@@ -54,15 +87,43 @@ int write_gallery(Database& db, const GalleryOptions& o) {
   std::error_code ec;
   fs::create_directories(fs::path(o.out) / "img", ec);
   if (ec) return fail("cannot create " + o.out + ": " + ec.message());
+  ColourRanges colours(db, o.range, cf);
+  double lo = 0, hi = 1;
+  if (o.range != "mesh") {
+    Result<std::pair<double, double>> r = colours.range(o.scale, {});
+    if (!r.ok()) return fail(r.status().message());
+    std::tie(lo, hi) = *r;
+  }
+  std::map<std::string, std::size_t> class_sizes;
+  for (const auto& [mesh, cls] : members->meshes) ++class_sizes[cls];
+  const int thumb = o.size / 2;
   std::ostringstream page;
-  page << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>distinct: " << html(cf)
-       << "</title>\n<style>body{font-family:sans-serif;margin:1.5em;color:#222}h2{margin-top:1.6em;border-bottom:1px solid #ccc}"
+  page << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>distinct: " << html(o.label) << " ("
+       << html(cf) << ")</title>\n<style>body{font-family:sans-serif;margin:1.5em;color:#222}"
+          "h2{margin-top:1.6em;border-bottom:1px solid #ccc}nav a{margin-right:0.8em;white-space:nowrap}"
           ".m{display:inline-block;margin:0 1em 1em 0;vertical-align:top;font-size:0.85em}.m img{display:block;border:1px solid #ddd}"
-          ".bar{display:inline-block;height:0.7em;background:linear-gradient(90deg,#3b4cc0,#dddddd,#b40426)}"
-          "#gallery-status{font-weight:bold}</style></head>\n<body>\n<h1>Distinction of " << html(o.label) << ", classification "
-       << html(cf) << "</h1>\n<p>Each mesh coloured by its distinction at scale " << o.scale
-       << " (blue 0, red 1: Moreland's cool-to-warm map) and its icon, the view onto its most distinctive region. "
-          "<span id=\"gallery-status\">checking images...</span></p>\n";
+          ".bar{display:inline-block;height:0.7em;background:#b40426}"
+          ".cbar{display:inline-block;width:16em;height:1em;vertical-align:middle;border:1px solid #555;background:"
+       << css_gradient() << "}#gallery-status{font-weight:bold}</style></head>\n<body>\n<h1>Distinction of " << html(o.label)
+       << "</h1>\n<p>Classification " << html(cf) << ", " << members->meshes.size() << " meshes in " << class_sizes.size()
+       << " classes. Each mesh coloured by its distinction at scale " << o.scale
+       << " (Moreland's cool-to-warm map), with its icon, the view onto its most distinctive region; click a picture "
+          "for it at full size. <span id=\"gallery-status\">checking images...</span></p>\n<p>Colours: ";
+  if (o.range == "mesh") {
+    page << "<span class=\"cbar\"></span> each mesh from its own lowest (blue) to highest (red) value.";
+  } else {
+    char a[32], b[32];
+    std::snprintf(a, sizeof a, "%.2f", lo);
+    std::snprintf(b, sizeof b, "%.2f", hi);
+    page << a << " <span class=\"cbar\"></span> " << b << " ("
+         << (o.range == "unit" ? "the fixed range 0 to 1"
+                               : "the 5th to 95th percentile of every region score at this scale, the same for every mesh")
+         << "; below and above it the colours stay blue and red).";
+  }
+  page << "</p>\n<nav>Classes: ";
+  for (const auto& [cls, count] : class_sizes)
+    page << "<a href=\"#class-" << file_stem(cls) << "\">" << html(cls) << " (" << count << ")</a> ";
+  page << "</nav>\n";
   if (!o.eval_dir.empty()) {
     const fs::path pr = fs::path(o.eval_dir) / "pr.png";
     if (!fs::exists(pr)) return fail(pr.string() + ": not found (make it with `distinct eval DB --out " + o.eval_dir + "`)");
@@ -77,7 +138,8 @@ int write_gallery(Database& db, const GalleryOptions& o) {
   for (const auto& [mesh, cls] : members->meshes) {
     progress.update(done++, n, mesh);
     if (cls != current) {
-      page << (current.empty() ? "" : "</div>\n") << "<h2>" << html(cls) << "</h2>\n<div>\n";
+      page << (current.empty() ? "" : "</div>\n") << "<h2 id=\"class-" << file_stem(cls) << "\">" << html(cls)
+           << "</h2>\n<div>\n";
       current = cls;
     }
     Result<StoredMesh> m = db.mesh(mesh);
@@ -98,10 +160,14 @@ int write_gallery(Database& db, const GalleryOptions& o) {
     const std::string stem = file_stem(mesh);
     RenderOptions ro;
     ro.width = ro.height = o.size;
+    if (o.range == "mesh") std::tie(ro.lo, ro.hi) = value_range(vm->values);
+    else ro.lo = lo, ro.hi = hi;
     Result<Image> img = render_mesh(m->mesh, vm->values, ro);
-    Status st = img.ok() ? write_png((fs::path(o.out) / "img" / (stem + ".png")).string(), *img) : img.status();
+    Status st = img.ok() ? write_png((fs::path(o.out) / "img" / (stem + "-thumb.png")).string(), half_size(*img)) : img.status();
+    if (st.ok()) st = add_colour_bar(*img, ro.lo, ro.hi, colours.caption());
+    if (st.ok()) st = write_png((fs::path(o.out) / "img" / (stem + ".png")).string(), *img);
     if (st.ok()) {
-      Result<IconInfo> icon = make_icon(db, mesh, o.icon, cf, false);
+      Result<IconInfo> icon = make_icon(db, mesh, o.icon, cf, colours);
       st = icon.ok() ? write_png((fs::path(o.out) / "img" / (stem + "-icon.png")).string(), icon->image) : icon.status();
     }
     if (!st.ok()) {
@@ -111,19 +177,35 @@ int write_gallery(Database& db, const GalleryOptions& o) {
     }
     char scores[96];
     std::snprintf(scores, sizeof scores, "mean %.3f, best %.3f", k ? sum / double(k) : 0.0, best);
-    page << "<div class=\"m\"><img src=\"img/" << stem << ".png\" width=\"" << o.size << "\" height=\"" << o.size
-         << "\" alt=\"" << html(mesh) << "\"><img src=\"img/" << stem << "-icon.png\" width=\"" << o.icon << "\" height=\""
-         << o.icon << "\" alt=\"" << html(mesh) << " icon\"><b>" << html(mesh) << "</b><br>" << scores
-         << " <span class=\"bar\" style=\"width:" << int(std::lround(60 * (k ? sum / double(k) : 0))) << "px\"></span></div>\n";
+    page << "<div class=\"m\"><a href=\"img/" << stem << ".png\"><img src=\"img/" << stem << "-thumb.png\" loading=\"lazy\" width=\""
+         << thumb << "\" height=\"" << thumb << "\" alt=\"" << html(mesh) << "\"></a><img src=\"img/" << stem
+         << "-icon.png\" loading=\"lazy\" width=\"" << o.icon << "\" height=\"" << o.icon << "\" alt=\"" << html(mesh)
+         << " icon\"><b>" << html(mesh) << "</b><br>" << scores << " <span class=\"bar\" style=\"width:"
+         << int(std::lround(60 * (k ? sum / double(k) : 0))) << "px\"></span></div>\n";
   }
   progress.finish();
+  // The check the browser test reads: every image the page shows or links (thumbnails and
+  // icons load lazily, so each is fetched here on its own), decoded or reported missing.
   page << (current.empty() ? "" : "</div>\n")
        << "<script>\n"
           "window.addEventListener('load', function () {\n"
-          "  var imgs = document.images, bad = [];\n"
-          "  for (var i = 0; i < imgs.length; ++i) if (!imgs[i].complete || imgs[i].naturalWidth === 0) bad.push(imgs[i].getAttribute('src'));\n"
-          "  document.getElementById('gallery-status').textContent = bad.length ? 'gallery-status: missing ' + bad.join(' ')\n"
-          "                                                                       : 'gallery-status: ok ' + imgs.length + ' images';\n"
+          "  var srcs = [], i;\n"
+          "  for (i = 0; i < document.images.length; ++i) srcs.push(document.images[i].getAttribute('src'));\n"
+          "  var links = document.querySelectorAll('a[href$=\".png\"]');\n"
+          "  for (i = 0; i < links.length; ++i) srcs.push(links[i].getAttribute('href'));\n"
+          "  var left = srcs.length, bad = [];\n"
+          "  function done() {\n"
+          "    if (--left > 0) return;\n"
+          "    document.getElementById('gallery-status').textContent = bad.length ? 'gallery-status: missing ' + bad.join(' ')\n"
+          "        : 'gallery-status: ok ' + srcs.length + ' images';\n"
+          "  }\n"
+          "  srcs.forEach(function (src) {\n"
+          "    var im = new Image();\n"
+          "    im.onload = function () { if (im.naturalWidth === 0) bad.push(src); done(); };\n"
+          "    im.onerror = function () { bad.push(src); done(); };\n"
+          "    im.src = src;\n"
+          "  });\n"
+          "  if (!srcs.length) { left = 1; done(); }\n"
           "});\n</script>\n</body></html>\n";
   const std::string index = (fs::path(o.out) / "index.html").string();
   {
@@ -146,10 +228,12 @@ void add_gallery(CLI::App& app, int& exit_code) {
   cmd->add_option("--out", a->out, "Output directory (created): index.html and img/")->required();
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
   cmd->add_option("--eval", a->eval_dir, "A `distinct eval --out` directory whose pr.png to include");
-  cmd->add_option("--size", a->size, "Render size in pixels")->capture_default_str()->check(CLI::Range(32, 2048));
+  cmd->add_option("--size", a->size, "Render size in pixels (the page shows them at half size, linked)")->capture_default_str()->check(CLI::Range(32, 2048));
   cmd->add_option("--icon-size", a->icon, "Icon size in pixels")->capture_default_str()->check(CLI::Range(16, 1024));
   cmd->add_option("--scale", a->scale, "Which scale's distinction the renders show")->capture_default_str();
-  cmd->callback([a, db_path, &exit_code] {
+  auto stretch = std::make_shared<bool>(false);
+  add_range_options(cmd, a->range, *stretch);
+  cmd->callback([a, db_path, stretch, &exit_code] {
     OpenOptions oo;
     oo.read_only = true;
     auto db = open_or_report(*db_path, "gallery", oo);
@@ -158,7 +242,8 @@ void add_gallery(CLI::App& app, int& exit_code) {
       return;
     }
     GalleryOptions o = *a;
-    o.label = *db_path;
+    if (*stretch) o.range = "mesh";
+    o.label = std::filesystem::path(*db_path).filename().string();
     exit_code = write_gallery(*db, o);
   });
 }

@@ -12,7 +12,8 @@ struct GalleryOptions {
   std::string out;             // directory: index.html and img/
   std::string classification;  // empty: the only one
   std::string eval_dir;        // a `distinct eval --out` directory (its pr.png), or empty
-  int size = 256, icon = 96;   // render and icon sizes in pixels
+  int size = 512, icon = 96;   // render and icon sizes in pixels (thumbnails: size / 2)
+  std::string range = "shared";  // colour range: shared, unit or mesh (icon.h, ColourRanges)
   double scale = 0.25;         // the renders' scale
 };
 

@@ -5,10 +5,37 @@
 #include <utility>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "distinct/render.h"
 #include "distinct/store.h"
 
 namespace distinct::cli {
+
+// How pictures map distinction onto the colour map (docs/pictures.md "Colour ranges"):
+//   shared (default): the 5th to 95th percentile of every region score of the classification
+//     at that scale, the same for every mesh, so the colours span the range that occurs and a
+//     mesh with nothing distinctive stays blue;
+//   unit: the fixed 0 (blue) to 1 (red);
+//   mesh: each mesh's own lowest to highest value (the old --stretch).
+class ColourRanges {
+ public:
+  ColourRanges(Database& db, std::string mode, std::string classification)
+      : db_(db), mode_(std::move(mode)), classification_(std::move(classification)) {}
+  // The range for one mesh's vertex map at `scale` (shared ranges are read once per scale).
+  Result<std::pair<double, double>> range(double scale, const std::vector<float>& values);
+  // What the colour bar's caption says: "shared 5-95%", "0 to 1", "this mesh".
+  std::string caption() const;
+  const std::string& mode() const { return mode_; }
+
+ private:
+  Database& db_;
+  std::string mode_, classification_;
+  std::vector<std::pair<double, std::pair<double, double>>> shared_;  // scale -> range
+};
+
+// Adds --range (shared|unit|mesh, default shared) and --stretch (the same as --range mesh).
+void add_range_options(CLI::App* cmd, std::string& mode, bool& stretch);
 
 struct IconInfo {
   Image image;
@@ -17,10 +44,12 @@ struct IconInfo {
 
 // The icon of `mesh`: its highest-scoring region at the parameter set's smallest scale,
 // framed so that the image just covers that region's sphere (half-extent 1.1 x its radius),
-// seen from outside along the sum of the region's outward normal and the direction from the
-// mesh's centre to the region, coloured by the vertex map of that scale (stretch: from the
-// mesh's own lowest to highest value). Errors: the store's, or not_found without a scored region.
-Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, const std::string& classification, bool stretch);
+// seen from the side where the region shows (region_view: the sum of its outward normal and
+// the direction from the mesh's centre to it, unless the z-buffer finds that occluded or a
+// clearly better side), coloured by the vertex map of that scale in `colours`' range. Errors:
+// the store's, or not_found without a scored region.
+Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, const std::string& classification,
+                           ColourRanges& colours);
 
 // The meshes of `classification` (empty: the database's only one) with their classes, ordered
 // by class then mesh, as `icons` and `gallery` lay them out.

@@ -14,16 +14,41 @@
 #include "icon.h"
 
 namespace distinct::cli {
-namespace {
 
+Result<std::pair<double, double>> ColourRanges::range(double scale, const std::vector<float>& values) {
+  if (mode_ == "unit") return std::pair<double, double>{0.0, 1.0};
+  if (mode_ == "mesh") return value_range(values);
+  for (const auto& [s, r] : shared_)
+    if (s == scale) return r;
+  ScoreQuery q;
+  q.classification = classification_;
+  q.scale = scale;
+  Result<ScoreRange> r = db_.score_range(q, 0.05, 0.95);
+  if (!r.ok()) return r.status();
+  // A run whose scores are all one value would give an empty range: widen it to be drawn.
+  const std::pair<double, double> lohi = r->hi > r->lo ? std::pair{r->lo, r->hi} : std::pair{r->lo - 0.05, r->hi + 0.05};
+  shared_.emplace_back(scale, lohi);
+  return lohi;
+}
 
-}  // namespace
+std::string ColourRanges::caption() const {
+  if (mode_ == "unit") return "distinction";
+  if (mode_ == "mesh") return "this mesh";
+  return "5-95% of all";
+}
 
-// The icon of `mesh`: its highest-scoring region at the parameter set's smallest scale,
-// framed so that the image just covers that region's sphere (half-extent 1.1 x its radius),
-// seen from outside along the sum of the region's outward normal and the direction from the
-// mesh's centre to the region, coloured by the vertex map of that scale.
-Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, const std::string& classification, bool stretch) {
+void add_range_options(CLI::App* cmd, std::string& mode, bool& stretch) {
+  cmd->add_option("--range", mode,
+                  "Colour range: shared (the 5th-95th percentile of every region score of the classification at "
+                  "that scale, the same for every mesh), unit (0 to 1), mesh (the mesh's own lowest to highest)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"shared", "unit", "mesh"}));
+  cmd->add_flag("--stretch", stretch, "The same as --range mesh");
+}
+
+// The icon of `mesh` (icon.h).
+Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, const std::string& classification,
+                           ColourRanges& colours) {
   Result<StoredMesh> m = db.mesh(mesh);
   if (!m.ok()) return m.status();
   Result<StoredRegions> regions = db.regions(mesh);
@@ -60,8 +85,10 @@ Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, cons
   ro.width = ro.height = size;
   ro.focus = c;
   ro.extent = 1.1 * q.scale * m->frame.radius_max;
-  ro.view = view_from(dir);
-  if (stretch) std::tie(ro.lo, ro.hi) = value_range(vm->values);
+  ro.view = region_view(m->mesh, vm->values, c, q.scale * m->frame.radius_max, dir);
+  Result<std::pair<double, double>> range = colours.range(q.scale, vm->values);
+  if (!range.ok()) return range.status();
+  std::tie(ro.lo, ro.hi) = *range;
   Result<Image> img = render_mesh(m->mesh, vm->values, ro);
   if (!img.ok()) return img.status();
   return IconInfo{std::move(*img), q.scale, *rs->scores[best]};
@@ -95,6 +122,7 @@ void add_icons(CLI::App& app, int& exit_code) {
     int size = 128;
     int columns = 8;
     bool stretch = false;
+    std::string range = "shared";
   };
   auto a = std::make_shared<Args>();
   auto* one = app.add_subcommand("icon", "A thumbnail zoomed onto a mesh's most distinctive region (paper Sec. 6.2)");
@@ -103,7 +131,7 @@ void add_icons(CLI::App& app, int& exit_code) {
   one->add_option("--out", a->out, "Output PNG file")->required();
   one->add_option("--size", a->size, "Icon size in pixels (square)")->capture_default_str()->check(CLI::Range(16, 4096));
   one->add_option("--classification", a->classification, "Classification (default: the only one)");
-  one->add_flag("--stretch", a->stretch, "Colour from the mesh's own lowest to highest value instead of 0 to 1");
+  add_range_options(one, a->range, a->stretch);
   one->callback([a, &exit_code] {
     OpenOptions oo;
     oo.read_only = true;
@@ -112,7 +140,8 @@ void add_icons(CLI::App& app, int& exit_code) {
       exit_code = 1;
       return;
     }
-    Result<IconInfo> icon = make_icon(*db, a->mesh, a->size, a->classification, a->stretch);
+    ColourRanges colours(*db, a->stretch ? "mesh" : a->range, a->classification);
+    Result<IconInfo> icon = make_icon(*db, a->mesh, a->size, a->classification, colours);
     Status s = icon.ok() ? write_png(a->out, icon->image) : icon.status();
     if (!s.ok()) {
       std::cerr << "distinct icon: " << s.message() << "\n";
@@ -130,7 +159,7 @@ void add_icons(CLI::App& app, int& exit_code) {
   all->add_option("--classification", b->classification, "Classification (default: the only one)");
   all->add_option("--size", b->size, "Icon size in pixels")->capture_default_str()->check(CLI::Range(16, 1024));
   all->add_option("--columns", b->columns, "Icons per row of the contact sheet")->capture_default_str()->check(CLI::Range(1, 64));
-  all->add_flag("--stretch", b->stretch, "Colour each mesh from its own lowest to highest value");
+  add_range_options(all, b->range, b->stretch);
   all->callback([b, &exit_code] {
     OpenOptions oo;
     oo.read_only = true;
@@ -146,6 +175,7 @@ void add_icons(CLI::App& app, int& exit_code) {
       return;
     }
     const std::string& cf = members->classification;
+    ColourRanges colours(*db, b->stretch ? "mesh" : b->range, cf);
     std::error_code ec;
     std::filesystem::create_directories(b->out, ec);
     if (ec) {
@@ -161,16 +191,18 @@ void add_icons(CLI::App& app, int& exit_code) {
     sheet.rgb.assign(std::size_t(sheet.width) * sheet.height * 3, 255);
     Progress progress;
     std::size_t failed = 0;
+    double icon_scale = 0;
     for (int i = 0; i < n; ++i) {
       const auto& [mesh, cls] = members->meshes[std::size_t(i)];
       progress.update(std::size_t(i), std::size_t(n), mesh);
-      Result<IconInfo> icon = make_icon(*db, mesh, cell, cf, b->stretch);
+      Result<IconInfo> icon = make_icon(*db, mesh, cell, cf, colours);
       Status s = icon.ok() ? write_png((std::filesystem::path(b->out) / (mesh + ".png")).string(), icon->image) : icon.status();
       if (!s.ok()) {
         std::cerr << "\ndistinct icons: " << s.message() << "\n";
         ++failed;
         continue;
       }
+      icon_scale = icon->scale;
       const int x0 = pad + (i % cols) * (cell + pad), y0 = pad + (i / cols) * (cell + caption + pad);
       for (int y = 0; y < cell; ++y)
         std::copy_n(&icon->image.rgb[std::size_t(y) * cell * 3], cell * 3,
@@ -180,6 +212,11 @@ void add_icons(CLI::App& app, int& exit_code) {
       draw_text(sheet, x0, y0 + cell + 16, mesh.substr(0, std::size_t(cell / 4)), Rgb{90, 90, 90}, 1);
     }
     progress.finish();
+    // One colour bar for the sheet: every icon shares its range unless each has its own.
+    if (colours.mode() != "mesh" && icon_scale > 0) {
+      Result<std::pair<double, double>> range = colours.range(icon_scale, {});
+      if (range.ok()) (void)add_colour_bar(sheet, range->first, range->second, colours.caption());
+    }
     const std::string sheet_path = (std::filesystem::path(b->out) / "contact_sheet.png").string();
     if (Status s = write_png(sheet_path, sheet); !s.ok()) {
       std::cerr << "distinct icons: " << s.message() << "\n";

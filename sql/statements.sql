@@ -267,6 +267,9 @@ WHERE r.mesh_id = ?1 AND r.parameter_set_id = ?2;
 SELECT r.point_index, d.value FROM regions r JOIN distinctions d ON d.region_id = r.id
 WHERE r.mesh_id = ?1 AND r.parameter_set_id = ?2 AND d.run_id = ?3 AND d.scale_index = ?4;
 
+-- name: scores_of_run_scale
+SELECT value FROM distinctions WHERE run_id = ?1 AND scale_index = ?2 AND value IS NOT NULL;
+
 -- name: vertex_map_of
 SELECT vertex_values FROM vertex_maps WHERE run_id = ?1 AND mesh_id = ?2 AND scale_index = ?3;
 

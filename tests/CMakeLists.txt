@@ -226,15 +226,25 @@ add_test(NAME cli_export_unknown_mesh COMMAND ${cli} export ${scratch}/demo/demo
 set_tests_properties(cli_export_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
 add_test(NAME cli_export_no_map COMMAND ${cli} export ${scratch}/cli.db torus --out ${scratch}/torus.ply)
 set_tests_properties(cli_export_no_map PROPERTIES FIXTURES_REQUIRED clidb_torus PASS_REGULAR_EXPRESSION "run `distinct recompute`")
-add_test(NAME cli_render COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/mug_03.png --regions 5 --size 200x150)
+add_test(NAME cli_render COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/mug_03.png --regions 5 --size 200x150
+  --no-colour-bar)
 set_tests_properties(cli_render PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "wrote .*mug_03.png: 200x150, [0-9]+ triangles in [0-9]+ ms, view -?[0-9]+,-?[0-9]+")
+# The default colours: the classification's shared 5th-95th percentile range, drawn as a bar
+# below the picture (the image grows by the bar's strip); unit and per-mesh ranges on request.
+add_test(NAME cli_render_shared_range COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/mug_03_bar.png --size 200x150)
+set_tests_properties(cli_render_shared_range PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "mug_03_bar.png: 200x1[6-9][0-9], .*colours shared: blue 0[.][0-9]+ to red [01][.][0-9]+")
+add_test(NAME cli_render_unit_range COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/mug_03_unit.png --range unit)
+set_tests_properties(cli_render_unit_range PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "colours unit: blue 0.000 to red 1.000")
+add_test(NAME cli_render_bad_range COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/x.png --range wide)
+set_tests_properties(cli_render_bad_range PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "--range: wide not in")
 add_test(NAME cli_render_bad_size COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/x.png --size 12by3)
 set_tests_properties(cli_render_bad_size PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "--size must be WxH")
 add_test(NAME cli_render_unwritable COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/no/such/dir/x.png)
 set_tests_properties(cli_render_unwritable PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "x.png: cannot write")
 add_test(NAME cli_demo_gallery COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gallery_check.sh ${scratch}/demo/gallery)
-set_tests_properties(cli_demo_gallery PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "gallery-status: ok 96 images")
+set_tests_properties(cli_demo_gallery PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "gallery-status: ok 144 images")
 add_test(NAME cli_render_unknown_mesh COMMAND ${cli} render ${scratch}/demo/demo.db nope --out ${scratch}/x.png)
 set_tests_properties(cli_render_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
 add_test(NAME cli_icon COMMAND ${cli} icon ${scratch}/demo/demo.db hammer_02 --out ${scratch}/hammer_02_icon.png --size 64)
@@ -262,7 +272,7 @@ set_tests_properties(cli_gallery PROPERTIES FIXTURES_REQUIRED "demodb;demoeval" 
 # The page in a real (headless) browser: every image must load, and a missing one must show.
 add_test(NAME gallery_in_browser COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gallery_check.sh ${scratch}/gallery)
 set_tests_properties(gallery_in_browser PROPERTIES FIXTURES_REQUIRED gallery
-  PASS_REGULAR_EXPRESSION "gallery-status: ok 97 images" FAIL_REGULAR_EXPRESSION "missing")
+  PASS_REGULAR_EXPRESSION "gallery-status: ok 145 images" FAIL_REGULAR_EXPRESSION "missing")
 add_test(NAME gallery_in_browser_missing COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gallery_check.sh ${scratch}/gallery --remove-one)
 set_tests_properties(gallery_in_browser_missing PROPERTIES FIXTURES_REQUIRED gallery
   PASS_REGULAR_EXPRESSION "gallery-status: missing img/")
@@ -314,13 +324,17 @@ add_test(NAME test_names_without_semicolons
 # Smoke runs of every other program in tests/bench/ (issue 22): each documented command runs on
 # the built-in database, so a later change cannot break it silently; errors are messages.
 set(bench_demo ${scratch}/demo)
+# The scripts that copy a database copy a snapshot of the demo's (taken by SQLite's backup, so
+# consistent while other tests write to the original), never the live file.
+add_test(NAME bench_demo_snapshot COMMAND sh -c "mkdir -p '${scratch}/bench' && rm -f '${scratch}/bench/demo.db' && sqlite3 '${bench_demo}/demo.db' \".backup '${scratch}/bench/demo.db'\"")
+set_tests_properties(bench_demo_snapshot PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP benchdb)
 add_test(NAME bench_describe_smoke COMMAND bench_describe ${bench_demo}/meshes --limit 3 --points 8)
 set_tests_properties(bench_describe_smoke PROPERTIES PASS_REGULAR_EXPRESSION "per mesh throughput")
 add_test(NAME bench_describe_bad_dir COMMAND bench_describe ${scratch}/no-such-dir)
 set_tests_properties(bench_describe_bad_dir PROPERTIES WILL_FAIL TRUE)
 add_test(NAME bench_describe_bad_dir_message COMMAND bench_describe ${scratch}/no-such-dir)
 set_tests_properties(bench_describe_bad_dir_message PROPERTIES PASS_REGULAR_EXPRESSION "bench_describe: error: .*no-such-dir")
-add_test(NAME bench_distinction_smoke COMMAND bench_distinction --store ${bench_demo}/demo.db --kernel-scales 1)
+add_test(NAME bench_distinction_smoke COMMAND bench_distinction --store ${scratch}/bench/demo.db --kernel-scales 1)
 add_test(NAME bench_flann_smoke COMMAND bench_flann ${bench_demo}/demo.db 20 16 0)
 add_test(NAME bench_read_smoke COMMAND bench_read ${bench_demo}/demo.db 1)
 add_test(NAME bench_render_smoke COMMAND bench_render ${bench_demo}/demo.db mug_03 --runs 1)
@@ -328,14 +342,16 @@ add_test(NAME bench_simplify_smoke COMMAND bench_simplify ${bench_demo}/demo.db 
 add_test(NAME bench_simplify_bad_samples COMMAND bench_simplify ${bench_demo}/demo.db --samples 20000 --no-speed)
 add_test(NAME centroid_retrieval_smoke COMMAND centroid_retrieval ${bench_demo}/meshes ${bench_demo}/classes.txt)
 add_test(NAME bench_approx_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_approx.sh ${PROJECT_BINARY_DIR}
-  ${bench_demo}/demo.db demo)
+  ${scratch}/bench/demo.db demo)
 add_test(NAME bench_incremental_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_incremental.sh ${PROJECT_BINARY_DIR}
-  ${bench_demo}/demo.db ${bench_demo}/meshes)
+  ${scratch}/bench/demo.db ${bench_demo}/meshes)
 add_test(NAME make_princeton_size_store_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/smoke_make_store.sh
-  ${PROJECT_BINARY_DIR} ${bench_demo}/demo.db ${CMAKE_CURRENT_BINARY_DIR}/make_store_smoke)
-set_tests_properties(bench_describe_bad_dir bench_describe_bad_dir_message bench_distinction_smoke bench_flann_smoke
+  ${PROJECT_BINARY_DIR} ${scratch}/bench/demo.db ${CMAKE_CURRENT_BINARY_DIR}/make_store_smoke)
+set_tests_properties(bench_distinction_smoke bench_approx_smoke bench_incremental_smoke make_princeton_size_store_smoke
+  PROPERTIES FIXTURES_REQUIRED "demodb;benchdb")
+set_tests_properties(bench_describe_bad_dir bench_describe_bad_dir_message bench_flann_smoke
   bench_read_smoke bench_render_smoke bench_simplify_smoke bench_simplify_bad_samples centroid_retrieval_smoke
-  bench_approx_smoke bench_incremental_smoke make_princeton_size_store_smoke PROPERTIES FIXTURES_REQUIRED demodb)
+  PROPERTIES FIXTURES_REQUIRED demodb)
 set_tests_properties(bench_describe_smoke PROPERTIES FIXTURES_REQUIRED demodb)
 set_tests_properties(bench_distinction_smoke PROPERTIES PASS_REGULAR_EXPRESSION "ratio store / kernel")
 set_tests_properties(bench_flann_smoke PROPERTIES PASS_REGULAR_EXPRESSION "checks|recall")

@@ -18,5 +18,5 @@ if [ "${2:-}" = "--remove-one" ]; then
   rm "$(ls "$work"/gallery/img/*.png | head -1)"
   dir=$work/gallery
 fi
-"$browser" --headless --no-sandbox --disable-gpu --user-data-dir="$work/profile" \
+"$browser" --headless --no-sandbox --disable-gpu --user-data-dir="$work/profile" --virtual-time-budget=30000 \
   --dump-dom "file://$(realpath "$dir")/index.html" 2>/dev/null | grep -o 'id="gallery-status">[^<]*' | sed 's/.*>//'

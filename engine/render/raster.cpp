@@ -1,6 +1,8 @@
 // A small CPU renderer for distinction pictures (paper Figs. 1, 4-10): orthographic camera,
-// z-buffered triangle rasterization with barycentric interpolation of per-vertex values,
-// two-sided Lambert shading, 2x2 supersampling, balls for selected regions (Fig. 10). No
+// z-buffered triangle rasterization with barycentric interpolation of per-vertex values and
+// normals (smooth two-sided shading with an ambient term and a weak highlight), a soft outline
+// where the depth jumps, 3x3 supersampling, balls for selected regions (Fig. 10), a colour bar;
+// views chosen by what the z-buffer shows from each of a set of candidate directions. No
 // display, no GPU: a z-buffer is all these pictures need (no shadows, reflections or
 // transparency), so it is ~200 lines of our own instead of a ray tracer or OpenGL stack
 // (docs/pictures.md "Seeing distinction" says why). PNG output by libpng's simplified API.
@@ -28,6 +30,8 @@ using detail::unit;
 using detail::V3;
 
 V3 v3(const Vec3& p) { return {p[0], p[1], p[2]}; }
+
+constexpr int kSupersample = 3;  // samples per pixel a side: 3 x 3 anti-aliasing
 
 V3 bbox_centre(const Mesh& m) {
   V3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
@@ -69,46 +73,205 @@ Rgb shade(Rgb c, double s) {
 
 }  // namespace
 
+namespace {
+
+// Where a triangle lands in an image, with the depth test shared by the views searched and
+// the pictures drawn: per pixel the nearest triangle and its barycentric weights.
+struct Raster {
+  int w = 0, h = 0;
+  std::vector<float> z;             // toward the camera is larger; -inf: nothing
+  std::vector<std::int32_t> tri;    // triangle index, -1 background, -2 a ball
+  std::vector<float> b0, b1;        // barycentric weights of the triangle's first two corners
+};
+
+Raster rasterize(const Mesh& mesh, const Camera& cam, bool weights) {
+  Raster r;
+  r.w = cam.w;
+  r.h = cam.h;
+  const std::size_t n = std::size_t(r.w) * r.h;
+  r.z.assign(n, -std::numeric_limits<float>::infinity());
+  r.tri.assign(n, -1);
+  if (weights) {
+    r.b0.assign(n, 0);
+    r.b1.assign(n, 0);
+  }
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Triangle& tr = mesh.triangles[t];
+    double x[3], y[3], z[3];
+    for (int k = 0; k < 3; ++k) {
+      const V3 p = v3(mesh.vertices[tr[k]]);
+      x[k] = cam.sx(p);
+      y[k] = cam.sy(p);
+      z[k] = cam.depth(p);
+    }
+    const double area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
+    if (std::abs(area) < 1e-12) continue;
+    const int x0 = std::max(0, int(std::floor(std::min({x[0], x[1], x[2]})))),
+              x1 = std::min(r.w - 1, int(std::ceil(std::max({x[0], x[1], x[2]})))),
+              y0 = std::max(0, int(std::floor(std::min({y[0], y[1], y[2]})))),
+              y1 = std::min(r.h - 1, int(std::ceil(std::max({y[0], y[1], y[2]}))));
+    for (int yy = y0; yy <= y1; ++yy)
+      for (int xx = x0; xx <= x1; ++xx) {
+        const double cx = xx + 0.5, cy = yy + 0.5;
+        const double w0 = ((x[1] - cx) * (y[2] - cy) - (x[2] - cx) * (y[1] - cy)) / area;
+        const double w1 = ((x[2] - cx) * (y[0] - cy) - (x[0] - cx) * (y[2] - cy)) / area;
+        const double w2 = 1 - w0 - w1;
+        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+        const float d = float(w0 * z[0] + w1 * z[1] + w2 * z[2]);
+        const std::size_t i = std::size_t(yy) * r.w + xx;
+        if (d <= r.z[i]) continue;
+        r.z[i] = d;
+        r.tri[i] = std::int32_t(t);
+        if (weights) {
+          r.b0[i] = float(w0);
+          r.b1[i] = float(w1);
+        }
+      }
+  }
+  return r;
+}
+
+// The half-extent that fits the mesh's projection in the view, and the centre of that
+// projection: the picture is filled whatever the mesh's shape.
+void fit_projection(const Mesh& mesh, Camera& cam, double margin) {
+  double lx = 1e300, hx = -1e300, ly = 1e300, hy = -1e300;
+  for (const Vec3& p : mesh.vertices) {
+    const V3 d = v3(p) - cam.centre;
+    const double a = dot(d, cam.right), b = dot(d, cam.up);
+    lx = std::min(lx, a);
+    hx = std::max(hx, a);
+    ly = std::min(ly, b);
+    hy = std::max(hy, b);
+  }
+  if (!(hx >= lx) || !(hy >= ly)) return;
+  cam.centre = cam.centre + (0.5 * (lx + hx)) * cam.right + (0.5 * (ly + hy)) * cam.up;
+  const double s = std::min(cam.w, cam.h);
+  const double half = std::max(0.5 * (hx - lx) * s / cam.w, 0.5 * (hy - ly) * s / cam.h);
+  if (half > 0) cam.half = margin * half;
+}
+
+double bounding_radius(const Mesh& mesh, V3 centre) {
+  double reach = 0;
+  for (const Vec3& p : mesh.vertices) reach = std::max(reach, norm(v3(p) - centre));
+  return reach > 0 ? reach : 1;
+}
+
+// Unit directions spread evenly over the sphere (a Fibonacci lattice).
+std::vector<V3> sphere_directions(int n) {
+  std::vector<V3> d;
+  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double z = 1 - 2 * (i + 0.5) / n, r = std::sqrt(std::max(0.0, 1 - z * z)), a = golden * i;
+    d.push_back({r * std::cos(a), r * std::sin(a), z});
+  }
+  return d;
+}
+
+// Per triangle, how much a visible pixel of it is worth: the square of its mean value on the
+// mesh's own range (so the most distinctive part counts most); 0 for NaN.
+std::vector<float> triangle_weights(const Mesh& mesh, std::span<const float> values) {
+  const auto [lo, hi] = value_range(values);
+  std::vector<float> w(mesh.triangles.size(), 0.f);
+  for (std::size_t t = 0; t < w.size(); ++t) {
+    double s = 0;
+    for (std::uint32_t i : mesh.triangles[t]) s += values[i];
+    if (std::isnan(s)) continue;
+    const double u = std::clamp(normalized(s / 3, lo, hi), 0.0, 1.0);
+    w[t] = float(u * u);
+  }
+  return w;
+}
+
+constexpr int kSearchSize = 56;  // pixels a side of the images the view searches render
+
+}  // namespace
+
 View auto_view(const Mesh& mesh, std::span<const float> values) {
   View fallback;
   if (values.size() != mesh.vertices.size() || mesh.triangles.empty()) return fallback;
-  std::vector<std::pair<double, std::size_t>> tv;  // (mean vertex value, triangle)
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    double s = 0;
-    for (std::uint32_t i : mesh.triangles[t]) s += values[i];
-    if (!std::isnan(s)) tv.emplace_back(s / 3, t);
+  for (const Triangle& t : mesh.triangles)
+    for (std::uint32_t i : t)
+      if (i >= mesh.vertices.size()) return fallback;
+  const std::vector<float> weight = triangle_weights(mesh, values);
+  const V3 centre = bbox_centre(mesh);
+  const double reach = bounding_radius(mesh, centre);
+  View best = fallback;
+  double best_score = -1;
+  for (double el : {-30.0, 0.0, 25.0, 50.0})
+    for (double az = 0; az < 360; az += 30) {
+      const View v{az, el};
+      // Framed by the bounding sphere, so that the mesh's own extent counts: a view down a
+      // hammer's handle covers a few pixels, one from the side most of the frame.
+      const Camera cam = make_camera(v, centre, 1.05 * reach, kSearchSize, kSearchSize);
+      const Raster r = rasterize(mesh, cam, false);
+      double shown = 0, covered = 0;
+      for (std::int32_t t : r.tri)
+        if (t >= 0) {
+          shown += weight[std::size_t(t)];
+          covered += 1;
+        }
+      // The distinctive part seen, plus the mesh's fill; a view from above wins a tie.
+      const double score = (shown + 0.25 * covered) * (el > 0 ? 1.03 : 1.0);
+      if (score > best_score + 1e-9) {
+        best_score = score;
+        best = v;
+      }
+    }
+  return best;
+}
+
+View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& centre, double radius,
+                 const Vec3& preferred) {
+  const V3 pref = unit(v3(preferred));
+  View best = view_from(preferred);
+  if (values.size() != mesh.vertices.size() || mesh.triangles.empty() || !(radius > 0)) return best;
+  for (const Triangle& t : mesh.triangles)
+    for (std::uint32_t i : t)
+      if (i >= mesh.vertices.size()) return best;
+  std::vector<float> weight = triangle_weights(mesh, values);
+  // Only the region's own surface counts: what lies farther than 1.5 radii from its centre
+  // (an occluder in front, the far side of the mesh) is worth nothing.
+  const V3 c = v3(centre);
+  for (std::size_t t = 0; t < weight.size(); ++t) {
+    double nearest = 1e300;
+    for (std::uint32_t i : mesh.triangles[t]) nearest = std::min(nearest, norm(v3(mesh.vertices[i]) - c));
+    weight[t] = nearest <= 1.5 * radius ? 0.25f + weight[t] : 0.f;
   }
-  if (tv.empty()) return fallback;
-  std::sort(tv.begin(), tv.end(), [](auto& a, auto& b) { return a.first > b.first; });
-  V3 top{}, all{};
-  double top_area = 0, all_area = 0;
-  const std::size_t cut = std::max<std::size_t>(1, tv.size() / 10);
-  for (std::size_t k = 0; k < tv.size(); ++k) {
-    const Triangle& t = mesh.triangles[tv[k].second];
-    const V3 a = v3(mesh.vertices[t[0]]), b = v3(mesh.vertices[t[1]]), c = v3(mesh.vertices[t[2]]);
-    const double area = 0.5 * norm(cross(b - a, c - a));
-    const V3 mid = (1.0 / 3) * (a + b + c);
-    all = all + area * mid;
-    all_area += area;
-    if (k < cut) {
-      top = top + area * mid;
-      top_area += area;
+  double best_score = -1;
+  std::vector<V3> candidates = sphere_directions(64);
+  candidates.insert(candidates.begin(), pref);
+  for (const V3& d : candidates) {
+    const double along = dot(d, pref);
+    if (along < -0.2) continue;  // the half of the sphere the preferred direction faces
+    const View v = view_from(Vec3{float(d.x), float(d.y), float(d.z)});
+    const Camera cam = make_camera(v, c, 1.1 * radius, kSearchSize, kSearchSize);
+    const Raster r = rasterize(mesh, cam, false);
+    double shown = 0;
+    for (std::int32_t t : r.tri)
+      if (t >= 0) shown += weight[std::size_t(t)];
+    const double score = shown * (0.8 + 0.2 * along);
+    if (score > best_score + 1e-9) {
+      best_score = score;
+      best = v;
     }
   }
-  if (!(top_area > 0) || !(all_area > 0)) return fallback;
-  const V3 d = (1 / top_area) * top - (1 / all_area) * all;
-  double size = 0;
-  const V3 centre = (1 / all_area) * all;
-  for (const Vec3& p : mesh.vertices) size = std::max(size, norm(v3(p) - centre));
-  if (norm(d) < 0.01 * size) return fallback;
-  const V3 u = unit(d);
-  View v;
-  // Straight above or below shows the region but flattens the rest: elevation is kept to
-  // -40..50 degrees, and a vertical offset keeps the default azimuth.
-  const double horizontal = std::hypot(u.x, u.y);
-  v.azimuth = horizontal > 0.2 ? std::atan2(u.y, u.x) * 180 / std::numbers::pi : fallback.azimuth;
-  v.elevation = std::clamp(std::asin(std::clamp(u.z, -1.0, 1.0)) * 180 / std::numbers::pi, -40.0, 50.0);
-  return v;
+  return best;
+}
+
+Result<std::vector<std::int32_t>> visible_triangles(const Mesh& mesh, const RenderOptions& o) {
+  if (o.width < 16 || o.height < 16 || o.width > 8192 || o.height > 8192)
+    return Status(ErrorCode::invalid_argument, "image size must be 16..8192 pixels a side");
+  for (const Triangle& t : mesh.triangles)
+    for (std::uint32_t i : t)
+      if (i >= mesh.vertices.size()) return Status(ErrorCode::invalid_argument, "render: a triangle refers to a missing vertex");
+  if (mesh.triangles.empty()) return Status(ErrorCode::invalid_argument, "render: the mesh has no triangles");
+  const View view = o.view ? *o.view : View{};
+  const V3 centre = o.focus ? v3(*o.focus) : bbox_centre(mesh);
+  const double reach = bounding_radius(mesh, centre);
+  Camera cam = make_camera(view, centre, o.extent && *o.extent > 0 ? *o.extent : 1.05 * reach / std::max(1e-6, o.zoom),
+                           o.width, o.height);
+  if (!o.extent && !o.focus && o.zoom == 1) fit_projection(mesh, cam, 1.04);
+  return rasterize(mesh, cam, false).tri;
 }
 
 View view_from(const Vec3& direction) {
@@ -129,73 +292,94 @@ Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const
   for (const Triangle& t : mesh.triangles)
     for (std::uint32_t i : t)
       if (i >= mesh.vertices.size()) return Status(ErrorCode::invalid_argument, "render: a triangle refers to a missing vertex");
-  const int S = 2, W = o.width * S, H = o.height * S;
+  const int S = kSupersample, W = o.width * S, H = o.height * S;
   const V3 centre = o.focus ? v3(*o.focus) : bbox_centre(mesh);
-  double reach = 0;
-  for (const Vec3& p : mesh.vertices) reach = std::max(reach, norm(v3(p) - centre));
-  if (!(reach > 0)) reach = 1;
+  const double reach = bounding_radius(mesh, centre);
   const View view = o.view ? *o.view : auto_view(mesh, values);
   const double half = o.extent && *o.extent > 0 ? *o.extent : 1.05 * reach / std::max(1e-6, o.zoom);
-  const Camera cam = make_camera(view, centre, half, W, H);
+  Camera cam = make_camera(view, centre, half, W, H);
+  if (!o.extent && !o.focus && o.zoom == 1) fit_projection(mesh, cam, 1.04);
   // Light from beside the camera (up and to the left of it), both faces lit.
   const V3 light = unit(cam.toward + 0.45 * cam.up + (-0.35) * cam.right);
-  std::vector<float> zbuf(std::size_t(W) * H, -std::numeric_limits<float>::infinity());
-  std::vector<Rgb> px(std::size_t(W) * H, o.background);
-  const Rgb none{170, 170, 170};
-  for (const Triangle& t : mesh.triangles) {
-    const V3 p[3] = {v3(mesh.vertices[t[0]]), v3(mesh.vertices[t[1]]), v3(mesh.vertices[t[2]])};
-    const V3 n = cross(p[1] - p[0], p[2] - p[0]);
-    const double nn = norm(n);
-    if (!(nn > 0)) continue;
-    const double lit = 0.28 + 0.72 * std::abs(dot((1 / nn) * n, light));
-    double x[3], y[3], z[3];
-    for (int k = 0; k < 3; ++k) {
-      x[k] = cam.sx(p[k]);
-      y[k] = cam.sy(p[k]);
-      z[k] = cam.depth(p[k]);
-    }
-    const double area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
-    if (std::abs(area) < 1e-12) continue;
-    const int x0 = std::max(0, int(std::floor(std::min({x[0], x[1], x[2]})))),
-              x1 = std::min(W - 1, int(std::ceil(std::max({x[0], x[1], x[2]})))),
-              y0 = std::max(0, int(std::floor(std::min({y[0], y[1], y[2]})))),
-              y1 = std::min(H - 1, int(std::ceil(std::max({y[0], y[1], y[2]}))));
-    const float val[3] = {values[t[0]], values[t[1]], values[t[2]]};
-    for (int yy = y0; yy <= y1; ++yy)
-      for (int xx = x0; xx <= x1; ++xx) {
-        const double cx = xx + 0.5, cy = yy + 0.5;
-        const double w0 = ((x[1] - cx) * (y[2] - cy) - (x[2] - cx) * (y[1] - cy)) / area;
-        const double w1 = ((x[2] - cx) * (y[0] - cy) - (x[0] - cx) * (y[2] - cy)) / area;
-        const double w2 = 1 - w0 - w1;
-        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
-        const float d = float(w0 * z[0] + w1 * z[1] + w2 * z[2]);
-        float& zb = zbuf[std::size_t(yy) * W + xx];
-        if (d <= zb) continue;
-        zb = d;
-        const double v = w0 * val[0] + w1 * val[1] + w2 * val[2];
-        px[std::size_t(yy) * W + xx] = shade(std::isnan(v) ? none : cool_warm(normalized(v, o.lo, o.hi)), lit);
-      }
+
+  // Smooth shading: per-vertex normals (area-weighted face normals); a corner whose face
+  // turns more than ~70 degrees from its vertex's normal (a crease, or a polygon soup's
+  // flipped face) keeps the face's own normal, so edges stay sharp and soups do not go dark.
+  std::vector<V3> face(mesh.triangles.size()), vnormal(mesh.vertices.size());
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Triangle& tr = mesh.triangles[t];
+    const V3 a = v3(mesh.vertices[tr[0]]), b = v3(mesh.vertices[tr[1]]), c = v3(mesh.vertices[tr[2]]);
+    face[t] = cross(b - a, c - a);
+    for (std::uint32_t i : tr) vnormal[i] = vnormal[i] + face[t];
   }
-  // Balls: exact spheres under the orthographic camera.
+  for (V3& n : vnormal) n = unit(n);
+  for (V3& n : face) n = unit(n);
+
+  Raster r = rasterize(mesh, cam, true);
+  std::vector<Rgb> px(std::size_t(W) * H, o.background);
+  // Balls: exact spheres under the orthographic camera, in the same depth buffer.
   const double ppu = cam.pixels_per_unit();
   for (const Ball& b : o.balls) {
     const V3 c = v3(b.centre);
-    const double bx = cam.sx(c), by = cam.sy(c), bz = cam.depth(c), r = b.radius * ppu;
-    if (!(r > 0)) continue;
+    const double bx = cam.sx(c), by = cam.sy(c), bz = cam.depth(c), rad = b.radius * ppu;
+    if (!(rad > 0)) continue;
     const Rgb base = cool_warm(normalized(b.value, o.lo, o.hi));
-    for (int yy = std::max(0, int(by - r)); yy <= std::min(H - 1, int(by + r) + 1); ++yy)
-      for (int xx = std::max(0, int(bx - r)); xx <= std::min(W - 1, int(bx + r) + 1); ++xx) {
-        const double dx = (xx + 0.5 - bx) / r, dy = -(yy + 0.5 - by) / r, q = 1 - dx * dx - dy * dy;
+    for (int yy = std::max(0, int(by - rad)); yy <= std::min(H - 1, int(by + rad) + 1); ++yy)
+      for (int xx = std::max(0, int(bx - rad)); xx <= std::min(W - 1, int(bx + rad) + 1); ++xx) {
+        const double dx = (xx + 0.5 - bx) / rad, dy = -(yy + 0.5 - by) / rad, q = 1 - dx * dx - dy * dy;
         if (q < 0) continue;
         const double dz = std::sqrt(q);
         const float d = float(bz + dz * b.radius);
-        float& zb = zbuf[std::size_t(yy) * W + xx];
-        if (d <= zb) continue;
-        zb = d;
+        const std::size_t i = std::size_t(yy) * W + xx;
+        if (d <= r.z[i]) continue;
+        r.z[i] = d;
+        r.tri[i] = -2;
         const V3 normal = dx * cam.right + dy * cam.up + dz * cam.toward;
-        px[std::size_t(yy) * W + xx] = shade(base, 0.3 + 0.7 * std::max(0.0, dot(normal, light)));
+        px[i] = shade(base, 0.3 + 0.7 * std::max(0.0, dot(normal, light)));
       }
   }
+  const Rgb none{170, 170, 170};
+  for (std::size_t i = 0; i < px.size(); ++i) {
+    const std::int32_t t = r.tri[i];
+    if (t < 0) continue;
+    const Triangle& tr = mesh.triangles[std::size_t(t)];
+    const double w[3] = {r.b0[i], r.b1[i], 1.0 - r.b0[i] - r.b1[i]};
+    const V3 fn = face[std::size_t(t)];
+    V3 n{};
+    double v = 0;
+    for (int k = 0; k < 3; ++k) {
+      const V3 vn = vnormal[tr[k]];
+      n = n + w[k] * (dot(vn, fn) > 0.35 ? vn : fn);
+      v += w[k] * values[tr[k]];
+    }
+    n = unit(n);
+    if (dot(n, cam.toward) < 0) n = -1.0 * n;  // two-sided
+    const double diffuse = std::max(0.0, dot(n, light));
+    // A half-vector highlight, weak, so that curvature reads without washing out the colour.
+    const double spec = std::pow(std::max(0.0, dot(n, unit(light + cam.toward))), 40);
+    const Rgb base = std::isnan(v) ? none : cool_warm(normalized(v, o.lo, o.hi));
+    Rgb c = shade(base, 0.32 + 0.68 * diffuse);
+    const auto add = [&](std::uint8_t x) { return std::uint8_t(std::min(255.0, x + 60 * spec)); };
+    px[i] = {add(c.r), add(c.g), add(c.b)};
+  }
+  // A soft outline: where the depth jumps (the silhouette and folds), darken a couple of
+  // samples, so the shape reads against white and against itself.
+  const float jump = float(0.04 * reach);
+  std::vector<Rgb> out = px;
+  for (int yy = 0; yy < H; ++yy)
+    for (int xx = 0; xx < W; ++xx) {
+      const std::size_t i = std::size_t(yy) * W + xx;
+      if (r.tri[i] == -1) continue;
+      bool edge = false;
+      for (int dy = -1; dy <= 1 && !edge; ++dy)
+        for (int dx = -1; dx <= 1 && !edge; ++dx) {
+          const int x2 = xx + dx, y2 = yy + dy;
+          if (x2 < 0 || y2 < 0 || x2 >= W || y2 >= H) continue;
+          const std::size_t j = std::size_t(y2) * W + x2;
+          edge = r.tri[j] == -1 || r.z[j] - r.z[i] > jump;
+        }
+      if (edge) out[i] = shade(px[i], 0.55);
+    }
   Image img;
   img.width = o.width;
   img.height = o.height;
@@ -205,14 +389,57 @@ Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const
       int acc[3] = {0, 0, 0};
       for (int a = 0; a < S; ++a)
         for (int b = 0; b < S; ++b) {
-          const Rgb& c = px[std::size_t(yy * S + a) * W + xx * S + b];
+          const Rgb& c = out[std::size_t(yy * S + a) * W + xx * S + b];
           acc[0] += c.r;
           acc[1] += c.g;
           acc[2] += c.b;
         }
-      for (int k = 0; k < 3; ++k) img.rgb[(std::size_t(yy) * o.width + xx) * 3 + k] = std::uint8_t(acc[k] / (S * S));
+      for (int k = 0; k < 3; ++k)
+        img.rgb[(std::size_t(yy) * o.width + xx) * 3 + k] = std::uint8_t((acc[k] + S * S / 2) / (S * S));
     }
   return img;
+}
+
+Status add_colour_bar(Image& image, double lo, double hi, const std::string& caption) {
+  if (image.width < 16 || image.rgb.size() != std::size_t(image.width) * image.height * 3)
+    return Status(ErrorCode::invalid_argument, "colour bar: not an RGB image");
+  if (!(hi >= lo) || !std::isfinite(lo) || !std::isfinite(hi))
+    return Status(ErrorCode::invalid_argument, "colour bar: the range must be finite, low <= high");
+  // Font pixels 2 x 2 from 200 pixels wide, 1 x 1 below; the strip is the bar and a line of text.
+  const int scale = image.width >= 200 ? 2 : 1, text_h = 5 * scale, pad = 2 * scale + 1;
+  const int bar_h = std::max(6, image.width / 40), strip = pad + bar_h + pad + text_h + pad;
+  const int margin = std::max(4, image.width / 16), x0 = margin, x1 = image.width - margin;
+  const int old_h = image.height;
+  image.height += strip;
+  image.rgb.resize(std::size_t(image.width) * image.height * 3, 255);
+  auto put = [&](int x, int y, Rgb c) {
+    std::uint8_t* p = &image.rgb[(std::size_t(y) * image.width + x) * 3];
+    p[0] = c.r;
+    p[1] = c.g;
+    p[2] = c.b;
+  };
+  for (int y = old_h + pad; y < old_h + pad + bar_h; ++y)
+    for (int x = x0; x < x1; ++x) put(x, y, cool_warm(double(x - x0) / std::max(1, x1 - x0 - 1)));
+  for (int x = x0 - 1; x <= x1; ++x) {
+    put(x, old_h + pad - 1, Rgb{80, 80, 80});
+    put(x, old_h + pad + bar_h, Rgb{80, 80, 80});
+  }
+  for (int y = old_h + pad - 1; y <= old_h + pad + bar_h; ++y) {
+    put(x0 - 1, y, Rgb{80, 80, 80});
+    put(x1, y, Rgb{80, 80, 80});
+  }
+  char a[32], b[32];
+  std::snprintf(a, sizeof a, "%.2f", lo);
+  std::snprintf(b, sizeof b, "%.2f", hi);
+  const int ty = old_h + pad + bar_h + pad, cw = 4 * scale;
+  draw_text(image, x0, ty, a, Rgb{0, 0, 0}, scale);
+  draw_text(image, x1 - cw * int(std::strlen(b)) + scale, ty, b, Rgb{0, 0, 0}, scale);
+  const int room = (x1 - x0) / cw - int(std::strlen(a)) - int(std::strlen(b)) - 2;
+  if (room > 0 && !caption.empty()) {
+    const std::string c = caption.substr(0, std::size_t(room));
+    draw_text(image, (image.width - cw * int(c.size())) / 2, ty, c, Rgb{70, 70, 70}, scale);
+  }
+  return Status();
 }
 
 Status write_png(const std::string& path, const Image& image) {

@@ -2,6 +2,8 @@
 // regions, descriptors, distinction scores (paper Sec. 3.3) and vertex maps (Sec. 3.4), with
 // the freshness of the run they come from, so that an app is never handed stale scores
 // without being told. Table access goes through store/tables.cpp and sql/statements.sql.
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "store/database_impl.h"
@@ -215,6 +217,33 @@ Result<RegionScores> Database::region_scores(const std::string& mesh, const Scor
       const std::size_t p = std::size_t(s.integer(0));
       if (p < r.scores.size() && s.type(1) != SQLITE_NULL) r.scores[p] = s.real(1);
     }
+    return r;
+  });
+}
+
+Result<ScoreRange> Database::score_range(const ScoreQuery& query, double lower, double upper) {
+  return guarded([&]() -> Result<ScoreRange> {
+    if (!(lower >= 0 && lower <= upper && upper <= 1))
+      return Status(ErrorCode::invalid_argument, "score_range: quantiles must satisfy 0 <= lower <= upper <= 1");
+    const detail::ParameterSetInfo ps = detail::resolve_parameter_set(*impl_->db, query.parameter_set);
+    const std::size_t scale = detail::scale_index(ps, query.scale);
+    ScoreRange r;
+    r.run = open_run(*impl_->db, ps, query);
+    std::vector<double> v;
+    Statement s = impl_->prepare("scores_of_run_scale");
+    s.bind(1, r.run.run_id).bind(2, std::int64_t(scale));
+    while (s.step()) v.push_back(s.real(0));
+    if (v.empty())
+      return Status(ErrorCode::not_found, "no rankable distinction at scale " + std::to_string(ps.scales[scale]) +
+                                              " in run " + std::to_string(r.run.run_id));
+    r.count = v.size();
+    auto at = [&](double q) {
+      const std::size_t k = std::min(v.size() - 1, std::size_t(std::llround(q * double(v.size() - 1))));
+      std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
+      return v[k];
+    };
+    r.lo = at(lower);
+    r.hi = at(upper);
     return r;
   });
 }

@@ -75,22 +75,39 @@ struct RenderOptions {
   Rgb background{255, 255, 255};
 };
 
-// The direction auto rendering looks from: from the mesh's centre toward the area-weighted
-// centroid of its most distinctive surface (the triangles whose mean vertex value is in the
-// top tenth), so that part faces the camera, with the elevation kept to -40..50 degrees (and
-// the default azimuth when the offset is nearly vertical) so the rest of the shape is not seen
-// edge-on; the default View when that centroid is within 1% of the mesh's size of the centre
-// (no direction stands out) or there are no values.
+// The direction auto rendering looks from, chosen by the z-buffer: of 48 candidate views
+// (azimuth every 30 degrees, elevation -30, 0, 25, 50), each drawn small in the frame of the
+// mesh's bounding sphere, the one that shows the most of the distinctive surface (each visible
+// pixel worth the square of its triangle's value on the mesh's own range) plus a quarter of
+// the pixels the mesh covers (so a long thin mesh is seen from the side, not end on); a view
+// from above wins a near tie. The default View without values or triangles.
 View auto_view(const Mesh& mesh, std::span<const float> values);
+
+// The direction an icon looks at a region from (paper Sec. 6.2): of `preferred` and 64
+// directions spread over the sphere (those within ~100 degrees of `preferred`), the one whose
+// picture framed on the region (half-extent 1.1 x radius around `centre`) shows the most of the
+// region's own surface, by the z-buffer: pixels of triangles within 1.5 radii of the centre,
+// worth more the higher their value; anything else in front (an occluder) is worth nothing.
+// `preferred` wins unless another direction shows clearly more (a 20% margin at most).
+View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& centre, double radius,
+                 const Vec3& preferred);
+
+// What a view shows: per pixel of the picture render_mesh would draw with `options` (not
+// supersampled), the index of the triangle in front, or -1 for the background. options.view
+// must be set (empty: the default View). Errors as render_mesh.
+Result<std::vector<std::int32_t>> visible_triangles(const Mesh& mesh, const RenderOptions& options);
 
 // The view from `direction` (any length > 0), e.g. along a surface normal.
 View view_from(const Vec3& direction);
 
-// An orthographic, z-buffered, 2x2-supersampled render of `mesh` (two-sided Lambert shading
-// under a light beside the camera) coloured per vertex by `values` (interpolated across
-// triangles; NaN: grey), with `balls` on top in depth. The frame fits the mesh's bounding
-// sphere. Errors: invalid_argument on a size outside 16..8192, a values count that is not the
-// vertex count, or a mesh without triangles.
+// An orthographic, z-buffered, 3x3-supersampled render of `mesh` coloured per vertex by
+// `values` (interpolated across triangles; NaN: grey): smooth shading from per-vertex normals
+// (a face turned more than ~70 degrees from its vertex's normal keeps its own, so creases stay
+// sharp), two-sided, under a light beside the camera, with an ambient term, a weak highlight
+// and a soft dark outline where the depth jumps; `balls` on top in depth. Without focus,
+// extent or zoom the frame fits the mesh's projection in the view (4% margin), so the mesh
+// fills the picture. Errors: invalid_argument on a size outside 16..8192, a values count that
+// is not the vertex count, or a mesh without triangles.
 Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const RenderOptions& options);
 
 // The 3 x 5 bitmap of a character (rows of 3 bits, most significant left; lower case as upper
@@ -99,6 +116,11 @@ const std::array<std::uint8_t, 5>* glyph(char c);
 // Draws `s` with its top-left corner at (x, y), each font pixel `scale` x `scale`, 4 x scale
 // pixels per character; clipped to the image.
 void draw_text(Image& image, int x, int y, const std::string& s, Rgb colour, int scale = 2);
+
+// Appends a strip below `image`: the colour map from `lo` (blue, left) to `hi` (red, right)
+// with both numbers and `caption` between them (truncated to fit). Errors: invalid_argument
+// (not an RGB image at least 16 wide, a range that is not finite or low > high).
+Status add_colour_bar(Image& image, double lo, double hi, const std::string& caption);
 
 // PNG by libpng (8-bit RGB), written to path + ".part" and renamed. Errors: io_error.
 Status write_png(const std::string& path, const Image& image);

@@ -341,6 +341,15 @@ struct RegionScores {
   std::vector<std::optional<double>> scores;
 };
 
+// Quantiles of every region score of one run at one scale (the whole database's, not one
+// mesh's): what a picture's colour map spans so that meshes compare and the range that occurs
+// fills the colours (docs/pictures.md "Colour ranges").
+struct ScoreRange {
+  RunInfo run;
+  double lo = 0, hi = 1;     // the lower and upper quantile asked for
+  std::size_t count = 0;     // rankable scores they are taken from
+};
+
 // Distinction of each vertex of a mesh at one scale (Sec. 3.4); NaN where no region is near.
 struct StoredVertexMap {
   RunInfo run;
@@ -429,6 +438,11 @@ class Database {
   // The vertex map of `mesh` from that run; errors as region_scores, and not_found when the
   // run was computed without vertex maps.
   Result<StoredVertexMap> vertex_map(const std::string& mesh, const ScoreQuery& query = {});
+  // The `lower` and `upper` quantiles (0 <= lower <= upper <= 1; nearest rank) of the region
+  // scores of the run `query` names at its scale, over every mesh. Errors as region_scores,
+  // invalid_argument for quantiles out of order or range, not_found when the run has no
+  // rankable score at that scale.
+  Result<ScoreRange> score_range(const ScoreQuery& query = {}, double lower = 0.05, double upper = 0.95);
 
   // ---- Retrieval (paper Sec. 5; distinct/evaluation.h, docs/retrieval.md "Retrieval") ----
   //
