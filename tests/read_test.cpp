@@ -155,6 +155,28 @@ TEST_CASE("scores and vertex maps read back as stored, with the run's freshness,
   REQUIRE(blob.rows[0][0].bytes.size() == vm.values.size() * sizeof(float));
   CHECK(std::memcmp(blob.rows[0][0].bytes.data(), vm.values.data(), blob.rows[0][0].bytes.size()) == 0);
 
+  // The shared colour range: quantiles of every rankable score of the run at that scale
+  // (nearest rank), equal to sorting the stored rows by hand.
+  {
+    QueryResult all = db->query("SELECT d.value FROM distinctions d WHERE d.scale_index = 0 AND d.value IS NOT NULL "
+                                "ORDER BY 1").value();
+    REQUIRE(all.rows.size() > 10);
+    auto nth = [&](double f) { return std::stod(all.rows[std::size_t(std::llround(f * double(all.rows.size() - 1)))][0].text); };
+    ScoreRange r = db->score_range(q).value();
+    CHECK(r.count == all.rows.size());
+    CHECK(r.lo == nth(0.05));
+    CHECK(r.hi == nth(0.95));
+    CHECK(r.lo < r.hi);
+    ScoreRange whole = db->score_range(q, 0, 1).value();
+    CHECK(whole.lo == nth(0));
+    CHECK(whole.hi == nth(1));
+    CHECK(db->score_range(q, 0.9, 0.1).status().code() == ErrorCode::invalid_argument);
+    CHECK(db->score_range(q, -0.1, 0.5).status().code() == ErrorCode::invalid_argument);
+    ScoreQuery missing = q;
+    missing.scale = 3.0;
+    CHECK(db->score_range(missing).status().code() == ErrorCode::invalid_argument);
+  }
+
   // Errors: no such mesh, scale, measure's run.
   CHECK(db->region_scores("nope", q).status().code() == ErrorCode::not_found);
   ScoreQuery bad = q;

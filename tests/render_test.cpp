@@ -2,7 +2,9 @@
 // (engine/render/export.cpp).
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -127,4 +129,105 @@ TEST_CASE("the renderer draws the mesh in its colours, lit, with balls in front,
   CHECK(((head[16] << 24) | (head[17] << 16) | (head[18] << 8) | head[19]) == 64);
   CHECK(write_png(dir / "no/such/s.png", img).code() == ErrorCode::io_error);
   CHECK(!std::filesystem::exists(dir.path / "no"));
+}
+
+namespace {
+
+// Pixels of a view that show one of `wanted` triangles (by the z-buffer).
+std::size_t pixels_showing(const Mesh& m, const RenderOptions& o, std::size_t first, std::size_t last) {
+  const std::vector<std::int32_t> tri = visible_triangles(m, o).value();
+  std::size_t n = 0;
+  for (std::int32_t t : tri) n += t >= std::int32_t(first) && t < std::int32_t(last);
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("auto_view sees a long thin mesh from the side, with its distinctive end in view") {
+  // A hammer lying along x: a thin handle and a head at +x, the head's values high.
+  const Mesh handle = synth::rotated(synth::cylinder(0.05, 3.0, 16), Vec3d{0, 1, 0}, std::numbers::pi / 2);
+  const Mesh head = synth::translated(synth::box(0.3, 0.8, 0.3), Vec3d{1.6, 0, 0});
+  const Mesh m = synth::merged({handle, head});
+  std::vector<float> v(m.vertices.size());
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = m.vertices[i][0] > 1.3f ? 1.0f : 0.2f;
+  const View view = auto_view(m, v);
+  const double az = view.azimuth * std::numbers::pi / 180, el = view.elevation * std::numbers::pi / 180;
+  const double along_x = std::abs(std::cos(el) * std::cos(az));
+  CHECK(along_x < 0.9);  // not end on (the old rule looked straight down the handle: 1.0)
+  RenderOptions o;
+  o.width = o.height = 64;
+  o.view = view;
+  const std::size_t head_first = handle.triangles.size(), all = m.triangles.size();
+  CHECK(pixels_showing(m, o, head_first, all) > 40);     // the head is seen
+  CHECK(pixels_showing(m, o, 0, head_first) > 20);       // and the handle beside it
+  // The picture is filled: the mesh's projection spans most of the frame's width or height.
+  const std::vector<std::int32_t> tri = visible_triangles(m, o).value();
+  int lx = 64, hx = -1, ly = 64, hy = -1;
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x)
+      if (tri[std::size_t(y) * 64 + x] >= 0) lx = std::min(lx, x), hx = std::max(hx, x), ly = std::min(ly, y), hy = std::max(hy, y);
+  CHECK(std::max(hx - lx, hy - ly) >= 56);
+}
+
+TEST_CASE("region_view turns away from an occluder to a side where the region shows") {
+  // A unit cube whose top face holds the region, under a wider plate floating above it: from
+  // straight above (the region's normal) only the plate is seen.
+  const Mesh body = synth::box(1, 1, 1);
+  const Mesh plate = synth::translated(synth::box(1.6, 1.6, 0.05), Vec3d{0, 0, 1.0});
+  const Mesh m = synth::merged({body, plate});
+  std::vector<float> v(m.vertices.size(), 1.0f);  // the plate as "distinctive" as the region: only distance tells
+  for (std::size_t i = 0; i < body.vertices.size(); ++i) v[i] = body.vertices[i][2] > 0.4f ? 1.0f : 0.3f;
+  std::size_t top_first = SIZE_MAX, top_last = 0;  // the body's top-face triangles
+  for (std::size_t t = 0; t < body.triangles.size(); ++t) {
+    bool top = true;
+    for (std::uint32_t i : body.triangles[t]) top = top && body.vertices[i][2] > 0.49f;
+    if (top) top_first = std::min(top_first, t), top_last = std::max(top_last, t + 1);
+  }
+  REQUIRE(top_last > top_first);
+  const Vec3 centre{0, 0, 0.5f}, up{0, 0, 1};
+  const double radius = 0.3;
+  RenderOptions o;
+  o.width = o.height = 64;
+  o.focus = centre;
+  o.extent = 1.1 * radius;
+  o.view = view_from(up);
+  CHECK(pixels_showing(m, o, top_first, top_last) == 0);  // occluded from the preferred side
+  const View chosen = region_view(m, v, centre, radius, up);
+  o.view = chosen;
+  CHECK(pixels_showing(m, o, top_first, top_last) > 100);
+  CHECK(chosen.elevation < 31);  // low enough to see under the plate
+  // Unoccluded, the preferred direction is kept.
+  const View free_view = region_view(body, std::vector<float>(v.begin(), v.begin() + std::ptrdiff_t(body.vertices.size())),
+                                     centre, radius, up);
+  CHECK(free_view.elevation > 80);
+}
+
+TEST_CASE("a colour bar is drawn below the picture with its range, and bad ranges are refused") {
+  Image img;
+  img.width = 200;
+  img.height = 100;
+  img.rgb.assign(200 * 100 * 3, 255);
+  REQUIRE(add_colour_bar(img, 0.4, 0.9, "shared").ok());
+  CHECK(img.height > 100);
+  CHECK(img.rgb.size() == std::size_t(img.width) * img.height * 3);
+  // The bar's left end is the map's blue, its right end its red (a row inside the bar).
+  int bar_row = -1;
+  for (int y = 100; y < img.height && bar_row < 0; ++y) {
+    const std::uint8_t* p = &img.rgb[(std::size_t(y) * 200 + 100) * 3];
+    if (!(p[0] == 255 && p[1] == 255 && p[2] == 255) && !(p[0] == 80 && p[1] == 80)) bar_row = y;
+  }
+  REQUIRE(bar_row > 0);
+  const std::uint8_t* left = &img.rgb[(std::size_t(bar_row) * 200 + 15) * 3];
+  const std::uint8_t* right = &img.rgb[(std::size_t(bar_row) * 200 + 183) * 3];
+  CHECK(left[2] > left[0]);
+  CHECK(right[0] > right[2]);
+  // Numbers below it: some dark pixels under the bar.
+  std::size_t dark = 0;
+  for (std::size_t i = std::size_t(bar_row + 8) * 200 * 3; i < img.rgb.size(); i += 3) dark += img.rgb[i] < 60;
+  CHECK(dark > 20);
+  Image copy = img;
+  CHECK(add_colour_bar(copy, 0.9, 0.4, "").code() == ErrorCode::invalid_argument);
+  CHECK(add_colour_bar(copy, std::nan(""), 1, "").code() == ErrorCode::invalid_argument);
+  Image tiny;
+  CHECK(add_colour_bar(tiny, 0, 1, "").code() == ErrorCode::invalid_argument);
 }

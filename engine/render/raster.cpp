@@ -228,15 +228,12 @@ View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& ce
   for (const Triangle& t : mesh.triangles)
     for (std::uint32_t i : t)
       if (i >= mesh.vertices.size()) return best;
-  std::vector<float> weight = triangle_weights(mesh, values);
-  // Only the region's own surface counts: what lies farther than 1.5 radii from its centre
-  // (an occluder in front, the far side of the mesh) is worth nothing.
+  const auto [lo, hi] = value_range(values);
+  // Only the region's own surface counts, pixel by pixel: a visible point farther than 1.5
+  // radii from its centre (an occluder in front, the far side of the mesh) is worth nothing;
+  // a nearer one a quarter plus the square of its value on the mesh's range.
   const V3 c = v3(centre);
-  for (std::size_t t = 0; t < weight.size(); ++t) {
-    double nearest = 1e300;
-    for (std::uint32_t i : mesh.triangles[t]) nearest = std::min(nearest, norm(v3(mesh.vertices[i]) - c));
-    weight[t] = nearest <= 1.5 * radius ? 0.25f + weight[t] : 0.f;
-  }
+  const double reach2 = 2.25 * radius * radius;
   double best_score = -1;
   std::vector<V3> candidates = sphere_directions(64);
   candidates.insert(candidates.begin(), pref);
@@ -245,10 +242,22 @@ View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& ce
     if (along < -0.2) continue;  // the half of the sphere the preferred direction faces
     const View v = view_from(Vec3{float(d.x), float(d.y), float(d.z)});
     const Camera cam = make_camera(v, c, 1.1 * radius, kSearchSize, kSearchSize);
-    const Raster r = rasterize(mesh, cam, false);
+    const Raster r = rasterize(mesh, cam, true);
     double shown = 0;
-    for (std::int32_t t : r.tri)
-      if (t >= 0) shown += weight[std::size_t(t)];
+    for (std::size_t i = 0; i < r.tri.size(); ++i) {
+      if (r.tri[i] < 0) continue;
+      const Triangle& t = mesh.triangles[std::size_t(r.tri[i])];
+      const double w[3] = {r.b0[i], r.b1[i], 1.0 - r.b0[i] - r.b1[i]};
+      V3 p{};
+      double value = 0;
+      for (int k = 0; k < 3; ++k) {
+        p = p + w[k] * v3(mesh.vertices[t[k]]);
+        value += w[k] * values[t[k]];
+      }
+      if (dot(p - c, p - c) > reach2) continue;
+      const double u = std::isnan(value) ? 0.0 : std::clamp(normalized(value, lo, hi), 0.0, 1.0);
+      shown += 0.25 + u * u;
+    }
     const double score = shown * (0.8 + 0.2 * along);
     if (score > best_score + 1e-9) {
       best_score = score;

@@ -86,8 +86,9 @@ View auto_view(const Mesh& mesh, std::span<const float> values);
 // The direction an icon looks at a region from (paper Sec. 6.2): of `preferred` and 64
 // directions spread over the sphere (those within ~100 degrees of `preferred`), the one whose
 // picture framed on the region (half-extent 1.1 x radius around `centre`) shows the most of the
-// region's own surface, by the z-buffer: pixels of triangles within 1.5 radii of the centre,
-// worth more the higher their value; anything else in front (an occluder) is worth nothing.
+// region's own surface, by the z-buffer: visible surface points within 1.5 radii of the
+// centre, worth more the higher their value; anything else in front (an occluder) is worth
+// nothing.
 // `preferred` wins unless another direction shows clearly more (a 20% margin at most).
 View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& centre, double radius,
                  const Vec3& preferred);
