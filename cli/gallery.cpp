@@ -101,7 +101,8 @@ int write_gallery(Database& db, const GalleryOptions& o) {
   page << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>distinct: " << html(o.label) << " ("
        << html(cf) << ")</title>\n<style>body{font-family:sans-serif;margin:1.5em;color:#222}"
           "h2{margin-top:1.6em;border-bottom:1px solid #ccc}nav a{margin-right:0.8em;white-space:nowrap}"
-          ".m{display:inline-block;margin:0 1em 1em 0;vertical-align:top;font-size:0.85em}.m img{display:block;border:1px solid #ddd}"
+          ".m{display:inline-block;margin:0 1em 1em 0;vertical-align:top;font-size:0.85em}"
+          ".m img{display:inline-block;vertical-align:top;border:1px solid #ddd;margin:0 2px 2px 0}"
           ".bar{display:inline-block;height:0.7em;background:#b40426}"
           ".cbar{display:inline-block;width:16em;height:1em;vertical-align:middle;border:1px solid #555;background:"
        << css_gradient() << "}#gallery-status{font-weight:bold}</style></head>\n<body>\n<h1>Distinction of " << html(o.label)

@@ -9,6 +9,7 @@
 #include <png.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -31,7 +32,9 @@ using detail::V3;
 
 V3 v3(const Vec3& p) { return {p[0], p[1], p[2]}; }
 
-constexpr int kSupersample = 3;  // samples per pixel a side: 3 x 3 anti-aliasing
+// Samples per pixel a side: 3 x 3 for small pictures (icons, thumbnails), where a pixel is a
+// large share of a part; 2 x 2 above 320 pixels, where it is not and the cost would double.
+int supersample(int w, int h) { return std::max(w, h) <= 320 ? 3 : 2; }
 
 V3 bbox_centre(const Mesh& m) {
   V3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
@@ -95,26 +98,60 @@ Raster rasterize(const Mesh& mesh, const Camera& cam, bool weights) {
     r.b0.assign(n, 0);
     r.b1.assign(n, 0);
   }
+  // Each vertex projected once (a vertex is shared by ~6 triangles).
+  std::vector<double> px(mesh.vertices.size()), py(mesh.vertices.size()), pz(mesh.vertices.size());
+  for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
+    const V3 p = v3(mesh.vertices[v]);
+    px[v] = cam.sx(p);
+    py[v] = cam.sy(p);
+    pz[v] = cam.depth(p);
+  }
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
     const Triangle& tr = mesh.triangles[t];
-    double x[3], y[3], z[3];
-    for (int k = 0; k < 3; ++k) {
-      const V3 p = v3(mesh.vertices[tr[k]]);
-      x[k] = cam.sx(p);
-      y[k] = cam.sy(p);
-      z[k] = cam.depth(p);
-    }
+    const double x[3] = {px[tr[0]], px[tr[1]], px[tr[2]]}, y[3] = {py[tr[0]], py[tr[1]], py[tr[2]]},
+                 z[3] = {pz[tr[0]], pz[tr[1]], pz[tr[2]]};
     const double area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
     if (std::abs(area) < 1e-12) continue;
-    const int x0 = std::max(0, int(std::floor(std::min({x[0], x[1], x[2]})))),
-              x1 = std::min(r.w - 1, int(std::ceil(std::max({x[0], x[1], x[2]})))),
-              y0 = std::max(0, int(std::floor(std::min({y[0], y[1], y[2]})))),
-              y1 = std::min(r.h - 1, int(std::ceil(std::max({y[0], y[1], y[2]}))));
-    for (int yy = y0; yy <= y1; ++yy)
-      for (int xx = x0; xx <= x1; ++xx) {
-        const double cx = xx + 0.5, cy = yy + 0.5;
-        const double w0 = ((x[1] - cx) * (y[2] - cy) - (x[2] - cx) * (y[1] - cy)) / area;
-        const double w1 = ((x[2] - cx) * (y[0] - cy) - (x[0] - cx) * (y[2] - cy)) / area;
+    const double lx = std::min({x[0], x[1], x[2]}), hx = std::max({x[0], x[1], x[2]}), ly = std::min({y[0], y[1], y[2]}),
+                 hy = std::max({y[0], y[1], y[2]});
+    if (!weights && hx - lx < 1 && hy - ly < 1) {
+      // The views searched only ask which surface is in front: a triangle smaller than a
+      // pixel counts as its centroid's sample (dense meshes cost a write per triangle).
+      const int xx = int(std::floor((x[0] + x[1] + x[2]) / 3)), yy = int(std::floor((y[0] + y[1] + y[2]) / 3));
+      if (xx < 0 || yy < 0 || xx >= r.w || yy >= r.h) continue;
+      const float d = float((z[0] + z[1] + z[2]) / 3);
+      const std::size_t i = std::size_t(yy) * r.w + xx;
+      if (d > r.z[i]) {
+        r.z[i] = d;
+        r.tri[i] = std::int32_t(t);
+      }
+      continue;
+    }
+    const int x0 = std::max(0, int(std::floor(lx))), x1 = std::min(r.w - 1, int(std::ceil(hx))),
+              y0 = std::max(0, int(std::floor(ly))), y1 = std::min(r.h - 1, int(std::ceil(hy)));
+    const double inv = 1 / area;
+    // The barycentric weights are linear along a row: w = a + b * cx. Each row's span of
+    // pixel centres inside the triangle is solved for first, so a long thin triangle costs
+    // its pixels, not its bounding box.
+    const double b0 = -(y[2] - y[1]) * inv, b1 = -(y[0] - y[2]) * inv;
+    for (int yy = y0; yy <= y1; ++yy) {
+      const double cy = yy + 0.5;
+      const double a0 = (x[1] * y[2] - x[2] * y[1] - cy * (x[1] - x[2])) * inv;
+      const double a1 = (x[2] * y[0] - x[0] * y[2] - cy * (x[2] - x[0])) * inv;
+      // w2 = 1 - w0 - w1 = (1 - a0 - a1) + (-b0 - b1) * cx.
+      double lo = x0 + 0.5, hi = x1 + 0.5;
+      bool empty = false;
+      for (const auto& [a, b] : {std::pair{a0, b0}, std::pair{a1, b1}, std::pair{1 - a0 - a1, -b0 - b1}}) {
+        if (b > 1e-300) lo = std::max(lo, -a / b);
+        else if (b < -1e-300) hi = std::min(hi, -a / b);
+        else if (a < 0) empty = true;
+      }
+      if (empty || lo > hi) continue;
+      const int xs = std::max(x0, int(std::floor(lo - 0.5)) - 1), xe = std::min(x1, int(std::ceil(hi - 0.5)) + 1);
+      for (int xx = xs; xx <= xe; ++xx) {
+        const double cx = xx + 0.5;
+        const double w0 = a0 + b0 * cx;
+        const double w1 = a1 + b1 * cx;
         const double w2 = 1 - w0 - w1;
         if (w0 < 0 || w1 < 0 || w2 < 0) continue;
         const float d = float(w0 * z[0] + w1 * z[1] + w2 * z[2]);
@@ -127,6 +164,7 @@ Raster rasterize(const Mesh& mesh, const Camera& cam, bool weights) {
           r.b1[i] = float(w1);
         }
       }
+    }
   }
   return r;
 }
@@ -182,7 +220,7 @@ std::vector<float> triangle_weights(const Mesh& mesh, std::span<const float> val
   return w;
 }
 
-constexpr int kSearchSize = 56;  // pixels a side of the images the view searches render
+constexpr int kSearchSize = 48;  // pixels a side of the images the view searches render
 
 }  // namespace
 
@@ -197,8 +235,8 @@ View auto_view(const Mesh& mesh, std::span<const float> values) {
   const double reach = bounding_radius(mesh, centre);
   View best = fallback;
   double best_score = -1;
-  for (double el : {-30.0, 0.0, 25.0, 50.0})
-    for (double az = 0; az < 360; az += 30) {
+  for (double el : {-25.0, 15.0, 50.0})
+    for (double az = 0; az < 360; az += 45) {
       const View v{az, el};
       // Framed by the bounding sphere, so that the mesh's own extent counts: a view down a
       // hammer's handle covers a few pixels, one from the side most of the frame.
@@ -235,9 +273,10 @@ View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& ce
   const V3 c = v3(centre);
   const double reach2 = 2.25 * radius * radius;
   double best_score = -1;
-  std::vector<V3> candidates = sphere_directions(64);
+  std::vector<V3> candidates = sphere_directions(40);
   candidates.insert(candidates.begin(), pref);
-  for (const V3& d : candidates) {
+  for (std::size_t c_index = 0; c_index < candidates.size(); ++c_index) {
+    const V3& d = candidates[c_index];
     const double along = dot(d, pref);
     if (along < -0.2) continue;  // the half of the sphere the preferred direction faces
     const View v = view_from(Vec3{float(d.x), float(d.y), float(d.z)});
@@ -258,7 +297,9 @@ View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& ce
       const double u = std::isnan(value) ? 0.0 : std::clamp(normalized(value, lo, hi), 0.0, 1.0);
       shown += 0.25 + u * u;
     }
-    const double score = shown * (0.8 + 0.2 * along);
+    // Turning away costs up to 20%, and the preferred direction (the first) is kept unless
+    // another shows at least 10% more: a clear view is not traded for a marginal one.
+    const double score = shown * (0.8 + 0.2 * along) * (c_index == 0 ? 1.1 : 1.0);
     if (score > best_score + 1e-9) {
       best_score = score;
       best = v;
@@ -301,7 +342,7 @@ Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const
   for (const Triangle& t : mesh.triangles)
     for (std::uint32_t i : t)
       if (i >= mesh.vertices.size()) return Status(ErrorCode::invalid_argument, "render: a triangle refers to a missing vertex");
-  const int S = kSupersample, W = o.width * S, H = o.height * S;
+  const int S = supersample(o.width, o.height), W = o.width * S, H = o.height * S;
   const V3 centre = o.focus ? v3(*o.focus) : bbox_centre(mesh);
   const double reach = bounding_radius(mesh, centre);
   const View view = o.view ? *o.view : auto_view(mesh, values);
@@ -348,6 +389,13 @@ Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const
       }
   }
   const Rgb none{170, 170, 170};
+  const V3 half_vector = unit(light + cam.toward);
+  // The colour map sampled once (1024 steps: finer than 8-bit colour can show).
+  constexpr int kSteps = 1024;
+  std::array<Rgb, kSteps + 1> lut;
+  for (int k = 0; k <= kSteps; ++k) lut[std::size_t(k)] = cool_warm(double(k) / kSteps);
+  const double scale_lo = o.lo, scale_inv = o.hi > o.lo ? 1 / (o.hi - o.lo) : 0.0;
+  const float jump = float(0.04 * reach);
   for (std::size_t i = 0; i < px.size(); ++i) {
     const std::int32_t t = r.tri[i];
     if (t < 0) continue;
@@ -365,30 +413,29 @@ Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const
     if (dot(n, cam.toward) < 0) n = -1.0 * n;  // two-sided
     const double diffuse = std::max(0.0, dot(n, light));
     // A half-vector highlight, weak, so that curvature reads without washing out the colour.
-    const double spec = std::pow(std::max(0.0, dot(n, unit(light + cam.toward))), 40);
-    const Rgb base = std::isnan(v) ? none : cool_warm(normalized(v, o.lo, o.hi));
-    Rgb c = shade(base, 0.32 + 0.68 * diffuse);
-    const auto add = [&](std::uint8_t x) { return std::uint8_t(std::min(255.0, x + 60 * spec)); };
-    px[i] = {add(c.r), add(c.g), add(c.b)};
-  }
-  // A soft outline: where the depth jumps (the silhouette and folds), darken a couple of
-  // samples, so the shape reads against white and against itself.
-  const float jump = float(0.04 * reach);
-  std::vector<Rgb> out = px;
-  for (int yy = 0; yy < H; ++yy)
-    for (int xx = 0; xx < W; ++xx) {
-      const std::size_t i = std::size_t(yy) * W + xx;
-      if (r.tri[i] == -1) continue;
-      bool edge = false;
-      for (int dy = -1; dy <= 1 && !edge; ++dy)
-        for (int dx = -1; dx <= 1 && !edge; ++dx) {
-          const int x2 = xx + dx, y2 = yy + dy;
-          if (x2 < 0 || y2 < 0 || x2 >= W || y2 >= H) continue;
-          const std::size_t j = std::size_t(y2) * W + x2;
-          edge = r.tri[j] == -1 || r.z[j] - r.z[i] > jump;
-        }
-      if (edge) out[i] = shade(px[i], 0.55);
+    double spec = std::max(0.0, dot(n, half_vector));  // ^40 by squaring: x^32 * x^8
+    const double s2 = spec * spec, s4 = s2 * s2, s8 = s4 * s4, s16 = s8 * s8;
+    spec = s16 * s16 * s8;
+    Rgb base = none;
+    if (!std::isnan(v)) {
+      const double u = scale_inv > 0 ? std::clamp((v - scale_lo) * scale_inv, 0.0, 1.0) : 0.5;
+      base = lut[std::size_t(std::lround(u * kSteps))];
     }
+    // A soft outline: where the depth jumps (the silhouette and folds) the sample is darker,
+    // so the shape reads against white and against itself.
+    const int xx = int(i % std::size_t(W)), yy = int(i / std::size_t(W));
+    bool edge = false;
+    if (xx == 0 || yy == 0 || xx == W - 1 || yy == H - 1) {
+      edge = true;
+    } else {
+      for (std::size_t j : {i - 1, i + 1, i - std::size_t(W), i + std::size_t(W)})
+        if (r.tri[j] == -1 || r.z[j] - r.z[i] > jump) edge = true;
+    }
+    const double lit = (0.32 + 0.68 * diffuse) * (edge ? 0.55 : 1.0), gloss = edge ? 0 : 60 * spec;
+    const auto f = [&](std::uint8_t x) { return std::uint8_t(std::min(255.0, x * lit + gloss + 0.5)); };
+    px[i] = {f(base.r), f(base.g), f(base.b)};
+  }
+  const std::vector<Rgb>& out = px;
   Image img;
   img.width = o.width;
   img.height = o.height;

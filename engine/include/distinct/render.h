@@ -75,21 +75,22 @@ struct RenderOptions {
   Rgb background{255, 255, 255};
 };
 
-// The direction auto rendering looks from, chosen by the z-buffer: of 48 candidate views
-// (azimuth every 30 degrees, elevation -30, 0, 25, 50), each drawn small in the frame of the
+// The direction auto rendering looks from, chosen by the z-buffer: of 24 candidate views
+// (azimuth every 45 degrees, elevation -25, 15, 50), each drawn small in the frame of the
 // mesh's bounding sphere, the one that shows the most of the distinctive surface (each visible
 // pixel worth the square of its triangle's value on the mesh's own range) plus a quarter of
 // the pixels the mesh covers (so a long thin mesh is seen from the side, not end on); a view
 // from above wins a near tie. The default View without values or triangles.
 View auto_view(const Mesh& mesh, std::span<const float> values);
 
-// The direction an icon looks at a region from (paper Sec. 6.2): of `preferred` and 64
+// The direction an icon looks at a region from (paper Sec. 6.2): of `preferred` and 40
 // directions spread over the sphere (those within ~100 degrees of `preferred`), the one whose
 // picture framed on the region (half-extent 1.1 x radius around `centre`) shows the most of the
 // region's own surface, by the z-buffer: visible surface points within 1.5 radii of the
 // centre, worth more the higher their value; anything else in front (an occluder) is worth
 // nothing.
-// `preferred` wins unless another direction shows clearly more (a 20% margin at most).
+// Turning away from `preferred` costs up to 20% of the score, and `preferred` is kept unless
+// another direction scores at least 10% more.
 View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& centre, double radius,
                  const Vec3& preferred);
 
@@ -101,7 +102,7 @@ Result<std::vector<std::int32_t>> visible_triangles(const Mesh& mesh, const Rend
 // The view from `direction` (any length > 0), e.g. along a surface normal.
 View view_from(const Vec3& direction);
 
-// An orthographic, z-buffered, 3x3-supersampled render of `mesh` coloured per vertex by
+// An orthographic, z-buffered, supersampled (3x3 up to 320 pixels a side, 2x2 above) render of `mesh` coloured per vertex by
 // `values` (interpolated across triangles; NaN: grey): smooth shading from per-vertex normals
 // (a face turned more than ~70 degrees from its vertex's normal keeps its own, so creases stay
 // sharp), two-sided, under a light beside the camera, with an ambient term, a weak highlight
