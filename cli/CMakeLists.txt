@@ -1,10 +1,18 @@
 # The `distinct` command-line tool.
+# The gallery's interactive viewer (cli/viewer/: our page and script, three.js vendored from
+# npm with its licence) is embedded, so the CLI writes it with no file to find at run time.
+include(${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake)
+distinct_embed_files(${CMAKE_CURRENT_BINARY_DIR}/embedded_viewer.cpp distinct::cli kViewerFiles
+  ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer.html ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer.js
+  ${CMAKE_CURRENT_SOURCE_DIR}/viewer/three/three.min.js ${CMAKE_CURRENT_SOURCE_DIR}/viewer/three/OrbitControls.js
+  ${CMAKE_CURRENT_SOURCE_DIR}/viewer/three/LICENSE)
 add_executable(distinct_cli main.cpp output.cpp options.cpp describe.cpp generate.cpp init.cpp ingest.cpp classify.cpp
-  inspect.cpp remove.cpp sql.cpp recompute.cpp demo.cpp retrieve.cpp plot.cpp export.cpp icons.cpp simplify.cpp gallery.cpp)
+  inspect.cpp remove.cpp sql.cpp recompute.cpp demo.cpp retrieve.cpp plot.cpp export.cpp icons.cpp simplify.cpp gallery.cpp
+  viewer.cpp ${CMAKE_CURRENT_BINARY_DIR}/embedded_viewer.cpp)
 set_target_properties(distinct_cli PROPERTIES OUTPUT_NAME distinct)
 target_link_libraries(distinct_cli PRIVATE distinct CLI11::CLI11)
 # Header-only helpers shared with the engine (util/atomic_file.h: output files never half written).
-target_include_directories(distinct_cli PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+target_include_directories(distinct_cli PRIVATE ${PROJECT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR})
 distinct_target_flags(distinct_cli)
 
 # `distinct-mpi`: recompute with the exact profiles over MPI ranks (docs/mpi.md "Recompute over MPI"),

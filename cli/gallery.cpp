@@ -16,6 +16,7 @@
 #include "distinct/render.h"
 #include "gallery.h"
 #include "icon.h"
+#include "viewer.h"
 
 namespace distinct::cli {
 namespace {
@@ -32,6 +33,20 @@ std::string html(const std::string& s) {
   return o;
 }
 
+
+// A mesh name in a URL's fragment.
+std::string url_encode(const std::string& s) {
+  std::string o;
+  for (unsigned char c : s) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.') o += char(c);
+    else {
+      char buf[4];
+      std::snprintf(buf, sizeof buf, "%%%02X", c);
+      o += buf;
+    }
+  }
+  return o;
+}
 
 // A file name for a mesh name (the page refers to it; names may hold any character).
 std::string file_stem(const std::string& name) {
@@ -181,10 +196,24 @@ int write_gallery(Database& db, const GalleryOptions& o) {
     page << "<div class=\"m\"><a href=\"img/" << stem << ".png\"><img src=\"img/" << stem << "-thumb.png\" loading=\"lazy\" width=\""
          << thumb << "\" height=\"" << thumb << "\" alt=\"" << html(mesh) << "\"></a><img src=\"img/" << stem
          << "-icon.png\" loading=\"lazy\" width=\"" << o.icon << "\" height=\"" << o.icon << "\" alt=\"" << html(mesh)
-         << " icon\"><b>" << html(mesh) << "</b><br>" << scores << " <span class=\"bar\" style=\"width:"
-         << int(std::lround(60 * (k ? sum / double(k) : 0))) << "px\"></span></div>\n";
+         << " icon\"><b>" << html(mesh) << "</b>";
+    if (o.viewer) page << " <a href=\"viewer/index.html#mesh=" << url_encode(mesh) << "\">3D</a>";
+    page << "<br>" << scores << " <span class=\"bar\" style=\"width:" << int(std::lround(60 * (k ? sum / double(k) : 0)))
+         << "px\"></span></div>\n";
   }
   progress.finish();
+  std::string viewer_note;
+  if (o.viewer) {
+    ViewerOptions vo;
+    vo.label = o.label;
+    Result<ViewerSummary> v = write_viewer(db, *members, o.out, colours, vo);
+    if (!v.ok()) return fail("viewer: " + v.status().message());
+    failed += v->failed;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "; viewer/index.html: %zu meshes, %zu regions with their nearest, %.1f MB", v->meshes,
+                  v->regions, v->bytes / 1e6);
+    viewer_note = buf;
+  }
   // The check the browser test reads: every image the page shows or links (thumbnails and
   // icons load lazily, so each is fetched here on its own), decoded or reported missing.
   page << (current.empty() ? "" : "</div>\n")
@@ -217,7 +246,8 @@ int write_gallery(Database& db, const GalleryOptions& o) {
   }
   fs::rename(index + ".part", index, ec);
   if (ec) return fail("cannot write " + index + ": " + ec.message());
-  std::printf("wrote %s: %zu meshes%s\n", index.c_str(), n - failed, failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
+  std::printf("wrote %s: %zu meshes%s%s\n", index.c_str(), n - std::min(n, failed), viewer_note.c_str(),
+              failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
   return failed ? 1 : 0;
 }
 
@@ -234,7 +264,9 @@ void add_gallery(CLI::App& app, int& exit_code) {
   cmd->add_option("--scale", a->scale, "Which scale's distinction the renders show")->capture_default_str();
   auto stretch = std::make_shared<bool>(false);
   add_range_options(cmd, a->range, *stretch);
-  cmd->callback([a, db_path, stretch, &exit_code] {
+  auto no_viewer = std::make_shared<bool>(false);
+  cmd->add_flag("--no-viewer", *no_viewer, "Leave out the interactive 3D viewer (DIR/viewer/)");
+  cmd->callback([a, db_path, stretch, no_viewer, &exit_code] {
     OpenOptions oo;
     oo.read_only = true;
     auto db = open_or_report(*db_path, "gallery", oo);
@@ -244,6 +276,7 @@ void add_gallery(CLI::App& app, int& exit_code) {
     }
     GalleryOptions o = *a;
     if (*stretch) o.range = "mesh";
+    if (*no_viewer) o.viewer = false;
     o.label = std::filesystem::path(*db_path).filename().string();
     exit_code = write_gallery(*db, o);
   });

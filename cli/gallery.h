@@ -14,6 +14,7 @@ struct GalleryOptions {
   std::string eval_dir;        // a `distinct eval --out` directory (its pr.png), or empty
   int size = 512, icon = 96;   // render and icon sizes in pixels (thumbnails: size / 2)
   std::string range = "shared";  // colour range: shared, unit or mesh (icon.h, ColourRanges)
+  bool viewer = true;            // also the interactive viewer, DIR/viewer/ (viewer.h)
   double scale = 0.25;         // the renders' scale
 };
 

@@ -276,6 +276,27 @@ set_tests_properties(gallery_in_browser PROPERTIES FIXTURES_REQUIRED gallery
 add_test(NAME gallery_in_browser_missing COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gallery_check.sh ${scratch}/gallery --remove-one)
 set_tests_properties(gallery_in_browser_missing PROPERTIES FIXTURES_REQUIRED gallery
   PASS_REGULAR_EXPRESSION "gallery-status: missing img/")
+# The interactive viewer in headless Chromium over the DevTools protocol (tests/viewer_check.py):
+# no console error, the mesh on the canvas, another scale other colours, a click a region.
+find_program(browser_python NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(browser_python)
+  add_test(NAME viewer_in_browser COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_check.py ${scratch}/gallery mug_03
+    --max-seconds 20)
+  set_tests_properties(viewer_in_browser PROPERTIES FIXTURES_REQUIRED gallery PASS_REGULAR_EXPRESSION "viewer check: ok"
+    RESOURCE_LOCK browser)
+  # At 400 meshes the gallery page and the viewer open in under 3 s (not under the sanitizers,
+  # whose CLI is several times slower at building the gallery: the timing is the browser's).
+  if(NOT DISTINCT_SANITIZE)
+    add_test(NAME gallery_400_setup COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gallery_400.sh $<TARGET_FILE:distinct_cli>
+      ${scratch}/g400)
+    set_tests_properties(gallery_400_setup PROPERTIES FIXTURES_SETUP g400 TIMEOUT 900
+      PASS_REGULAR_EXPRESSION "index.html: 402 meshes; viewer/index.html: 402 meshes")
+    add_test(NAME viewer_400_meshes COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_check.py ${scratch}/g400/gallery
+      mug_03 --max-seconds 3)
+    set_tests_properties(viewer_400_meshes PROPERTIES FIXTURES_REQUIRED g400 PASS_REGULAR_EXPRESSION "viewer check: ok"
+      RESOURCE_LOCK browser)
+  endif()
+endif()
 add_test(NAME cli_gallery_no_eval COMMAND ${cli} gallery ${scratch}/demo/demo.db --out ${scratch}/gallery2 --eval ${scratch}/nowhere)
 set_tests_properties(cli_gallery_no_eval PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "pr.png: not found")
 add_test(NAME cli_query_file_json COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/mug.off --k 1 --top 2 --json)
