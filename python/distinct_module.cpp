@@ -253,6 +253,14 @@ class PyDatabase {
     return run_dict(r.run);
   }
 
+  py::tuple score_range(double scale, double lower, double upper, const std::string& measure,
+                        const std::string& classification, bool allow_stale, const std::string& method,
+                        std::int64_t parameter_set) {
+    ScoreRange r = take(db().score_range(score_query(scale, measure, classification, method, allow_stale, parameter_set),
+                                         lower, upper));
+    return py::make_tuple(r.lo, r.hi);
+  }
+
   py::array_t<float> vertex_map(const std::string& name, double scale, const std::string& measure,
                                 const std::string& classification, bool allow_stale, const std::string& method,
                                 std::int64_t parameter_set) {
@@ -550,6 +558,10 @@ PYBIND11_MODULE(_distinct, m) {
       .def("run", &PyDatabase::run_of, py::arg("name"), py::arg("scale") = 1.0, py::arg("measure") = "dcg",
            py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "", py::arg("parameter_set") = 0,
            "The run region_scores reads, as a dict (method, state, fresh, ...)")
+      .def("score_range", &PyDatabase::score_range, py::arg("scale") = 1.0, py::arg("lower") = 0.05, py::arg("upper") = 0.95,
+           py::arg("measure") = "dcg", py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "",
+           py::arg("parameter_set") = 0,
+           "(lo, hi): quantiles of every region score of the run at that scale (the pictures' shared colour range)")
       .def("vertex_map", &PyDatabase::vertex_map, py::arg("name"), py::arg("scale") = 1.0, py::arg("measure") = "dcg",
            py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "", py::arg("parameter_set") = 0,
            "Distinction per vertex (float32), NaN where no region is near")

@@ -65,6 +65,15 @@ def test_scores_equal_sql_and_the_cli(demo):
         v, _, _ = db.mesh("chair_00")
         assert vm.dtype == np.float32 and vm.shape == (len(v),)
         assert np.nanmin(vm) >= 0 and np.nanmax(vm) <= 1
+        # The pictures' shared colour range: quantiles (nearest rank) of every score at the scale.
+        every = sorted(row[0] for row in db.query(
+            "SELECT distinction FROM region_distinctions WHERE scale = 0.5 AND distinction IS NOT NULL"))
+        lo, hi = db.score_range(scale=0.5)
+        nearest = lambda q: every[int(q * (len(every) - 1) + 0.5)]  # nearest rank, halves up (as the C++)
+        assert lo == nearest(0.05) and hi == nearest(0.95)
+        assert db.score_range(scale=0.5, lower=0, upper=1) == (every[0], every[-1])
+        with pytest.raises(ValueError):
+            db.score_range(scale=0.5, lower=0.9, upper=0.1)
         # Blobs come back as bytes.
         blob = db.query("SELECT value FROM descriptors LIMIT 1")[0][0]
         assert isinstance(blob, bytes) and len(blob) == 512 * 4
