@@ -51,6 +51,7 @@ add_library(distinct SHARED
   distinction/approximate.cpp
   distinction/pair_cover.cpp
   ann/flann_index.cpp
+  sqlfn/sql_functions.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp
 )
 include(${PROJECT_SOURCE_DIR}/cmake/embed_sql.cmake)
@@ -86,3 +87,11 @@ endif()
 # (which the compiler may apply differently where the functor is inlined).
 set_source_files_properties(ann/flann_index.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 set_source_files_properties(descriptor/spherical_harmonics.cpp retrieval/retriever.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
+
+# The loadable SQLite extension (sqlfn/extension.cpp): the SQL functions for the sqlite3
+# shell and other hosts; installed beside the library, which it finds there ($ORIGIN).
+add_library(distinct_sqlite MODULE sqlfn/extension.cpp)
+target_link_libraries(distinct_sqlite PRIVATE distinct SQLite::SQLite3)
+set_target_properties(distinct_sqlite PROPERTIES PREFIX "lib" OUTPUT_NAME distinct_sqlite INSTALL_RPATH "$ORIGIN")
+distinct_target_flags(distinct_sqlite)
+install(TARGETS distinct_sqlite LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

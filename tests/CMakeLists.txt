@@ -12,7 +12,7 @@ distinct_target_flags(bench_describe)
 find_package(doctest REQUIRED)
 include(doctest)
 add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descriptor_test.cpp retrieval_test.cpp
-  store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp read_test.cpp contract_test.cpp
+  store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp read_test.cpp sql_functions_test.cpp contract_test.cpp
   retrieval_match_test.cpp retrieval_focus_test.cpp retrieval_corpus_test.cpp
   render_test.cpp
   simplify_test.cpp
@@ -296,6 +296,13 @@ if(browser_python)
     set_tests_properties(viewer_400_meshes PROPERTIES FIXTURES_REQUIRED g400 PASS_REGULAR_EXPRESSION "viewer check: ok"
       RESOURCE_LOCK browser)
   endif()
+endif()
+# The SQL functions' loadable extension in the stock sqlite3 shell and Python's sqlite3
+# (docs/sql-functions.md): the same answers as distinct sql and distinct query.
+if(NOT DISTINCT_SANITIZE)  # the shell and Python are not instrumented: an ASan library cannot load into them
+add_test(NAME sql_extension_shell COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sql_extension_check.sh $<TARGET_FILE:distinct_cli>
+  $<TARGET_FILE:distinct_sqlite> ${scratch}/demo/demo.db ${browser_python})
+set_tests_properties(sql_extension_shell PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "extension check: ok")
 endif()
 add_test(NAME cli_gallery_no_eval COMMAND ${cli} gallery ${scratch}/demo/demo.db --out ${scratch}/gallery2 --eval ${scratch}/nowhere)
 set_tests_properties(cli_gallery_no_eval PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "pr.png: not found")

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 
+#include "distinct/sql_functions.h"
 #include "util/failure.h"
 
 namespace distinct::detail {
@@ -102,6 +103,15 @@ Connection::Connection(const std::string& path, bool create, bool read_only) : p
   sqlite3_db_config(db_, SQLITE_DBCONFIG_ENABLE_FTS3_TOKENIZER, 0, nullptr);
   sqlite3_db_config(db_, SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
   sqlite3_limit(db_, SQLITE_LIMIT_ATTACHED, 0);
+  // The SQL functions (distinct/sql_functions.h), for Database::query and `distinct sql`.
+  char* error = nullptr;
+  if (register_sql_functions(db_, &error) != SQLITE_OK) {
+    const std::string message = error ? error : "unknown error";
+    sqlite3_free(error);
+    sqlite3_close_v2(db_);
+    db_ = nullptr;
+    detail::fail(ErrorCode::internal, path + ": " + message);
+  }
 }
 
 Connection::~Connection() { sqlite3_close_v2(db_); }
