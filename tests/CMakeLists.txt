@@ -469,7 +469,9 @@ if(docs_python)
   endif()
   add_test(NAME docs_links_and_tour COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.py ${PROJECT_SOURCE_DIR}
     $<TARGET_FILE:distinct_cli> ${docs_mpi})
-  set_tests_properties(docs_links_and_tour PROPERTIES PASS_REGULAR_EXPRESSION "pages checked, 0 problems")
+  # distinct-mpi --help under the sanitizers: OpenMPI's own allocations are not ours to free.
+  set_tests_properties(docs_links_and_tour PROPERTIES PASS_REGULAR_EXPRESSION "pages checked, 0 problems"
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 else()
   message(WARNING "no python3: the docs check (docs_links_and_tour) is not registered")
 endif()
