@@ -184,3 +184,43 @@ TEST_CASE("retrieve ranks as Database::retrieve does, and sees a changed databas
   REQUIRE(db->recompute().ok());
   CHECK(db->query("SELECT count(*) FROM retrieve('s4', 3, 0)").value().rows[0][0].integer == 7);
 }
+
+TEST_CASE("similar_regions answers from the stored FLANN index when it covers the descriptors, exactly otherwise") {
+  Dir dir;
+  auto db = build(dir);
+  const std::int64_t region = db->scale_descriptors(1.0).value().region_ids[20];
+  const std::string exact_sql = "SELECT region_id, distance, method FROM similar_regions WHERE region = " +
+                                std::to_string(region) + " AND k = 6 AND scale = 1 AND exact = 1";
+  const std::string sql = "SELECT region_id, distance, method FROM similar_regions(" + std::to_string(region) + ", 6, 1)";
+  // No index yet: exact.
+  CHECK(db->query(sql).value().rows[0][2].text == "exact");
+  // An approximate run builds and stores the index: now it answers, and on 72 points its
+  // search visits every leaf, so the answer is the exhaustive one.
+  RecomputeOptions approx;
+  approx.approximate = true;
+  approx.neighbors = 16;
+  REQUIRE(db->recompute(approx).ok());
+  const QueryResult by_index = db->query(sql).value(), by_scan = db->query(exact_sql).value();
+  REQUIRE(by_index.rows.size() == 6);
+  REQUIRE(by_scan.rows.size() == 6);
+  for (std::size_t j = 0; j < 6; ++j) {
+    CHECK(by_index.rows[j][2].text == "index");
+    CHECK(by_scan.rows[j][2].text == "exact");
+    CHECK(by_index.rows[j][0].integer == by_scan.rows[j][0].integer);
+    CHECK(by_index.rows[j][1].real == by_scan.rows[j][1].real);
+  }
+  // include_own through the index too: the region itself first.
+  CHECK(db->query("SELECT region_id, method FROM similar_regions(" + std::to_string(region) + ", 1, 1, 1)").value().rows[0][0]
+            .integer == region);
+  // A mesh added since the index was built: the index no longer covers the descriptors, so
+  // the answer is a scan again (never a search of an index that misses the new mesh).
+  Mesh extra = synth::scaled(synth::example("mug").value(), {1.1, 0.9, 1.0});
+  std::filesystem::create_directories(dir.path / "extra");
+  REQUIRE(write_off(extra, (dir.path / "extra" / "t9.off").string()).ok());
+  IngestOptions o;
+  o.points = 8;
+  o.scales = std::vector<double>{0.5, 1.0};
+  db->ingest({(dir.path / "extra").string()}, o).value();
+  const QueryResult after = db->query(sql).value();
+  CHECK(after.rows[0][2].text == "exact");
+}

@@ -3,8 +3,9 @@
 // tables) answer from the database file of the connection they run on, through a read-only
 // Database of this library opened on that file once per connection: similar_regions ranks the
 // fresh descriptors of one parameter set and scale by L2 distance to a region's (the paper's
-// descriptor distance, Sec. 3.3: exact, a matrix-vector product over the scale's descriptors
-// kept in memory, the closest candidates re-measured in double precision); retrieve is
+// descriptor distance, Sec. 3.3), from the stored FLANN index (Muja & Lowe 2014) when it
+// covers exactly the scale's fresh descriptors, else exactly (a matrix-vector product over the
+// scale's descriptors kept in memory), the distances reported measured in double; retrieve is
 // `distinct query` (paper Sec. 5) through a prepared retrieval kept per setting. Caches are
 // dropped whenever the file changed since they were filled (PRAGMA data_version).
 #include "distinct/sql_functions.h"
@@ -21,8 +22,13 @@
 #include <unordered_map>
 #include <vector>
 
+#include "distinct/ann.h"
 #include "distinct/evaluation.h"
 #include "distinct/store.h"
+#include "store/schema.h"
+#include "store/sqlite.h"
+#include "util/failure.h"
+#include "util/sha256.h"
 
 namespace distinct {
 namespace {
@@ -89,11 +95,89 @@ void hsd_norm(sqlite3_context* ctx, int, sqlite3_value** argv) {
 
 // ---- the per-connection context of the table-valued functions ----
 
+// The stored FLANN index of a scale (migrations/0004), when it covers exactly the scale's
+// fresh descriptors: every point of its tree a fresh region, no region missing, nothing added
+// beside the tree or removed since the build. Anything else (no index, another build, points
+// added or removed since, a damaged blob) and similar_regions scans exactly.
+struct IndexCache {
+  bool usable = false;
+  std::string why;                  // why not, when not
+  AnnIndex index;
+  std::vector<std::int64_t> slots;  // region id per point
+};
+
 struct ScaleCache {
   ScaleDescriptors sd;
   std::vector<float> norms;                                 // squared norm per row
   std::unordered_map<std::int64_t, std::size_t> row_of;     // region id -> row
+  IndexCache ann;
 };
+
+// Leaves FLANN visits per search in index mode: recompute --approx's default budget.
+constexpr int kIndexChecks = 1024;
+
+void load_index(const std::string& path, std::int64_t ps, std::size_t scale_index, ScaleCache& sc) {
+  IndexCache& c = sc.ann;
+  try {
+    detail::Connection db(path, false, true);
+    detail::Statement s = db.prepare(detail::statement("ann_index"));
+    s.bind(1, ps).bind(2, std::int64_t(scale_index));
+    if (!s.step()) {
+      c.why = "no stored index (recompute --approx builds one)";
+      return;
+    }
+    const std::size_t dim = sc.sd.dimension, rows = sc.sd.region_ids.size();
+    if (s.text(1) != AnnIndex::flann_version() || std::size_t(s.integer(2)) != dim) {
+      c.why = "the stored index is of another FLANN version or dimension";
+      return;
+    }
+    const auto slots = s.blob(3);
+    const auto data = s.blob(5);
+    detail::Sha256 h;
+    h.update(data.data(), data.size());
+    if (slots.size() % sizeof(std::int64_t) != 0 || h.hex() != s.text(6)) {
+      c.why = "the stored index is damaged";
+      return;
+    }
+    c.slots.resize(slots.size() / sizeof(std::int64_t));
+    if (!c.slots.empty()) std::memcpy(c.slots.data(), slots.data(), slots.size());
+    if (c.slots.size() != rows || std::size_t(s.integer(4)) != rows) {
+      c.why = "the stored index does not cover the current descriptors (points added or removed since its build)";
+      return;
+    }
+    std::vector<float> dataset(rows * dim);
+    std::vector<char> seen(rows, 0);
+    for (std::size_t k = 0; k < rows; ++k) {
+      const auto it = sc.row_of.find(c.slots[k]);
+      if (it == sc.row_of.end() || seen[it->second]) {
+        c.why = "the stored index does not cover the current descriptors";
+        return;
+      }
+      seen[it->second] = 1;
+      std::memcpy(dataset.data() + k * dim, sc.sd.values.data() + it->second * dim, dim * sizeof(float));
+    }
+    AnnParams kmeans, kdtree;
+    kdtree.kind = AnnParams::Kind::kdtree;
+    const std::string algorithm = s.text(0);
+    const AnnParams* params = algorithm == kmeans.describe() ? &kmeans : algorithm == kdtree.describe() ? &kdtree : nullptr;
+    if (!params) {
+      c.why = "the stored index has parameters this build does not read (" + algorithm + ")";
+      return;
+    }
+    Result<AnnIndex> index = AnnIndex::load(std::span<const std::uint8_t>(data.data(), data.size()), std::move(dataset),
+                                            dim, *params, rows);
+    if (!index.ok()) {
+      c.why = "the stored index is damaged: " + index.status().message();
+      return;
+    }
+    c.index = std::move(*index);
+    c.usable = true;
+  } catch (const detail::Failure& f) {
+    c.why = f.status.message();
+  } catch (const std::exception& e) {
+    c.why = e.what();
+  }
+}
 
 struct Context {
   sqlite3* host = nullptr;
@@ -244,7 +328,7 @@ bool integer_arg(sqlite3_value* v, const char* what, std::int64_t& out, std::str
 int similar_connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vtab** out, char**) {
   const int rc = sqlite3_declare_vtab(
       db, "CREATE TABLE x(rank INTEGER, region_id INTEGER, mesh TEXT, point_index INTEGER, distance REAL, method TEXT,"
-          " region HIDDEN, k HIDDEN, scale HIDDEN, include_own HIDDEN, allow_stale HIDDEN)");
+          " region HIDDEN, k HIDDEN, scale HIDDEN, include_own HIDDEN, exact HIDDEN)");
   if (rc != SQLITE_OK) return rc;
   auto* t = new Table;
   t->context = static_cast<Context*>(aux);
@@ -266,10 +350,10 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
   k->at = 0;
   const std::vector<sqlite3_value*> a = arguments(mask, 5, argc, argv);
   std::string why;
-  std::int64_t region = 0, count = 0, include_own = 0, allow_stale = 0;
+  std::int64_t region = 0, count = 0, include_own = 0, force_exact = 0;
   if (!integer_arg(a[0], "region (a region id)", region, why) || !integer_arg(a[1], "k", count, why) ||
       !integer_arg(a[3], "include_own (0 or 1)", include_own, why) ||
-      !integer_arg(a[4], "allow_stale (0 or 1)", allow_stale, why)) {
+      !integer_arg(a[4], "exact (0 or 1)", force_exact, why)) {
     fail_similar(t, why);
     return SQLITE_ERROR;
   }
@@ -330,6 +414,9 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
       cache.norms[i] = cblas_sdot(int(dim), x, 1, x, 1);
       cache.row_of[cache.sd.region_ids[i]] = i;
     }
+    const std::size_t scale_index =
+        std::size_t(std::find(scales.begin(), scales.end(), scale) - scales.begin());
+    load_index(sqlite3_db_filename(c.host, "main"), ps, scale_index, cache);
     it = c.scales.emplace(key, std::move(cache)).first;
     if (c.mesh_names.empty()) {
       Result<QueryResult> names = db->query("SELECT id, name FROM meshes");
@@ -344,9 +431,56 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
                         "' has no fresh descriptor (its mesh changed since it was described: ingest it again)");
     return SQLITE_ERROR;
   }
-  (void)allow_stale;  // exact answers come from fresh descriptors only: nothing stale to allow
   const std::size_t rows = sc.sd.region_ids.size(), dim = sc.sd.dimension, points = sc.sd.points;
   const float* q = sc.sd.values.data() + own_row->second * dim;
+  auto exact_distance = [&](std::size_t row) {
+    const float* x = sc.sd.values.data() + row * dim;
+    double s = 0;
+    for (std::size_t d = 0; d < dim; ++d) {
+      const double e = double(q[d]) - double(x[d]);
+      s += e * e;
+    }
+    return std::sqrt(s);
+  };
+  auto own_mesh_row = [&](std::size_t row) {
+    const std::size_t mesh_index = points ? row / points : 0;
+    return mesh_index < sc.sd.mesh_ids.size() && sc.sd.mesh_ids[mesh_index] == own_mesh;
+  };
+  auto emit = [&](const std::vector<std::pair<double, std::size_t>>& ranked, const char* method) {
+    for (std::size_t j = 0; j < ranked.size() && j < std::size_t(count); ++j) {
+      const std::size_t i = ranked[j].second, mesh_index = points ? i / points : 0;
+      Row row;
+      const std::int64_t mesh_id = mesh_index < sc.sd.mesh_ids.size() ? sc.sd.mesh_ids[mesh_index] : 0;
+      row.ints = {std::int64_t(j + 1), sc.sd.region_ids[i], std::int64_t(points ? i % points : 0)};
+      row.texts = {c.mesh_names.count(mesh_id) ? c.mesh_names[mesh_id] : std::to_string(mesh_id), method};
+      row.real = ranked[j].first;
+      k->rows.push_back(std::move(row));
+    }
+  };
+  auto by_distance = [&](const auto& x, const auto& y) {
+    return x.first < y.first || (x.first == y.first && sc.sd.region_ids[x.second] < sc.sd.region_ids[y.second]);
+  };
+  if (sc.ann.usable && !force_exact) {
+    // The index's nearest points, enough of them that `count` remain once the own mesh's
+    // (at most `points`) are left out; their distances measured exactly.
+    const std::size_t want = std::min(sc.ann.index.live(), std::size_t(count) + (include_own ? 0 : points));
+    std::vector<std::size_t> ids(want);
+    std::vector<float> dists(want);
+    if (Status st = sc.ann.index.knn(std::span<const float>(q, dim), want, kIndexChecks, ids, dists, 1); !st.ok()) {
+      fail_similar(t, st.message());
+      return SQLITE_ERROR;
+    }
+    std::vector<std::pair<double, std::size_t>> ranked;
+    for (std::size_t id : ids) {
+      if (id >= sc.ann.slots.size()) continue;
+      const auto found = sc.row_of.find(sc.ann.slots[id]);
+      if (found == sc.row_of.end() || (!include_own && own_mesh_row(found->second))) continue;
+      ranked.emplace_back(exact_distance(found->second), found->second);
+    }
+    std::sort(ranked.begin(), ranked.end(), by_distance);
+    emit(ranked, "index");
+    return SQLITE_OK;
+  }
   std::vector<float> dots(rows);
   cblas_sgemv(CblasRowMajor, CblasNoTrans, int(rows), int(dim), 1.0f, sc.sd.values.data(), int(dim), q, 1, 0.0f,
               dots.data(), 1);
@@ -354,8 +488,7 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
   std::vector<std::pair<float, std::size_t>> candidates;
   candidates.reserve(rows);
   for (std::size_t i = 0; i < rows; ++i) {
-    const std::size_t mesh_index = points ? i / points : 0;
-    if (!include_own && mesh_index < sc.sd.mesh_ids.size() && sc.sd.mesh_ids[mesh_index] == own_mesh) continue;
+    if (!include_own && own_mesh_row(i)) continue;
     candidates.emplace_back(std::max(0.0f, sc.norms[i] + qn - 2 * dots[i]), i);
   }
   // The closest by the fast expansion, then re-measured exactly (so near ties order as the
@@ -363,27 +496,9 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
   const std::size_t take = std::min(candidates.size(), std::size_t(count) + 16);
   std::partial_sort(candidates.begin(), candidates.begin() + std::ptrdiff_t(take), candidates.end());
   std::vector<std::pair<double, std::size_t>> exact;
-  for (std::size_t j = 0; j < take; ++j) {
-    const float* x = sc.sd.values.data() + candidates[j].second * dim;
-    double s = 0;
-    for (std::size_t d = 0; d < dim; ++d) {
-      const double e = double(q[d]) - double(x[d]);
-      s += e * e;
-    }
-    exact.emplace_back(std::sqrt(s), candidates[j].second);
-  }
-  std::sort(exact.begin(), exact.end(), [&](const auto& x, const auto& y) {
-    return x.first < y.first || (x.first == y.first && sc.sd.region_ids[x.second] < sc.sd.region_ids[y.second]);
-  });
-  for (std::size_t j = 0; j < exact.size() && j < std::size_t(count); ++j) {
-    const std::size_t i = exact[j].second, mesh_index = points ? i / points : 0;
-    Row row;
-    const std::int64_t mesh_id = mesh_index < sc.sd.mesh_ids.size() ? sc.sd.mesh_ids[mesh_index] : 0;
-    row.ints = {std::int64_t(j + 1), sc.sd.region_ids[i], std::int64_t(points ? i % points : 0)};
-    row.texts = {c.mesh_names.count(mesh_id) ? c.mesh_names[mesh_id] : std::to_string(mesh_id), "exact"};
-    row.real = exact[j].first;
-    k->rows.push_back(std::move(row));
-  }
+  for (std::size_t j = 0; j < take; ++j) exact.emplace_back(exact_distance(candidates[j].second), candidates[j].second);
+  std::sort(exact.begin(), exact.end(), by_distance);
+  emit(exact, "exact");
   return SQLITE_OK;
 }
 

@@ -61,6 +61,12 @@ sqlite3* connection() {
       RecomputeOptions ro;
       ro.threads = 1;
       if (!store->recompute(ro).ok()) die("recompute");
+      // The stored FLANN indexes, so that similar_regions answers from them (exact = 1 scans).
+      RecomputeOptions approx = ro;
+      approx.approximate = true;
+      approx.neighbors = 8;
+      approx.checks = 16;
+      if (!store->recompute(approx).ok()) die("recompute --approx");
     }
     sqlite3* raw = nullptr;
     if (sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) die("open");

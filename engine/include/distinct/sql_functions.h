@@ -5,8 +5,9 @@
 //   hsd_distance(a, b)   L2 distance of two descriptor blobs (float32); NULL if either is NULL
 //   hsd_norm(a)          L2 norm of a descriptor blob
 //   similar_regions      table-valued: (rank, region_id, mesh, point_index, distance, method)
-//     WHERE region = ID AND k = K [AND scale = S] [AND include_own = 1] [AND allow_stale = 1]
-//     or similar_regions(ID, K [, S [, include_own [, allow_stale]]])
+//     WHERE region = ID AND k = K [AND scale = S] [AND include_own = 1] [AND exact = 1]
+//     or similar_regions(ID, K [, S [, include_own [, exact]]]); from the stored FLANN index
+//     when it covers the scale's fresh descriptors (method 'index'), else an exact scan
 //   retrieve             table-valued: (rank, mesh, class, cost)
 //     retrieve(MESH [, k_points [, top [, method]]]): what `distinct query --mesh MESH` ranks
 // Every function only reads; errors are SQL errors naming the argument or the stale input.
