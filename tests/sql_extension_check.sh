@@ -37,6 +37,15 @@ if out=$(sqlite3 "$db" ".load $ext" "SELECT * FROM similar_regions(-5, 3)" 2>&1)
 else
   case "$out" in *"no region with id -5"*) echo "bad input is an SQL error: $out" ;; *) echo "unexpected: $out"; fail=1 ;; esac
 fi
+# A database without the store's schema: an error naming the file, no crash.
+plain=$(mktemp -u).db
+sqlite3 "$plain" "CREATE TABLE t(x); INSERT INTO t VALUES (1)"
+if out=$(sqlite3 "$plain" ".load $ext" "SELECT * FROM similar_regions(1, 3)" 2>&1); then
+  echo "a database without the schema was not an error: $out"; fail=1
+else
+  echo "a database without the schema is an SQL error: $out"
+fi
+rm -f "$plain"
 if [ -n "$py" ]; then
   "$py" - "$ext" "$db" "$region" <<'PY' || fail=1
 import sqlite3, sys
