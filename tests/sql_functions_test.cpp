@@ -178,11 +178,24 @@ TEST_CASE("retrieve ranks as Database::retrieve does, and sees a changed databas
     CHECK(r.rows[j][2].text == expect.results[j].class_name);
     CHECK(r.rows[j][3].real == doctest::Approx(expect.results[j].cost).epsilon(1e-12));
   }
+  // With a second classification the default is ambiguous: it must be named.
+  REQUIRE(db->classify("halves", parse_class_list("s0 a\ns1 a\ns2 a\ns3 a\ns4 b\ns5 b\ns6 b\ns7 b\ns8 b\n", "halves").value()).ok());
+  REQUIRE(db->recompute().ok() == false);  // several classifications: recompute wants one named
+  RecomputeOptions halves;
+  halves.classification = "halves";
+  REQUIRE(db->recompute(halves).ok());
+  CHECK(error_of(*db, "SELECT * FROM retrieve('s4')").find("classification") != std::string::npos);
+  CHECK(db->query("SELECT class FROM retrieve('s4', 3, 1, 'distinction', 'halves')").value().rows[0][0].text.size() == 1);
+  CHECK(db->query("SELECT class FROM retrieve('s4', 3, 1, 'distinction', 'kinds')").value().rows[0][0].text.size() > 1);
+  CHECK(error_of(*db, "SELECT * FROM retrieve('s4', 3, 1, 'distinction', 7)").find("classification must be text") !=
+        std::string::npos);
   // Another K and method, and the function's own cache dropped after a change to the file.
-  CHECK(db->query("SELECT count(*) FROM retrieve('s4', 1, 0, 'random')").value().rows[0][0].integer == 8);
+  CHECK(db->query("SELECT count(*) FROM retrieve('s4', 1, 0, 'random', 'kinds')").value().rows[0][0].integer == 8);
   REQUIRE(db->remove({"s8"}).ok());
-  REQUIRE(db->recompute().ok());
-  CHECK(db->query("SELECT count(*) FROM retrieve('s4', 3, 0)").value().rows[0][0].integer == 7);
+  RecomputeOptions kinds;
+  kinds.classification = "kinds";
+  REQUIRE(db->recompute(kinds).ok());
+  CHECK(db->query("SELECT count(*) FROM retrieve('s4', 3, 0, 'distinction', 'kinds')").value().rows[0][0].integer == 7);
 }
 
 TEST_CASE("similar_regions answers from the stored FLANN index when it covers the descriptors, exactly otherwise") {

@@ -521,7 +521,7 @@ int similar_column(sqlite3_vtab_cursor* cursor, sqlite3_context* ctx, int column
 int retrieve_connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vtab** out, char**) {
   const int rc = sqlite3_declare_vtab(
       db, "CREATE TABLE x(rank INTEGER, mesh TEXT, class TEXT, cost REAL, query HIDDEN, k_points HIDDEN, top HIDDEN,"
-          " method HIDDEN)");
+          " method HIDDEN, classification HIDDEN)");
   if (rc != SQLITE_OK) return rc;
   auto* t = new Table;
   t->context = static_cast<Context*>(aux);
@@ -529,7 +529,7 @@ int retrieve_connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vt
   return SQLITE_OK;
 }
 
-int retrieve_best_index(sqlite3_vtab*, sqlite3_index_info* info) { return best_index(info, 4, 4, 1); }
+int retrieve_best_index(sqlite3_vtab*, sqlite3_index_info* info) { return best_index(info, 4, 5, 1); }
 
 int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc, sqlite3_value** argv) {
   auto* k = reinterpret_cast<Cursor*>(cursor);
@@ -540,7 +540,7 @@ int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc
     set_error(&t->base, "retrieve: " + why);
     return SQLITE_ERROR;
   };
-  const std::vector<sqlite3_value*> a = arguments(mask, 4, argc, argv);
+  const std::vector<sqlite3_value*> a = arguments(mask, 5, argc, argv);
   if (sqlite3_value_type(a[0]) != SQLITE_TEXT) return fail("the query must be a mesh name (text)");
   const std::string mesh = reinterpret_cast<const char*>(sqlite3_value_text(a[0]));
   std::string why;
@@ -557,10 +557,14 @@ int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc
     method = reinterpret_cast<const char*>(sqlite3_value_text(a[3]));
     if (!parse_selection(method, query.method)) return fail("no selection method named '" + method + "'");
   }
+  if (a[4]) {
+    if (sqlite3_value_type(a[4]) != SQLITE_TEXT) return fail("classification must be text (a classification's name)");
+    query.classification = reinterpret_cast<const char*>(sqlite3_value_text(a[4]));
+  }
   Context& c = *t->context;
   Database* db = database(c, why);
   if (!db) return fail(why);
-  const std::string key = method + " " + std::to_string(k_points);
+  const std::string key = method + " " + std::to_string(k_points) + " " + query.classification;
   auto it = c.retrievals.find(key);
   if (it == c.retrievals.end()) {
     RetrievalQuery prepared_for = query;

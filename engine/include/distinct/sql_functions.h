@@ -9,7 +9,8 @@
 //     or similar_regions(ID, K [, S [, include_own [, exact]]]); from the stored FLANN index
 //     when it covers the scale's fresh descriptors (method 'index'), else an exact scan
 //   retrieve             table-valued: (rank, mesh, class, cost)
-//     retrieve(MESH [, k_points [, top [, method]]]): what `distinct query --mesh MESH` ranks
+//     retrieve(MESH [, k_points [, top [, method [, classification]]]]): what
+//     `distinct query --mesh MESH` ranks
 // Every function only reads; errors are SQL errors naming the argument or the stale input.
 #pragma once
 
