@@ -74,6 +74,12 @@ def test_scores_equal_sql_and_the_cli(demo):
         assert db.score_range(scale=0.5, lower=0, upper=1) == (every[0], every[-1])
         with pytest.raises(ValueError):
             db.score_range(scale=0.5, lower=0.9, upper=0.1)
+        # The SQL functions are there too (docs/sql-functions.md): nearest regions, retrieval.
+        rid = db.query("SELECT id FROM regions ORDER BY id LIMIT 1")[0][0]
+        near = db.query(f"SELECT rank, mesh, method FROM similar_regions({rid}, 3)")
+        assert [r[0] for r in near] == [1, 2, 3] and all(r[2] == "exact" for r in near)
+        assert [r[0] for r in db.query("SELECT mesh FROM retrieve('chair_00', 3, 3)")] == \
+            [mesh for mesh, _, _ in db.retrieve("chair_00", k=3, top=3)]
         # Blobs come back as bytes.
         blob = db.query("SELECT value FROM descriptors LIMIT 1")[0][0]
         assert isinstance(blob, bytes) and len(blob) == 512 * 4
