@@ -220,16 +220,40 @@ std::vector<float> triangle_weights(const Mesh& mesh, std::span<const float> val
   return w;
 }
 
-constexpr int kSearchSize = 48;  // pixels a side of the images the view searches render
+constexpr int kSearchSize = 48;
+
+// What every entry point checks of its mesh: triangles, each naming existing vertices.
+Status check_geometry(const Mesh& mesh) {
+  if (mesh.triangles.empty()) return Status(ErrorCode::invalid_argument, "render: the mesh has no triangles");
+  for (const Triangle& t : mesh.triangles)
+    for (std::uint32_t i : t)
+      if (i >= mesh.vertices.size()) return Status(ErrorCode::invalid_argument, "render: a triangle refers to a missing vertex");
+  return {};
+}
+
+Status check_size(const RenderOptions& o) {
+  if (o.width < 16 || o.height < 16 || o.width > 8192 || o.height > 8192)
+    return Status(ErrorCode::invalid_argument, "image size must be 16..8192 pixels a side");
+  return {};
+}
+
+// The camera of a picture of w x h samples, framed as render_mesh documents: around `focus`
+// with `extent` (icons), or the bounding sphere narrowed by `zoom`, or, with none of them,
+// fitted to the mesh's projection. `reach` is the bounding radius about the frame's centre.
+Camera picture_camera(const Mesh& mesh, const RenderOptions& o, const View& view, int w, int h, double& reach) {
+  const V3 centre = o.focus ? v3(*o.focus) : bbox_centre(mesh);
+  reach = bounding_radius(mesh, centre);
+  const double half = o.extent && *o.extent > 0 ? *o.extent : 1.05 * reach / std::max(1e-6, o.zoom);
+  Camera cam = make_camera(view, centre, half, w, h);
+  if (!o.extent && !o.focus && o.zoom == 1) fit_projection(mesh, cam, 1.04);
+  return cam;
+}  // pixels a side of the images the view searches render
 
 }  // namespace
 
 View auto_view(const Mesh& mesh, std::span<const float> values) {
   View fallback;
-  if (values.size() != mesh.vertices.size() || mesh.triangles.empty()) return fallback;
-  for (const Triangle& t : mesh.triangles)
-    for (std::uint32_t i : t)
-      if (i >= mesh.vertices.size()) return fallback;
+  if (values.size() != mesh.vertices.size() || !check_geometry(mesh).ok()) return fallback;
   const std::vector<float> weight = triangle_weights(mesh, values);
   const V3 centre = bbox_centre(mesh);
   const double reach = bounding_radius(mesh, centre);
@@ -262,10 +286,7 @@ View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& ce
                  const Vec3& preferred) {
   const V3 pref = unit(v3(preferred));
   View best = view_from(preferred);
-  if (values.size() != mesh.vertices.size() || mesh.triangles.empty() || !(radius > 0)) return best;
-  for (const Triangle& t : mesh.triangles)
-    for (std::uint32_t i : t)
-      if (i >= mesh.vertices.size()) return best;
+  if (values.size() != mesh.vertices.size() || !check_geometry(mesh).ok() || !(radius > 0)) return best;
   const auto [lo, hi] = value_range(values);
   // Only the region's own surface counts, pixel by pixel: a visible point farther than 1.5
   // radii from its centre (an occluder in front, the far side of the mesh) is worth nothing;
@@ -309,19 +330,10 @@ View region_view(const Mesh& mesh, std::span<const float> values, const Vec3& ce
 }
 
 Result<std::vector<std::int32_t>> visible_triangles(const Mesh& mesh, const RenderOptions& o) {
-  if (o.width < 16 || o.height < 16 || o.width > 8192 || o.height > 8192)
-    return Status(ErrorCode::invalid_argument, "image size must be 16..8192 pixels a side");
-  for (const Triangle& t : mesh.triangles)
-    for (std::uint32_t i : t)
-      if (i >= mesh.vertices.size()) return Status(ErrorCode::invalid_argument, "render: a triangle refers to a missing vertex");
-  if (mesh.triangles.empty()) return Status(ErrorCode::invalid_argument, "render: the mesh has no triangles");
-  const View view = o.view ? *o.view : View{};
-  const V3 centre = o.focus ? v3(*o.focus) : bbox_centre(mesh);
-  const double reach = bounding_radius(mesh, centre);
-  Camera cam = make_camera(view, centre, o.extent && *o.extent > 0 ? *o.extent : 1.05 * reach / std::max(1e-6, o.zoom),
-                           o.width, o.height);
-  if (!o.extent && !o.focus && o.zoom == 1) fit_projection(mesh, cam, 1.04);
-  return rasterize(mesh, cam, false).tri;
+  if (Status s = check_size(o); !s.ok()) return s;
+  if (Status s = check_geometry(mesh); !s.ok()) return s;
+  double reach = 0;
+  return rasterize(mesh, picture_camera(mesh, o, o.view ? *o.view : View{}, o.width, o.height, reach), false).tri;
 }
 
 View view_from(const Vec3& direction) {
@@ -333,22 +345,14 @@ View view_from(const Vec3& direction) {
 }
 
 Result<Image> render_mesh(const Mesh& mesh, std::span<const float> values, const RenderOptions& o) {
-  if (o.width < 16 || o.height < 16 || o.width > 8192 || o.height > 8192)
-    return Status(ErrorCode::invalid_argument, "image size must be 16..8192 pixels a side");
+  if (Status s = check_size(o); !s.ok()) return s;
   if (values.size() != mesh.vertices.size())
     return Status(ErrorCode::invalid_argument, "render: " + std::to_string(values.size()) + " values for " +
                                                    std::to_string(mesh.vertices.size()) + " vertices");
-  if (mesh.triangles.empty()) return Status(ErrorCode::invalid_argument, "render: the mesh has no triangles");
-  for (const Triangle& t : mesh.triangles)
-    for (std::uint32_t i : t)
-      if (i >= mesh.vertices.size()) return Status(ErrorCode::invalid_argument, "render: a triangle refers to a missing vertex");
+  if (Status s = check_geometry(mesh); !s.ok()) return s;
   const int S = supersample(o.width, o.height), W = o.width * S, H = o.height * S;
-  const V3 centre = o.focus ? v3(*o.focus) : bbox_centre(mesh);
-  const double reach = bounding_radius(mesh, centre);
-  const View view = o.view ? *o.view : auto_view(mesh, values);
-  const double half = o.extent && *o.extent > 0 ? *o.extent : 1.05 * reach / std::max(1e-6, o.zoom);
-  Camera cam = make_camera(view, centre, half, W, H);
-  if (!o.extent && !o.focus && o.zoom == 1) fit_projection(mesh, cam, 1.04);
+  double reach = 0;
+  const Camera cam = picture_camera(mesh, o, o.view ? *o.view : auto_view(mesh, values), W, H, reach);
   // Light from beside the camera (up and to the left of it), both faces lit.
   const V3 light = unit(cam.toward + 0.45 * cam.up + (-0.35) * cam.right);
 
