@@ -16,6 +16,7 @@
 #include "distinct/render.h"
 #include "gallery.h"
 #include "icon.h"
+#include "util/atomic_file.h"
 #include "viewer.h"
 
 namespace distinct::cli {
@@ -48,14 +49,13 @@ std::string url_encode(const std::string& s) {
   return o;
 }
 
-// A file name for a mesh name (the page refers to it; names may hold any character).
+}  // namespace
+
 std::string file_stem(const std::string& name) {
   std::string o;
   for (char c : name) o += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' ? c : '_';
   return o;
 }
-
-}  // namespace
 
 namespace {
 
@@ -238,14 +238,8 @@ int write_gallery(Database& db, const GalleryOptions& o) {
           "  if (!srcs.length) { left = 1; done(); }\n"
           "});\n</script>\n</body></html>\n";
   const std::string index = (fs::path(o.out) / "index.html").string();
-  {
-    std::ofstream f(index + ".part", std::ios::binary | std::ios::trunc);
-    f << page.str();
-    f.close();
-    if (!f) return fail("cannot write " + index);
-  }
-  fs::rename(index + ".part", index, ec);
-  if (ec) return fail("cannot write " + index + ": " + ec.message());
+  if (Status s = detail::write_atomically(index, [&](std::ostream& out) { out << page.str(); }); !s.ok())
+    return fail(s.message());
   std::printf("wrote %s: %zu meshes%s%s\n", index.c_str(), n - std::min(n, failed), viewer_note.c_str(),
               failed ? (", " + std::to_string(failed) + " failed").c_str() : "");
   return failed ? 1 : 0;

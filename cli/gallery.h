@@ -18,6 +18,10 @@ struct GalleryOptions {
   double scale = 0.25;         // the renders' scale
 };
 
+// A file name for a mesh name (names may hold any character): what the gallery's images and
+// the viewer's data files are called.
+std::string file_stem(const std::string& name);
+
 // Writes the gallery; prints what it wrote (or why not) and returns the exit code (0 or 1).
 int write_gallery(Database& db, const GalleryOptions& options);
 

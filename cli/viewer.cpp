@@ -22,26 +22,21 @@
 #include "distinct/render.h"
 #include "distinct/retrieval.h"
 #include "embedded_file.h"
+#include "gallery.h"
 #include "output.h"
+#include "util/atomic_file.h"
 
 namespace distinct::cli {
 namespace {
 
 namespace fs = std::filesystem;
 
-// A JSON string that is also safe inside a script file.
+// A JSON string (output.h's) that is also safe inside a script file: no "</script>".
 std::string js_string(const std::string& s) {
-  std::string o = "\"";
-  for (unsigned char c : s) {
-    if (c == '"' || c == '\\') o += '\\', o += char(c);
-    else if (c < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      o += buf;
-    } else if (c == '<') o += "\\u003c";  // never "</script>" inside a script
-    else o += char(c);
-  }
-  return o + "\"";
+  const std::string json = json_string(s);
+  std::string o;
+  for (char c : json) o += c == '<' ? std::string("\\u003c") : std::string(1, c);
+  return o;
 }
 
 std::string num(double v, int digits = 6) {
@@ -66,23 +61,9 @@ std::string base64(const std::vector<std::uint8_t>& b) {
   return o;
 }
 
-// A file name for a mesh name (names may hold any character), as the gallery's.
-std::string stem_of(const std::string& name) {
-  std::string o;
-  for (char c : name) o += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' ? c : '_';
-  return o;
-}
-
+// Written to PATH.part and renamed (util/atomic_file.h): never a half file.
 Status write_file(const fs::path& path, const std::string& text) {
-  const std::string part = path.string() + ".part";
-  std::ofstream f(part, std::ios::binary | std::ios::trunc);
-  f << text;
-  f.close();
-  if (!f) return Status(ErrorCode::io_error, "cannot write " + path.string());
-  std::error_code ec;
-  fs::rename(part, path, ec);
-  if (ec) return Status(ErrorCode::io_error, "cannot write " + path.string() + ": " + ec.message());
-  return Status();
+  return detail::write_atomically(path.string(), [&](std::ostream& out) { out << text; });
 }
 
 struct Neighbour {
@@ -117,24 +98,26 @@ Result<ViewerSummary> write_viewer(Database& db, const ClassifiedMeshes& members
   ViewerSummary summary;
   if (members.meshes.empty()) return summary;
 
-  // Every classified mesh's regions (centres by point index) and class; names by store id.
+  // Every classified mesh's regions (centres by point index) and class; names and radii by
+  // store id (the radius from the meshes row: the geometry is read once, when it is written).
   std::map<std::string, std::string> class_of;
   for (const auto& [mesh, cls] : members.meshes) class_of[mesh] = cls;
   std::map<std::int64_t, std::string> name_of;
+  std::map<std::string, double> radius;
   {
-    Result<QueryResult> ids = db.query("SELECT id, name FROM meshes");
+    Result<QueryResult> ids = db.query("SELECT id, name, radius_max FROM meshes");
     if (!ids.ok()) return ids.status();
-    for (const auto& row : ids->rows) name_of[row[0].integer] = row[1].text;
+    for (const auto& row : ids->rows) {
+      name_of[row[0].integer] = row[1].text;
+      radius[row[1].text] = row[2].real;
+    }
   }
   std::map<std::string, StoredRegions> regions;
-  std::map<std::string, double> radius;
   std::vector<double> scales;
   for (const auto& [mesh, cls] : members.meshes) {
     Result<StoredRegions> r = db.regions(mesh);
-    Result<StoredMesh> m = r.ok() ? db.mesh(mesh) : Result<StoredMesh>(r.status());
-    if (!m.ok()) continue;
+    if (!r.ok()) continue;
     if (scales.empty()) scales = r->scales;
-    radius[mesh] = m->frame.radius_max;
     regions.emplace(mesh, std::move(*r));
   }
   if (scales.empty()) return Status(ErrorCode::not_found, "no regions to show");
@@ -309,7 +292,7 @@ Result<ViewerSummary> write_viewer(Database& db, const ClassifiedMeshes& members
       js << "]";
     }
     js << "],\"data\":\"" << base64(bin) << "\"});\n";
-    const std::string stem = stem_of(mesh);
+    const std::string stem = file_stem(mesh);
     const int seen = stems[stem]++;
     const std::string file = stem + (seen ? "_" + std::to_string(seen) : "") + ".js";
     const std::string text = js.str();
