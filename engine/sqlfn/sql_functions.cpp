@@ -29,6 +29,7 @@
 #include "store/sqlite.h"
 #include "util/failure.h"
 #include "util/sha256.h"
+#include "util/text.h"
 
 namespace distinct {
 namespace {
@@ -323,17 +324,22 @@ bool integer_arg(sqlite3_value* v, const char* what, std::int64_t& out, std::str
   return true;
 }
 
-// ---- similar_regions ----
-
-int similar_connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vtab** out, char**) {
-  const int rc = sqlite3_declare_vtab(
-      db, "CREATE TABLE x(rank INTEGER, region_id INTEGER, mesh TEXT, point_index INTEGER, distance REAL, method TEXT,"
-          " region HIDDEN, k HIDDEN, scale HIDDEN, include_own HIDDEN, exact HIDDEN)");
+// xConnect of both tables: declares `schema` and shares the connection's context.
+int connect_table(sqlite3* db, void* aux, sqlite3_vtab** out, const char* schema) {
+  const int rc = sqlite3_declare_vtab(db, schema);
   if (rc != SQLITE_OK) return rc;
   auto* t = new Table;
   t->context = static_cast<Context*>(aux);
   *out = &t->base;
   return SQLITE_OK;
+}
+
+// ---- similar_regions ----
+
+int similar_connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vtab** out, char**) {
+  return connect_table(db, aux, out,
+                       "CREATE TABLE x(rank INTEGER, region_id INTEGER, mesh TEXT, point_index INTEGER, distance REAL,"
+                       " method TEXT, region HIDDEN, k HIDDEN, scale HIDDEN, include_own HIDDEN, exact HIDDEN)");
 }
 
 int similar_best_index(sqlite3_vtab*, sqlite3_index_info* info) { return best_index(info, 6, 5, 2); }
@@ -391,10 +397,12 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
   const std::vector<double>& scales = c.set_scales[ps];
   double scale = scales.empty() ? 0 : *std::min_element(scales.begin(), scales.end());
   if (a[2]) scale = sqlite3_value_double(a[2]);
-  if (std::find(scales.begin(), scales.end(), scale) == scales.end()) {
+  const auto at_scale = std::find(scales.begin(), scales.end(), scale);
+  if (at_scale == scales.end()) {
     std::string list;
-    for (double s : scales) list += (list.empty() ? "" : ", ") + std::to_string(s).substr(0, std::to_string(s).find_last_not_of('0') + 1);
-    fail_similar(t, "scale " + std::to_string(scale) + " is not one of parameter set " + std::to_string(ps) + "'s (" + list + ")");
+    for (double s : scales) list += (list.empty() ? "" : ", ") + detail::number_text(s);
+    fail_similar(t, "scale " + detail::number_text(scale) + " is not one of parameter set " + std::to_string(ps) + "'s (" +
+                        list + ")");
     return SQLITE_ERROR;
   }
   auto key = std::make_pair(ps, scale);
@@ -414,8 +422,7 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
       cache.norms[i] = cblas_sdot(int(dim), x, 1, x, 1);
       cache.row_of[cache.sd.region_ids[i]] = i;
     }
-    const std::size_t scale_index =
-        std::size_t(std::find(scales.begin(), scales.end(), scale) - scales.begin());
+    const std::size_t scale_index = std::size_t(at_scale - scales.begin());
     load_index(sqlite3_db_filename(c.host, "main"), ps, scale_index, cache);
     it = c.scales.emplace(key, std::move(cache)).first;
     if (c.mesh_names.empty()) {
@@ -519,14 +526,9 @@ int similar_column(sqlite3_vtab_cursor* cursor, sqlite3_context* ctx, int column
 // ---- retrieve ----
 
 int retrieve_connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vtab** out, char**) {
-  const int rc = sqlite3_declare_vtab(
-      db, "CREATE TABLE x(rank INTEGER, mesh TEXT, class TEXT, cost REAL, query HIDDEN, k_points HIDDEN, top HIDDEN,"
-          " method HIDDEN, classification HIDDEN)");
-  if (rc != SQLITE_OK) return rc;
-  auto* t = new Table;
-  t->context = static_cast<Context*>(aux);
-  *out = &t->base;
-  return SQLITE_OK;
+  return connect_table(db, aux, out,
+                       "CREATE TABLE x(rank INTEGER, mesh TEXT, class TEXT, cost REAL, query HIDDEN, k_points HIDDEN,"
+                       " top HIDDEN, method HIDDEN, classification HIDDEN)");
 }
 
 int retrieve_best_index(sqlite3_vtab*, sqlite3_index_info* info) { return best_index(info, 4, 5, 1); }

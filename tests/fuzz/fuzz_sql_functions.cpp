@@ -19,6 +19,7 @@
 #include "distinct/sql_functions.h"
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "small_store.h"
 
 namespace {
 
@@ -37,37 +38,9 @@ void die(const std::string& what) {
 sqlite3* connection() {
   static sqlite3* db = [] {
     const std::string dir = db_path();
-    std::error_code ec;
-    std::filesystem::create_directories(dir, ec);
     const std::string path = dir + "/f.db";
-    for (const char* suffix : {"", "-wal", "-shm"}) std::remove((path + suffix).c_str());
-    std::vector<std::string> files;
-    for (const char* shape : {"sphere", "torus", "box", "cup"}) {
-      files.push_back(dir + "/" + shape + ".off");
-      if (!write_off(synth::example(shape).value(), files.back()).ok()) die("write " + files.back());
-    }
-    {
-      OpenOptions o;
-      o.create = true;
-      auto store = std::move(Database::open(path, o).value());
-      IngestOptions in;
-      in.points = 4;
-      in.scales = std::vector<double>{0.5, 1.0};
-      in.threads = 1;
-      if (!store->ingest(files, in).ok()) die("ingest");
-      if (!store->classify("kinds", parse_class_list("sphere round\ntorus round\nbox square\ncup square\n", "kinds").value())
-               .ok())
-        die("classify");
-      RecomputeOptions ro;
-      ro.threads = 1;
-      if (!store->recompute(ro).ok()) die("recompute");
-      // The stored FLANN indexes, so that similar_regions answers from them (exact = 1 scans).
-      RecomputeOptions approx = ro;
-      approx.approximate = true;
-      approx.neighbors = 8;
-      approx.checks = 16;
-      if (!store->recompute(approx).ok()) die("recompute --approx");
-    }
+    // With its FLANN indexes, so that similar_regions answers from them (exact = 1 scans).
+    make_small_store(dir, path, die);
     sqlite3* raw = nullptr;
     if (sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) die("open");
     char* error = nullptr;

@@ -19,6 +19,7 @@
 
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "small_store.h"
 
 namespace {
 
@@ -43,35 +44,9 @@ void die(const std::string& what) {
 
 void make_template() {
   const std::string dir = temp_dir();
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) die("mkdir " + dir + ": " + ec.message());
   const std::string path = dir + "/template.db";
-  for (const char* suffix : {"", "-wal", "-shm"}) std::remove((path + suffix).c_str());
-  std::vector<std::string> files;
-  for (const char* shape : {"sphere", "torus", "box", "cup"}) {
-    files.push_back(dir + "/" + shape + ".off");
-    if (!write_off(synth::example(shape).value(), files.back()).ok()) die("write " + files.back());
-  }
   {
-    OpenOptions o;
-    o.create = true;
-    auto db = std::move(Database::open(path, o).value());
-    IngestOptions in;
-    in.points = 4;
-    in.scales = std::vector<double>{0.5, 1.0};
-    in.threads = 1;
-    if (!db->ingest(files, in).ok()) die("ingest");
-    Classification c = parse_class_list("sphere round\ntorus round\nbox square\ncup square\n", "kinds").value();
-    if (!db->classify("kinds", c).ok()) die("classify");
-    RecomputeOptions exact;
-    exact.threads = 1;
-    if (!db->recompute(exact).ok()) die("recompute");
-    RecomputeOptions approx = exact;
-    approx.approximate = true;
-    approx.neighbors = 8;
-    approx.checks = 16;
-    if (!db->recompute(approx).ok()) die("recompute --approx");
+    auto db = make_small_store(dir, path, die);
     if (!db->vertex_saliency("sphere").ok()) die("saliency");
   }
   sqlite3* raw = nullptr;
