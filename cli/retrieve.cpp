@@ -68,6 +68,12 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
                  "Target side (distinction only): scale a correspondence's cost by 1 - W x the target region's distinction")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd.add_flag_function(
+      "--calibrate", [&s](std::int64_t) { s.calibrate = true; },
+      "Divide a target region's descriptor distances by its distance to the nearest mesh of another class, x the "
+      "scale's median of those (the query left out; on by default in eval and with query --fused)");
+  cmd.add_flag_function(
+      "--no-calibrate", [&s](std::int64_t) { s.calibrate = false; }, "Compare target regions by plain descriptor distances");
+  cmd.add_flag_function(
       "--no-fallback", [&s](std::int64_t) { s.fallback = false; },
       "Rank targets without a valid K-match last (default: costed by the best match with the distance-ratio limit lifted)");
   cmd.add_option("--centroid-weight", s.centroid_weight,
@@ -87,7 +93,7 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
       ->check(CLI::IsMember({"excess-dcg", "dcg-z", "class-margin"}));
   cmd.add_flag_function(
       "--plain", [&s](std::int64_t) { s = s.as_plain(); },
-      "The paper's matching alone: no fallback, no fusion (overrides --centroid-weight, --predicted-weight)");
+      "The paper's matching alone: no calibration, no fallback, no fusion (overrides --calibrate, --centroid-weight, --predicted-weight)");
   add_threads_option(cmd, s.threads, "Threads");
 }
 
@@ -349,9 +355,9 @@ void add_query(CLI::App& app, int& exit_code) {
       [a](std::int64_t) {
         const RetrievalSettings fused;
         a->q.settings.fallback = fused.fallback, a->q.settings.centroid_weight = fused.centroid_weight;
-        a->q.settings.predicted_weight = fused.predicted_weight;
+        a->q.settings.predicted_weight = fused.predicted_weight, a->q.settings.calibrate = fused.calibrate;
       },
-      "Rank as `distinct eval` does by default: fallback, fusion with the centroid and the query's predicted descriptors "
+      "Rank as `distinct eval` does by default: calibration, fallback, fusion with the centroid and the query's predicted descriptors "
       "(slower: every target's centroid descriptor and descriptors are read or computed); --centroid-weight etc. still apply");
   add_settings(*cmd, a->q.settings);
   cmd->callback([a, &exit_code] {

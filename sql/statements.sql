@@ -333,7 +333,7 @@ VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9);
 SELECT id, corpus_sha256, run_id FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 AND selection = ?3;
 
 -- name: target_set_meshes_of
-SELECT mesh_id, regions, scores, points, descriptors, norms FROM target_set_meshes WHERE set_id = ?1 ORDER BY mesh_id;
+SELECT mesh_id, regions, scores, points, descriptors, norms, calibration FROM target_set_meshes WHERE set_id = ?1 ORDER BY mesh_id;
 
 -- name: delete_target_set
 DELETE FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 AND selection = ?3;
@@ -346,7 +346,7 @@ DELETE FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 A
   (SELECT id FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 ORDER BY id DESC LIMIT ?3);
 
 -- name: put_target_set_mesh
-INSERT INTO target_set_meshes (set_id, mesh_id, regions, scores, points, descriptors, norms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7);
+INSERT INTO target_set_meshes (set_id, mesh_id, regions, scores, points, descriptors, norms, calibration) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8);
 
 -- name: centroid_descriptor_of
 SELECT mesh_hash, value FROM centroid_descriptors WHERE mesh_id = ?1 AND descriptor = ?2;
@@ -357,7 +357,7 @@ ON CONFLICT (mesh_id, descriptor) DO UPDATE SET mesh_hash = excluded.mesh_hash, 
 
 -- name: list_target_sets
 SELECT c.name, t.selection, t.created_at, count(m.mesh_id),
-  coalesce(sum(length(m.regions) + length(m.scores) + length(m.points) + length(m.descriptors) + length(m.norms)), 0)
+  coalesce(sum(length(m.regions) + length(m.scores) + length(m.points) + length(m.descriptors) + length(m.norms) + coalesce(length(m.calibration), 0)), 0)
 FROM target_sets t JOIN classifications c ON c.id = t.classification_id LEFT JOIN target_set_meshes m ON m.set_id = t.id
 GROUP BY t.id ORDER BY t.id;
 

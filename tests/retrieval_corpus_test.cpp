@@ -5,6 +5,7 @@
 // of the other class).
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -134,4 +135,47 @@ TEST_CASE("evaluate_corpus: centroid distances given, fusion, random over seeds,
   const EvaluationReport k = run(odd, one_region({Selection::distinction}));
   CHECK(k.skipped == 1);
   CHECK(k.queries == 5);
+}
+
+TEST_CASE("evaluate_corpus: the other-class calibration, worked from the profiles with the query left out") {
+  const detail::RetrievalCorpus c = two_class_corpus(0.1, 0.9);
+  EvaluationOptions o = one_region({Selection::distinction});
+  o.settings.max_regions = 2;
+  o.settings.spacing = 0;
+  o.settings.calibrate = true;
+  o.keep_distances = true;
+  const EvaluationReport rep = run(c, o);
+  REQUIRE(rep.rows.size() == 1);
+  // By hand: the median over regions of the distance to the nearest other-class mesh, and
+  // each target region's distance to q divided by its nearest other-class mesh's that is not q.
+  std::vector<float> nearest;
+  for (std::size_t r = 0; r < c.n * c.P; ++r) {
+    float o1 = INFINITY;
+    for (std::size_t l = 0; l < c.n; ++l)
+      if (c.labels[l] != c.labels[r / c.P]) o1 = std::min(o1, c.prof[0][r * c.n + l]);
+    nearest.push_back(o1);
+  }
+  std::vector<float> sorted = nearest;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  std::size_t alternative = 0;
+  for (std::size_t q = 0; q < c.n; ++q)
+    for (std::size_t t = 0; t < c.n; ++t) {
+      if (t == q) continue;
+      double want = INFINITY;
+      for (std::size_t p = 0; p < c.P; ++p) {
+        const std::size_t r = t * c.P + p;
+        float o1 = INFINITY;
+        for (std::size_t l = 0; l < c.n; ++l)
+          if (l != q && c.labels[l] != c.labels[t]) o1 = std::min(o1, c.prof[0][r * c.n + l]);
+        alternative += o1 != nearest[r];
+        want = std::min(want, c.prof[0][r * c.n + q] * median / std::max<double>(o1, 1e-3 * median));
+      }
+      CHECK(rep.rows[0].distances[q * c.n + t] == doctest::Approx(want).epsilon(1e-5));
+    }
+  CHECK(alternative > 0);  // some region's nearest other-class mesh was the query itself
+  // Off, the distances are the profiles' own.
+  o.settings.calibrate = false;
+  const EvaluationReport raw = run(c, o);
+  CHECK(raw.rows[0].distances != rep.rows[0].distances);
 }

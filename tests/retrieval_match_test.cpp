@@ -134,37 +134,69 @@ TEST_CASE("the region matcher: exhaustive candidates as by hand, flann with ever
   MatcherOptions mo;
   mo.candidates = keep;
   mo.cost.max_distance_ratio = 1.0;
-  const RegionMatcher ex = RegionMatcher::build(T, mo).value();
-  std::vector<float> cost;
-  std::vector<Match> matches;
-  REQUIRE(ex.match(Q, K, cost, &matches, 3).ok());
-  REQUIRE(cost.size() == sizes.size());
-  for (std::size_t t = 0; t < sizes.size(); ++t) {
-    // By hand: each target point's `keep` cheapest query points by the summed L2 distance.
-    std::vector<Correspondence> cand;
-    for (std::size_t j = T.start[t]; j < T.start[t + 1]; ++j) {
-      std::vector<std::pair<double, std::uint32_t>> c;
-      for (std::size_t i = 0; i < P; ++i) {
-        double sum = 0;
-        for (std::size_t s = 0; s < S; ++s) {
-          double d2 = 0;
-          for (std::size_t k = 0; k < dim; ++k) d2 += std::pow(double(qd[s][i * dim + k]) - T.desc[s][j * dim + k], 2);
-          sum += std::sqrt(d2);
+  // By hand: each target point's `keep` cheapest query points by the summed L2 distance (each
+  // scale's x the point's scale weight, the alternative one when `skip` is its alt_mesh).
+  auto check_by_hand = [&](const TargetPoints& W, std::size_t skip, std::vector<float>& cost) {
+    const RegionMatcher m = RegionMatcher::build(W, mo).value();
+    std::vector<Match> matches;
+    REQUIRE(m.match(Q, K, cost, &matches, skip).ok());
+    REQUIRE(cost.size() == sizes.size());
+    for (std::size_t t = 0; t < sizes.size(); ++t) {
+      std::vector<Correspondence> cand;
+      for (std::size_t j = W.start[t]; j < W.start[t + 1]; ++j) {
+        std::vector<std::pair<double, std::uint32_t>> c;
+        for (std::size_t i = 0; i < P; ++i) {
+          double sum = 0;
+          for (std::size_t s = 0; s < S; ++s) {
+            double d2 = 0;
+            for (std::size_t k = 0; k < dim; ++k) d2 += std::pow(double(qd[s][i * dim + k]) - W.desc[s][j * dim + k], 2);
+            const double w = W.scale_weight.empty() ? 1.0 : W.alt_mesh[s][j] == skip ? W.alt_weight[s][j] : W.scale_weight[s][j];
+            sum += w * std::sqrt(d2);
+          }
+          c.emplace_back(sum, std::uint32_t(i));
         }
-        c.emplace_back(sum, std::uint32_t(i));
+        std::sort(c.begin(), c.end());
+        for (std::size_t k = 0; k < keep; ++k) cand.push_back({c[k].second, std::uint32_t(j - W.start[t]), float(c[k].first)});
       }
-      std::sort(c.begin(), c.end());
-      for (std::size_t k = 0; k < keep; ++k) cand.push_back({c[k].second, std::uint32_t(j - T.start[t]), float(c[k].first)});
+      const std::span<const MatchPoint> tp(W.points.data() + W.start[t], sizes[t]);
+      const Match want = best_match(cand, qp, tp, K, mo.cost).value();
+      if (t == skip || sizes[t] < K) {
+        CHECK(std::isinf(cost[t]));  // left out (skip), or too few points
+        continue;
+      }
+      CHECK(cost[t] == doctest::Approx(want.cost).epsilon(1e-5));
+      REQUIRE(matches[t].pairs.size() == K);
+      CHECK(matches[t].pairs[0].query == want.pairs[0].query);
     }
-    const std::span<const MatchPoint> tp(T.points.data() + T.start[t], sizes[t]);
-    const Match want = best_match(cand, qp, tp, K, mo.cost).value();
-    if (t == 3 || sizes[t] < K) {
-      CHECK(std::isinf(cost[t]));  // left out (skip), or too few points
-      continue;
-    }
-    CHECK(cost[t] == doctest::Approx(want.cost).epsilon(1e-5));
-    REQUIRE(matches[t].pairs.size() == K);
-    CHECK(matches[t].pairs[0].query == want.pairs[0].query);
+  };
+  std::vector<float> cost;
+  check_by_hand(T, 3, cost);
+  const RegionMatcher ex = RegionMatcher::build(T, mo).value();
+  // Scale weights (the other-class calibration): per point and scale, with an alternative
+  // for one left-out mesh (here target 2 for some points: used when skip = 2, not when 3).
+  {
+    TargetPoints W = T;
+    std::uniform_real_distribution<float> u(0.5f, 2.0f);
+    W.scale_weight.assign(S, std::vector<float>(M));
+    W.alt_weight.assign(S, std::vector<float>(M));
+    W.alt_mesh.assign(S, std::vector<std::uint32_t>(M, UINT32_MAX));
+    for (std::size_t s = 0; s < S; ++s)
+      for (std::size_t j = 0; j < M; ++j) {
+        W.scale_weight[s][j] = u(rng);
+        W.alt_weight[s][j] = u(rng);
+        if (j % 2 == 0) W.alt_mesh[s][j] = 2;
+      }
+    std::vector<float> wcost, wcost2;
+    check_by_hand(W, 3, wcost);
+    check_by_hand(W, 2, wcost2);
+    CHECK(wcost != cost);
+    CHECK(wcost[0] != wcost2[0]);  // target 0's alternative weights apply only when 2 is left out
+    TargetPoints bad = W;
+    bad.alt_weight[1].pop_back();
+    CHECK(RegionMatcher::build(bad, mo).status().code() == ErrorCode::invalid_argument);
+    bad = W;
+    bad.scale_weight[0][1] = -1;
+    CHECK(RegionMatcher::build(bad, mo).status().code() == ErrorCode::invalid_argument);
   }
   // FLANN looking up every target point with every leaf visited finds the same candidates.
   MatcherOptions fo = mo;
@@ -487,6 +519,34 @@ TEST_CASE("fused retrieval: the evaluation's row and a query agree, random over 
       CHECK(std::isfinite(res.cost));
       CHECK(res.cost == doctest::Approx(k3.distances[probe * n + t]).epsilon(1e-3));
     }
+  }
+  // Calibrated (the default): the set is stored with its calibration and served from it, the
+  // same; without calibration the costs differ.
+  CHECK(std::stoul(db->query("SELECT count(*) FROM target_set_meshes WHERE calibration IS NOT NULL").value().rows[0][0].text) == n);
+  {
+    const PreparedRetrieval again = db->prepare_retrieval(q).value();
+    CHECK(again.from_target_set());
+    const RetrievalReport a = db->retrieve(r.names[2], again).value();
+    const RetrievalReport b = db->retrieve(r.names[2], q).value();
+    REQUIRE(a.results.size() == b.results.size());
+    for (std::size_t i = 0; i < a.results.size(); ++i) CHECK(a.results[i].cost == b.results[i].cost);
+    RetrievalQuery raw = q;
+    raw.settings.calibrate = false;
+    const RetrievalReport c = db->retrieve(r.names[2], raw).value();
+    bool differ = false;
+    for (std::size_t i = 0; i < c.results.size(); ++i) differ |= c.results[i].cost != b.results[i].cost;
+    CHECK(differ);
+    // A damaged calibration is not served: selected afresh, the same costs again.
+    sqlite3* h = nullptr;
+    REQUIRE(sqlite3_open((dir / "r.db").c_str(), &h) == SQLITE_OK);
+    CHECK(sqlite3_exec(h, "UPDATE target_set_meshes SET calibration = x'0102' WHERE calibration IS NOT NULL AND mesh_id = "
+                          "(SELECT min(mesh_id) FROM target_set_meshes)", nullptr, nullptr, nullptr) == SQLITE_OK);
+    CHECK(sqlite3_changes(h) >= 1);
+    sqlite3_close(h);
+    const PreparedRetrieval repaired = db->prepare_retrieval(q).value();
+    CHECK_FALSE(repaired.from_target_set());
+    const RetrievalReport d = db->retrieve(r.names[2], repaired).value();
+    for (std::size_t i = 0; i < d.results.size(); ++i) CHECK(d.results[i].cost == b.results[i].cost);
   }
   // The fused rows differ from the plain ones (both parts take effect).
   EvaluationOptions plain = o;

@@ -106,6 +106,7 @@ void prepare_retriever(const RetrievalCorpus& c, Retriever& R, const EvaluationO
   if (w.strict_distinction) R.need_strict(w.k2 ? all_scales : k1_scales);
   if (w.likelihood) R.need_likelihood(w.k2 ? all_scales : k1_scales, &raw);
   if (w.k2 || o.settings.sqrt_descriptors) R.need_norms();
+  if (o.settings.calibrate) R.need_calibration(w.k2 ? all_scales : k1_scales);
 }
 
 void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOptions& o, const EvaluationInputs& in,

@@ -140,6 +140,19 @@ Result<RegionMatcher> RegionMatcher::build(TargetPoints targets, const MatcherOp
       return Status(ErrorCode::invalid_argument, "matcher: target weights must be empty or one per target point");
     for (float w : t.weight)
       if (!(w >= 0) || !std::isfinite(w)) return Status(ErrorCode::invalid_argument, "matcher: target weights must be finite and >= 0");
+    const bool calibrated = !t.scale_weight.empty();
+    if (calibrated && (t.scale_weight.size() != t.desc.size() || t.alt_weight.size() != t.desc.size() ||
+                       t.alt_mesh.size() != t.desc.size()))
+      return Status(ErrorCode::invalid_argument, "matcher: scale weights must be empty or one list per scale");
+    for (std::size_t s = 0; calibrated && s < t.desc.size(); ++s) {
+      const bool used = std::find(m.o.scales.begin(), m.o.scales.end(), s) != m.o.scales.end();
+      if (used && (t.scale_weight[s].size() != m.M || t.alt_weight[s].size() != m.M || t.alt_mesh[s].size() != m.M))
+        return Status(ErrorCode::invalid_argument, "matcher: scale weights of scale " + std::to_string(s) + " must be one per target point");
+      for (std::size_t j = 0; used && j < m.M; ++j)
+        if (!(t.scale_weight[s][j] >= 0) || !std::isfinite(t.scale_weight[s][j]) || !(t.alt_weight[s][j] >= 0) ||
+            !std::isfinite(t.alt_weight[s][j]))
+          return Status(ErrorCode::invalid_argument, "matcher: scale weights must be finite and >= 0");
+    }
     if (!t.label.empty() && t.label.size() != m.n)
       return Status(ErrorCode::invalid_argument, "matcher: target labels must be empty or one per target");
     const QueryFocus& f = m.o.focus;
@@ -200,6 +213,12 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
     }
     const std::size_t keep = std::min(m.o.candidates, P);
     const std::vector<float>& tw = m.t.weight;
+    // Target point j's multiplier of its scale-s distances (TargetPoints::scale_weight).
+    const bool calibrated = !m.t.scale_weight.empty();
+    auto scale_weight = [&](std::size_t s, std::size_t j) -> float {
+      if (!calibrated) return 1.0f;
+      return m.t.alt_mesh[s][j] == skip ? m.t.alt_weight[s][j] : m.t.scale_weight[s][j];
+    };
 
     if (m.o.search == CandidateSearch::exhaustive) {
       // The costs of target points [j0, j0 + Mb) against every query point, summed over
@@ -215,10 +234,11 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           for (std::size_t j = 0; j < Mb; ++j) {
             float* row = out + j * P;
             const float* g = gram.data() + j * P;
+            const float w = scale_weight(s, j0 + j);
             if (first)
-              for (std::size_t i = 0; i < P; ++i) row[i] = l2_from_gram(tn[j], qn[i], g[i]);
+              for (std::size_t i = 0; i < P; ++i) row[i] = w * l2_from_gram(tn[j], qn[i], g[i]);
             else
-              for (std::size_t i = 0; i < P; ++i) row[i] += l2_from_gram(tn[j], qn[i], g[i]);
+              for (std::size_t i = 0; i < P; ++i) row[i] += w * l2_from_gram(tn[j], qn[i], g[i]);
           }
           first = false;
         }
@@ -341,8 +361,8 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           if (j == SIZE_MAX || m.target_of[j] == skip) continue;
           float c = 0;
           for (std::size_t s : m.o.scales)
-            c += l2_from_gram(qnorm[s][i], m.t.norm[s][j],
-                              cblas_sdot(int(dim), q.desc[s] + i * dim, 1, m.t.desc[s].data() + j * dim, 1));
+            c += scale_weight(s, j) * l2_from_gram(qnorm[s][i], m.t.norm[s][j],
+                                                   cblas_sdot(int(dim), q.desc[s] + i * dim, 1, m.t.desc[s].data() + j * dim, 1));
           hits[i * k + r] = {std::uint32_t(j), std::uint32_t(i), tw.empty() ? c : c * tw[j]};
         }
     });

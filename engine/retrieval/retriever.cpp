@@ -13,6 +13,7 @@
 #include "retrieval/retriever.h"
 #include "util/failure.h"
 #include "util/norms.h"
+#include "util/parallel.h"
 #include "util/random.h"
 #include "util/text.h"
 
@@ -112,6 +113,65 @@ void Retriever::need_norms() {
   }
 }
 
+void Retriever::need_calibration(const std::vector<std::size_t>& scales) {
+  calib_.resize(c_.S);
+  const std::size_t n = c_.n, R = c_.n * c_.P;
+  for (std::size_t s : scales) {
+    Calibration& cal = calib_[s];
+    if (!cal.w1.empty()) continue;
+    const std::vector<float>& prof = c_.prof.at(s);
+    if (prof.size() != R * n) fail(ErrorCode::internal, "calibration without the profiles of scale " + std::to_string(s));
+    std::vector<float> o1(R, kInfF), o2(R, kInfF);
+    cal.a1.assign(R, UINT32_MAX);
+    parallel_for(R, set_.threads, 256, [&](std::size_t b, std::size_t e, unsigned) {
+      for (std::size_t r = b; r < e; ++r) {
+        const int own = c_.labels[r / c_.P];
+        const float* row = prof.data() + r * n;
+        float d1 = kInfF, d2 = kInfF;
+        std::uint32_t a = UINT32_MAX;
+        for (std::size_t l = 0; l < n; ++l) {
+          if (c_.labels[l] < 0 || c_.labels[l] == own) continue;
+          const float d = row[l];
+          if (d < d1) {
+            d2 = d1;
+            d1 = d;
+            a = std::uint32_t(l);
+          } else if (d < d2) {
+            d2 = d;
+          }
+        }
+        o1[r] = d1;
+        o2[r] = d2;
+        cal.a1[r] = a;
+      }
+    });
+    std::vector<float> finite;
+    for (float v : o1)
+      if (std::isfinite(v)) finite.push_back(v);
+    double median = 1;
+    if (!finite.empty()) {
+      std::nth_element(finite.begin(), finite.begin() + std::ptrdiff_t(finite.size() / 2), finite.end());
+      median = finite[finite.size() / 2] > 0 ? finite[finite.size() / 2] : 1;
+    }
+    // A region with no other-class mesh keeps its distances (x 1); one at distance ~0 from
+    // another class (a duplicate) is weighted by at most 1000.
+    auto weight = [&](float o) { return std::isfinite(o) ? float(median / std::max(double(o), 1e-3 * median)) : 1.0f; };
+    cal.w1.resize(R);
+    cal.w2.resize(R);
+    for (std::size_t r = 0; r < R; ++r) {
+      cal.w1[r] = weight(o1[r]);
+      cal.w2[r] = weight(o2[r]);
+    }
+  }
+}
+
+float Retriever::calibration(std::size_t s, std::size_t r, std::size_t q) const {
+  if (!set_.calibrate) return 1.0f;
+  const Calibration& cal = calib_.at(s);
+  if (cal.w1.empty()) fail(ErrorCode::internal, "calibration of scale " + std::to_string(s) + " not computed");
+  return q != SIZE_MAX && cal.a1[r] == q ? cal.w2[r] : cal.w1[r];
+}
+
 std::vector<std::uint32_t> Retriever::select(std::size_t t, Selection method, std::size_t K, Protocol protocol, std::size_t q,
                                              SelectionScratch& w, std::vector<double>* values) const {
   const std::size_t P = c_.P;
@@ -179,7 +239,10 @@ void Retriever::k1_from_profiles(std::size_t q, Selection method, Protocol proto
   for (std::size_t t = 0; t < c_.n; ++t) {
     if (t == q) continue;
     float best = kInfF;
-    for (std::uint32_t p : select(t, method, 1, protocol, q, w)) best = std::min(best, c_.prof[s1][(t * c_.P + p) * c_.n + q]);
+    for (std::uint32_t p : select(t, method, 1, protocol, q, w)) {
+      const std::size_t r = t * c_.P + p;
+      best = std::min(best, c_.prof[s1][r * c_.n + q] * calibration(s1, r, q));
+    }
     d[t] = best;
   }
 }
@@ -211,6 +274,10 @@ void Retriever::targets(const std::vector<std::vector<std::uint32_t>>& selected,
         if (!norm_.empty()) T.norm[s][T.start[t] + j] = norm_[s][r];
       }
   }
+  T.scale_weight.clear();
+  T.alt_weight.clear();
+  T.alt_mesh.clear();
+  if (set_.calibrate) calibrate_targets(selected, mo.scales, T);
   T.points.resize(M);
   for (std::size_t t = 0; t < n; ++t)
     for (std::size_t j = 0; j < selected[t].size(); ++j) {
@@ -218,6 +285,32 @@ void Retriever::targets(const std::vector<std::vector<std::uint32_t>>& selected,
       T.points[T.start[t] + j] = point(c_.centres[r], c_.normals[r], c_.radius[t]);
     }
   if (values && set_.target_weight > 0) T.weight = target_weights(*values, set_.target_weight);
+}
+
+void Retriever::calibrate_targets(const std::vector<std::vector<std::uint32_t>>& selected, const std::vector<std::size_t>& scales,
+                                  TargetPoints& T) const {
+  const std::size_t n = c_.n;
+  std::vector<std::size_t> start(n + 1, 0);
+  for (std::size_t t = 0; t < n; ++t) start[t + 1] = start[t] + selected[t].size();
+  const std::size_t top = scales.empty() ? 0 : *std::max_element(scales.begin(), scales.end()) + 1;
+  const std::size_t S = std::max(top, T.desc.size());
+  T.scale_weight.assign(S, {});
+  T.alt_weight.assign(S, {});
+  T.alt_mesh.assign(S, {});
+  for (std::size_t s : scales) {
+    const Calibration& cal = calib_.at(s);
+    if (cal.w1.empty()) fail(ErrorCode::internal, "calibration of scale " + std::to_string(s) + " not computed");
+    T.scale_weight[s].resize(start[n]);
+    T.alt_weight[s].resize(start[n]);
+    T.alt_mesh[s].resize(start[n]);
+    for (std::size_t t = 0; t < n; ++t)
+      for (std::size_t j = 0; j < selected[t].size(); ++j) {
+        const std::size_t r = t * c_.P + selected[t][j], at = start[t] + j;
+        T.scale_weight[s][at] = cal.w1[r];
+        T.alt_weight[s][at] = cal.w2[r];
+        T.alt_mesh[s][at] = cal.a1[r];
+      }
+  }
 }
 
 std::vector<float> Retriever::target_weights(const std::vector<std::vector<double>>& values, double w) {

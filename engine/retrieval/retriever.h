@@ -71,6 +71,13 @@ class Retriever {
   void need_strict(const std::vector<std::size_t>& scales);
   void need_likelihood(const std::vector<std::size_t>& scales, const std::vector<std::vector<float>>* raw = nullptr);
   void need_norms();
+  // The other-class calibration of these scales (RetrievalSettings::calibrate), from the
+  // profiles: per region its two smallest distances to meshes of another class, the mesh of
+  // the smallest, and each scale's median of the smallest.
+  void need_calibration(const std::vector<std::size_t>& scales);
+  // Region r's multiplier of its scale-s distances with corpus mesh q left out (SIZE_MAX:
+  // none): the scale's median / r's distance to its nearest other-class mesh other than q.
+  float calibration(std::size_t s, std::size_t r, std::size_t q) const;
   void set_saliency(std::vector<double> s) { saliency_ = std::move(s); }
   void set_seed(std::uint64_t seed) { set_.seed = seed; }
   const RetrievalSettings& settings() const { return set_; }
@@ -102,6 +109,11 @@ class Retriever {
   void targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T,
                const std::vector<std::vector<double>>* values = nullptr) const;
 
+  // T's scale weights (TargetPoints::scale_weight, alt_weight, alt_mesh) for these selected
+  // regions at these scales, from need_calibration(); targets in corpus order.
+  void calibrate_targets(const std::vector<std::vector<std::uint32_t>>& selected, const std::vector<std::size_t>& scales,
+                         TargetPoints& T) const;
+
   // 1 - w x distinction per selected region (1 where it has none).
   static std::vector<float> target_weights(const std::vector<std::vector<double>>& values, double w);
 
@@ -111,6 +123,11 @@ class Retriever {
   std::vector<StrictScale> strict_;
   std::vector<std::vector<double>> mahal_;
   std::vector<std::vector<float>> norm_;  // [scale] n x P (need_norms)
+  struct Calibration {
+    std::vector<float> w1, w2;       // n x P: the multiplier by the nearest, second nearest other-class mesh
+    std::vector<std::uint32_t> a1;   // n x P: the nearest other-class mesh (UINT32_MAX: none)
+  };
+  std::vector<Calibration> calib_;  // [scale] (need_calibration)
   std::vector<double> saliency_;          // n x P, at the region centres
 };
 

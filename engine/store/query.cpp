@@ -140,6 +140,7 @@ std::string target_set_selection(const RetrievalQuery& o, const detail::Paramete
   if (o.k == 1) k << "scale " << number_text(ps.scales[detail::scale_index(ps, o.settings.k1_scale)]);
   else k << (o.settings.max_over_scales ? "best scale" : "all scales");
   k << "; spacing " << number_text(o.settings.spacing) << "; regions " << o.settings.max_regions << "; seed " << o.settings.seed;
+  if (o.settings.calibrate) k << "; calibrated";
   return k.str();
 }
 
@@ -148,7 +149,8 @@ std::string target_set_selection(const RetrievalQuery& o, const detail::Paramete
 // selected afresh then). One pass, each blob copied once, straight into the matcher's arrays
 // (reserved for `most` regions per target: no reallocation).
 std::optional<TargetSet> read_target_set(const detail::Connection& db, const TargetSetKey& key, const std::vector<std::int64_t>& ids,
-                                         std::size_t P, std::size_t dim, std::size_t most, const std::vector<std::size_t>& scales) {
+                                         std::size_t P, std::size_t dim, std::size_t most, const std::vector<std::size_t>& scales,
+                                         bool calibrated) {
   Statement head = db.prepare(detail::statement("target_set_of"));
   head.bind(1, key.ps).bind(2, key.classification).bind(3, key.selection);
   if (!head.step()) return std::nullopt;
@@ -165,6 +167,11 @@ std::optional<TargetSet> read_target_set(const detail::Connection& db, const Tar
   T.points.reserve(n * most);
   T.desc.assign(top + 1, {});
   T.norm.assign(top + 1, {});
+  if (calibrated) {
+    T.scale_weight.assign(top + 1, {});
+    T.alt_weight.assign(top + 1, {});
+    T.alt_mesh.assign(top + 1, {});
+  }
   for (std::size_t s : scales) {
     T.desc[s].reserve(n * most * dim);
     detail::advise_huge_pages(T.desc[s].data(), n * most * dim * sizeof(float));
@@ -180,6 +187,25 @@ std::optional<TargetSet> read_target_set(const detail::Connection& db, const Tar
     if (regions.size() != k * sizeof(std::uint32_t) || k > most || scores.size() != k * sizeof(double) ||
         points.size() != 6 * k * sizeof(float) || desc.size() != S * k * dim * sizeof(float) || norms.size() != S * k * sizeof(float))
       return std::nullopt;
+    if (calibrated && k > 0) {
+      // Per scale: k multipliers, k alternative multipliers, k nearest other-class targets.
+      if (s.type(6) != SQLITE_BLOB) return std::nullopt;
+      const auto cal = s.blob(6);
+      if (cal.size() != 3 * S * k * sizeof(float)) return std::nullopt;
+      const float* w = reinterpret_cast<const float*>(cal.data());
+      const std::uint32_t* a = reinterpret_cast<const std::uint32_t*>(cal.data());
+      for (std::size_t x = 0; x < S; ++x) {
+        const std::size_t at = 3 * x * k;
+        for (std::size_t j = 0; j < k; ++j) {
+          if (!(w[at + j] >= 0) || !std::isfinite(w[at + j]) || !(w[at + k + j] >= 0) || !std::isfinite(w[at + k + j]) ||
+              (a[at + 2 * k + j] >= n && a[at + 2 * k + j] != UINT32_MAX))
+            return std::nullopt;
+          T.scale_weight[scales[x]].push_back(w[at + j]);
+          T.alt_weight[scales[x]].push_back(w[at + k + j]);
+          T.alt_mesh[scales[x]].push_back(a[at + 2 * k + j]);
+        }
+      }
+    }
     set.selected[t].resize(k);
     set.values[t].resize(k);
     T.start[t + 1] = T.start[t] + k;
@@ -230,7 +256,7 @@ void write_target_set(detail::Connection& db, const TargetSetKey& key, const std
       .bind(3, std::int64_t(kTargetSetsKept))
       .run();
   Statement put = db.prepare(detail::statement("put_target_set_mesh"));
-  std::vector<float> points, desc, norms;
+  std::vector<float> points, desc, norms, cal;
   for (std::size_t t = 0; t < ids.size(); ++t) {
     const std::size_t first = T.start[t], k = T.start[t + 1] - first;
     points.clear();
@@ -252,6 +278,24 @@ void write_target_set(detail::Connection& db, const TargetSetKey& key, const std
     put.bind_blob(5, points.data(), points.size() * sizeof(float));
     put.bind_blob(6, desc.data(), desc.size() * sizeof(float));
     put.bind_blob(7, norms.data(), norms.size() * sizeof(float));
+    if (T.scale_weight.empty()) {
+      put.bind_null(8);
+    } else {
+      cal.clear();
+      for (std::size_t s : scales) {
+        const float* w1 = T.scale_weight[s].data() + first;
+        const float* w2 = T.alt_weight[s].data() + first;
+        const std::uint32_t* a1 = T.alt_mesh[s].data() + first;
+        cal.insert(cal.end(), w1, w1 + k);
+        cal.insert(cal.end(), w2, w2 + k);
+        for (std::size_t j = 0; j < k; ++j) {
+          float bits;
+          std::memcpy(&bits, a1 + j, sizeof bits);
+          cal.push_back(bits);
+        }
+      }
+      put.bind_blob(8, cal.data(), cal.size() * sizeof(float));
+    }
     put.run();
   }
   tx.commit();
@@ -275,6 +319,11 @@ TargetSet select_target_set(detail::Connection& db, bool writable, const Corpus&
   set.values.resize(c.n);
   for (std::size_t t = 0; t < c.n; ++t) set.selected[t] = R.select(t, o.method, o.k, Protocol::paper, SIZE_MAX, w, &set.values[t]);
   TargetPoints& T = set.targets;
+  if (o.settings.calibrate) {
+    R.need_calibration(mo.scales);
+    T.desc.assign(c.S, {});
+    R.calibrate_targets(set.selected, mo.scales, T);
+  }
   T.dim = c.dim;
   T.start.assign(c.n + 1, 0);
   for (std::size_t t = 0; t < c.n; ++t) T.start[t + 1] = T.start[t] + set.selected[t].size();
@@ -322,7 +371,7 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   LoadWhat header;
   header.regions = false;
   header.scores = false;
-  header.run = o.method == Selection::distinction;
+  header.run = o.method == Selection::distinction || o.settings.calibrate;  // calibration reads the run's profiles
   Corpus c = load_corpus(db, path, o.parameter_set, o.classification, header);
   auto out = std::make_unique<PreparedRetrieval::Impl>();
   PreparedRetrieval::Impl& p = *out;
@@ -348,13 +397,14 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   key.corpus_sha256 = sha256_text(p.fingerprint);
   key.run_id = c.run_id;
   const std::size_t most = o.settings.max_regions == 0 ? c.P : std::min(c.P, o.settings.max_regions);
-  std::optional<TargetSet> set = read_target_set(db, key, c.ids, c.P, c.dim, most, mo.scales);
+  std::optional<TargetSet> set = read_target_set(db, key, c.ids, c.P, c.dim, most, mo.scales, o.settings.calibrate);
   p.from_target_set = set.has_value();
   if (!set) {
     // Select afresh: every region (and, for distinction, its stored score) of every target.
     LoadWhat what;
     what.descriptors = o.method == Selection::likelihood || o.settings.predicted_weight > 0;
     what.scores = o.method == Selection::distinction;
+    what.profiles = o.settings.calibrate;
     c = load_corpus(db, path, o.parameter_set, o.classification, what);
     set = select_target_set(db, writable, c, o, mo);
     // Stored if the write lock is free now (detail::try_write_derived): never waited for.

@@ -75,6 +75,12 @@ struct RetrievalSettings {
   // Targets without a valid K-match are costed by the fallback (MatcherOptions::fallback)
   // instead of ranking last in index order.
   bool fallback = true;
+  // Other-class calibration (docs/retrieval.md "Calibrated distances"): a target region's
+  // descriptor distance at each scale is divided by its distance to the closest mesh of
+  // another class (from the stored profiles; the query itself left out), times that scale's
+  // median of those, so a query counts as close to a region when it is closer than the
+  // region's nearest other-class mesh, not merely close in descriptor units.
+  bool calibrate = true;
   // Fusion with the global shape: a target's distance becomes cost / median cost + w x
   // centroid distance / median centroid distance (medians over the query's targets).
   double centroid_weight = 0.5;
@@ -92,10 +98,11 @@ struct RetrievalSettings {
 
   // The paper's selection and matching without this project's additions (no fallback, no
   // fusion): the default configuration before the fused one.
-  // as_plain(): these settings with the three additions (fallback, both fusions) turned off.
+  // as_plain(): these settings with the four additions (calibration, fallback, both fusions) turned off.
   RetrievalSettings as_plain() const {
     RetrievalSettings s = *this;
     s.fallback = false;
+    s.calibrate = false;
     s.centroid_weight = 0;
     s.predicted_weight = 0;
     return s;

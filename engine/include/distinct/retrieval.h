@@ -266,6 +266,13 @@ struct TargetPoints {
   // more distinctive target region; per target its class (the query focus needs them).
   std::vector<float> weight;
   std::vector<int> label;
+  // Optional, per scale (empty: none at that scale): a multiplier of each point's descriptor
+  // distance at that scale before the scales are summed, `scale_weight[s][j]`, except when
+  // the match call's `skip` is `alt_mesh[s][j]`, then `alt_weight[s][j]` (the other-class
+  // calibration, RetrievalSettings::calibrate: the nearest other-class mesh of a target
+  // region may be the query itself, which a leave-one-out query must not see).
+  std::vector<std::vector<float>> scale_weight, alt_weight;
+  std::vector<std::vector<std::uint32_t>> alt_mesh;
 };
 
 // What a match() call did besides the costs.
