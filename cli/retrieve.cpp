@@ -350,6 +350,9 @@ void add_query(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(std::size_t(1), std::size_t(64)));
   cmd->add_option("--top", a->q.top, "Results shown (0: all)")->capture_default_str();
   cmd->add_flag("--json", a->json, "Print the results as JSON");
+  cmd->add_flag("--allow-stale", a->q.allow_stale,
+                "Serve from the newest distinction run even when stale (scores as last computed; meshes added since "
+                "unscored); default: a stale run is an error naming `distinct recompute`");
   cmd->add_flag_function(
       "--fused",
       [a](std::int64_t) {

@@ -162,6 +162,37 @@ TEST_CASE("similar_regions and retrieve refuse bad arguments with SQL errors") {
   // A stale run is an error, never served: a relabel makes the distinction stale.
   REQUIRE(db->relabel("kinds", "s0", "cup").ok());
   CHECK(error_of(*db, "SELECT * FROM retrieve('s1')").find("stale") != std::string::npos);
+  CHECK(error_of(*db, "SELECT * FROM retrieve('s1', 3, 5, 'distinction', NULL, 2)").find("stale must be 0 or 1") != std::string::npos);
+  CHECK(error_of(*db, "SELECT * FROM retrieve('s1', 3, 5, 'distinction', NULL, 0)").find("stale") != std::string::npos);
+  // ... unless the query asks for stale results: the stale run's scores, as Database::retrieve
+  // serves them with allow_stale (and as named columns).
+  RetrievalQuery q;
+  q.top = 5;
+  q.allow_stale = true;
+  const RetrievalReport expect = db->retrieve("s1", q).value();
+  for (const std::string sql : {"SELECT rank, mesh, cost FROM retrieve('s1', 3, 5, 'distinction', NULL, 1)",
+                                "SELECT rank, mesh, cost FROM retrieve WHERE query = 's1' AND top = 5 AND stale = 1"}) {
+    const QueryResult r = db->query(sql).value();
+    REQUIRE(r.rows.size() == expect.results.size());
+    for (std::size_t j = 0; j < r.rows.size(); ++j) {
+      CHECK(r.rows[j][1].text == expect.results[j].mesh);
+      CHECK(r.rows[j][2].real == doctest::Approx(expect.results[j].cost));
+    }
+  }
+  q.allow_stale = false;
+  CHECK(db->retrieve("s1", q).status().code() == ErrorCode::stale);
+  // A mesh added since the run: allowed stale, it is a target whose regions have no score.
+  REQUIRE(db->recompute().ok());
+  std::filesystem::create_directories(dir.path / "late");
+  REQUIRE(write_off(synth::example("mug").value(), (dir.path / "late" / "late.off").string()).ok());
+  IngestOptions same;
+  same.points = 8;
+  same.scales = std::vector<double>{0.5, 1.0};
+  REQUIRE(db->ingest({(dir.path / "late").string()}, same).value().added == 1);
+  REQUIRE(db->relabel("kinds", "late", "cup").ok());
+  CHECK(error_of(*db, "SELECT * FROM retrieve('s1')").find("stale") != std::string::npos);
+  const QueryResult late = db->query("SELECT count(*) FROM retrieve('s1', 3, 0, 'distinction', NULL, 1) WHERE mesh = 'late'").value();
+  CHECK(late.rows[0][0].integer == 1);
 }
 
 TEST_CASE("retrieve ranks as Database::retrieve does, and sees a changed database") {

@@ -528,10 +528,10 @@ int similar_column(sqlite3_vtab_cursor* cursor, sqlite3_context* ctx, int column
 int retrieve_connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vtab** out, char**) {
   return connect_table(db, aux, out,
                        "CREATE TABLE x(rank INTEGER, mesh TEXT, class TEXT, cost REAL, query HIDDEN, k_points HIDDEN,"
-                       " top HIDDEN, method HIDDEN, classification HIDDEN)");
+                       " top HIDDEN, method HIDDEN, classification HIDDEN, stale HIDDEN)");
 }
 
-int retrieve_best_index(sqlite3_vtab*, sqlite3_index_info* info) { return best_index(info, 4, 5, 1); }
+int retrieve_best_index(sqlite3_vtab*, sqlite3_index_info* info) { return best_index(info, 4, 6, 1); }
 
 int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc, sqlite3_value** argv) {
   auto* k = reinterpret_cast<Cursor*>(cursor);
@@ -542,7 +542,7 @@ int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc
     set_error(&t->base, "retrieve: " + why);
     return SQLITE_ERROR;
   };
-  const std::vector<sqlite3_value*> a = arguments(mask, 5, argc, argv);
+  const std::vector<sqlite3_value*> a = arguments(mask, 6, argc, argv);
   if (sqlite3_value_type(a[0]) != SQLITE_TEXT) return fail("the query must be a mesh name (text)");
   const std::string mesh = reinterpret_cast<const char*>(sqlite3_value_text(a[0]));
   std::string why;
@@ -559,14 +559,18 @@ int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc
     method = reinterpret_cast<const char*>(sqlite3_value_text(a[3]));
     if (!parse_selection(method, query.method)) return fail("no selection method named '" + method + "'");
   }
-  if (a[4]) {
+  if (a[4] && sqlite3_value_type(a[4]) != SQLITE_NULL) {  // NULL: the only one
     if (sqlite3_value_type(a[4]) != SQLITE_TEXT) return fail("classification must be text (a classification's name)");
     query.classification = reinterpret_cast<const char*>(sqlite3_value_text(a[4]));
   }
+  std::int64_t stale = 0;
+  if (!integer_arg(a[5], "stale", stale, why)) return fail(why);
+  if (stale != 0 && stale != 1) return fail("stale must be 0 or 1, not " + std::to_string(stale));
+  query.allow_stale = stale == 1;
   Context& c = *t->context;
   Database* db = database(c, why);
   if (!db) return fail(why);
-  const std::string key = method + " " + std::to_string(k_points) + " " + query.classification;
+  const std::string key = method + " " + std::to_string(k_points) + " " + std::to_string(stale) + " " + query.classification;
   auto it = c.retrievals.find(key);
   if (it == c.retrievals.end()) {
     RetrievalQuery prepared_for = query;

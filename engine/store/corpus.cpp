@@ -43,13 +43,13 @@ HsdOptions hsd_options(const std::string& kind, const std::string& json) {
   return o;
 }
 
-// The classification's exact dcg run, failing unless it is fresh.
+// The classification's exact dcg run, failing unless it is fresh (or stale ones are allowed).
 detail::RunRow fresh_run(const detail::Connection& db, const std::string& db_path, std::int64_t ps,
-                         const detail::ClassificationInfo& cf) {
+                         const detail::ClassificationInfo& cf, bool allow_stale) {
   const std::vector<detail::RunRow> runs = detail::runs_for(db, ps, cf.id, "dcg", "exact");
   const std::string fix = "run `distinct recompute " + db_path + " --classification " + cf.name + "` (exact, not --approx)";
   if (runs.empty()) fail(ErrorCode::not_found, "no exact distinction of classification '" + cf.name + "': " + fix);
-  if (runs.front().state != "fresh")
+  if (runs.front().state != "fresh" && !allow_stale)
     fail(ErrorCode::stale, "the distinction of classification '" + cf.name + "' is " + runs.front().state + ": " + fix);
   return runs.front();
 }
@@ -118,7 +118,7 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
   for (int l : c.labels) ++c.class_size[std::size_t(l)];
   const std::size_t m = ranked.size(), n = c.n, P = c.P;
   if (what.scores || what.run) {
-    const detail::RunRow run = fresh_run(db, db_path, c.ps.id, cf);
+    const detail::RunRow run = fresh_run(db, db_path, c.ps.id, cf, what.allow_stale);
     c.run_id = run.id;
     c.run_computed_at = run.computed_at;
   }
@@ -152,9 +152,12 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
         if (it == regions.row_of.end() || scale >= c.S || row_of_ranked[it->second] == SIZE_MAX) continue;
         c.score[scale][row_of_ranked[it->second]] = s.type(2) == SQLITE_NULL ? kNaN : s.real(2);
       }
-      for (const auto& v : c.score)
-        for (double x : v)
-          if (x == detail::kAbsent) fail(ErrorCode::stale, "distinction scores are missing for some regions: " + fix);
+      for (auto& v : c.score)
+        for (double& x : v)
+          if (x == detail::kAbsent) {
+            if (!what.allow_stale) fail(ErrorCode::stale, "distinction scores are missing for some regions: " + fix);
+            x = kNaN;  // a mesh added since the (stale) run: unscored
+          }
     }
   }
   if (what.descriptors) {

@@ -41,6 +41,8 @@ struct Corpus : RetrievalCorpus {
 // classification's exact distinction is fresh (and note its id), as `scores` does.
 struct LoadWhat {
   bool regions = true, profiles = false, descriptors = false, scores = true, run = false;
+  // Accept the newest exact run when stale (RetrievalQuery::allow_stale): absent scores are NaN.
+  bool allow_stale = false;
 };
 
 // The corpus of parameter set ps_id (0: the only one) and a classification (empty: the only

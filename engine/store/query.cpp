@@ -372,6 +372,7 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   header.regions = false;
   header.scores = false;
   header.run = o.method == Selection::distinction || o.settings.calibrate;  // calibration reads the run's profiles
+  header.allow_stale = o.allow_stale;
   Corpus c = load_corpus(db, path, o.parameter_set, o.classification, header);
   auto out = std::make_unique<PreparedRetrieval::Impl>();
   PreparedRetrieval::Impl& p = *out;
@@ -405,6 +406,7 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
     what.descriptors = o.method == Selection::likelihood || o.settings.predicted_weight > 0;
     what.scores = o.method == Selection::distinction;
     what.profiles = o.settings.calibrate;
+    what.allow_stale = o.allow_stale;
     c = load_corpus(db, path, o.parameter_set, o.classification, what);
     set = select_target_set(db, writable, c, o, mo);
     // Stored if the write lock is free now (detail::try_write_derived): never waited for.
@@ -450,7 +452,7 @@ void check_prepared(const detail::Connection& db, const void* owner, const Prepa
   const std::string again = "prepare it again (distinct query reads the store afresh each time)";
   if (p.run_id != 0) {
     const std::vector<detail::RunRow> runs = detail::runs_for(db, p.ps.id, p.classification_id, "dcg", "exact");
-    if (runs.empty() || runs.front().id != p.run_id || runs.front().state != "fresh")
+    if (runs.empty() || runs.front().id != p.run_id || (runs.front().state != "fresh" && !p.o.allow_stale))
       fail(ErrorCode::stale, "the distinction of classification '" + p.classification +
                                  "' it selected by has changed since the retrieval was prepared: " + again);
   }

@@ -165,6 +165,10 @@ struct RetrievalQuery {
   // cost a one-off query centroid descriptors of every target and every target's descriptors
   // (docs/retrieval.md "Retrieval": 12 s instead of 0.7 s on the PSB subset), so they are asked for.
   RetrievalSettings settings = RetrievalSettings::plain();
+  // Serve from the classification's newest exact run even when it is stale (a relabel, an
+  // added or removed mesh since): its scores as last computed, regions of meshes added since
+  // unscored (chosen after every scored one). Off: a stale run is an ErrorCode::stale error.
+  bool allow_stale = false;
 };
 
 struct RetrievalMatchPair {
