@@ -350,11 +350,89 @@ TEST_CASE("bug 10: a damaged page is reported by status and stops ingest and rec
     REQUIRE_FALSE(r.ok());
     CHECK(r.status().code() == ErrorCode::corruption);
     CHECK(r.status().message().find("nothing was written") != std::string::npos);
+    // (Recompute checks only what it writes: the next test.)
+  }
+  CHECK(found);
+}
+
+TEST_CASE("recompute checks the trees it writes and the freelist before writing, not the whole file") {
+  ScratchDir dir("distinct_hardening_partial_check");
+  write_shape(dir / "a.off", "sphere");
+  write_shape(dir / "b.off", "torus");
+  write_shape(dir / "c.off", "box");
+  const std::string path = dir / "d.db";
+  {
+    auto db = open_db(path);
+    REQUIRE(db->ingest({dir / "a.off", dir / "b.off", dir / "c.off"}, small()).ok());
+    REQUIRE(db->relabel("k", "a", "round", true).ok());
+    REQUIRE(db->relabel("k", "b", "round").ok());
+    REQUIRE(db->relabel("k", "c", "square").ok());
+    REQUIRE(db->recompute().ok());
+    REQUIRE(db->relabel("k", "c", "round").ok());  // the next recompute rewrites scores
+  }
+  raw_sql(path, "PRAGMA journal_mode = DELETE");
+  const std::string clean = file_bytes(path);
+  const std::size_t page = 16384;
+  // Pages of one table, by SQLite's dbstat (1-based page numbers).
+  auto pages_of = [&](const std::string& table) {
+    std::vector<std::size_t> out;
+    sqlite3* h = nullptr;
+    REQUIRE(sqlite3_open(path.c_str(), &h) == SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    REQUIRE(sqlite3_prepare_v2(h, ("SELECT pageno FROM dbstat WHERE name = '" + table + "' AND pagetype = 'leaf'").c_str(), -1,
+                               &st, nullptr) == SQLITE_OK);
+    while (sqlite3_step(st) == SQLITE_ROW) out.push_back(std::size_t(sqlite3_column_int64(st, 0)));
+    sqlite3_finalize(st);
+    sqlite3_close(h);
+    return out;
+  };
+  // 1. A damaged page of the scores: found before anything is written, the file unchanged.
+  bool found = false;
+  for (std::size_t p : pages_of("distinctions")) {
+    std::string copy = clean;
+    copy[(p - 1) * page + 7] = char(copy[(p - 1) * page + 7] ^ 0xff);
+    { std::ofstream(path, std::ios::binary | std::ios::trunc) << copy; }
+    auto db = Database::open(path, {});
+    if (!db.ok() || (*db)->status().value().damage.empty()) continue;
+    found = true;
+    Result<RecomputeReport> rc = (*db)->recompute();
+    REQUIRE_FALSE(rc.ok());
+    CHECK(rc.status().code() == ErrorCode::corruption);
+    CHECK(rc.status().message().find("nothing was written") != std::string::npos);
+    db->reset();
+    // The run was not updated: it still has the classification version before the relabel.
+    sqlite3* h = nullptr;
+    REQUIRE(sqlite3_open(path.c_str(), &h) == SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    REQUIRE(sqlite3_prepare_v2(h, "SELECT r.classification_version < c.version FROM distinction_runs r JOIN classifications c "
+                                  "ON c.id = r.classification_id", -1, &st, nullptr) == SQLITE_OK);
+    REQUIRE(sqlite3_step(st) == SQLITE_ROW);
+    CHECK(sqlite3_column_int(st, 0) == 1);
+    sqlite3_finalize(st);
+    sqlite3_close(h);
+    break;
+  }
+  CHECK(found);
+  // 2. A damaged freelist (the header's first trunk page pointing at a page in use).
+  {
+    std::string copy = clean;
+    const std::size_t in_use = pages_of("distinctions").front();
+    for (int k = 0; k < 4; ++k) copy[32 + std::size_t(k)] = char((in_use >> (8 * (3 - k))) & 0xff);
+    copy[36] = copy[37] = copy[38] = 0;
+    copy[39] = 1;
+    { std::ofstream(path, std::ios::binary | std::ios::trunc) << copy; }
+    auto db = Database::open(path, {}).value();
     Result<RecomputeReport> rc = db->recompute();
     REQUIRE_FALSE(rc.ok());
     CHECK(rc.status().code() == ErrorCode::corruption);
+    CHECK(rc.status().message().find("freelist") != std::string::npos);
   }
-  CHECK(found);
+  // 3. Sound trees: the recompute runs (the whole-file check is status's).
+  {
+    { std::ofstream(path, std::ios::binary | std::ios::trunc) << clean; }
+    auto db = Database::open(path, {}).value();
+    CHECK(db->recompute().ok());
+  }
 }
 
 TEST_CASE("a stored triangle that refers past the vertices is corruption when read back, not a wild read") {

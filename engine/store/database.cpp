@@ -23,34 +23,55 @@ void Database::Impl::require_writable() const {
   if (read_only) fail(ErrorCode::invalid_argument, path + ": opened read-only");
 }
 
-std::vector<std::string> Database::Impl::damage() const {
+namespace detail {
+
+std::vector<std::string> damage(const Connection& db, const std::vector<std::string>& tables) {
   std::vector<std::string> problems;
-  Statement s = prepare("quick_check");
-  while (s.step()) {
-    const std::string row = s.text(0);
-    if (row == "ok") continue;
-    // Rows may hold several lines, headed "*** in database main ***": one problem per line.
-    std::size_t start = 0;
-    while (start < row.size()) {
-      std::size_t end = row.find('\n', start);
-      if (end == std::string::npos) end = row.size();
-      std::string line = row.substr(start, end - start);
-      while (!line.empty() && (line.back() == ' ' || line.back() == '\r')) line.pop_back();
-      if (!line.empty() && !line.starts_with("*** in database")) problems.push_back(std::move(line));
-      start = end + 1;
-    }
+  std::vector<Statement> checks;
+  if (tables.empty()) {
+    checks.push_back(db.prepare(statement("quick_check")));
+  } else {
+    // PRAGMA quick_check(T) walks T and its indexes; naming sqlite_schema adds the freelist
+    // (tried: a freelist pointing at a page in use is reported then, not with another T).
+    // The names are the engine's own tables, never user input.
+    checks.push_back(db.prepare("PRAGMA quick_check(sqlite_schema)"));
+    for (const std::string& t : tables) checks.push_back(db.prepare("PRAGMA quick_check(" + t + ")"));
   }
+  for (Statement& s : checks)
+    while (s.step()) {
+      const std::string row = s.text(0);
+      if (row == "ok") continue;
+      // Rows may hold several lines, headed "*** in database main ***": one problem per line.
+      std::size_t start = 0;
+      while (start < row.size()) {
+        std::size_t end = row.find('\n', start);
+        if (end == std::string::npos) end = row.size();
+        std::string line = row.substr(start, end - start);
+        while (!line.empty() && (line.back() == ' ' || line.back() == '\r')) line.pop_back();
+        if (!line.empty() && !line.starts_with("*** in database")) problems.push_back(std::move(line));
+        start = end + 1;
+      }
+    }
   return problems;
 }
 
-void Database::Impl::require_undamaged() const {
-  const std::vector<std::string> problems = damage();
+void fail_if_damaged(const std::string& path, const std::vector<std::string>& problems) {
   if (problems.empty()) return;
   std::string text;
   for (const std::string& p : problems) text += (text.empty() ? "" : "; ") + p;
   fail(ErrorCode::corruption, path + ": the database is damaged (" + text +
                                   "); nothing was written. Recover what is readable with `sqlite3 " + path +
                                   " .recover`, or restore a copy");
+}
+
+}  // namespace detail
+
+std::vector<std::string> Database::Impl::damage(const std::vector<std::string>& tables) const {
+  return detail::damage(*db, tables);
+}
+
+void Database::Impl::require_undamaged(const std::vector<std::string>& tables) const {
+  detail::fail_if_damaged(path, damage(tables));
 }
 
 std::int64_t Database::Impl::classification_id(const std::string& name, bool create, const std::string& source) {

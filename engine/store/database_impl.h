@@ -11,6 +11,14 @@
 
 namespace distinct {
 
+namespace detail {
+// PRAGMA quick_check of the whole file, or with `tables` of the schema tree, the freelist and
+// each named table with its indexes (what a write into them can reach): the problems found.
+std::vector<std::string> damage(const Connection& db, const std::vector<std::string>& tables = {});
+// Fails with corruption naming the problems (none: returns).
+void fail_if_damaged(const std::string& path, const std::vector<std::string>& problems);
+}  // namespace detail
+
 struct Database::Impl {
   std::unique_ptr<detail::Connection> db;
   std::string path;
@@ -23,9 +31,12 @@ struct Database::Impl {
   void require_writable() const;
   // PRAGMA quick_check (every page and index entry, not the index-to-table correspondence):
   // the problems found, empty when the file is sound. ~0.7 s per GB in the page cache.
-  std::vector<std::string> damage() const;
-  // Fails with corruption (naming the problems) before a write into a damaged file.
-  void require_undamaged() const;
+  // With `tables`: only the schema tree and the freelist (quick_check(sqlite_schema)) and
+  // each named table with its indexes, i.e. what a write into those tables can reach.
+  std::vector<std::string> damage(const std::vector<std::string>& tables = {}) const;
+  // Fails with corruption (naming the problems) before a write into a damaged file (or, with
+  // `tables`, into damaged trees among them or a damaged freelist).
+  void require_undamaged(const std::vector<std::string>& tables = {}) const;
   // Id of the classification `name`, created (version 1) if absent and `create`; 0 if absent.
   std::int64_t classification_id(const std::string& name, bool create, const std::string& source = "");
   // Id of class `name` in classification `cf`, created at the root if absent.

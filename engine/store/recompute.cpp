@@ -19,6 +19,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <future>
 
 #include "distinct/profile_runner.h"
@@ -41,7 +42,11 @@ namespace {
 
 class Recompute {
  public:
-  Recompute(detail::Connection& db, const RecomputeOptions& o) : db_(db), o_(o) {}
+  // check (if given): the damage in the named tables' trees, the schema or the freelist
+  // (detail::damage), on a connection of its own: the first check runs beside the run's
+  // reads and ranking and is awaited before the first write.
+  using Check = std::function<std::vector<std::string>(const std::vector<std::string>& tables)>;
+  Recompute(detail::Connection& db, const RecomputeOptions& o, Check check) : db_(db), o_(o), check_(std::move(check)) {}
 
   Result<RecomputeReport> run() {
     if (!(o_.sigma > 0) || !std::isfinite(o_.sigma)) return Status(ErrorCode::invalid_argument, "sigma must be positive");
@@ -49,12 +54,18 @@ class Recompute {
       return Status(ErrorCode::invalid_argument, "--neighbors and --checks must be positive");
     resolve();
     if (meshes_.size() < 2) return report_;
+    // The integrity check covers what this run can write, not the whole file (at 907 meshes
+    // the profiles are 2.2 GB of 3.5 and a relabel writes none of them): the run, its scores
+    // and maps, the ANN tables when approximate; the profiles just before pairs are stored.
+    std::vector<std::string> tables{"distinction_runs", "distinctions", "vertex_maps"};
+    if (o_.approximate) tables.insert(tables.end(), {"ann_indexes", "ann_neighbor_lists", "ann_removed_points"});
     // A run computed from these very inputs is the answer: nothing is read or computed (its
     // scores came from fresh profiles; profiles missing since are computed when next needed).
-    if (run_is_fresh()) {
+    if (run_is_fresh(tables)) {
       report_.scores_were_fresh = true;
       return report_;
     }
+    if (check_) checked_ = std::async(std::launch::async, check_, tables);
     const auto t_prof = Clock::now();
     std::vector<std::vector<double>> scores(ps_.scales.size());
     if (!o_.approximate && !rerank_relabelled()) {
@@ -68,6 +79,7 @@ class Recompute {
     report_.profile_seconds = seconds_since(t_prof) - early_score_seconds_;
     const auto t_score = Clock::now();
     if (regions_.ids.empty()) regions_ = detail::read_regions(db_, ps_, meshes_);
+    await_check();
     if (o_.approximate)
       if (Status s = approximate_scores(scores); !s.ok()) return s;
     if (Status s = write_run(scores); !s.ok()) return s;
@@ -123,8 +135,12 @@ class Recompute {
     report_.profile_read_seconds += seconds_since(t_stored);
     const std::vector<std::size_t> d = detail::pair_cover(fresh, m, dirty);
     fresh = {};
-    if (!d.empty())
+    if (!d.empty()) {
+      await_check();
+      if (check_ && !profiles_checked_) detail::fail_if_damaged(db_.path(), check_({"profiles"}));
+      profiles_checked_ = true;
       if (Status st = compute_profiles(scale, d, dirty, prof); !st.ok()) return st;
+    }
     const auto t_score = Clock::now();
     Result<std::vector<double>> exact = distinctions(prof, m, row_mesh_, labels_, o_.measure, o_.threads);
     if (!exact.ok()) return exact.status();
@@ -283,8 +299,15 @@ class Recompute {
     return true;
   }
 
+  // Fails if the check started in run() found damage (waits for it; once).
+  void await_check() {
+    if (!checked_.valid()) return;
+    detail::fail_if_damaged(db_.path(), checked_.get());
+  }
+
   // Nothing to do: the stored run has the same inputs and method and all its scores.
-  bool run_is_fresh() {
+  // (`tables`: what to check before recording the labels of a run of an earlier schema.)
+  bool run_is_fresh(const std::vector<std::string>& tables) {
     const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
     if (!run) return false;
     const detail::RunInputs& in = run->inputs;
@@ -293,7 +316,10 @@ class Recompute {
       return false;
     if (detail::run_score_count(db_, run->id) != meshes_.size() * ps_.points * scale_idx_.size()) return false;
     // A run of an earlier schema: its labels are the current ones (the version is the same).
-    if (in.labels.empty()) detail::set_run_labels(db_, run->id, inputs_.labels);
+    if (in.labels.empty()) {
+      if (check_) detail::fail_if_damaged(db_.path(), check_(tables));
+      detail::set_run_labels(db_, run->id, inputs_.labels);
+    }
     return true;
   }
 
@@ -530,6 +556,9 @@ class Recompute {
 
   detail::Connection& db_;
   const RecomputeOptions& o_;
+  Check check_;
+  std::future<std::vector<std::string>> checked_;  // the first check, running beside the reads
+  bool profiles_checked_ = false;
   RecomputeReport report_;
   // Inputs.
   detail::ParameterSetInfo ps_;
@@ -556,11 +585,16 @@ class Recompute {
 Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
   return detail::guarded([&]() -> Result<RecomputeReport> {
     impl_->require_writable();
-    if (options.check_integrity) impl_->require_undamaged();
     detail::Connection& db = *impl_->db;
     // Recompute reads the whole profile table (and all descriptors) per scale.
     const detail::ScopedMmap mapped(db, options.memory_map);
-    return Recompute(db, options).run();
+    Recompute::Check check;
+    if (options.check_integrity)
+      check = [path = impl_->path](const std::vector<std::string>& tables) {
+        const detail::Connection own(path, false, true);
+        return detail::damage(own, tables);
+      };
+    return Recompute(db, options, std::move(check)).run();
   });
 }
 

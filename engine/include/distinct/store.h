@@ -194,7 +194,10 @@ struct RecomputeOptions {
   int checks = 1024;                // FLANN leaves visited per query (recall vs time)
   AnnParams ann;
   unsigned threads = 2;
-  bool check_integrity = true;      // PRAGMA quick_check before writing: corruption if damaged
+  // PRAGMA quick_check of what the run writes before writing it (the schema and freelist, the
+  // run's tables, the profiles before pairs are stored): corruption if damaged. Damage
+  // elsewhere in the file is left to `status` / Database::status(check), which reads every page.
+  bool check_integrity = true;
   std::function<void(const RecomputeProgress&)> progress;
   // Who computes the exact profiles' chunks (distinct/profile_runner.h); null: this process.
   // Not owned; distinct-mpi passes its MPI runner. Approximate runs do not use it.
