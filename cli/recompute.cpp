@@ -56,7 +56,8 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
   add_threads_option(*cmd, a->threads, "Threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_flag("--no-check", a->no_check,
-                "Skip reading every page for damage before writing (PRAGMA quick_check, ~1 s per GB cached)");
+                "Skip the damage check of what recompute writes (PRAGMA quick_check of the schema, freelist, the run's tables and, "
+                "when pairs are stored, the profiles)");
   cmd->callback([a, &exit_code, runner] {
     auto db = open_or_report(a->db, "recompute");
     if (!db) {
