@@ -424,11 +424,13 @@ class PyDatabase {
     return out;
   }
 
-  py::list retrieve(const py::object& what, std::size_t k, std::size_t top, const std::string& classification) {
+  py::list retrieve(const py::object& what, std::size_t k, std::size_t top, const std::string& classification,
+                    bool allow_stale) {
     RetrievalQuery q;
     q.k = k;
     q.top = top;
     q.classification = classification;
+    q.allow_stale = allow_stale;
     Result<RetrievalReport> r = Status(ErrorCode::internal, "unset");
     if (py::isinstance<py::str>(what)) {
       const std::string name = what.cast<std::string>();
@@ -581,6 +583,7 @@ PYBIND11_MODULE(_distinct, m) {
            py::arg("K") = std::vector<std::size_t>{1, 3}, py::arg("protocol") = "both", py::arg("classification") = "",
            py::arg("seeds") = 1, "Leave-one-out retrieval, the rows of `distinct eval --json` (statistics in percent)")
       .def("retrieve", &PyDatabase::retrieve, py::arg("query"), py::arg("k") = 3, py::arg("top") = 10,
-           py::arg("classification") = "",
-           "The database ranked for a mesh name or (vertices, triangles): [(mesh, class, cost)], as `distinct query`");
+           py::arg("classification") = "", py::arg("allow_stale") = false,
+           "The database ranked for a mesh name or (vertices, triangles): [(mesh, class, cost)], as `distinct query` "
+           "(allow_stale: rank by a stale distinction run, as `distinct query --allow-stale`)");
 }

@@ -123,6 +123,9 @@ def test_write_side_relabel_stale_and_remove(demo, tmp_path):
         assert e.value.code == "stale"
         stale = db.region_scores("mug_00", scale=0.5, allow_stale=True)
         assert stale.shape == (16,)
+        with pytest.raises(distinct.StaleError):
+            db.retrieve("chair_00", k=3, top=3)
+        assert len(db.retrieve("chair_00", k=3, top=3, allow_stale=True)) == 3
         assert db.recompute()["scores_written"] > 0
         assert db.run("mug_00", scale=0.5)["fresh"]
         assert db.remove(["mug_00"]) == 1
