@@ -64,6 +64,19 @@ void raw_sql(const std::string& path, const std::string& sql) {
   REQUIRE_MESSAGE(rc == SQLITE_OK, msg);
 }
 
+// The first column of every row of `sql` on `path`, as integers, through a plain connection.
+std::vector<std::int64_t> raw_integers(const std::string& path, const std::string& sql) {
+  std::vector<std::int64_t> out;
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  REQUIRE(sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK);
+  while (sqlite3_step(st) == SQLITE_ROW) out.push_back(sqlite3_column_int64(st, 0));
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return out;
+}
+
 }  // namespace
 
 TEST_CASE("bug 1: a schema version outside 0..latest is refused and the file left unchanged") {
@@ -375,22 +388,14 @@ TEST_CASE("recompute checks the trees it writes and the freelist before writing,
   const std::size_t page = 16384;
   // Pages of one table, by SQLite's dbstat (1-based page numbers).
   auto pages_of = [&](const std::string& table) {
-    std::vector<std::size_t> out;
-    sqlite3* h = nullptr;
-    REQUIRE(sqlite3_open(path.c_str(), &h) == SQLITE_OK);
-    sqlite3_stmt* st = nullptr;
-    REQUIRE(sqlite3_prepare_v2(h, ("SELECT pageno FROM dbstat WHERE name = '" + table + "' AND pagetype = 'leaf'").c_str(), -1,
-                               &st, nullptr) == SQLITE_OK);
-    while (sqlite3_step(st) == SQLITE_ROW) out.push_back(std::size_t(sqlite3_column_int64(st, 0)));
-    sqlite3_finalize(st);
-    sqlite3_close(h);
-    return out;
+    return raw_integers(path, "SELECT pageno FROM dbstat WHERE name = '" + table + "' AND pagetype = 'leaf'");
   };
   // 1. A damaged page of the scores: found before anything is written, the file unchanged.
   bool found = false;
-  for (std::size_t p : pages_of("distinctions")) {
+  for (const std::int64_t p : pages_of("distinctions")) {
     std::string copy = clean;
-    copy[(p - 1) * page + 7] = char(copy[(p - 1) * page + 7] ^ 0xff);
+    const std::size_t at = std::size_t(p - 1) * page + 7;
+    copy[at] = char(copy[at] ^ 0xff);
     { std::ofstream(path, std::ios::binary | std::ios::trunc) << copy; }
     auto db = Database::open(path, {});
     if (!db.ok() || (*db)->status().value().damage.empty()) continue;
@@ -401,22 +406,15 @@ TEST_CASE("recompute checks the trees it writes and the freelist before writing,
     CHECK(rc.status().message().find("nothing was written") != std::string::npos);
     db->reset();
     // The run was not updated: it still has the classification version before the relabel.
-    sqlite3* h = nullptr;
-    REQUIRE(sqlite3_open(path.c_str(), &h) == SQLITE_OK);
-    sqlite3_stmt* st = nullptr;
-    REQUIRE(sqlite3_prepare_v2(h, "SELECT r.classification_version < c.version FROM distinction_runs r JOIN classifications c "
-                                  "ON c.id = r.classification_id", -1, &st, nullptr) == SQLITE_OK);
-    REQUIRE(sqlite3_step(st) == SQLITE_ROW);
-    CHECK(sqlite3_column_int(st, 0) == 1);
-    sqlite3_finalize(st);
-    sqlite3_close(h);
+    CHECK(raw_integers(path, "SELECT r.classification_version < c.version FROM distinction_runs r JOIN classifications c "
+                             "ON c.id = r.classification_id") == std::vector<std::int64_t>{1});
     break;
   }
   CHECK(found);
   // 2. A damaged freelist (the header's first trunk page pointing at a page in use).
   {
     std::string copy = clean;
-    const std::size_t in_use = pages_of("distinctions").front();
+    const std::size_t in_use = std::size_t(pages_of("distinctions").at(0));
     for (int k = 0; k < 4; ++k) copy[32 + std::size_t(k)] = char((in_use >> (8 * (3 - k))) & 0xff);
     copy[36] = copy[37] = copy[38] = 0;
     copy[39] = 1;

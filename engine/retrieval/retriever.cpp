@@ -145,14 +145,8 @@ void Retriever::need_calibration(const std::vector<std::size_t>& scales) {
         cal.a1[r] = a;
       }
     });
-    std::vector<float> finite;
-    for (float v : o1)
-      if (std::isfinite(v)) finite.push_back(v);
-    double median = 1;
-    if (!finite.empty()) {
-      std::nth_element(finite.begin(), finite.begin() + std::ptrdiff_t(finite.size() / 2), finite.end());
-      median = finite[finite.size() / 2] > 0 ? finite[finite.size() / 2] : 1;
-    }
+    std::vector<float> tmp;
+    const double median = median_except(o1.data(), R, SIZE_MAX, tmp);
     // A region with no other-class mesh keeps its distances (x 1); one at distance ~0 from
     // another class (a duplicate) is weighted by at most 1000.
     auto weight = [&](float o) { return std::isfinite(o) ? float(median / std::max(double(o), 1e-3 * median)) : 1.0f; };
@@ -165,10 +159,15 @@ void Retriever::need_calibration(const std::vector<std::size_t>& scales) {
   }
 }
 
+const Retriever::Calibration& Retriever::computed_calibration(std::size_t s) const {
+  if (s >= calib_.size() || calib_[s].w1.empty())
+    fail(ErrorCode::internal, "calibration of scale " + std::to_string(s) + " not computed");
+  return calib_[s];
+}
+
 float Retriever::calibration(std::size_t s, std::size_t r, std::size_t q) const {
   if (!set_.calibrate) return 1.0f;
-  const Calibration& cal = calib_.at(s);
-  if (cal.w1.empty()) fail(ErrorCode::internal, "calibration of scale " + std::to_string(s) + " not computed");
+  const Calibration& cal = computed_calibration(s);
   return q != SIZE_MAX && cal.a1[r] == q ? cal.w2[r] : cal.w1[r];
 }
 
@@ -298,8 +297,7 @@ void Retriever::calibrate_targets(const std::vector<std::vector<std::uint32_t>>&
   T.alt_weight.assign(S, {});
   T.alt_mesh.assign(S, {});
   for (std::size_t s : scales) {
-    const Calibration& cal = calib_.at(s);
-    if (cal.w1.empty()) fail(ErrorCode::internal, "calibration of scale " + std::to_string(s) + " not computed");
+    const Calibration& cal = computed_calibration(s);
     T.scale_weight[s].resize(start[n]);
     T.alt_weight[s].resize(start[n]);
     T.alt_mesh[s].resize(start[n]);

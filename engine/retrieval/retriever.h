@@ -128,6 +128,7 @@ class Retriever {
     std::vector<std::uint32_t> a1;   // n x P: the nearest other-class mesh (UINT32_MAX: none)
   };
   std::vector<Calibration> calib_;  // [scale] (need_calibration)
+  const Calibration& computed_calibration(std::size_t s) const;  // fails (internal) unless computed
   std::vector<double> saliency_;          // n x P, at the region centres
 };
 

@@ -319,17 +319,16 @@ TargetSet select_target_set(detail::Connection& db, bool writable, const Corpus&
   set.values.resize(c.n);
   for (std::size_t t = 0; t < c.n; ++t) set.selected[t] = R.select(t, o.method, o.k, Protocol::paper, SIZE_MAX, w, &set.values[t]);
   TargetPoints& T = set.targets;
-  if (o.settings.calibrate) {
-    R.need_calibration(mo.scales);
-    T.desc.assign(c.S, {});
-    R.calibrate_targets(set.selected, mo.scales, T);
-  }
   T.dim = c.dim;
   T.start.assign(c.n + 1, 0);
   for (std::size_t t = 0; t < c.n; ++t) T.start[t + 1] = T.start[t] + set.selected[t].size();
   const std::size_t M = T.start[c.n];
   T.desc.assign(c.S, {});
   for (std::size_t s : mo.scales) T.desc[s].resize(M * c.dim);
+  if (o.settings.calibrate) {
+    R.need_calibration(mo.scales);
+    R.calibrate_targets(set.selected, mo.scales, T);
+  }
   T.points.resize(M);
   Statement rd = db.prepare(detail::statement("region_descriptors"));
   for (std::size_t t = 0; t < c.n; ++t)
