@@ -15,7 +15,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     std::int64_t parameter_set = 0;
     std::vector<double> scales;
     double sigma = 0;
-    bool no_vertex_maps = false, json = false;
+    bool store_vertex_maps = false, no_vertex_maps = false, json = false;
     unsigned threads = 0;
     std::size_t chunk = 0;
     bool approx = false, no_mmap = false, no_check = false;
@@ -31,7 +31,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
   a->neighbors = defaults.neighbors;
   a->checks = defaults.checks;
   a->index = defaults.ann.kind == AnnParams::Kind::kdtree ? "kdtree" : "kmeans";
-  auto* cmd = app.add_subcommand("recompute", "Compute what is stale: distance profiles, distinctions, vertex maps");
+  auto* cmd = app.add_subcommand("recompute", "Compute what is stale: distance profiles, distinctions (and, if asked, stored vertex maps)");
   cmd->add_option("db", a->db, "Database file")->required();
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
   cmd->add_option("--parameter-set", a->parameter_set, "Parameter set id (default: the only one)");
@@ -40,7 +40,11 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
       ->capture_default_str()->check(CLI::IsMember({"dcg", "nn", "ft", "e"}));
   cmd->add_option("--sigma", a->sigma, "Vertex-map Gaussian sigma / mesh radius")->capture_default_str()
       ->check(CLI::Range(1e-6, 10.0));
-  cmd->add_flag("--no-vertex-maps", a->no_vertex_maps, "Skip vertex maps");
+  auto* store_maps = cmd->add_flag("--store-vertex-maps", a->store_vertex_maps,
+                                   "Also store the vertex maps in the vertex_maps table, for SQL readers (by default they "
+                                   "are computed when read: export, icons, viewer, the library's vertex_map)");
+  cmd->add_flag("--no-vertex-maps", a->no_vertex_maps, "Store no vertex maps (the default; they are computed when read)")
+      ->excludes(store_maps);
   cmd->add_option("--chunk-meshes", a->chunk, "Meshes of profile work per committed chunk")->capture_default_str()
       ->check(CLI::Range(std::size_t(1), std::size_t(1) << 20));
   cmd->add_flag("--approx", a->approx,
@@ -70,7 +74,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     o.scales = a->scales;
     parse_measure(a->measure, o.measure);
     o.sigma = a->sigma;
-    o.vertex_maps = !a->no_vertex_maps;
+    o.store_vertex_maps = a->store_vertex_maps;
     o.threads = a->threads;
     o.chunk_meshes = a->chunk;
     o.approximate = a->approx;

@@ -86,6 +86,10 @@ endif()
 # FLANN's L2 functor: the bits must be those FLANN's search computed, so no FMA contraction
 # (which the compiler may apply differently where the functor is inlined).
 set_source_files_properties(ann/flann_index.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# Vertex maps: without -fno-trapping-math GCC does not if-convert the clamps of the weights'
+# exponent, and the weight loop ran scalar (~4x slower). No value changes (FP exceptions are
+# never enabled); not -ffast-math, which would fold the exponential's rounding away.
+set_source_files_properties(distinction/vertex_maps.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")
 set_source_files_properties(descriptor/spherical_harmonics.cpp retrieval/retriever.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
 
 # The loadable SQLite extension (sqlfn/extension.cpp): the SQL functions for the sqlite3

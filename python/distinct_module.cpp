@@ -353,14 +353,14 @@ class PyDatabase {
   std::size_t remove(const std::vector<std::string>& names) { return take(db().remove(names)); }
 
   py::dict recompute(const std::string& classification, bool approx, std::size_t neighbors, int checks, const std::string& measure,
-                     bool vertex_maps, unsigned threads, std::int64_t parameter_set) {
+                     bool store_vertex_maps, unsigned threads, std::int64_t parameter_set) {
     RecomputeOptions o;
     o.classification = classification;
     o.approximate = approx;
     o.neighbors = neighbors;
     o.checks = checks;
     o.measure = measure_of(measure);
-    o.vertex_maps = vertex_maps;
+    o.store_vertex_maps = store_vertex_maps;
     o.threads = threads;
     o.parameter_set = parameter_set;
     Result<RecomputeReport> r = [&] {
@@ -576,7 +576,7 @@ PYBIND11_MODULE(_distinct, m) {
            py::arg("create") = false)
       .def("remove", &PyDatabase::remove, py::arg("names"))
       .def("recompute", &PyDatabase::recompute, py::arg("classification") = "", py::arg("approx") = false,
-           py::arg("neighbors") = 256, py::arg("checks") = 1024, py::arg("measure") = "dcg", py::arg("vertex_maps") = true,
+           py::arg("neighbors") = 256, py::arg("checks") = 1024, py::arg("measure") = "dcg", py::arg("store_vertex_maps") = false,
            py::arg("threads") = 2, py::arg("parameter_set") = 0)
       .def("evaluate", &PyDatabase::evaluate,
            py::arg("methods") = std::vector<std::string>{"distinction", "random", "likelihood", "saliency", "centroid", "oracle"},

@@ -298,7 +298,6 @@ TEST_CASE("bug 9: a relabel into a mistyped classification is refused and an ide
   REQUIRE(first.ok());
   CHECK_FALSE(first->unchanged);
   RecomputeOptions ro;
-  ro.vertex_maps = false;
   REQUIRE(db->recompute(ro).ok());
   // Mistyped: refused, nothing created.
   Status typo = db->relabel("knids", "s0", "square");

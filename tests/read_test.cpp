@@ -4,10 +4,12 @@
 // database remembers the parameters it was made with.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 
+#include "distinct/distinction.h"
 #include "distinct/store.h"
 #include "distinct/synth.h"
 #include "scratch_dir.h"
@@ -147,13 +149,30 @@ TEST_CASE("scores and vertex maps read back as stored, with the run's freshness,
   RegionScores loner = db->region_scores("k6", q).value();
   for (const auto& v : loner.scores) CHECK_FALSE(v.has_value());
 
+  // Vertex maps are computed when read (none stored by default); a recompute that stores them
+  // stores the same bits, and reads then return the stored ones.
+  CHECK(db->query("SELECT count(*) FROM vertex_maps").value().rows[0][0].text == "0");
   StoredVertexMap vm = db->vertex_map("k2", q).value();
   CHECK(vm.values.size() == db->mesh("k2").value().mesh.vertices.size());
+  CHECK(std::count_if(vm.values.begin(), vm.values.end(), [](float x) { return std::isfinite(x) && x >= 0 && x <= 1; }) ==
+        std::ptrdiff_t(vm.values.size()));
+  {
+    RecomputeOptions store;
+    store.store_vertex_maps = true;
+    RecomputeReport stored = db->recompute(store).value();
+    CHECK_FALSE(stored.scores_were_fresh);  // the maps were missing: not fresh for a run that stores them
+    CHECK(stored.scores_written == 0);
+    CHECK(stored.vertex_maps_written == 7 * 2);
+    CHECK(db->recompute(store).value().scores_were_fresh);
+  }
   QueryResult blob = db->query("SELECT v.vertex_values FROM vertex_maps v JOIN meshes m ON m.id = v.mesh_id "
                                "WHERE m.name = 'k2' AND v.scale_index = 0").value();
   REQUIRE(blob.rows.size() == 1);
   REQUIRE(blob.rows[0][0].bytes.size() == vm.values.size() * sizeof(float));
   CHECK(std::memcmp(blob.rows[0][0].bytes.data(), vm.values.data(), blob.rows[0][0].bytes.size()) == 0);
+  const std::vector<float> again = db->vertex_map("k2", q).value().values;
+  REQUIRE(again.size() == vm.values.size());
+  CHECK(std::memcmp(again.data(), vm.values.data(), again.size() * sizeof(float)) == 0);
 
   // The shared colour range: quantiles of every rankable score of the run at that scale
   // (nearest rank), equal to sorting the stored rows by hand.
@@ -201,13 +220,24 @@ TEST_CASE("scores and vertex maps read back as stored, with the run's freshness,
   REQUIRE(db->recompute().ok());
   CHECK(db->region_scores("k2", q).value().run.fresh);
 
-  // A run without vertex maps has none to read.
+  // A run that stores no maps: computed when read, from that run's scores; a run without
+  // scores at the scale asked has no map.
   RecomputeOptions no_maps;
   no_maps.measure = Measure::nearest_neighbor;
-  no_maps.vertex_maps = false;
   REQUIRE(db->recompute(no_maps).ok());
   CHECK(db->region_scores("k2", other).ok());
-  CHECK(db->vertex_map("k2", other).status().code() == ErrorCode::not_found);
+  CHECK(db->query("SELECT count(*) FROM vertex_maps v JOIN distinction_runs r ON r.id = v.run_id WHERE r.measure = 'nn'")
+            .value().rows[0][0].text == "0");
+  {
+    const StoredVertexMap nn = db->vertex_map("k2", other).value();
+    const RegionScores rs = db->region_scores("k2", other).value();
+    std::vector<double> layer;
+    for (const auto& x : rs.scores) layer.push_back(x ? *x : std::nan(""));
+    const std::vector<float> by_hand =
+        vertex_map(db->mesh("k2").value().mesh, rs.centres, layer, 0.1 * db->mesh("k2").value().frame.radius_max).value();
+    REQUIRE(nn.values.size() == by_hand.size());
+    CHECK(std::memcmp(nn.values.data(), by_hand.data(), by_hand.size() * sizeof(float)) == 0);
+  }
 
   // Reads work on a database opened read-only.
   db.reset();

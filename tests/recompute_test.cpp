@@ -5,6 +5,7 @@
 #include <sqlite3.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <map>
 
@@ -91,10 +92,13 @@ std::unique_ptr<Database> create(const std::string& path) {
   return Database::open(path, o).value();
 }
 
+// Stores the vertex maps, which the tests here compare (by default they are computed when read:
+// "vertex maps computed when read ..." below).
 RecomputeOptions in(const std::string& classification) {
   RecomputeOptions o;
   o.classification = classification;
   o.chunk_meshes = 3;
+  o.store_vertex_maps = true;
   return o;
 }
 
@@ -187,6 +191,53 @@ TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel,
   // Vertex maps exist for every mesh and scale, and lie in [0, 1].
   QueryResult v = db->query("SELECT count(*), min(length(vertex_values)) FROM vertex_maps").value();
   CHECK(std::stoi(v.rows[0][0].text) == 2 * 9 * 2);
+}
+
+TEST_CASE("vertex maps computed when read after incremental steps are the stored maps of a run from scratch") {
+  Dir dir;
+  write_meshes(dir);
+  auto db = create(dir / "lazy.db");
+  std::vector<std::string> first;
+  for (int i = 0; i < 7; ++i) first.push_back(dir / ("s" + std::to_string(i) + ".off"));
+  db->ingest(first, small()).value();
+  db->classify("kinds", kinds({0, 1, 2, 3, 4, 5, 6})).value();
+  RecomputeOptions lazy;
+  lazy.chunk_meshes = 3;
+  CHECK(db->recompute(lazy).value().vertex_maps_written == 0);
+  // Stored once, then a run that stores none drops them (they would go stale unseen).
+  RecomputeOptions store = lazy;
+  store.store_vertex_maps = true;
+  CHECK(db->recompute(store).value().vertex_maps_written == 7 * 2);
+  db->ingest({dir / "s7.off", dir / "s8.off", dir / "s9.off"}, small()).value();
+  db->classify("kinds", kinds({0, 1, 2, 3, 4, 5, 6, 7, 8, 9})).value();
+  CHECK(db->recompute(lazy).value().vertex_maps_written == 0);
+  auto stored_maps = [](Database& d) { return d.query("SELECT count(*) FROM vertex_maps").value().rows[0][0].text; };
+  CHECK(stored_maps(*db) == "0");
+  db->remove({"s4"}).value();
+  REQUIRE(db->recompute(lazy).ok());
+  REQUIRE(db->relabel("kinds", "s2", "mug").ok());
+  REQUIRE(db->recompute(lazy).ok());
+  CHECK(stored_maps(*db) == "0");
+
+  auto scratch = create(dir / "scratch.db");
+  std::vector<std::string> all;
+  for (int i : {0, 1, 2, 3, 5, 6, 7, 8, 9}) all.push_back(dir / ("s" + std::to_string(i) + ".off"));
+  scratch->ingest(all, small()).value();
+  scratch->classify("kinds", kinds({0, 1, 2, 3, 5, 6, 7, 8, 9}, {{2, "mug"}})).value();
+  REQUIRE(scratch->recompute(store).ok());
+  CHECK(stored_maps(*scratch) == std::to_string(9 * 2));
+  std::size_t compared = 0;
+  for (int i : {0, 1, 2, 3, 5, 6, 7, 8, 9})
+    for (double scale : {0.5, 1.0}) {
+      ScoreQuery q;
+      q.scale = scale;
+      const std::string name = "s" + std::to_string(i);
+      const std::vector<float> computed = db->vertex_map(name, q).value().values, kept = scratch->vertex_map(name, q).value().values;
+      REQUIRE(computed.size() == kept.size());
+      CHECK(std::memcmp(computed.data(), kept.data(), computed.size() * sizeof(float)) == 0);
+      ++compared;
+    }
+  CHECK(compared == 9 * 2);
 }
 
 TEST_CASE("recompute refuses ambiguity and reports what cannot be ranked") {

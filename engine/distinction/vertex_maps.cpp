@@ -3,6 +3,7 @@
 // mesh radius in the paper. Several score layers (the scales) share one pass over the
 // weights; the exponential is a vectorizable single-precision polynomial.
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -44,9 +45,7 @@ inline float exp_nonpositive(float x) {
   p = p * r + 5.0000001201e-1f;
   p = p * r * r + r + 1.0f;
   const std::uint32_t bits = std::uint32_t(std::int32_t(n) + 127) << 23;
-  float scale;
-  std::memcpy(&scale, &bits, sizeof scale);
-  return p * scale;
+  return p * std::bit_cast<float>(bits);
 }
 
 }  // namespace
@@ -104,15 +103,24 @@ Result<std::vector<std::vector<float>>> vertex_maps(const Mesh& mesh, std::span<
   const double *px = cx.data(), *py = cy.data(), *pz = cz.data();
   double* pd = d2.data();
   float* pw = weight.data();
+  std::vector<float> offset(np, 0.0f), in_window(np, 0.0f);
+  float *po = offset.data(), *pm = in_window.data();
   std::vector<float> num(layers), den(layers);
   // Weighted average of `layer` (all layers when layer == layers) over the centres within the
   // window of `base`, weights exp(-(d2 - base) / 2 sigma^2).
+  // Two passes, each a loop that vectorizes (one mixing the double test and the float
+  // exponential did not: it ran scalar, ~80% of a recompute's vertex-map time): the offsets
+  // from the nearest in float and a 0/1 window mask, then the weights in float alone. Exactly
+  // the same numbers as one pass: a weight times 1 is itself, times 0 is 0.
   auto accumulate = [&](double base, std::size_t layer) {
     const double limit = base + window;
     for (std::size_t k = 0; k < np; ++k) {
-      const float x = std::max(-std::max(float(pd[k] - base), 0.0f) * inv, -87.0f);
-      const float w = exp_nonpositive(x);
-      pw[k] = pd[k] <= limit ? w : 0.0f;
+      po[k] = float(pd[k] - base);
+      pm[k] = pd[k] <= limit ? 1.0f : 0.0f;
+    }
+    for (std::size_t k = 0; k < np; ++k) {
+      const float x = std::max(-std::max(po[k], 0.0f) * inv, -87.0f);
+      pw[k] = exp_nonpositive(x) * pm[k];
     }
     const std::size_t first = layer == layers ? 0 : layer, last = layer == layers ? layers : layer + 1;
     for (std::size_t j = first; j < last; ++j) {

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
+#include "distinct/distinction.h"
 #include "store/database_impl.h"
 #include "store/schema.h"
 #include "store/tables.h"
@@ -255,13 +257,37 @@ Result<StoredVertexMap> Database::vertex_map(const std::string& mesh, const Scor
     v.run = src.run;
     Statement s = impl_->prepare("vertex_map_of");
     s.bind(1, v.run.run_id).bind(2, src.mesh).bind(3, std::int64_t(src.scale));
-    if (!s.step())
-      return Status(ErrorCode::not_found, mesh + ": no vertex map at scale " + std::to_string(src.ps.scales[src.scale]) +
-                                              " (recompute without --no-vertex-maps)");
-    const auto blob = s.blob(0);
-    if (blob.size() % sizeof(float) != 0) fail(ErrorCode::corruption, mesh + ": vertex map of a bad size");
-    v.values.resize(blob.size() / sizeof(float));
-    if (!blob.empty()) std::memcpy(v.values.data(), blob.data(), blob.size());
+    if (s.step()) {  // stored by a recompute with store_vertex_maps
+      const auto blob = s.blob(0);
+      if (blob.size() % sizeof(float) != 0) fail(ErrorCode::corruption, mesh + ": vertex map of a bad size");
+      v.values.resize(blob.size() / sizeof(float));
+      if (!blob.empty()) std::memcpy(v.values.data(), blob.data(), blob.size());
+      return v;
+    }
+    // Computed from the run's scores, as recompute computes the maps it stores (the same
+    // function, inputs and sigma: the same bits).
+    std::vector<std::int64_t> ids;
+    std::vector<Vec3> centres;
+    read_mesh_regions(*impl_->db, mesh, src.mesh, src.ps.id, ids, centres, nullptr);
+    std::vector<double> scores(ids.size(), std::numeric_limits<double>::quiet_NaN());
+    std::size_t rows = 0;
+    Statement sc = impl_->prepare("scores_of_mesh");
+    sc.bind(1, src.mesh).bind(2, src.ps.id).bind(3, v.run.run_id).bind(4, std::int64_t(src.scale));
+    while (sc.step()) {
+      const std::size_t p = std::size_t(sc.integer(0));
+      if (p < scores.size() && sc.type(1) != SQLITE_NULL) scores[p] = sc.real(1);
+      ++rows;
+    }
+    if (rows == 0)
+      return Status(ErrorCode::not_found, mesh + ": run " + std::to_string(v.run.run_id) + " has no scores at scale " +
+                                              std::to_string(src.ps.scales[src.scale]) + " (recompute it at that scale)");
+    Statement r = impl_->prepare("mesh_radius");
+    r.bind(1, src.mesh);
+    if (!r.step()) fail(ErrorCode::not_found, mesh + ": no such mesh");
+    const Mesh geometry = detail::read_geometry(*impl_->db, src.mesh, false);
+    Result<std::vector<float>> computed = distinct::vertex_map(geometry, centres, scores, v.run.sigma * r.real(0));
+    if (!computed.ok()) return computed.status();
+    v.values = std::move(*computed);
     return v;
   });
 }

@@ -9,7 +9,8 @@
 //                approx: the scale's FLANN index kept up to date (store/ann_store.cpp), the
 //                stored neighbour lists brought up to date with it (searched or merged,
 //                search_scale) and scored by neighbor_distinctions() (distinction/measures.cpp)
-//   vertex maps  distinction/vertex_maps.cpp (Sec. 3.4), for meshes with a changed score
+//   vertex maps  computed when read (store/read.cpp); stored only when asked, then for the
+//                meshes with a changed score (distinction/vertex_maps.cpp, Sec. 3.4)
 // This file only orders the stages and decides what is fresh: a profile pair while both
 // meshes' content hashes match; a run while its classification version, ranked meshes,
 // method and sigma match (a fresh run ends the recompute before anything is read). Profiles
@@ -305,7 +306,8 @@ class Recompute {
     detail::fail_if_damaged(db_.path(), checked_.get());
   }
 
-  // Nothing to do: the stored run has the same inputs and method and all its scores.
+  // Nothing to do: the stored run has the same inputs and method and all its scores (and
+  // maps, when they are to be stored).
   // (`tables`: what to check before recording the labels of a run of an earlier schema.)
   bool run_is_fresh(const std::vector<std::string>& tables) {
     const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
@@ -315,6 +317,12 @@ class Recompute {
         in.sigma != inputs_.sigma)
       return false;
     if (detail::run_score_count(db_, run->id) != meshes_.size() * ps_.points * scale_idx_.size()) return false;
+    // Maps asked to be stored and some missing (the run was computed without): written then.
+    if (o_.store_vertex_maps) {
+      const std::vector<std::size_t> have = detail::vertex_map_counts(db_, run->id, meshes_);
+      for (std::size_t n : have)
+        if (n != scale_idx_.size()) return false;
+    }
     // A run of an earlier schema: its labels are the current ones (the version is the same).
     if (in.labels.empty()) {
       if (check_) detail::fail_if_damaged(db_.path(), check_(tables));
@@ -489,15 +497,16 @@ class Recompute {
   }
 
   // Scores every computed scale and writes the run in one transaction: only the scores that
-  // changed, and the vertex maps of the meshes with a changed score (a relabel changes the
-  // rankings of the classes it moves a mesh between, so it rewrites those, not the database).
+  // changed, and (store_vertex_maps) the vertex maps of the meshes with a changed score (a
+  // relabel changes the rankings of the classes it moves a mesh between, so it rewrites those,
+  // not the database). Without store_vertex_maps every stored map of the run is dropped.
   Status write_run(std::vector<std::vector<double>>& scores) {
     detail::Transaction tx(db_);
     const std::optional<detail::StoredRun> stored = detail::find_run(db_, key_);
     const double old_sigma = stored ? stored->inputs.sigma : o_.sigma;
     const std::int64_t run = detail::upsert_run(db_, key_, inputs_, stored ? std::optional(stored->id) : std::nullopt);
     // Scales not computed now leave the run: the run's inputs no longer describe them.
-    if (stored) detail::drop_run_scales(db_, run, scale_idx_, o_.vertex_maps);
+    if (stored) detail::drop_run_scales(db_, run, scale_idx_, o_.store_vertex_maps);
     const std::vector<std::vector<double>> old =
         old_.empty() ? detail::read_run_scores(db_, run, ps_.scales.size(), scale_idx_, regions_, meshes_) : std::move(old_);
     detail::ScoreWriter writer(db_, run);
@@ -516,7 +525,7 @@ class Recompute {
       }
       if (o_.progress) o_.progress({"scores", si + 1, scale_idx_.size()});
     }
-    if (o_.vertex_maps) {
+    if (o_.store_vertex_maps) {
       const auto t_maps = Clock::now();
       if (Status s = write_vertex_maps(run, scores, changed); !s.ok()) return s;
       report_.vertex_map_seconds = seconds_since(t_maps);

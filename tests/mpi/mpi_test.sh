@@ -37,8 +37,8 @@ same() {
   echo "same: $a $b ($n profile rows, scores)"
 }
 
-serial() { "$distinct" recompute "$1" --chunk-meshes 2 >/dev/null; }
-ranks() { "${mpi[@]}" "$distinct_mpi" recompute "$1" --chunk-meshes 2 --threads 1; }
+serial() { "$distinct" recompute "$1" --chunk-meshes 2 --store-vertex-maps >/dev/null; }
+ranks() { "${mpi[@]}" "$distinct_mpi" recompute "$1" --chunk-meshes 2 --threads 1 --store-vertex-maps; }
 
 case $what in
 setup)

@@ -183,7 +183,11 @@ struct RecomputeOptions {
   std::vector<double> scales;       // scales to compute (values of the parameter set); empty: all
   Measure measure = Measure::dcg;   // the retrieval statistic that is the distinction
   double sigma = 0.1;               // vertex maps: Gaussian sigma as a fraction of radius_max
-  bool vertex_maps = true;
+  // Vertex maps (Sec. 3.4) are computed when read (Database::vertex_map), from the run's scores.
+  // With store_vertex_maps the run also keeps them in the vertex_maps table (for SQL readers),
+  // rewriting those of the meshes with a changed score; without it the run's stored maps are
+  // dropped (an add or remove changes most meshes' scores: rewriting every map was half of it).
+  bool store_vertex_maps = false;
   std::size_t chunk_meshes = 32;    // profile work committed per transaction
   bool memory_map = true;           // read the database through mmap (faster; see recompute.cpp)
   // Approximate distinction (docs/approximate.md "Approximate distinction"): rank meshes by each
@@ -214,7 +218,7 @@ struct RecomputeReport {
   // (region, scale) profile rows ranked now: all of them, but after a relabel only those of
   // the classes a mesh left or joined (the others cannot change; docs/measurements.md "Incremental steps").
   std::size_t rows_ranked = 0;
-  std::size_t vertex_maps_written = 0;  // (mesh, scale) vertex maps recomputed (meshes with a changed score)
+  std::size_t vertex_maps_written = 0;  // (mesh, scale) vertex maps stored (store_vertex_maps: meshes with a changed score)
   bool scores_were_fresh = false;   // nothing changed since the last recompute: nothing written
   double profile_seconds = 0, score_seconds = 0;
   // Where the profile time goes: reading descriptors, the distance kernel, writing profile rows
