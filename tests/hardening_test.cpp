@@ -362,6 +362,9 @@ TEST_CASE("bug 10: a damaged page is reported by status and stops ingest and rec
     REQUIRE_FALSE(r.ok());
     CHECK(r.status().code() == ErrorCode::corruption);
     CHECK(r.status().message().find("nothing was written") != std::string::npos);
+    // ... and true: the check (run beside describing) is awaited before the first write.
+    Result<QueryResult> c = db->query("SELECT count(*) FROM meshes WHERE name = 'c'");
+    if (c.ok()) CHECK(c->rows[0][0].text == "0");
     // (Recompute checks only what it writes: the next test.)
   }
   CHECK(found);

@@ -70,10 +70,6 @@ std::vector<std::string> Database::Impl::damage(const std::vector<std::string>& 
   return detail::damage(*db, tables);
 }
 
-void Database::Impl::require_undamaged(const std::vector<std::string>& tables) const {
-  detail::fail_if_damaged(path, damage(tables));
-}
-
 std::int64_t Database::Impl::classification_id(const std::string& name, bool create, const std::string& source) {
   Statement s = prepare("classification_by_name");
   s.bind(1, name);

@@ -34,9 +34,6 @@ struct Database::Impl {
   // With `tables`: only the schema tree and the freelist (quick_check(sqlite_schema)) and
   // each named table with its indexes, i.e. what a write into those tables can reach.
   std::vector<std::string> damage(const std::vector<std::string>& tables = {}) const;
-  // Fails with corruption (naming the problems) before a write into a damaged file (or, with
-  // `tables`, into damaged trees among them or a damaged freelist).
-  void require_undamaged(const std::vector<std::string>& tables = {}) const;
   // Id of the classification `name`, created (version 1) if absent and `create`; 0 if absent.
   std::int64_t classification_id(const std::string& name, bool create, const std::string& source = "");
   // Id of class `name` in classification `cf`, created at the root if absent.

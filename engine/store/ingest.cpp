@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <deque>
 #include <filesystem>
+#include <future>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -118,7 +119,18 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     const auto t0 = std::chrono::steady_clock::now();
     impl_->require_writable();
     if (Status s = validate(options.hsd); !s.ok()) return s;
-    if (options.check_integrity) impl_->require_undamaged();
+    // The damage check (PRAGMA quick_check of the whole file: at SHREC07 size it reads ~0.5 GB)
+    // runs on a read-only connection of its own while the meshes are read and described, and
+    // is awaited before the first write (and at the end, when nothing was written).
+    std::future<std::vector<std::string>> checked;
+    if (options.check_integrity)
+      checked = std::async(std::launch::async, [path = impl_->path] {
+        const detail::Connection own(path, false, true);
+        return detail::damage(own);
+      });
+    auto await_check = [&] {
+      if (checked.valid()) detail::fail_if_damaged(impl_->path, checked.get());
+    };
     IngestReport report;
     const Result<DescribeOptions> chosen = sampling_for(*impl_->db, options, report.parameter_sets_before);
     if (!chosen.ok()) return chosen.status();
@@ -382,6 +394,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
         case Action::duplicate: ++report.duplicates; report.notes.push_back(p.note); break;
         default:
           if (!tx) {
+            await_check();
             tx.emplace(db);
             // Another process may have created the set since it was looked up (the write
             // lock is ours now): use it rather than fail on its uniqueness.
@@ -415,6 +428,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
         throw;
       }
     });
+    await_check();
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return report;
   });
