@@ -97,6 +97,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
       std::cout << "{\"meshes\":" << r->meshes << ",\"pairs_computed\":" << r->pairs_computed
                 << ",\"pairs_reused\":" << r->pairs_reused << ",\"scores\":" << r->scores
                 << ",\"unrankable\":" << r->unrankable << ",\"scores_written\":" << r->scores_written << ",\"rows_ranked\":" << r->rows_ranked
+                << ",\"rows_rescored\":" << r->rows_rescored
                 << ",\"vertex_maps_written\":" << r->vertex_maps_written << ",\"scores_were_fresh\":" << (r->scores_were_fresh ? "true" : "false")
                 << ",\"profile_seconds\":" << r->profile_seconds << ",\"profile_read_seconds\":" << r->profile_read_seconds
                 << ",\"descriptor_read_seconds\":" << r->descriptor_read_seconds

@@ -176,16 +176,12 @@ DELETE FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2 AND mesh_i
 -- name: delete_mesh_profiles
 DELETE FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2 AND mesh_id = ?3;
 
--- A removed mesh's pairs, both ways, by primary-key lookups (profiles has no index on its
--- mesh columns; written so that the plan is SEARCH ... USING PRIMARY KEY, which a row-value
--- IN over all four columns is not): its own rows, then each other mesh's row of it.
+-- A removed mesh's own pairs, by primary-key lookups (profiles has no index on its mesh
+-- columns; written so that the plan is SEARCH ... USING PRIMARY KEY, which a row-value IN over
+-- all four columns is not). The other meshes' pairs to it: forget_removed_profiles.
 -- name: delete_profiles_from_mesh
 DELETE FROM profiles WHERE (parameter_set_id, scale_index) IN (SELECT ps.id, s.key FROM parameter_sets ps, json_each(ps.scales) s)
   AND mesh_id = ?1;
-
--- name: delete_profiles_to_mesh
-DELETE FROM profiles WHERE (parameter_set_id, scale_index) IN (SELECT ps.id, s.key FROM parameter_sets ps, json_each(ps.scales) s)
-  AND mesh_id IN (SELECT id FROM meshes) AND target_id = ?1;
 
 -- name: find_run
 SELECT id, classification_version, meshes_fingerprint, sigma, method, neighbors, labels FROM distinction_runs
@@ -412,3 +408,37 @@ DELETE FROM ann_removed_points WHERE id = ?1;
 
 -- name: drop_ann_removed_points
 DELETE FROM ann_removed_points WHERE parameter_set_id = ?1 AND scale_index = ?2;
+
+-- name: run_ranks_of
+SELECT mesh_id, scale_index, ranks FROM run_ranks WHERE run_id = ?1;
+
+-- name: put_run_ranks
+INSERT OR REPLACE INTO run_ranks (run_id, mesh_id, scale_index, ranks) VALUES (?1, ?2, ?3, ?4);
+
+-- name: delete_run_ranks
+DELETE FROM run_ranks WHERE run_id = ?1;
+
+-- name: drop_run_scale_ranks
+DELETE FROM run_ranks WHERE run_id = ?1 AND scale_index NOT IN (SELECT value FROM json_each(?2));
+
+-- name: insert_removed_mesh
+INSERT OR REPLACE INTO removed_meshes (mesh_id, content_hash) SELECT id, content_hash FROM meshes WHERE id = ?1;
+
+-- name: removed_meshes
+SELECT mesh_id, content_hash FROM removed_meshes ORDER BY mesh_id;
+
+-- The pairs of the ranked meshes to a removed mesh (PRIMARY KEY lookups per mesh, as
+-- delete_profiles_from_mesh).
+-- name: profiles_to_mesh
+SELECT mesh_id, mesh_hash, target_hash, distances FROM profiles
+WHERE parameter_set_id = ?1 AND scale_index = ?2 AND mesh_id IN (SELECT id FROM meshes) AND target_id = ?3;
+
+-- A removed mesh's pairs (those with its content; none while a mesh of that id and content is
+-- stored again), then its row.
+-- name: forget_removed_profiles
+DELETE FROM profiles WHERE (parameter_set_id, scale_index) IN (SELECT ps.id, s.key FROM parameter_sets ps, json_each(ps.scales) s)
+  AND mesh_id IN (SELECT id FROM meshes) AND target_id = ?1 AND target_hash = substr(?2, 1, 16)
+  AND NOT EXISTS (SELECT 1 FROM meshes WHERE id = ?1 AND content_hash = ?2);
+
+-- name: forget_removed_mesh
+DELETE FROM removed_meshes WHERE mesh_id = ?1;

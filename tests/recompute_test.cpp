@@ -193,6 +193,76 @@ TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel,
   CHECK(std::stoi(v.rows[0][0].text) == 2 * 9 * 2);
 }
 
+TEST_CASE("an added or removed mesh re-scores the regions of other classes from their stored class-mate ranks, as from scratch") {
+  Dir dir;
+  write_meshes(dir);
+  auto file = [&](int i) -> std::string { return dir / ("s" + std::to_string(i) + ".off"); };
+  auto db = create(dir / "ranks.db");
+  std::vector<std::string> first;
+  for (int i = 0; i < 7; ++i) first.push_back(file(i));
+  db->ingest(first, small()).value();  // mugs s0 s3 s6, cups s1 s4, tori s2 s5
+  db->classify("kinds", kinds({0, 1, 2, 3, 4, 5, 6})).value();
+  RecomputeOptions o;
+  o.chunk_meshes = 3;
+  RecomputeReport r = db->recompute(o).value();
+  CHECK(r.rows_ranked == 7 * 6 * 2);
+  CHECK(r.rows_rescored == 0);
+  CHECK(db->query("SELECT count(*) FROM run_ranks").value().rows[0][0].text == std::to_string(7 * 2));
+  // The same scores as a database of `meshes` recomputed from scratch (labelled: `labelled`),
+  // exactly.
+  int n = 0;
+  auto same_as_scratch = [&](const std::vector<int>& meshes, const std::vector<int>& labelled) {
+    auto scratch = create(dir / ("scratch" + std::to_string(n++) + ".db"));
+    std::vector<std::string> files;
+    for (int i : meshes) files.push_back(file(i));
+    scratch->ingest(files, small()).value();
+    scratch->classify("kinds", kinds(labelled)).value();
+    REQUIRE(scratch->recompute(o).ok());
+    const std::map<std::string, double> a = scores(*db, "kinds"), b = scores(*scratch, "kinds");
+    CHECK(a.size() == meshes.size() * 6 * 2);
+    CHECK(a == b);
+  };
+  // A cup joins: the cups' regions are ranked from their rows, every other region re-scored.
+  db->ingest({file(7)}, small()).value();
+  db->classify("kinds", kinds({0, 1, 2, 3, 4, 5, 6, 7})).value();
+  r = db->recompute(o).value();
+  CHECK(r.pairs_computed == 7 * 2 * 2);
+  CHECK(r.rows_ranked == 3 * 6 * 2);
+  CHECK(r.rows_rescored == 5 * 6 * 2);
+  same_as_scratch({0, 1, 2, 3, 4, 5, 6, 7}, {0, 1, 2, 3, 4, 5, 6, 7});
+  // A mug and a torus leave: nothing is ranked from profiles.
+  db->remove({"s3", "s5"}).value();
+  r = db->recompute(o).value();
+  CHECK(r.pairs_computed == 0);
+  CHECK(r.rows_ranked == 0);
+  CHECK(r.rows_rescored == 6 * 6 * 2);
+  same_as_scratch({0, 1, 2, 4, 6, 7}, {0, 1, 2, 4, 6, 7});
+  // One leaves and one joins in the same step; and a mesh without a class joins no list.
+  db->remove({"s0"}).value();
+  db->ingest({file(8), file(9)}, small()).value();
+  db->classify("kinds", kinds({1, 2, 4, 6, 7, 8})).value();
+  r = db->recompute(o).value();
+  CHECK(r.rows_ranked == 2 * 6 * 2);    // the tori s2, s8
+  CHECK(r.rows_rescored == 4 * 6 * 2);  // s1 s4 s6 s7
+  CHECK(r.unrankable == 6 * 2 + 6 * 2);  // s9, unclassified, and s6, the last mug
+  same_as_scratch({1, 2, 4, 6, 7, 8, 9}, {1, 2, 4, 6, 7, 8});
+  // Stored ranks that do not fit the run's classes are not trusted: that mesh is ranked.
+  REQUIRE(db->query("SELECT count(*) FROM run_ranks").ok());
+  {
+    sqlite3* raw = nullptr;
+    const std::string path = dir / "ranks.db";
+    REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
+    REQUIRE(sqlite3_exec(raw, "UPDATE run_ranks SET ranks = substr(ranks, 9) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's1')",
+                         nullptr, nullptr, nullptr) == SQLITE_OK);
+    sqlite3_close(raw);
+  }
+  db->remove({"s7"}).value();
+  r = db->recompute(o).value();
+  CHECK(r.rows_ranked == 1 * 6 * 2);  // s1
+  CHECK(r.rows_rescored == 4 * 6 * 2);
+  same_as_scratch({1, 2, 4, 6, 8, 9}, {1, 2, 4, 6, 8});
+}
+
 TEST_CASE("vertex maps computed when read after incremental steps are the stored maps of a run from scratch") {
   Dir dir;
   write_meshes(dir);
@@ -315,13 +385,15 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
     DROP TRIGGER regions_keep_indexed_descriptors;
     DROP TABLE ann_removed_points;
     DROP TABLE ann_neighbor_lists;
+    DROP TABLE run_ranks;
+    DROP TABLE removed_meshes;
     DELETE FROM schema_migrations WHERE version >= 6;
     PRAGMA user_version = 5;)";
   REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);
   sqlite3_close(raw);
 
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 12);
+  CHECK(db->schema_version() == 13);
   const QueryResult q = db->query("SELECT count(*), min(length(mesh_hash)), max(length(target_hash)) FROM profiles").value();
   CHECK(std::stoul(q.rows[0][0].text) == pairs);
   CHECK(q.rows[0][1].text == "16");
@@ -346,14 +418,23 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
   db->ingest({dir / "s2.off"}, replace).value();
   r = db->recompute(in("again")).value();
   CHECK(r.pairs_computed == 2 * 5 * 2);  // s2 against the other five, both ways, at two scales
-  // Removing a mesh deletes its pairs both ways (no foreign key cascades into profiles now).
+  // Removing a mesh deletes its own pairs (no foreign key cascades into profiles now); the
+  // others' pairs to it stay until the next recompute has taken it out of their lists.
   const std::string id = db->query("SELECT id FROM meshes WHERE name = 's3'").value().rows.at(0).at(0).text;
-  auto pairs_of = [&] {
-    return db->query("SELECT count(*) FROM profiles WHERE mesh_id = " + id + " OR target_id = " + id).value().rows[0][0].text;
+  auto pairs_of = [&](const char* column) {
+    return db->query(std::string("SELECT count(*) FROM profiles WHERE ") + column + " = " + id).value().rows[0][0].text;
   };
-  CHECK(pairs_of() == std::to_string(2 * 5 * 2));
+  CHECK(pairs_of("mesh_id") == std::to_string(5 * 2));
+  CHECK(pairs_of("target_id") == std::to_string(5 * 2));
   db->remove({"s3"}).value();
-  CHECK(pairs_of() == "0");
+  CHECK(pairs_of("mesh_id") == "0");
+  CHECK(pairs_of("target_id") == std::to_string(5 * 2));
+  CHECK(db->query("SELECT count(*) FROM removed_meshes").value().rows[0][0].text == "1");
+  r = db->recompute(in("again")).value();
+  CHECK(r.rows_rescored == 5 * 6 * 2);  // the five others, re-scored without their profile rows
+  CHECK(r.rows_ranked == 0);
+  CHECK(pairs_of("target_id") == "0");
+  CHECK(db->query("SELECT count(*) FROM removed_meshes").value().rows[0][0].text == "0");
   CHECK(db->query("SELECT count(*) FROM profiles").value().rows[0][0].text == std::to_string(4 * 5 * 2));
 }
 

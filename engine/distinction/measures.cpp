@@ -11,6 +11,7 @@
 
 #include "distinct/distinction.h"
 #include "distinct/retrieval.h"
+#include "distinction/relevant_ranks.h"
 #include "retrieval/strict.h"
 #include "util/parallel.h"
 
@@ -60,7 +61,9 @@ struct alignas(64) Ranker {  // one per worker, on its own cache line
 
   static std::uint64_t key(float d, std::size_t l) { return detail::rank_key(d, l); }
 
-  double score(std::span<const float> profile, std::size_t own, std::span<const int> labels, Measure measure) {
+  // With `mates` (c entries): each class-mate's distance bits and rank, in mesh order.
+  double score(std::span<const float> profile, std::size_t own, std::span<const int> labels, Measure measure,
+               detail::RelevantRank* mates = nullptr) {
     const int cls = labels[own];
     if (cls < 0) return std::numeric_limits<double>::quiet_NaN();
     relevant.clear();
@@ -71,6 +74,10 @@ struct alignas(64) Ranker {  // one per worker, on its own cache line
     }
     const std::size_t c = relevant.size(), n = c + others.size();
     if (c == 0) return std::numeric_limits<double>::quiet_NaN();
+    if (mates) {  // (pushed in index order)
+      order_.resize(c);
+      for (std::size_t j = 0; j < c; ++j) order_[j] = std::uint32_t(relevant[j]);
+    }
     std::sort(relevant.begin(), relevant.end());
     // ranks[j] = j + number of other meshes ahead of the j-th relevant one.
     ranks.assign(c, 0);
@@ -83,8 +90,16 @@ struct alignas(64) Ranker {  // one per worker, on its own cache line
       behind += ranks[j];
       ranks[j] = std::uint32_t(j + behind);
     }
+    if (mates)  // a key's low half is its mesh index; order_ holds the mates' indices ascending
+      for (std::size_t j = 0; j < c; ++j) {
+        const auto slot = std::lower_bound(order_.begin(), order_.end(), std::uint32_t(relevant[j])) - order_.begin();
+        mates[slot] = {std::uint32_t(relevant[j] >> 32), ranks[j]};
+      }
     return pick(score_relevant_ranks(ranks, n, c), measure);
   }
+
+ private:
+  std::vector<std::uint32_t> order_;
 };
 
 }  // namespace
@@ -111,6 +126,72 @@ Result<std::vector<double>> distinctions(std::span<const float> profiles, std::s
   });
   return out;
 }
+
+namespace detail {
+
+Result<std::vector<double>> distinctions_with_ranks(std::span<const float> profiles, std::size_t meshes,
+                                                    std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
+                                                    Measure measure, unsigned threads, std::vector<RelevantRank>& ranks,
+                                                    std::vector<std::size_t>& offsets) {
+  if (labels.size() != meshes || profiles.size() != row_mesh.size() * meshes)
+    return Status(ErrorCode::invalid_argument, "distinctions: profiles must be rows x meshes, with a label per mesh");
+  for (std::uint32_t l : row_mesh)
+    if (l >= meshes) return Status(ErrorCode::invalid_argument, "distinctions: a row's mesh is out of range");
+  // Class-mates per row: the labelled members of its mesh's class, less itself.
+  std::vector<std::size_t> class_count;
+  for (int l : labels)
+    if (l >= 0) {
+      if (std::size_t(l) >= class_count.size()) class_count.resize(std::size_t(l) + 1, 0);
+      ++class_count[std::size_t(l)];
+    }
+  const std::size_t rows = row_mesh.size();
+  offsets.assign(rows + 1, 0);
+  for (std::size_t i = 0; i < rows; ++i) {
+    const int cls = labels[row_mesh[i]];
+    offsets[i + 1] = offsets[i] + (cls < 0 ? 0 : class_count[std::size_t(cls)] - 1);
+  }
+  ranks.assign(offsets[rows], {});
+  std::vector<double> out(rows, std::numeric_limits<double>::quiet_NaN());
+  std::vector<Ranker> rankers(std::max(1u, threads));
+  detail::parallel_for(rows, threads, 256, [&](std::size_t begin, std::size_t end, unsigned w) {
+    for (std::size_t i = begin; i < end; ++i)
+      out[i] = rankers[w].score(profiles.subspan(i * meshes, meshes), row_mesh[i], labels, measure,
+                                offsets[i + 1] > offsets[i] ? ranks.data() + offsets[i] : nullptr);
+  });
+  return out;
+}
+
+double rescore(std::vector<RelevantRank>& mates, std::vector<std::int64_t>& mate_ids, std::span<const ListChange> leaving,
+               std::span<const ListChange> joining, std::size_t list_size, Measure measure) {
+  // (key, id) orders as the ranker's (key, mesh index): indices are in id order.
+  auto ahead = [](std::uint32_t ka, std::int64_t ia, std::uint32_t kb, std::int64_t ib) {
+    return ka < kb || (ka == kb && ia < ib);
+  };
+  std::size_t kept = 0;
+  for (std::size_t j = 0; j < mates.size(); ++j) {
+    bool gone = false;
+    std::uint32_t rank = mates[j].rank;
+    for (const ListChange& x : leaving) {
+      if (x.id == mate_ids[j]) gone = true;
+      else if (ahead(x.key, x.id, mates[j].key, mate_ids[j])) --rank;
+    }
+    if (gone) continue;
+    for (const ListChange& x : joining)
+      if (ahead(x.key, x.id, mates[j].key, mate_ids[j])) ++rank;
+    mates[kept] = {mates[j].key, rank};
+    mate_ids[kept] = mate_ids[j];
+    ++kept;
+  }
+  mates.resize(kept);
+  mate_ids.resize(kept);
+  if (kept == 0) return std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::uint32_t> ranks(kept);
+  for (std::size_t j = 0; j < kept; ++j) ranks[j] = mates[j].rank;
+  std::sort(ranks.begin(), ranks.end());
+  return pick(score_relevant_ranks(ranks, list_size, kept), measure);
+}
+
+}  // namespace detail
 
 Result<std::vector<double>> neighbor_distinctions(std::span<const std::uint32_t> neighbour_mesh, std::size_t k,
                                                   std::span<const std::uint32_t> row_mesh, std::span<const int> labels,

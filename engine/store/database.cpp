@@ -203,8 +203,10 @@ Result<std::size_t> Database::remove(const std::vector<std::string>& names) {
       if (!s.step()) return Status(ErrorCode::not_found, "no mesh named '" + name + "' (nothing was removed)");
       const std::int64_t id = s.integer(0);
       impl_->prepare("bump_classifications_of_mesh").bind(1, id).run();
+      // Its own profile rows go; the other meshes' pairs to it stay until the next exact
+      // recompute has taken it out of their regions' lists (removed_meshes, migration 0013).
       impl_->prepare("delete_profiles_from_mesh").bind(1, id).run();
-      impl_->prepare("delete_profiles_to_mesh").bind(1, id).run();
+      impl_->prepare("insert_removed_mesh").bind(1, id).run();
       impl_->prepare("delete_mesh").bind(1, id).run();
       ++removed;
     }

@@ -22,6 +22,10 @@
 #include <cstring>
 #include <functional>
 #include <future>
+#include <map>
+#include <numeric>
+#include <set>
+#include <unordered_map>
 
 #include "distinct/profile_runner.h"
 #include "distinction/pair_cover.h"
@@ -58,7 +62,7 @@ class Recompute {
     // The integrity check covers what this run can write, not the whole file (at 907 meshes
     // the profiles are 2.2 GB of 3.5 and a relabel writes none of them): the run, its scores
     // and maps, the ANN tables when approximate; the profiles just before pairs are stored.
-    std::vector<std::string> tables{"distinction_runs", "distinctions", "vertex_maps"};
+    std::vector<std::string> tables{"distinction_runs", "distinctions", "vertex_maps", "run_ranks", "removed_meshes"};
     if (o_.approximate) tables.insert(tables.end(), {"ann_indexes", "ann_neighbor_lists", "ann_removed_points"});
     // A run computed from these very inputs is the answer: nothing is read or computed (its
     // scores came from fresh profiles; profiles missing since are computed when next needed).
@@ -66,10 +70,20 @@ class Recompute {
       report_.scores_were_fresh = true;
       return report_;
     }
-    if (check_) checked_ = std::async(std::launch::async, check_, tables);
+    // Pairs will be stored when a ranked mesh is new to the run (or there is none): then the
+    // profiles are checked in the same pass, beside the reads (otherwise just before storing).
+    std::vector<std::string> first = tables;
+    if (!o_.approximate && meshes_new_to_run()) {
+      first.push_back("profiles");
+      profiles_checked_ = true;
+    }
+    if (check_) checked_ = std::async(std::launch::async, check_, first);
     const auto t_prof = Clock::now();
     std::vector<std::vector<double>> scores(ps_.scales.size());
-    if (!o_.approximate && !rerank_relabelled()) {
+    ranks_.assign(ps_.scales.size(), {});
+    if (!o_.approximate && !rerank_relabelled() && !rank_joined_left()) {
+      ranks_.assign(ps_.scales.size(), {});
+      report_.rows_ranked = report_.rows_rescored = 0;
       for (std::size_t scale : scale_idx_)
         if (Status s = update_profiles(scale); !s.ok()) return s;
     }
@@ -143,9 +157,15 @@ class Recompute {
       if (Status st = compute_profiles(scale, d, dirty, prof); !st.ok()) return st;
     }
     const auto t_score = Clock::now();
-    Result<std::vector<double>> exact = distinctions(prof, m, row_mesh_, labels_, o_.measure, o_.threads);
+    std::vector<detail::RelevantRank> mates;
+    std::vector<std::size_t> offsets;
+    Result<std::vector<double>> exact = detail::distinctions_with_ranks(prof, m, row_mesh_, labels_, o_.measure, o_.threads, mates, offsets);
     if (!exact.ok()) return exact.status();
     exact_[scale] = std::move(*exact);
+    std::vector<std::size_t> all(m);
+    std::iota(all.begin(), all.end(), std::size_t(0));
+    keep_ranks(scale, all, mates, offsets);
+    ranks_complete_ = true;
     report_.rows_ranked += m * ps_.points;
     early_score_seconds_ += seconds_since(t_score);
     return {};
@@ -155,8 +175,12 @@ class Recompute {
   // stale pairs; dirty[l] marks its members), writing them into `prof` too. The chunks are
   // computed by the options' ProfileRunner (this process unless distinct-mpi gives its own);
   // each is stored here, in chunk order, as the runner hands it back.
+  // The incremental path hands each chunk's distances to `keep` (members, their rows `out`,
+  // every other mesh's column of them `back`, laid out as ProfileRunner::cross gives them)
+  // and stores the pairs from them; without `keep` they are written into `prof`.
+  using Keep = std::function<void(const std::vector<std::size_t>& mem, std::span<const float> out, std::span<const float> back)>;
   Status compute_profiles(std::size_t scale, const std::vector<std::size_t>& d, const std::vector<char>& dirty,
-                          std::vector<float>& prof) {
+                          std::vector<float>& prof, const Keep& keep = {}) {
     const std::size_t m = meshes_.size(), points = ps_.points;
     auto t_read = Clock::now();
     const DescriptorSet set = load_descriptors(scale);
@@ -221,25 +245,29 @@ class Recompute {
                                [&](std::size_t c, std::span<const float> out, std::span<const float> back) -> Status {
         const auto t_ready = Clock::now();
         const std::vector<std::size_t>& mem = members[c];
-        // Into the matrix, then stored from it (as the from-scratch path stores its rows).
-        for (std::size_t k = 0; k < mem.size(); ++k)
-          for (std::size_t p = 0; p < points; ++p) {
-            float* row = prof.data() + (mem[k] * points + p) * m;
-            const float* from = out.data() + (k * points + p) * m;
-            for (std::size_t b = 0; b < m; ++b)
-              if (b != mem[k]) row[b] = from[b];
-          }
-        for (std::size_t y = 0; y < m; ++y)
-          if (!dirty[y])
-            for (std::size_t p = 0; p < points; ++p)
-              for (std::size_t k = 0; k < mem.size(); ++k)
-                prof[(y * points + p) * m + mem[k]] = back[(y * points + p) * mem.size() + k];
+        if (keep) {
+          keep(mem, out, back);
+        } else {  // into the matrix
+          for (std::size_t k = 0; k < mem.size(); ++k)
+            for (std::size_t p = 0; p < points; ++p) {
+              float* row = prof.data() + (mem[k] * points + p) * m;
+              const float* from = out.data() + (k * points + p) * m;
+              for (std::size_t b = 0; b < m; ++b)
+                if (b != mem[k]) row[b] = from[b];
+            }
+          for (std::size_t y = 0; y < m; ++y)
+            if (!dirty[y])
+              for (std::size_t p = 0; p < points; ++p)
+                for (std::size_t k = 0; k < mem.size(); ++k)
+                  prof[(y * points + p) * m + mem[k]] = back[(y * points + p) * mem.size() + k];
+        }
         const auto t_write = Clock::now();
         detail::Transaction tx(db_);
-        for (std::size_t a : mem) put.put_mesh(a, prof.data() + a * points * m, points);
+        for (std::size_t k = 0; k < mem.size(); ++k) put.put_mesh(mem[k], out.data() + k * points * m, points);
         for (std::size_t y = 0; y < m; ++y)
           if (!dirty[y])
-            for (std::size_t a : mem) put.put(y, a, prof.data() + y * points * m + a, m, points);
+            for (std::size_t k = 0; k < mem.size(); ++k)
+              put.put(y, mem[k], back.data() + y * points * mem.size() + k, mem.size(), points);
         tx.commit();
         report_.profile_write_seconds += seconds_since(t_write);
         if (o_.progress) o_.progress({stage, c + 1, members.size()});
@@ -289,14 +317,232 @@ class Recompute {
       if (!detail::read_profile_rows(db_, ps_, scale, meshes_, rows, sub)) return false;
       report_.profile_read_seconds += seconds_since(t_read);
       const auto t_rank = Clock::now();
-      Result<std::vector<double>> r = distinctions(sub, m, row_mesh, labels_, o_.measure, o_.threads);
+      std::vector<detail::RelevantRank> mates;
+      std::vector<std::size_t> offsets;
+      Result<std::vector<double>> r = detail::distinctions_with_ranks(sub, m, row_mesh, labels_, o_.measure, o_.threads, mates, offsets);
       if (!r.ok()) fail(r.status().code(), r.status().message());
+      keep_ranks(scale, rows, mates, offsets);
       early_score_seconds_ += seconds_since(t_rank);
       ranked[scale] = old_[scale];
       for (std::size_t i = 0; i < row_mesh.size(); ++i) ranked[scale][rows[i / points] * points + i % points] = (*r)[i];
     }
     for (std::size_t scale : scale_idx_) exact_[scale] = std::move(ranked[scale]);
     report_.rows_ranked = rows.size() * points * scale_idx_.size();
+    return true;
+  }
+
+  // Keeps the class-mate ranks distinctions_with_ranks gave for the rows of `meshes` (points
+  // rows each, in that order), to be stored with the run.
+  void keep_ranks(std::size_t scale, std::span<const std::size_t> meshes, const std::vector<detail::RelevantRank>& mates,
+                  const std::vector<std::size_t>& offsets) {
+    ScaleRanks& r = ranks_[scale];
+    if (r.have.empty()) {
+      r.have.assign(meshes_.size(), 0);
+      r.mates.assign(meshes_.size(), {});
+    }
+    const std::size_t points = ps_.points;
+    for (std::size_t k = 0; k < meshes.size(); ++k) {
+      const std::size_t l = meshes[k];
+      r.mates[l].assign(mates.begin() + std::ptrdiff_t(offsets[k * points]), mates.begin() + std::ptrdiff_t(offsets[(k + 1) * points]));
+      r.have[l] = 1;
+    }
+  }
+
+  // Whether a ranked mesh is not among the stored run's (or there is no run): pairs will be
+  // computed and stored.
+  bool meshes_new_to_run() {
+    const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
+    if (!run) return true;
+    if (run->inputs.fingerprint == inputs_.fingerprint) return false;
+    const std::string& was = run->inputs.fingerprint;
+    for (const detail::RankedMesh& mesh : meshes_.meshes) {
+      const std::string entry = std::to_string(mesh.id) + ":" + mesh.hash;
+      bool found = false;
+      for (std::size_t at = was.find(entry); at != std::string::npos && !found; at = was.find(entry, at + 1))
+        found = (at == 0 || was[at - 1] == ',') && (at + entry.size() == was.size() || was[at + entry.size()] == ',');
+      if (!found) return true;
+    }
+    return false;
+  }
+
+  // After meshes were added or removed (every other mesh's content and label unchanged, the
+  // stored run complete with its labels and class-mate ranks): a region's list changed only by
+  // the meshes that joined or left it. A region whose class gained no member is re-scored from
+  // its stored class-mate ranks and its distances to those meshes (detail::rescore): the pairs
+  // just computed for an added mesh, the pairs a removed mesh left behind (removed_meshes);
+  // the regions of the new meshes and of a class that gained one are ranked from their
+  // profile rows. So an add or remove reads and ranks a few meshes' rows instead of all.
+  // False when this does not apply (nothing is changed then): every region is ranked.
+  bool rank_joined_left() {
+    if (!o_.scales.empty()) return false;
+    const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
+    if (!run || run->inputs.fingerprint == inputs_.fingerprint || run->inputs.sigma != inputs_.sigma) return false;
+    // The run's meshes ('id:hash,...', by id) and labels.
+    std::vector<std::int64_t> old_ids;
+    std::vector<std::string> old_hashes;
+    for (std::size_t at = 0; at < run->inputs.fingerprint.size();) {
+      std::size_t end = run->inputs.fingerprint.find(',', at);
+      if (end == std::string::npos) end = run->inputs.fingerprint.size();
+      const std::string entry = run->inputs.fingerprint.substr(at, end - at);
+      const std::size_t colon = entry.find(':');
+      if (colon == 0 || colon == std::string::npos || entry.find_first_not_of("0123456789") != colon) return false;
+      old_ids.push_back(std::stoll(entry.substr(0, colon)));
+      old_hashes.push_back(entry.substr(colon + 1));
+      at = end + 1;
+    }
+    const std::vector<std::int64_t>&was = run->inputs.labels, &now = inputs_.labels;
+    if (was.size() != old_ids.size()) return false;
+    const std::size_t m = meshes_.size(), points = ps_.points, scales = ps_.scales.size();
+    std::unordered_map<std::int64_t, std::size_t> old_at;
+    for (std::size_t i = 0; i < old_ids.size(); ++i) old_at[old_ids[i]] = i;
+    // Kept meshes keep their content and their class: the same partition, whatever the class
+    // ids (an imported classification may number its classes anew).
+    std::vector<char> added(m, 0);
+    std::vector<std::size_t> joined;        // added meshes, ascending
+    std::vector<std::int64_t> old_label(m, -1);
+    std::map<std::int64_t, std::int64_t> to_new, to_old;
+    for (std::size_t l = 0; l < m; ++l) {
+      const auto it = old_at.find(meshes_.meshes[l].id);
+      if (it == old_at.end()) {
+        added[l] = 1;
+        joined.push_back(l);
+        continue;
+      }
+      const std::int64_t a = was[it->second], b = now[l];
+      if (old_hashes[it->second] != meshes_.meshes[l].hash || (a < 0) != (b < 0)) return false;  // changed: its pairs, or two lists
+      if (a < 0) continue;
+      if (to_new.emplace(a, b).first->second != b || to_old.emplace(b, a).first->second != a) return false;  // moved
+      old_label[l] = a;
+    }
+    std::set<std::int64_t> gained;  // classes with an added member
+    for (std::size_t l : joined)
+      if (now[l] >= 0) gained.insert(now[l]);
+    if (joined.size() + 1 >= m) return false;  // (mostly new: from scratch)
+    // Removed meshes that were ranked (labelled): their distances to every region are the
+    // pairs kept for them.
+    const std::vector<std::pair<std::int64_t, std::string>> removed = detail::removed_meshes(db_);
+    struct Gone {
+      std::int64_t id;
+      std::string hash;
+    };
+    std::vector<Gone> gone;
+    for (std::size_t i = 0; i < old_ids.size(); ++i) {
+      if (meshes_.find(old_ids[i]) != SIZE_MAX || was[i] < 0) continue;
+      const auto r = std::find_if(removed.begin(), removed.end(), [&](const auto& x) { return x.first == old_ids[i]; });
+      if (r == removed.end() || r->second != old_hashes[i]) return false;
+      gone.push_back({old_ids[i], old_hashes[i]});
+    }
+    regions_ = detail::read_regions(db_, ps_, meshes_);
+    old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions_, meshes_);
+    for (std::size_t l = 0; l < m; ++l)
+      if (!added[l])
+        for (std::size_t s = 0; s < scales; ++s)
+          for (std::size_t p = 0; p < points; ++p)
+            if (old_[s][l * points + p] == detail::kAbsent) return false;
+    // Each kept labelled mesh's class-mates in the run (by id) and their stored ranks; a mesh
+    // of a class that gained a member, or without valid stored ranks, is ranked from its rows.
+    std::map<std::int64_t, std::vector<std::int64_t>> members;  // class -> the run's labelled members, by id
+    for (std::size_t i = 0; i < old_ids.size(); ++i)
+      if (was[i] >= 0) members[was[i]].push_back(old_ids[i]);
+    const detail::RunRanks stored = detail::read_run_ranks(db_, run->id, scales);
+    std::vector<char> full(m, 0), rescored(m, 0);
+    std::vector<std::vector<std::int64_t>> mate_ids(m);
+    for (std::size_t l = 0; l < m; ++l) {
+      if (now[l] < 0) continue;
+      if (added[l] || gained.count(now[l])) {
+        full[l] = 1;
+        continue;
+      }
+      for (std::int64_t id : members[old_label[l]])
+        if (id != meshes_.meshes[l].id) mate_ids[l].push_back(id);
+      const auto it = stored.find(meshes_.meshes[l].id);
+      bool valid = it != stored.end();
+      for (std::size_t s = 0; valid && s < scales; ++s) valid = it->second[s].size() == points * mate_ids[l].size();
+      (valid ? rescored : full)[l] = 1;
+    }
+    // The removed meshes' columns, for the regions re-scored: read before anything is computed
+    // (a missing one means every region is ranked instead).
+    std::vector<std::vector<std::vector<float>>> gone_cols(scales, std::vector<std::vector<float>>(gone.size()));
+    const auto t_cols = Clock::now();
+    for (std::size_t scale : scale_idx_)
+      for (std::size_t g = 0; g < gone.size(); ++g)
+        if (!detail::read_profile_column(db_, ps_, scale, meshes_, gone[g].id, gone[g].hash, rescored, gone_cols[scale][g]))
+          return false;
+    report_.profile_read_seconds += seconds_since(t_cols);
+    // From here on this path is taken (a false below leaves only valid stored pairs behind).
+    ranks_.assign(scales, {});
+    std::vector<std::size_t> rows;  // meshes ranked from their rows
+    for (std::size_t l = 0; l < m; ++l)
+      if (full[l]) rows.push_back(l);
+    std::size_t labelled = 0;
+    for (std::int64_t c : now) labelled += c >= 0;
+    std::vector<std::uint32_t> row_mesh(rows.size() * points);
+    for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(rows[i / points]);
+    std::vector<float> sub, joined_cols;  // joined_cols[(y * points + p) * |joined| + k]: mesh y's point p to joined[k]
+    for (std::size_t scale : scale_idx_) {
+      if (!joined.empty()) {
+        await_check();
+        if (check_ && !profiles_checked_) detail::fail_if_damaged(db_.path(), check_({"profiles"}));
+        profiles_checked_ = true;
+        joined_cols.assign(m * points * joined.size(), 0.0f);
+        std::size_t first = 0;  // position of the chunk's first member in `joined`
+        Status st = compute_profiles(scale, joined, added, matrix_,
+                                     [&](const std::vector<std::size_t>& mem, std::span<const float>, std::span<const float> back) {
+          for (std::size_t y = 0; y < m; ++y)
+            if (!added[y])
+              for (std::size_t p = 0; p < points; ++p)
+                for (std::size_t k = 0; k < mem.size(); ++k)
+                  joined_cols[(y * points + p) * joined.size() + first + k] = back[(y * points + p) * mem.size() + k];
+          first += mem.size();
+        });
+        if (!st.ok()) fail(st.code(), st.message());
+      }
+      const auto t_read = Clock::now();
+      if (!detail::read_profile_rows(db_, ps_, scale, meshes_, rows, sub)) return false;
+      report_.profile_read_seconds += seconds_since(t_read);
+      const auto t_rank = Clock::now();
+      std::vector<detail::RelevantRank> mates;
+      std::vector<std::size_t> offsets;
+      Result<std::vector<double>> r = detail::distinctions_with_ranks(sub, m, row_mesh, labels_, o_.measure, o_.threads, mates, offsets);
+      if (!r.ok()) fail(r.status().code(), r.status().message());
+      keep_ranks(scale, rows, mates, offsets);
+      std::vector<double> scores(m * points, std::numeric_limits<double>::quiet_NaN());
+      for (std::size_t i = 0; i < row_mesh.size(); ++i) scores[rows[i / points] * points + i % points] = (*r)[i];
+      // The others: their stored class-mates, less the removed meshes, past the joined ones.
+      ScaleRanks& kept = ranks_[scale];
+      std::vector<std::size_t> todo;
+      for (std::size_t l = 0; l < m; ++l)
+        if (rescored[l]) todo.push_back(l);
+      detail::parallel_for(todo.size(), o_.threads, 4, [&](std::size_t begin, std::size_t end, unsigned) {
+        std::vector<detail::ListChange> leaving(gone.size()), joining;
+        std::vector<detail::RelevantRank> mates_p;
+        std::vector<std::int64_t> ids_p;
+        for (std::size_t t = begin; t < end; ++t) {
+          const std::size_t l = todo[t], c = mate_ids[l].size();
+          const std::vector<detail::RelevantRank>& was_ranks = stored.at(meshes_.meshes[l].id)[scale];
+          std::vector<detail::RelevantRank> out;
+          out.reserve(points * c);
+          for (std::size_t p = 0; p < points; ++p) {
+            for (std::size_t g = 0; g < gone.size(); ++g)
+              leaving[g] = {gone[g].id, detail::distance_key(gone_cols[scale][g][l * points + p])};
+            joining.clear();
+            for (std::size_t k = 0; k < joined.size(); ++k)
+              if (now[joined[k]] >= 0)
+                joining.push_back({meshes_.meshes[joined[k]].id, detail::distance_key(joined_cols[(l * points + p) * joined.size() + k])});
+            mates_p.assign(was_ranks.begin() + std::ptrdiff_t(p * c), was_ranks.begin() + std::ptrdiff_t((p + 1) * c));
+            ids_p = mate_ids[l];
+            scores[l * points + p] = detail::rescore(mates_p, ids_p, leaving, joining, labelled - 1, o_.measure);
+            out.insert(out.end(), mates_p.begin(), mates_p.end());
+          }
+          kept.mates[l] = std::move(out);
+          kept.have[l] = 1;
+        }
+      });
+      exact_[scale] = std::move(scores);
+      early_score_seconds_ += seconds_since(t_rank);
+      report_.rows_ranked += rows.size() * points;
+      report_.rows_rescored += todo.size() * points;
+    }
     return true;
   }
 
@@ -525,6 +771,17 @@ class Recompute {
       }
       if (o_.progress) o_.progress({"scores", si + 1, scale_idx_.size()});
     }
+    if (!o_.approximate) {
+      // The class-mate ranks of the regions ranked or re-scored now (all of them replace the
+      // run's when every region was ranked); the pairs to removed meshes are no longer needed.
+      if (ranks_complete_) detail::delete_run_ranks(db_, run);
+      for (std::size_t scale : scale_idx_) {
+        const ScaleRanks& r = ranks_[scale];
+        for (std::size_t l = 0; l < r.have.size(); ++l)
+          if (r.have[l]) detail::write_run_ranks(db_, run, meshes_.meshes[l].id, scale, r.mates[l]);
+      }
+      for (const auto& [id, hash] : detail::removed_meshes(db_)) detail::forget_removed_mesh(db_, id, hash);
+    }
     if (o_.store_vertex_maps) {
       const auto t_maps = Clock::now();
       if (Status s = write_vertex_maps(run, scores, changed); !s.ok()) return s;
@@ -581,6 +838,13 @@ class Recompute {
   std::vector<std::vector<double>> exact_;  // per scale: exact scores, ranked with the profiles
   double early_score_seconds_ = 0;          // time spent computing exact_
   std::vector<std::vector<double>> old_;    // the stored run's scores, when already read
+  // Class-mate ranks computed now, per scale: mesh l's (points x class-mates) when have[l].
+  struct ScaleRanks {
+    std::vector<char> have;
+    std::vector<std::vector<detail::RelevantRank>> mates;
+  };
+  std::vector<ScaleRanks> ranks_;
+  bool ranks_complete_ = false;  // every region was ranked: the run's stored ranks are replaced
   // Working state.
   std::vector<float> x_;                 // descriptors of one scale
   // The profile matrix of one scale, (a * points + p) * m + b: one buffer for every scale (a

@@ -328,6 +328,7 @@ void drop_run_scales(const Connection& db, std::int64_t run, std::span<const std
   const std::string list = json_list(kept);
   named(db, "drop_run_scale_scores").bind(1, run).bind(2, list).run();
   named(db, "drop_run_scale_maps").bind(1, run).bind(2, list).bind(3, std::int64_t(keep_maps)).run();
+  named(db, "drop_run_scale_ranks").bind(1, run).bind(2, list).run();
 }
 
 std::vector<std::vector<double>> read_run_scores(const Connection& db, std::int64_t run, std::size_t scales,
@@ -382,6 +383,64 @@ void ScoreWriter::put(std::int64_t region, std::size_t scale, double value, bool
   if (std::isnan(value)) st.bind_null(4);
   else st.bind(4, value);
   st.run();
+}
+
+RunRanks read_run_ranks(const Connection& db, std::int64_t run, std::size_t scales) {
+  RunRanks out;
+  Statement s = named(db, "run_ranks_of");
+  s.bind(1, run);
+  while (s.step()) {
+    const std::size_t scale = std::size_t(s.integer(1));
+    const auto blob = s.blob(2);
+    if (scale >= scales || blob.size() % sizeof(RelevantRank) != 0) fail(ErrorCode::corruption, "class-mate ranks of a bad shape");
+    std::vector<std::vector<RelevantRank>>& per = out[s.integer(0)];
+    per.resize(scales);
+    per[scale].resize(blob.size() / sizeof(RelevantRank));
+    if (!blob.empty()) std::memcpy(per[scale].data(), blob.data(), blob.size());
+  }
+  return out;
+}
+
+void write_run_ranks(const Connection& db, std::int64_t run, std::int64_t mesh, std::size_t scale, std::span<const RelevantRank> ranks) {
+  static const char none = 0;  // (a null pointer would bind NULL: a mesh alone in its class has no mates)
+  named(db, "put_run_ranks").bind(1, run).bind(2, mesh).bind(3, std::int64_t(scale))
+      .bind_blob(4, ranks.empty() ? static_cast<const void*>(&none) : ranks.data(), ranks.size() * sizeof(RelevantRank)).run();
+}
+
+void delete_run_ranks(const Connection& db, std::int64_t run) { named(db, "delete_run_ranks").bind(1, run).run(); }
+
+std::vector<std::pair<std::int64_t, std::string>> removed_meshes(const Connection& db) {
+  std::vector<std::pair<std::int64_t, std::string>> out;
+  Statement s = named(db, "removed_meshes");
+  while (s.step()) out.emplace_back(s.integer(0), s.text(1));
+  return out;
+}
+
+bool read_profile_column(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
+                         std::int64_t removed, const std::string& removed_hash, std::span<const char> need,
+                         std::vector<float>& out) {
+  const std::size_t m = meshes.size(), points = ps.points;
+  out.assign(m * points, 0.0f);
+  std::vector<char> have(m, 0);
+  const std::string_view hash = std::string_view(removed_hash).substr(0, kProfileHashDigits);
+  Statement s = named(db, "profiles_to_mesh");
+  s.bind(1, ps.id).bind(2, std::int64_t(scale)).bind(3, removed);
+  while (s.step()) {
+    const std::size_t b = meshes.find(s.integer(0));
+    if (b == SIZE_MAX || s.text(1) != profile_hash(meshes.meshes[b]) || s.text(2) != hash) continue;
+    const auto blob = s.blob(3);
+    if (blob.size() != points * sizeof(float)) fail(ErrorCode::corruption, "profile of the wrong size");
+    std::memcpy(out.data() + b * points, blob.data(), blob.size());
+    have[b] = 1;
+  }
+  for (std::size_t b = 0; b < m; ++b)
+    if (!have[b] && (need.empty() || need[b])) return false;
+  return true;
+}
+
+void forget_removed_mesh(const Connection& db, std::int64_t removed, const std::string& removed_hash) {
+  named(db, "forget_removed_profiles").bind(1, removed).bind(2, removed_hash).run();
+  named(db, "forget_removed_mesh").bind(1, removed).run();
 }
 
 std::vector<std::size_t> vertex_map_counts(const Connection& db, std::int64_t run, const RankedMeshes& meshes) {

@@ -14,6 +14,7 @@
 
 #include "distinct/distinction.h"
 #include "distinct/mesh.h"
+#include "distinction/relevant_ranks.h"
 #include "store/sqlite.h"
 
 namespace distinct::detail {
@@ -156,7 +157,8 @@ std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs
 std::size_t run_score_count(const Connection& db, std::int64_t run);
 // Records the labels of a fresh run that has none (computed before schema 10).
 void set_run_labels(const Connection& db, std::int64_t run, std::span<const std::int64_t> labels);
-// Drops the run's scores and vertex maps of scales not in `kept` (all maps when !keep_maps).
+// Drops the run's scores, class-mate ranks and vertex maps of scales not in `kept` (all maps
+// when !keep_maps).
 void drop_run_scales(const Connection& db, std::int64_t run, std::span<const std::size_t> kept, bool keep_maps);
 
 // Score of a stored row: NaN for NULL (unrankable); kAbsent where no row exists.
@@ -179,6 +181,25 @@ class ScoreWriter {
   Statement insert_, update_;
   std::int64_t run_;
 };
+
+// Class-mate ranks of a run (run_ranks, migration 0013): mesh id -> per scale index the
+// entries of the blob (points x class-mates; empty where none is stored).
+using RunRanks = std::unordered_map<std::int64_t, std::vector<std::vector<RelevantRank>>>;
+RunRanks read_run_ranks(const Connection& db, std::int64_t run, std::size_t scales);
+void write_run_ranks(const Connection& db, std::int64_t run, std::int64_t mesh, std::size_t scale, std::span<const RelevantRank> ranks);
+void delete_run_ranks(const Connection& db, std::int64_t run);
+
+// Meshes removed since the last exact recompute (id, content hash), whose profile columns
+// remain (removed_meshes, migration 0013).
+std::vector<std::pair<std::int64_t, std::string>> removed_meshes(const Connection& db);
+// The stored pairs of every ranked mesh to the removed mesh (id, content hash) at one scale:
+// out[(b * points + p)] for ranked mesh b. False when a ranked mesh's pair is missing or not
+// fresh (for the ranked meshes in `need`, when given).
+bool read_profile_column(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
+                         std::int64_t removed, const std::string& removed_hash, std::span<const char> need,
+                         std::vector<float>& out);
+// Deletes a removed mesh's remaining pairs and its removed_meshes row.
+void forget_removed_mesh(const Connection& db, std::int64_t removed, const std::string& removed_hash);
 
 // Per ranked mesh, how many vertex maps the run has.
 std::vector<std::size_t> vertex_map_counts(const Connection& db, std::int64_t run, const RankedMeshes& meshes);

@@ -218,6 +218,9 @@ struct RecomputeReport {
   // (region, scale) profile rows ranked now: all of them, but after a relabel only those of
   // the classes a mesh left or joined (the others cannot change; docs/measurements.md "Incremental steps").
   std::size_t rows_ranked = 0;
+  // (region, scale) re-scored from the run's stored class-mate ranks and the distances to the
+  // meshes added or removed since, without reading their profile rows (docs/distinction.md).
+  std::size_t rows_rescored = 0;
   std::size_t vertex_maps_written = 0;  // (mesh, scale) vertex maps stored (store_vertex_maps: meshes with a changed score)
   bool scores_were_fresh = false;   // nothing changed since the last recompute: nothing written
   double profile_seconds = 0, score_seconds = 0;
