@@ -152,6 +152,10 @@ TEST_CASE("describe_mesh is deterministic and records what produced it") {
   const MeshDescriptors b = describe_mesh(m, hsd, opt).value();
   CHECK(a.values == b.values);
   CHECK(a.values.size() == 4 * 8 * 512);
+  // Scales described on several threads: the same values.
+  DescribeOptions parallel = opt;
+  parallel.threads = 3;
+  CHECK(describe_mesh(m, hsd, parallel).value().values == a.values);
   CHECK(a.info.kind == "hsd");
   CHECK(a.info.version == 1);
   CHECK(a.info.dimension == 512);

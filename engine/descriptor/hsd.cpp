@@ -17,6 +17,7 @@
 #include "descriptor/spherical_harmonics.h"
 #include "distinct/descriptor.h"
 #include "util/failure.h"
+#include "util/parallel.h"
 
 namespace distinct {
 
@@ -162,11 +163,14 @@ Result<MeshDescriptors> describe_mesh(const Mesh& mesh, const RegionDescriptor& 
     std::vector<Vec3> centres(d.points.size());
     for (std::size_t i = 0; i < centres.size(); ++i) centres[i] = d.points[i].position;
     d.values.resize(d.scales.size() * centres.size() * d.info.dimension);
-    for (std::size_t s = 0; s < d.scales.size(); ++s) {
-      Status st = descriptor.describe(mesh, centres, d.scales[s] * d.frame.radius_max,
-                                      d.values.data() + s * centres.size() * d.info.dimension, timings);
+    std::vector<Status> status(d.scales.size());
+    detail::parallel_for(d.scales.size(), timings ? 1u : options.threads, 1, [&](std::size_t begin, std::size_t end, unsigned) {
+      for (std::size_t s = begin; s < end; ++s)
+        status[s] = descriptor.describe(mesh, centres, d.scales[s] * d.frame.radius_max,
+                                        d.values.data() + s * centres.size() * d.info.dimension, timings);
+    });
+    for (const Status& st : status)
       if (!st.ok()) return st;
-    }
     return d;
   });
 }

@@ -134,7 +134,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     IngestReport report;
     const Result<DescribeOptions> chosen = sampling_for(*impl_->db, options, report.parameter_sets_before);
     if (!chosen.ok()) return chosen.status();
-    const DescribeOptions& describe = *chosen;
+    DescribeOptions describe = *chosen;
     if (options.classification.empty() != options.class_name.empty())
       return Status(ErrorCode::invalid_argument, "give both a class and a classification, or neither");
     const HarmonicShapeDescriptor hsd(options.hsd);
@@ -159,6 +159,9 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
       }
     }
     report.files = files.size();
+    const unsigned workers = std::max(1u, std::min<unsigned>(options.threads, unsigned(std::max<std::size_t>(files.size(), 1))));
+    // Fewer files than threads: each worker describes several scales at once (same values).
+    describe.threads = std::max(1u, options.threads / workers);
 
     // The parameter set, and a snapshot of what is stored.
     detail::Connection& db = *impl_->db;
@@ -419,7 +422,6 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     commit();
     report.parameter_set_id = ps;
     };
-    const unsigned workers = std::max(1u, std::min<unsigned>(options.threads, unsigned(std::max<std::size_t>(files.size(), 1))));
     detail::run_workers(files.empty() ? 1 : workers + 1, [&](unsigned w) {
       try {
         w == 0 ? writer() : work();

@@ -481,13 +481,14 @@ class Recompute {
     std::vector<float> sub, joined_cols;  // joined_cols[(y * points + p) * |joined| + k]: mesh y's point p to joined[k]
     for (std::size_t scale : scale_idx_) {
       if (!joined.empty()) {
-        await_check();
-        if (check_ && !profiles_checked_) detail::fail_if_damaged(db_.path(), check_({"profiles"}));
-        profiles_checked_ = true;
         joined_cols.assign(m * points * joined.size(), 0.0f);
         std::size_t first = 0;  // position of the chunk's first member in `joined`
         Status st = compute_profiles(scale, joined, added, matrix_,
                                      [&](const std::vector<std::size_t>& mem, std::span<const float>, std::span<const float> back) {
+          // Before the chunk's pairs are stored (the check ran beside the reads and the kernel).
+          await_check();
+          if (check_ && !profiles_checked_) detail::fail_if_damaged(db_.path(), check_({"profiles"}));
+          profiles_checked_ = true;
           for (std::size_t y = 0; y < m; ++y)
             if (!added[y])
               for (std::size_t p = 0; p < points; ++p)

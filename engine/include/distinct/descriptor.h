@@ -85,6 +85,8 @@ class HarmonicShapeDescriptor final : public RegionDescriptor {
 struct DescribeOptions {
   SamplingOptions sampling;                         // region centres
   std::vector<double> scales{0.25, 0.5, 1.0, 2.0};  // region radius / SurfaceFrame::radius_max
+  // Scales described at once (the same values as one at a time); 1 when timings are asked.
+  unsigned threads = 1;
 };
 
 struct MeshDescriptors {
