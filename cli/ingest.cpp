@@ -105,7 +105,7 @@ void add_ingest(CLI::App& app, int& exit_code) {
   add_threads_option(*cmd, a->threads, "Descriptor threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_flag("--no-check", a->no_check,
-                "Skip reading every page for damage before writing (PRAGMA quick_check, ~1 s per GB cached)");
+                "Skip the damage check before writing (PRAGMA quick_check of every table but the profiles, ~1 s per GB cached)");
   cmd->callback([a, &exit_code] { exit_code = run(*a); });
 }
 

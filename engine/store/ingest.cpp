@@ -119,14 +119,18 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     const auto t0 = std::chrono::steady_clock::now();
     impl_->require_writable();
     if (Status s = validate(options.hsd); !s.ok()) return s;
-    // The damage check (PRAGMA quick_check of the whole file: at SHREC07 size it reads ~0.5 GB)
-    // runs on a read-only connection of its own while the meshes are read and described, and
-    // is awaited before the first write (and at the end, when nothing was written).
+    // The damage check: PRAGMA quick_check of every tree but the profiles' (which ingest never
+    // writes; 2.2 of the 3.5 GB at 907 meshes), with the schema and the freelist. It runs on a
+    // read-only connection of its own while the meshes are read and described, and is awaited
+    // before the first write (and at the end, when nothing was written).
     std::future<std::vector<std::string>> checked;
     if (options.check_integrity)
       checked = std::async(std::launch::async, [path = impl_->path] {
         const detail::Connection own(path, false, true);
-        return detail::damage(own);
+        std::vector<std::string> tables;
+        Statement s = own.prepare("SELECT name FROM sqlite_schema WHERE type = 'table' AND name <> 'profiles' AND name NOT LIKE 'sqlite_%'");
+        while (s.step()) tables.push_back(s.text(0));
+        return detail::damage(own, tables);
       });
     auto await_check = [&] {
       if (checked.valid()) detail::fail_if_damaged(impl_->path, checked.get());
