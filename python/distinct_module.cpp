@@ -375,6 +375,8 @@ class PyDatabase {
     d["scores"] = rep.scores;
     d["scores_written"] = rep.scores_written;
     d["unrankable"] = rep.unrankable;
+    d["rows_ranked"] = rep.rows_ranked;
+    d["rows_rescored"] = rep.rows_rescored;
     d["vertex_maps_written"] = rep.vertex_maps_written;
     d["scores_were_fresh"] = rep.scores_were_fresh;
     d["ann_lists_searched"] = rep.ann_lists_searched;

@@ -130,6 +130,9 @@ def test_write_side_relabel_stale_and_remove(demo, tmp_path):
         assert db.run("mug_00", scale=0.5)["fresh"]
         assert db.remove(["mug_00"]) == 1
         assert len(db.meshes()) == 17
+        exact = db.recompute()  # the others re-scored from their stored class-mate ranks
+        assert exact["rows_ranked"] == 0 and exact["rows_rescored"] == 17 * 16 * 2
+        assert db.vertex_map("cup_00", scale=0.5).shape == (len(db.mesh("cup_00")[0]),)
         approx = db.recompute(approx=True, neighbors=32, checks=64)
         assert approx["ann_lists_searched"] == 17 * 16 * 2
         assert db.run("cup_00", scale=1.0, method="approx")["method"].startswith("approx")
