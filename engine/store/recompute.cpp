@@ -308,26 +308,35 @@ class Recompute {
     old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions_, meshes_);
     for (const std::vector<double>& o : old_)
       if (std::find(o.begin(), o.end(), detail::kAbsent) != o.end()) return false;
-    std::vector<std::uint32_t> row_mesh(rows.size() * points);
-    for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(rows[i / points]);
     std::vector<std::vector<double>> ranked(scales);
-    std::vector<float> sub;
     for (std::size_t scale : scale_idx_) {
-      const auto t_read = Clock::now();
-      if (!detail::read_profile_rows(db_, ps_, scale, meshes_, rows, sub)) return false;
-      report_.profile_read_seconds += seconds_since(t_read);
-      const auto t_rank = Clock::now();
-      std::vector<detail::RelevantRank> mates;
-      std::vector<std::size_t> offsets;
-      Result<std::vector<double>> r = detail::distinctions_with_ranks(sub, m, row_mesh, labels_, o_.measure, o_.threads, mates, offsets);
-      if (!r.ok()) fail(r.status().code(), r.status().message());
-      keep_ranks(scale, rows, mates, offsets);
-      early_score_seconds_ += seconds_since(t_rank);
       ranked[scale] = old_[scale];
-      for (std::size_t i = 0; i < row_mesh.size(); ++i) ranked[scale][rows[i / points] * points + i % points] = (*r)[i];
+      if (!rank_rows(scale, rows, ranked[scale])) return false;
     }
     for (std::size_t scale : scale_idx_) exact_[scale] = std::move(ranked[scale]);
     report_.rows_ranked = rows.size() * points * scale_idx_.size();
+    return true;
+  }
+
+  // Ranks the regions of the meshes `rows` from their stored profile rows at one scale, into
+  // scores[(mesh * points + p)], keeping their class-mate ranks. False when a row is missing
+  // or stale.
+  bool rank_rows(std::size_t scale, std::span<const std::size_t> rows, std::vector<double>& scores) {
+    const std::size_t points = ps_.points;
+    const auto t_read = Clock::now();
+    if (!detail::read_profile_rows(db_, ps_, scale, meshes_, rows, rows_)) return false;
+    report_.profile_read_seconds += seconds_since(t_read);
+    const auto t_rank = Clock::now();
+    std::vector<std::uint32_t> row_mesh(rows.size() * points);
+    for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(rows[i / points]);
+    std::vector<detail::RelevantRank> mates;
+    std::vector<std::size_t> offsets;
+    Result<std::vector<double>> r =
+        detail::distinctions_with_ranks(rows_, meshes_.size(), row_mesh, labels_, o_.measure, o_.threads, mates, offsets);
+    if (!r.ok()) fail(r.status().code(), r.status().message());
+    keep_ranks(scale, rows, mates, offsets);
+    for (std::size_t i = 0; i < row_mesh.size(); ++i) scores[rows[i / points] * points + i % points] = (*r)[i];
+    early_score_seconds_ += seconds_since(t_rank);
     return true;
   }
 
@@ -476,9 +485,7 @@ class Recompute {
       if (full[l]) rows.push_back(l);
     std::size_t labelled = 0;
     for (std::int64_t c : now) labelled += c >= 0;
-    std::vector<std::uint32_t> row_mesh(rows.size() * points);
-    for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(rows[i / points]);
-    std::vector<float> sub, joined_cols;  // joined_cols[(y * points + p) * |joined| + k]: mesh y's point p to joined[k]
+    std::vector<float> joined_cols;  // joined_cols[(y * points + p) * |joined| + k]: mesh y's point p to joined[k]
     for (std::size_t scale : scale_idx_) {
       if (!joined.empty()) {
         joined_cols.assign(m * points * joined.size(), 0.0f);
@@ -498,17 +505,9 @@ class Recompute {
         });
         if (!st.ok()) fail(st.code(), st.message());
       }
-      const auto t_read = Clock::now();
-      if (!detail::read_profile_rows(db_, ps_, scale, meshes_, rows, sub)) return false;
-      report_.profile_read_seconds += seconds_since(t_read);
-      const auto t_rank = Clock::now();
-      std::vector<detail::RelevantRank> mates;
-      std::vector<std::size_t> offsets;
-      Result<std::vector<double>> r = detail::distinctions_with_ranks(sub, m, row_mesh, labels_, o_.measure, o_.threads, mates, offsets);
-      if (!r.ok()) fail(r.status().code(), r.status().message());
-      keep_ranks(scale, rows, mates, offsets);
       std::vector<double> scores(m * points, std::numeric_limits<double>::quiet_NaN());
-      for (std::size_t i = 0; i < row_mesh.size(); ++i) scores[rows[i / points] * points + i % points] = (*r)[i];
+      if (!rank_rows(scale, rows, scores)) return false;
+      const auto t_rank = Clock::now();
       // The others: their stored class-mates, less the removed meshes, past the joined ones.
       ScaleRanks& kept = ranks_[scale];
       std::vector<std::size_t> todo;
@@ -851,6 +850,7 @@ class Recompute {
   // The profile matrix of one scale, (a * points + p) * m + b: one buffer for every scale (a
   // new 81 MB allocation per scale cost ~0.3 s of page faults on SHREC07).
   std::vector<float> matrix_;
+  std::vector<float> rows_;  // some meshes' profile rows (rank_rows)
   detail::RegionTable regions_;
 };
 
