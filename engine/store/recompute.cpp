@@ -363,15 +363,31 @@ class Recompute {
     const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
     if (!run) return true;
     if (run->inputs.fingerprint == inputs_.fingerprint) return false;
-    const std::string& was = run->inputs.fingerprint;
+    std::vector<std::int64_t> ids;
+    std::vector<std::string> hashes;
+    if (!parse_fingerprint(run->inputs.fingerprint, ids, hashes)) return true;
+    std::unordered_map<std::int64_t, std::string> was;
+    for (std::size_t i = 0; i < ids.size(); ++i) was.emplace(ids[i], hashes[i]);
     for (const detail::RankedMesh& mesh : meshes_.meshes) {
-      const std::string entry = std::to_string(mesh.id) + ":" + mesh.hash;
-      bool found = false;
-      for (std::size_t at = was.find(entry); at != std::string::npos && !found; at = was.find(entry, at + 1))
-        found = (at == 0 || was[at - 1] == ',') && (at + entry.size() == was.size() || was[at + entry.size()] == ',');
-      if (!found) return true;
+      const auto it = was.find(mesh.id);
+      if (it == was.end() || it->second != mesh.hash) return true;
     }
     return false;
+  }
+
+  // A run's meshes_fingerprint ('id:hash,...'): false when malformed.
+  static bool parse_fingerprint(const std::string& fingerprint, std::vector<std::int64_t>& ids, std::vector<std::string>& hashes) {
+    for (std::size_t at = 0; at < fingerprint.size();) {
+      std::size_t end = fingerprint.find(',', at);
+      if (end == std::string::npos) end = fingerprint.size();
+      const std::string entry = fingerprint.substr(at, end - at);
+      const std::size_t colon = entry.find(':');
+      if (colon == 0 || colon == std::string::npos || entry.find_first_not_of("0123456789") != colon || colon > 18) return false;
+      ids.push_back(std::stoll(entry.substr(0, colon)));
+      hashes.push_back(entry.substr(colon + 1));
+      at = end + 1;
+    }
+    return true;
   }
 
   // After meshes were added or removed (every other mesh's content and label unchanged, the
@@ -389,16 +405,7 @@ class Recompute {
     // The run's meshes ('id:hash,...', by id) and labels.
     std::vector<std::int64_t> old_ids;
     std::vector<std::string> old_hashes;
-    for (std::size_t at = 0; at < run->inputs.fingerprint.size();) {
-      std::size_t end = run->inputs.fingerprint.find(',', at);
-      if (end == std::string::npos) end = run->inputs.fingerprint.size();
-      const std::string entry = run->inputs.fingerprint.substr(at, end - at);
-      const std::size_t colon = entry.find(':');
-      if (colon == 0 || colon == std::string::npos || entry.find_first_not_of("0123456789") != colon) return false;
-      old_ids.push_back(std::stoll(entry.substr(0, colon)));
-      old_hashes.push_back(entry.substr(colon + 1));
-      at = end + 1;
-    }
+    if (!parse_fingerprint(run->inputs.fingerprint, old_ids, old_hashes)) return false;
     const std::vector<std::int64_t>&was = run->inputs.labels, &now = inputs_.labels;
     if (was.size() != old_ids.size()) return false;
     const std::size_t m = meshes_.size(), points = ps_.points, scales = ps_.scales.size();
