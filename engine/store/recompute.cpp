@@ -128,32 +128,14 @@ class Recompute {
   }
 
   // The descriptors of one scale of every ranked mesh as a DescriptorSet over x_.
-  // (When prefetch_order_ lists the scales, the next one's are read on a connection of their
-  // own meanwhile, beside the kernel: an added mesh's pairs need every descriptor.)
   DescriptorSet load_descriptors(std::size_t scale) {
-    if (prefetched_.valid() && prefetched_scale_ == scale) {
-      spare_ = std::move(x_);
-      x_ = prefetched_.get();
-    } else {
-      detail::read_scale_descriptors(db_, ps_, scale, meshes_, x_);
-    }
-    const auto at = std::find(prefetch_order_.begin(), prefetch_order_.end(), scale);
-    if (at != prefetch_order_.end() && at + 1 != prefetch_order_.end()) prefetch_descriptors(*(at + 1));
+    detail::read_scale_descriptors(db_, ps_, scale, meshes_, x_);
     DescriptorSet set;
     set.data = x_;
     set.dimension = ps_.dimension;
     set.mesh_offsets.resize(meshes_.size() + 1);
     for (std::size_t l = 0; l <= meshes_.size(); ++l) set.mesh_offsets[l] = l * ps_.points;
     return set;
-  }
-
-  void prefetch_descriptors(std::size_t scale) {
-    prefetched_scale_ = scale;
-    prefetched_ = std::async(std::launch::async, [this, scale, buffer = std::move(spare_)]() mutable {
-      const detail::Connection own(db_.path(), false, true);
-      detail::read_scale_descriptors(own, ps_, scale, meshes_, buffer);
-      return std::move(buffer);
-    });
   }
 
   // Brings the profiles of one scale up to date and scores them: the stored rows are read in
@@ -511,7 +493,6 @@ class Recompute {
     std::size_t labelled = 0;
     for (std::int64_t c : now) labelled += c >= 0;
     std::vector<float> joined_cols;  // joined_cols[(y * points + p) * |joined| + k]: mesh y's point p to joined[k]
-    if (!joined.empty()) prefetch_order_ = scale_idx_;
     for (std::size_t scale : scale_idx_) {
       if (!joined.empty()) {
         joined_cols.assign(m * points * joined.size(), 0.0f);
@@ -873,10 +854,6 @@ class Recompute {
   bool ranks_complete_ = false;  // every region was ranked: the run's stored ranks are replaced
   // Working state.
   std::vector<float> x_;                 // descriptors of one scale
-  std::vector<float> spare_;             // the buffer the next prefetch reads into
-  std::vector<std::size_t> prefetch_order_;  // scales whose descriptors load_descriptors reads ahead
-  std::future<std::vector<float>> prefetched_;
-  std::size_t prefetched_scale_ = SIZE_MAX;
   // The profile matrix of one scale, (a * points + p) * m + b: one buffer for every scale (a
   // new 81 MB allocation per scale cost ~0.3 s of page faults on SHREC07).
   std::vector<float> matrix_;
