@@ -269,9 +269,6 @@ SELECT value FROM distinctions WHERE run_id = ?1 AND scale_index = ?2 AND value 
 -- name: vertex_map_of
 SELECT vertex_values FROM vertex_maps WHERE run_id = ?1 AND mesh_id = ?2 AND scale_index = ?3;
 
--- name: mesh_radius
-SELECT radius_max FROM meshes WHERE id = ?1;
-
 -- name: parameter_sets_sampling
 SELECT id, points, seed FROM parameter_sets ORDER BY id;
 

@@ -107,6 +107,20 @@ ScoreSource score_source(const detail::Connection& db, const std::string& mesh, 
   return s;
 }
 
+// The source run's scores of the mesh's regions at its scale, by point index, into `scores`
+// (sized to the regions; empty where unrankable or not stored), through the prepared
+// scores_of_mesh statement. Returns how many rows the run holds for the mesh at that scale.
+std::size_t read_mesh_scores(Statement& s, const ScoreSource& src, std::vector<std::optional<double>>& scores) {
+  std::size_t rows = 0;
+  s.bind(1, src.mesh).bind(2, src.ps.id).bind(3, src.run.run_id).bind(4, std::int64_t(src.scale));
+  while (s.step()) {
+    const std::size_t p = std::size_t(s.integer(0));
+    if (p < scores.size() && s.type(1) != SQLITE_NULL) scores[p] = s.real(1);
+    ++rows;
+  }
+  return rows;
+}
+
 }  // namespace
 
 DescriptorSet ScaleDescriptors::set() const {
@@ -214,11 +228,7 @@ Result<RegionScores> Database::region_scores(const std::string& mesh, const Scor
     read_mesh_regions(*impl_->db, mesh, src.mesh, src.ps.id, r.region_ids, r.centres, nullptr);
     r.scores.assign(r.region_ids.size(), std::nullopt);
     Statement s = impl_->prepare("scores_of_mesh");
-    s.bind(1, src.mesh).bind(2, src.ps.id).bind(3, r.run.run_id).bind(4, std::int64_t(src.scale));
-    while (s.step()) {
-      const std::size_t p = std::size_t(s.integer(0));
-      if (p < r.scores.size() && s.type(1) != SQLITE_NULL) r.scores[p] = s.real(1);
-    }
+    read_mesh_scores(s, src, r.scores);
     return r;
   });
 }
@@ -269,23 +279,18 @@ Result<StoredVertexMap> Database::vertex_map(const std::string& mesh, const Scor
     std::vector<std::int64_t> ids;
     std::vector<Vec3> centres;
     read_mesh_regions(*impl_->db, mesh, src.mesh, src.ps.id, ids, centres, nullptr);
-    std::vector<double> scores(ids.size(), std::numeric_limits<double>::quiet_NaN());
-    std::size_t rows = 0;
+    std::vector<std::optional<double>> stored(ids.size());
     Statement sc = impl_->prepare("scores_of_mesh");
-    sc.bind(1, src.mesh).bind(2, src.ps.id).bind(3, v.run.run_id).bind(4, std::int64_t(src.scale));
-    while (sc.step()) {
-      const std::size_t p = std::size_t(sc.integer(0));
-      if (p < scores.size() && sc.type(1) != SQLITE_NULL) scores[p] = sc.real(1);
-      ++rows;
-    }
-    if (rows == 0)
+    if (read_mesh_scores(sc, src, stored) == 0)
       return Status(ErrorCode::not_found, mesh + ": run " + std::to_string(v.run.run_id) + " has no scores at scale " +
                                               std::to_string(src.ps.scales[src.scale]) + " (recompute it at that scale)");
-    Statement r = impl_->prepare("mesh_radius");
+    std::vector<double> scores(ids.size());
+    for (std::size_t p = 0; p < ids.size(); ++p) scores[p] = stored[p].value_or(std::numeric_limits<double>::quiet_NaN());
+    Statement r = impl_->prepare("mesh_record_by_id");  // radius_max: the unit of sigma
     r.bind(1, src.mesh);
     if (!r.step()) fail(ErrorCode::not_found, mesh + ": no such mesh");
     const Mesh geometry = detail::read_geometry(*impl_->db, src.mesh, false);
-    Result<std::vector<float>> computed = distinct::vertex_map(geometry, centres, scores, v.run.sigma * r.real(0));
+    Result<std::vector<float>> computed = distinct::vertex_map(geometry, centres, scores, v.run.sigma * r.real(5));
     if (!computed.ok()) return computed.status();
     v.values = std::move(*computed);
     return v;
