@@ -110,21 +110,54 @@ double distinction(std::span<const float> profile, std::size_t own, std::span<co
   return r.score(profile, own, labels, measure);
 }
 
-Result<std::vector<double>> distinctions(std::span<const float> profiles, std::size_t meshes,
-                                         std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
-                                         Measure measure, unsigned threads) {
+namespace {
+
+// Members per class (labels >= 0).
+std::vector<std::size_t> class_counts(std::span<const int> labels) {
+  std::vector<std::size_t> count;
+  for (int l : labels)
+    if (l >= 0) {
+      if (std::size_t(l) >= count.size()) count.resize(std::size_t(l) + 1, 0);
+      ++count[std::size_t(l)];
+    }
+  return count;
+}
+
+// distinctions() and, with `ranks` and `offsets`, every row's class-mates (distinctions_with_ranks).
+Result<std::vector<double>> score_rows(std::span<const float> profiles, std::size_t meshes, std::span<const std::uint32_t> row_mesh,
+                                       std::span<const int> labels, Measure measure, unsigned threads,
+                                       std::vector<detail::RelevantRank>* ranks, std::vector<std::size_t>* offsets) {
   if (labels.size() != meshes || profiles.size() != row_mesh.size() * meshes)
     return Status(ErrorCode::invalid_argument, "distinctions: profiles must be rows x meshes, with a label per mesh");
   for (std::uint32_t l : row_mesh)
     if (l >= meshes) return Status(ErrorCode::invalid_argument, "distinctions: a row's mesh is out of range");
   const std::size_t rows = row_mesh.size();
+  if (ranks) {  // row i's class-mates: the labelled members of its mesh's class, less itself
+    const std::vector<std::size_t> class_count = class_counts(labels);
+    offsets->assign(rows + 1, 0);
+    for (std::size_t i = 0; i < rows; ++i) {
+      const int cls = labels[row_mesh[i]];
+      (*offsets)[i + 1] = (*offsets)[i] + (cls < 0 ? 0 : class_count[std::size_t(cls)] - 1);
+    }
+    ranks->assign(offsets->back(), {});
+  }
   std::vector<double> out(rows, std::numeric_limits<double>::quiet_NaN());
   std::vector<Ranker> rankers(std::max(1u, threads));  // scratch per worker
   detail::parallel_for(rows, threads, 256, [&](std::size_t begin, std::size_t end, unsigned w) {
-    for (std::size_t i = begin; i < end; ++i)
-      out[i] = rankers[w].score(profiles.subspan(i * meshes, meshes), row_mesh[i], labels, measure);
+    for (std::size_t i = begin; i < end; ++i) {
+      detail::RelevantRank* mates = ranks && (*offsets)[i + 1] > (*offsets)[i] ? ranks->data() + (*offsets)[i] : nullptr;
+      out[i] = rankers[w].score(profiles.subspan(i * meshes, meshes), row_mesh[i], labels, measure, mates);
+    }
   });
   return out;
+}
+
+}  // namespace
+
+Result<std::vector<double>> distinctions(std::span<const float> profiles, std::size_t meshes,
+                                         std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
+                                         Measure measure, unsigned threads) {
+  return score_rows(profiles, meshes, row_mesh, labels, measure, threads, nullptr, nullptr);
 }
 
 namespace detail {
@@ -133,32 +166,7 @@ Result<std::vector<double>> distinctions_with_ranks(std::span<const float> profi
                                                     std::span<const std::uint32_t> row_mesh, std::span<const int> labels,
                                                     Measure measure, unsigned threads, std::vector<RelevantRank>& ranks,
                                                     std::vector<std::size_t>& offsets) {
-  if (labels.size() != meshes || profiles.size() != row_mesh.size() * meshes)
-    return Status(ErrorCode::invalid_argument, "distinctions: profiles must be rows x meshes, with a label per mesh");
-  for (std::uint32_t l : row_mesh)
-    if (l >= meshes) return Status(ErrorCode::invalid_argument, "distinctions: a row's mesh is out of range");
-  // Class-mates per row: the labelled members of its mesh's class, less itself.
-  std::vector<std::size_t> class_count;
-  for (int l : labels)
-    if (l >= 0) {
-      if (std::size_t(l) >= class_count.size()) class_count.resize(std::size_t(l) + 1, 0);
-      ++class_count[std::size_t(l)];
-    }
-  const std::size_t rows = row_mesh.size();
-  offsets.assign(rows + 1, 0);
-  for (std::size_t i = 0; i < rows; ++i) {
-    const int cls = labels[row_mesh[i]];
-    offsets[i + 1] = offsets[i] + (cls < 0 ? 0 : class_count[std::size_t(cls)] - 1);
-  }
-  ranks.assign(offsets[rows], {});
-  std::vector<double> out(rows, std::numeric_limits<double>::quiet_NaN());
-  std::vector<Ranker> rankers(std::max(1u, threads));
-  detail::parallel_for(rows, threads, 256, [&](std::size_t begin, std::size_t end, unsigned w) {
-    for (std::size_t i = begin; i < end; ++i)
-      out[i] = rankers[w].score(profiles.subspan(i * meshes, meshes), row_mesh[i], labels, measure,
-                                offsets[i + 1] > offsets[i] ? ranks.data() + offsets[i] : nullptr);
-  });
-  return out;
+  return score_rows(profiles, meshes, row_mesh, labels, measure, threads, &ranks, &offsets);
 }
 
 double rescore(std::vector<RelevantRank>& mates, std::vector<std::int64_t>& mate_ids, std::span<const ListChange> leaving,
@@ -204,14 +212,8 @@ Result<std::vector<double>> neighbor_distinctions(std::span<const std::uint32_t>
   std::vector<double> out(rows, std::numeric_limits<double>::quiet_NaN());
   // Ranked meshes (labelled ones), class sizes, and the DCG gain summed over each tail of the
   // list of the meshes other than the query's own: ranks [f, n).
-  std::size_t labelled = 0;
-  std::vector<std::size_t> class_count;
-  for (int l : labels)
-    if (l >= 0) {
-      ++labelled;
-      if (std::size_t(l) >= class_count.size()) class_count.resize(std::size_t(l) + 1, 0);
-      ++class_count[std::size_t(l)];
-    }
+  const std::vector<std::size_t> class_count = class_counts(labels);
+  const std::size_t labelled = std::accumulate(class_count.begin(), class_count.end(), std::size_t(0));
   const std::size_t n = labelled > 0 ? labelled - 1 : 0;
   std::vector<double> tail(n + 1, 0.0);
   for (std::size_t p = n; p-- > 0;) tail[p] = tail[p + 1] + dcg_gain(p);
