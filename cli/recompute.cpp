@@ -18,7 +18,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     bool store_vertex_maps = false, no_vertex_maps = false, json = false;
     unsigned threads = 0;
     std::size_t chunk = 0;
-    bool approx = false, no_mmap = false, no_check = false;
+    bool approx = false, mmap = false, no_mmap = false, no_check = false;
     std::size_t neighbors = 0;
     int checks = 0;
     std::string index;
@@ -56,7 +56,10 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
       ->capture_default_str()->check(CLI::Range(1, 1 << 24));
   cmd->add_option("--index", a->index, "--approx: FLANN index, kmeans (hierarchical k-means) or kdtree")
       ->capture_default_str()->check(CLI::IsMember({"kmeans", "kdtree"}));
-  cmd->add_flag("--no-mmap", a->no_mmap, "Read the database with read() instead of memory-mapping it");
+  cmd->add_flag("--mmap", a->mmap,
+                "Read the database through mmap instead of read() (slower where page faults cost, as on the machines "
+                "measured: docs/measurements.md)");
+  cmd->add_flag("--no-mmap", a->no_mmap, "The default (kept for scripts written when mmap was)")->group("");
   add_threads_option(*cmd, a->threads, "Threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_flag("--no-check", a->no_check,
@@ -78,7 +81,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     o.threads = a->threads;
     o.chunk_meshes = a->chunk;
     o.approximate = a->approx;
-    o.memory_map = !a->no_mmap;
+    o.memory_map = a->mmap && !a->no_mmap;
     o.check_integrity = !a->no_check;
     o.neighbors = a->neighbors;
     o.checks = a->checks;

@@ -146,9 +146,13 @@ WHERE dr.parameter_set_id = ?1 AND dr.mesh_hash = m.content_hash ORDER BY m.id;
 -- name: memberships_of
 SELECT mesh_id, class_id FROM memberships WHERE classification_id = ?1;
 
+-- name: region_places
+SELECT id, mesh_id, point_index FROM regions WHERE parameter_set_id = ?1;
+
 -- name: scale_descriptors
-SELECT r.mesh_id, r.point_index, d.value FROM regions r JOIN descriptors d ON d.region_id = r.id
-WHERE r.parameter_set_id = ?1 AND d.scale_index = ?2;
+-- One scan of the table (no lookup per row: joining regions per row took 5x as long); rows of
+-- other parameter sets are skipped by the caller, which knows its regions' ids.
+SELECT region_id, value FROM descriptors WHERE scale_index = ?1;
 
 -- name: regions_of_set
 SELECT id, mesh_id, point_index, x, y, z, nx, ny, nz FROM regions WHERE parameter_set_id = ?1;
@@ -407,16 +411,20 @@ DELETE FROM ann_removed_points WHERE id = ?1;
 DELETE FROM ann_removed_points WHERE parameter_set_id = ?1 AND scale_index = ?2;
 
 -- name: run_ranks_of
-SELECT mesh_id, scale_index, ranks FROM run_ranks WHERE run_id = ?1;
+SELECT k.mesh_id, k.keys, r.ranks FROM run_mate_keys k JOIN run_ranks r ON r.run_id = k.run_id AND r.mesh_id = k.mesh_id
+WHERE k.run_id = ?1;
+
+-- name: put_run_mate_keys
+INSERT OR REPLACE INTO run_mate_keys (run_id, mesh_id, keys) VALUES (?1, ?2, ?3);
 
 -- name: put_run_ranks
-INSERT OR REPLACE INTO run_ranks (run_id, mesh_id, scale_index, ranks) VALUES (?1, ?2, ?3, ?4);
+INSERT OR REPLACE INTO run_ranks (run_id, mesh_id, ranks) VALUES (?1, ?2, ?3);
 
 -- name: delete_run_ranks
 DELETE FROM run_ranks WHERE run_id = ?1;
 
--- name: drop_run_scale_ranks
-DELETE FROM run_ranks WHERE run_id = ?1 AND scale_index NOT IN (SELECT value FROM json_each(?2));
+-- name: delete_run_mate_keys
+DELETE FROM run_mate_keys WHERE run_id = ?1;
 
 -- name: insert_removed_mesh
 INSERT OR REPLACE INTO removed_meshes (mesh_id, content_hash) SELECT id, content_hash FROM meshes WHERE id = ?1;

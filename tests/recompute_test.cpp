@@ -207,7 +207,7 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
   RecomputeReport r = db->recompute(o).value();
   CHECK(r.rows_ranked == 7 * 6 * 2);
   CHECK(r.rows_rescored == 0);
-  CHECK(db->query("SELECT count(*) FROM run_ranks").value().rows[0][0].text == std::to_string(7 * 2));
+  CHECK(db->query("SELECT count(*) FROM run_ranks").value().rows[0][0].text == "7");  // one row per mesh, all scales
   // The same scores as a database of `meshes` recomputed from scratch (labelled: `labelled`),
   // exactly.
   int n = 0;
@@ -230,12 +230,42 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
   CHECK(r.rows_ranked == 3 * 6 * 2);
   CHECK(r.rows_rescored == 5 * 6 * 2);
   same_as_scratch({0, 1, 2, 3, 4, 5, 6, 7}, {0, 1, 2, 3, 4, 5, 6, 7});
-  // A mug and a torus leave: nothing is ranked from profiles.
+  // A mug and a torus leave: nothing is ranked from profiles. Every place moves, but the keys
+  // are rewritten only for the meshes whose class-mates changed (the mugs s0 s6, the torus s2;
+  // not the cups): each write is logged by a trigger.
+  {
+    sqlite3* raw = nullptr;
+    const std::string path = dir / "ranks.db";
+    REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
+    REQUIRE(sqlite3_exec(raw,
+                         "CREATE TABLE written (what TEXT, mesh TEXT);"
+                         "CREATE TRIGGER log_keys AFTER INSERT ON run_mate_keys BEGIN "
+                         "INSERT INTO written SELECT 'keys', name FROM meshes WHERE id = NEW.mesh_id; END;"
+                         "CREATE TRIGGER log_ranks AFTER INSERT ON run_ranks BEGIN "
+                         "INSERT INTO written SELECT 'ranks', name FROM meshes WHERE id = NEW.mesh_id; END;",
+                         nullptr, nullptr, nullptr) == SQLITE_OK);
+    sqlite3_close(raw);
+  }
   db->remove({"s3", "s5"}).value();
   r = db->recompute(o).value();
   CHECK(r.pairs_computed == 0);
   CHECK(r.rows_ranked == 0);
   CHECK(r.rows_rescored == 6 * 6 * 2);
+  auto written = [&](const std::string& what) {
+    return db->query("SELECT group_concat(mesh, ' ') FROM (SELECT mesh FROM written WHERE what = '" + what + "' ORDER BY mesh)")
+        .value().rows[0][0].text;
+  };
+  CHECK(written("keys") == "s0 s2 s6");
+  CHECK(written("ranks") == "s0 s1 s2 s4 s6 s7");
+  REQUIRE(db->query("SELECT count(*) FROM written").ok());
+  {
+    sqlite3* raw = nullptr;
+    const std::string path = dir / "ranks.db";
+    REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
+    REQUIRE(sqlite3_exec(raw, "DROP TRIGGER log_keys; DROP TRIGGER log_ranks; DROP TABLE written;", nullptr, nullptr, nullptr) ==
+            SQLITE_OK);
+    sqlite3_close(raw);
+  }
   same_as_scratch({0, 1, 2, 4, 6, 7}, {0, 1, 2, 4, 6, 7});
   // One leaves and one joins in the same step; and a mesh without a class joins no list.
   db->remove({"s0"}).value();
@@ -246,20 +276,26 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
   CHECK(r.rows_rescored == 4 * 6 * 2);  // s1 s4 s6 s7
   CHECK(r.unrankable == 6 * 2 + 6 * 2);  // s9, unclassified, and s6, the last mug
   same_as_scratch({1, 2, 4, 6, 7, 8, 9}, {1, 2, 4, 6, 7, 8});
-  // Stored ranks that do not fit the run's classes are not trusted: that mesh is ranked.
-  REQUIRE(db->query("SELECT count(*) FROM run_ranks").ok());
+  // Places stored as uint16 (every place here is below 65,536), keys as uint32.
+  CHECK(db->query("SELECT count(*) FROM run_ranks r JOIN run_mate_keys k USING (run_id, mesh_id) "
+                  "WHERE length(r.ranks) * 2 <> length(k.keys)").value().rows[0][0].text == "0");
+  // Stored ranks that do not fit the run's classes, or keys and places that do not fit each
+  // other, are not trusted: those meshes are ranked.
   {
     sqlite3* raw = nullptr;
     const std::string path = dir / "ranks.db";
     REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
-    REQUIRE(sqlite3_exec(raw, "UPDATE run_ranks SET ranks = substr(ranks, 9) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's1')",
+    REQUIRE(sqlite3_exec(raw,
+                         "UPDATE run_ranks SET ranks = substr(ranks, 3) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's1');"
+                         "UPDATE run_mate_keys SET keys = substr(keys, 5) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's4');"
+                         "UPDATE run_ranks SET ranks = substr(ranks, 3) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's4');",
                          nullptr, nullptr, nullptr) == SQLITE_OK);
     sqlite3_close(raw);
   }
   db->remove({"s7"}).value();
   r = db->recompute(o).value();
-  CHECK(r.rows_ranked == 1 * 6 * 2);  // s1
-  CHECK(r.rows_rescored == 4 * 6 * 2);
+  CHECK(r.rows_ranked == 2 * 6 * 2);  // s1 (places too short), s4 (one entry fewer in both)
+  CHECK(r.rows_rescored == 3 * 6 * 2);
   same_as_scratch({1, 2, 4, 6, 8, 9}, {1, 2, 4, 6, 8});
 }
 
@@ -343,6 +379,8 @@ TEST_CASE("recomputing some scales drops the run's other scales rather than serv
   CHECK(count("SELECT count(*) FROM distinctions WHERE scale_index <> 1") == "0");
   CHECK(count("SELECT count(*) FROM vertex_maps WHERE scale_index <> 1") == "0");
   CHECK(count("SELECT count(*) FROM region_distinctions") == "36");
+  CHECK(count("SELECT count(*) FROM run_ranks") == "0");  // kept by runs of every scale only
+  CHECK(count("SELECT count(*) FROM run_mate_keys") == "0");
 }
 
 TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh through the upgrade to 6") {
@@ -386,6 +424,7 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
     DROP TABLE ann_removed_points;
     DROP TABLE ann_neighbor_lists;
     DROP TABLE run_ranks;
+    DROP TABLE run_mate_keys;
     DROP TABLE removed_meshes;
     DELETE FROM schema_migrations WHERE version >= 6;
     PRAGMA user_version = 5;)";
@@ -393,7 +432,7 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
   sqlite3_close(raw);
 
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 13);
+  CHECK(db->schema_version() == 15);
   const QueryResult q = db->query("SELECT count(*), min(length(mesh_hash)), max(length(target_hash)) FROM profiles").value();
   CHECK(std::stoul(q.rows[0][0].text) == pairs);
   CHECK(q.rows[0][1].text == "16");

@@ -72,7 +72,7 @@ TEST_CASE("ingest stores meshes with regions and descriptors, a broken file is r
   { std::ofstream(dir / "in/broken.off") << "OFF\n3 1 0\n0 0 0\n1 nope 0\n0 1 0\n3 0 1 2\n"; }
   { std::ofstream(dir / "in/readme.txt") << "not a mesh, not picked up from a directory\n"; }
   auto db = create(dir / "t.db");
-  CHECK(db->schema_version() == 13);
+  CHECK(db->schema_version() == 15);
   IngestReport r = db->ingest({dir / "in"}, small()).value();
   CHECK(r.files == 4);
   CHECK(r.added == 3);
@@ -274,8 +274,8 @@ TEST_CASE("a version-1 database upgrades, reads and writes") {
   ro.read_only = true;
   CHECK(Database::open(path, ro).status().code() == ErrorCode::not_supported);  // read-only: no upgrade
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 13);
-  CHECK(count(*db, "SELECT count(*) FROM schema_migrations") == 13);
+  CHECK(db->schema_version() == 15);
+  CHECK(count(*db, "SELECT count(*) FROM schema_migrations") == 15);
   const std::vector<MeshRow> meshes = db->meshes().value();
   REQUIRE(meshes.size() == 1);
   CHECK(meshes[0].name == "tetra");
@@ -288,7 +288,61 @@ TEST_CASE("a version-1 database upgrades, reads and writes") {
   CHECK(db->status().value().stale_total == 1);  // tetra has no descriptors yet
   // Reopening applies nothing more.
   db.reset();
-  CHECK(Database::open(path).value()->schema_version() == 13);
+  CHECK(Database::open(path).value()->schema_version() == 15);
+}
+
+TEST_CASE("schema 13's descriptors (keyed by region, then scale) keep every value through the upgrade to 14's scale-major key") {
+  TempDir dir;
+  const std::string path = dir / "v13.db";
+  for (const char* shape : {"box", "torus", "sphere"}) write_shape(dir / (std::string(shape) + ".off"), shape);
+  const std::string dump_sql = "SELECT group_concat(region_id || ':' || scale_index || ':' || hex(value), ',') FROM "
+                               "(SELECT * FROM descriptors ORDER BY region_id, scale_index)";
+  std::string before;
+  {
+    auto db = create(path);
+    db->ingest({dir / "box.off", dir / "torus.off", dir / "sphere.off"}, small()).value();
+    before = db->query(dump_sql).value().rows[0][0].text;
+  }
+  REQUIRE(before.size() > 1000);
+  {  // Back to version 13's table: keyed (region_id, scale_index), no index.
+    sqlite3* raw = nullptr;
+    REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
+    const char* downgrade = R"(
+      DROP TRIGGER regions_keep_indexed_descriptors;
+      DROP VIEW region_descriptors;
+      CREATE TABLE d13 (region_id INTEGER NOT NULL REFERENCES regions(id) ON DELETE CASCADE, scale_index INTEGER NOT NULL,
+        value BLOB NOT NULL, PRIMARY KEY (region_id, scale_index)) WITHOUT ROWID;
+      INSERT INTO d13 SELECT region_id, scale_index, value FROM descriptors;
+      DROP TABLE descriptors;
+      ALTER TABLE d13 RENAME TO descriptors;
+      CREATE TRIGGER regions_keep_indexed_descriptors BEFORE DELETE ON regions BEGIN
+        INSERT INTO ann_removed_points (parameter_set_id, scale_index, region_id, value)
+        SELECT OLD.parameter_set_id, d.scale_index, OLD.id, d.value FROM descriptors d
+        JOIN ann_indexes a ON a.parameter_set_id = OLD.parameter_set_id AND a.scale_index = d.scale_index
+        WHERE d.region_id = OLD.id;
+      END;
+      DROP TABLE run_mate_keys;
+      DROP TABLE run_ranks;
+      CREATE TABLE run_ranks (run_id INTEGER NOT NULL, mesh_id INTEGER NOT NULL, scale_index INTEGER NOT NULL,
+        ranks BLOB NOT NULL, PRIMARY KEY (run_id, mesh_id, scale_index)) WITHOUT ROWID;
+      DELETE FROM schema_migrations WHERE version >= 14;
+      PRAGMA user_version = 13;)";
+    REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);
+    sqlite3_close(raw);
+  }
+  auto db = Database::open(path).value();
+  CHECK(db->schema_version() == 15);
+  CHECK(db->query(dump_sql).value().rows[0][0].text == before);
+  // The table is scanned in key order: every row of scale 0 before any of scale 1.
+  const QueryResult order = db->query("SELECT scale_index, length(value) FROM descriptors").value();
+  for (std::size_t i = 1; i < order.rows.size(); ++i) CHECK(order.rows[i - 1][0].text <= order.rows[i][0].text);
+  CHECK(count(*db, "SELECT count(*) FROM sqlite_master WHERE name = 'descriptors_by_region'") == 1);
+  CHECK(count(*db, "SELECT count(*) FROM region_descriptors") == count(*db, "SELECT count(*) FROM descriptors"));
+  // A removed mesh's descriptors go with its regions (the cascade, through the new index).
+  const std::int64_t all = count(*db, "SELECT count(*) FROM descriptors");
+  CHECK(db->remove({"torus"}).value() == 1);
+  CHECK(count(*db, "SELECT count(*) FROM descriptors") == all * 2 / 3);
+  CHECK(count(*db, "SELECT count(*) FROM descriptors d LEFT JOIN regions r ON r.id = d.region_id WHERE r.id IS NULL") == 0);
 }
 
 TEST_CASE("files that are not healthy databases give clear errors and are not damaged further") {

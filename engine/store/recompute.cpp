@@ -17,6 +17,7 @@
 // commit per chunk of meshes (a kill loses one chunk); a run is then updated in place,
 // writing only the scores that changed.
 #include <algorithm>
+#include <tuple>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -62,7 +63,7 @@ class Recompute {
     // The integrity check covers what this run can write, not the whole file (at 907 meshes
     // the profiles are 2.2 GB of 3.5 and a relabel writes none of them): the run, its scores
     // and maps, the ANN tables when approximate; the profiles just before pairs are stored.
-    std::vector<std::string> tables{"distinction_runs", "distinctions", "vertex_maps", "run_ranks", "removed_meshes"};
+    std::vector<std::string> tables{"distinction_runs", "distinctions", "vertex_maps", "run_ranks", "run_mate_keys", "removed_meshes"};
     if (o_.approximate) tables.insert(tables.end(), {"ann_indexes", "ann_neighbor_lists", "ann_removed_points"});
     // A run computed from these very inputs is the answer: nothing is read or computed (its
     // scores came from fresh profiles; profiles missing since are computed when next needed).
@@ -347,13 +348,14 @@ class Recompute {
     ScaleRanks& r = ranks_[scale];
     if (r.have.empty()) {
       r.have.assign(meshes_.size(), 0);
+      r.keys.assign(meshes_.size(), 0);
       r.mates.assign(meshes_.size(), {});
     }
     const std::size_t points = ps_.points;
     for (std::size_t k = 0; k < meshes.size(); ++k) {
       const std::size_t l = meshes[k];
       r.mates[l].assign(mates.begin() + std::ptrdiff_t(offsets[k * points]), mates.begin() + std::ptrdiff_t(offsets[(k + 1) * points]));
-      r.have[l] = 1;
+      r.have[l] = r.keys[l] = 1;
     }
   }
 
@@ -541,6 +543,7 @@ class Recompute {
             scores[l * points + p] = detail::rescore(mates_p, ids_p, leaving, joining, labelled - 1, o_.measure);
             out.insert(out.end(), mates_p.begin(), mates_p.end());
           }
+          kept.keys[l] = ids_p.size() != mate_ids[l].size();  // a class-mate left
           kept.mates[l] = std::move(out);
           kept.have[l] = 1;
         }
@@ -762,10 +765,17 @@ class Recompute {
     if (stored) detail::drop_run_scales(db_, run, scale_idx_, o_.store_vertex_maps);
     const std::vector<std::vector<double>> old =
         old_.empty() ? detail::read_run_scores(db_, run, ps_.scales.size(), scale_idx_, regions_, meshes_) : std::move(old_);
-    detail::ScoreWriter writer(db_, run);
     std::vector<char> changed(meshes_.size(), old_sigma != o_.sigma);  // meshes whose vertex maps are out of date
-    for (std::size_t si = 0; si < scale_idx_.size(); ++si) {
-      const std::size_t scale = scale_idx_[si];
+    // The changed scores are written in the table's key order (region, then scale): each
+    // write lands beside the last (in scale order, 1.6x as long on SHREC07's 136k).
+    struct Put {
+      std::int64_t region;
+      std::uint32_t scale;
+      bool existed;
+      double value;
+    };
+    std::vector<Put> puts;
+    for (std::size_t scale : scale_idx_) {
       if (!o_.approximate) scores[scale] = std::move(exact_[scale]);  // ranked with the profiles
       for (std::size_t i = 0; i < scores[scale].size(); ++i) {
         const double now = scores[scale][i], before = old[scale][i];
@@ -773,19 +783,37 @@ class Recompute {
         if (std::isnan(now)) ++report_.unrankable;
         if (std::isnan(now) ? std::isnan(before) : now == before) continue;
         changed[i / ps_.points] = 1;
-        writer.put(regions_.ids[i], scale, now, before != detail::kAbsent);
-        ++report_.scores_written;
+        puts.push_back({regions_.ids[i], std::uint32_t(scale), before != detail::kAbsent, now});
       }
-      if (o_.progress) o_.progress({"scores", si + 1, scale_idx_.size()});
     }
+    std::sort(puts.begin(), puts.end(), [](const Put& a, const Put& b) { return std::tie(a.region, a.scale) < std::tie(b.region, b.scale); });
+    detail::ScoreWriter writer(db_, run);
+    for (std::size_t k = 0; k < puts.size(); ++k) {
+      writer.put(puts[k].region, puts[k].scale, puts[k].value, puts[k].existed);
+      if (o_.progress && (k + 1) % 65536 == 0) o_.progress({"scores", k + 1, puts.size()});
+    }
+    report_.scores_written += puts.size();
+    if (o_.progress) o_.progress({"scores", puts.size(), puts.size()});
     if (!o_.approximate) {
       // The class-mate ranks of the regions ranked or re-scored now (all of them replace the
       // run's when every region was ranked); the pairs to removed meshes are no longer needed.
-      if (ranks_complete_) detail::delete_run_ranks(db_, run);
-      for (std::size_t scale : scale_idx_) {
-        const ScaleRanks& r = ranks_[scale];
-        for (std::size_t l = 0; l < r.have.size(); ++l)
-          if (r.have[l]) detail::write_run_ranks(db_, run, meshes_.meshes[l].id, scale, r.mates[l]);
+      // Only a run of every scale keeps them (a mesh's row holds all scales, ascending).
+      std::vector<char> computed(ps_.scales.size(), 0);
+      for (std::size_t scale : scale_idx_) computed[scale] = 1;
+      const bool every = std::find(computed.begin(), computed.end(), 0) == computed.end();
+      if (ranks_complete_ || !every) detail::delete_run_ranks(db_, run);
+      for (std::size_t l = 0; every && l < meshes_.size(); ++l) {
+        std::vector<const std::vector<detail::RelevantRank>*> per;
+        bool keys = false;
+        for (std::size_t scale = 0; scale < ps_.scales.size(); ++scale) {
+          const ScaleRanks& r = ranks_[scale];
+          if (r.have.empty() || !r.have[l]) continue;
+          per.push_back(&r.mates[l]);
+          keys = keys || r.keys[l];
+        }
+        // Every path ranks or re-scores a mesh at all scales or at none.
+        if (!per.empty() && per.size() != ps_.scales.size()) fail(ErrorCode::internal, "class-mate ranks of some scales only");
+        if (!per.empty()) detail::write_run_ranks(db_, run, meshes_.meshes[l].id, per, keys);
       }
       for (const auto& [id, hash] : detail::removed_meshes(db_)) detail::forget_removed_mesh(db_, id, hash);
     }
@@ -846,8 +874,9 @@ class Recompute {
   double early_score_seconds_ = 0;          // time spent computing exact_
   std::vector<std::vector<double>> old_;    // the stored run's scores, when already read
   // Class-mate ranks computed now, per scale: mesh l's (points x class-mates) when have[l].
+  // keys[l]: mesh l's class-mates (and so their distance keys) are not the stored ones.
   struct ScaleRanks {
-    std::vector<char> have;
+    std::vector<char> have, keys;
     std::vector<std::vector<detail::RelevantRank>> mates;
   };
   std::vector<ScaleRanks> ranks_;

@@ -34,13 +34,18 @@ std::string views_hash() {
   return h.hex();
 }
 
-void create_views(Connection& db) {
+// Views are dropped before migrations run (a migration may rebuild a table a view reads:
+// renaming the rebuilt table checks every view) and made again after them.
+void drop_views(Connection& db) {
   std::vector<std::string> old;
   {
     Statement s = db.prepare("SELECT name FROM sqlite_master WHERE type = 'view'");
     while (s.step()) old.push_back(s.text(0));
   }
   for (const std::string& v : old) db.exec("DROP VIEW \"" + v + "\"");
+}
+
+void create_views(Connection& db) {
   if (const SqlFile* views = sql_file("views.sql")) db.exec(views->text);
   db.prepare("INSERT INTO meta (key, value) VALUES ('views_hash', ?1) ON CONFLICT (key) DO UPDATE SET value = excluded.value")
       .bind(1, views_hash())
@@ -126,6 +131,7 @@ int migrate(Connection& db, bool read_only) {
       "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, name TEXT NOT NULL, "
       "applied_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')));"
       "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);");
+  drop_views(db);
   for (std::int64_t v = current + 1; v <= latest; ++v) {
     db.exec(kMigrations[v - 1].text);
     db.prepare("INSERT INTO schema_migrations (version, name) VALUES (?1, ?2)").bind(1, v).bind(2, kMigrations[v - 1].name).run();

@@ -4,11 +4,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <map>
+#include <unordered_map>
+#include <utility>
 
 #include "store/schema.h"
 #include "util/failure.h"
+#include "util/huge_pages.h"
 #include "util/text.h"
 
 namespace distinct::detail {
@@ -111,27 +115,61 @@ std::vector<int> dense_labels(std::span<const std::int64_t> ids) {
 void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
                             std::vector<float>& out) {
   const std::size_t points = ps.points, dim = ps.dimension, rows = meshes.size() * points;
-  // Rows come in the regions index's order (mesh id, point), which is the order wanted, so
-  // they are appended without first zero-filling the array; an out-of-order row switches to
-  // placing rows at their index.
+  // The row of each region of the ranked meshes, by region id: a dense array over the ids'
+  // range (ids are the regions' rowids, close to dense), a hash map if they spread too far.
+  constexpr std::uint32_t none = UINT32_MAX;
+  std::vector<std::pair<std::int64_t, std::uint32_t>> places;
+  places.reserve(rows);
+  std::int64_t lo = INT64_MAX, hi = INT64_MIN;
+  {
+    Statement r = named(db, "region_places");
+    r.bind(1, ps.id);
+    while (r.step()) {
+      const std::size_t l = meshes.find(r.integer(1));
+      if (l == SIZE_MAX) continue;
+      const std::size_t p = std::size_t(r.integer(2));
+      if (p >= points) fail(ErrorCode::corruption, "region point index beyond its parameter set");
+      const std::int64_t id = r.integer(0);
+      places.emplace_back(id, std::uint32_t(l * points + p));
+      lo = std::min(lo, id);
+      hi = std::max(hi, id);
+    }
+  }
+  const bool dense = !places.empty() && std::uint64_t(hi - lo) < 4 * std::uint64_t(rows) + 1024;
+  std::vector<std::uint32_t> row_at(dense ? std::size_t(hi - lo) + 1 : 0, none);
+  std::unordered_map<std::int64_t, std::uint32_t> row_of;
+  for (const auto& [id, row] : places)
+    if (dense) row_at[std::size_t(id - lo)] = row;
+    else row_of.emplace(id, row);
+  places = {};
+  auto row_for = [&](std::int64_t id) -> std::uint32_t {
+    if (dense) return id < lo || id > hi ? none : row_at[std::size_t(id - lo)];
+    const auto it = row_of.find(id);
+    return it == row_of.end() ? none : it->second;
+  };
+  // Rows come in region id order, which is (mesh, point) order for meshes ingested in id
+  // order, so they are appended without first zero-filling the array; an out-of-order row
+  // switches to placing rows at their index.
   out.clear();
-  out.reserve(rows * dim);
+  if (out.capacity() < rows * dim) {
+    out = {};
+    out.reserve(rows * dim);
+    advise_huge_pages(out.data(), rows * dim * sizeof(float));  // first touch below: 1/512 of the page faults
+  }
   bool in_order = true;
   std::vector<char> seen(rows, 0);
   std::size_t loaded = 0;
   Statement s = named(db, "scale_descriptors");
-  s.bind(1, ps.id).bind(2, std::int64_t(scale));
+  s.bind(1, std::int64_t(scale));
   while (s.step()) {
-    const std::size_t l = meshes.find(s.integer(0));
-    if (l == SIZE_MAX) continue;
-    const std::size_t p = std::size_t(s.integer(1));
-    const auto blob = s.blob(2);
-    if (p >= points || blob.size() != dim * sizeof(float)) fail(ErrorCode::corruption, "descriptor rows do not match their parameter set");
-    const std::size_t row = l * points + p;
+    const std::uint32_t row = row_for(s.integer(0));
+    if (row == none) continue;
+    const auto blob = s.blob(1);
+    if (blob.size() != dim * sizeof(float)) fail(ErrorCode::corruption, "descriptor rows do not match their parameter set");
     loaded += !seen[row];
     seen[row] = 1;
     const float* v = reinterpret_cast<const float*>(blob.data());
-    if (in_order && row * dim == out.size()) {
+    if (in_order && std::size_t(row) * dim == out.size()) {
       out.insert(out.end(), v, v + dim);
       continue;
     }
@@ -139,7 +177,7 @@ void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, st
       out.resize(rows * dim);
       in_order = false;
     }
-    std::memcpy(out.data() + row * dim, v, blob.size());
+    std::memcpy(out.data() + std::size_t(row) * dim, v, blob.size());
   }
   if (loaded != rows) fail(ErrorCode::corruption, "missing descriptors for a mesh marked fresh");
   out.resize(rows * dim);
@@ -328,7 +366,6 @@ void drop_run_scales(const Connection& db, std::int64_t run, std::span<const std
   const std::string list = json_list(kept);
   named(db, "drop_run_scale_scores").bind(1, run).bind(2, list).run();
   named(db, "drop_run_scale_maps").bind(1, run).bind(2, list).bind(3, std::int64_t(keep_maps)).run();
-  named(db, "drop_run_scale_ranks").bind(1, run).bind(2, list).run();
 }
 
 std::vector<std::vector<double>> read_run_scores(const Connection& db, std::int64_t run, std::size_t scales,
@@ -390,24 +427,67 @@ RunRanks read_run_ranks(const Connection& db, std::int64_t run, std::size_t scal
   Statement s = named(db, "run_ranks_of");
   s.bind(1, run);
   while (s.step()) {
-    const std::size_t scale = std::size_t(s.integer(1));
-    const auto blob = s.blob(2);
-    if (scale >= scales || blob.size() % sizeof(RelevantRank) != 0) fail(ErrorCode::corruption, "class-mate ranks of a bad shape");
+    const auto keys = s.blob(1), ranks = s.blob(2);
+    // Blobs that do not fit each other or the scales are left out: that mesh is ranked from
+    // its rows.
+    const std::size_t n = keys.size() / 4, width = n == 0 ? 0 : ranks.size() / n;
+    if (scales == 0 || keys.size() % 4 != 0 || n % scales != 0 || ranks.size() != n * width || (n > 0 && width != 2 && width != 4))
+      continue;
     std::vector<std::vector<RelevantRank>>& per = out[s.integer(0)];
-    per.resize(scales);
-    per[scale].resize(blob.size() / sizeof(RelevantRank));
-    if (!blob.empty()) std::memcpy(per[scale].data(), blob.data(), blob.size());
+    per.assign(scales, std::vector<RelevantRank>(n / scales));
+    for (std::size_t i = 0; i < n; ++i) {
+      RelevantRank& e = per[i / (n / scales)][i % (n / scales)];
+      std::memcpy(&e.key, keys.data() + 4 * i, 4);
+      if (width == 2) {
+        std::uint16_t r;
+        std::memcpy(&r, ranks.data() + 2 * i, 2);
+        e.rank = r;
+      } else {
+        std::memcpy(&e.rank, ranks.data() + 4 * i, 4);
+      }
+    }
   }
   return out;
 }
 
-void write_run_ranks(const Connection& db, std::int64_t run, std::int64_t mesh, std::size_t scale, std::span<const RelevantRank> ranks) {
+void write_run_ranks(const Connection& db, std::int64_t run, std::int64_t mesh,
+                     std::span<const std::vector<RelevantRank>* const> scales, bool keys) {
   static const char none = 0;  // (a null pointer would bind NULL: a mesh alone in its class has no mates)
-  named(db, "put_run_ranks").bind(1, run).bind(2, mesh).bind(3, std::int64_t(scale))
-      .bind_blob(4, ranks.empty() ? static_cast<const void*>(&none) : ranks.data(), ranks.size() * sizeof(RelevantRank)).run();
+  std::size_t n = 0;
+  std::uint32_t most = 0;
+  for (const std::vector<RelevantRank>* e : scales) {
+    n += e->size();
+    for (const RelevantRank& r : *e) most = std::max(most, r.rank);
+  }
+  const std::size_t width = most < 65536 ? 2 : 4;
+  std::vector<unsigned char> bytes(n * 4);
+  auto put = [&](const char* statement, std::size_t size) {
+    named(db, statement).bind(1, run).bind(2, mesh).bind_blob(3, size == 0 ? static_cast<const void*>(&none) : bytes.data(), size).run();
+  };
+  if (keys) {
+    std::size_t i = 0;
+    for (const std::vector<RelevantRank>* e : scales)
+      for (const RelevantRank& r : *e) std::memcpy(bytes.data() + 4 * i++, &r.key, 4);
+    put("put_run_mate_keys", 4 * n);
+  }
+  std::size_t i = 0;
+  for (const std::vector<RelevantRank>* e : scales)
+    for (const RelevantRank& r : *e) {
+      if (width == 2) {
+        const std::uint16_t v = std::uint16_t(r.rank);
+        std::memcpy(bytes.data() + 2 * i, &v, 2);
+      } else {
+        std::memcpy(bytes.data() + 4 * i, &r.rank, 4);
+      }
+      ++i;
+    }
+  put("put_run_ranks", width * n);
 }
 
-void delete_run_ranks(const Connection& db, std::int64_t run) { named(db, "delete_run_ranks").bind(1, run).run(); }
+void delete_run_ranks(const Connection& db, std::int64_t run) {
+  named(db, "delete_run_ranks").bind(1, run).run();
+  named(db, "delete_run_mate_keys").bind(1, run).run();
+}
 
 std::vector<std::pair<std::int64_t, std::string>> removed_meshes(const Connection& db) {
   std::vector<std::pair<std::int64_t, std::string>> out;

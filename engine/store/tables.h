@@ -157,7 +157,7 @@ std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs
 std::size_t run_score_count(const Connection& db, std::int64_t run);
 // Records the labels of a fresh run that has none (computed before schema 10).
 void set_run_labels(const Connection& db, std::int64_t run, std::span<const std::int64_t> labels);
-// Drops the run's scores, class-mate ranks and vertex maps of scales not in `kept` (all maps
+// Drops the run's scores and vertex maps of scales not in `kept` (all maps
 // when !keep_maps).
 void drop_run_scales(const Connection& db, std::int64_t run, std::span<const std::size_t> kept, bool keep_maps);
 
@@ -182,12 +182,17 @@ class ScoreWriter {
   std::int64_t run_;
 };
 
-// Class-mate ranks of a run (run_ranks, migration 0013): mesh id -> per scale index the
-// entries of the blob (points x class-mates; empty where none is stored).
+// Class-mate ranks of a run (run_mate_keys and run_ranks, migration 0015; kept only by a run
+// of all its parameter set's scales): mesh id -> per scale index the entries (points x
+// class-mates). Meshes whose two blobs do not fit each other or `scales` are left out.
 using RunRanks = std::unordered_map<std::int64_t, std::vector<std::vector<RelevantRank>>>;
 RunRanks read_run_ranks(const Connection& db, std::int64_t run, std::size_t scales);
-void write_run_ranks(const Connection& db, std::int64_t run, std::int64_t mesh, std::size_t scale, std::span<const RelevantRank> ranks);
-void delete_run_ranks(const Connection& db, std::int64_t run);
+// Stores one mesh's entries, `scales` in ascending scale order: the places, and the distance
+// keys when `keys` (they change only with the mesh's class-mates; the stored ones are kept
+// otherwise).
+void write_run_ranks(const Connection& db, std::int64_t run, std::int64_t mesh,
+                     std::span<const std::vector<RelevantRank>* const> scales, bool keys);
+void delete_run_ranks(const Connection& db, std::int64_t run);  // both tables
 
 // Meshes removed since the last exact recompute (id, content hash), whose profile columns
 // remain (removed_meshes, migration 0013).

@@ -13,7 +13,7 @@
 // storage) against the exact float32 scores, with the store's own labels.
 //
 //   bench_distinction [--n ROWS] [--skip-shrec] [--skip-psb] [--repeat R]
-//   bench_distinction --store DB [--classification C] [--no-mmap] [--no-chunked] [--kernel-scales N]
+//   bench_distinction --store DB [--classification C] [--mmap] [--no-chunked] [--kernel-scales N]
 #include <cblas.h>
 #include <sys/resource.h>
 
@@ -236,12 +236,12 @@ static int run(int argc, char** argv) {
   int repeat = 3;
   bool shrec = true, psb = true;
   std::string store, classification;
-  bool mmap = true, chunked = true;
+  bool mmap = false, chunked = true;
   std::size_t kernel_scales = 0;
   for (int i = 1; i < argc; ++i) {
     if (i + 1 < argc && !std::strcmp(argv[i], "--store")) store = argv[++i];
     if (i + 1 < argc && !std::strcmp(argv[i], "--classification")) classification = argv[++i];
-    if (!std::strcmp(argv[i], "--no-mmap")) mmap = false;
+    if (!std::strcmp(argv[i], "--mmap")) mmap = true;
     if (!std::strcmp(argv[i], "--no-chunked")) chunked = false;
     if (i + 1 < argc && !std::strcmp(argv[i], "--kernel-scales")) kernel_scales = std::size_t(std::atol(argv[++i]));
     if (i + 1 < argc && !std::strcmp(argv[i], "--n")) n = std::size_t(std::atol(argv[++i]));

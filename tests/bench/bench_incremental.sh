@@ -25,7 +25,7 @@ run() {  # label, command...: prints wall seconds and max RSS
   read -r wall rss < "$work/t"
   echo "$label|$wall|$rss|$(tr -d '\n' < "$work/out")"
 }
-flags=${RECOMPUTE_FLAGS:-}  # e.g. --no-mmap
+flags=${RECOMPUTE_FLAGS:-}  # e.g. --mmap
 cla=${CLA:-shrec07} prefix=${PREFIX:-}
 # The meshes the steps touch (SHREC07's by default): MESH is removed and added back into
 # MESH_CLASS, RELABEL moves into RELABEL_CLASS.

@@ -189,7 +189,7 @@ struct RecomputeOptions {
   // dropped (an add or remove changes most meshes' scores: rewriting every map was half of it).
   bool store_vertex_maps = false;
   std::size_t chunk_meshes = 32;    // profile work committed per transaction
-  bool memory_map = true;           // read the database through mmap (faster; see recompute.cpp)
+  bool memory_map = false;          // read the database through mmap, not read() (slower here: docs/measurements.md)
   // Approximate distinction (docs/approximate.md "Approximate distinction"): rank meshes by each
   // descriptor's `neighbors` nearest descriptors from the scale's FLANN index instead of
   // all-pairs profiles. No profiles are computed or stored; the index is kept in the database.
