@@ -293,8 +293,9 @@ if(browser_python)
       PASS_REGULAR_EXPRESSION "index.html: 402 meshes; viewer/index.html: 402 meshes")
     add_test(NAME viewer_400_meshes COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_check.py ${scratch}/g400/gallery
       mug_03 --max-seconds 3)
+    # Alone: beside the suite's other tests (-j2 on two cores) the browser took 5.3 s twice.
     set_tests_properties(viewer_400_meshes PROPERTIES FIXTURES_REQUIRED g400 PASS_REGULAR_EXPRESSION "viewer check: ok"
-      RESOURCE_LOCK browser)
+      RESOURCE_LOCK browser RUN_SERIAL TRUE)
   endif()
 endif()
 # The SQL functions' loadable extension in the stock sqlite3 shell and Python's sqlite3

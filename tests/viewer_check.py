@@ -10,8 +10,9 @@ Checks, each failing the run:
   2. its canvas shows the mesh: enough pixels that are not the white background;
   3. choosing another scale in the scale menu changes the colours on the canvas;
   4. a real mouse click on the mesh reports a region (its distinction and its neighbours);
-  5. the gallery page (DIR/index.html) fires its load event, and the viewer shows its mesh,
-     each within --max-seconds (a gallery of 400 meshes must open in under 3 s).
+  5. the gallery page (DIR/index.html) fires its load event, and the viewer shows its mesh
+     (median of three loads), each within --max-seconds (a gallery of 400 meshes must open
+     in under 3 s).
 
 Usage: viewer_check.py GALLERY_DIR MESH [--max-seconds 3] [--screenshot FILE.png]
 Prints what it measured; exit status 0 when every check passed.
@@ -192,17 +193,31 @@ def main():
         if loaded is None or loaded > max_seconds:
             failures.append('the gallery page did not load within %.1f s' % max_seconds)
 
-        # 1, 5b. The viewer on MESH.
-        browser.events = []
-        start = time.time()
-        browser.send('Page.navigate', {'url': file_url(os.path.join(gallery, 'viewer', 'index.html')) + '#mesh=' + mesh})
-        status, took = browser.wait_for(STATUS, lambda s: bool(s) and (s.startswith('viewer-status: ok') or 'error' in s), 60)
-        took = time.time() - start if took is not None else None
-        print('viewer: "%s" after %s s' % (status, '%.2f' % took if took is not None else 'never'))
-        if not status or not status.startswith('viewer-status: ok mesh=' + mesh):
+        # 1, 5b. The viewer on MESH, opened three times with the cache off (each load reads
+        # and parses everything again): the median is held to the limit, as a single load on a
+        # two-core machine varies from 1.9 to 3.2 s.
+        browser.send('Network.enable')
+        browser.send('Network.setCacheDisabled', {'cacheDisabled': True})
+        times, status = [], None
+        for attempt in range(3):
+            if attempt:
+                browser.send('Page.navigate', {'url': 'about:blank'})
+                browser.pump(0.3)
+            browser.events = []
+            start = time.time()
+            browser.send('Page.navigate', {'url': file_url(os.path.join(gallery, 'viewer', 'index.html')) + '#mesh=' + mesh})
+            status, took = browser.wait_for(STATUS, lambda s: bool(s) and (s.startswith('viewer-status: ok') or 'error' in s), 60)
+            if took is None or not status or not status.startswith('viewer-status: ok mesh=' + mesh):
+                times = None
+                break
+            times.append(time.time() - start)
+        median = sorted(times)[1] if times else None
+        print('viewer: "%s" after %s' % (status, '%.2f s (median of %s s)' % (median, ', '.join('%.2f' % t for t in times))
+                                          if times else 'never'))
+        if not times:
             failures.append('the viewer did not open %s: %s' % (mesh, status))
-        elif took > max_seconds:
-            failures.append('the viewer took %.2f s to show %s (limit %.1f s)' % (took, mesh, max_seconds))
+        elif median > max_seconds:
+            failures.append('the viewer took %.2f s (median of 3) to show %s (limit %.1f s)' % (median, mesh, max_seconds))
         browser.pump(0.5)
 
         # 2. Pixels of the mesh on the canvas.

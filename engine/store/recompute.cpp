@@ -17,7 +17,6 @@
 // commit per chunk of meshes (a kill loses one chunk); a run is then updated in place,
 // writing only the scores that changed.
 #include <algorithm>
-#include <tuple>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -26,6 +25,7 @@
 #include <map>
 #include <numeric>
 #include <set>
+#include <tuple>
 #include <unordered_map>
 
 #include "distinct/profile_runner.h"

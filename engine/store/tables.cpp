@@ -135,7 +135,7 @@ void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, st
       hi = std::max(hi, id);
     }
   }
-  const bool dense = !places.empty() && std::uint64_t(hi - lo) < 4 * std::uint64_t(rows) + 1024;
+  const bool dense = !places.empty() && std::uint64_t(hi) - std::uint64_t(lo) < 4 * std::uint64_t(rows) + 1024;
   std::vector<std::uint32_t> row_at(dense ? std::size_t(hi - lo) + 1 : 0, none);
   std::unordered_map<std::int64_t, std::uint32_t> row_of;
   for (const auto& [id, row] : places)
