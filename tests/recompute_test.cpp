@@ -193,6 +193,18 @@ TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel,
   CHECK(std::stoi(v.rows[0][0].text) == 2 * 9 * 2);
 }
 
+namespace {
+
+// Runs SQL on the database file through a connection of its own, as another program would.
+void exec_beside(const std::string& path, const char* sql) {
+  sqlite3* raw = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
+  CHECK(sqlite3_exec(raw, sql, nullptr, nullptr, nullptr) == SQLITE_OK);
+  sqlite3_close(raw);
+}
+
+}  // namespace
+
 TEST_CASE("an added or removed mesh re-scores the regions of other classes from their stored class-mate ranks, as from scratch") {
   Dir dir;
   write_meshes(dir);
@@ -233,19 +245,12 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
   // A mug and a torus leave: nothing is ranked from profiles. Every place moves, but the keys
   // are rewritten only for the meshes whose class-mates changed (the mugs s0 s6, the torus s2;
   // not the cups): each write is logged by a trigger.
-  {
-    sqlite3* raw = nullptr;
-    const std::string path = dir / "ranks.db";
-    REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
-    REQUIRE(sqlite3_exec(raw,
-                         "CREATE TABLE written (what TEXT, mesh TEXT);"
-                         "CREATE TRIGGER log_keys AFTER INSERT ON run_mate_keys BEGIN "
-                         "INSERT INTO written SELECT 'keys', name FROM meshes WHERE id = NEW.mesh_id; END;"
-                         "CREATE TRIGGER log_ranks AFTER INSERT ON run_ranks BEGIN "
-                         "INSERT INTO written SELECT 'ranks', name FROM meshes WHERE id = NEW.mesh_id; END;",
-                         nullptr, nullptr, nullptr) == SQLITE_OK);
-    sqlite3_close(raw);
-  }
+  exec_beside(dir / "ranks.db",
+              "CREATE TABLE written (what TEXT, mesh TEXT);"
+              "CREATE TRIGGER log_keys AFTER INSERT ON run_mate_keys BEGIN "
+              "INSERT INTO written SELECT 'keys', name FROM meshes WHERE id = NEW.mesh_id; END;"
+              "CREATE TRIGGER log_ranks AFTER INSERT ON run_ranks BEGIN "
+              "INSERT INTO written SELECT 'ranks', name FROM meshes WHERE id = NEW.mesh_id; END;");
   db->remove({"s3", "s5"}).value();
   r = db->recompute(o).value();
   CHECK(r.pairs_computed == 0);
@@ -258,14 +263,7 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
   CHECK(written("keys") == "s0 s2 s6");
   CHECK(written("ranks") == "s0 s1 s2 s4 s6 s7");
   REQUIRE(db->query("SELECT count(*) FROM written").ok());
-  {
-    sqlite3* raw = nullptr;
-    const std::string path = dir / "ranks.db";
-    REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
-    REQUIRE(sqlite3_exec(raw, "DROP TRIGGER log_keys; DROP TRIGGER log_ranks; DROP TABLE written;", nullptr, nullptr, nullptr) ==
-            SQLITE_OK);
-    sqlite3_close(raw);
-  }
+  exec_beside(dir / "ranks.db", "DROP TRIGGER log_keys; DROP TRIGGER log_ranks; DROP TABLE written;");
   same_as_scratch({0, 1, 2, 4, 6, 7}, {0, 1, 2, 4, 6, 7});
   // One leaves and one joins in the same step; and a mesh without a class joins no list.
   db->remove({"s0"}).value();
@@ -278,20 +276,17 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
   same_as_scratch({1, 2, 4, 6, 7, 8, 9}, {1, 2, 4, 6, 7, 8});
   // Places stored as uint16 (every place here is below 65,536), keys as uint32.
   CHECK(db->query("SELECT count(*) FROM run_ranks r JOIN run_mate_keys k USING (run_id, mesh_id) "
-                  "WHERE length(r.ranks) * 2 <> length(k.keys)").value().rows[0][0].text == "0");
+                  "WHERE length(r.ranks) * 2 <> length(k.keys)")
+            .value()
+            .rows[0][0]
+            .text == "0");
   // Stored ranks that do not fit the run's classes, or keys and places that do not fit each
   // other, are not trusted: those meshes are ranked.
-  {
-    sqlite3* raw = nullptr;
-    const std::string path = dir / "ranks.db";
-    REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
-    REQUIRE(sqlite3_exec(raw,
-                         "UPDATE run_ranks SET ranks = substr(ranks, 3) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's1');"
-                         "UPDATE run_mate_keys SET keys = substr(keys, 5) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's4');"
-                         "UPDATE run_ranks SET ranks = substr(ranks, 3) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's4');",
-                         nullptr, nullptr, nullptr) == SQLITE_OK);
-    sqlite3_close(raw);
-  }
+  exec_beside(
+      dir / "ranks.db",
+      "UPDATE run_ranks SET ranks = substr(ranks, 3) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's1');"
+      "UPDATE run_mate_keys SET keys = substr(keys, 5) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's4');"
+      "UPDATE run_ranks SET ranks = substr(ranks, 3) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's4');");
   db->remove({"s7"}).value();
   r = db->recompute(o).value();
   CHECK(r.rows_ranked == 2 * 6 * 2);  // s1 (places too short), s4 (one entry fewer in both)
