@@ -146,12 +146,9 @@ WHERE dr.parameter_set_id = ?1 AND dr.mesh_hash = m.content_hash ORDER BY m.id;
 -- name: memberships_of
 SELECT mesh_id, class_id FROM memberships WHERE classification_id = ?1;
 
--- name: region_places
-SELECT id, mesh_id, point_index FROM regions WHERE parameter_set_id = ?1;
-
 -- name: scale_descriptors
 -- One scan of the table (no lookup per row: joining regions per row took 5x as long); rows of
--- other parameter sets are skipped by the caller, which knows its regions' ids.
+-- other parameter sets are skipped by the caller, which knows its regions' ids (read_regions).
 SELECT region_id, value FROM descriptors WHERE scale_index = ?1;
 
 -- name: regions_of_set

@@ -126,8 +126,9 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
   if (c.n < 2)
     fail(ErrorCode::invalid_argument, "classification '" + cf.name + "' has " + std::to_string(c.n) +
                                           " classified meshes with descriptors: nothing to retrieve");
+  const detail::RegionTable regions =
+      what.regions || what.descriptors ? detail::read_regions(db, c.ps, ranked) : detail::RegionTable{};
   if (what.regions) {
-    const detail::RegionTable regions = detail::read_regions(db, c.ps, ranked);
     c.centres.resize(n * P);
     c.normals.resize(n * P);
     c.region_ids.resize(n * P);
@@ -164,7 +165,7 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
     std::vector<float> all;
     c.desc.resize(c.S);
     for (std::size_t s = 0; s < c.S; ++s) {
-      detail::read_scale_descriptors(db, c.ps, s, ranked, all);
+      detail::read_scale_descriptors(db, c.ps, s, regions, all);
       c.desc[s].resize(n * P * c.dim);
       for (std::size_t e = 0; e < n; ++e)
         std::memcpy(c.desc[s].data() + e * P * c.dim, all.data() + pick[e] * P * c.dim, P * c.dim * sizeof(float));

@@ -214,8 +214,9 @@ Result<ScaleDescriptors> Database::scale_descriptors(double scale, std::int64_t 
     d.dimension = ps.dimension;
     const detail::RankedMeshes meshes = detail::ranked_meshes(*impl_->db, ps.id);
     for (const detail::RankedMesh& m : meshes.meshes) d.mesh_ids.push_back(m.id);
-    detail::read_scale_descriptors(*impl_->db, ps, d.scale_index, meshes, d.values);
-    d.region_ids = detail::read_regions(*impl_->db, ps, meshes).ids;
+    detail::RegionTable regions = detail::read_regions(*impl_->db, ps, meshes);
+    detail::read_scale_descriptors(*impl_->db, ps, d.scale_index, regions, d.values);
+    d.region_ids = std::move(regions.ids);
     return d;
   });
 }

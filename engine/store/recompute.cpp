@@ -94,7 +94,7 @@ class Recompute {
     }
     report_.profile_seconds = seconds_since(t_prof) - early_score_seconds_;
     const auto t_score = Clock::now();
-    if (regions_.ids.empty()) regions_ = detail::read_regions(db_, ps_, meshes_);
+    regions();
     await_check();
     if (o_.approximate)
       if (Status s = approximate_scores(scores); !s.ok()) return s;
@@ -130,7 +130,7 @@ class Recompute {
 
   // The descriptors of one scale of every ranked mesh as a DescriptorSet over x_.
   DescriptorSet load_descriptors(std::size_t scale) {
-    detail::read_scale_descriptors(db_, ps_, scale, meshes_, x_);
+    detail::read_scale_descriptors(db_, ps_, scale, regions(), x_);
     DescriptorSet set;
     set.data = x_;
     set.dimension = ps_.dimension;
@@ -305,8 +305,7 @@ class Recompute {
     std::vector<std::size_t> rows;  // the meshes whose scores can change
     for (std::size_t l = 0; l < m; ++l)
       if (std::find(moved.begin(), moved.end(), now[l]) != moved.end()) rows.push_back(l);
-    regions_ = detail::read_regions(db_, ps_, meshes_);
-    old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions_, meshes_);
+    old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions(), meshes_);
     for (const std::vector<double>& o : old_)
       if (std::find(o.begin(), o.end(), detail::kAbsent) != o.end()) return false;
     std::vector<std::vector<double>> ranked(scales);
@@ -450,8 +449,7 @@ class Recompute {
       if (r == removed.end() || r->second != old_hashes[i]) return false;
       gone.push_back({old_ids[i], old_hashes[i]});
     }
-    regions_ = detail::read_regions(db_, ps_, meshes_);
-    old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions_, meshes_);
+    old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions(), meshes_);
     for (std::size_t l = 0; l < m; ++l)
       if (!added[l])
         for (std::size_t s = 0; s < scales; ++s)
@@ -556,6 +554,12 @@ class Recompute {
     return true;
   }
 
+  // The ranked meshes' regions, read when first needed.
+  const detail::RegionTable& regions() {
+    if (regions_.ids.empty()) regions_ = detail::read_regions(db_, ps_, meshes_);
+    return regions_;
+  }
+
   // Fails if the check started in run() found damage (waits for it; once).
   void await_check() {
     if (!checked_.valid()) return;
@@ -603,7 +607,7 @@ class Recompute {
   void open_scale_index(std::size_t si, ScaleIndex& out) {
     const std::size_t scale = scale_idx_[si];
     const auto t_ann = Clock::now();
-    detail::read_scale_descriptors(db_, ps_, scale, meshes_, out.x);
+    detail::read_scale_descriptors(db_, ps_, scale, regions(), out.x);
     detail::Transaction itx(db_);
     out.sync = detail::sync_ann_index(db_, ps_.id, scale, o_.ann, out.x, ps_.dimension, regions_.ids, true);
     itx.commit();

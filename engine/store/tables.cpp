@@ -7,8 +7,6 @@
 #include <cstdint>
 #include <cstring>
 #include <map>
-#include <unordered_map>
-#include <utility>
 
 #include "store/schema.h"
 #include "util/failure.h"
@@ -112,41 +110,9 @@ std::vector<int> dense_labels(std::span<const std::int64_t> ids) {
   return labels;
 }
 
-void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
+void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RegionTable& regions,
                             std::vector<float>& out) {
-  const std::size_t points = ps.points, dim = ps.dimension, rows = meshes.size() * points;
-  // The row of each region of the ranked meshes, by region id: a dense array over the ids'
-  // range (ids are the regions' rowids, close to dense), a hash map if they spread too far.
-  constexpr std::uint32_t none = UINT32_MAX;
-  std::vector<std::pair<std::int64_t, std::uint32_t>> places;
-  places.reserve(rows);
-  std::int64_t lo = INT64_MAX, hi = INT64_MIN;
-  {
-    Statement r = named(db, "region_places");
-    r.bind(1, ps.id);
-    while (r.step()) {
-      const std::size_t l = meshes.find(r.integer(1));
-      if (l == SIZE_MAX) continue;
-      const std::size_t p = std::size_t(r.integer(2));
-      if (p >= points) fail(ErrorCode::corruption, "region point index beyond its parameter set");
-      const std::int64_t id = r.integer(0);
-      places.emplace_back(id, std::uint32_t(l * points + p));
-      lo = std::min(lo, id);
-      hi = std::max(hi, id);
-    }
-  }
-  const bool dense = !places.empty() && std::uint64_t(hi) - std::uint64_t(lo) < 4 * std::uint64_t(rows) + 1024;
-  std::vector<std::uint32_t> row_at(dense ? std::size_t(hi - lo) + 1 : 0, none);
-  std::unordered_map<std::int64_t, std::uint32_t> row_of;
-  for (const auto& [id, row] : places)
-    if (dense) row_at[std::size_t(id - lo)] = row;
-    else row_of.emplace(id, row);
-  places = {};
-  auto row_for = [&](std::int64_t id) -> std::uint32_t {
-    if (dense) return id < lo || id > hi ? none : row_at[std::size_t(id - lo)];
-    const auto it = row_of.find(id);
-    return it == row_of.end() ? none : it->second;
-  };
+  const std::size_t dim = ps.dimension, rows = regions.ids.size();
   // Rows come in region id order, which is (mesh, point) order for meshes ingested in id
   // order, so they are appended without first zero-filling the array; an out-of-order row
   // switches to placing rows at their index.
@@ -162,14 +128,15 @@ void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, st
   Statement s = named(db, "scale_descriptors");
   s.bind(1, std::int64_t(scale));
   while (s.step()) {
-    const std::uint32_t row = row_for(s.integer(0));
-    if (row == none) continue;
+    const auto it = regions.row_of.find(s.integer(0));  // rows of other parameter sets are not among them
+    if (it == regions.row_of.end()) continue;
+    const std::size_t row = it->second;
     const auto blob = s.blob(1);
     if (blob.size() != dim * sizeof(float)) fail(ErrorCode::corruption, "descriptor rows do not match their parameter set");
     loaded += !seen[row];
     seen[row] = 1;
     const float* v = reinterpret_cast<const float*>(blob.data());
-    if (in_order && std::size_t(row) * dim == out.size()) {
+    if (in_order && row * dim == out.size()) {
       out.insert(out.end(), v, v + dim);
       continue;
     }
@@ -177,7 +144,7 @@ void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, st
       out.resize(rows * dim);
       in_order = false;
     }
-    std::memcpy(out.data() + std::size_t(row) * dim, v, blob.size());
+    std::memcpy(out.data() + row * dim, v, blob.size());
   }
   if (loaded != rows) fail(ErrorCode::corruption, "missing descriptors for a mesh marked fresh");
   out.resize(rows * dim);
@@ -434,9 +401,10 @@ RunRanks read_run_ranks(const Connection& db, std::int64_t run, std::size_t scal
     if (scales == 0 || keys.size() % 4 != 0 || n % scales != 0 || ranks.size() != n * width || (n > 0 && width != 2 && width != 4))
       continue;
     std::vector<std::vector<RelevantRank>>& per = out[s.integer(0)];
-    per.assign(scales, std::vector<RelevantRank>(n / scales));
+    const std::size_t each = n / scales;  // entries per scale
+    per.assign(scales, std::vector<RelevantRank>(each));
     for (std::size_t i = 0; i < n; ++i) {
-      RelevantRank& e = per[i / (n / scales)][i % (n / scales)];
+      RelevantRank& e = per[i / each][i % each];
       std::memcpy(&e.key, keys.data() + 4 * i, 4);
       if (width == 2) {
         std::uint16_t r;

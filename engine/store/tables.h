@@ -69,12 +69,6 @@ std::vector<std::int64_t> class_ids(const Connection& db, std::int64_t cf, const
 // distinctions() takes them.
 std::vector<int> dense_labels(std::span<const std::int64_t> ids);
 
-// The descriptors of one scale of every ranked mesh, rows grouped by mesh (in `meshes`
-// order) then by point: out is meshes x points x dimension. Errors: corruption when a ranked
-// mesh lacks a descriptor or a blob has the wrong size.
-void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
-                            std::vector<float>& out);
-
 // Regions of the ranked meshes in (mesh, point) order.
 struct RegionTable {
   std::vector<std::int64_t> ids;
@@ -82,6 +76,12 @@ struct RegionTable {
   std::unordered_map<std::int64_t, std::size_t> row_of;  // region id -> row
 };
 RegionTable read_regions(const Connection& db, const ParameterSetInfo& ps, const RankedMeshes& meshes);
+
+// The descriptors of one scale of the regions `regions` (read_regions of the ranked meshes),
+// in its row order, (mesh, point): out is meshes x points x dimension. Errors: corruption when
+// a region lacks a descriptor or a blob has the wrong size.
+void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RegionTable& regions,
+                            std::vector<float>& out);
 
 // The stored geometry of a mesh (vertices only unless `with_triangles`). Errors: not_found.
 Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangles);
