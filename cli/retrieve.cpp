@@ -91,9 +91,16 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
          "Query side: the prediction that ranks the query's descriptors for the predicted part: class-margin (default), "
          "dcg-z or excess-dcg")
       ->check(CLI::IsMember({"excess-dcg", "dcg-z", "class-margin"}));
+  cmd.add_option("--reverse-weight", s.reverse_weight,
+                 "eval: distance / (1 + W x reverse evidence / its median): how high the query ranks in the target "
+                 "regions' own ranked lists, weighted by their distinction (0: off; distinction and random rows)")
+      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
+  cmd.add_option("--reverse-gamma", s.reverse_gamma,
+                 "eval: reverse evidence weighs a target region by its distinction (or random score) to this power")
+      ->capture_default_str()->check(CLI::Range(0.0, 64.0));
   cmd.add_flag_function(
       "--plain", [&s](std::int64_t) { s = s.as_plain(); },
-      "The paper's matching alone: no calibration, no fallback, no fusion (overrides --calibrate, --centroid-weight, --predicted-weight)");
+      "The paper's matching alone: no calibration, no fallback, no fusion, no reverse evidence (overrides --calibrate, --centroid-weight, --predicted-weight, --reverse-weight)");
   add_threads_option(cmd, s.threads, "Threads");
 }
 

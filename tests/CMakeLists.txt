@@ -405,6 +405,10 @@ add_test(NAME cli_eval_paired COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 
   --seeds 2 --against-plain)
 set_tests_properties(cli_eval_paired PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "random \\(2 seeds\\).*distinction \\(--plain\\).*distinction - distinction --plain K=3 strict.*distinction - random K=3 strict")
+add_test(NAME cli_eval_reverse COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --methods distinction,random --protocol strict
+  --reverse-weight 0.5)
+set_tests_properties(cli_eval_reverse PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "distinction +3 +strict.*random +3 +strict.*distinction - random K=3 strict")
 add_test(NAME cli_query_fused COMMAND ${cli} query ${scratch}/demo/demo.db --mesh chair_00 --fused --top 1)
 set_tests_properties(cli_query_fused PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "1  chair_")
 

@@ -179,3 +179,86 @@ TEST_CASE("evaluate_corpus: the other-class calibration, worked from the profile
   const EvaluationReport raw = run(c, o);
   CHECK(raw.rows[0].distances != rep.rows[0].distances);
 }
+
+TEST_CASE("evaluate_corpus: reverse evidence, worked from the profiles with the query left out") {
+  // Scores that differ by region and mesh, so the weights matter.
+  detail::RetrievalCorpus c = two_class_corpus(0.1, 0.9);
+  EvaluationOptions o = one_region({Selection::distinction, Selection::random});
+  o.protocols = {Protocol::strict, Protocol::paper};
+  o.settings.max_regions = 2;
+  o.settings.spacing = 0;
+  o.keep_distances = true;
+  const EvaluationReport base = run(c, o);
+  o.settings.reverse_weight = 0.5;
+  o.settings.reverse_gamma = 2;
+  const EvaluationReport rev = run(c, o);
+  REQUIRE(base.rows.size() == 4);
+  REQUIRE(rev.rows.size() == 4);
+  const std::size_t n = c.n;
+  // By hand, from the definition: region r of target t ranks every mesh l != t by (profile,
+  // index); its strict distinction is the DCG of its class-mates in that list with q taken
+  // out (their class one smaller when q is one of them); q's place is its position in the list.
+  auto place = [&](std::size_t r, std::size_t t, std::size_t q) {
+    std::size_t before = 0;
+    for (std::size_t l = 0; l < n; ++l)
+      if (l != t && l != q && (c.prof[0][r * n + l] < c.prof[0][r * n + q] || (c.prof[0][r * n + l] == c.prof[0][r * n + q] && l < q)))
+        ++before;
+    return before;
+  };
+  auto strict_dcg = [&](std::size_t r, std::size_t t, std::size_t q) {
+    std::vector<std::size_t> list;
+    for (std::size_t l = 0; l < n; ++l)
+      if (l != t && l != q) list.push_back(l);
+    std::sort(list.begin(), list.end(), [&](std::size_t a, std::size_t b) {
+      const float da = c.prof[0][r * n + a], db = c.prof[0][r * n + b];
+      return da < db || (da == db && a < b);
+    });
+    double dcg = 0, ideal = 0;
+    std::size_t mates = 0;
+    for (std::size_t k = 0; k < list.size(); ++k)
+      if (c.labels[list[k]] == c.labels[t]) {
+        dcg += dcg_gain(k);
+        ideal += dcg_gain(mates++);
+      }
+    return mates ? dcg / ideal : 0.0;
+  };
+  std::size_t changed = 0;
+  for (std::size_t row = 0; row < 4; ++row) {
+    const EvaluationRow& b = base.rows[row];
+    const EvaluationRow& v = rev.rows[row];
+    REQUIRE(b.method == v.method);
+    REQUIRE(b.protocol == v.protocol);
+    for (std::size_t q = 0; q < n; ++q) {
+      std::vector<double> e(n, 0.0);
+      for (std::size_t t = 0; t < n; ++t) {
+        if (t == q) continue;
+        double num = 0, den = 0;
+        for (std::size_t p = 0; p < c.P; ++p) {
+          const std::size_t r = t * c.P + p;
+          const double x = b.method == Selection::random ? detail::random_score(o.settings.seed, c.ids[t], p)
+                           : b.protocol == Protocol::strict ? strict_dcg(r, t, q)
+                                                            : c.score[0][r];
+          num += x * x * dcg_gain(place(r, t, q));
+          den += x * x;
+        }
+        e[t] = num / den;
+      }
+      std::vector<double> others;
+      for (std::size_t t = 0; t < n; ++t)
+        if (t != q) others.push_back(e[t]);
+      std::sort(others.begin(), others.end());
+      const double med = others[others.size() / 2];
+      for (std::size_t t = 0; t < n; ++t) {
+        if (t == q) continue;
+        const double want = b.distances[q * n + t] / (1 + 0.5 * e[t] / med);
+        CHECK(v.distances[q * n + t] == doctest::Approx(want).epsilon(1e-5));
+        changed += v.distances[q * n + t] != b.distances[q * n + t];
+      }
+    }
+  }
+  CHECK(changed > 0);
+  // Both regions are selected under either protocol, so only the weights tell strict from
+  // paper: a strict row weighted by the stored scores would make these equal.
+  CHECK(base.rows[0].distances == base.rows[1].distances);
+  CHECK(rev.rows[0].distances != rev.rows[1].distances);
+}

@@ -573,6 +573,12 @@ TEST_CASE("fused retrieval: the evaluation's row and a query agree, random over 
   RetrievalQuery bad = q;
   bad.method = Selection::predicted;
   CHECK(db->retrieve(r.names[0], bad).status().code() == ErrorCode::invalid_argument);
+  // Reverse evidence is an evaluation option: a query says so instead of ignoring it.
+  RetrievalQuery rev = q;
+  rev.settings.reverse_weight = 0.5;
+  const Status st = db->retrieve(r.names[0], rev).status();
+  CHECK(st.code() == ErrorCode::invalid_argument);
+  CHECK(st.message().find("--reverse-weight") != std::string::npos);
 }
 
 namespace {

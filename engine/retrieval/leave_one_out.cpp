@@ -13,7 +13,9 @@
 //    database, from the stored profile in O(class size) (retrieval/strict.h);
 //  * rows "centroid" (the global HSD), "oracle" (the query's own most distinctive descriptor,
 //    its class known) and "predicted" (its descriptors of highest predicted distinction),
-//    and the fusion of the others with centroid and predicted (fusion.cpp).
+//    and the fusion of the others with centroid and predicted (fusion.cpp);
+//  * reverse evidence (docs/retrieval.md "Reverse evidence"): the query's place in each target
+//    region's own ranked list, weighted by the region's (strict) distinction.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -103,7 +105,7 @@ void prepare_retriever(const RetrievalCorpus& c, Retriever& R, const EvaluationO
   const EvaluationNeeds w = evaluation_needs(o);
   std::vector<std::size_t> all_scales(c.S), k1_scales{c.scale_of(o.settings.k1_scale)};
   std::iota(all_scales.begin(), all_scales.end(), 0);
-  if (w.strict_distinction) R.need_strict(w.k2 ? all_scales : k1_scales);
+  if (w.strict_distinction) R.need_strict(w.k2 || o.settings.reverse_weight > 0 ? all_scales : k1_scales);
   if (w.likelihood) R.need_likelihood(w.k2 ? all_scales : k1_scales, &raw);
   if (w.k2 || o.settings.sqrt_descriptors) R.need_norms();
   if (o.settings.calibrate) R.need_calibration(w.k2 ? all_scales : k1_scales);
@@ -179,6 +181,9 @@ void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOpt
                                 (K > 1 || o.settings.sqrt_descriptors || focused);
     const bool per_query = method == Selection::distinction && protocol == Protocol::strict;
     const bool weighted = method == Selection::distinction && o.settings.target_weight > 0;
+    // Reverse evidence weighs a target's regions by distinction or random scores; the other
+    // rows carry no score in [0, 1] and are left as they are.
+    const bool reversed = o.settings.reverse_weight > 0 && (method == Selection::distinction || method == Selection::random);
     std::optional<RegionMatcher> shared;
     if (by_descriptors && !per_query) {
       std::vector<std::vector<std::uint32_t>> sel(c.n);
@@ -190,7 +195,7 @@ void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOpt
     }
     detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
       SelectionScratch& w = scratch[wi];
-      std::vector<float> d, tmp;
+      std::vector<float> d, tmp, evidence;
       std::vector<std::vector<std::uint32_t>> sel(c.n);
       std::vector<std::vector<double>> val(c.n);
       std::vector<MatchPoint> qpoints;
@@ -238,6 +243,12 @@ void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOpt
           if (o.settings.centroid_weight > 0) parts.push_back({centroid.data() + q * c.n, o.settings.centroid_weight});
           if (o.settings.predicted_weight > 0) parts.push_back({predicted.data() + q * c.n, o.settings.predicted_weight});
           fuse(d, q, parts, tmp);
+        }
+        if (reversed) {
+          R.reverse_evidence(q, method, protocol, evidence, w);
+          const double med = median_except(evidence.data(), c.n, q, tmp);
+          for (std::size_t t = 0; t < c.n; ++t)
+            if (std::isfinite(d[t])) d[t] = float(d[t] / (1.0 + o.settings.reverse_weight * evidence[t] / med));
         }
         score_query(c, q, d, per[qi], prs[qi]);
         if (o.keep_distances) {

@@ -246,6 +246,42 @@ void Retriever::k1_from_profiles(std::size_t q, Selection method, Protocol proto
   }
 }
 
+void Retriever::reverse_evidence(std::size_t q, Selection method, Protocol protocol, std::vector<float>& e,
+                                 SelectionScratch& w) const {
+  if (method != Selection::distinction && method != Selection::random)
+    fail(ErrorCode::invalid_argument, std::string("reverse evidence weighs regions by distinction or random scores, not ") +
+                                          selection_name(method));
+  const std::size_t n = c_.n, P = c_.P;
+  e.assign(n, 0.0f);
+  for (std::size_t t = 0; t < n; ++t) {
+    if (t == q) continue;
+    double num = 0, den = 0;
+    for (std::size_t s = 0; s < c_.S; ++s) {
+      const std::vector<float>& prof = c_.prof.at(s);
+      for (std::size_t p = 0; p < P; ++p) {
+        const std::size_t r = t * P + p;
+        double x;
+        if (method == Selection::random) x = random_score(set_.seed, c_.ids[t], p);
+        else if (protocol == Protocol::strict) x = strict_score(strict_.at(s), prof, n, P, c_.labels, r, q, w.buf);
+        else x = c_.score.at(s).at(r);
+        if (!(x > 0)) continue;  // unrankable (NaN) or of no weight
+        const double wt = std::pow(std::min(x, 1.0), set_.reverse_gamma);
+        // q's place among the other meshes l != t: closer ones, and equally close ones of
+        // lower index (the ranker's order). Two passes that vectorize.
+        const float* row = prof.data() + r * n;
+        const float dq = row[q];
+        std::size_t before = 0;
+        for (std::size_t l = 0; l < n; ++l) before += row[l] < dq;
+        for (std::size_t l = 0; l < q; ++l) before += row[l] == dq;
+        if (row[t] < dq || (row[t] == dq && t < q)) --before;
+        num += wt * dcg_gain(before);
+        den += wt;
+      }
+    }
+    e[t] = den > 0 ? float(num / den) : 0.0f;
+  }
+}
+
 void Retriever::targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T,
                         const std::vector<std::vector<double>>* values) const {
   const std::size_t n = c_.n, dim = c_.dim;

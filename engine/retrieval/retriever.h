@@ -98,6 +98,13 @@ class Retriever {
   // regions r of t of profile(r, q).
   void k1_from_profiles(std::size_t q, Selection method, Protocol protocol, std::vector<float>& d, SelectionScratch& w) const;
 
+  // Reverse evidence of corpus mesh q (RetrievalSettings::reverse_weight): e[t] = the mean,
+  // over target t's regions at every scale weighted by their `method` score^reverse_gamma
+  // (distinction: strict with q left out under the strict protocol; random: its random
+  // score), of dcg_gain(q's place in the region's ranked list of meshes), ties by mesh index;
+  // 0 for q and for targets whose regions weigh nothing.
+  void reverse_evidence(std::size_t q, Selection method, Protocol protocol, std::vector<float>& e, SelectionScratch& w) const;
+
   // How targets are matched for K: K = 1 compares the K = 1 scale's descriptors and keeps each
   // target point's single nearest query point; K >= 2 sums over every scale.
   MatcherOptions matcher_options(std::size_t K) const { return retrieval_matcher_options(set_, c_.scale_of(set_.k1_scale), c_.S, K); }

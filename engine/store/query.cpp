@@ -366,6 +366,10 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   if (o.method == Selection::centroid || o.method == Selection::oracle || o.method == Selection::predicted)
     fail(ErrorCode::invalid_argument, std::string("method '") + selection_name(o.method) +
                                           "' is an evaluation baseline (distinct eval), not a query method");
+  if (o.settings.reverse_weight > 0)
+    fail(ErrorCode::invalid_argument,
+         "--reverse-weight is an evaluation option (distinct eval): it needs the query's place in every stored "
+         "region's profile");
   // The meshes, classes and run first: enough to serve the targets from a stored target set.
   LoadWhat header;
   header.regions = false;

@@ -93,18 +93,28 @@ struct RetrievalSettings {
   double predicted_weight = 1.0;
   std::size_t predicted_regions = 60;
   QueryPrediction predicted_kind = QueryPrediction::class_margin;
+  // Reverse evidence (docs/retrieval.md "Reverse evidence"; eval only: it needs the query's
+  // column of the stored profiles). Each target region ranks every mesh (its profile row);
+  // the query's place in that list, as a DCG gain (1 / log2(1 + place)), averaged over the
+  // target's regions at every scale with weights = the region's selection score^reverse_gamma
+  // (distinction: strict under the strict protocol; random: its random score; no other
+  // method), is how strongly the target's regions retrieve the query. Distances become
+  // distance / (1 + reverse_weight x evidence / its median over the query's targets). 0: off.
+  double reverse_weight = 0;
+  double reverse_gamma = 4;
   std::uint64_t seed = 1;  // random selection
   unsigned threads = 2;
 
   // The paper's selection and matching without this project's additions (no fallback, no
   // fusion): the default configuration before the fused one.
-  // as_plain(): these settings with the four additions (calibration, fallback, both fusions) turned off.
+  // as_plain(): these settings with the additions (calibration, fallback, the fusions, reverse evidence) turned off.
   RetrievalSettings as_plain() const {
     RetrievalSettings s = *this;
     s.fallback = false;
     s.calibrate = false;
     s.centroid_weight = 0;
     s.predicted_weight = 0;
+    s.reverse_weight = 0;
     return s;
   }
   static RetrievalSettings plain() { return RetrievalSettings{}.as_plain(); }
