@@ -109,6 +109,7 @@ void prepare_retriever(const RetrievalCorpus& c, Retriever& R, const EvaluationO
   if (w.likelihood) R.need_likelihood(w.k2 ? all_scales : k1_scales, &raw);
   if (w.k2 || o.settings.sqrt_descriptors) R.need_norms();
   if (o.settings.calibrate) R.need_calibration(w.k2 ? all_scales : k1_scales);
+  if (o.settings.reverse_weight > 0) R.need_places();
 }
 
 void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOptions& o, const EvaluationInputs& in,

@@ -159,6 +159,31 @@ void Retriever::need_calibration(const std::vector<std::size_t>& scales) {
   }
 }
 
+void Retriever::need_places() {
+  if (!places_.empty()) return;
+  const std::size_t n = c_.n, P = c_.P, R = n * P;
+  if (n > 65536) fail(ErrorCode::invalid_argument, "reverse evidence ranks at most 65,536 meshes");
+  places_.resize(c_.S);
+  for (std::size_t s = 0; s < c_.S; ++s) {
+    const std::vector<float>& prof = c_.prof.at(s);
+    if (prof.size() != R * n) fail(ErrorCode::internal, "reverse evidence without the profiles of scale " + std::to_string(s));
+    std::vector<std::uint16_t>& out = places_[s];
+    out.assign(n * R, 0);
+    parallel_for(R, set_.threads, 256, [&](std::size_t b, std::size_t e, unsigned) {
+      std::vector<std::uint64_t> keys;
+      for (std::size_t r = b; r < e; ++r) {
+        const std::size_t t = r / P;
+        const float* row = prof.data() + r * n;
+        keys.clear();
+        for (std::size_t l = 0; l < n; ++l)
+          if (l != t) keys.push_back(rank_key(row[l], l));  // by distance, ties by index
+        std::sort(keys.begin(), keys.end());
+        for (std::size_t k = 0; k < keys.size(); ++k) out[(keys[k] & 0xFFFFFFFFu) * R + r] = std::uint16_t(k);
+      }
+    });
+  }
+}
+
 const Retriever::Calibration& Retriever::computed_calibration(std::size_t s) const {
   if (s >= calib_.size() || calib_[s].w1.empty())
     fail(ErrorCode::internal, "calibration of scale " + std::to_string(s) + " not computed");
@@ -252,29 +277,34 @@ void Retriever::reverse_evidence(std::size_t q, Selection method, Protocol proto
     fail(ErrorCode::invalid_argument, std::string("reverse evidence weighs regions by distinction or random scores, not ") +
                                           selection_name(method));
   const std::size_t n = c_.n, P = c_.P;
+  // The DCG gains of every place and their prefix sums (strict_dcg's tables), once per call.
+  std::vector<double>& gain = w.gain;
+  std::vector<double>& ideal = w.ideal;
+  if (gain.size() != n) {
+    gain.resize(n);
+    ideal.assign(n + 1, 0.0);
+    for (std::size_t j = 0; j < n; ++j) {
+      gain[j] = dcg_gain(j);
+      ideal[j + 1] = ideal[j] + gain[j];
+    }
+  }
+  if (places_.size() != c_.S) fail(ErrorCode::internal, "reverse evidence before need_places()");
   e.assign(n, 0.0f);
   for (std::size_t t = 0; t < n; ++t) {
     if (t == q) continue;
     double num = 0, den = 0;
     for (std::size_t s = 0; s < c_.S; ++s) {
       const std::vector<float>& prof = c_.prof.at(s);
+      const std::uint16_t* places = places_[s].data() + q * n * P;  // q's place in each region's list
       for (std::size_t p = 0; p < P; ++p) {
         const std::size_t r = t * P + p;
         double x;
         if (method == Selection::random) x = random_score(set_.seed, c_.ids[t], p);
-        else if (protocol == Protocol::strict) x = strict_score(strict_.at(s), prof, n, P, c_.labels, r, q, w.buf);
+        else if (protocol == Protocol::strict) x = strict_dcg(strict_.at(s), prof, n, P, c_.labels, r, q, gain, ideal);
         else x = c_.score.at(s).at(r);
         if (!(x > 0)) continue;  // unrankable (NaN) or of no weight
         const double wt = std::pow(std::min(x, 1.0), set_.reverse_gamma);
-        // q's place among the other meshes l != t: closer ones, and equally close ones of
-        // lower index (the ranker's order). Two passes that vectorize.
-        const float* row = prof.data() + r * n;
-        const float dq = row[q];
-        std::size_t before = 0;
-        for (std::size_t l = 0; l < n; ++l) before += row[l] < dq;
-        for (std::size_t l = 0; l < q; ++l) before += row[l] == dq;
-        if (row[t] < dq || (row[t] == dq && t < q)) --before;
-        num += wt * dcg_gain(before);
+        num += wt * gain[places[r]];
         den += wt;
       }
     }

@@ -57,6 +57,7 @@ RegionMatcher build_matcher(TargetPoints T, const MatcherOptions& m);
 struct SelectionScratch {
   std::vector<double> scores;
   std::vector<std::uint32_t> buf;
+  std::vector<double> gain, ideal;  // reverse_evidence's tables of DCG gains
 };
 
 // Selection, targets and K = 1 distances over one corpus (which must outlive it).
@@ -78,6 +79,9 @@ class Retriever {
   // Region r's multiplier of its scale-s distances with corpus mesh q left out (SIZE_MAX:
   // none): the scale's median / r's distance to its nearest other-class mesh other than q.
   float calibration(std::size_t s, std::size_t r, std::size_t q) const;
+  // Every mesh's place in every region's ranked list (reverse_evidence), every scale: 2 bytes
+  // per profile entry, laid out by mesh so that one query's places are contiguous.
+  void need_places();
   void set_saliency(std::vector<double> s) { saliency_ = std::move(s); }
   void set_seed(std::uint64_t seed) { set_.seed = seed; }
   const RetrievalSettings& settings() const { return set_; }
@@ -135,6 +139,9 @@ class Retriever {
     std::vector<std::uint32_t> a1;   // n x P: the nearest other-class mesh (UINT32_MAX: none)
   };
   std::vector<Calibration> calib_;  // [scale] (need_calibration)
+  // [scale] n x (n x P): places_[s][l * n * P + r] = mesh l's place among the meshes region r
+  // ranks (its own left out; by distance, ties by index), need_places.
+  std::vector<std::vector<std::uint16_t>> places_;
   const Calibration& computed_calibration(std::size_t s) const;  // fails (internal) unless computed
   std::vector<double> saliency_;          // n x P, at the region centres
 };

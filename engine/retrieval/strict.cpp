@@ -74,4 +74,21 @@ double strict_score(const StrictScale& st, std::span<const float> prof, std::siz
   return score_relevant_ranks(buf, n - 2, relevant ? C - 1 : C).dcg;
 }
 
+double strict_dcg(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
+                  std::span<const int> labels, std::size_t r, std::size_t q, std::span<const double> gain,
+                  std::span<const double> ideal) {
+  const std::size_t t = r / P;
+  const std::size_t begin = st.offset[r], C = st.offset[r + 1] - begin;
+  const std::uint64_t kq = rank_key(prof[r * n + q], q);
+  const bool relevant = labels[q] == labels[t];
+  if (C == 0 || (relevant && C == 1)) return std::numeric_limits<double>::quiet_NaN();
+  double dcg = 0;
+  for (std::size_t j = 0; j < C; ++j) {
+    const std::uint64_t k = st.keys[begin + j];
+    if (k == kq) continue;  // q itself (when relevant)
+    dcg += gain[st.ranks[begin + j] - (k > kq ? 1u : 0u)];
+  }
+  return dcg / ideal[relevant ? C - 1 : C];
+}
+
 }  // namespace distinct::detail

@@ -30,6 +30,13 @@ StrictScale build_strict(std::span<const float> prof, std::size_t n, std::size_t
 double strict_score(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
                     std::span<const int> labels, std::size_t r, std::size_t q, std::vector<std::uint32_t>& buf);
 
+// strict_score's value (bit for bit) from tables instead of logarithms, for callers that score
+// every region per query: gain[j] = dcg_gain(j) for j < n, ideal[k] = gain[0] + ... + gain[k-1]
+// summed in that order (n + 1 entries).
+double strict_dcg(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
+                  std::span<const int> labels, std::size_t r, std::size_t q, std::span<const double> gain,
+                  std::span<const double> ideal);
+
 // The ranker's key: distance bits above the mesh index, so integer order is "by distance,
 // ties by mesh index" (non-negative floats order as their bits; -0 and negatives as 0).
 std::uint64_t rank_key(float d, std::size_t mesh);

@@ -1,0 +1,25 @@
+# Two eval --matrix dumps of the same database compared per query (docs/retrieval.md): the
+# mean difference B - A of NN / FT / ST / DCG in points with its 95% bootstrap interval
+# (2,000 resamplings of the queries) and how many queries are better / worse.
+# Usage: python3 tests/bench/analysis/paired_matrices.py DB PREFIX_A FILE_A PREFIX_B FILE_B
+#   e.g. ... shrec.db /tmp/a /tmp/a.distinction.K3.strict.f32 /tmp/b /tmp/b.distinction.K3.strict.f32
+import os, sys
+import numpy as np
+sys.path.insert(0, os.path.dirname(__file__))
+from fusion_lib import load, mat, scores
+
+db, pa, fa, pb, fb = sys.argv[1:6]
+names_a, lab = load(db, pa)
+names_b, _ = load(db, pb)
+if names_a != names_b:
+    sys.exit("the two dumps rank different meshes")
+n = len(names_a)
+A = scores(mat(fa, n), lab)
+B = scores(mat(fb, n), lab)
+rng = np.random.default_rng(1)
+idx = rng.integers(0, len(A), (2000, len(A)))
+for k, name in enumerate(('NN', 'FT', 'ST', 'DCG')):
+    d = (B[:, k] - A[:, k]) * 100
+    bs = d[idx].mean(1)
+    print(f'{name:4s} {d.mean():+.1f} [{np.percentile(bs, 2.5):+.1f}, {np.percentile(bs, 97.5):+.1f}]'
+          f'  ({(d > 1e-9).sum()} better / {(d < -1e-9).sum()} worse of {len(d)})')
