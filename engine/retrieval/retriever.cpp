@@ -277,7 +277,7 @@ void Retriever::reverse_evidence(std::size_t q, Selection method, Protocol proto
     fail(ErrorCode::invalid_argument, std::string("reverse evidence weighs regions by distinction or random scores, not ") +
                                           selection_name(method));
   const std::size_t n = c_.n, P = c_.P;
-  // The DCG gains of every place and their prefix sums (strict_dcg's tables), once per call.
+  // The DCG gains of every place and their prefix sums (strict_dcg's tables), made once per scratch.
   std::vector<double>& gain = w.gain;
   std::vector<double>& ideal = w.ideal;
   if (gain.size() != n) {
