@@ -1,9 +1,14 @@
 # Offline fusion grid over eval --matrix dumps (analysis only; the product does it in C++).
 import numpy as np, sqlite3, sys, itertools
-def load(db, prefix):
+def load(db, prefix, classification=None):
     names = open(prefix + '.names.txt').read().split('\n')[:-1]
     con = sqlite3.connect(db)
-    cls = dict(con.execute("select mesh, class from mesh_classes").fetchall())
+    if classification is None:
+        found = [r[0] for r in con.execute("select distinct classification from mesh_classes")]
+        if len(found) != 1:
+            sys.exit(f"{db} has classifications {found}: name the one the dump used")
+        classification = found[0]
+    cls = dict(con.execute("select mesh, class from mesh_classes where classification = ?", (classification,)).fetchall())
     lab = np.array([hash(cls[n]) for n in names])
     _, lab = np.unique(lab, return_inverse=True)
     return names, lab

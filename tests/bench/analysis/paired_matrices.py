@@ -1,7 +1,7 @@
 # Two eval --matrix dumps of the same database compared per query (docs/retrieval.md): the
 # mean difference B - A of NN / FT / ST / DCG in points with its 95% bootstrap interval
 # (2,000 resamplings of the queries) and how many queries are better / worse.
-# Usage: python3 tests/bench/analysis/paired_matrices.py DB PREFIX_A FILE_A PREFIX_B FILE_B
+# Usage: python3 tests/bench/analysis/paired_matrices.py DB PREFIX_A FILE_A PREFIX_B FILE_B [CLASSIFICATION]
 #   e.g. ... shrec.db /tmp/a /tmp/a.distinction.K3.strict.f32 /tmp/b /tmp/b.distinction.K3.strict.f32
 import os, sys
 import numpy as np
@@ -9,8 +9,9 @@ sys.path.insert(0, os.path.dirname(__file__))
 from fusion_lib import load, mat, scores
 
 db, pa, fa, pb, fb = sys.argv[1:6]
-names_a, lab = load(db, pa)
-names_b, _ = load(db, pb)
+cf = sys.argv[6] if len(sys.argv) > 6 else None
+names_a, lab = load(db, pa, cf)
+names_b, _ = load(db, pb, cf)
 if names_a != names_b:
     sys.exit("the two dumps rank different meshes")
 n = len(names_a)
