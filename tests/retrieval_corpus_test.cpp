@@ -205,7 +205,7 @@ TEST_CASE("evaluate_corpus: reverse evidence, worked from the profiles with the 
         ++before;
     return before;
   };
-  auto strict_dcg = [&](std::size_t r, std::size_t t, std::size_t q) {
+  auto dcg_without_q = [&](std::size_t r, std::size_t t, std::size_t q) {
     std::vector<std::size_t> list;
     for (std::size_t l = 0; l < n; ++l)
       if (l != t && l != q) list.push_back(l);
@@ -236,7 +236,7 @@ TEST_CASE("evaluate_corpus: reverse evidence, worked from the profiles with the 
         for (std::size_t p = 0; p < c.P; ++p) {
           const std::size_t r = t * c.P + p;
           const double x = b.method == Selection::random ? detail::random_score(o.settings.seed, c.ids[t], p)
-                           : b.protocol == Protocol::strict ? strict_dcg(r, t, q)
+                           : b.protocol == Protocol::strict ? dcg_without_q(r, t, q)
                                                             : c.score[0][r];
           num += x * x * dcg_gain(place(r, t, q));
           den += x * x;

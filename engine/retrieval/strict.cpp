@@ -58,37 +58,42 @@ StrictScale build_strict(std::span<const float> prof, std::size_t n, std::size_t
   return st;
 }
 
-double strict_score(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
-                    std::span<const int> labels, std::size_t r, std::size_t q, std::vector<std::uint32_t>& buf) {
-  const std::size_t t = r / P;
+namespace {
+
+// Region r's class-mates' ranks with q taken out of its list, each passed to `each` in rank
+// order; returns the class size left (0: unrankable, r's class then has no other member).
+template <class Each>
+std::size_t strict_ranks(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
+                         std::span<const int> labels, std::size_t r, std::size_t q, Each&& each) {
   const std::size_t begin = st.offset[r], C = st.offset[r + 1] - begin;
   const std::uint64_t kq = rank_key(prof[r * n + q], q);
-  const bool relevant = labels[q] == labels[t];
-  if (C == 0 || (relevant && C == 1)) return std::numeric_limits<double>::quiet_NaN();
-  buf.clear();
+  const bool relevant = labels[q] == labels[r / P];
+  if (C == 0 || (relevant && C == 1)) return 0;
   for (std::size_t j = 0; j < C; ++j) {
     const std::uint64_t k = st.keys[begin + j];
     if (k == kq) continue;  // q itself (when relevant)
-    buf.push_back(st.ranks[begin + j] - (k > kq ? 1u : 0u));
+    each(st.ranks[begin + j] - (k > kq ? 1u : 0u));
   }
-  return score_relevant_ranks(buf, n - 2, relevant ? C - 1 : C).dcg;
+  return relevant ? C - 1 : C;
+}
+
+}  // namespace
+
+double strict_score(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
+                    std::span<const int> labels, std::size_t r, std::size_t q, std::vector<std::uint32_t>& buf) {
+  buf.clear();
+  const std::size_t C = strict_ranks(st, prof, n, P, labels, r, q, [&](std::uint32_t rank) { buf.push_back(rank); });
+  if (C == 0) return std::numeric_limits<double>::quiet_NaN();
+  return score_relevant_ranks(buf, n - 2, C).dcg;
 }
 
 double strict_dcg(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
                   std::span<const int> labels, std::size_t r, std::size_t q, std::span<const double> gain,
                   std::span<const double> ideal) {
-  const std::size_t t = r / P;
-  const std::size_t begin = st.offset[r], C = st.offset[r + 1] - begin;
-  const std::uint64_t kq = rank_key(prof[r * n + q], q);
-  const bool relevant = labels[q] == labels[t];
-  if (C == 0 || (relevant && C == 1)) return std::numeric_limits<double>::quiet_NaN();
   double dcg = 0;
-  for (std::size_t j = 0; j < C; ++j) {
-    const std::uint64_t k = st.keys[begin + j];
-    if (k == kq) continue;  // q itself (when relevant)
-    dcg += gain[st.ranks[begin + j] - (k > kq ? 1u : 0u)];
-  }
-  return dcg / ideal[relevant ? C - 1 : C];
+  const std::size_t C = strict_ranks(st, prof, n, P, labels, r, q, [&](std::uint32_t rank) { dcg += gain[rank]; });
+  if (C == 0) return std::numeric_limits<double>::quiet_NaN();
+  return dcg / ideal[C];
 }
 
 }  // namespace distinct::detail
