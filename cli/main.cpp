@@ -7,6 +7,7 @@
 #include <exception>
 #include <iostream>
 
+#include "blas_pool.h"
 #include "commands.h"
 
 namespace {
@@ -72,6 +73,7 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  distinct::cli::stop_blas_pool();
   try {
     return run(argc, argv);
   } catch (const std::exception& e) {  // the library returns Status; this is a bug or no memory

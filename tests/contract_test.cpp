@@ -6,8 +6,10 @@
 
 #include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 #include "distinct/descriptor.h"
@@ -17,6 +19,7 @@
 #include "distinction/pair_cover.h"
 #include "util/failure.h"
 #include "util/parallel.h"
+#include "../cli/blas_pool.h"
 
 using namespace distinct;
 
@@ -166,6 +169,42 @@ TEST_CASE("profile kernels restore the caller's OpenBLAS thread count") {
   std::vector<float> out(12 * 3);
   REQUIRE(self_distance_profiles(set, out).ok());
   CHECK(openblas_get_num_threads() == 2);
+  openblas_set_num_threads(before);
+}
+
+TEST_CASE("the CLI's stop_blas_pool joins OpenBLAS's idle threads, and sgemm is right after it, also when threads come back") {
+  auto threads = [] {
+    std::size_t n = 0;
+    for (const auto& e : std::filesystem::directory_iterator("/proc/self/task")) n += e.is_directory();
+    return n;
+  };
+  // A product large enough for OpenBLAS to split, and its value computed plainly.
+  const int n = 256;
+  std::vector<float> a(std::size_t(n) * n), b(a.size()), c(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    a[i] = float(std::sin(double(i)));
+    b[i] = float(std::cos(double(i) * 0.5));
+  }
+  auto product_is_right = [&] {
+    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, n, n, n, 1.0f, a.data(), n, b.data(), n, 0.0f, c.data(), n);
+    for (int i = 0; i < n; i += 37)
+      for (int j = 0; j < n; j += 41) {
+        double want = 0;
+        for (int k = 0; k < n; ++k) want += double(a[std::size_t(i) * n + k]) * b[std::size_t(k) * n + j];
+        if (std::abs(c[std::size_t(i) * n + j] - want) > 1e-3 * (1 + std::abs(want))) return false;
+      }
+    return true;
+  };
+  const int before = openblas_get_num_threads();
+  openblas_set_num_threads(2);
+  REQUIRE(product_is_right());  // starts OpenBLAS's pool if a test before stopped it
+  const std::size_t with_pool = threads();
+  cli::stop_blas_pool();
+  CHECK(openblas_get_num_threads() == 1);
+  if (std::thread::hardware_concurrency() > 1) CHECK(threads() < with_pool);  // the pool's threads were joined
+  CHECK(product_is_right());
+  openblas_set_num_threads(2);  // a later multi-threaded call starts them again
+  CHECK(product_is_right());
   openblas_set_num_threads(before);
 }
 

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -433,6 +434,58 @@ TEST_CASE("recompute checks the trees it writes and the freelist before writing,
     auto db = Database::open(path, {}).value();
     CHECK(db->recompute().ok());
   }
+}
+
+TEST_CASE("ingest's damage check finds a damaged page in the descriptors' tree and in every other tree it writes") {
+  // The check runs as two (the descriptors' tree; every other tree but the profiles'), side
+  // by side: each must stop the ingest before it writes, and a damaged profiles page must not.
+  ScratchDir dir("distinct_hardening_ingest_check");
+  write_shape(dir / "a.off", "sphere");
+  write_shape(dir / "b.off", "torus");
+  write_shape(dir / "c.off", "box");
+  const std::string path = dir / "d.db";
+  {
+    auto db = open_db(path);
+    REQUIRE(db->ingest({dir / "a.off", dir / "b.off"}, small()).ok());
+    REQUIRE(db->relabel("k", "a", "round", true).ok());
+    REQUIRE(db->relabel("k", "b", "square").ok());
+    REQUIRE(db->recompute().ok());
+  }
+  raw_sql(path, "PRAGMA journal_mode = DELETE");
+  const std::string clean = file_bytes(path);
+  const std::size_t page = 16384;
+  // Damages the first leaf page of `table` that the whole-file check reports; then ingests c.
+  auto ingest_with_damage_in = [&](const std::string& table) -> std::optional<Status> {
+    const std::vector<std::int64_t> pages = raw_integers(
+        path, "SELECT pageno FROM dbstat WHERE name = '" + table + "' AND pagetype = 'leaf'");
+    for (const std::int64_t p : pages) {
+      std::string copy = clean;
+      const std::size_t at = std::size_t(p - 1) * page + 7;
+      copy[at] = char(copy[at] ^ 0xff);
+      { std::ofstream(path, std::ios::binary | std::ios::trunc) << copy; }
+      auto db = Database::open(path, {});
+      if (!db.ok() || (*db)->status().value().damage.empty()) continue;
+      Result<IngestReport> r = (*db)->ingest({dir / "c.off"}, small());
+      db->reset();
+      const std::vector<std::int64_t> c = raw_integers(path, "SELECT count(*) FROM meshes WHERE name = 'c'");
+      if (!r.ok()) CHECK(c == std::vector<std::int64_t>{0});  // nothing written
+      { std::ofstream(path, std::ios::binary | std::ios::trunc) << clean; }
+      return r.ok() ? Status() : r.status();
+    }
+    { std::ofstream(path, std::ios::binary | std::ios::trunc) << clean; }
+    return std::nullopt;
+  };
+  for (const std::string table : {"descriptors", "regions", "distinctions"}) {
+    CAPTURE(table);
+    const std::optional<Status> st = ingest_with_damage_in(table);
+    REQUIRE(st.has_value());  // a page whose damage the whole-file check sees
+    CHECK(st->code() == ErrorCode::corruption);
+    CHECK(st->message().find("nothing was written") != std::string::npos);
+  }
+  // The profiles' tree is not one ingest writes: damage there does not stop it.
+  const std::optional<Status> profiles = ingest_with_damage_in("profiles");
+  REQUIRE(profiles.has_value());
+  CHECK(profiles->ok());
 }
 
 TEST_CASE("a stored triangle that refers past the vertices is corruption when read back, not a wild read") {

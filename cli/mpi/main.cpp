@@ -19,6 +19,7 @@
 #include <iostream>
 #include <thread>
 
+#include "blas_pool.h"
 #include "commands.h"
 #include "mpi/mpi_runner.h"
 
@@ -52,6 +53,7 @@ int run_rank0(distinct::mpi::MpiRunner& runner, int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  distinct::cli::stop_blas_pool();
   int provided = 0;
   MPI_Init_thread(&argc, &argv, MPI_THREAD_SERIALIZED, &provided);
   int rank = 0, size = 1;

@@ -120,20 +120,30 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     impl_->require_writable();
     if (Status s = validate(options.hsd); !s.ok()) return s;
     // The damage check: PRAGMA quick_check of every tree but the profiles' (which ingest never
-    // writes; 2.2 of the 3.5 GB at 907 meshes), with the schema and the freelist. It runs on a
-    // read-only connection of its own while the meshes are read and described, and is awaited
-    // before the first write (and at the end, when nothing was written).
-    std::future<std::vector<std::string>> checked;
+    // writes; 2.2 of the 3.5 GB at 907 meshes), with the schema and the freelist. It runs on
+    // read-only connections of its own while the meshes are read and described, and is awaited
+    // before the first write (and at the end, when nothing was written). Two of them: the
+    // descriptors' tree (most of the rest: 417 of ~450 MB on SHREC07) and every other tree, so
+    // that the check does not run on alone after a single mesh is described (one mesh on a
+    // 2-core machine: the ingest 0.5 -> 0.45 s, docs/measurements.md).
+    std::vector<std::future<std::vector<std::string>>> checks;
     if (options.check_integrity)
-      checked = std::async(std::launch::async, [path = impl_->path] {
-        const detail::Connection own(path, false, true);
-        std::vector<std::string> tables;
-        Statement s = own.prepare("SELECT name FROM sqlite_schema WHERE type = 'table' AND name <> 'profiles' AND name NOT LIKE 'sqlite_%'");
-        while (s.step()) tables.push_back(s.text(0));
-        return detail::damage(own, tables);
-      });
+      for (const bool descriptors : {true, false})
+        checks.push_back(std::async(std::launch::async, [path = impl_->path, descriptors] {
+          const detail::Connection own(path, false, true);
+          std::vector<std::string> tables;
+          Statement s = own.prepare(descriptors ? "SELECT name FROM sqlite_schema WHERE type = 'table' AND name = 'descriptors'"
+                                                : "SELECT name FROM sqlite_schema WHERE type = 'table' AND name NOT IN "
+                                                  "('profiles', 'descriptors') AND name NOT LIKE 'sqlite_%'");
+          while (s.step()) tables.push_back(s.text(0));
+          return tables.empty() ? std::vector<std::string>{} : detail::damage(own, tables);
+        }));
     auto await_check = [&] {
-      if (checked.valid()) detail::fail_if_damaged(impl_->path, checked.get());
+      std::vector<std::string> problems;
+      for (auto& c : checks)
+        if (c.valid())
+          for (std::string& p : c.get()) problems.push_back(std::move(p));
+      detail::fail_if_damaged(impl_->path, problems);
     };
     IngestReport report;
     const Result<DescribeOptions> chosen = sampling_for(*impl_->db, options, report.parameter_sets_before);

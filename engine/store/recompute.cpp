@@ -472,8 +472,7 @@ class Recompute {
       for (std::int64_t id : members[old_label[l]])
         if (id != meshes_.meshes[l].id) mate_ids[l].push_back(id);
       const auto it = stored.find(meshes_.meshes[l].id);
-      bool valid = it != stored.end();
-      for (std::size_t s = 0; valid && s < scales; ++s) valid = it->second[s].size() == points * mate_ids[l].size();
+      const bool valid = it != stored.end() && it->second.each == points * mate_ids[l].size();
       (valid ? rescored : full)[l] = 1;
     }
     // The removed meshes' columns, for the regions re-scored: read before anything is computed
@@ -526,7 +525,7 @@ class Recompute {
         std::vector<std::int64_t> ids_p;
         for (std::size_t t = begin; t < end; ++t) {
           const std::size_t l = todo[t], c = mate_ids[l].size();
-          const std::vector<detail::RelevantRank>& was_ranks = stored.at(meshes_.meshes[l].id)[scale];
+          const detail::StoredRanks& was_ranks = stored.at(meshes_.meshes[l].id);
           std::vector<detail::RelevantRank> out;
           out.reserve(points * c);
           for (std::size_t p = 0; p < points; ++p) {
@@ -536,7 +535,7 @@ class Recompute {
             for (std::size_t k = 0; k < joined.size(); ++k)
               if (now[joined[k]] >= 0)
                 joining.push_back({meshes_.meshes[joined[k]].id, detail::distance_key(joined_cols[(l * points + p) * joined.size() + k])});
-            mates_p.assign(was_ranks.begin() + std::ptrdiff_t(p * c), was_ranks.begin() + std::ptrdiff_t((p + 1) * c));
+            was_ranks.entries(scale, p * c, c, mates_p);
             ids_p = mate_ids[l];
             scores[l * points + p] = detail::rescore(mates_p, ids_p, leaving, joining, labelled - 1, o_.measure);
             out.insert(out.end(), mates_p.begin(), mates_p.end());

@@ -400,22 +400,29 @@ RunRanks read_run_ranks(const Connection& db, std::int64_t run, std::size_t scal
     const std::size_t n = keys.size() / 4, width = n == 0 ? 0 : ranks.size() / n;
     if (scales == 0 || keys.size() % 4 != 0 || n % scales != 0 || ranks.size() != n * width || (n > 0 && width != 2 && width != 4))
       continue;
-    std::vector<std::vector<RelevantRank>>& per = out[s.integer(0)];
-    const std::size_t each = n / scales;  // entries per scale
-    per.assign(scales, std::vector<RelevantRank>(each));
-    for (std::size_t i = 0; i < n; ++i) {
-      RelevantRank& e = per[i / each][i % each];
-      std::memcpy(&e.key, keys.data() + 4 * i, 4);
-      if (width == 2) {
-        std::uint16_t r;
-        std::memcpy(&r, ranks.data() + 2 * i, 2);
-        e.rank = r;
-      } else {
-        std::memcpy(&e.rank, ranks.data() + 4 * i, 4);
-      }
-    }
+    StoredRanks& r = out[s.integer(0)];
+    r.keys.assign(keys.begin(), keys.end());
+    r.places.assign(ranks.begin(), ranks.end());
+    r.each = n / scales;
+    r.width = width;
   }
   return out;
+}
+
+void StoredRanks::entries(std::size_t scale, std::size_t first, std::size_t n, std::vector<RelevantRank>& out) const {
+  if (first + n > each) fail(ErrorCode::internal, "class-mate ranks read past their scale");
+  out.resize(n);
+  const std::size_t at = scale * each + first;
+  for (std::size_t i = 0; i < n; ++i) std::memcpy(&out[i].key, keys.data() + 4 * (at + i), 4);
+  if (width == 2) {
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint16_t r;
+      std::memcpy(&r, places.data() + 2 * (at + i), 2);
+      out[i].rank = r;
+    }
+  } else {
+    for (std::size_t i = 0; i < n; ++i) std::memcpy(&out[i].rank, places.data() + 4 * (at + i), 4);
+  }
 }
 
 void write_run_ranks(const Connection& db, std::int64_t run, std::int64_t mesh,

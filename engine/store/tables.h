@@ -183,9 +183,18 @@ class ScoreWriter {
 };
 
 // Class-mate ranks of a run (run_mate_keys and run_ranks, migration 0015; kept only by a run
-// of all its parameter set's scales): mesh id -> per scale index the entries (points x
-// class-mates). Meshes whose two blobs do not fit each other or `scales` are left out.
-using RunRanks = std::unordered_map<std::int64_t, std::vector<std::vector<RelevantRank>>>;
+// of all its parameter set's scales), one mesh's as stored: `each` entries per scale index
+// (points x class-mates), scale after scale; the keys as uint32 and the places as uint16 or
+// uint32 (`width` bytes). They are decoded where used (entries(), in the re-scoring workers):
+// decoding all of SHREC07's 3.9 M entries on reading took 0.05 s of one thread.
+struct StoredRanks {
+  std::vector<unsigned char> keys, places;
+  std::size_t each = 0, width = 0;
+  // Entries [first, first + n) of scale `scale` into out (resized to n).
+  void entries(std::size_t scale, std::size_t first, std::size_t n, std::vector<RelevantRank>& out) const;
+};
+// mesh id -> its ranks. Meshes whose two blobs do not fit each other or `scales` are left out.
+using RunRanks = std::unordered_map<std::int64_t, StoredRanks>;
 RunRanks read_run_ranks(const Connection& db, std::int64_t run, std::size_t scales);
 // Stores one mesh's entries, `scales` in ascending scale order: the places, and the distance
 // keys when `keys` (they change only with the mesh's class-mates; the stored ones are kept
