@@ -151,6 +151,11 @@ SELECT mesh_id, class_id FROM memberships WHERE classification_id = ?1;
 -- other parameter sets are skipped by the caller, which knows its regions' ids (read_regions).
 SELECT region_id, value FROM descriptors WHERE scale_index = ?1;
 
+-- name: scale_descriptors_between
+-- One range of region ids of one scale, in key order (an incremental recompute streams a
+-- scale in blocks of whole meshes, read by several connections at once).
+SELECT region_id, value FROM descriptors WHERE scale_index = ?1 AND region_id BETWEEN ?2 AND ?3 ORDER BY region_id;
+
 -- name: regions_of_set
 SELECT id, mesh_id, point_index, x, y, z, nx, ny, nz FROM regions WHERE parameter_set_id = ?1;
 

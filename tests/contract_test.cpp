@@ -203,6 +203,22 @@ TEST_CASE("the CLI's stop_blas_pool joins OpenBLAS's idle threads, and sgemm is 
   CHECK(openblas_get_num_threads() == 1);
   if (std::thread::hardware_concurrency() > 1) CHECK(threads() < with_pool);  // the pool's threads were joined
   CHECK(product_is_right());
+  // The engine's kernels (each worker a single-threaded sgemm) do not start the pool again.
+  const std::size_t stopped = threads();
+  {
+    std::vector<float> x(3 * 4 * 8);
+    for (std::size_t i = 0; i < x.size(); ++i) x[i] = float(std::sin(double(i)));
+    DescriptorSet set;
+    set.data = x;
+    set.dimension = 8;
+    set.mesh_offsets = {0, 4, 8, 12};
+    std::vector<float> out(12 * 3);
+    ProfileOptions one;
+    one.threads = 1;
+    REQUIRE(self_distance_profiles(set, out, one).ok());
+  }
+  CHECK(threads() == stopped);
+  CHECK(openblas_get_num_threads() == 1);
   openblas_set_num_threads(2);  // a later multi-threaded call starts them again
   CHECK(product_is_right());
   openblas_set_num_threads(before);

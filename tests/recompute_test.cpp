@@ -233,6 +233,19 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
     const std::map<std::string, double> a = scores(*db, "kinds"), b = scores(*scratch, "kinds");
     CHECK(a.size() == meshes.size() * 6 * 2);
     CHECK(a == b);
+    // And the stored distances, byte for byte (an added mesh's pairs come from descriptors
+    // streamed in blocks of whole meshes by two readers; from scratch, from the whole scale).
+    auto distances = [](Database& d) {
+      std::map<std::string, std::string> out;
+      const QueryResult q = d.query("SELECT a.name || ' ' || b.name || ' ' || p.scale_index, hex(p.distances) FROM profiles p "
+                                    "JOIN meshes a ON a.id = p.mesh_id JOIN meshes b ON b.id = p.target_id")
+                                .value();
+      for (const auto& row : q.rows) out[row[0].text] = row[1].text;
+      return out;
+    };
+    const std::map<std::string, std::string> da = distances(*db), db_ = distances(*scratch);
+    CHECK(da.size() == meshes.size() * (meshes.size() - 1) * 2);
+    CHECK(da == db_);
   };
   // A cup joins: the cups' regions are ranked from their rows, every other region re-scored.
   db->ingest({file(7)}, small()).value();

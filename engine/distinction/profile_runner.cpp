@@ -44,6 +44,27 @@ Status compute_cross_chunk(const DescriptorSet& set, std::span<const std::size_t
   return cross_distance_profiles(cs, set, out, back, options);
 }
 
+Status compute_cross_block(const DescriptorSet& queries, const DescriptorSet& block, std::span<const std::size_t> meshes,
+                           std::span<const std::size_t> offsets, const ProfileOptions& options, std::span<float> out,
+                           std::span<float> back) {
+  if (offsets.empty() || meshes.size() != block.meshes())
+    return Status(ErrorCode::invalid_argument, "profile block: its meshes do not match its rows");
+  const std::size_t m = offsets.size() - 1, qr = queries.rows(), qm = queries.meshes(), bm = block.meshes();
+  if (out.size() != qr * m || back.size() != offsets.back() * qm)
+    return Status(ErrorCode::invalid_argument, "profile block: outputs must hold the chunk's rows x meshes, the set's rows x members");
+  for (std::size_t j = 0; j < bm; ++j)
+    if (meshes[j] >= m || offsets[meshes[j] + 1] - offsets[meshes[j]] != block.mesh_offsets[j + 1] - block.mesh_offsets[j])
+      return Status(ErrorCode::invalid_argument, "profile block: a mesh outside the set, or with other rows than the set's");
+  std::vector<float> o(qr * bm), r(block.rows() * qm);
+  if (Status s = cross_distance_profiles(queries, block, o, r, options); !s.ok()) return s;
+  for (std::size_t i = 0; i < qr; ++i)
+    for (std::size_t j = 0; j < bm; ++j) out[i * m + meshes[j]] = o[i * bm + j];
+  for (std::size_t j = 0; j < bm; ++j)
+    for (std::size_t p = 0; p < block.mesh_offsets[j + 1] - block.mesh_offsets[j]; ++p)
+      std::memcpy(back.data() + (offsets[meshes[j]] + p) * qm, r.data() + (block.mesh_offsets[j] + p) * qm, qm * sizeof(float));
+  return {};
+}
+
 Status ProfileRunner::symmetric(const DescriptorSet& set, const std::vector<SymmetricChunk>& chunks,
                                 const ProfileOptions& options, std::span<float> prof,
                                 const std::function<Status(std::size_t)>& ready) {

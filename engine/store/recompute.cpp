@@ -20,10 +20,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <functional>
 #include <future>
 #include <map>
+#include <memory>
 #include <numeric>
+#include <optional>
 #include <set>
 #include <tuple>
 #include <unordered_map>
@@ -183,15 +186,23 @@ class Recompute {
   Status compute_profiles(std::size_t scale, const std::vector<std::size_t>& d, const std::vector<char>& dirty,
                           std::vector<float>& prof, const Keep& keep = {}) {
     const std::size_t m = meshes_.size(), points = ps_.points;
-    auto t_read = Clock::now();
-    const DescriptorSet set = load_descriptors(scale);
-    report_.descriptor_read_seconds += seconds_since(t_read);
+    const std::size_t chunk = std::max<std::size_t>(1, o_.chunk_meshes);
+    // One incremental chunk computed here (an add of a few meshes): streamed (stream_chunk), from
+    // a database file other connections can read (not an in-memory one).
+    std::error_code ec;
+    const bool streamed = !o_.runner && d.size() + 1 < m && d.size() <= chunk &&
+                          std::filesystem::is_regular_file(db_.path(), ec) && !ranges().order.empty();
+    DescriptorSet set;
+    if (!streamed) {
+      const auto t_read = Clock::now();
+      set = load_descriptors(scale);
+      report_.descriptor_read_seconds += seconds_since(t_read);
+    }
     detail::ProfileWriter put(db_, ps_.id, scale, meshes_);
     ProfileRunner local;
     ProfileRunner& runner = o_.runner ? *o_.runner : local;
     ProfileOptions po;
     po.threads = o_.threads;
-    const std::size_t chunk = std::max<std::size_t>(1, o_.chunk_meshes);
     const std::string stage = "profiles scale " + std::to_string(ps_.scales[scale]);
     const std::size_t before = put.written();
     double stored_seconds = 0;  // time inside the ready callbacks: not the kernel's
@@ -242,8 +253,7 @@ class Recompute {
       std::vector<std::vector<std::size_t>> members;
       for (std::size_t b = 0; b < d.size(); b += chunk)
         members.emplace_back(d.begin() + std::ptrdiff_t(b), d.begin() + std::ptrdiff_t(std::min(d.size(), b + chunk)));
-      Status st = runner.cross(set, members, po,
-                               [&](std::size_t c, std::span<const float> out, std::span<const float> back) -> Status {
+      auto ready = [&](std::size_t c, std::span<const float> out, std::span<const float> back) -> Status {
         const auto t_ready = Clock::now();
         const std::vector<std::size_t>& mem = members[c];
         if (keep) {
@@ -274,7 +284,18 @@ class Recompute {
         if (o_.progress) o_.progress({stage, c + 1, members.size()});
         stored_seconds += seconds_since(t_ready);
         return {};
-      });
+      };
+      Status st;
+      if (streamed) {
+        std::vector<float> out, back;
+        double read_seconds = 0;
+        stream_chunk(scale, members.front(), out, back, read_seconds);
+        report_.descriptor_read_seconds += read_seconds;
+        stored_seconds += read_seconds;  // (not the kernel's)
+        st = ready(0, out, back);
+      } else {
+        st = runner.cross(set, members, po, ready);
+      }
       if (!st.ok()) return st;
     }
     report_.kernel_seconds += seconds_since(t_run) - stored_seconds;
@@ -551,6 +572,72 @@ class Recompute {
       report_.rows_rescored += todo.size() * points;
     }
     return true;
+  }
+
+  // The meshes' region id ranges (detail::mesh_id_ranges), found when first needed.
+  const detail::MeshIdRanges& ranges() {
+    if (!ranges_) ranges_ = detail::mesh_id_ranges(regions(), ps_.points);
+    return *ranges_;
+  }
+
+  // One incremental chunk (the pairs of the meshes `mem` with every mesh, as
+  // compute_cross_chunk gives them) from the scale's descriptors streamed in blocks of whole
+  // meshes, instead of read whole into one array first: each of `threads` readers scans its
+  // share of the meshes on a read-only connection of its own and computes each block as it
+  // comes (compute_cross_block, the same values bit for bit), so the reads run on every core,
+  // between the products, from blocks that stay in cache, and no array of a whole scale is
+  // made (SHREC07: 104 MB per scale, whose first touch alone took 0.06-0.2 s). `read_seconds`:
+  // the readers' mean time in the scans.
+  void stream_chunk(std::size_t scale, const std::vector<std::size_t>& mem, std::vector<float>& out,
+                    std::vector<float>& back, double& read_seconds) {
+    const std::size_t m = meshes_.size(), points = ps_.points, dim = ps_.dimension;
+    const detail::MeshIdRanges& rg = ranges();
+    std::vector<std::size_t> at(m);  // mesh -> its place in rg.order
+    for (std::size_t i = 0; i < m; ++i) at[rg.order[i]] = i;
+    const auto t_members = Clock::now();
+    std::vector<float> members(mem.size() * points * dim);
+    DescriptorSet q;
+    q.dimension = dim;
+    q.mesh_offsets = {0};
+    if (blocks_.empty()) blocks_.resize(1);
+    for (std::size_t k = 0; k < mem.size(); ++k) {
+      detail::stream_scale_descriptors(db_, ps_, scale, regions_, rg, at[mem[k]], at[mem[k]] + 1, points, blocks_[0],
+                                       [&](std::size_t, std::size_t, std::span<const float> rows) {
+        std::copy(rows.begin(), rows.end(), members.begin() + std::ptrdiff_t(k * points * dim));
+      });
+      q.mesh_offsets.push_back((k + 1) * points);
+    }
+    q.data = members;
+    const double members_seconds = seconds_since(t_members);
+    std::vector<std::size_t> offsets(m + 1);
+    for (std::size_t l = 0; l <= m; ++l) offsets[l] = l * points;
+    out.assign(mem.size() * points * m, 0.0f);
+    back.assign(m * points * mem.size(), 0.0f);
+    const unsigned readers = unsigned(std::clamp<std::size_t>(o_.threads, 1, m));
+    while (readers_.size() < readers) readers_.push_back(std::make_unique<detail::Connection>(db_.path(), false, true));
+    if (blocks_.size() < readers) blocks_.resize(readers);
+    ProfileOptions po;
+    po.threads = 1;  // one per reader
+    std::vector<double> reading(readers, 0.0);
+    detail::run_workers(readers, [&](unsigned w) {
+      std::vector<std::size_t> block_meshes;
+      DescriptorSet b;
+      b.dimension = dim;
+      auto t = Clock::now();
+      detail::stream_scale_descriptors(*readers_[w], ps_, scale, regions_, rg, m * w / readers, m * (w + 1) / readers,
+                                       po.block_rows, blocks_[w],
+                                       [&](std::size_t first, std::size_t last, std::span<const float> rows) {
+        reading[w] += seconds_since(t);
+        block_meshes.assign(rg.order.begin() + std::ptrdiff_t(first), rg.order.begin() + std::ptrdiff_t(last));
+        b.data = rows;
+        b.mesh_offsets.resize(last - first + 1);
+        for (std::size_t i = 0; i <= last - first; ++i) b.mesh_offsets[i] = i * points;
+        if (Status s = compute_cross_block(q, b, block_meshes, offsets, po, out, back); !s.ok()) fail(s.code(), s.message());
+        t = Clock::now();
+      });
+      reading[w] += seconds_since(t);
+    });
+    read_seconds = members_seconds + std::accumulate(reading.begin(), reading.end(), 0.0) / readers;
   }
 
   // The ranked meshes' regions, read when first needed.
@@ -891,6 +978,10 @@ class Recompute {
   std::vector<float> matrix_;
   std::vector<float> rows_;  // some meshes' profile rows (rank_rows)
   detail::RegionTable regions_;
+  // stream_chunk: the meshes' region id ranges (once), the readers' connections and blocks.
+  std::optional<detail::MeshIdRanges> ranges_;
+  std::vector<std::unique_ptr<detail::Connection>> readers_;
+  std::vector<std::vector<float>> blocks_;
 };
 
 }  // namespace

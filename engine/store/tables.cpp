@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstring>
 #include <map>
+#include <numeric>
 
 #include "store/schema.h"
 #include "util/failure.h"
@@ -148,6 +149,66 @@ void read_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, st
   }
   if (loaded != rows) fail(ErrorCode::corruption, "missing descriptors for a mesh marked fresh");
   out.resize(rows * dim);
+}
+
+MeshIdRanges mesh_id_ranges(const RegionTable& regions, std::size_t points) {
+  MeshIdRanges r;
+  if (points == 0 || regions.ids.size() % points != 0) return r;
+  const std::size_t m = regions.ids.size() / points;
+  std::vector<std::int64_t> lo(m), hi(m);
+  for (std::size_t l = 0; l < m; ++l) {
+    const auto [a, b] = std::minmax_element(regions.ids.begin() + std::ptrdiff_t(l * points),
+                                            regions.ids.begin() + std::ptrdiff_t((l + 1) * points));
+    lo[l] = *a;
+    hi[l] = *b;
+  }
+  std::vector<std::size_t> order(m);
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return lo[a] < lo[b]; });
+  for (std::size_t i = 1; i < m; ++i)
+    if (lo[order[i]] <= hi[order[i - 1]]) return r;  // interleaved: read a scale whole
+  r.order = std::move(order);
+  for (std::size_t l : r.order) {
+    r.first.push_back(lo[l]);
+    r.last.push_back(hi[l]);
+  }
+  return r;
+}
+
+void stream_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RegionTable& regions,
+                              const MeshIdRanges& ranges, std::size_t begin, std::size_t end, std::size_t block_rows,
+                              std::vector<float>& buffer,
+                              const std::function<void(std::size_t first, std::size_t last, std::span<const float> rows)>& block) {
+  if (begin >= end) return;
+  if (end > ranges.order.size()) fail(ErrorCode::internal, "descriptor stream past its meshes");
+  const std::size_t dim = ps.dimension, points = ps.points;
+  const std::size_t per_block = std::max<std::size_t>(1, block_rows / points);  // meshes per block
+  if (buffer.size() < per_block * points * dim) buffer.resize(per_block * points * dim);
+  std::vector<std::uint32_t> have(end - begin, 0);  // rows seen per mesh
+  std::size_t first = begin, cur = begin;             // the block's first mesh, the mesh being read
+  auto flush = [&](std::size_t last) {
+    for (std::size_t i = first; i < last; ++i)
+      if (have[i - begin] != points) fail(ErrorCode::corruption, "missing descriptors for a mesh marked fresh");
+    if (last > first) block(first, last, std::span<const float>(buffer).first((last - first) * points * dim));
+    first = last;
+  };
+  Statement s = named(db, "scale_descriptors_between");
+  s.bind(1, std::int64_t(scale)).bind(2, ranges.first[begin]).bind(3, ranges.last[end - 1]);
+  while (s.step()) {
+    const std::int64_t id = s.integer(0);
+    const auto it = regions.row_of.find(id);  // rows of other parameter sets are not among them
+    if (it == regions.row_of.end()) continue;
+    while (cur < end && id > ranges.last[cur]) ++cur;  // ids ascend: past this mesh's range
+    if (cur == end || id < ranges.first[cur] || ranges.order[cur] != it->second / points)
+      fail(ErrorCode::internal, "descriptor rows outside their meshes' id ranges");
+    if (cur - first >= per_block) flush(cur);
+    const auto v = s.blob(1);
+    if (v.size() != dim * sizeof(float)) fail(ErrorCode::corruption, "descriptor rows do not match their parameter set");
+    const std::size_t p = it->second % points;
+    std::memcpy(buffer.data() + ((cur - first) * points + p) * dim, v.data(), v.size());
+    ++have[cur - begin];
+  }
+  flush(end);
 }
 
 RegionTable read_regions(const Connection& db, const ParameterSetInfo& ps, const RankedMeshes& meshes) {

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <span>
@@ -76,6 +77,25 @@ struct RegionTable {
   std::unordered_map<std::int64_t, std::size_t> row_of;  // region id -> row
 };
 RegionTable read_regions(const Connection& db, const ParameterSetInfo& ps, const RankedMeshes& meshes);
+
+// The ranked meshes (rows l * points + p of `regions`) by their region ids, when each mesh's
+// ids form a range that no other mesh's id falls in (what ingest writes: a mesh's regions in
+// one transaction); empty `order` otherwise.
+struct MeshIdRanges {
+  std::vector<std::size_t> order;         // mesh indices, by their first region id
+  std::vector<std::int64_t> first, last;  // the range of order[i]
+};
+MeshIdRanges mesh_id_ranges(const RegionTable& regions, std::size_t points);
+
+// Streams one scale's descriptors of the meshes order[begin, end) of `ranges`, in blocks of
+// whole meshes (at most `block_rows` rows, or one mesh), each mesh's rows in point order:
+// block(first, last, rows) with the block holding order[first, last), its rows in `buffer`.
+// One range scan of the table (scale_descriptors_between). Errors: corruption as
+// read_scale_descriptors.
+void stream_scale_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RegionTable& regions,
+                              const MeshIdRanges& ranges, std::size_t begin, std::size_t end, std::size_t block_rows,
+                              std::vector<float>& buffer,
+                              const std::function<void(std::size_t first, std::size_t last, std::span<const float> rows)>& block);
 
 // The descriptors of one scale of the regions `regions` (read_regions of the ranked meshes),
 // in its row order, (mesh, point): out is meshes x points x dimension. Errors: corruption when

@@ -39,6 +39,18 @@ Status compute_symmetric_chunk(const DescriptorSet& set, SymmetricChunk c, const
 Status compute_cross_chunk(const DescriptorSet& set, std::span<const std::size_t> members,
                            const ProfileOptions& options, std::vector<float>& out, std::vector<float>& back);
 
+// One block of whole meshes of a set against an incremental chunk's members: writes the
+// entries of compute_cross_chunk's `out` and `back` that belong to the block's meshes, with
+// the same values (each is the smallest direct distance among a mesh's candidates, however
+// the rows are blocked). `queries`: the members' rows, mesh after mesh, as compute_cross_chunk
+// gathers them; `block`: the block's rows, its mesh j being mesh meshes[j] of the set, whose
+// mesh offsets are `offsets`; out: queries.rows() x set meshes; back: set rows x member
+// meshes. So a chunk can be computed from blocks streamed from storage, without holding the
+// whole set (Database::recompute does so when one chunk covers an incremental run).
+Status compute_cross_block(const DescriptorSet& queries, const DescriptorSet& block, std::span<const std::size_t> meshes,
+                           std::span<const std::size_t> offsets, const ProfileOptions& options, std::span<float> out,
+                           std::span<float> back);
+
 class ProfileRunner {
  public:
   virtual ~ProfileRunner() = default;
