@@ -157,9 +157,8 @@ TEST_CASE("parallel_for covers every index once on any number of threads, worker
                   std::runtime_error);
 }
 
-TEST_CASE("profile kernels restore the caller's OpenBLAS thread count") {
-  const int before = openblas_get_num_threads();
-  openblas_set_num_threads(2);
+// Self profiles of 3 meshes of 4 rows of 8 floats: a small call of the profile kernel.
+static Status small_self_profiles(const ProfileOptions& options = {}) {
   std::vector<float> x(3 * 4 * 8);
   for (std::size_t i = 0; i < x.size(); ++i) x[i] = float(std::sin(double(i)));
   DescriptorSet set;
@@ -167,7 +166,13 @@ TEST_CASE("profile kernels restore the caller's OpenBLAS thread count") {
   set.dimension = 8;
   set.mesh_offsets = {0, 4, 8, 12};
   std::vector<float> out(12 * 3);
-  REQUIRE(self_distance_profiles(set, out).ok());
+  return self_distance_profiles(set, out, options);
+}
+
+TEST_CASE("profile kernels restore the caller's OpenBLAS thread count") {
+  const int before = openblas_get_num_threads();
+  openblas_set_num_threads(2);
+  REQUIRE(small_self_profiles().ok());
   CHECK(openblas_get_num_threads() == 2);
   openblas_set_num_threads(before);
 }
@@ -205,18 +210,9 @@ TEST_CASE("the CLI's stop_blas_pool joins OpenBLAS's idle threads, and sgemm is 
   CHECK(product_is_right());
   // The engine's kernels (each worker a single-threaded sgemm) do not start the pool again.
   const std::size_t stopped = threads();
-  {
-    std::vector<float> x(3 * 4 * 8);
-    for (std::size_t i = 0; i < x.size(); ++i) x[i] = float(std::sin(double(i)));
-    DescriptorSet set;
-    set.data = x;
-    set.dimension = 8;
-    set.mesh_offsets = {0, 4, 8, 12};
-    std::vector<float> out(12 * 3);
-    ProfileOptions one;
-    one.threads = 1;
-    REQUIRE(self_distance_profiles(set, out, one).ok());
-  }
+  ProfileOptions one;
+  one.threads = 1;
+  REQUIRE(small_self_profiles(one).ok());
   CHECK(threads() == stopped);
   CHECK(openblas_get_num_threads() == 1);
   openblas_set_num_threads(2);  // a later multi-threaded call starts them again

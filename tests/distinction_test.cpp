@@ -178,35 +178,34 @@ TEST_CASE("profiles of near-tied descriptors: the nearest's distance, the same o
     }
   // The incremental chunk from blocks of whole meshes handed in one by one, in another order
   // (how a recompute streams a scale from storage): the same out and back, bit for bit.
+  // The rows of some meshes of the set, mesh after mesh, as a set of their own.
+  struct Gathered {
+    std::vector<float> rows;
+    DescriptorSet set;
+  };
+  auto gather = [&](const std::vector<std::size_t>& meshes) {
+    Gathered g;
+    g.set.dimension = dim;
+    g.set.mesh_offsets = {0};
+    for (std::size_t l : meshes) {
+      g.rows.insert(g.rows.end(), r.data.begin() + std::ptrdiff_t(r.set.mesh_offsets[l] * dim),
+                    r.data.begin() + std::ptrdiff_t(r.set.mesh_offsets[l + 1] * dim));
+      g.set.mesh_offsets.push_back(g.set.mesh_offsets.back() + sizes[l]);
+    }
+    g.set.data = g.rows;
+    return g;
+  };
   for (const std::vector<std::size_t>& members : {std::vector<std::size_t>{3}, std::vector<std::size_t>{1, 4}}) {
     std::vector<float> out_rows, back;
     REQUIRE(compute_cross_chunk(r.set, members, {}, out_rows, back).ok());
-    std::vector<float> rows_q;
-    DescriptorSet q;
-    q.dimension = dim;
-    q.mesh_offsets = {0};
-    for (std::size_t l : members) {
-      rows_q.insert(rows_q.end(), r.data.begin() + std::ptrdiff_t(r.set.mesh_offsets[l] * dim),
-                    r.data.begin() + std::ptrdiff_t(r.set.mesh_offsets[l + 1] * dim));
-      q.mesh_offsets.push_back(q.mesh_offsets.back() + sizes[l]);
-    }
-    q.data = rows_q;
+    const Gathered q = gather(members);
     for (const std::vector<std::vector<std::size_t>>& blocks :
          {std::vector<std::vector<std::size_t>>{{6, 0}, {3}, {1, 4, 2, 5}},
           std::vector<std::vector<std::size_t>>{{0}, {1}, {2}, {3}, {4}, {5}, {6}}}) {
       std::vector<float> out2(out_rows.size(), -1.0f), back2(back.size(), -1.0f);
       for (const std::vector<std::size_t>& meshes : blocks) {
-        std::vector<float> rows_b;
-        DescriptorSet b;
-        b.dimension = dim;
-        b.mesh_offsets = {0};
-        for (std::size_t l : meshes) {
-          rows_b.insert(rows_b.end(), r.data.begin() + std::ptrdiff_t(r.set.mesh_offsets[l] * dim),
-                        r.data.begin() + std::ptrdiff_t(r.set.mesh_offsets[l + 1] * dim));
-          b.mesh_offsets.push_back(b.mesh_offsets.back() + sizes[l]);
-        }
-        b.data = rows_b;
-        REQUIRE(compute_cross_block(q, b, meshes, r.set.mesh_offsets, {}, out2, back2).ok());
+        const Gathered b = gather(meshes);
+        REQUIRE(compute_cross_block(q.set, b.set, meshes, r.set.mesh_offsets, {}, out2, back2).ok());
       }
       CHECK(out2 == out_rows);
       CHECK(back2 == back);
@@ -218,7 +217,7 @@ TEST_CASE("profiles of near-tied descriptors: the nearest's distance, the same o
     b.mesh_offsets = {0, 2};
     b.data = std::span<const float>(r.data).first(2 * dim);
     const std::vector<std::size_t> wrong = {0};
-    CHECK(compute_cross_block(q, b, wrong, r.set.mesh_offsets, {}, out2, back2).code() == ErrorCode::invalid_argument);
+    CHECK(compute_cross_block(q.set, b, wrong, r.set.mesh_offsets, {}, out2, back2).code() == ErrorCode::invalid_argument);
   }
 }
 
