@@ -213,7 +213,7 @@ TEST_CASE("the CLI's stop_blas_pool joins OpenBLAS's idle threads, and sgemm is 
   ProfileOptions one;
   one.threads = 1;
   REQUIRE(small_self_profiles(one).ok());
-  CHECK(threads() == stopped);
+  CHECK(threads() <= stopped);  // (another test's thread may end meanwhile; none starts)
   CHECK(openblas_get_num_threads() == 1);
   openblas_set_num_threads(2);  // a later multi-threaded call starts them again
   CHECK(product_is_right());
