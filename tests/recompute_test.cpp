@@ -11,6 +11,7 @@
 
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "store/tables.h"
 #include "scratch_dir.h"
 #include "util/random.h"
 
@@ -510,4 +511,19 @@ TEST_CASE("a run computed before schema 10 gets its labels when found fresh, and
   const RecomputeReport r = db->recompute(in("kinds")).value();
   CHECK(r.rows_ranked == 6 * 6 * 2);
   CHECK(r.scores == 9 * 6 * 2);
+}
+
+TEST_CASE("an incremental chunk is streamed only when each mesh's region ids form a range of their own") {
+  // mesh_id_ranges: the meshes by their first region id, each with its range; none when two
+  // meshes' ids interleave (then a scale is read whole, as before streaming).
+  detail::RegionTable t;
+  t.ids = {7, 8, 1, 2, 4, 3};  // 3 meshes x 2 points: mesh 0 holds 7-8, mesh 1 1-2, mesh 2 3-4
+  const detail::MeshIdRanges r = detail::mesh_id_ranges(t, 2);
+  CHECK(r.order == std::vector<std::size_t>{1, 2, 0});
+  CHECK(r.first == std::vector<std::int64_t>{1, 3, 7});
+  CHECK(r.last == std::vector<std::int64_t>{2, 4, 8});
+  t.ids = {1, 4, 2, 3};  // mesh 0 holds 1 and 4, mesh 1 2 and 3: interleaved
+  CHECK(detail::mesh_id_ranges(t, 2).order.empty());
+  t.ids = {1, 2, 3};  // not whole meshes
+  CHECK(detail::mesh_id_ranges(t, 2).order.empty());
 }
