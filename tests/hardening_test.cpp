@@ -78,6 +78,22 @@ std::vector<std::int64_t> raw_integers(const std::string& path, const std::strin
   return out;
 }
 
+// The damage tests' file surgery (16 KB pages): `bytes` written as the whole of `path`; a
+// table's leaf pages (SQLite's dbstat, 1-based page numbers); `bytes` with one byte flipped
+// inside page `page`'s cell area (not its header): damage SQLite does not see until it reads
+// that page.
+void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+}
+std::vector<std::int64_t> leaf_pages(const std::string& path, const std::string& table) {
+  return raw_integers(path, "SELECT pageno FROM dbstat WHERE name = '" + table + "' AND pagetype = 'leaf'");
+}
+std::string with_damaged_page(std::string bytes, std::int64_t page) {
+  const std::size_t at = std::size_t(page - 1) * 16384 + 7;
+  bytes.at(at) = char(bytes[at] ^ 0xff);
+  return bytes;
+}
+
 }  // namespace
 
 TEST_CASE("bug 1: a schema version outside 0..latest is refused and the file left unchanged") {
@@ -346,9 +362,7 @@ TEST_CASE("bug 10: a damaged page is reported by status and stops ingest and rec
   REQUIRE(bytes.size() > 6 * page);
   bool found = false;
   for (std::size_t p = 2; p * page < bytes.size() && !found; ++p) {
-    std::string copy = bytes;
-    copy[p * page + 7] = char(copy[p * page + 7] ^ 0xff);
-    { std::ofstream(path, std::ios::binary | std::ios::trunc) << copy; }
+    write_bytes(path, with_damaged_page(bytes, std::int64_t(p) + 1));
     Result<std::unique_ptr<Database>> opened = Database::open(path, {});
     if (!opened.ok()) {  // damage on a page that opening reads: reported as damage too
       CHECK(opened.status().code() == ErrorCode::corruption);
@@ -388,18 +402,10 @@ TEST_CASE("recompute checks the trees it writes and the freelist before writing,
   }
   raw_sql(path, "PRAGMA journal_mode = DELETE");
   const std::string clean = file_bytes(path);
-  const std::size_t page = 16384;
-  // Pages of one table, by SQLite's dbstat (1-based page numbers).
-  auto pages_of = [&](const std::string& table) {
-    return raw_integers(path, "SELECT pageno FROM dbstat WHERE name = '" + table + "' AND pagetype = 'leaf'");
-  };
   // 1. A damaged page of the scores: found before anything is written, the file unchanged.
   bool found = false;
-  for (const std::int64_t p : pages_of("distinctions")) {
-    std::string copy = clean;
-    const std::size_t at = std::size_t(p - 1) * page + 7;
-    copy[at] = char(copy[at] ^ 0xff);
-    { std::ofstream(path, std::ios::binary | std::ios::trunc) << copy; }
+  for (const std::int64_t p : leaf_pages(path, "distinctions")) {
+    write_bytes(path, with_damaged_page(clean, p));
     auto db = Database::open(path, {});
     if (!db.ok() || (*db)->status().value().damage.empty()) continue;
     found = true;
@@ -417,11 +423,11 @@ TEST_CASE("recompute checks the trees it writes and the freelist before writing,
   // 2. A damaged freelist (the header's first trunk page pointing at a page in use).
   {
     std::string copy = clean;
-    const std::size_t in_use = std::size_t(pages_of("distinctions").at(0));
+    const std::size_t in_use = std::size_t(leaf_pages(path, "distinctions").at(0));
     for (int k = 0; k < 4; ++k) copy[32 + std::size_t(k)] = char((in_use >> (8 * (3 - k))) & 0xff);
     copy[36] = copy[37] = copy[38] = 0;
     copy[39] = 1;
-    { std::ofstream(path, std::ios::binary | std::ios::trunc) << copy; }
+    write_bytes(path, copy);
     auto db = Database::open(path, {}).value();
     Result<RecomputeReport> rc = db->recompute();
     REQUIRE_FALSE(rc.ok());
@@ -430,7 +436,7 @@ TEST_CASE("recompute checks the trees it writes and the freelist before writing,
   }
   // 3. Sound trees: the recompute runs (the whole-file check is status's).
   {
-    { std::ofstream(path, std::ios::binary | std::ios::trunc) << clean; }
+    write_bytes(path, clean);
     auto db = Database::open(path, {}).value();
     CHECK(db->recompute().ok());
   }
@@ -453,26 +459,20 @@ TEST_CASE("ingest's damage check finds a damaged page in the descriptors' tree a
   }
   raw_sql(path, "PRAGMA journal_mode = DELETE");
   const std::string clean = file_bytes(path);
-  const std::size_t page = 16384;
   // Damages the first leaf page of `table` that the whole-file check reports; then ingests c.
   auto ingest_with_damage_in = [&](const std::string& table) -> std::optional<Status> {
-    const std::vector<std::int64_t> pages = raw_integers(
-        path, "SELECT pageno FROM dbstat WHERE name = '" + table + "' AND pagetype = 'leaf'");
-    for (const std::int64_t p : pages) {
-      std::string copy = clean;
-      const std::size_t at = std::size_t(p - 1) * page + 7;
-      copy[at] = char(copy[at] ^ 0xff);
-      { std::ofstream(path, std::ios::binary | std::ios::trunc) << copy; }
+    for (const std::int64_t p : leaf_pages(path, table)) {
+      write_bytes(path, with_damaged_page(clean, p));
       auto db = Database::open(path, {});
       if (!db.ok() || (*db)->status().value().damage.empty()) continue;
       Result<IngestReport> r = (*db)->ingest({dir / "c.off"}, small());
       db->reset();
       const std::vector<std::int64_t> c = raw_integers(path, "SELECT count(*) FROM meshes WHERE name = 'c'");
       if (!r.ok()) CHECK(c == std::vector<std::int64_t>{0});  // nothing written
-      { std::ofstream(path, std::ios::binary | std::ios::trunc) << clean; }
+      write_bytes(path, clean);
       return r.ok() ? Status() : r.status();
     }
-    { std::ofstream(path, std::ios::binary | std::ios::trunc) << clean; }
+    write_bytes(path, clean);
     return std::nullopt;
   };
   for (const std::string table : {"descriptors", "regions", "distinctions"}) {
