@@ -8,7 +8,7 @@ distinct_embed_files(${CMAKE_CURRENT_BINARY_DIR}/embedded_viewer.cpp distinct::c
   ${CMAKE_CURRENT_SOURCE_DIR}/viewer/three/LICENSE)
 add_executable(distinct_cli main.cpp output.cpp options.cpp describe.cpp generate.cpp init.cpp ingest.cpp classify.cpp
   inspect.cpp remove.cpp sql.cpp recompute.cpp demo.cpp retrieve.cpp plot.cpp export.cpp icons.cpp simplify.cpp gallery.cpp
-  viewer.cpp ${CMAKE_CURRENT_BINARY_DIR}/embedded_viewer.cpp)
+  viewer.cpp learn.cpp ${CMAKE_CURRENT_BINARY_DIR}/embedded_viewer.cpp)
 set_target_properties(distinct_cli PROPERTIES OUTPUT_NAME distinct)
 target_link_libraries(distinct_cli PRIVATE distinct CLI11::CLI11)
 # Header-only helpers shared with the engine (util/atomic_file.h: output files never half written).

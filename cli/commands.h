@@ -30,6 +30,7 @@ void add_render(CLI::App& app, int& exit_code);
 void add_icons(CLI::App& app, int& exit_code);   // icon, icons
 void add_simplify(CLI::App& app, int& exit_code);
 void add_gallery(CLI::App& app, int& exit_code);
+void add_learn(CLI::App& app, int& exit_code);  // learn-projection
 
 // Writes built-in database meshes as DIR/meshes/NAME.off and their classes as DIR/classes.txt
 // ('MESH CLASS' lines, for classify --list), creating the directories (generate.cpp; `demo`

@@ -19,6 +19,7 @@ struct IngestArgs {
   SamplingArgs sampling;
   HsdOptions hsd;  // --sigma, --no-normalize
   bool no_normalize = false;
+  std::string projection;  // --projection FILE
   unsigned threads = IngestOptions{}.threads;
 };
 
@@ -30,6 +31,14 @@ int run(const IngestArgs& a) {
   a.sampling.apply(o);
   o.hsd = a.hsd;
   o.hsd.normalize = !a.no_normalize;
+  if (!a.projection.empty()) {
+    Result<Projection> p = read_projection(a.projection);
+    if (!p.ok()) {
+      std::cerr << "distinct ingest: " << p.status().message() << "\n";
+      return 1;
+    }
+    o.hsd.projection = std::make_shared<const Projection>(std::move(*p));
+  }
   o.replace = a.replace;
   o.check_integrity = !a.no_check;
   o.keep_duplicates = a.keep_duplicates;
@@ -102,6 +111,10 @@ void add_ingest(CLI::App& app, int& exit_code) {
       ->capture_default_str()
       ->check(CLI::Range(0.1, 32.0));
   cmd->add_flag("--no-normalize", a->no_normalize, "Descriptor: keep each descriptor's own L2 norm instead of scaling it to 1" + unremembered);
+  cmd->add_option("--projection", a->projection,
+                  "Descriptor: map every descriptor by this learned projection (`distinct learn-projection` on another "
+                  "classified database; docs/retrieval.md \"A learned metric\")" + unremembered)
+      ->check(CLI::ExistingFile);
   add_threads_option(*cmd, a->threads, "Descriptor threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_flag("--no-check", a->no_check,

@@ -51,6 +51,7 @@ int run(int argc, char** argv) {
   distinct::cli::add_sql(app, exit_code);
   distinct::cli::add_recompute(app, exit_code);
   distinct::cli::add_retrieval(app, exit_code);
+  distinct::cli::add_learn(app, exit_code);
   distinct::cli::add_export(app, exit_code);
   distinct::cli::add_render(app, exit_code);
   distinct::cli::add_icons(app, exit_code);

@@ -12,6 +12,7 @@ add_library(distinct SHARED
   descriptor/gedt.cpp
   descriptor/spherical_harmonics.cpp
   descriptor/hsd.cpp
+  descriptor/projection.cpp
   classify/cla.cpp
   retrieval/metrics.cpp
   retrieval/select.cpp
@@ -90,7 +91,7 @@ set_source_files_properties(ann/flann_index.cpp PROPERTIES COMPILE_OPTIONS "-ffp
 # exponent, and the weight loop ran scalar (~4x slower). No value changes (FP exceptions are
 # never enabled); not -ffast-math, which would fold the exponential's rounding away.
 set_source_files_properties(distinction/vertex_maps.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")
-set_source_files_properties(descriptor/spherical_harmonics.cpp retrieval/retriever.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
+set_source_files_properties(descriptor/spherical_harmonics.cpp descriptor/projection.cpp retrieval/retriever.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
 
 # The loadable SQLite extension (sqlfn/extension.cpp): the SQL functions for the sqlite3
 # shell and other hosts; installed beside the library, which it finds there ($ORIGIN).

@@ -47,6 +47,12 @@ WHERE kind = ?1 AND version = ?2 AND parameters = ?3 AND points = ?4 AND seed = 
 INSERT INTO parameter_sets (kind, version, parameters, dimension, points, seed, scales)
 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7);
 
+-- name: insert_projection
+INSERT OR IGNORE INTO projections (id, input, output, value) VALUES (?1, ?2, ?3, ?4);
+
+-- name: projection_by_id
+SELECT input, output, value FROM projections WHERE id = ?1;
+
 -- name: list_parameter_sets
 SELECT ps.id, ps.kind, ps.version, ps.parameters, ps.dimension, ps.points, ps.seed, ps.scales,
        (SELECT count(*) FROM descriptor_runs dr WHERE dr.parameter_set_id = ps.id) AS meshes

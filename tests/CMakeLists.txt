@@ -17,6 +17,7 @@ add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descri
   render_test.cpp
   simplify_test.cpp
   hardening_test.cpp
+  projection_test.cpp
   fault_test.cpp fault_vfs.cpp)
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY})
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
@@ -90,7 +91,7 @@ add_test(NAME cli_db_clean COMMAND ${CMAKE_COMMAND} -E rm -f ${scratch}/cli.db $
 set_tests_properties(cli_db_clean PROPERTIES FIXTURES_SETUP clidb_clean)
 add_test(NAME cli_init COMMAND ${cli} init ${scratch}/cli.db)
 set_tests_properties(cli_init PROPERTIES FIXTURES_REQUIRED clidb_clean FIXTURES_SETUP clidb
-  PASS_REGULAR_EXPRESSION "created .*cli.db \\(schema version 15\\)")
+  PASS_REGULAR_EXPRESSION "created .*cli.db \\(schema version 16\\)")
 add_test(NAME cli_ingest COMMAND ${cli} ingest ${scratch}/cli.db ${scratch}/mug.off -n 4 --class mugs --json)
 set_tests_properties(cli_ingest PROPERTIES FIXTURES_REQUIRED "clidb;mug" FIXTURES_SETUP clidb_mug
   PASS_REGULAR_EXPRESSION "\"added\":1,.*\"failed\":0")
@@ -114,7 +115,7 @@ set_tests_properties(cli_classes PROPERTIES FIXTURES_REQUIRED clidb_mug
   PASS_REGULAR_EXPRESSION "classification,class,parent,members\ndefault,mugs,,1")
 add_test(NAME cli_status COMMAND ${cli} status ${scratch}/cli.db)
 set_tests_properties(cli_status PROPERTIES FIXTURES_REQUIRED clidb_mug
-  PASS_REGULAR_EXPRESSION "schema version 15.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
+  PASS_REGULAR_EXPRESSION "schema version 16.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
 add_test(NAME cli_status_json COMMAND ${cli} status ${scratch}/cli.db --json)
 set_tests_properties(cli_status_json PROPERTIES FIXTURES_REQUIRED clidb_mug
   PASS_REGULAR_EXPRESSION "\"schema_version\":15,\"meshes\":1,")

@@ -12,6 +12,8 @@
 #include <cstdlib>
 #include <memory>
 #include <numbers>
+#include <string>
+#include <vector>
 
 #include "descriptor/gedt.h"
 #include "descriptor/spherical_harmonics.h"
@@ -35,11 +37,19 @@ Status validate(const HsdOptions& o) {
   if (!(o.sigma > 0) || !std::isfinite(o.sigma)) return bad("sigma must be positive");
   if (o.truncation < 1 || o.truncation > 100) return bad("truncation must be in 1..100");
   if (o.max_voxels < 1) return bad("max_voxels must be positive");
+  if (o.projection) {
+    if (Status s = validate(*o.projection); !s.ok()) return bad(s.message());
+    if (o.projection->input != std::size_t(o.shells) * o.frequencies)
+      return bad("projection maps " + std::to_string(o.projection->input) + " dimensions, the descriptor has " +
+                 std::to_string(o.shells * o.frequencies));
+  }
   return {};
 }
 
 HarmonicShapeDescriptor::HarmonicShapeDescriptor(const HsdOptions& options)
-    : options_(options), tables_(validate(options).ok() ? std::make_unique<Tables>(options) : nullptr) {}
+    : options_(options),
+      projection_id_(options.projection && validate(options).ok() ? options.projection->id() : std::string()),
+      tables_(validate(options).ok() ? std::make_unique<Tables>(options) : nullptr) {}
 
 HarmonicShapeDescriptor::~HarmonicShapeDescriptor() = default;
 
@@ -54,10 +64,16 @@ DescriptorInfo HarmonicShapeDescriptor::info() const {
   char buf[256];
   std::snprintf(buf, sizeof buf,
                 "{\"shells\":%d,\"frequencies\":%d,\"angular_bandwidth\":%d,\"sigma\":%.6g,\"truncation\":%d,"
-                "\"normalize\":%s}",
+                "\"normalize\":%s",
                 options_.shells, options_.frequencies, options_.angular_bandwidth, options_.sigma,
                 options_.truncation, options_.normalize ? "true" : "false");
-  return DescriptorInfo{"hsd", 1, buf, std::size_t(options_.shells) * options_.frequencies};
+  std::string parameters = buf;
+  std::size_t dimension = std::size_t(options_.shells) * options_.frequencies;
+  if (!projection_id_.empty()) {
+    parameters += ",\"projection\":\"" + projection_id_ + "\"";
+    dimension = options_.projection->output;
+  }
+  return DescriptorInfo{"hsd", 1, parameters + "}", dimension};
 }
 
 Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3> centres, double radius, float* out,
@@ -110,6 +126,8 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
     const std::size_t sample_bytes = (std::size_t(o.shells) * per_shell * sizeof(float) + 63) / 64 * 64;
     std::unique_ptr<float[], FreeDeleter> samples(static_cast<float*>(std::aligned_alloc(64, sample_bytes)));
     if (!samples) throw std::bad_alloc();
+    const Projection* projection = o.projection.get();
+    std::vector<float> raw(projection ? dim : 0);
     double t_sample = 0, t_transform = 0;
     for (std::size_t r = 0; r < centres.size(); ++r) {
       auto t0 = Clock::now();
@@ -122,7 +140,7 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
                           samples.get() + std::size_t(i) * per_shell);
       }
       auto t1 = Clock::now();
-      float* desc = out + r * dim;
+      float* desc = projection ? raw.data() : out + r * dim;
       tf.amplitudes(samples.get(), o.shells, desc);
       if (o.normalize) {
         double norm2 = 0;
@@ -132,6 +150,7 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
           for (std::size_t k = 0; k < dim; ++k) desc[k] *= inv;
         }
       }
+      if (projection) projection->apply(desc, out + r * projection->output);
       t_sample += std::chrono::duration<double>(t1 - t0).count();
       t_transform += std::chrono::duration<double>(Clock::now() - t1).count();
     }

@@ -17,8 +17,33 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// The learned map a parameter set's parameters name ("projection":"<id>"), from the
+// projections table; none when they name none.
+std::shared_ptr<const Projection> stored_projection(const detail::Connection& db, const std::string& json) {
+  const std::string key = "\"projection\":\"";
+  const std::size_t at = json.find(key);
+  if (at == std::string::npos) return nullptr;
+  const std::size_t end = json.find('"', at + key.size());
+  if (end == std::string::npos) fail(ErrorCode::corruption, "parameter set's projection id is not closed: " + json);
+  const std::string id = json.substr(at + key.size(), end - at - key.size());
+  Statement s = db.prepare(detail::statement("projection_by_id"));
+  s.bind(1, id);
+  if (!s.step()) fail(ErrorCode::corruption, "the parameter set's projection " + id + " is not in table projections");
+  auto p = std::make_shared<Projection>();
+  p->input = std::size_t(s.integer(0));
+  p->output = std::size_t(s.integer(1));
+  const std::span<const std::uint8_t> blob = s.blob(2);
+  if (blob.size() != p->input * p->output * sizeof(float))
+    fail(ErrorCode::corruption, "projection " + id + " has " + std::to_string(blob.size()) + " bytes, not " +
+                                    std::to_string(p->input * p->output * sizeof(float)));
+  p->matrix.resize(p->input * p->output);
+  std::memcpy(p->matrix.data(), blob.data(), blob.size());
+  if (p->id() != id) fail(ErrorCode::corruption, "projection " + id + " does not hash to its id");
+  return p;
+}
+
 // The HSD options of a parameter set, from its canonical parameters (kind "hsd").
-HsdOptions hsd_options(const std::string& kind, const std::string& json) {
+HsdOptions hsd_options(const detail::Connection& db, const std::string& kind, const std::string& json) {
   if (kind != "hsd") fail(ErrorCode::not_supported, "descriptor kind '" + kind + "' has no centroid or query support");
   auto number = [&](const char* key) -> double {
     const std::string k = std::string("\"") + key + "\":";
@@ -38,6 +63,7 @@ HsdOptions hsd_options(const std::string& kind, const std::string& json) {
   const double sigma = number("sigma");
   // The canonical text rounds sigma; keep the exact default when it is that value.
   if (std::abs(sigma - o.sigma) > 1e-4) o.sigma = sigma;
+  o.projection = stored_projection(db, json);
   if (HarmonicShapeDescriptor(o).info().parameters != json)
     fail(ErrorCode::not_supported, "cannot rebuild the descriptor of parameters " + json);
   return o;
@@ -62,7 +88,7 @@ SetRecipe set_recipe(const detail::Connection& db, std::int64_t ps) {
   SetRecipe r;
   r.sampling.count = std::uint32_t(s.integer(2));
   r.sampling.seed = std::uint64_t(s.integer(3));
-  r.hsd = hsd_options(s.text(0), s.text(1));
+  r.hsd = hsd_options(db, s.text(0), s.text(1));
   return r;
 }
 

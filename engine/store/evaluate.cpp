@@ -155,4 +155,26 @@ Result<std::vector<float>> Database::vertex_saliency(const std::string& mesh) {
   });
 }
 
+Result<LearnedProjection> Database::learn_projection(const std::string& classification, std::int64_t parameter_set,
+                                                    const ProjectionLearning& options) {
+  return detail::guarded([&]() -> Result<LearnedProjection> {
+    LoadWhat what;
+    what.regions = false;
+    what.scores = false;
+    what.descriptors = true;
+    const Corpus c = load_corpus(*impl_->db, impl_->path, parameter_set, classification, what);
+    std::vector<LabelledDescriptors> scales(c.S);
+    for (std::size_t s = 0; s < c.S; ++s) {
+      LabelledDescriptors& d = scales[s];
+      d.rows = c.n * c.P;
+      d.dim = c.dim;
+      d.values = c.desc[s].data();
+      d.mesh.resize(d.rows);
+      for (std::size_t r = 0; r < d.rows; ++r) d.mesh[r] = std::uint32_t(r / c.P);
+      d.labels = c.labels;
+    }
+    return distinct::learn_projection(scales, options);
+  });
+}
+
 }  // namespace distinct

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "distinct/mesh.h"
+#include "distinct/projection.h"
 #include "distinct/sample.h"
 #include "distinct/status.h"
 
@@ -56,6 +57,9 @@ struct HsdOptions {
   int truncation = 12;         // distances beyond this many voxels count as infinite (GEDT ~ 0)
   bool normalize = true;       // scale each descriptor to unit L2 norm (as the reference code)
   std::size_t max_voxels = std::size_t{1} << 27;  // refuse grids larger than this (memory bound)
+  // A learned map applied after normalizing (distinct/projection.h): the descriptor is then
+  // x L, projection->output floats, and its parameters name the map by its id.
+  std::shared_ptr<const Projection> projection;
 };
 
 // Validates options; invalid_argument names the offending field.
@@ -78,6 +82,7 @@ class HarmonicShapeDescriptor final : public RegionDescriptor {
  private:
   struct Tables;
   HsdOptions options_;
+  std::string projection_id_;             // options_.projection->id(), computed once
   std::unique_ptr<const Tables> tables_;  // sampling directions and Legendre weights
 };
 

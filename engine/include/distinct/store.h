@@ -462,6 +462,12 @@ class Database {
   // classification and its distance profiles: errors not_found / stale name the recompute
   // command; invalid_argument for K = 0, K above the regions selected, or nothing to rank.
   Result<EvaluationReport> evaluate(const EvaluationOptions& options = {});
+  // A descriptor map learned from this database's classified meshes (distinct/projection.h),
+  // to describe *another* database with (IngestOptions::hsd.projection): a metric fitted on
+  // the meshes it later ranks would have seen its queries. Errors: not_found (no such
+  // classification or parameter set), invalid_argument (nothing to learn from).
+  Result<LearnedProjection> learn_projection(const std::string& classification = "", std::int64_t parameter_set = 0,
+                                             const ProjectionLearning& options = {});
   // The meshes of the store ranked for one query: a stored mesh by name (left out of the
   // targets), or any mesh (sampled and described like the store's meshes). Target regions
   // are selected by the stored scores (the paper's protocol). Errors as evaluate, and

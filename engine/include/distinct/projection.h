@@ -1,0 +1,72 @@
+// A learned linear map of descriptors, x -> x L, fitted on one classified database and used
+// on another (issue 19, item 6: "any learned component is fit without the query"). The metric
+// is KISSME (Koestinger, Hirzer, Wohlhart, Roth and Bischof, "Large Scale Metric Learning from
+// Equivalence Constraints", CVPR 2012): M = inv(S+) - inv(S-), where S+ and S- are the
+// covariances of descriptor differences of pairs of the same and of different classes, made
+// positive semi-definite by dropping its negative eigenvalues, so that |x L - y L|^2 =
+// (x - y)' M (x - y). Local regions of one class are not alike part for part, so the pairs
+// are mined as a matcher sees them: each sampled region with its nearest region in another
+// mesh of its class (S+) and its nearest region of another class (S-), at every scale, pooled
+// into one map for all scales. docs/retrieval.md "A learned metric" has the measurements.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "distinct/status.h"
+
+namespace distinct {
+
+struct Projection {
+  std::size_t input = 0, output = 0;  // L is input x output
+  std::vector<float> matrix;          // row-major, input x output
+  // SHA-256 (hex) of the dimensions and the matrix bytes: what a parameter set records.
+  std::string id() const;
+  // out[j] = sum_i in[i] L[i][j], accumulated in i order (bitwise the same on every call).
+  void apply(const float* in, float* out) const;
+};
+
+// invalid_argument unless 1 <= output <= input <= 65,536, the matrix has input x output
+// finite entries.
+Status validate(const Projection& projection);
+
+// The file format: the line "distinct-projection 1 INPUT OUTPUT\n", then INPUT x OUTPUT
+// float32 little-endian, row-major. Errors name the file: not_found / io_error / parse_error.
+Result<Projection> read_projection(const std::string& path);
+Status write_projection(const Projection& projection, const std::string& path);
+
+// Descriptors of one scale of a classified database: rows x dim floats, the mesh of each row
+// (0 .. meshes-1) and the class of each mesh (labels[mesh] >= 0; negative: unclassified,
+// never mined).
+struct LabelledDescriptors {
+  std::size_t rows = 0, dim = 0;
+  const float* values = nullptr;
+  std::vector<std::uint32_t> mesh;
+  std::vector<int> labels;
+};
+
+struct ProjectionLearning {
+  std::size_t samples = 4000;  // regions sampled per scale, each mined for one pair of each kind
+  double ridge = 1.0;          // both covariances + ridge x mean variance of S+ x I before inverting
+  std::size_t rank = 0;        // keep this many largest eigenvalues (0: every positive one)
+  std::uint64_t seed = 1;
+  unsigned threads = 2;
+};
+
+struct LearnedProjection {
+  Projection projection;
+  std::size_t pairs = 0;        // mined pairs of each kind, over all scales
+  std::size_t positive = 0;     // eigenvalues of M kept (> 0, at most rank)
+  double scale = 1;             // factor L was multiplied by: the median distance of random
+                                // pairs of regions (same scale) is what it was before the map
+};
+
+// Learns the map from every scale given (at least one, all of the same dimension).
+// invalid_argument: no scales, mismatched sizes, or no region with a class-mate in another
+// mesh and a region of another class (a classification of one class, or singletons only).
+Result<LearnedProjection> learn_projection(const std::vector<LabelledDescriptors>& scales,
+                                           const ProjectionLearning& options = {});
+
+}  // namespace distinct

@@ -1,0 +1,296 @@
+// The learned descriptor map (distinct/projection.h): KISSME over mined pairs recovers the
+// class-bearing directions hidden under louder noise; the file format and its errors; the HSD
+// with a map equals the map of the plain HSD, bit for bit; the store keeps the map, names it
+// in the parameter set, rebuilds it for queries of new meshes, and refuses a damaged one.
+#include <doctest/doctest.h>
+#include <sqlite3.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <random>
+
+#include "distinct/projection.h"
+#include "distinct/store.h"
+#include "distinct/synth.h"
+#include "scratch_dir.h"
+
+using namespace distinct;
+
+namespace {
+
+// classes x meshes x regions of dimension dim: the class sits in the first two dimensions
+// (centres 1 apart, little spread), the others are loud noise shared by no class.
+struct Synthetic {
+  std::size_t dim = 16, meshes = 0, per_mesh = 20;
+  std::vector<float> x;
+  std::vector<std::uint32_t> mesh;
+  std::vector<int> labels;
+};
+
+Synthetic synthetic(std::uint64_t seed, int classes = 3, int meshes_per_class = 6) {
+  Synthetic s;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> noise(0, 3), small(0, 0.1f);
+  for (int c = 0; c < classes; ++c)
+    for (int m = 0; m < meshes_per_class; ++m) {
+      s.labels.push_back(c);
+      for (std::size_t r = 0; r < s.per_mesh; ++r) {
+        for (std::size_t k = 0; k < s.dim; ++k)
+          s.x.push_back(k == 0 ? float(c) + small(rng) : k == 1 ? float(c % 2) + small(rng) : noise(rng));
+        s.mesh.push_back(std::uint32_t(s.meshes));
+      }
+      ++s.meshes;
+    }
+  return s;
+}
+
+LabelledDescriptors view(const Synthetic& s) {
+  LabelledDescriptors d;
+  d.rows = s.mesh.size();
+  d.dim = s.dim;
+  d.values = s.x.data();
+  d.mesh = s.mesh;
+  d.labels = s.labels;
+  return d;
+}
+
+// Fraction of rows whose nearest row in another mesh is of their class, after x -> x L.
+double nn_accuracy(const Synthetic& s, const Projection* p) {
+  const std::size_t n = s.mesh.size(), out = p ? p->output : s.dim;
+  std::vector<float> y(n * out);
+  for (std::size_t r = 0; r < n; ++r) {
+    if (p) p->apply(&s.x[r * s.dim], &y[r * out]);
+    else std::copy(&s.x[r * s.dim], &s.x[r * s.dim] + s.dim, &y[r * out]);
+  }
+  std::size_t right = 0;
+  for (std::size_t r = 0; r < n; ++r) {
+    double best = INFINITY;
+    std::size_t at = 0;
+    for (std::size_t t = 0; t < n; ++t) {
+      if (s.mesh[t] == s.mesh[r]) continue;
+      double d = 0;
+      for (std::size_t k = 0; k < out; ++k) d += (y[r * out + k] - y[t * out + k]) * (y[r * out + k] - y[t * out + k]);
+      if (d < best) best = d, at = t;
+    }
+    right += s.labels[s.mesh[at]] == s.labels[s.mesh[r]];
+  }
+  return double(right) / double(n);
+}
+
+}  // namespace
+
+TEST_CASE("learn_projection: the class directions come back from under the noise") {
+  const Synthetic train = synthetic(1), test = synthetic(2);  // learned on one set, measured on another
+  ProjectionLearning o;
+  o.samples = 200;
+  o.ridge = 0.01;  // the class directions vary 1000x less than the noise: a ridge of 1 would drown them
+  const LearnedProjection l = learn_projection({view(train)}, o).value();
+  CHECK(l.projection.input == 16);
+  CHECK(l.projection.output >= 2);
+  CHECK(l.projection.output <= 16);
+  CHECK(l.pairs == 200);
+  CHECK(validate(l.projection).ok());
+  const double before = nn_accuracy(test, nullptr), after = nn_accuracy(test, &l.projection);
+  MESSAGE("nearest other-mesh region of the same class: " << before << " plain, " << after << " mapped");
+  CHECK(before < 0.6);
+  CHECK(after > 0.9);
+  // Same inputs and seed: the same bits; another seed another sample, so another map.
+  const LearnedProjection again = learn_projection({view(train)}, o).value();
+  CHECK(again.projection.matrix == l.projection.matrix);
+  CHECK(again.projection.id() == l.projection.id());
+  o.seed = 2;
+  CHECK(learn_projection({view(train)}, o).value().projection.id() != l.projection.id());
+  // rank keeps the largest directions only.
+  o.rank = 2;
+  CHECK(learn_projection({view(train)}, o).value().projection.output == 2);
+}
+
+TEST_CASE("learn_projection: bad input is refused with a reason") {
+  const Synthetic s = synthetic(1);
+  CHECK(learn_projection({}).status().code() == ErrorCode::invalid_argument);
+  LabelledDescriptors d = view(s);
+  d.mesh.pop_back();
+  CHECK(learn_projection({d}).status().code() == ErrorCode::invalid_argument);
+  ProjectionLearning o;
+  o.rank = 17;
+  CHECK(learn_projection({view(s)}, o).status().code() == ErrorCode::invalid_argument);
+  // One class only: no pair of different classes.
+  const Synthetic one = synthetic(1, 1, 4);
+  const Result<LearnedProjection> r = learn_projection({view(one)});
+  CHECK(r.status().code() == ErrorCode::invalid_argument);
+  CHECK(r.status().message().find("another class") != std::string::npos);
+  // Every mesh its own class: no class-mate in another mesh.
+  Synthetic single = synthetic(1);
+  for (std::size_t m = 0; m < single.labels.size(); ++m) single.labels[m] = int(m);
+  CHECK(learn_projection({view(single)}).status().code() == ErrorCode::invalid_argument);
+  // Unclassified meshes (label -1) are never mined.
+  Synthetic part = synthetic(1);
+  for (std::size_t m = 6; m < part.labels.size(); ++m) part.labels[m] = -1;
+  CHECK(learn_projection({view(part)}).status().code() == ErrorCode::invalid_argument);  // class 0 alone is left
+}
+
+TEST_CASE("projection files: round trip, apply by hand, and errors naming the file") {
+  ScratchDir dir("distinct_projection_test");
+  Projection p;
+  p.input = 3;
+  p.output = 2;
+  p.matrix = {1, 2, 3, 4, 5, 6};
+  float out[2];
+  const float in[3] = {1, -1, 2};
+  p.apply(in, out);
+  CHECK(out[0] == 1 - 3 + 10);
+  CHECK(out[1] == 2 - 4 + 12);
+  REQUIRE(write_projection(p, dir / "p.proj").ok());
+  const Projection back = read_projection(dir / "p.proj").value();
+  CHECK(back.input == 3);
+  CHECK(back.output == 2);
+  CHECK(back.matrix == p.matrix);
+  CHECK(back.id() == p.id());
+  Projection other = p;
+  other.matrix[5] = 7;
+  CHECK(other.id() != p.id());
+
+  auto bytes = [&](const std::string& name, const std::string& b) {
+    std::ofstream(dir / name, std::ios::binary) << b;
+    return read_projection(dir / name).status();
+  };
+  const std::string good = [&] {
+    std::ifstream f(dir / "p.proj", std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  }();
+  Status s = bytes("truncated.proj", good.substr(0, good.size() - 3));
+  CHECK(s.code() == ErrorCode::parse_error);
+  CHECK(s.message().find("truncated.proj") != std::string::npos);
+  CHECK(s.message().find("truncated") != std::string::npos);
+  CHECK(bytes("trailing.proj", good + "x").code() == ErrorCode::parse_error);
+  CHECK(bytes("magic.proj", "not-a-projection 1 3 2\n" + good.substr(good.find('\n') + 1)).code() == ErrorCode::parse_error);
+  CHECK(bytes("wide.proj", "distinct-projection 1 2 3\n" + good.substr(good.find('\n') + 1)).code() == ErrorCode::parse_error);
+  CHECK(bytes("version.proj", "distinct-projection 9 3 2\n" + good.substr(good.find('\n') + 1)).code() == ErrorCode::not_supported);
+  std::string nan = good;
+  const float q = NAN;
+  std::memcpy(&nan[nan.size() - 4], &q, 4);
+  CHECK(bytes("nan.proj", nan).code() == ErrorCode::parse_error);
+  CHECK(read_projection(dir / "missing.proj").status().code() == ErrorCode::not_found);
+  Projection bad = p;
+  bad.matrix.pop_back();
+  CHECK(write_projection(bad, dir / "bad.proj").code() == ErrorCode::invalid_argument);
+}
+
+namespace {
+
+// A deterministic map of the 512 HSD dimensions onto 40.
+std::shared_ptr<const Projection> hsd_map(float salt = 0) {
+  auto p = std::make_shared<Projection>();
+  p->input = 512;
+  p->output = 40;
+  p->matrix.resize(512 * 40);
+  for (std::size_t i = 0; i < p->matrix.size(); ++i) p->matrix[i] = float(std::sin(0.37 * double(i) + salt));
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("HSD with a projection: the map of the plain descriptor, bit for bit; named in its parameters") {
+  const Mesh mug = synth::example("mug").value();
+  HsdOptions plain, mapped;
+  mapped.projection = hsd_map();
+  const HarmonicShapeDescriptor a(plain), b(mapped);
+  CHECK(b.info().dimension == 40);
+  CHECK(b.info().parameters.find("\"projection\":\"" + mapped.projection->id() + "\"") != std::string::npos);
+  CHECK(a.info().parameters.find("projection") == std::string::npos);
+  const std::vector<Vec3> centres = {{0, 0, 0}, {0.2f, 0.1f, 0}};
+  std::vector<float> x(2 * 512), y(2 * 40), want(40);
+  REQUIRE(a.describe(mug, centres, 0.5, x.data()).ok());
+  REQUIRE(b.describe(mug, centres, 0.5, y.data()).ok());
+  for (std::size_t r = 0; r < 2; ++r) {
+    mapped.projection->apply(&x[r * 512], want.data());
+    CHECK(std::equal(want.begin(), want.end(), y.begin() + std::ptrdiff_t(r * 40)));
+  }
+  HsdOptions wrong;
+  auto small = std::make_shared<Projection>();
+  small->input = 16;
+  small->output = 4;
+  small->matrix.assign(64, 1.0f);
+  wrong.projection = small;
+  const Status s = validate(wrong);
+  CHECK(s.code() == ErrorCode::invalid_argument);
+  CHECK(s.message().find("512") != std::string::npos);
+  CHECK(HarmonicShapeDescriptor::create(wrong).status().code() == ErrorCode::invalid_argument);
+}
+
+TEST_CASE("the store keeps a projection: ingest, queries of new meshes, learning, damage") {
+  ScratchDir dir("distinct_projection_store_test");
+  std::string list;
+  const std::vector<synth::DemoMesh> demo = synth::demo_database(3, 2);
+  for (const synth::DemoMesh& m : demo) {
+    REQUIRE(write_off(m.mesh, dir / (m.name + ".off")).ok());
+    list += m.name + " " + m.cls + "\n";
+  }
+  OpenOptions create;
+  create.create = true;
+  IngestOptions io;
+  io.points = 8;
+  io.scales = std::vector<double>{0.5, 1.0};
+  // The plain store learns a map ...
+  auto plain = Database::open(dir / "plain.db", create).value();
+  plain->ingest({dir.path.string()}, io).value();
+  REQUIRE(plain->classify("demo", parse_class_list(list, "demo").value()).ok());
+  ProjectionLearning learning;
+  learning.samples = 64;
+  const LearnedProjection l = plain->learn_projection("", 0, learning).value();
+  CHECK(l.projection.input == 512);
+  CHECK(l.pairs > 0);
+  CHECK(plain->learn_projection("no_such_classification").status().code() == ErrorCode::not_found);
+  // ... and a second store is described with it.
+  auto p = std::make_shared<const Projection>(l.projection);
+  io.hsd.projection = p;
+  auto db = Database::open(dir / "mapped.db", create).value();
+  const IngestReport rep = db->ingest({dir.path.string()}, io).value();
+  CHECK(rep.added == demo.size());
+  CHECK(db->query("SELECT count(*) FROM projections WHERE id = '" + p->id() + "'").value().rows.at(0).at(0).text == "1");
+  CHECK(db->query("SELECT dimension FROM parameter_sets").value().rows.at(0).at(0).text == std::to_string(p->output));
+  CHECK(db->query("SELECT instr(parameters, '" + p->id() + "') > 0 FROM parameter_sets").value().rows.at(0).at(0).text == "1");
+  // Stored descriptors are the map of the plain store's, bit for bit.
+  const std::string name = demo.front().name;
+  const StoredDescriptors a = plain->descriptors(name).value(), b = db->descriptors(name).value();
+  REQUIRE(b.dimension == p->output);
+  REQUIRE(a.values.size() / 512 == b.values.size() / p->output);
+  std::vector<float> want(p->output);
+  for (std::size_t r = 0; r < a.values.size() / 512; ++r) {
+    p->apply(&a.values[r * 512], want.data());
+    CHECK(std::equal(want.begin(), want.end(), b.values.begin() + std::ptrdiff_t(r * p->output)));
+  }
+  REQUIRE(db->classify("demo", parse_class_list(list, "demo").value()).ok());
+  REQUIRE(db->recompute().ok());
+  // A new mesh is described with the stored map: its own stored copy comes first at ~0.
+  const Mesh file = read_mesh(dir / (name + ".off")).value();
+  RetrievalQuery q;
+  q.k = 3;
+  q.top = 2;
+  const RetrievalReport outside = db->retrieve(file, "outside.off", q).value();
+  REQUIRE(!outside.results.empty());
+  CHECK(outside.results[0].mesh == name);
+  CHECK(outside.results[0].cost < 1e-2);
+  // Damage: the map's bytes changed, or its row gone, is corruption, never a silent other descriptor.
+  db.reset();
+  auto exec = [&](const std::string& sql) {
+    sqlite3* raw = nullptr;
+    REQUIRE(sqlite3_open((dir / "mapped.db").c_str(), &raw) == SQLITE_OK);
+    CHECK(sqlite3_exec(raw, sql.c_str(), nullptr, nullptr, nullptr) == SQLITE_OK);
+    sqlite3_close(raw);
+  };
+  auto query_status = [&] {
+    auto again = Database::open(dir / "mapped.db").value();
+    return again->retrieve(file, "outside.off", q).status();
+  };
+  CHECK(query_status().ok());
+  exec("UPDATE projections SET value = zeroblob(length(value))");
+  Status s = query_status();
+  CHECK(s.code() == ErrorCode::corruption);
+  CHECK(s.message().find("does not hash to its id") != std::string::npos);
+  exec("DELETE FROM projections");
+  s = query_status();
+  CHECK(s.code() == ErrorCode::corruption);
+  CHECK(s.message().find("not in table projections") != std::string::npos);
+}
