@@ -118,7 +118,7 @@ set_tests_properties(cli_status PROPERTIES FIXTURES_REQUIRED clidb_mug
   PASS_REGULAR_EXPRESSION "schema version 16.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
 add_test(NAME cli_status_json COMMAND ${cli} status ${scratch}/cli.db --json)
 set_tests_properties(cli_status_json PROPERTIES FIXTURES_REQUIRED clidb_mug
-  PASS_REGULAR_EXPRESSION "\"schema_version\":15,\"meshes\":1,")
+  PASS_REGULAR_EXPRESSION "\"schema_version\":16,\"meshes\":1,")
 add_test(NAME cli_sql COMMAND ${cli} sql ${scratch}/cli.db "SELECT mesh, class FROM mesh_classes" -f csv)
 set_tests_properties(cli_sql PROPERTIES FIXTURES_REQUIRED clidb_mug PASS_REGULAR_EXPRESSION "mesh,class\nmug,mugs")
 # Blobs print as their length in a table, as X'hex' in CSV (or as asked).

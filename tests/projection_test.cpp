@@ -191,7 +191,7 @@ std::shared_ptr<const Projection> hsd_map(float salt = 0) {
 
 }  // namespace
 
-TEST_CASE("HSD with a projection: the map of the plain descriptor, bit for bit; named in its parameters") {
+TEST_CASE("HSD with a projection: the map of the plain descriptor, bit for bit, and named in its parameters") {
   const Mesh mug = synth::example("mug").value();
   HsdOptions plain, mapped;
   mapped.projection = hsd_map();
@@ -219,7 +219,7 @@ TEST_CASE("HSD with a projection: the map of the plain descriptor, bit for bit; 
   CHECK(HarmonicShapeDescriptor::create(wrong).status().code() == ErrorCode::invalid_argument);
 }
 
-TEST_CASE("the store keeps a projection: ingest, queries of new meshes, learning, damage") {
+TEST_CASE("the store keeps a projection: ingest, queries of new meshes, learning, and damage") {
   ScratchDir dir("distinct_projection_store_test");
   std::string list;
   const std::vector<synth::DemoMesh> demo = synth::demo_database(3, 2);

@@ -435,6 +435,7 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
     DROP TABLE run_ranks;
     DROP TABLE run_mate_keys;
     DROP TABLE removed_meshes;
+    DROP TABLE projections;
     DELETE FROM schema_migrations WHERE version >= 6;
     PRAGMA user_version = 5;)";
   REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);

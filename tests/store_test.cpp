@@ -325,6 +325,7 @@ TEST_CASE("schema 13's descriptors (keyed by region, then scale) keep every valu
       DROP TABLE run_ranks;
       CREATE TABLE run_ranks (run_id INTEGER NOT NULL, mesh_id INTEGER NOT NULL, scale_index INTEGER NOT NULL,
         ranks BLOB NOT NULL, PRIMARY KEY (run_id, mesh_id, scale_index)) WITHOUT ROWID;
+      DROP TABLE projections;
       DELETE FROM schema_migrations WHERE version >= 14;
       PRAGMA user_version = 13;)";
     REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);

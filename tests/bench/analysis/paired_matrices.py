@@ -1,6 +1,7 @@
 # Two eval --matrix dumps of the same database compared per query (docs/retrieval.md): the
 # mean difference B - A of NN / FT / ST / DCG in points with its 95% bootstrap interval
-# (2,000 resamplings of the queries) and how many queries are better / worse.
+# (2,000 resamplings of the queries) and how many queries are better / worse. The dumps may
+# list the same meshes in another order (two stores of the same files): B is put in A's.
 # Usage: python3 tests/bench/analysis/paired_matrices.py DB PREFIX_A FILE_A PREFIX_B FILE_B [CLASSIFICATION]
 #   e.g. ... shrec.db /tmp/a /tmp/a.distinction.K3.strict.f32 /tmp/b /tmp/b.distinction.K3.strict.f32
 import os, sys
@@ -12,11 +13,16 @@ db, pa, fa, pb, fb = sys.argv[1:6]
 cf = sys.argv[6] if len(sys.argv) > 6 else None
 names_a, lab = load(db, pa, cf)
 names_b, _ = load(db, pb, cf)
-if names_a != names_b:
+if sorted(names_a) != sorted(names_b):
     sys.exit("the two dumps rank different meshes")
 n = len(names_a)
+MB = mat(fb, n)
+if names_a != names_b:  # two stores of the same meshes (e.g. one described with a projection): B in A's order
+    at = {m: i for i, m in enumerate(names_b)}
+    perm = np.array([at[m] for m in names_a])
+    MB = MB[np.ix_(perm, perm)]
 A = scores(mat(fa, n), lab)
-B = scores(mat(fb, n), lab)
+B = scores(MB, lab)
 rng = np.random.default_rng(1)
 idx = rng.integers(0, len(A), (2000, len(A)))
 for k, name in enumerate(('NN', 'FT', 'ST', 'DCG')):
