@@ -292,12 +292,13 @@ class PyDatabase {
   }
 
   py::dict ingest(const std::vector<std::string>& paths, std::optional<std::uint32_t> points, std::optional<std::uint64_t> seed,
-                  std::optional<std::vector<double>> scales, unsigned threads) {
+                  std::optional<std::vector<double>> scales, unsigned threads, const std::string& projection) {
     IngestOptions o;
     o.points = points;
     o.seed = seed;
     o.scales = scales;
     o.threads = threads;
+    if (!projection.empty()) o.hsd.projection = std::make_shared<const Projection>(take(read_projection(projection)));
     Result<IngestReport> r = [&] {
       py::gil_scoped_release unlocked;
       return db().ingest(paths, o);
@@ -316,6 +317,28 @@ class PyDatabase {
     d["notes"] = rep.notes;
     return d;
   }
+  py::dict learn_projection(const std::string& out, const std::string& classification, std::size_t samples, double ridge,
+                            std::size_t rank, std::uint64_t seed, unsigned threads) {
+    ProjectionLearning o;
+    o.samples = samples;
+    o.ridge = ridge;
+    o.rank = rank;
+    o.seed = seed;
+    o.threads = threads;
+    Result<LearnedProjection> r = [&] {
+      py::gil_scoped_release unlocked;
+      return db().learn_projection(classification, 0, o);
+    }();
+    LearnedProjection l = take(std::move(r));
+    check(write_projection(l.projection, out));
+    py::dict d;
+    d["input"] = l.projection.input;
+    d["output"] = l.projection.output;
+    d["pairs"] = l.pairs;
+    d["id"] = l.projection.id();
+    return d;
+  }
+
 
   py::dict classify(const std::string& name, const py::object& source) {
     Classification c;
@@ -571,7 +594,13 @@ PYBIND11_MODULE(_distinct, m) {
            "Distinction per vertex (float32), NaN where no region is near")
       .def("query", &PyDatabase::query, py::arg("sql"), "Rows of one read-only SQL statement (blobs as bytes)")
       .def("ingest", &PyDatabase::ingest, py::arg("paths"), py::arg("points") = py::none(), py::arg("seed") = py::none(),
-           py::arg("scales") = py::none(), py::arg("threads") = 2)
+           py::arg("scales") = py::none(), py::arg("threads") = 2, py::arg("projection") = "",
+           "projection: a file of `learn_projection` (another database's), applied to every descriptor")
+      .def("learn_projection", &PyDatabase::learn_projection, py::arg("out"), py::arg("classification") = "",
+           py::arg("samples") = ProjectionLearning{}.samples, py::arg("ridge") = ProjectionLearning{}.ridge,
+           py::arg("rank") = 0, py::arg("seed") = 1, py::arg("threads") = 2,
+           "A descriptor metric learned from this database's classes, written to `out` (as `distinct learn-projection`): "
+           "{input, output, pairs, id}")
       .def("classify", &PyDatabase::classify, py::arg("name"), py::arg("classes"),
            "A classification from a dict (mesh name -> class name) or a .cla path")
       .def("relabel", &PyDatabase::relabel, py::arg("classification"), py::arg("mesh"), py::arg("class_name"),

@@ -138,6 +138,25 @@ def test_write_side_relabel_stale_and_remove(demo, tmp_path):
         assert db.run("cup_00", scale=1.0, method="approx")["method"].startswith("approx")
 
 
+def test_learn_a_projection_and_describe_another_database_with_it(demo, tmp_path):
+    proj = str(tmp_path / "demo.proj")
+    with distinct.open(demo["path"], read_only=True) as db:
+        learned = db.learn_projection(proj, samples=200)
+        assert learned["input"] == 512 and 1 <= learned["output"] <= 512 and learned["pairs"] > 0
+        plain = db.descriptors("mug_01", scale=1.0)
+    # The same file the CLI writes: its header, then the matrix.
+    assert open(proj, "rb").readline() == b"distinct-projection 1 512 %d\n" % learned["output"]
+    with distinct.open(str(tmp_path / "mapped.db"), create=True) as db:
+        assert db.ingest([str(demo["meshes"])], points=16, scales=[0.5, 1.0], projection=proj)["added"] == 18
+        assert db.query("SELECT dimension FROM parameter_sets")[0][0] == learned["output"]
+        assert db.query("SELECT id FROM projections")[0][0] == learned["id"]
+        mapped = db.descriptors("mug_01", scale=1.0)
+    matrix = np.fromfile(proj, dtype="<f4", offset=len(open(proj, "rb").readline())).reshape(512, -1)
+    np.testing.assert_allclose(mapped, plain @ matrix, rtol=1e-4, atol=1e-5)
+    with pytest.raises(distinct.NotFoundError):
+        distinct.open(str(tmp_path / "mapped.db")).ingest([str(demo["meshes"])], projection=str(tmp_path / "none.proj"))
+
+
 def test_errors_are_exceptions(demo, tmp_path):
     with pytest.raises(distinct.NotFoundError) as e:
         distinct.open(str(tmp_path / "none.db"))
