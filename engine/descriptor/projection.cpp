@@ -111,7 +111,9 @@ using MatD = Eigen::MatrixXd;
 // (pos) and to its nearest row of another class (neg), appended as rows of dim doubles.
 void mine(const LabelledDescriptors& d, const std::vector<std::size_t>& picked, unsigned threads,
           std::vector<double>& pos, std::vector<double>& neg) {
-  const std::size_t n = d.rows, dim = d.dim, block = 256;
+  const std::size_t n = d.rows, dim = d.dim;
+  // Sampled rows per product: 256, fewer where a block's distances would pass 256 MB.
+  const std::size_t block = std::clamp<std::size_t>((std::size_t{1} << 26) / std::max<std::size_t>(n, 1), 16, 256);
   std::vector<float> norms(n);
   for (std::size_t r = 0; r < n; ++r) {
     double s = 0;
