@@ -59,7 +59,7 @@ void add_learn(CLI::App& app, int& exit_code) {
   cmd->add_option("--ridge", a->learning.ridge, "Ridge added to both covariances, x the mean variance of the class-mate differences")
       ->capture_default_str()
       ->check(CLI::Range(1e-6, 1e6));
-  cmd->add_option("--rank", a->learning.rank, "Keep this many dimensions, the largest eigenvalues (0: every positive one)")
+  cmd->add_option("--rank", a->learning.rank, "Keep at most this many dimensions, those of the largest eigenvalues (0: every positive one)")
       ->capture_default_str();
   cmd->add_option("--seed", a->learning.seed, "Sampling seed")->capture_default_str();
   add_threads_option(*cmd, a->learning.threads, "Threads");

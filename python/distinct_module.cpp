@@ -598,7 +598,7 @@ PYBIND11_MODULE(_distinct, m) {
            "projection: a file of `learn_projection` (another database's), applied to every descriptor")
       .def("learn_projection", &PyDatabase::learn_projection, py::arg("out"), py::arg("classification") = "",
            py::arg("samples") = ProjectionLearning{}.samples, py::arg("ridge") = ProjectionLearning{}.ridge,
-           py::arg("rank") = 0, py::arg("seed") = 1, py::arg("threads") = 2,
+           py::arg("rank") = ProjectionLearning{}.rank, py::arg("seed") = 1, py::arg("threads") = 2,
            "A descriptor metric learned from this database's classes, written to `out` (as `distinct learn-projection`): "
            "{input, output, pairs, id}")
       .def("classify", &PyDatabase::classify, py::arg("name"), py::arg("classes"),

@@ -113,8 +113,8 @@ TEST_CASE("learn_projection: bad input is refused with a reason") {
   d.mesh.pop_back();
   CHECK(learn_projection({d}).status().code() == ErrorCode::invalid_argument);
   ProjectionLearning o;
-  o.rank = 17;
-  CHECK(learn_projection({view(s)}, o).status().code() == ErrorCode::invalid_argument);
+  o.rank = 17;  // at most 17 of 16: every positive direction
+  CHECK(learn_projection({view(s)}, o).value().projection.output <= 16);
   // One class only: no pair of different classes.
   const Synthetic one = synthetic(1, 1, 4);
   const Result<LearnedProjection> r = learn_projection({view(one)});
@@ -240,6 +240,7 @@ TEST_CASE("the store keeps a projection: ingest, queries of new meshes, learning
   learning.samples = 64;
   const LearnedProjection l = plain->learn_projection("", 0, learning).value();
   CHECK(l.projection.input == 512);
+  CHECK(l.projection.output <= 128);  // the default rank
   CHECK(l.pairs > 0);
   CHECK(plain->learn_projection("no_such_classification").status().code() == ErrorCode::not_found);
   // ... and a second store is described with it.

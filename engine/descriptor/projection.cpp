@@ -177,7 +177,6 @@ Result<LearnedProjection> learn_projection(const std::vector<LabelledDescriptors
   }
   if (o.samples < 1) return Status(ErrorCode::invalid_argument, "learn_projection: samples must be positive");
   if (!(o.ridge > 0) || !std::isfinite(o.ridge)) return Status(ErrorCode::invalid_argument, "learn_projection: ridge must be positive");
-  if (o.rank > dim) return Status(ErrorCode::invalid_argument, "learn_projection: rank above the dimension " + std::to_string(dim));
   return detail::guarded([&]() -> Result<LearnedProjection> {
     std::mt19937_64 rng(o.seed);
     std::vector<double> pos, neg;

@@ -50,7 +50,9 @@ struct LabelledDescriptors {
 struct ProjectionLearning {
   std::size_t samples = 4000;  // regions sampled per scale, each mined for one pair of each kind
   double ridge = 1.0;          // both covariances + ridge x mean variance of S+ x I before inverting
-  std::size_t rank = 0;        // keep this many largest eigenvalues (0: every positive one)
+  // Keep at most this many directions, those of the largest eigenvalues (0: every positive
+  // one). 128: on SHREC07 and PSB as good as all (238-342) and half the profiles' cost.
+  std::size_t rank = 128;
   std::uint64_t seed = 1;
   unsigned threads = 2;
 };
