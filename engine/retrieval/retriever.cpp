@@ -216,7 +216,7 @@ std::vector<std::uint32_t> Retriever::select(std::size_t t, Selection method, st
         const std::size_t r = t * P + p;
         double x;
         if (method == Selection::likelihood) x = mahal_.at(s).at(r);
-        else if (protocol == Protocol::strict && q != SIZE_MAX) x = strict_score(strict_.at(s), c_.prof[s], c_.n, c_.P, c_.labels, r, q, w.buf);
+        else if (protocol == Protocol::strict && q != SIZE_MAX) x = strict_at(s, r, q, w);
         else x = c_.score.at(s).at(r);
         if (!std::isnan(x)) {
           sum += x;
@@ -271,36 +271,58 @@ void Retriever::k1_from_profiles(std::size_t q, Selection method, Protocol proto
   }
 }
 
+namespace {
+
+// The DCG gains of every place and their prefix sums (strict_dcg's tables), made once per scratch.
+const std::vector<double>& dcg_tables(std::size_t n, SelectionScratch& w) {
+  if (w.gain.size() != n) {
+    w.gain.resize(n);
+    w.ideal.assign(n + 1, 0.0);
+    for (std::size_t j = 0; j < n; ++j) {
+      w.gain[j] = dcg_gain(j);
+      w.ideal[j + 1] = w.ideal[j] + w.gain[j];
+    }
+  }
+  return w.gain;
+}
+
+}  // namespace
+
+double Retriever::strict_at(std::size_t s, std::size_t r, std::size_t q, SelectionScratch& w) const {
+  const std::size_t N = c_.n * c_.P;
+  constexpr double kNotYet = -1;  // scores are in [0, 1] or NaN
+  if (w.strict_q != q || w.strict_of != this || w.strict.size() != c_.S * N) {
+    w.strict.assign(c_.S * N, kNotYet);
+    w.strict_q = q;
+    w.strict_of = this;
+  }
+  double& x = w.strict[s * N + r];
+  if (x == kNotYet) {
+    dcg_tables(c_.n, w);
+    x = strict_dcg(strict_.at(s), c_.prof[s], c_.n, c_.P, c_.labels, r, q, w.gain, w.ideal);
+  }
+  return x;
+}
+
 void Retriever::reverse_evidence(std::size_t q, Selection method, Protocol protocol, std::vector<float>& e,
                                  SelectionScratch& w) const {
   if (method != Selection::distinction && method != Selection::random)
     fail(ErrorCode::invalid_argument, std::string("reverse evidence weighs regions by distinction or random scores, not ") +
                                           selection_name(method));
   const std::size_t n = c_.n, P = c_.P;
-  // The DCG gains of every place and their prefix sums (strict_dcg's tables), made once per scratch.
-  std::vector<double>& gain = w.gain;
-  std::vector<double>& ideal = w.ideal;
-  if (gain.size() != n) {
-    gain.resize(n);
-    ideal.assign(n + 1, 0.0);
-    for (std::size_t j = 0; j < n; ++j) {
-      gain[j] = dcg_gain(j);
-      ideal[j + 1] = ideal[j] + gain[j];
-    }
-  }
+  const std::vector<double>& gain = dcg_tables(n, w);
   if (places_.size() != c_.S) fail(ErrorCode::internal, "reverse evidence before need_places()");
   e.assign(n, 0.0f);
   for (std::size_t t = 0; t < n; ++t) {
     if (t == q) continue;
     double num = 0, den = 0;
     for (std::size_t s = 0; s < c_.S; ++s) {
-      const std::vector<float>& prof = c_.prof.at(s);
       const std::uint16_t* places = places_[s].data() + q * n * P;  // q's place in each region's list
       for (std::size_t p = 0; p < P; ++p) {
         const std::size_t r = t * P + p;
         double x;
         if (method == Selection::random) x = random_score(set_.seed, c_.ids[t], p);
-        else if (protocol == Protocol::strict) x = strict_dcg(strict_.at(s), prof, n, P, c_.labels, r, q, gain, ideal);
+        else if (protocol == Protocol::strict) x = strict_at(s, r, q, w);
         else x = c_.score.at(s).at(r);
         if (!(x > 0)) continue;  // unrankable (NaN) or of no weight
         const double wt = std::pow(std::min(x, 1.0), set_.reverse_gamma);

@@ -57,7 +57,13 @@ RegionMatcher build_matcher(TargetPoints T, const MatcherOptions& m);
 struct SelectionScratch {
   std::vector<double> scores;
   std::vector<std::uint32_t> buf;
-  std::vector<double> gain, ideal;  // reverse_evidence's tables of DCG gains
+  std::vector<double> gain, ideal;  // strict_dcg's tables of DCG gains (n and n + 1 entries)
+  // The strict distinction of every region, [scale][region], for query strict_q of the
+  // retriever strict_of, filled as selection and reverse evidence ask (-1: not yet computed):
+  // each is computed once per query, not once per use.
+  std::vector<double> strict;
+  std::size_t strict_q = SIZE_MAX;
+  const void* strict_of = nullptr;
 };
 
 // Selection, targets and K = 1 distances over one corpus (which must outlive it).
@@ -143,6 +149,8 @@ class Retriever {
   // ranks (its own left out; by distance, ties by index), need_places.
   std::vector<std::vector<std::uint16_t>> places_;
   const Calibration& computed_calibration(std::size_t s) const;  // fails (internal) unless computed
+  // Region r's strict distinction at scale s with query q left out (strict_dcg), from w's cache.
+  double strict_at(std::size_t s, std::size_t r, std::size_t q, SelectionScratch& w) const;
   std::vector<double> saliency_;          // n x P, at the region centres
 };
 
