@@ -5,13 +5,13 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <limits>
 #include <random>
 #include <sstream>
 
+#include "util/atomic_file.h"
 #include "util/blas.h"
 #include "util/failure.h"
 #include "util/parallel.h"
@@ -90,16 +90,10 @@ Result<Projection> read_projection(const std::string& path) {
 Status write_projection(const Projection& p, const std::string& path) {
   if (Status s = validate(p); !s.ok()) return s;
   return detail::guarded([&]() -> Status {
-    const std::string tmp = path + ".tmp";
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      if (!out) return Status(ErrorCode::io_error, tmp + ": cannot write");
+    return detail::write_atomically(path, [&](std::ostream& out) {
       out << kMagic << " 1 " << p.input << ' ' << p.output << '\n';
       out.write(reinterpret_cast<const char*>(p.matrix.data()), std::streamsize(p.matrix.size() * sizeof(float)));
-      if (!out.flush()) return Status(ErrorCode::io_error, tmp + ": write failed");
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) return Status(ErrorCode::io_error, path + ": cannot replace");
-    return {};
+    });
   });
 }
 
