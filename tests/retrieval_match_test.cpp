@@ -224,7 +224,7 @@ TEST_CASE("the region matcher: exhaustive candidates as by hand, flann with ever
   CHECK(RegionMatcher::build(bad, mo).status().code() == ErrorCode::invalid_argument);
 }
 
-TEST_CASE("strict scores (and strict_dcg's tabled ones) equal the distinction of the database without the query, bit for bit") {
+TEST_CASE("strict scores (strict_dcg, from its tables) equal the distinction of the database without the query, bit for bit") {
   std::mt19937 rng(3);
   const std::size_t n = 13, P = 3;
   std::vector<int> labels{0, 0, 0, 1, 1, 2, 2, 2, 2, 3, 3, 1, 0};
@@ -234,12 +234,8 @@ TEST_CASE("strict scores (and strict_dcg's tabled ones) equal the distinction of
   std::uniform_int_distribution<int> d(0, 6);  // few values: many ties
   for (float& x : prof) x = float(d(rng)) * 0.25f;
   const detail::StrictScale st = detail::build_strict(prof, n, P, labels, class_size, 2);
-  std::vector<std::uint32_t> buf;
-  std::vector<double> gain(n), ideal(n + 1, 0.0);  // strict_dcg's tables
-  for (std::size_t j = 0; j < n; ++j) {
-    gain[j] = dcg_gain(j);
-    ideal[j + 1] = ideal[j] + gain[j];
-  }
+  std::vector<double> gain, ideal;
+  detail::dcg_tables(n, gain, ideal);
   std::size_t nan = 0, checked = 0;
   for (std::size_t r = 0; r < n * P; ++r)
     for (std::size_t q = 0; q < n; ++q) {
@@ -247,14 +243,11 @@ TEST_CASE("strict scores (and strict_dcg's tabled ones) equal the distinction of
       std::vector<int> without = labels;
       without[q] = -1;
       const double want = distinction(std::span<const float>(prof.data() + r * n, n), r / P, without, Measure::dcg);
-      const double got = detail::strict_score(st, prof, n, P, labels, r, q, buf);
       const double tabled = detail::strict_dcg(st, prof, n, P, labels, r, q, gain, ideal);
       if (std::isnan(want)) {
-        CHECK(std::isnan(got));
         CHECK(std::isnan(tabled));
         ++nan;
       } else {
-        CHECK(got == want);
         CHECK(tabled == want);
       }
       ++checked;

@@ -271,23 +271,6 @@ void Retriever::k1_from_profiles(std::size_t q, Selection method, Protocol proto
   }
 }
 
-namespace {
-
-// The DCG gains of every place and their prefix sums (strict_dcg's tables), made once per scratch.
-const std::vector<double>& dcg_tables(std::size_t n, SelectionScratch& w) {
-  if (w.gain.size() != n) {
-    w.gain.resize(n);
-    w.ideal.assign(n + 1, 0.0);
-    for (std::size_t j = 0; j < n; ++j) {
-      w.gain[j] = dcg_gain(j);
-      w.ideal[j + 1] = w.ideal[j] + w.gain[j];
-    }
-  }
-  return w.gain;
-}
-
-}  // namespace
-
 double Retriever::strict_at(std::size_t s, std::size_t r, std::size_t q, SelectionScratch& w) const {
   const std::size_t N = c_.n * c_.P;
   constexpr double kNotYet = -1;  // scores are in [0, 1] or NaN
@@ -298,7 +281,7 @@ double Retriever::strict_at(std::size_t s, std::size_t r, std::size_t q, Selecti
   }
   double& x = w.strict[s * N + r];
   if (x == kNotYet) {
-    dcg_tables(c_.n, w);
+    dcg_tables(c_.n, w.gain, w.ideal);
     x = strict_dcg(strict_.at(s), c_.prof[s], c_.n, c_.P, c_.labels, r, q, w.gain, w.ideal);
   }
   return x;
@@ -310,7 +293,8 @@ void Retriever::reverse_evidence(std::size_t q, Selection method, Protocol proto
     fail(ErrorCode::invalid_argument, std::string("reverse evidence weighs regions by distinction or random scores, not ") +
                                           selection_name(method));
   const std::size_t n = c_.n, P = c_.P;
-  const std::vector<double>& gain = dcg_tables(n, w);
+  dcg_tables(n, w.gain, w.ideal);  // the gain of each place
+  const std::vector<double>& gain = w.gain;
   if (places_.size() != c_.S) fail(ErrorCode::internal, "reverse evidence before need_places()");
   e.assign(n, 0.0f);
   for (std::size_t t = 0; t < n; ++t) {

@@ -56,8 +56,7 @@ RegionMatcher build_matcher(TargetPoints T, const MatcherOptions& m);
 // Per-worker scratch of the selection.
 struct SelectionScratch {
   std::vector<double> scores;
-  std::vector<std::uint32_t> buf;
-  std::vector<double> gain, ideal;  // strict_dcg's tables of DCG gains (n and n + 1 entries)
+  std::vector<double> gain, ideal;  // strict_dcg's tables (dcg_tables)
   // The strict distinction of every region, [scale][region], for query strict_q of the
   // retriever strict_of, filled as selection and reverse evidence ask (-1: not yet computed):
   // each is computed once per query, not once per use.

@@ -79,12 +79,14 @@ std::size_t strict_ranks(const StrictScale& st, std::span<const float> prof, std
 
 }  // namespace
 
-double strict_score(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
-                    std::span<const int> labels, std::size_t r, std::size_t q, std::vector<std::uint32_t>& buf) {
-  buf.clear();
-  const std::size_t C = strict_ranks(st, prof, n, P, labels, r, q, [&](std::uint32_t rank) { buf.push_back(rank); });
-  if (C == 0) return std::numeric_limits<double>::quiet_NaN();
-  return score_relevant_ranks(buf, n - 2, C).dcg;
+void dcg_tables(std::size_t n, std::vector<double>& gain, std::vector<double>& ideal) {
+  if (gain.size() == n && ideal.size() == n + 1) return;
+  gain.resize(n);
+  ideal.assign(n + 1, 0.0);
+  for (std::size_t j = 0; j < n; ++j) {
+    gain[j] = dcg_gain(j);
+    ideal[j + 1] = ideal[j] + gain[j];
+  }
 }
 
 double strict_dcg(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,

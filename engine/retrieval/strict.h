@@ -25,14 +25,13 @@ struct StrictScale {
 StrictScale build_strict(std::span<const float> prof, std::size_t n, std::size_t P, std::span<const int> labels,
                          std::span<const std::size_t> class_size, unsigned threads);
 
-// DCG distinction of region row r with mesh q (!= r's mesh) taken out; NaN when r's class
-// then has no other member. `buf` is scratch.
-double strict_score(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
-                    std::span<const int> labels, std::size_t r, std::size_t q, std::vector<std::uint32_t>& buf);
+// strict_dcg's tables for n meshes: gain[j] = dcg_gain(j) for j < n, ideal[k] = gain[0] + ...
+// + gain[k-1] summed in that order (n + 1 entries). Left as they are when already made for n.
+void dcg_tables(std::size_t n, std::vector<double>& gain, std::vector<double>& ideal);
 
-// strict_score's value (bit for bit) from tables instead of logarithms, for callers that score
-// every region per query: gain[j] = dcg_gain(j) for j < n, ideal[k] = gain[0] + ... + gain[k-1]
-// summed in that order (n + 1 entries).
+// DCG distinction of region row r with mesh q (!= r's mesh) taken out, from dcg_tables(n);
+// NaN when r's class then has no other member. Equal to distinction() with q unlabelled, bit
+// for bit (the tables sum the gains in the order the ranker's score does).
 double strict_dcg(const StrictScale& st, std::span<const float> prof, std::size_t n, std::size_t P,
                   std::span<const int> labels, std::size_t r, std::size_t q, std::span<const double> gain,
                   std::span<const double> ideal);
