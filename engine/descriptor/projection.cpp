@@ -232,7 +232,6 @@ Result<LearnedProjection> learn_projection(const std::vector<LabelledDescriptors
     }
     LearnedProjection out;
     out.pairs = pairs;
-    out.positive = keep;
     out.scale = scale;
     out.projection.input = dim;
     out.projection.output = keep;

@@ -60,7 +60,7 @@ struct ProjectionLearning {
 struct LearnedProjection {
   Projection projection;
   std::size_t pairs = 0;        // mined pairs of each kind, over all scales
-  std::size_t positive = 0;     // eigenvalues of M kept (> 0, at most rank)
+                                // (projection.output: the directions kept, > 0, at most rank)
   double scale = 1;             // factor L was multiplied by: the median distance of random
                                 // pairs of regions (same scale) is what it was before the map
 };
