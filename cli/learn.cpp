@@ -1,6 +1,8 @@
 // `distinct learn-projection DB --out FILE`: a descriptor map learned from DB's classified
 // meshes (KISSME over mined nearest-neighbour pairs, distinct/projection.h), for describing
-// another database with (`ingest --projection FILE`). docs/retrieval.md "A learned metric".
+// a database with (`ingest --projection FILE`): another one, or the same meshes again for
+// queries from outside. docs/retrieval.md "A learned metric" and "A metric learned on the
+// database itself".
 #include "commands.h"
 #include "options.h"
 #include "output.h"
@@ -37,7 +39,7 @@ int run(const LearnArgs& a) {
   } else {
     std::cout << "wrote " << a.out << ": " << r->projection.input << " -> " << r->projection.output << " dimensions from "
               << r->pairs << " pairs of each kind (id " << r->projection.id().substr(0, 12)
-              << "); describe another database with `distinct ingest DB MESHES --projection " << a.out << "`\n";
+              << "); describe a database with it: `distinct ingest NEW.db MESHES --projection " << a.out << "`\n";
   }
   return 0;
 }
@@ -48,7 +50,7 @@ void add_learn(CLI::App& app, int& exit_code) {
   auto a = std::make_shared<LearnArgs>();
   auto* cmd = app.add_subcommand(
       "learn-projection",
-      "Learn a descriptor metric from a classified database, to describe another database with (ingest --projection)");
+      "Learn a descriptor metric from a classified database, to describe a database with (ingest --projection): another one, or these meshes again for new queries");
   cmd->add_option("db", a->db, "Database file: its classified meshes are the training data")->required();
   cmd->add_option("--out", a->out, "Projection file to write")->required();
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");

@@ -116,6 +116,25 @@ bool write_file(const std::string& path, const std::string& data) {
   return st.ok();
 }
 
+// eval cannot tell which database a learned projection was fitted on: if it was this one,
+// every query's label helped shape the descriptors it is ranked by, and leave-one-out no
+// longer leaves the query out. Says so on stderr when the evaluated parameter set has one.
+void note_projection(Database& db, std::int64_t parameter_set) {
+  Result<StoreStatus> st = db.status(0, false);
+  if (!st.ok()) return;
+  for (const ParameterSetRow& p : st->parameter_sets) {
+    if (parameter_set ? p.id != parameter_set : st->parameter_sets.size() != 1) continue;
+    const std::size_t at = p.parameters.find("\"projection\":\"");
+    if (at == std::string::npos) return;
+    std::cerr << "note: the descriptors are mapped by learned projection "
+              << p.parameters.substr(at + 14, 12)
+              << "; if it was learned on this database's classes, the queries' own labels shaped it and these "
+                 "figures are optimistic (docs/retrieval.md \"A metric learned on the database itself\" measures "
+                 "it nested)\n";
+    return;
+  }
+}
+
 std::string row_label(const EvaluationRow& r) {
   return std::string(selection_name(r.method)) + " K=" + std::to_string(r.k) + " " + protocol_name(r.protocol);
 }
@@ -198,6 +217,7 @@ void add_eval(CLI::App& app, int& exit_code) {
       exit_code = 1;
       return;
     }
+    note_projection(*db, a->parameter_set);
     Table t;
     t.columns = {"method", "K", "protocol", "NN", "FT", "ST", "E", "DCG", "unmatched", "fallback", "seconds"};
     t.numeric = {false, true, false, true, true, true, true, true, true, true, true};

@@ -132,6 +132,10 @@ set_tests_properties(cli_sql_blob_hex PROPERTIES FIXTURES_REQUIRED clidb_mug PAS
 add_test(NAME cli_generate_database COMMAND sh -c "rm -rf '${scratch}/gen' && '${cli}' generate --database '${scratch}/gen' --per-class 3 --seed 7 && ls '${scratch}/gen/meshes' | wc -l && wc -l < '${scratch}/gen/classes.txt' && '${cli}' init '${scratch}/gen/g.db' >/dev/null && '${cli}' ingest '${scratch}/gen/g.db' '${scratch}/gen/meshes' -n 4 >/dev/null && '${cli}' classify '${scratch}/gen/g.db' --list '${scratch}/gen/classes.txt' --name demo")
 set_tests_properties(cli_generate_database PROPERTIES
   PASS_REGULAR_EXPRESSION "wrote 18 meshes \\(3 per class, seed 7\\).*\n18\n18\n.*18 meshes")
+# learn-projection -> ingest --projection -> recompute -> eval, and eval's note on a learned map.
+add_test(NAME cli_learn_projection COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli_learn_projection.sh $<TARGET_FILE:distinct_cli> ${scratch})
+set_tests_properties(cli_learn_projection PROPERTIES PASS_REGULAR_EXPRESSION
+  "512 -> 16 dimensions from [0-9]+ pairs of each kind.*dimension\n16\nmapped store:\nnote: the descriptors are mapped by learned projection [0-9a-f]+; if it was learned on this database's classes.*distinction  1  strict.*plain store notes: 0")
 add_test(NAME cli_generate_both COMMAND ${cli} generate mug ${scratch}/x.off --database ${scratch}/gen2)
 set_tests_properties(cli_generate_both PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli_generate_torus COMMAND ${cli} generate torus ${scratch}/torus.off)
