@@ -595,7 +595,7 @@ PYBIND11_MODULE(_distinct, m) {
       .def("query", &PyDatabase::query, py::arg("sql"), "Rows of one read-only SQL statement (blobs as bytes)")
       .def("ingest", &PyDatabase::ingest, py::arg("paths"), py::arg("points") = py::none(), py::arg("seed") = py::none(),
            py::arg("scales") = py::none(), py::arg("threads") = 2, py::arg("projection") = "",
-           "projection: a file of `learn_projection` (another database's), applied to every descriptor")
+           "projection: a file of `learn_projection` (learned on another database, or on these meshes in another store for queries from outside), applied to every descriptor")
       .def("learn_projection", &PyDatabase::learn_projection, py::arg("out"), py::arg("classification") = "",
            py::arg("samples") = ProjectionLearning{}.samples, py::arg("ridge") = ProjectionLearning{}.ridge,
            py::arg("rank") = ProjectionLearning{}.rank, py::arg("seed") = 1, py::arg("threads") = 2,

@@ -14,7 +14,8 @@ def load(db, prefix, classification=None):
     return names, lab
 def mat(path, n):
     return np.fromfile(path, dtype=np.float32).reshape(n, n).astype(np.float64)
-def scores(D, lab):
+def scores(D, lab, e_measure=False):
+    # Per query NN, FT, ST, DCG (and with e_measure: NN, FT, ST, E, DCG), as engine/retrieval/metrics.cpp.
     n = len(lab); out = []
     gains = np.concatenate([[1.0], 1.0 / np.log2(np.arange(2, n + 1))])
     for q in range(n):
@@ -27,7 +28,8 @@ def scores(D, lab):
         rel = (lab[order] == lab[q]).astype(float)
         nn = rel[0]; ft = rel[:C].sum() / C; st = rel[:min(2 * C, n - 1)].sum() / C
         dcg = (rel * gains[:n - 1]).sum() / gains[:C].sum()
-        out.append((nn, ft, st, dcg))
+        k = min(32, n - 1); e = 2 * rel[:k].sum() / (k + C)
+        out.append((nn, ft, st, e, dcg) if e_measure else (nn, ft, st, dcg))
     return np.array(out)
 def norm(D):
     D = D.copy(); n = D.shape[0]

@@ -1,5 +1,5 @@
 # Two eval --matrix dumps of the same database compared per query (docs/retrieval.md): the
-# mean difference B - A of NN / FT / ST / DCG in points with its 95% bootstrap interval
+# mean difference B - A of NN / FT / ST / E / DCG in points with its 95% bootstrap interval
 # (2,000 resamplings of the queries) and how many queries are better / worse. The dumps may
 # list the same meshes in another order (two stores of the same files): B is put in A's.
 # Either file may be a comma-separated list of dumps of the same prefix (random selection's
@@ -26,15 +26,15 @@ def mean_scores(files, names):
             at = {m: i for i, m in enumerate(names)}
             perm = np.array([at[m] for m in names_a])
             M = M[np.ix_(perm, perm)]
-        out.append(scores(M, lab))
+        out.append(scores(M, lab, e_measure=True))
     return np.mean(out, axis=0)
 A = mean_scores(fa, names_a)
 B = mean_scores(fb, names_b)
 for label, S in (('A', A), ('B', B)):
-    print(f'{label}: NN / FT / ST / DCG ' + ' / '.join(f'{100 * x:.1f}' for x in S.mean(0)))
+    print(f'{label}: NN / FT / ST / E / DCG ' + ' / '.join(f'{100 * x:.1f}' for x in S.mean(0)))
 rng = np.random.default_rng(1)
 idx = rng.integers(0, len(A), (2000, len(A)))
-for k, name in enumerate(('NN', 'FT', 'ST', 'DCG')):
+for k, name in enumerate(('NN', 'FT', 'ST', 'E', 'DCG')):
     d = (B[:, k] - A[:, k]) * 100
     bs = d[idx].mean(1)
     print(f'{name:4s} {d.mean():+.1f} [{np.percentile(bs, 2.5):+.1f}, {np.percentile(bs, 97.5):+.1f}]'
