@@ -59,7 +59,7 @@ for s in 1 2 3 4 5; do
   seeds+=("$out/${tag}_random_s$s.f32")
 done
 echo "$folds-fold nested learned metric ${extra[*]:-}"
-echo "- the plain store's default, paired (NN / FT / ST / DCG):"
+echo "the plain store with the same eval options (A) against the nested learned metric (B):"
 "$py" "$here/paired_matrices.py" "$plain" "$out/plain_$tag" "$out/plain_$tag.distinction.K3.strict.f32" \
   "$out/$tag" "$out/$tag.f32" "$cl"
 echo "distinction - random (seeds 1-5):"
