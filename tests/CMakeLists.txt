@@ -208,7 +208,12 @@ add_test(NAME cli_eval_no_distinction COMMAND ${cli} eval ${scratch}/cli.db)
 set_tests_properties(cli_eval_no_distinction PROPERTIES FIXTURES_REQUIRED clidb_torus
   PASS_REGULAR_EXPRESSION "no exact distinction of classification 'default': run `distinct recompute")
 add_test(NAME cli_query_mesh COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 3 --top 5)
-set_tests_properties(cli_query_mesh PROPERTIES FIXTURES_REQUIRED demodb
+# A query stores its target set only when the write lock is free (never waited for), so it
+# runs alone, after the approximate recomputes of the same file: beside an eval or a
+# recompute of demo.db (-j2, slower under the sanitizers) it found the lock taken, stored no
+# set and cli_status_target_set failed.
+set_tests_properties(cli_query_mesh PROPERTIES FIXTURES_REQUIRED demodb RUN_SERIAL TRUE
+  DEPENDS "cli_recompute_approx;cli_recompute_approx_again;cli_status_approx"
   PASS_REGULAR_EXPRESSION "mug_03: [0-9]+ meshes ranked by distinction K=3.*\n +1 +[a-z]+_[0-9]+ +[a-z]+ +[0-9.e-]+ +[0-9]+->[0-9]+ [0-9]+->[0-9]+ [0-9]+->[0-9]+")
 # The query stored its target set; status lists it.
 add_test(NAME cli_status_target_set COMMAND ${cli} status ${scratch}/demo/demo.db)
