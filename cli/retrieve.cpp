@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "descriptor/parameters.h"
 #include "util/atomic_file.h"
 #include "options.h"
 #include "output.h"
@@ -124,10 +125,9 @@ void note_projection(Database& db, std::int64_t parameter_set) {
   if (!st.ok()) return;
   for (const ParameterSetRow& p : st->parameter_sets) {
     if (parameter_set ? p.id != parameter_set : st->parameter_sets.size() != 1) continue;
-    const std::size_t at = p.parameters.find("\"projection\":\"");
-    if (at == std::string::npos) return;
-    std::cerr << "note: the descriptors are mapped by learned projection "
-              << p.parameters.substr(at + 14, 12)
+    const std::optional<std::string> id = detail::named_projection(p.parameters);
+    if (!id) return;
+    std::cerr << "note: the descriptors are mapped by learned projection " << id->substr(0, 12)
               << "; if it was learned on this database's classes, the queries' own labels shaped it and these "
                  "figures are optimistic (docs/retrieval.md \"A metric learned on the database itself\" measures "
                  "it nested)\n";

@@ -7,17 +7,17 @@ set -e
 cli=$1 d=$2/learn
 rm -rf "$d"
 "$cli" generate --database "$d" --per-class 3 --seed 3 > /dev/null
-for db in plain p; do
-  "$cli" init "$d/$db.db" > /dev/null
-  if [ "$db" = p ]; then
-    "$cli" learn-projection "$d/plain.db" --out "$d/p.proj" --rank 16
-    "$cli" ingest "$d/p.db" "$d/meshes" -n 8 --projection "$d/p.proj" > /dev/null
-  else
-    "$cli" ingest "$d/plain.db" "$d/meshes" -n 8 > /dev/null
-  fi
-  "$cli" classify "$d/$db.db" --list "$d/classes.txt" --name demo > /dev/null
-  "$cli" recompute "$d/$db.db" > /dev/null
-done
+store() {  # store NAME [INGEST OPTIONS...]: the built-in meshes ingested, classified, recomputed
+  db=$d/$1.db
+  shift
+  "$cli" init "$db" > /dev/null
+  "$cli" ingest "$db" "$d/meshes" -n 8 "$@" > /dev/null
+  "$cli" classify "$db" --list "$d/classes.txt" --name demo > /dev/null
+  "$cli" recompute "$db" > /dev/null
+}
+store plain
+"$cli" learn-projection "$d/plain.db" --out "$d/p.proj" --rank 16
+store p --projection "$d/p.proj"
 "$cli" sql "$d/p.db" "SELECT dimension FROM parameter_sets" -f csv
 echo "mapped store:"
 "$cli" eval "$d/p.db" --K 1 --methods distinction 2>&1

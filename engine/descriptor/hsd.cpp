@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "descriptor/gedt.h"
+#include "descriptor/parameters.h"
 #include "descriptor/spherical_harmonics.h"
 #include "distinct/descriptor.h"
 #include "util/failure.h"
@@ -70,7 +71,7 @@ DescriptorInfo HarmonicShapeDescriptor::info() const {
   std::string parameters = buf;
   std::size_t dimension = std::size_t(options_.shells) * options_.frequencies;
   if (!projection_id_.empty()) {
-    parameters += ",\"projection\":\"" + projection_id_ + "\"";
+    parameters += "," + std::string(detail::kProjectionKey) + projection_id_ + "\"";
     dimension = options_.projection->output;
   }
   return DescriptorInfo{"hsd", 1, parameters + "}", dimension};

@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 
+#include "descriptor/parameters.h"
 #include "distinct/retrieval.h"
 #include "store/schema.h"
 #include "util/failure.h"
@@ -20,12 +21,10 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // The learned map a parameter set's parameters name ("projection":"<id>"), from the
 // projections table; none when they name none.
 std::shared_ptr<const Projection> stored_projection(const detail::Connection& db, const std::string& json) {
-  const std::string key = "\"projection\":\"";
-  const std::size_t at = json.find(key);
-  if (at == std::string::npos) return nullptr;
-  const std::size_t end = json.find('"', at + key.size());
-  if (end == std::string::npos) fail(ErrorCode::corruption, "parameter set's projection id is not closed: " + json);
-  const std::string id = json.substr(at + key.size(), end - at - key.size());
+  const std::optional<std::string> named = named_projection(json);
+  if (!named) return nullptr;
+  if (named->empty()) fail(ErrorCode::corruption, "parameter set's projection id is not closed: " + json);
+  const std::string& id = *named;
   Statement s = db.prepare(detail::statement("projection_by_id"));
   s.bind(1, id);
   if (!s.step()) fail(ErrorCode::corruption, "the parameter set's projection " + id + " is not in table projections");

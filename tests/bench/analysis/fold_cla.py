@@ -7,21 +7,17 @@
 # members. A mesh not in a training file is unclassified there, so learn-projection neither
 # samples nor mines it.
 # Usage: python3 tests/bench/analysis/fold_cla.py IN.cla OUT_PREFIX [FOLDS=2] [SEED=1]
-import random, sys
+import os, random, sys
+sys.path.insert(0, os.path.dirname(__file__))
+from fusion_lib import read_cla
 
 src, out = sys.argv[1], sys.argv[2]
 k = int(sys.argv[3]) if len(sys.argv) > 3 else 2
 rng = random.Random(int(sys.argv[4]) if len(sys.argv) > 4 else 1)
 if k < 2:
     sys.exit('FOLDS must be at least 2')
-tok = open(src).read().split()
-if tok[:2] != ['PSB', '1']:
-    sys.exit(f'{src}: not a PSB 1 classification')
-ncls, pos, classes = int(tok[2]), 4, []
-for _ in range(ncls):
-    name, parent, count = tok[pos], tok[pos + 1], int(tok[pos + 2])
-    classes.append((name, parent, tok[pos + 3:pos + 3 + count]))
-    pos += 3 + count
+classes = read_cla(src)
+ncls = len(classes)
 fold = {}  # model id -> fold
 for name, parent, members in classes:
     m = members[:]

@@ -12,6 +12,17 @@ def load(db, prefix, classification=None):
     lab = np.array([hash(cls[n]) for n in names])
     _, lab = np.unique(lab, return_inverse=True)
     return names, lab
+def read_cla(path):
+    # A PSB 1 classification: [(class, parent, [model ids])] in file order.
+    tok = open(path).read().split()
+    if tok[:2] != ['PSB', '1']:
+        sys.exit(f'{path}: not a PSB 1 classification')
+    pos, classes = 4, []
+    for _ in range(int(tok[2])):
+        name, parent, count = tok[pos], tok[pos + 1], int(tok[pos + 2])
+        classes.append((name, parent, tok[pos + 3:pos + 3 + count]))
+        pos += 3 + count
+    return classes
 def mat(path, n):
     return np.fromfile(path, dtype=np.float32).reshape(n, n).astype(np.float64)
 def scores(D, lab, e_measure=False):

@@ -5,20 +5,17 @@
 # (in any order); the output is in the first dump's order. Writes OUT.names.txt and OUT.f32,
 # to compare with paired_matrices.py.
 # Usage: python3 tests/bench/analysis/merge_folds.py OUT FOLD_1.cla PREFIX_1 FILE_1 [FOLD_2.cla PREFIX_2 FILE_2 ...]
-import sys
+import os, sys
 import numpy as np
+sys.path.insert(0, os.path.dirname(__file__))
+from fusion_lib import read_cla
 
 out, rest = sys.argv[1], sys.argv[2:]
 if not rest or len(rest) % 3:
     sys.exit('give FOLD.cla PREFIX FILE for every fold')
-def members(cla):  # the model ids of a PSB 1 file
-    tok, ids, pos = open(cla).read().split(), set(), 4
-    for _ in range(int(tok[2])):
-        count = int(tok[pos + 2])
-        ids.update(tok[pos + 3:pos + 3 + count])
-        pos += 3 + count
-    return ids
-def model_id(name):  # m1298 -> 1298 (PSB), 1 -> 1 (SHREC): the names ingest gives the files
+def members(cla):
+    return {x for _, _, ids in read_cla(cla) for x in ids}
+def model_id(name):  # m1298 -> 1298 (PSB), 1 -> 1 (SHREC): classify's rule (engine/store/classify.cpp)
     return name[1:] if name[:1] == 'm' and name[1:].isdigit() else name
 names = None
 M = None
