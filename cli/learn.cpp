@@ -35,11 +35,11 @@ int run(const LearnArgs& a) {
   if (a.json) {
     std::cout << "{\"out\":" << json_string(a.out) << ",\"id\":" << json_string(r->projection.id())
               << ",\"input\":" << r->projection.input << ",\"output\":" << r->projection.output << ",\"pairs\":" << r->pairs
-              << ",\"scale\":" << r->scale << "}\n";
+              << ",\"scale\":" << r->scale << ",\"trained_on\":" << r->projection.trained_on.size() << "}\n";
   } else {
     std::cout << "wrote " << a.out << ": " << r->projection.input << " -> " << r->projection.output << " dimensions from "
-              << r->pairs << " pairs of each kind (id " << r->projection.id().substr(0, 12)
-              << "); describe a database with it: `distinct ingest NEW.db MESHES --projection " << a.out << "`\n";
+              << r->pairs << " pairs of each kind, learned on the labels of " << r->projection.trained_on.size()
+              << " meshes (named in the file; id " << r->projection.id().substr(0, 12) << "); describe a database with it: `distinct ingest NEW.db MESHES --projection " << a.out << "`\n";
   }
   return 0;
 }

@@ -7,7 +7,6 @@
 #include <sstream>
 
 #include "commands.h"
-#include "descriptor/parameters.h"
 #include "util/atomic_file.h"
 #include "options.h"
 #include "output.h"
@@ -120,19 +119,23 @@ bool write_file(const std::string& path, const std::string& data) {
 // eval cannot tell which database a learned projection was fitted on: if it was this one,
 // every query's label helped shape the descriptors it is ranked by, and leave-one-out no
 // longer leaves the query out. Says so on stderr when the evaluated parameter set has one.
-void note_projection(Database& db, std::int64_t parameter_set) {
-  Result<StoreStatus> st = db.status(0, false);
-  if (!st.ok()) return;
-  for (const ParameterSetRow& p : st->parameter_sets) {
-    if (parameter_set ? p.id != parameter_set : st->parameter_sets.size() != 1) continue;
-    const std::optional<std::string> id = detail::named_projection(p.parameters);
-    if (!id) return;
-    std::cerr << "note: the descriptors are mapped by learned projection " << id->substr(0, 12)
-              << "; if it was learned on this database's classes, the queries' own labels shaped it and these "
-                 "figures are optimistic (docs/retrieval.md \"A metric learned on the database itself\" measures "
-                 "it nested)\n";
-    return;
-  }
+// Says on stderr when the descriptors are mapped by a learned projection, and how many of
+// the queries it was learned on (docs/retrieval.md "A metric learned on the database itself").
+void note_projection(Database& db, const std::string& classification, std::int64_t parameter_set) {
+  Result<ProjectionUse> u = db.projection_use(classification, parameter_set);
+  if (!u.ok() || u->id.empty()) return;  // (evaluate reports the error itself)
+  const std::string map = "note: the descriptors are mapped by learned projection " + u->id.substr(0, 12);
+  const char* nested = " (docs/retrieval.md \"A metric learned on the database itself\" measures it nested)\n";
+  if (!u->provenance)
+    std::cerr << map << ", whose file named no training meshes; if it was learned on this database's classes, the "
+                        "queries' own labels shaped it and these figures are optimistic" << nested;
+  else if (u->members_trained == 0)
+    std::cerr << map << ", learned on " << u->trained_meshes << " meshes, none of them among these " << u->members
+              << " queries\n";
+  else
+    std::cerr << map << ", learned on the labels of " << u->members_trained << " of these " << u->members << " queries ("
+              << u->trained_meshes << " meshes in all): they are ranked by a metric that knew their class, so these "
+                 "figures are optimistic" << nested;
 }
 
 std::string row_label(const EvaluationRow& r) {
@@ -217,7 +220,7 @@ void add_eval(CLI::App& app, int& exit_code) {
       exit_code = 1;
       return;
     }
-    note_projection(*db, a->parameter_set);
+    note_projection(*db, a->classification, a->parameter_set);
     Table t;
     t.columns = {"method", "K", "protocol", "NN", "FT", "ST", "E", "DCG", "unmatched", "fallback", "seconds"};
     t.numeric = {false, true, false, true, true, true, true, true, true, true, true};

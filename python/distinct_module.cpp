@@ -336,6 +336,17 @@ class PyDatabase {
     d["output"] = l.projection.output;
     d["pairs"] = l.pairs;
     d["id"] = l.projection.id();
+    d["trained_on"] = l.projection.trained_on.size();
+    return d;
+  }
+  py::dict projection_use(const std::string& classification, std::int64_t parameter_set) {
+    const ProjectionUse u = take(db().projection_use(classification, parameter_set));
+    py::dict d;
+    d["id"] = u.id.empty() ? py::object(py::none()) : py::object(py::str(u.id));
+    d["provenance"] = u.provenance;
+    d["trained_meshes"] = u.trained_meshes;
+    d["members"] = u.members;
+    d["members_trained"] = u.members_trained;
     return d;
   }
 
@@ -600,7 +611,11 @@ PYBIND11_MODULE(_distinct, m) {
            py::arg("samples") = ProjectionLearning{}.samples, py::arg("ridge") = ProjectionLearning{}.ridge,
            py::arg("rank") = ProjectionLearning{}.rank, py::arg("seed") = 1, py::arg("threads") = 2,
            "A descriptor metric learned from this database's classes, written to `out` (as `distinct learn-projection`): "
-           "{input, output, pairs, id}")
+           "{input, output, pairs, id, trained_on} (trained_on: how many meshes' labels it was learned on, named in the file)")
+      .def("projection_use", &PyDatabase::projection_use, py::arg("classification") = "", py::arg("parameter_set") = 0,
+           "The learned map the descriptors are mapped by and what it saw: {id (None: not mapped), provenance (the map "
+           "names its training meshes), trained_meshes, members (the classification's meshes with descriptors: "
+           "evaluate's queries), members_trained (of them, those the map was learned on)}")
       .def("classify", &PyDatabase::classify, py::arg("name"), py::arg("classes"),
            "A classification from a dict (mesh name -> class name) or a .cla path")
       .def("relabel", &PyDatabase::relabel, py::arg("classification"), py::arg("mesh"), py::arg("class_name"),

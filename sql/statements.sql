@@ -53,6 +53,12 @@ INSERT OR IGNORE INTO projections (id, input, output, value) VALUES (?1, ?2, ?3,
 -- name: projection_by_id
 SELECT input, output, value FROM projections WHERE id = ?1;
 
+-- name: insert_projection_training
+INSERT OR IGNORE INTO projection_training (projection, content_hash) VALUES (?1, ?2);
+
+-- name: projection_training_of
+SELECT content_hash FROM projection_training WHERE projection = ?1 ORDER BY content_hash;
+
 -- name: list_parameter_sets
 SELECT ps.id, ps.kind, ps.version, ps.parameters, ps.dimension, ps.points, ps.seed, ps.scales,
        (SELECT count(*) FROM descriptor_runs dr WHERE dr.parameter_set_id = ps.id) AS meshes

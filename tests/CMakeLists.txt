@@ -135,7 +135,7 @@ set_tests_properties(cli_generate_database PROPERTIES
 # learn-projection -> ingest --projection -> recompute -> eval, and eval's note on a learned map.
 add_test(NAME cli_learn_projection COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli_learn_projection.sh $<TARGET_FILE:distinct_cli> ${scratch})
 set_tests_properties(cli_learn_projection PROPERTIES PASS_REGULAR_EXPRESSION
-  "512 -> 16 dimensions from [0-9]+ pairs of each kind.*dimension\n16\nmapped store:\nnote: the descriptors are mapped by learned projection [0-9a-f]+; if it was learned on this database's classes.*distinction  1  strict.*plain store notes: 0")
+  "512 -> 16 dimensions from [0-9]+ pairs of each kind, learned on the labels of 18 meshes.*dimension,trained\n16,18\nown map:\nnote: the descriptors are mapped by learned projection [0-9a-f]+, learned on the labels of 18 of these 18 queries.*distinction  1  strict.*other database's map:\nnote: the descriptors are mapped by learned projection [0-9a-f]+, learned on 18 meshes, none of them among these 18 queries\nplain store notes: 0")
 add_test(NAME cli_generate_both COMMAND ${cli} generate mug ${scratch}/x.off --database ${scratch}/gen2)
 set_tests_properties(cli_generate_both PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli_generate_torus COMMAND ${cli} generate torus ${scratch}/torus.off)

@@ -5,6 +5,7 @@
 #include <doctest/doctest.h>
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -175,6 +176,54 @@ TEST_CASE("projection files: round trip, apply by hand, and errors naming the fi
   Projection bad = p;
   bad.matrix.pop_back();
   CHECK(write_projection(bad, dir / "bad.proj").code() == ErrorCode::invalid_argument);
+  // A map without provenance is written as format 1, byte for byte what it always was.
+  CHECK(good.rfind("distinct-projection 1 3 2\n", 0) == 0);
+  CHECK(good.size() == std::string("distinct-projection 1 3 2\n").size() + 6 * sizeof(float));
+}
+
+TEST_CASE("projection files: format 2 names the training meshes, and a bad list is refused") {
+  ScratchDir dir("distinct_projection_provenance_test");
+  Projection p;
+  p.input = 3;
+  p.output = 2;
+  p.matrix = {1, 2, 3, 4, 5, 6};
+  const std::string a(64, 'a'), b(64, 'b'), c = std::string(63, '0') + "9";
+  const std::string id = p.id();
+  p.trained_on = {b, a, c};
+  CHECK(validate(p).code() == ErrorCode::invalid_argument);  // not sorted
+  std::sort(p.trained_on.begin(), p.trained_on.end());
+  REQUIRE(write_projection(p, dir / "p.proj").ok());
+  CHECK(p.id() == id);  // provenance is not part of which descriptor the map makes
+  const Projection back = read_projection(dir / "p.proj").value();
+  CHECK(back.trained_on == p.trained_on);
+  CHECK(back.matrix == p.matrix);
+  CHECK(back.id() == id);
+  const std::string good = [&] {
+    std::ifstream f(dir / "p.proj", std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  }();
+  CHECK(good.rfind("distinct-projection 2 3 2 3\n" + c + "\n" + a + "\n" + b + "\n", 0) == 0);
+  auto bytes = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir / name, std::ios::binary) << text;
+    return read_projection(dir / name).status();
+  };
+  const std::string matrix = good.substr(good.size() - 6 * sizeof(float));
+  const std::string lines = c + "\n" + a + "\n" + b + "\n";
+  CHECK(bytes("zero.proj", "distinct-projection 2 3 2 0\n" + matrix).ok());
+  // Fewer lines than the header counts: the matrix bytes are read as a hash and refused.
+  Status s = bytes("short.proj", "distinct-projection 2 3 2 4\n" + lines + matrix);
+  CHECK(s.code() == ErrorCode::parse_error);
+  CHECK(s.message().find("short.proj") != std::string::npos);
+  CHECK(s.message().find("training mesh 4 of 4") != std::string::npos);
+  CHECK(bytes("upper.proj", "distinct-projection 2 3 2 1\n" + std::string(64, 'A') + "\n" + matrix).code() ==
+        ErrorCode::parse_error);
+  CHECK(bytes("long.proj", "distinct-projection 2 3 2 1\n" + a + "0\n" + matrix).code() == ErrorCode::parse_error);
+  s = bytes("twice.proj", "distinct-projection 2 3 2 2\n" + a + "\n" + a + "\n" + matrix);
+  CHECK(s.code() == ErrorCode::parse_error);
+  CHECK(s.message().find("sorted and unique") != std::string::npos);
+  CHECK(bytes("count.proj", "distinct-projection 2 3 2\n" + lines + matrix).code() == ErrorCode::parse_error);
+  CHECK(bytes("negative.proj", "distinct-projection 2 3 2 -1\n" + matrix).code() == ErrorCode::parse_error);
+  CHECK(bytes("extra.proj", "distinct-projection 1 3 2 3\n" + matrix).code() == ErrorCode::parse_error);
 }
 
 namespace {
@@ -264,6 +313,43 @@ TEST_CASE("the store keeps a projection: ingest, queries of new meshes, learning
   }
   REQUIRE(db->classify("demo", parse_class_list(list, "demo").value()).ok());
   REQUIRE(db->recompute().ok());
+  // Provenance: the map names every classified mesh's content, the store keeps the list, and
+  // every query of the mapped store is one the map was learned on; the plain store is not mapped.
+  std::vector<std::string> hashes;
+  const std::vector<MeshRow> rows = plain->meshes().value();
+  for (const MeshRow& m : rows) hashes.push_back(m.content_hash);
+  std::sort(hashes.begin(), hashes.end());
+  CHECK(l.projection.trained_on == hashes);
+  CHECK(db->query("SELECT count(*) FROM projection_training WHERE projection = '" + p->id() + "'").value().rows.at(0).at(0).text ==
+        std::to_string(demo.size()));
+  const ProjectionUse all = db->projection_use().value();
+  CHECK(all.id == p->id());
+  CHECK(all.provenance);
+  CHECK(all.trained_meshes == demo.size());
+  CHECK(all.members == demo.size());
+  CHECK(all.members_trained == demo.size());
+  CHECK(plain->projection_use().value().id.empty());
+  CHECK(db->projection_use("no_such_classification").status().code() == ErrorCode::not_found);
+  {
+    // The same numbers learned on two of the meshes only, and with provenance unknown.
+    auto two = std::make_shared<Projection>(l.projection);
+    two->trained_on.resize(2);
+    auto unknown = std::make_shared<Projection>(l.projection);
+    unknown->trained_on.clear();
+    for (const auto& [file, map] : {std::pair{"two.db", two}, std::pair{"unknown.db", unknown}}) {
+      IngestOptions other = io;
+      other.hsd.projection = map;
+      auto s2 = Database::open(dir / file, create).value();
+      s2->ingest({dir.path.string()}, other).value();
+      REQUIRE(s2->classify("demo", parse_class_list(list, "demo").value()).ok());
+      const ProjectionUse u = s2->projection_use().value();
+      CHECK(u.id == p->id());
+      CHECK(u.members == demo.size());
+      CHECK(u.provenance == !map->trained_on.empty());
+      CHECK(u.trained_meshes == map->trained_on.size());
+      CHECK(u.members_trained == map->trained_on.size());
+    }
+  }
   // A new mesh is described with the stored map: its own stored copy comes first at ~0.
   const Mesh file = read_mesh(dir / (name + ".off")).value();
   RetrievalQuery q;

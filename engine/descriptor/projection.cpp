@@ -23,6 +23,11 @@ namespace {
 
 constexpr const char* kMagic = "distinct-projection";
 constexpr std::size_t kMaxDim = 65536;
+constexpr std::size_t kMaxTrained = 100000000;  // hashes a file may name (6.5 GB of them)
+
+bool is_hash(const std::string& h) {
+  return h.size() == 64 && std::all_of(h.begin(), h.end(), [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
+}
 
 }  // namespace
 
@@ -52,6 +57,14 @@ Status validate(const Projection& p) {
                                                    " entries, not " + std::to_string(p.input * p.output));
   for (float v : p.matrix)
     if (!std::isfinite(v)) return Status(ErrorCode::invalid_argument, "projection matrix has a non-finite entry");
+  for (std::size_t i = 0; i < p.trained_on.size(); ++i) {
+    if (!is_hash(p.trained_on[i]))
+      return Status(ErrorCode::invalid_argument, "projection's training mesh " + std::to_string(i + 1) +
+                                                     " is not a 64-digit lowercase hex content hash: '" + p.trained_on[i].substr(0, 80) + "'");
+    if (i > 0 && !(p.trained_on[i - 1] < p.trained_on[i]))
+      return Status(ErrorCode::invalid_argument, "projection's training meshes are not sorted and unique (at " +
+                                                     std::to_string(i + 1) + ")");
+  }
   return {};
 }
 
@@ -63,18 +76,32 @@ Result<Projection> read_projection(const std::string& path) {
     if (!std::getline(in, header) || header.size() > 200)
       return Status(ErrorCode::parse_error, path + ": not a projection file (no header line)");
     std::istringstream h(header);
-    std::string magic;
+    std::string magic, rest;
     int version = 0;
-    long long input = 0, output = 0;
-    if (!(h >> magic >> version >> input >> output) || magic != kMagic)
+    long long input = 0, output = 0, trained = 0;
+    if (!(h >> magic >> version) || magic != kMagic)
       return Status(ErrorCode::parse_error, path + ": not a projection file (expected '" + std::string(kMagic) +
-                                                " 1 INPUT OUTPUT' on the first line)");
-    if (version != 1) return Status(ErrorCode::not_supported, path + ": projection format version " + std::to_string(version));
+                                                " 2 INPUT OUTPUT MESHES' on the first line)");
+    if (version != 1 && version != 2)
+      return Status(ErrorCode::not_supported, path + ": projection format version " + std::to_string(version) +
+                                                  " (this build reads 1 and 2)");
+    if (!(h >> input >> output) || (version == 2 && !(h >> trained)) || (h >> rest))
+      return Status(ErrorCode::parse_error, path + ": bad header line '" + header + "' (expected '" + std::string(kMagic) +
+                                                (version == 1 ? " 1 INPUT OUTPUT')" : " 2 INPUT OUTPUT MESHES')"));
     if (input < 1 || output < 1 || std::size_t(input) > kMaxDim || output > input)
       return Status(ErrorCode::parse_error, path + ": bad dimensions " + std::to_string(input) + " x " + std::to_string(output));
+    if (trained < 0 || std::size_t(trained) > kMaxTrained)
+      return Status(ErrorCode::parse_error, path + ": bad count of training meshes " + std::to_string(trained));
     Projection p;
     p.input = std::size_t(input);
     p.output = std::size_t(output);
+    std::string line;
+    for (long long i = 0; i < trained; ++i) {
+      if (!std::getline(in, line) || !is_hash(line))
+        return Status(ErrorCode::parse_error, path + ": training mesh " + std::to_string(i + 1) + " of " + std::to_string(trained) +
+                                                  " is not a line of one 64-digit lowercase hex content hash");
+      p.trained_on.push_back(line);
+    }
     p.matrix.resize(p.input * p.output);
     in.read(reinterpret_cast<char*>(p.matrix.data()), std::streamsize(p.matrix.size() * sizeof(float)));
     if (std::size_t(in.gcount()) != p.matrix.size() * sizeof(float))
@@ -91,7 +118,12 @@ Status write_projection(const Projection& p, const std::string& path) {
   if (Status s = validate(p); !s.ok()) return s;
   return detail::guarded([&]() -> Status {
     return detail::write_atomically(path, [&](std::ostream& out) {
-      out << kMagic << " 1 " << p.input << ' ' << p.output << '\n';
+      if (p.trained_on.empty()) {
+        out << kMagic << " 1 " << p.input << ' ' << p.output << '\n';
+      } else {
+        out << kMagic << " 2 " << p.input << ' ' << p.output << ' ' << p.trained_on.size() << '\n';
+        for (const std::string& h : p.trained_on) out << h << '\n';
+      }
       out.write(reinterpret_cast<const char*>(p.matrix.data()), std::streamsize(p.matrix.size() * sizeof(float)));
     });
   });

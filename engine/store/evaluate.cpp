@@ -173,7 +173,35 @@ Result<LearnedProjection> Database::learn_projection(const std::string& classifi
       for (std::size_t r = 0; r < d.rows; ++r) d.mesh[r] = std::uint32_t(r / c.P);
       d.labels = c.labels;
     }
-    return distinct::learn_projection(scales, options);
+    Result<LearnedProjection> learned = distinct::learn_projection(scales, options);
+    if (learned.ok()) {
+      // Every corpus mesh is classified (load_corpus keeps no other), so every one's label
+      // shaped the map: its provenance.
+      std::vector<std::string>& trained = learned->projection.trained_on;
+      trained = c.hashes;
+      std::sort(trained.begin(), trained.end());
+      trained.erase(std::unique(trained.begin(), trained.end()), trained.end());
+    }
+    return learned;
+  });
+}
+
+Result<ProjectionUse> Database::projection_use(const std::string& classification, std::int64_t parameter_set) {
+  return detail::guarded([&]() -> Result<ProjectionUse> {
+    LoadWhat what;
+    what.regions = false;
+    what.scores = false;
+    const Corpus c = load_corpus(*impl_->db, impl_->path, parameter_set, classification, what);
+    ProjectionUse u;
+    u.members = c.n;
+    const Projection* p = c.hsd.projection.get();
+    if (!p) return u;
+    u.id = p->id();
+    u.provenance = !p->trained_on.empty();
+    u.trained_meshes = p->trained_on.size();
+    for (const std::string& h : c.hashes)
+      if (std::binary_search(p->trained_on.begin(), p->trained_on.end(), h)) ++u.members_trained;
+    return u;
   });
 }
 

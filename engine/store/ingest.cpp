@@ -191,10 +191,16 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     };
     std::int64_t ps = find_parameter_set();
     auto create_parameter_set = [&] {
-      if (const Projection* pr = options.hsd.projection.get())
+      if (const Projection* pr = options.hsd.projection.get()) {
         impl_->prepare("insert_projection").bind(1, pr->id()).bind(2, std::int64_t(pr->input))
             .bind(3, std::int64_t(pr->output))
             .bind_blob(4, pr->matrix.data(), pr->matrix.size() * sizeof(float)).run();
+        Statement t = impl_->prepare("insert_projection_training");
+        for (const std::string& h : pr->trained_on) {
+          t.bind(1, pr->id()).bind(2, h).run();
+          t.reset();
+        }
+      }
       impl_->prepare("insert_parameter_set").bind(1, info.kind).bind(2, std::int64_t(info.version))
           .bind(3, info.parameters).bind(4, std::int64_t(info.dimension))
           .bind(5, std::int64_t(describe.sampling.count))

@@ -143,15 +143,24 @@ def test_learn_a_projection_and_describe_another_database_with_it(demo, tmp_path
     with distinct.open(demo["path"], read_only=True) as db:
         learned = db.learn_projection(proj, samples=200)
         assert learned["input"] == 512 and 1 <= learned["output"] <= 512 and learned["pairs"] > 0
+        assert learned["trained_on"] == 18
+        assert db.projection_use()["id"] is None
         plain = db.descriptors("mug_01", scale=1.0)
-    # The same file the CLI writes: its header, then the matrix.
-    assert open(proj, "rb").readline() == b"distinct-projection 1 512 %d\n" % learned["output"]
+        hashes = sorted(row[0] for row in db.query("SELECT content_hash FROM meshes"))
+    # The same file the CLI writes: its header, the training meshes' content hashes, then the matrix.
+    with open(proj, "rb") as f:
+        assert f.readline() == b"distinct-projection 2 512 %d 18\n" % learned["output"]
+        assert [f.readline().decode().strip() for _ in hashes] == hashes
+        offset = f.tell()
     with distinct.open(str(tmp_path / "mapped.db"), create=True) as db:
         assert db.ingest([str(demo["meshes"])], points=16, scales=[0.5, 1.0], projection=proj)["added"] == 18
         assert db.query("SELECT dimension FROM parameter_sets")[0][0] == learned["output"]
         assert db.query("SELECT id FROM projections")[0][0] == learned["id"]
+        db.classify("demo", demo["classes"])
+        assert db.projection_use() == {"id": learned["id"], "provenance": True, "trained_meshes": 18, "members": 18,
+                                       "members_trained": 18}
         mapped = db.descriptors("mug_01", scale=1.0)
-    matrix = np.fromfile(proj, dtype="<f4", offset=len(open(proj, "rb").readline())).reshape(512, -1)
+    matrix = np.fromfile(proj, dtype="<f4", offset=offset).reshape(512, -1)
     np.testing.assert_allclose(mapped, plain @ matrix, rtol=1e-4, atol=1e-5)
     with pytest.raises(distinct.NotFoundError):
         distinct.open(str(tmp_path / "mapped.db")).ingest([str(demo["meshes"])], projection=str(tmp_path / "none.proj"))

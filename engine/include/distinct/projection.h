@@ -22,18 +22,26 @@ namespace distinct {
 struct Projection {
   std::size_t input = 0, output = 0;  // L is input x output
   std::vector<float> matrix;          // row-major, input x output
-  // SHA-256 (hex) of the dimensions and the matrix bytes: what a parameter set records.
+  // Provenance: the content hashes (SHA-256, 64 lowercase hex) of the meshes whose class labels
+  // the map was learned from, sorted and unique; empty when unknown (a format-1 file). A query
+  // among them is ranked by a metric that knew its class (Database::projection_use).
+  std::vector<std::string> trained_on;
+  // SHA-256 (hex) of the dimensions and the matrix bytes: what a parameter set records (the
+  // numbers alone: provenance does not change which descriptor a map makes).
   std::string id() const;
   // out[j] = sum_i in[i] L[i][j], accumulated in i order (bitwise the same on every call).
   void apply(const float* in, float* out) const;
 };
 
 // invalid_argument unless 1 <= output <= input <= 65,536, the matrix has input x output
-// finite entries.
+// finite entries, and trained_on is sorted, unique, of 64-digit lowercase hex hashes.
 Status validate(const Projection& projection);
 
-// The file format: the line "distinct-projection 1 INPUT OUTPUT\n", then INPUT x OUTPUT
-// float32 little-endian, row-major. Errors name the file: not_found / io_error / parse_error.
+// The file format, version 2: the line "distinct-projection 2 INPUT OUTPUT MESHES\n", MESHES
+// lines of one content hash each (trained_on), then INPUT x OUTPUT float32 little-endian,
+// row-major. Version 1 (read, and written when trained_on is empty): "distinct-projection 1
+// INPUT OUTPUT\n" and the matrix. Errors name the file: not_found / io_error / parse_error,
+// not_supported for another version.
 Result<Projection> read_projection(const std::string& path);
 Status write_projection(const Projection& projection, const std::string& path);
 

@@ -73,6 +73,16 @@ struct ParameterSetRow {
   std::size_t meshes = 0;    // meshes with stored descriptors (fresh or stale)
 };
 
+// What a parameter set's learned map (IngestOptions::hsd.projection) was learned on, against
+// a classification's members (Database::projection_use).
+struct ProjectionUse {
+  std::string id;                    // the map's id; empty: the descriptors are not mapped
+  bool provenance = false;           // the map names its training meshes (Projection::trained_on)
+  std::size_t trained_meshes = 0;    // how many it names
+  std::size_t members = 0;           // the classification's members with descriptors
+  std::size_t members_trained = 0;   // of them, those whose content is among the training meshes
+};
+
 struct StaleRow {
   std::string mesh;
   std::int64_t parameter_set_id = 0;
@@ -463,11 +473,17 @@ class Database {
   // command; invalid_argument for K = 0, K above the regions selected, or nothing to rank.
   Result<EvaluationReport> evaluate(const EvaluationOptions& options = {});
   // A descriptor map learned from this database's classified meshes (distinct/projection.h),
-  // to describe *another* database with (IngestOptions::hsd.projection): a metric fitted on
-  // the meshes it later ranks would have seen its queries. Errors: not_found (no such
-  // classification or parameter set), invalid_argument (nothing to learn from).
+  // to describe a database with (IngestOptions::hsd.projection): another one, or this one for
+  // queries from outside it. Its trained_on names every classified mesh's content: a metric
+  // fitted on the meshes it later ranks has seen those queries' classes (projection_use).
+  // Errors: not_found (no such classification or parameter set), invalid_argument (nothing to
+  // learn from).
   Result<LearnedProjection> learn_projection(const std::string& classification = "", std::int64_t parameter_set = 0,
                                              const ProjectionLearning& options = {});
+  // Whether a parameter set's descriptors are mapped by a learned projection, and how many of
+  // a classification's members (classified meshes with descriptors: evaluate's queries) the
+  // map was learned on. Errors: not_found (no such classification or parameter set).
+  Result<ProjectionUse> projection_use(const std::string& classification = "", std::int64_t parameter_set = 0);
   // The meshes of the store ranked for one query: a stored mesh by name (left out of the
   // targets), or any mesh (sampled and described like the store's meshes). Target regions
   // are selected by the stored scores (the paper's protocol). Errors as evaluate, and
