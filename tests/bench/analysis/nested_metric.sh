@@ -5,9 +5,10 @@
 # (fold_cla.py); for each fold a map is learned from the other folds' labels alone
 # (learn-projection on the plain store, the fold's meshes unclassified), the database is
 # described with it (ingest --projection) and evaluated with the default settings, K = 3,
-# strict protocol; every query then takes its row from the store of its own fold
-# (merge_folds.py), and the merged rows are compared with the plain store's, paired over the
-# queries (paired_matrices.py). Random selection: seeds 1-5, merged per seed, averaged per query.
+# strict protocol; every query then takes its row from the store whose map never saw it (its
+# own fold's: merge_folds.py reads each map's record of its training meshes), and the merged
+# rows are compared with the plain store's, paired over the queries (paired_matrices.py).
+# Random selection: seeds 1-5, merged per seed, averaged per query.
 # An analysis run by hand (per fold ~3 min on SHREC07, ~5 min on the PSB subset, 2 cores), not
 # part of the suite; needs Debian's python3-numpy. Reuses OUT_DIR/plain.db when it is there.
 #   tests/bench/analysis/nested_metric.sh BUILD_DIR MESH_DIR CLA OUT_DIR FOLDS [EVAL_OPTIONS...]
@@ -45,10 +46,10 @@ for f in $(seq 1 "$folds"); do
   fi
   p=$out/${tag}_$f
   "$D" eval "$db" --K 3 --protocol strict --methods distinction "${extra[@]}" --matrix "$p" > "$p.eval.txt"
-  merge+=("$out/fold${folds}_$f.cla" "$p" "$p.distinction.K3.strict.f32")
+  merge+=("$db" "$p" "$p.distinction.K3.strict.f32")
   for s in 1 2 3 4 5; do
     "$D" eval "$db" --K 3 --protocol strict --methods random --seed "$s" "${extra[@]}" --matrix "${p}_s$s" > /dev/null
-    random[$s]+=" $out/fold${folds}_$f.cla ${p}_s$s ${p}_s$s.random.K3.strict.f32"
+    random[$s]+=" $db ${p}_s$s ${p}_s$s.random.K3.strict.f32"
   done
 done
 "$py" "$here/merge_folds.py" "$out/$tag" "${merge[@]}" > /dev/null
