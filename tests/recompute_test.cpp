@@ -443,7 +443,7 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
   sqlite3_close(raw);
 
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 17);
+  CHECK(db->schema_version() == 18);
   const QueryResult q = db->query("SELECT count(*), min(length(mesh_hash)), max(length(target_hash)) FROM profiles").value();
   CHECK(std::stoul(q.rows[0][0].text) == pairs);
   CHECK(q.rows[0][1].text == "16");

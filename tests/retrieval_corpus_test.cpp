@@ -24,6 +24,7 @@ detail::RetrievalCorpus two_class_corpus(double score0, double score1) {
   c.scales = {1.0};
   for (std::size_t i = 0; i < c.n; ++i) {
     c.ids.push_back(std::int64_t(i + 1));
+    c.keys.push_back(std::uint64_t(i + 1));
     c.labels.push_back(int(i % 2));
     c.radius.push_back(1.0);
     c.centres.push_back({0, 0, 0});
@@ -235,7 +236,7 @@ TEST_CASE("evaluate_corpus: reverse evidence, worked from the profiles with the 
         double num = 0, den = 0;
         for (std::size_t p = 0; p < c.P; ++p) {
           const std::size_t r = t * c.P + p;
-          const double x = b.method == Selection::random ? detail::random_score(o.settings.seed, c.ids[t], p)
+          const double x = b.method == Selection::random ? detail::random_score(o.settings.seed, c.keys[t], p)
                            : b.protocol == Protocol::strict ? dcg_without_q(r, t, q)
                                                             : c.score[0][r];
           num += x * x * dcg_gain(place(r, t, q));

@@ -6,12 +6,14 @@
 #include <sqlite3.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 #include <sstream>
 
 #include "distinct/distinction.h"
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "retrieval/retriever.h"
 #include "retrieval/strict.h"
 #include "scratch_dir.h"
 
@@ -468,6 +470,57 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
   CHECK(states() == std::vector<std::string>(8, "stale: distinction recomputed"));
   REQUIRE(db->evaluate(o).ok());
   CHECK(states() == std::vector<std::string>(8, "fresh"));
+}
+
+TEST_CASE("random selection follows a mesh's content, not the id its ingest gave it") {
+  Dir dir;
+  std::string list;
+  std::vector<std::string> files;
+  for (const synth::DemoMesh& m : synth::demo_database(3, 3)) {
+    files.push_back(dir / (m.name + ".off"));
+    REQUIRE(write_off(m.mesh, files.back()).ok());
+    list += m.name + " " + m.cls + "\n";
+  }
+  OpenOptions create;
+  create.create = true;
+  IngestOptions io;
+  io.points = 12;
+  io.scales = std::vector<double>{0.5, 1.0};
+  EvaluationOptions o;
+  o.methods = {Selection::random};
+  o.ks = {1, 3};
+  o.protocols = {Protocol::paper};
+  o.settings.max_regions = 4;
+  o.settings.spacing = 0.2;
+  // The same meshes ingested one by one, forwards into one store and backwards into another.
+  auto store = [&](const std::string& name, bool backwards) {
+    auto db = Database::open(dir / name, create).value();
+    for (std::size_t i = 0; i < files.size(); ++i) db->ingest({files[backwards ? files.size() - 1 - i : i]}, io).value();
+    REQUIRE(db->classify("demo", parse_class_list(list, "demo").value()).ok());
+    REQUIRE(db->recompute().ok());
+    REQUIRE(db->evaluate(o).ok());
+    return db;
+  };
+  auto a = store("forwards.db", false), b = store("backwards.db", true);
+  const std::string first = "SELECT id FROM meshes WHERE name = '" + std::filesystem::path(files[0]).stem().string() + "'";
+  CHECK(a->query(first).value().rows[0][0].text != b->query(first).value().rows[0][0].text);
+  auto chosen = [](Database& db) {
+    std::vector<std::string> v;
+    const QueryResult rows = db.query("SELECT mesh, scope, rank, point_index FROM selected_regions WHERE method = 'random' "
+                                      "ORDER BY mesh, scope, rank").value();
+    for (const auto& row : rows.rows)
+      v.push_back(row[0].text + " " + row[1].text + " " + row[2].text + " " + row[3].text);
+    return v;
+  };
+  const std::vector<std::string> ca = chosen(*a);
+  CHECK(ca.size() >= files.size() * 2);  // up to 4 regions per mesh in each of the K = 1 and K = 3 scopes
+  CHECK(ca == chosen(*b));
+  // Another seed chooses otherwise.
+  o.settings.seed = 2;
+  REQUIRE(a->evaluate(o).ok());
+  CHECK(chosen(*a) != ca);
+  CHECK_THROWS(detail::content_key("not hex at all"));
+  CHECK(detail::content_key("00000000000000ff" + std::string(48, '0')) == 255);
 }
 
 TEST_CASE("evaluation without a computed distinction names the command that computes it") {

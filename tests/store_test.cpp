@@ -72,7 +72,7 @@ TEST_CASE("ingest stores meshes with regions and descriptors, a broken file is r
   { std::ofstream(dir / "in/broken.off") << "OFF\n3 1 0\n0 0 0\n1 nope 0\n0 1 0\n3 0 1 2\n"; }
   { std::ofstream(dir / "in/readme.txt") << "not a mesh, not picked up from a directory\n"; }
   auto db = create(dir / "t.db");
-  CHECK(db->schema_version() == 17);
+  CHECK(db->schema_version() == 18);
   IngestReport r = db->ingest({dir / "in"}, small()).value();
   CHECK(r.files == 4);
   CHECK(r.added == 3);
@@ -274,8 +274,8 @@ TEST_CASE("a version-1 database upgrades, reads and writes") {
   ro.read_only = true;
   CHECK(Database::open(path, ro).status().code() == ErrorCode::not_supported);  // read-only: no upgrade
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 17);
-  CHECK(count(*db, "SELECT count(*) FROM schema_migrations") == 17);
+  CHECK(db->schema_version() == 18);
+  CHECK(count(*db, "SELECT count(*) FROM schema_migrations") == 18);
   const std::vector<MeshRow> meshes = db->meshes().value();
   REQUIRE(meshes.size() == 1);
   CHECK(meshes[0].name == "tetra");
@@ -288,7 +288,7 @@ TEST_CASE("a version-1 database upgrades, reads and writes") {
   CHECK(db->status().value().stale_total == 1);  // tetra has no descriptors yet
   // Reopening applies nothing more.
   db.reset();
-  CHECK(Database::open(path).value()->schema_version() == 17);
+  CHECK(Database::open(path).value()->schema_version() == 18);
 }
 
 TEST_CASE("schema 13's descriptors (keyed by region, then scale) keep every value through the upgrade to 14's scale-major key") {
@@ -333,7 +333,7 @@ TEST_CASE("schema 13's descriptors (keyed by region, then scale) keep every valu
     sqlite3_close(raw);
   }
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 17);
+  CHECK(db->schema_version() == 18);
   CHECK(db->query(dump_sql).value().rows[0][0].text == before);
   // The table is scanned in key order: every row of scale 0 before any of scale 1.
   const QueryResult order = db->query("SELECT scale_index, length(value) FROM descriptors").value();

@@ -32,10 +32,21 @@ std::size_t RetrievalCorpus::scale_of(double s) const {
   fail(ErrorCode::invalid_argument, "no scale " + number_text(s) + " among the descriptors' scales (" + have + ")");
 }
 
-double random_score(std::uint64_t seed, std::int64_t mesh, std::size_t point) {
-  SplitMix64 r(seed * 0x9E3779B97F4A7C15ull ^ (std::uint64_t(mesh) * 0xD1B54A32D192ED03ull) ^ (point + 1) * 0xABCDEF0123456789ull);
+double random_score(std::uint64_t seed, std::uint64_t mesh_key, std::size_t point) {
+  SplitMix64 r(seed * 0x9E3779B97F4A7C15ull ^ (mesh_key * 0xD1B54A32D192ED03ull) ^ (point + 1) * 0xABCDEF0123456789ull);
   r.next();
   return r.uniform();
+}
+
+std::uint64_t content_key(const std::string& h) {
+  std::uint64_t k = 0;
+  for (std::size_t i = 0; i < 16; ++i) {
+    const char c = i < h.size() ? h[i] : '\0';
+    const int v = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : c >= 'A' && c <= 'F' ? c - 'A' + 10 : -1;
+    if (v < 0) fail(ErrorCode::invalid_argument, "content hash '" + h.substr(0, 64) + "' does not start with 16 hex digits");
+    k = k << 4 | std::uint64_t(v);
+  }
+  return k;
 }
 
 // Full covariance plus a ridge of 1e-3 x the mean variance: descriptors span fewer than 512
@@ -204,7 +215,7 @@ std::vector<std::uint32_t> Retriever::select(std::size_t t, Selection method, st
   for (std::size_t p = 0; p < P; ++p) {
     double v = 0;
     if (method == Selection::random) {
-      v = random_score(set_.seed, c_.ids[t], p);
+      v = random_score(set_.seed, c_.keys.at(t), p);
     } else if (method == Selection::saliency) {
       if (saliency_.size() != c_.n * P) fail(ErrorCode::internal, "saliency selection without saliency values");
       v = saliency_[t * P + p];
@@ -227,7 +238,7 @@ std::vector<std::uint32_t> Retriever::select(std::size_t t, Selection method, st
       v = used ? (set_.max_over_scales ? best : sum / double(used)) : kNaN;
     }
     // No score (a class without another member): random order, below every scored region.
-    w.scores[p] = std::isnan(v) ? -1.0 - random_score(set_.seed, c_.ids[t], p) : v;
+    w.scores[p] = std::isnan(v) ? -1.0 - random_score(set_.seed, c_.keys.at(t), p) : v;
   }
   std::vector<std::uint32_t> sel = select_regions(w.scores, std::span<const Vec3>(c_.centres.data() + t * P, P),
                                                   set_.spacing * c_.radius[t], set_.max_regions);
@@ -305,7 +316,7 @@ void Retriever::reverse_evidence(std::size_t q, Selection method, Protocol proto
       for (std::size_t p = 0; p < P; ++p) {
         const std::size_t r = t * P + p;
         double x;
-        if (method == Selection::random) x = random_score(set_.seed, c_.ids[t], p);
+        if (method == Selection::random) x = random_score(set_.seed, c_.keys.at(t), p);
         else if (protocol == Protocol::strict) x = strict_at(s, r, q, w);
         else x = c_.score.at(s).at(r);
         if (!(x > 0)) continue;  // unrankable (NaN) or of no weight

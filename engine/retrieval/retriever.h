@@ -25,7 +25,10 @@ namespace distinct::detail {
 struct RetrievalCorpus {
   std::size_t n = 0, P = 0, S = 0, dim = 0;
   std::vector<double> scales;                 // region radii / radius_max, per scale index
-  std::vector<std::int64_t> ids;              // per mesh: a stable id (the random selection's seed)
+  std::vector<std::int64_t> ids;              // per mesh: its id in the store
+  // Per mesh: the random selection's key, from its content (content_key): a mesh's random
+  // regions are the same in every store that holds it, whatever id an ingest gave it.
+  std::vector<std::uint64_t> keys;
   std::vector<int> labels;                    // dense class per mesh
   std::vector<std::size_t> class_size;        // per label
   std::vector<double> radius;                 // per mesh: radius_max
@@ -38,8 +41,12 @@ struct RetrievalCorpus {
   std::size_t scale_of(double s) const;
 };
 
-// Uniform in [0, 1) per (seed, mesh id, point): the random selection's score.
-double random_score(std::uint64_t seed, std::int64_t mesh, std::size_t point);
+// Uniform in [0, 1) per (seed, mesh key, point): the random selection's score.
+double random_score(std::uint64_t seed, std::uint64_t mesh_key, std::size_t point);
+
+// A mesh's random-selection key: the first 16 hex digits of its content hash (SHA-256, hex).
+// invalid_argument for a hash that does not start with 16 hex digits.
+std::uint64_t content_key(const std::string& content_hash);
 
 // Least likely first: squared Mahalanobis distance of each of `rows` rows of x under a Gaussian
 // fitted to all of them (the likelihood selection, paper Sec. 5).

@@ -136,6 +136,7 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
     pick.push_back(l);
     c.ids.push_back(ranked.meshes[l].id);
     c.hashes.push_back(ranked.meshes[l].hash);
+    c.keys.push_back(detail::content_key(ranked.meshes[l].hash));
     c.names.push_back(names[ranked.meshes[l].id]);
     c.class_names.push_back(class_name[l]);
     c.radius.push_back(ranked.meshes[l].radius_max);

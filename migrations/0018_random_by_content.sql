@@ -1,0 +1,7 @@
+-- Schema version 18: the random selection of a mesh's regions (and the random order of its
+-- regions without a score) is seeded by the mesh's content hash, no longer by its id, which an
+-- ingest assigns in the order its parallel readers finish: two stores of the same meshes now
+-- select the same random regions (docs/retrieval.md "Selection"). Selections made the old way
+-- are derived data and are dropped here; `distinct eval` and the next query make them again.
+DELETE FROM target_sets;
+DELETE FROM selections;
