@@ -131,12 +131,22 @@ TEST_CASE("learn_projection: bad input is refused with a reason") {
   CHECK(learn_projection({view(part)}).status().code() == ErrorCode::invalid_argument);  // class 0 alone is left
 }
 
-TEST_CASE("projection files: round trip, apply by hand, and errors naming the file") {
-  ScratchDir dir("distinct_projection_test");
+namespace {
+
+// A map of 3 dimensions onto 2, small enough to check by hand.
+Projection three_to_two() {
   Projection p;
   p.input = 3;
   p.output = 2;
   p.matrix = {1, 2, 3, 4, 5, 6};
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("projection files: round trip, apply by hand, and errors naming the file") {
+  ScratchDir dir("distinct_projection_test");
+  const Projection p = three_to_two();
   float out[2];
   const float in[3] = {1, -1, 2};
   p.apply(in, out);
@@ -183,10 +193,7 @@ TEST_CASE("projection files: round trip, apply by hand, and errors naming the fi
 
 TEST_CASE("projection files: format 2 names the training meshes, and a bad list is refused") {
   ScratchDir dir("distinct_projection_provenance_test");
-  Projection p;
-  p.input = 3;
-  p.output = 2;
-  p.matrix = {1, 2, 3, 4, 5, 6};
+  Projection p = three_to_two();
   const std::string a(64, 'a'), b(64, 'b'), c = std::string(63, '0') + "9";
   const std::string id = p.id();
   p.trained_on = {b, a, c};
