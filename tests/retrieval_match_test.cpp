@@ -765,6 +765,42 @@ TEST_CASE("target sets: a query from a stored set equals one selected afresh, an
   CHECK_FALSE(db->prepare_retrieval(q).value().from_target_set());  // evicted: selected afresh
 }
 
+TEST_CASE("schema 18 drops the target sets and selections of schema 17, every row of them, and queries store them again") {
+  Dir dir;
+  auto db = build(dir);
+  RetrievalQuery q;
+  q.settings = RetrievalSettings::plain();
+  q.settings.max_regions = 4;
+  q.settings.spacing = 0.2;
+  q.top = 0;
+  const std::string name = db->query("SELECT name FROM meshes ORDER BY id LIMIT 1").value().rows.at(0).at(0).text;
+  const std::vector<std::string> before = ranking(db->retrieve(name, db->prepare_retrieval(q).value()).value());
+  EvaluationOptions o;
+  o.methods = {Selection::random};
+  o.ks = {1};
+  o.protocols = {Protocol::paper};
+  REQUIRE(db->evaluate(o).ok());
+  auto count = [&](Database& d, const std::string& table) { return d.query("SELECT count(*) FROM " + table).value().rows.at(0).at(0).text; };
+  const std::string meshes = count(*db, "meshes");
+  CHECK(count(*db, "target_set_meshes") == meshes);
+  CHECK(count(*db, "selections") != "0");
+  db.reset();
+  sqlite3* raw = nullptr;
+  REQUIRE(sqlite3_open((dir / "r.db").c_str(), &raw) == SQLITE_OK);
+  REQUIRE(sqlite3_exec(raw, "DELETE FROM schema_migrations WHERE version = 18; PRAGMA user_version = 17;", nullptr, nullptr, nullptr) ==
+          SQLITE_OK);
+  sqlite3_close(raw);
+  db = Database::open(dir / "r.db").value();
+  CHECK(db->schema_version() == 18);
+  for (const char* t : {"target_sets", "target_set_meshes", "selections"}) CHECK(count(*db, t) == "0");
+  // The next query selects afresh (the same ranking) and stores a whole set again.
+  const PreparedRetrieval again = db->prepare_retrieval(q).value();
+  CHECK_FALSE(again.from_target_set());
+  CHECK(ranking(db->retrieve(name, again).value()) == before);
+  CHECK(count(*db, "target_set_meshes") == meshes);
+  CHECK(db->prepare_retrieval(q).value().from_target_set());
+}
+
 TEST_CASE("centroid descriptors are kept per mesh content and descriptor, and recomputed when either changes") {
   Dir dir;
   auto db = build(dir);
