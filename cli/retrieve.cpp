@@ -116,11 +116,10 @@ bool write_file(const std::string& path, const std::string& data) {
   return st.ok();
 }
 
-// eval cannot tell which database a learned projection was fitted on: if it was this one,
-// every query's label helped shape the descriptors it is ranked by, and leave-one-out no
-// longer leaves the query out. Says so on stderr when the evaluated parameter set has one.
-// Says on stderr when the descriptors are mapped by a learned projection, and how many of
-// the queries it was learned on (docs/retrieval.md "A metric learned on the database itself").
+// A map learned on this database's classes shaped the descriptors its own queries are ranked
+// by, so leave-one-out no longer leaves them out. Says on stderr when the descriptors are
+// mapped by a learned projection, and how many of the queries it was learned on
+// (docs/retrieval.md "A metric learned on the database itself").
 void note_projection(Database& db, const std::string& classification, std::int64_t parameter_set) {
   Result<ProjectionUse> u = db.projection_use(classification, parameter_set);
   if (!u.ok() || u->id.empty()) return;  // (evaluate reports the error itself)

@@ -14,6 +14,7 @@
 #include "distinct/projection.h"
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "demo_files.h"
 #include "scratch_dir.h"
 
 using namespace distinct;
@@ -277,12 +278,8 @@ TEST_CASE("HSD with a projection: the map of the plain descriptor, bit for bit, 
 
 TEST_CASE("the store keeps a projection: ingest, queries of new meshes, learning, and damage") {
   ScratchDir dir("distinct_projection_store_test");
-  std::string list;
   const std::vector<synth::DemoMesh> demo = synth::demo_database(3, 2);
-  for (const synth::DemoMesh& m : demo) {
-    REQUIRE(write_off(m.mesh, dir / (m.name + ".off")).ok());
-    list += m.name + " " + m.cls + "\n";
-  }
+  const std::string list = write_demo_files(demo, dir);
   OpenOptions create;
   create.create = true;
   IngestOptions io;

@@ -15,6 +15,7 @@
 #include "distinct/synth.h"
 #include "retrieval/retriever.h"
 #include "retrieval/strict.h"
+#include "demo_files.h"
 #include "scratch_dir.h"
 
 using namespace distinct;
@@ -266,11 +267,7 @@ struct Dir : ScratchDir {
 
 // The demo database (4 classes x 4 meshes), 12 points at 3 scales.
 std::unique_ptr<Database> build(const Dir& dir, bool recompute = true) {
-  std::string list;
-  for (const synth::DemoMesh& m : synth::demo_database(5, 4)) {
-    REQUIRE(write_off(m.mesh, dir / (m.name + ".off")).ok());
-    list += m.name + " " + m.cls + "\n";
-  }
+  const std::string list = write_demo_files(synth::demo_database(5, 4), dir);
   OpenOptions create;
   create.create = true;
   auto db = Database::open(dir / "r.db", create).value();
@@ -474,13 +471,8 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
 
 TEST_CASE("random selection follows a mesh's content, not the id its ingest gave it") {
   Dir dir;
-  std::string list;
   std::vector<std::string> files;
-  for (const synth::DemoMesh& m : synth::demo_database(3, 3)) {
-    files.push_back(dir / (m.name + ".off"));
-    REQUIRE(write_off(m.mesh, files.back()).ok());
-    list += m.name + " " + m.cls + "\n";
-  }
+  const std::string list = write_demo_files(synth::demo_database(3, 3), dir, &files);
   OpenOptions create;
   create.create = true;
   IngestOptions io;

@@ -25,10 +25,6 @@ constexpr const char* kMagic = "distinct-projection";
 constexpr std::size_t kMaxDim = 65536;
 constexpr std::size_t kMaxTrained = 100000000;  // hashes a file may name (6.5 GB of them)
 
-bool is_hash(const std::string& h) {
-  return h.size() == 64 && std::all_of(h.begin(), h.end(), [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
-}
-
 }  // namespace
 
 std::string Projection::id() const {
@@ -58,7 +54,7 @@ Status validate(const Projection& p) {
   for (float v : p.matrix)
     if (!std::isfinite(v)) return Status(ErrorCode::invalid_argument, "projection matrix has a non-finite entry");
   for (std::size_t i = 0; i < p.trained_on.size(); ++i) {
-    if (!is_hash(p.trained_on[i]))
+    if (!detail::is_sha256_hex(p.trained_on[i]))
       return Status(ErrorCode::invalid_argument, "projection's training mesh " + std::to_string(i + 1) +
                                                      " is not a 64-digit lowercase hex content hash: '" + p.trained_on[i].substr(0, 80) + "'");
     if (i > 0 && !(p.trained_on[i - 1] < p.trained_on[i]))
@@ -97,7 +93,7 @@ Result<Projection> read_projection(const std::string& path) {
     p.output = std::size_t(output);
     std::string line;
     for (long long i = 0; i < trained; ++i) {
-      if (!std::getline(in, line) || !is_hash(line))
+      if (!std::getline(in, line) || !detail::is_sha256_hex(line))
         return Status(ErrorCode::parse_error, path + ": training mesh " + std::to_string(i + 1) + " of " + std::to_string(trained) +
                                                   " is not a line of one 64-digit lowercase hex content hash");
       p.trained_on.push_back(line);

@@ -15,6 +15,7 @@
 #include "util/norms.h"
 #include "util/parallel.h"
 #include "util/random.h"
+#include "util/sha256.h"
 #include "util/text.h"
 
 namespace distinct::detail {
@@ -41,8 +42,7 @@ double random_score(std::uint64_t seed, std::uint64_t mesh_key, std::size_t poin
 std::uint64_t content_key(const std::string& h) {
   std::uint64_t k = 0;
   for (std::size_t i = 0; i < 16; ++i) {
-    const char c = i < h.size() ? h[i] : '\0';
-    const int v = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : c >= 'A' && c <= 'F' ? c - 'A' + 10 : -1;
+    const int v = i < h.size() ? hex_digit(h[i]) : -1;
     if (v < 0) fail(ErrorCode::invalid_argument, "content hash '" + h.substr(0, 64) + "' does not start with 16 hex digits");
     k = k << 4 | std::uint64_t(v);
   }

@@ -19,7 +19,8 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // The learned map a parameter set's parameters name ("projection":"<id>"), from the
-// projections table, with its provenance (projection_training); none when they name none.
+// projections table (its numbers: the provenance is Database::projection_use's); none when
+// they name none.
 std::shared_ptr<const Projection> stored_projection(const detail::Connection& db, const std::string& json) {
   const std::optional<std::string> named = named_projection(json);
   if (!named) return nullptr;
@@ -38,9 +39,6 @@ std::shared_ptr<const Projection> stored_projection(const detail::Connection& db
   p->matrix.resize(p->input * p->output);
   std::memcpy(p->matrix.data(), blob.data(), blob.size());
   if (p->id() != id) fail(ErrorCode::corruption, "projection " + id + " does not hash to its id");
-  Statement t = db.prepare(detail::statement("projection_training_of"));
-  t.bind(1, id);
-  while (t.step()) p->trained_on.push_back(t.text(0));
   return p;
 }
 

@@ -197,10 +197,14 @@ Result<ProjectionUse> Database::projection_use(const std::string& classification
     const Projection* p = c.hsd.projection.get();
     if (!p) return u;
     u.id = p->id();
-    u.provenance = !p->trained_on.empty();
-    u.trained_meshes = p->trained_on.size();
+    std::vector<std::string> trained;  // sorted (the statement orders them)
+    Statement s = impl_->prepare("projection_training_of");
+    s.bind(1, u.id);
+    while (s.step()) trained.push_back(s.text(0));
+    u.provenance = !trained.empty();
+    u.trained_meshes = trained.size();
     for (const std::string& h : c.hashes)
-      if (std::binary_search(p->trained_on.begin(), p->trained_on.end(), h)) ++u.members_trained;
+      if (std::binary_search(trained.begin(), trained.end(), h)) ++u.members_trained;
     return u;
   });
 }

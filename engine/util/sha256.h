@@ -22,4 +22,15 @@ class Sha256 {
   std::uint64_t bytes_ = 0;
 };
 
+// The value of one digit of hex() (0-9, a-f); -1 for any other character.
+inline int hex_digit(char c) { return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1; }
+
+// Whether h reads as a digest of hex(): 64 digits.
+inline bool is_sha256_hex(const std::string& h) {
+  if (h.size() != 64) return false;
+  for (char c : h)
+    if (hex_digit(c) < 0) return false;
+  return true;
+}
+
 }  // namespace distinct::detail

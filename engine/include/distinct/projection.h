@@ -24,7 +24,8 @@ struct Projection {
   std::vector<float> matrix;          // row-major, input x output
   // Provenance: the content hashes (SHA-256, 64 lowercase hex) of the meshes whose class labels
   // the map was learned from, sorted and unique; empty when unknown (a format-1 file). A query
-  // among them is ranked by a metric that knew its class (Database::projection_use).
+  // among them is ranked by a metric that knew its class. A store keeps the list apart (table
+  // projection_training, read by Database::projection_use): its rebuilt maps leave this empty.
   std::vector<std::string> trained_on;
   // SHA-256 (hex) of the dimensions and the matrix bytes: what a parameter set records (the
   // numbers alone: provenance does not change which descriptor a map makes).
