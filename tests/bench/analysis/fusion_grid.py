@@ -3,9 +3,24 @@
 # dumps and the two `--methods predicted --predicted-by dcg-z|class-margin --matrix P_<kind>` ones,
 # and prints NN / FT / ST / DCG of each weighted sum. Analysis by hand (needs python3-numpy).
 # Usage: python3 tests/bench/analysis/fusion_grid.py DB P
+# After calibration (schema 12; docs/retrieval.md "Calibrated distances"), the weights again, on
+# `eval DB --K 3 --protocol strict --methods distinction --centroid-weight 0 --predicted-weight 0
+# --matrix P` and `eval DB --K 1 --protocol strict --methods centroid,predicted --matrix P`:
+#        python3 tests/bench/analysis/fusion_grid.py DB P --calibrated [CLASSIFICATION]
 import os, sys; sys.path.insert(0, os.path.dirname(__file__))
 from fusion_lib import *
 db, pre = sys.argv[1], sys.argv[2]
+if len(sys.argv) > 3 and sys.argv[3] == '--calibrated':
+    names, lab = load(db, pre, sys.argv[4] if len(sys.argv) > 4 else None)
+    n = len(names)
+    K3 = norm(mat(pre + '.distinction.K3.strict.f32', n))
+    C = norm(mat(pre + '.centroid.K1.strict.f32', n))
+    P = norm(mat(pre + '.predicted.K1.strict.f32', n))
+    for wc in (0, 0.25, 0.5, 0.75, 1):
+        for wp in (0.5, 0.75, 1, 1.5, 2):
+            s = scores(K3 + wc * C + wp * P, lab).mean(0) * 100
+            print(f"K3 + {wc} C + {wp} P  NN {s[0]:.1f} FT {s[1]:.1f} ST {s[2]:.1f} DCG {s[3]:.1f}", flush=True)
+    sys.exit(0)
 names, lab = load(db, pre + '')
 n = len(names)
 K3 = norm(mat(pre + '.distinction.K3.strict.f32', n))
