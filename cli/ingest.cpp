@@ -110,6 +110,10 @@ void add_ingest(CLI::App& app, int& exit_code) {
   cmd->add_option("--sigma", a->hsd.sigma, "Descriptor: width of the GEDT's Gaussian, in voxels (a region's radius is 32)" + unremembered)
       ->capture_default_str()
       ->check(CLI::Range(0.1, 32.0));
+  cmd->add_option("--grid-scale", a->hsd.grid_scale,
+                  "Descriptor: 0 = a GEDT grid per region radius; S > 0 = the paper's one fine grid, voxel S x mesh radius / 32 at every scale" +
+                      unremembered)
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--no-normalize", a->no_normalize, "Descriptor: keep each descriptor's own L2 norm instead of scaling it to 1" + unremembered);
   cmd->add_option("--projection", a->projection,
                   "Descriptor: map every descriptor by this learned projection (`distinct learn-projection` on another "

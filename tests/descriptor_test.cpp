@@ -164,6 +164,37 @@ TEST_CASE("describe_mesh is deterministic and records what produced it") {
     for (std::size_t p = 0; p < 8; ++p) CHECK(norm(a.at(s, p), 512) == doctest::Approx(1.0).epsilon(1e-4));
 }
 
+TEST_CASE("the paper's one fine grid: grid_scale = the region's scale is the per-scale grid, bit for bit") {
+  const Mesh m = synth::example("mug").value();
+  DescribeOptions opt;
+  opt.sampling.count = 6;
+  opt.scales = {1.0};
+  const HarmonicShapeDescriptor per_scale;
+  const MeshDescriptors a = describe_mesh(m, per_scale, opt).value();
+  HsdOptions same;
+  same.grid_scale = 1.0;  // the voxel of scale 1's own grid
+  const HarmonicShapeDescriptor same_grid(same);
+  const MeshDescriptors b = describe_mesh(m, same_grid, opt).value();
+  CHECK(b.values == a.values);
+  CHECK(b.info.parameters.find("\"grid_scale\":1") != std::string::npos);
+  CHECK(a.info.parameters.find("grid_scale") == std::string::npos);  // the default names no grid
+  HsdOptions fine;
+  fine.grid_scale = 0.25;  // the paper's: the smallest scale's voxel for every scale
+  const HarmonicShapeDescriptor fine_grid(fine);
+  const MeshDescriptors c = describe_mesh(m, fine_grid, opt).value();
+  double moved = 0;
+  for (std::size_t p = 0; p < 6; ++p) {
+    CHECK(norm(c.at(0, p), 512) == doctest::Approx(1.0).epsilon(1e-4));
+    moved = std::max(moved, distance(a.at(0, p), c.at(0, p), 512));
+  }
+  CHECK(moved > 0.05);  // a Gaussian 4x narrower relative to the region: another descriptor
+  HsdOptions bad;
+  bad.grid_scale = -0.25;
+  CHECK(HarmonicShapeDescriptor::create(bad).status().code() == ErrorCode::invalid_argument);
+  bad.grid_scale = std::nan("");
+  CHECK(HarmonicShapeDescriptor::create(bad).status().code() == ErrorCode::invalid_argument);
+}
+
 TEST_CASE("different shapes give clearly different centroid descriptors") {
   const HarmonicShapeDescriptor hsd;
   auto c = [&](const char* name) { return centroid_descriptor(synth::example(name).value(), hsd).value(); };

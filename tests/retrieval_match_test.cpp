@@ -515,6 +515,40 @@ TEST_CASE("random selection follows a mesh's content, not the id its ingest gave
   CHECK(detail::content_key("00000000000000ff" + std::string(48, '0')) == 255);
 }
 
+TEST_CASE("a store described on the paper's one fine grid describes new meshes the same way") {
+  Dir dir;
+  std::vector<std::string> files;
+  const std::vector<synth::DemoMesh> demo = synth::demo_database(3, 2);
+  const std::string list = write_demo_files(demo, dir, &files);
+  OpenOptions create;
+  create.create = true;
+  IngestOptions io;
+  io.points = 8;
+  io.scales = std::vector<double>{0.5, 1.0};
+  io.hsd.grid_scale = 0.5;
+  auto db = Database::open(dir / "fine.db", create).value();
+  REQUIRE(db->ingest({dir.path.string()}, io).value().added == demo.size());
+  CHECK(db->query("SELECT instr(parameters, '\"grid_scale\":0.5') > 0 FROM parameter_sets").value().rows.at(0).at(0).text == "1");
+  REQUIRE(db->classify("demo", parse_class_list(list, "demo").value()).ok());
+  REQUIRE(db->recompute().ok());
+  // A mesh from outside, described from the parameter set's parameters: its stored copy at ~0.
+  const Mesh file = read_mesh(files.front()).value();
+  RetrievalQuery q;
+  q.k = 3;
+  q.top = 1;
+  const RetrievalReport r = db->retrieve(file, "outside.off", q).value();
+  REQUIRE(r.results.size() == 1);
+  CHECK(r.results[0].mesh == demo.front().name);
+  CHECK(r.results[0].cost < 1e-2);
+  // On a per-scale store the same file's own copy is also first, from other descriptors.
+  io.hsd.grid_scale = 0;
+  auto plain = Database::open(dir / "plain.db", create).value();
+  plain->ingest({dir.path.string()}, io).value();
+  const StoredDescriptors a = plain->descriptors(demo.front().name).value(), b = db->descriptors(demo.front().name).value();
+  REQUIRE(a.values.size() == b.values.size());
+  CHECK(a.values != b.values);
+}
+
 TEST_CASE("evaluation without a computed distinction names the command that computes it") {
   Dir dir;
   auto db = build(dir, false);

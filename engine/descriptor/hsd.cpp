@@ -2,7 +2,8 @@
 // For a region of radius rho the GEDT grid has voxel h = rho / shells, so every region, at
 // every scale, sees the same shells-voxel radius and the same Gaussian width relative to its
 // size as the reference's global descriptor (a per-scale grid: the paper's single fine grid
-// aliases badly at the 2.0 scale, see reference/hsd.md). The grid covers only the mesh and
+// aliases badly at the 2.0 scale, see reference/hsd.md; HsdOptions::grid_scale builds that
+// grid instead, measured in docs/retrieval.md "The K = 1 gap"). The grid covers only the mesh and
 // the regions' balls, plus margins. Shell i has radius (i + 0.5) voxels; its samples are
 // trilinear GEDT values times sqrt(4 pi) r_i, so that descriptor L2 approximates volume L2.
 #include <algorithm>
@@ -38,6 +39,7 @@ Status validate(const HsdOptions& o) {
   if (!(o.sigma > 0) || !std::isfinite(o.sigma)) return bad("sigma must be positive");
   if (o.truncation < 1 || o.truncation > 100) return bad("truncation must be in 1..100");
   if (o.max_voxels < 1) return bad("max_voxels must be positive");
+  if (!(o.grid_scale >= 0) || !std::isfinite(o.grid_scale)) return bad("grid_scale must be 0 or positive");
   if (o.projection) {
     if (Status s = validate(*o.projection); !s.ok()) return bad(s.message());
     if (o.projection->input != std::size_t(o.shells) * o.frequencies)
@@ -69,6 +71,10 @@ DescriptorInfo HarmonicShapeDescriptor::info() const {
                 options_.shells, options_.frequencies, options_.angular_bandwidth, options_.sigma,
                 options_.truncation, options_.normalize ? "true" : "false");
   std::string parameters = buf;
+  if (options_.grid_scale > 0) {
+    std::snprintf(buf, sizeof buf, ",\"grid_scale\":%.6g", options_.grid_scale);
+    parameters += buf;
+  }
   std::size_t dimension = std::size_t(options_.shells) * options_.frequencies;
   if (!projection_id_.empty()) {
     parameters += "," + std::string(detail::kProjectionKey) + projection_id_ + "\"";
@@ -87,7 +93,13 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
   return detail::guarded([&]() -> Status {
     using Clock = std::chrono::steady_clock;
     const HsdOptions& o = options_;
-    const double h = radius / o.shells;
+    double h = radius / o.shells;
+    if (o.grid_scale > 0) {
+      Result<SurfaceFrame> f = surface_frame(mesh);
+      if (!f.ok()) return f.status();
+      h = o.grid_scale * f->radius_max / o.shells;
+    }
+    const float shell_step = static_cast<float>(radius / o.shells / h);  // voxels between shells
     // Grid box: the mesh's bounding box grown by the truncation margin, clipped to the
     // regions' balls grown by two voxels.
     detail::Box box;
@@ -135,7 +147,7 @@ Status HarmonicShapeDescriptor::describe(const Mesh& mesh, std::span<const Vec3>
       float c[3];
       for (int k = 0; k < 3; ++k) c[k] = static_cast<float>((centres[r][k] - grid.origin[k]) / h);
       for (int i = 0; i < o.shells; ++i) {
-        const float ri = static_cast<float>(i + 0.5);
+        const float ri = static_cast<float>(i + 0.5) * shell_step;
         const float weight = static_cast<float>(std::sqrt(4 * std::numbers::pi) * ri);
         grid.sample_shell(c, ri, tf.direction_x(), tf.direction_y(), tf.direction_z(), per_shell, weight,
                           samples.get() + std::size_t(i) * per_shell);

@@ -63,6 +63,7 @@ HsdOptions hsd_options(const detail::Connection& db, const std::string& kind, co
   const double sigma = number("sigma");
   // The canonical text rounds sigma; keep the exact default when it is that value.
   if (std::abs(sigma - o.sigma) > 1e-4) o.sigma = sigma;
+  if (json.find("\"grid_scale\":") != std::string::npos) o.grid_scale = number("grid_scale");
   o.projection = stored_projection(db, json);
   if (HarmonicShapeDescriptor(o).info().parameters != json)
     fail(ErrorCode::not_supported, "cannot rebuild the descriptor of parameters " + json);

@@ -57,6 +57,10 @@ struct HsdOptions {
   int truncation = 12;         // distances beyond this many voxels count as infinite (GEDT ~ 0)
   bool normalize = true;       // scale each descriptor to unit L2 norm (as the reference code)
   std::size_t max_voxels = std::size_t{1} << 27;  // refuse grids larger than this (memory bound)
+  // 0: a grid per region radius, voxel = radius / shells (the default). > 0: the paper's one
+  // fine grid, voxel = grid_scale x the mesh's radius_max / shells at every region radius (the
+  // paper: grid_scale = the smallest scale, 0.25), shells at radius x (i + 0.5) / shells.
+  double grid_scale = 0;
   // A learned map applied after normalizing (distinct/projection.h): the descriptor is then
   // x L, projection->output floats, and its parameters name the map by its id.
   std::shared_ptr<const Projection> projection;

@@ -3,7 +3,8 @@
 # K = 1 rows of distinction, random (3 seeds) and the oracle, --plain, for
 #  * each scale of an existing store (--k1-scale) and the square root (--sqrt), and
 #  * descriptor variants at scale 1 alone, each a fresh store: GEDT Gaussian half and twice
-#    as wide (--sigma), descriptors not normalised (--no-normalize).
+#    as wide (--sigma), descriptors not normalised (--no-normalize), the paper's one fine grid
+#    (--grid-scale 0.25).
 # An analysis run by hand (SHREC07 ~10 min, the PSB subset ~20 min), not part of the suite.
 #   tests/bench/analysis/k1_ablation.sh BUILD_DIR STORE MESH_DIR CLA OUT_DIR
 # STORE: an ingested, classified, recomputed store of MESH_DIR with the default parameters.
@@ -14,7 +15,7 @@ mkdir -p "$out"
 row() { "$D" eval "$1" --methods distinction,random,oracle --K 1 --plain --seeds 3 "${@:2}"; }
 for s in 0.25 0.5 1 2; do row "$store" --k1-scale "$s" > "$out/scale$s.txt"; done
 row "$store" --sqrt > "$out/sqrt.txt"
-for v in "sigma1.41:--sigma 1.41421" "sigma5.66:--sigma 5.65685" "raw:--no-normalize"; do
+for v in "sigma1.41:--sigma 1.41421" "sigma5.66:--sigma 5.65685" "raw:--no-normalize" "fine:--grid-scale 0.25"; do
   name=${v%%:*}
   read -r -a flags <<< "${v#*:}"
   db=$out/$name.db
