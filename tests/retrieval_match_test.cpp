@@ -513,6 +513,7 @@ TEST_CASE("random selection follows a mesh's content, not the id its ingest gave
   CHECK(chosen(*a) != ca);
   CHECK_THROWS(detail::content_key("not hex at all"));
   CHECK(detail::content_key("00000000000000ff" + std::string(48, '0')) == 255);
+  CHECK(detail::content_key("00000000000000FF" + std::string(48, '0')) == 255);  // either case, as before hex_digit
 }
 
 TEST_CASE("a store described on the paper's one fine grid describes new meshes the same way") {

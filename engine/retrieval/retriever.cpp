@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -42,7 +43,7 @@ double random_score(std::uint64_t seed, std::uint64_t mesh_key, std::size_t poin
 std::uint64_t content_key(const std::string& h) {
   std::uint64_t k = 0;
   for (std::size_t i = 0; i < 16; ++i) {
-    const int v = i < h.size() ? hex_digit(h[i]) : -1;
+    const int v = i < h.size() ? hex_digit(char(std::tolower(static_cast<unsigned char>(h[i])))) : -1;  // either case
     if (v < 0) fail(ErrorCode::invalid_argument, "content hash '" + h.substr(0, 64) + "' does not start with 16 hex digits");
     k = k << 4 | std::uint64_t(v);
   }

@@ -10,29 +10,22 @@
 # --predicted-weight 0 --matrix P` and `eval DB --K 1 --protocol strict --methods
 # centroid,predicted --matrix P` (fusion_grid.py --calibrated reads the same).
 # Usage: python3 tests/bench/analysis/calibrated_predicted.py DB P CLASSIFICATION
-import os, sqlite3, sys
+import os, sys
 import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
-from fusion_lib import load, mat, norm, scores
+from fusion_lib import class_margins, load, mat, norm, read_profiles, scores, store_layout
 
 db, pre, cf = sys.argv[1:4]
 names, lab = load(db, pre, cf)
 n = len(names)
-con = sqlite3.connect(db)
-ps, = con.execute("SELECT id FROM parameter_sets").fetchone()
-S = len(con.execute("SELECT DISTINCT scale_index FROM descriptors").fetchall())
-idx = {mid: names.index(nm) for mid, nm in con.execute("SELECT id, name FROM meshes") if nm in names}
-P = con.execute("SELECT max(point_index) + 1 FROM regions").fetchone()[0]
+con, ps, S, P, idx = store_layout(db, names)
 dim = 512
 X = np.zeros((S, n, P, dim), np.float32)
 for mid, p, s, blob in con.execute("SELECT r.mesh_id, r.point_index, d.scale_index, d.value FROM regions r "
                                    "JOIN descriptors d ON d.region_id = r.id WHERE r.parameter_set_id = ?", (ps,)):
     if mid in idx:
         X[s, idx[mid], p] = np.frombuffer(blob, np.float32)
-prof = np.full((S, n, P, n), np.inf, np.float32)  # prof[s, a, p, b]: point p of a to the closest of b
-for s, a, b, blob in con.execute("SELECT scale_index, mesh_id, target_id, distances FROM profiles WHERE parameter_set_id = ?", (ps,)):
-    if a in idx and b in idx:
-        prof[s, idx[a], :, idx[b]] = np.frombuffer(blob, np.float32)
+prof = read_profiles(con, ps, S, P, idx)
 print(f'{n} meshes, {P} points, {S} scales loaded', flush=True)
 
 # Calibration weights per region (as Retriever::need_calibration): o1, o2 and the nearest's mesh.
@@ -50,19 +43,6 @@ for s in range(S):
 norms = (X.astype(np.float64) ** 2).sum(-1).astype(np.float32)  # S x n x P
 
 
-by_class = np.argsort(lab, kind='stable')
-starts = np.flatnonzero(np.r_[True, np.diff(lab[by_class]) != 0])
-
-
-def class_margins(rows, q):
-    # rows: descriptors x n distances; each descriptor's class margin (predict.cpp), mesh q left out.
-    r = rows.copy(); r[:, q] = np.inf
-    cm = np.minimum.reduceat(r[:, by_class], starts, axis=1)
-    two = np.partition(cm, 1, axis=1)[:, :2]
-    d1, d2 = two[:, 0], two[:, 1]
-    return np.where(np.isfinite(d2) & (d2 > 0), 1.0 - d1 / np.where(d2 > 0, d2, 1), 1.0)
-
-
 def median_except(row, q):
     r = np.delete(row, q); r = r[np.isfinite(r)]
     m = np.median(r) if len(r) else 1.0
@@ -72,7 +52,7 @@ def median_except(row, q):
 plain = np.zeros((n, n)); calib = np.zeros((n, n)); calib_sel = np.zeros((n, n))
 for q in range(n):
     rows = prof[:, q]                                    # S x P x n (stored, raw)
-    m = class_margins(rows.reshape(S * P, n), q)
+    m = class_margins(rows.reshape(S * P, n), q, lab)
     top = sorted(range(S * P), key=lambda k: (-m[k], k))[:60]  # ties by scale x P + point, as fusion.cpp
     chosen = [(k // P, k % P) for k in top]
     W = np.where(a1 == q, w2, w1)                        # the query left out of every o(r)

@@ -49,3 +49,31 @@ def norm(D):
         m = np.median(r) if len(r) else 1.0
         D[q] /= (m if m > 0 else 1.0)
     return D
+def store_layout(db, names):
+    # A store's one parameter set as the scripts read it: (connection, parameter set id, scales,
+    # points per mesh, meshes.id -> index in the dump's names).
+    con = sqlite3.connect(db)
+    ps, = con.execute("SELECT id FROM parameter_sets").fetchone()
+    S = len(con.execute("SELECT DISTINCT scale_index FROM descriptors").fetchall())
+    P = con.execute("SELECT max(point_index) + 1 FROM regions").fetchone()[0]
+    at = {nm: i for i, nm in enumerate(names)}
+    idx = {mid: at[nm] for mid, nm in con.execute("SELECT id, name FROM meshes") if nm in at}
+    return con, ps, S, P, idx
+def read_profiles(con, ps, S, P, idx):
+    # prof[s, a, p, b]: point p of mesh a to the closest descriptor of mesh b at scale s (inf: a = b).
+    n = len(idx)
+    prof = np.full((S, n, P, n), np.inf, np.float32)
+    for s, a, b, blob in con.execute("SELECT scale_index, mesh_id, target_id, distances FROM profiles WHERE parameter_set_id = ?", (ps,)):
+        if a in idx and b in idx:
+            prof[s, idx[a], :, idx[b]] = np.frombuffer(blob, np.float32)
+    return prof
+def class_margins(rows, q, lab):
+    # rows: descriptors x n distances; each descriptor's class margin (engine/retrieval/predict.cpp),
+    # 1 - d1 / d2 between its best and second-best class, mesh q left out.
+    by_class = np.argsort(lab, kind='stable')
+    starts = np.flatnonzero(np.r_[True, np.diff(lab[by_class]) != 0])
+    r = rows.copy(); r[:, q] = np.inf
+    cm = np.minimum.reduceat(r[:, by_class], starts, axis=1)
+    two = np.partition(cm, 1, axis=1)[:, :2]
+    d1, d2 = two[:, 0], two[:, 1]
+    return np.where(np.isfinite(d2) & (d2 > 0), 1.0 - d1 / np.where(d2 > 0, d2, 1), 1.0)

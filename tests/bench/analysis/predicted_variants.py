@@ -4,25 +4,16 @@
 # descriptor weighted by its margin^g instead of a hard cut; each fused as the default is
 # (K3 / median + 0.5 centroid / median + 1 predicted / median) and paired against it.
 # Inputs: the dumps calibrated_predicted.py reads. Usage: python3 predicted_variants.py DB P CLASSIFICATION
-import os, sqlite3, sys
+import os, sys
 import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
-from fusion_lib import load, mat, norm, scores
+from fusion_lib import class_margins, load, mat, norm, read_profiles, scores, store_layout
 
 db, pre, cf = sys.argv[1:4]
 names, lab = load(db, pre, cf)
 n = len(names)
-con = sqlite3.connect(db)
-ps, = con.execute("SELECT id FROM parameter_sets").fetchone()
-S = len(con.execute("SELECT DISTINCT scale_index FROM descriptors").fetchall())
-P = con.execute("SELECT max(point_index) + 1 FROM regions").fetchone()[0]
-idx = {mid: names.index(nm) for mid, nm in con.execute("SELECT id, name FROM meshes") if nm in names}
-prof = np.full((n, S * P, n), np.inf, np.float32)  # prof[q, s * P + p, t]
-for s, a, b, blob in con.execute("SELECT scale_index, mesh_id, target_id, distances FROM profiles WHERE parameter_set_id = ?", (ps,)):
-    if a in idx and b in idx:
-        prof[idx[a], s * P:(s + 1) * P, idx[b]] = np.frombuffer(blob, np.float32)
-by_class = np.argsort(lab, kind='stable')
-starts = np.flatnonzero(np.r_[True, np.diff(lab[by_class]) != 0])
+con, ps, S, P, idx = store_layout(db, names)
+prof = read_profiles(con, ps, S, P, idx)
 K3 = norm(mat(pre + '.distinction.K3.strict.f32', n))
 C = norm(mat(pre + '.centroid.K1.strict.f32', n))
 variants = {f'top {m}': ('top', m) for m in (10, 20, 40, 60, 100, 150, 250, 512)}
@@ -30,10 +21,8 @@ variants.update({'top 60, one scale per point': ('point', 60), 'top 30, one scal
 variants.update({f'all, margin^{g} weights': ('weight', g) for g in (1, 2, 4, 8)})
 rows = {k: np.zeros((n, n)) for k in variants}
 for q in range(n):
-    r = prof[q].copy(); r[:, q] = np.inf
-    cm = np.minimum.reduceat(r[:, by_class], starts, axis=1)
-    two = np.partition(cm, 1, axis=1)[:, :2]
-    m = np.where(np.isfinite(two[:, 1]) & (two[:, 1] > 0), 1.0 - two[:, 0] / np.where(two[:, 1] > 0, two[:, 1], 1), 1.0)
+    r = prof[:, q].reshape(S * P, n).copy(); r[:, q] = np.inf  # row s * P + p: its scale-s point p
+    m = class_margins(r, q, lab)
     med = np.array([np.median(x[np.isfinite(x)]) for x in np.delete(r, q, axis=1)])
     med = np.where(med > 0, med, 1.0)
     unit = r / med[:, None]
