@@ -7,10 +7,12 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <variant>
@@ -79,12 +81,33 @@ py::array_t<double> vec3s(const std::vector<Vec3>& v) {
 
 // A Mesh from (vertices (n, 3), triangles (t, 3)) arrays of any numeric dtype; bad shapes,
 // non-finite values and out-of-range or negative indices are ValueErrors (via invalid_argument).
+// An array of what the caller passed, in its own dtype (a list becomes numpy's natural dtype),
+// so that the dtype can be checked before anything is cast.
+py::array as_array(const py::handle& x, const char* what) {
+  py::array a = py::array::ensure(x);
+  if (!a) {
+    PyErr_Clear();
+    raise(Status(ErrorCode::invalid_argument, std::string(what) + " must be a numeric array"));
+  }
+  return a;
+}
+
 Mesh mesh_from(const py::handle& vertices, const py::handle& triangles) {
+  const py::array va = as_array(vertices, "vertices"), ta = as_array(triangles, "triangles");
+  // Real numbers only: complex parts, booleans, strings and objects are refused, not cast.
+  const char vk = va.dtype().kind(), tk = ta.dtype().kind();
+  if (vk != 'f' && vk != 'i' && vk != 'u')
+    raise(Status(ErrorCode::invalid_argument, std::string("vertices must be real numbers (got dtype ") +
+                                                  py::str(va.dtype()).cast<std::string>() + ")"));
+  // An empty list has numpy's float dtype: let an empty mesh reach check_mesh's own error.
+  if (tk != 'i' && tk != 'u' && !(tk == 'f' && ta.size() == 0))
+    raise(Status(ErrorCode::invalid_argument, std::string("triangles must be integers (got dtype ") +
+                                                  py::str(ta.dtype()).cast<std::string>() + ")"));
   py::array_t<double, py::array::c_style | py::array::forcecast> v;
   py::array_t<std::int64_t, py::array::c_style | py::array::forcecast> t;
   try {
-    v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(vertices);
-    t = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(triangles);
+    v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(va);
+    t = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(ta);
   } catch (const py::error_already_set&) {
     raise(Status(ErrorCode::invalid_argument, "vertices and triangles must be numeric arrays"));
   }
@@ -94,10 +117,6 @@ Mesh mesh_from(const py::handle& vertices, const py::handle& triangles) {
   }
   if (v.ndim() != 2 || v.shape(1) != 3) raise(Status(ErrorCode::invalid_argument, "vertices must have shape (n, 3)"));
   if (t.ndim() != 2 || t.shape(1) != 3) raise(Status(ErrorCode::invalid_argument, "triangles must have shape (t, 3)"));
-  if (py::isinstance<py::array>(triangles)) {
-    const auto kind = py::reinterpret_borrow<py::array>(triangles).dtype().kind();
-    if (kind != 'i' && kind != 'u') raise(Status(ErrorCode::invalid_argument, "triangles must be an integer array"));
-  }
   Mesh m;
   m.vertices.resize(std::size_t(v.shape(0)));
   const double* pv = v.data();
@@ -153,21 +172,52 @@ py::dict run_dict(const RunInfo& r) {
 }
 
 // ---- The database. ----
+// One Python object may be shared by threads while Database is not thread-safe, so calls on
+// one object run one at a time: each takes the object's mutex, waiting for it with the GIL
+// released (the thread that holds the mutex may need the GIL to finish), and checks that the
+// database is open while holding both, before any work without the GIL. Python-side
+// conversions that may run user code (os.fspath, numpy's __array__) happen before the mutex
+// is taken, so nothing under it can call back into this object. close() takes the mutex too:
+// it waits for a running call, and a call after it raises InvalidArgumentError.
 class PyDatabase {
  public:
   explicit PyDatabase(std::unique_ptr<Database> db) : db_(std::move(db)) {}
 
-  Database& db() {
-    if (!db_) raise(Status(ErrorCode::invalid_argument, "the database is closed"));
-    return *db_;
+  // Holds the object's mutex for one call; `db` is the open database (raises if closed).
+  class Call {
+   public:
+    explicit Call(PyDatabase& self) : lock_(self.mu_, std::defer_lock) {
+      {
+        py::gil_scoped_release unlocked;
+        lock_.lock();
+      }
+      if (!self.db_) raise(Status(ErrorCode::invalid_argument, "the database is closed"));
+      db_ = self.db_.get();
+    }
+    Database& db() const { return *db_; }
+
+   private:
+    std::unique_lock<std::mutex> lock_;
+    Database* db_ = nullptr;
+  };
+
+  void close() {
+    std::unique_ptr<Database> closing;
+    {
+      py::gil_scoped_release unlocked;
+      std::lock_guard<std::mutex> lock(mu_);
+      closing = std::move(db_);
+      open_ = false;
+      closing.reset();  // SQLite's close, without the GIL
+    }
   }
-  void close() { db_.reset(); }
-  bool closed() const { return !db_; }
-  std::string path() { return db().path(); }
+  bool closed() const { return !open_; }
+  std::string path() { return Call(*this).db().path(); }
 
   py::list meshes() {
+    const Call call(*this);
     py::list out;
-    for (const MeshRow& m : take(db().meshes())) {
+    for (const MeshRow& m : take(call.db().meshes())) {
       py::dict d;
       d["id"] = m.id;
       d["name"] = m.name;
@@ -184,13 +234,15 @@ class PyDatabase {
   }
 
   py::tuple mesh(const std::string& name) {
-    StoredMesh m = take(db().mesh(name));
+    const Call call(*this);
+    StoredMesh m = take(call.db().mesh(name));
     py::tuple arrays = mesh_arrays(m.mesh);
     return py::make_tuple(arrays[0], arrays[1], frame_dict(m.frame));
   }
 
   py::dict regions(const std::string& name, std::int64_t parameter_set) {
-    StoredRegions r = take(db().regions(name, parameter_set));
+    const Call call(*this);
+    StoredRegions r = take(call.db().regions(name, parameter_set));
     py::dict d;
     d["region_ids"] = array(std::move(r.region_ids), {py::ssize_t(r.centres.size())});
     d["centres"] = vec3s(r.centres);
@@ -202,24 +254,26 @@ class PyDatabase {
   }
 
   py::array_t<float> descriptors(const std::string& name, std::optional<double> scale, std::int64_t parameter_set) {
+    const Call call(*this);
     StoredDescriptors d;
     if (scale) {
       // The scale's index in the parameter set, as the C++ API takes it.
-      StoredRegions r = take(db().regions(name, parameter_set));
+      StoredRegions r = take(call.db().regions(name, parameter_set));
       std::optional<std::size_t> idx;
       for (std::size_t i = 0; i < r.scales.size(); ++i)
         if (std::fabs(r.scales[i] - *scale) < 1e-9) idx = i;
       if (!idx) raise(Status(ErrorCode::invalid_argument, "scale " + std::to_string(*scale) + " is not a scale of the parameter set"));
-      d = take(db().descriptors(name, parameter_set, *idx));
+      d = take(call.db().descriptors(name, parameter_set, *idx));
     } else {
-      d = take(db().descriptors(name, parameter_set));
+      d = take(call.db().descriptors(name, parameter_set));
     }
     const py::ssize_t s = py::ssize_t(d.scale_indices.size()), p = py::ssize_t(d.points), n = py::ssize_t(d.dimension);
     return array(std::move(d.values), {s, p, n});
   }
 
   py::tuple scale_descriptors(double scale, std::int64_t parameter_set) {
-    ScaleDescriptors s = take(db().scale_descriptors(scale, parameter_set));
+    const Call call(*this);
+    ScaleDescriptors s = take(call.db().scale_descriptors(scale, parameter_set));
     const py::ssize_t rows = py::ssize_t(s.region_ids.size()), n = py::ssize_t(s.dimension);
     const py::ssize_t meshes = py::ssize_t(s.mesh_ids.size());
     return py::make_tuple(array(std::move(s.values), {rows, n}), array(std::move(s.mesh_ids), {meshes}),
@@ -241,7 +295,8 @@ class PyDatabase {
   py::array_t<double> region_scores(const std::string& name, double scale, const std::string& measure,
                                     const std::string& classification, bool allow_stale, const std::string& method,
                                     std::int64_t parameter_set) {
-    RegionScores r = take(db().region_scores(name, score_query(scale, measure, classification, method, allow_stale, parameter_set)));
+    const Call call(*this);
+    RegionScores r = take(call.db().region_scores(name, score_query(scale, measure, classification, method, allow_stale, parameter_set)));
     std::vector<double> v(r.scores.size());
     for (std::size_t i = 0; i < v.size(); ++i) v[i] = r.scores[i] ? *r.scores[i] : std::nan("");
     return array(std::move(v), {py::ssize_t(r.scores.size())});
@@ -249,14 +304,16 @@ class PyDatabase {
 
   py::dict run_of(const std::string& name, double scale, const std::string& measure, const std::string& classification,
                   bool allow_stale, const std::string& method, std::int64_t parameter_set) {
-    RegionScores r = take(db().region_scores(name, score_query(scale, measure, classification, method, allow_stale, parameter_set)));
+    const Call call(*this);
+    RegionScores r = take(call.db().region_scores(name, score_query(scale, measure, classification, method, allow_stale, parameter_set)));
     return run_dict(r.run);
   }
 
   py::tuple score_range(double scale, double lower, double upper, const std::string& measure,
                         const std::string& classification, bool allow_stale, const std::string& method,
                         std::int64_t parameter_set) {
-    ScoreRange r = take(db().score_range(score_query(scale, measure, classification, method, allow_stale, parameter_set),
+    const Call call(*this);
+    ScoreRange r = take(call.db().score_range(score_query(scale, measure, classification, method, allow_stale, parameter_set),
                                          lower, upper));
     return py::make_tuple(r.lo, r.hi);
   }
@@ -264,13 +321,15 @@ class PyDatabase {
   py::array_t<float> vertex_map(const std::string& name, double scale, const std::string& measure,
                                 const std::string& classification, bool allow_stale, const std::string& method,
                                 std::int64_t parameter_set) {
-    StoredVertexMap m = take(db().vertex_map(name, score_query(scale, measure, classification, method, allow_stale, parameter_set)));
+    const Call call(*this);
+    StoredVertexMap m = take(call.db().vertex_map(name, score_query(scale, measure, classification, method, allow_stale, parameter_set)));
     const py::ssize_t n = py::ssize_t(m.values.size());
     return array(std::move(m.values), {n});
   }
 
   py::list query(const std::string& sql) {
-    QueryResult r = take(db().query(sql));
+    const Call call(*this);
+    QueryResult r = take(call.db().query(sql));
     py::list rows;
     for (const auto& row : r.rows) {
       py::tuple t(row.size());
@@ -299,9 +358,10 @@ class PyDatabase {
     o.scales = scales;
     o.threads = threads;
     if (!projection.empty()) o.hsd.projection = std::make_shared<const Projection>(take(read_projection(projection)));
+    const Call call(*this);
     Result<IngestReport> r = [&] {
       py::gil_scoped_release unlocked;
-      return db().ingest(paths, o);
+      return call.db().ingest(paths, o);
     }();
     IngestReport rep = take(std::move(r));
     py::dict d;
@@ -319,6 +379,7 @@ class PyDatabase {
   }
   py::dict learn_projection(const std::string& out, const std::string& classification, std::size_t samples, double ridge,
                             std::size_t rank, std::uint64_t seed, unsigned threads) {
+    const Call call(*this);
     ProjectionLearning o;
     o.samples = samples;
     o.ridge = ridge;
@@ -327,7 +388,7 @@ class PyDatabase {
     o.threads = threads;
     Result<LearnedProjection> r = [&] {
       py::gil_scoped_release unlocked;
-      return db().learn_projection(classification, 0, o);
+      return call.db().learn_projection(classification, 0, o);
     }();
     LearnedProjection l = take(std::move(r));
     check(write_projection(l.projection, out));
@@ -340,7 +401,8 @@ class PyDatabase {
     return d;
   }
   py::dict projection_use(const std::string& classification, std::int64_t parameter_set) {
-    const ProjectionUse u = take(db().projection_use(classification, parameter_set));
+    const Call call(*this);
+    const ProjectionUse u = take(call.db().projection_use(classification, parameter_set));
     py::dict d;
     d["id"] = u.id.empty() ? py::object(py::none()) : py::object(py::str(u.id));
     d["provenance"] = u.provenance;
@@ -370,7 +432,8 @@ class PyDatabase {
     } else {
       raise(Status(ErrorCode::invalid_argument, "classify: give a dict of mesh name -> class name or a .cla path"));
     }
-    ClassifyReport r = take(db().classify(name, c));
+    const Call call(*this);
+    ClassifyReport r = take(call.db().classify(name, c));
     py::dict d;
     d["classes"] = r.classes;
     d["assigned"] = r.assigned;
@@ -381,13 +444,18 @@ class PyDatabase {
   }
 
   void relabel(const std::string& classification, const std::string& mesh, const std::string& cls, bool create) {
-    check(db().relabel(classification, mesh, cls, create));
+    const Call call(*this);
+    check(call.db().relabel(classification, mesh, cls, create));
   }
 
-  std::size_t remove(const std::vector<std::string>& names) { return take(db().remove(names)); }
+  std::size_t remove(const std::vector<std::string>& names) {
+    const Call call(*this);
+    return take(call.db().remove(names));
+  }
 
   py::dict recompute(const std::string& classification, bool approx, std::size_t neighbors, int checks, const std::string& measure,
                      bool store_vertex_maps, unsigned threads, std::int64_t parameter_set) {
+    const Call call(*this);
     RecomputeOptions o;
     o.classification = classification;
     o.approximate = approx;
@@ -399,7 +467,7 @@ class PyDatabase {
     o.parameter_set = parameter_set;
     Result<RecomputeReport> r = [&] {
       py::gil_scoped_release unlocked;
-      return db().recompute(o);
+      return call.db().recompute(o);
     }();
     RecomputeReport rep = take(std::move(r));
     py::dict d;
@@ -436,9 +504,10 @@ class PyDatabase {
     if (protocol != "paper") o.protocols.push_back(Protocol::strict);
     if (protocol != "strict") o.protocols.push_back(Protocol::paper);
     o.seeds = seeds;
+    const Call call(*this);
     Result<EvaluationReport> r = [&] {
       py::gil_scoped_release unlocked;
-      return db().evaluate(o);
+      return call.db().evaluate(o);
     }();
     EvaluationReport rep = take(std::move(r));
     py::list out;
@@ -467,19 +536,21 @@ class PyDatabase {
     q.top = top;
     q.classification = classification;
     q.allow_stale = allow_stale;
-    Result<RetrievalReport> r = Status(ErrorCode::internal, "unset");
+    std::optional<std::string> name;
+    std::optional<Mesh> mesh;
     if (py::isinstance<py::str>(what)) {
-      const std::string name = what.cast<std::string>();
-      py::gil_scoped_release unlocked;
-      r = db().retrieve(name, q);
+      name = what.cast<std::string>();
     } else if (py::isinstance<py::tuple>(what) && py::len(what) == 2) {
       const py::tuple t = what.cast<py::tuple>();
-      const Mesh m = mesh_from(t[0], t[1]);
-      py::gil_scoped_release unlocked;
-      r = db().retrieve(m, "query", q);
+      mesh = mesh_from(t[0], t[1]);
     } else {
       raise(Status(ErrorCode::invalid_argument, "retrieve: give a mesh name or (vertices, triangles)"));
     }
+    const Call call(*this);
+    Result<RetrievalReport> r = [&] {
+      py::gil_scoped_release unlocked;
+      return name ? call.db().retrieve(*name, q) : call.db().retrieve(*mesh, "query", q);
+    }();
     RetrievalReport rep = take(std::move(r));
     py::list out;
     for (const RetrievalResult& x : rep.results) out.append(py::make_tuple(x.mesh, x.class_name, x.cost));
@@ -487,7 +558,9 @@ class PyDatabase {
   }
 
  private:
-  std::unique_ptr<Database> db_;
+  std::mutex mu_;
+  std::unique_ptr<Database> db_;  // empty once closed (read and reset only under mu_)
+  std::atomic<bool> open_{true};
 };
 
 }  // namespace
@@ -522,7 +595,7 @@ PYBIND11_MODULE(_distinct, m) {
         OpenOptions o;
         o.create = create;
         o.read_only = read_only;
-        return PyDatabase(take(Database::open(path, o)));
+        return std::make_unique<PyDatabase>(take(Database::open(path, o)));
       },
       py::arg("path"), py::arg("create") = false, py::arg("read_only") = false,
       "Opens (create=True: creates) a distinct database.");

@@ -44,6 +44,8 @@ Result<ClassifyReport> Database::classify(const std::string& name, const Classif
   return guarded([&]() -> Result<ClassifyReport> {
     impl_->require_writable();
     if (name.empty()) return Status(ErrorCode::invalid_argument, "classification name is empty");
+    if (classification.classes.empty())
+      return Status(ErrorCode::invalid_argument, "classification " + name + " has no classes (nothing was changed)");
     ClassifyReport report;
     // Mesh names, and PSB-style aliases: model id 123 is mesh m123.
     std::map<std::string, std::int64_t> meshes;

@@ -120,9 +120,11 @@ int Database::schema_version() const { return impl_->schema_version; }
 
 Result<std::unique_ptr<Database>> Database::open(const std::string& path, const OpenOptions& options) {
   return guarded([&]() -> Result<std::unique_ptr<Database>> {
+    if (options.create && options.read_only)
+      return Status(ErrorCode::invalid_argument, path + ": create and read_only cannot both be set (a read-only open never writes)");
     std::error_code ec;
     const bool exists = std::filesystem::exists(path, ec);
-    if (!exists && (!options.create || options.read_only))
+    if (!exists && !options.create)
       return Status(ErrorCode::not_found, path + ": no such database (create it with `distinct init`)");
     if (exists && std::filesystem::is_directory(path, ec))
       return Status(ErrorCode::invalid_argument, path + ": is a directory");

@@ -208,11 +208,34 @@ FACES = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], dtype=np.int32)
     (TRI, FACES[:, :2], "triangles of shape (t, 2)"),
     (TRI, FACES.astype(np.float64) + 0.5, "float triangles"),
     (np.array([["a", "b", "c"]]), FACES, "string vertices"),
+    (TRI.astype(np.complex128), FACES, "complex vertices"),
+    (TRI.astype(bool), FACES, "bool vertices"),
+    (TRI.astype(str), FACES, "string array vertices"),
+    (TRI.tolist(), [[0.0, 2.0, 1.0], [0.0, 1.0, 3.0], [0.0, 3.0, 2.0], [1.0, 2.0, 3.5]], "float list triangles"),
+    (TRI, FACES.astype(bool), "bool triangles"),
     (TRI, np.array([[0, 0, 0]], dtype=np.int32), "zero area"),
 ])
 def test_bad_meshes_are_value_errors(vertices, triangles, why):
     with pytest.raises(ValueError):
         distinct.describe(vertices, triangles, points=4)
+
+
+def test_lists_of_numbers_are_meshes_too():
+    a = distinct.describe(TRI.tolist(), FACES.tolist(), points=4, scales=[1.0])
+    b = distinct.describe(TRI, FACES, points=4, scales=[1.0])
+    assert np.array_equal(a["descriptors"], b["descriptors"])
+
+
+def test_conflicting_open_and_empty_classification(demo, tmp_path):
+    with pytest.raises(distinct.InvalidArgumentError, match="create and read_only"):
+        distinct.open(str(tmp_path / "new.db"), create=True, read_only=True)
+    assert not (tmp_path / "new.db").exists()
+    copy = tmp_path / "copy.db"
+    shutil.copy(demo["path"], copy)
+    with distinct.open(str(copy)) as db:
+        with pytest.raises(distinct.InvalidArgumentError, match="no classes"):
+            db.classify("empty", {})
+        assert not db.query("SELECT 1 FROM classifications WHERE name = 'empty'")
 
 
 def test_describe_a_good_mesh_and_bad_options():
