@@ -63,13 +63,14 @@ add_subdirectory(engine)
 add_subdirectory(cli)
 
 # The Python module (python/, `import distinct`): built where pybind11 and a Python with its
-# development files are found (DISTINCT_PYTHON=AUTO), always (ON) or never (OFF); not in
-# sanitizer builds (the interpreter would need the sanitizer runtime preloaded). Debian's
-# interpreter by default: the python3 first on PATH may be another build without numpy.
+# development files are found (DISTINCT_PYTHON=AUTO), always (ON) or never (OFF). In sanitizer
+# builds its tests preload the sanitizer runtime into the (uninstrumented) interpreter
+# (tests/CMakeLists.txt). Debian's interpreter by default: the python3 first on PATH may be
+# another build without numpy.
 set(DISTINCT_PYTHON AUTO CACHE STRING "Build the Python module: AUTO (where pybind11 is found), ON or OFF")
 set_property(CACHE DISTINCT_PYTHON PROPERTY STRINGS AUTO ON OFF)
 set(DISTINCT_HAVE_PYTHON OFF)
-if(NOT DISTINCT_PYTHON STREQUAL "OFF" AND NOT DISTINCT_SANITIZE)
+if(NOT DISTINCT_PYTHON STREQUAL "OFF")
   if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
     set(Python_EXECUTABLE /usr/bin/python3)
   endif()

@@ -21,7 +21,6 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     bool approx = false, mmap = false, no_mmap = false, no_check = false;
     std::size_t neighbors = 0;
     int checks = 0;
-    std::string index;
   };
   auto a = std::make_shared<Args>();
   a->measure = measure_name(defaults.measure);
@@ -30,7 +29,6 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
   a->chunk = defaults.chunk_meshes;
   a->neighbors = defaults.neighbors;
   a->checks = defaults.checks;
-  a->index = defaults.ann.kind == AnnParams::Kind::kdtree ? "kdtree" : "kmeans";
   auto* cmd = app.add_subcommand("recompute", "Compute what is stale: distance profiles, distinctions (and, if asked, stored vertex maps)");
   cmd->add_option("db", a->db, "Database file")->required();
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
@@ -54,8 +52,6 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
       ->check(CLI::Range(std::size_t(1), std::size_t(1) << 16));
   cmd->add_option("--checks", a->checks, "--approx: FLANN leaves visited per query (more: better recall, slower)")
       ->capture_default_str()->check(CLI::Range(1, 1 << 24));
-  cmd->add_option("--index", a->index, "--approx: FLANN index, kmeans (hierarchical k-means) or kdtree")
-      ->capture_default_str()->check(CLI::IsMember({"kmeans", "kdtree"}));
   cmd->add_flag("--mmap", a->mmap,
                 "Read the database through mmap instead of read() (slower where page faults cost, as on the machines "
                 "measured: docs/measurements.md)");
@@ -85,7 +81,6 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     o.check_integrity = !a->no_check;
     o.neighbors = a->neighbors;
     o.checks = a->checks;
-    if (a->index == "kdtree") o.ann.kind = AnnParams::Kind::kdtree;
     o.runner = runner;
     Progress progress;
     o.progress = [&](const RecomputeProgress& p) { progress.update(p.done, p.total, p.stage); };

@@ -52,6 +52,7 @@ add_library(distinct SHARED
   distinction/approximate.cpp
   distinction/pair_cover.cpp
   ann/flann_index.cpp
+  ann/flann_stream.cpp
   sqlfn/sql_functions.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp
 )

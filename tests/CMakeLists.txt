@@ -19,7 +19,8 @@ add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descri
   hardening_test.cpp
   projection_test.cpp
   fault_test.cpp fault_vfs.cpp)
-target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY})
+target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY}
+  ${DISTINCT_LZ4_LIBRARY})
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 target_include_directories(distinct_tests SYSTEM PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR})
@@ -41,7 +42,7 @@ set_tests_properties(realdata PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
 add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
   -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
   -DLINK_FLAGS=$<$<BOOL:${DISTINCT_SANITIZE}>:-fsanitize=address,undefined>
-  -DPYTHON=$<$<BOOL:${DISTINCT_HAVE_PYTHON}>:${Python_EXECUTABLE}>
+  -DPYTHON=$<$<AND:$<BOOL:${DISTINCT_HAVE_PYTHON}>,$<NOT:$<BOOL:${DISTINCT_SANITIZE}>>>:${Python_EXECUTABLE}>
   -DCHECK_BINARIES=$<OR:$<CONFIG:Release>,$<CONFIG:MinSizeRel>>
   -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(install_consumer PROPERTIES FIXTURES_SETUP consumer_app
@@ -186,7 +187,7 @@ set_tests_properties(cli_recompute_approx_again PROPERTIES FIXTURES_REQUIRED dem
   PASS_REGULAR_EXPRESSION "approximate \\(32 neighbours, 128 checks\\): FLANN indexes 0 built")
 add_test(NAME cli_status_approx COMMAND ${cli} status ${scratch}/demo/demo.db)
 set_tests_properties(cli_status_approx PROPERTIES FIXTURES_REQUIRED demoapprox DEPENDS cli_recompute_approx_again
-  PASS_REGULAR_EXPRESSION "distinction \\(dcg, approx checks=128 kmeans branching=64 iterations=5, 32 neighbours\\).*: fresh")
+  PASS_REGULAR_EXPRESSION "distinction \\(dcg, approx checks=128 kmeans branching=64 iterations=5 centres=kmeans\\+\\+, 32 neighbours\\).*: fresh")
 
 # Retrieval on the demo database (exact distinction from `distinct demo`): the table, the
 # files it writes, queries by name and by file, and bad input.
@@ -432,12 +433,14 @@ if(TARGET distinct_mpi)
   set_tests_properties(mpi_setup PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP mpidb TIMEOUT 600)
   add_test(NAME mpi_identical COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh identical ${mpi_args})
   add_test(NAME mpi_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh kill ${mpi_args})
+  add_test(NAME approx_reproducible COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh approx ${mpi_args})
   # Not at once: each runs 2 ranks on this machine's 2 cores. OpenMPI's own allocations are
   # not ours to free: no leak report for it under the sanitizers.
   # The README's MPI benchmark, on the same small database.
   add_test(NAME bench_mpi_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_mpi.sh ${PROJECT_BINARY_DIR}
     ${mpi_work}/base.db demo 2)
-  set_tests_properties(mpi_identical mpi_kill bench_mpi_smoke PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi
+  set_tests_properties(approx_reproducible PROPERTIES PASS_REGULAR_EXPRESSION "approx1 and approx_ranks: the same scores")
+  set_tests_properties(mpi_identical mpi_kill approx_reproducible bench_mpi_smoke PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi
     TIMEOUT 900 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0;MPIEXEC=${MPIEXEC_EXECUTABLE}")
   set_tests_properties(bench_mpi_smoke PROPERTIES PASS_REGULAR_EXPRESSION "2 ranks.*identical to the single process")
   # The README's crossover benchmark (exact against --approx by size), on the same database.
@@ -450,19 +453,27 @@ endif()
 # The Python module (tests/python, pytest from Debian's python3-pytest): values equal the C++
 # read API's, SQL's and the CLI's; every bad input is an exception.
 if(DISTINCT_HAVE_PYTHON)
+  # Under the sanitizers the interpreter is not instrumented: ASan's runtime is preloaded so
+  # that the module can load, and leaks are not reported (the interpreter's own are not ours).
+  set(python_sanitizer_env "")
+  if(DISTINCT_SANITIZE)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE asan_runtime
+      OUTPUT_STRIP_TRAILING_WHITESPACE)
+    set(python_sanitizer_env "LD_PRELOAD=${asan_runtime};ASAN_OPTIONS=detect_leaks=0")
+  endif()
   add_test(NAME python_tests COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(python_tests PROPERTIES
-    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DISTINCT_CLI=$<TARGET_FILE:distinct_cli>"
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DISTINCT_CLI=$<TARGET_FILE:distinct_cli>;${python_sanitizer_env}"
     PASS_REGULAR_EXPRESSION "[0-9]+ passed" FAIL_REGULAR_EXPRESSION "[0-9]+ (failed|error)")
   # The README's example on the demo database: each class's best region, a coloured PLY that
   # the library reads back.
   add_test(NAME python_example COMMAND sh -c "'${Python_EXECUTABLE}' '${PROJECT_SOURCE_DIR}/examples/distinctive_regions.py' '${scratch}/demo/demo.db' mug_03 '${scratch}/mug_03_distinction.ply' && '$<TARGET_FILE:distinct_cli>' describe '${scratch}/mug_03_distinction.ply' -n 1 -s 1 -f json | head -c 20")
-  set_tests_properties(python_example PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+  set_tests_properties(python_example PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;${python_sanitizer_env}"
     PASS_REGULAR_EXPRESSION "chair +chair_[0-9]+ +region +[0-9]+ +distinction [01][.][0-9]+.*mug +mug_.*wrote .*mug_03_distinction.ply.*\\{\"mesh\"")
   # The README's Python benchmark, on the demo database.
   add_test(NAME bench_python_smoke COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_python.py ${PROJECT_BINARY_DIR}
     ${scratch}/demo/demo.db 1)
-  set_tests_properties(bench_python_smoke PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+  set_tests_properties(bench_python_smoke PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;${python_sanitizer_env}"
     PASS_REGULAR_EXPRESSION "0.25 +1536 .*x\n.*region_scores +[0-9.]+ ms per call from Python.*vertex_map")
 endif()
 

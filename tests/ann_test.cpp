@@ -19,6 +19,7 @@
 #include "distinct/ann.h"
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "flann_framing.h"
 #include "scratch_dir.h"
 #include "util/random.h"
 
@@ -122,9 +123,17 @@ TEST_CASE("FLANN index: recall, removal, additions, and a save/load round trip")
   CHECK(a == b);
   CHECK(da == db);
 
-  // Adding to a loaded index (FLANN 1.9.2's own addPoints crashes there for k-means), for
-  // both index kinds: added points are found, removed added ones are not.
-  for (AnnParams p : {kmeans(), AnnParams{AnnParams::Kind::kdtree, 8, 5, 4}}) {
+  // A kd-tree is built and searched, but never read back (its build is not reproducible and
+  // its stream is not checked).
+  {
+    const AnnParams kd{AnnParams::Kind::kdtree, 8, 5, 4};
+    const std::vector<float> few = clustered(48, 6);
+    AnnIndex built = AnnIndex::build(few, kDim, kd).value();
+    CHECK(AnnIndex::load(built.save().value(), few, kDim, kd, 48).status().code() == ErrorCode::not_supported);
+  }
+  // Adding to a loaded index (FLANN 1.9.2's own addPoints crashes there for k-means): added
+  // points are found, removed added ones are not.
+  for (AnnParams p : {kmeans()}) {
     const std::vector<float> few = clustered(48, 6);
     AnnIndex built = AnnIndex::build(few, kDim, p).value();
     AnnIndex again = AnnIndex::load(built.save().value(), few, kDim, p, 48).value();
@@ -203,6 +212,59 @@ TEST_CASE("removing points changes only the lists that held them, and a merged l
   one[0] = 1500 + 1;
   CHECK(index.merge(q0, k, 1500, one).code() == ErrorCode::invalid_argument);
   CHECK(index.merge(q0, k, 1500, std::span<std::size_t>(one).first(3)).code() == ErrorCode::invalid_argument);
+}
+
+TEST_CASE("a k-means build is reproducible: the same points give the same bytes") {
+  const std::vector<float> data = clustered(3000, 11);
+  const std::vector<std::uint8_t> a = AnnIndex::build(data, kDim, kmeans()).value().save().value();
+  const std::vector<std::uint8_t> b = AnnIndex::build(data, kDim, kmeans()).value().save().value();
+  CHECK(a.size() > 1000);
+  CHECK(a == b);
+}
+
+TEST_CASE("a damaged index stream with a sound LZ4 framing is an error, never a crash") {
+  // A small tree (branching 4 over 64 points: several levels) in one block; each 4-byte word
+  // of what FLANN reads is overwritten in turn with values that break counts and point
+  // numbers, the stream compressed again (so only the checks after LZ4 can refuse it).
+  const std::size_t n = 64;
+  const std::vector<float> data = clustered(n, 21);
+  AnnParams p = kmeans();
+  p.branching = 4;
+  const std::vector<std::uint8_t> good = AnnIndex::build(data, kDim, p).value().save().value();
+  const auto parts = test::split_flann(good);
+  REQUIRE(parts.has_value());
+  REQUIRE(test::join_flann(*parts).size() > 0);
+  REQUIRE(AnnIndex::load(test::join_flann(*parts), data, kDim, p, n).ok());
+  const std::uint32_t values[] = {0xFFFFFFFFu, 0x7FFFFFFFu, std::uint32_t(n), 0u, 5u};
+  std::map<std::string, int> why;
+  int loaded = 0;
+  for (std::size_t at = 0; at + 4 <= parts->body.size(); at += 4) {
+    for (std::uint32_t v : values) {
+      test::FlannParts bad = *parts;
+      std::memcpy(bad.body.data() + at, &v, 4);
+      Result<AnnIndex> r = AnnIndex::load(test::join_flann(bad), data, kDim, p, n);
+      if (!r.ok()) {
+        CHECK(r.status().code() == ErrorCode::corruption);
+        ++why[r.status().message()];
+        continue;
+      }
+      ++loaded;  // what loads (a pivot's or radius's value changed) searches without fault
+      std::vector<std::size_t> ids(4);
+      std::vector<float> d(4);
+      CHECK(r->knn(std::span<const float>(data).first(kDim), 4, 64, ids, d).ok());
+      for (std::size_t id : ids) CHECK((id < n || id == SIZE_MAX));
+    }
+  }
+  for (const auto& [m, count] : why) MESSAGE(count << " x " << m);
+  MESSAGE(loaded << " damaged streams loaded and searched");
+  CHECK(why.size() >= 5);  // the checks on sizes, flags, children, leaves and the end all fire
+  CHECK(loaded > 0);
+  // Truncated bodies too.
+  for (std::size_t cut : {std::size_t(1), std::size_t(8), parts->body.size() / 2}) {
+    test::FlannParts bad = *parts;
+    bad.body.resize(bad.body.size() - cut);
+    CHECK(AnnIndex::load(test::join_flann(bad), data, kDim, p, n).status().code() == ErrorCode::corruption);
+  }
 }
 
 TEST_CASE("a damaged or mismatched index stream is refused before FLANN reads it") {

@@ -1,8 +1,11 @@
 // FLANN-backed approximate nearest neighbours (Muja & Lowe, TPAMI 2014; FLANN 1.9.2 as
 // Debian ships it, quirks in ../shared/reference/libraries.md): hierarchical k-means or
 // randomized kd-trees over owned vectors; lazy removal; saving to and loading from memory
-// with the stream checked before FLANN sees it, since FLANN terminates the process on a
-// malformed stream (a destructor throws during unwinding).
+// with the whole stream checked before FLANN sees it (flann_stream.cpp), since FLANN
+// terminates the process on a malformed stream (a destructor throws during unwinding) and
+// trusts the point numbers it holds. k-means builds are reproducible: k-means++ centres from
+// FLANN's rand() seeded before each build, one build at a time (FLANN's random centres come
+// from std::random_device, flann/util/random.h UniqueRandom, which no seed reaches).
 #include <flann/flann.hpp>
 
 #include <algorithm>
@@ -10,7 +13,9 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <mutex>
 
+#include "ann/flann_stream.h"
 #include "distinct/ann.h"
 #include "util/blas.h"
 #include "util/failure.h"
@@ -23,7 +28,7 @@ using Base = flann::NNIndex<Distance>;
 
 std::string AnnParams::describe() const {
   if (kind == Kind::kdtree) return "kdtree trees=" + std::to_string(trees);
-  return "kmeans branching=" + std::to_string(branching) + " iterations=" + std::to_string(iterations);
+  return "kmeans branching=" + std::to_string(branching) + " iterations=" + std::to_string(iterations) + " centres=kmeans++";
 }
 
 struct AnnIndex::Impl {
@@ -43,7 +48,7 @@ namespace {
 
 flann::IndexParams flann_params(const AnnParams& p) {
   if (p.kind == AnnParams::Kind::kdtree) return flann::KDTreeIndexParams(p.trees);
-  return flann::KMeansIndexParams(p.branching, p.iterations, flann::FLANN_CENTERS_RANDOM);
+  return flann::KMeansIndexParams(p.branching, p.iterations, flann::FLANN_CENTERS_KMEANSPP);
 }
 
 flann::flann_algorithm_t flann_kind(const AnnParams& p) {
@@ -83,8 +88,11 @@ Result<AnnIndex> AnnIndex::build(std::span<const float> rows, std::size_t dimens
     a.impl_->base_n = n;
     a.impl_->base_removed.assign(n, 0);
     flann::Matrix<float> data(a.impl_->base.data(), n, dimension);
-    // k-means picks its initial centres with FLANN's own generator: seed it, so that the
-    // same descriptors give the same index.
+    // k-means++ picks its centres with FLANN's generator, the process's rand(): seed it and
+    // build one index at a time, so that the same descriptors give the same index. (A
+    // kd-tree's build also shuffles with std::random_device: it is not reproducible.)
+    static std::mutex one_build;
+    const std::lock_guard<std::mutex> lock(one_build);
     flann::seed_random(20071);
     a.impl_->index = make_index(data, params);
     try {
@@ -121,6 +129,10 @@ Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector
   if (h.cols != dimension) return Status(ErrorCode::corruption, "index: of dimension " + std::to_string(h.cols));
   if (h.compression != 1 || h.first_block_size == 0 || h.first_block_size > saved.size())
     return Status(ErrorCode::corruption, "index: truncated or not compressed as FLANN writes it");
+  // Only a k-means stream can be checked whole (a kd-tree's node layout is not walked here).
+  if (params.kind != AnnParams::Kind::kmeans)
+    return Status(ErrorCode::not_supported, "index: only k-means indexes are read back (" + params.describe() + ")");
+  if (Status s = detail::check_kmeans_stream(saved, n, dimension); !s.ok()) return s;
   return detail::guarded([&]() -> Result<AnnIndex> {
     AnnIndex a;
     a.impl_->dim = dimension;
@@ -137,7 +149,7 @@ Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector
     if (f == nullptr) return Status(ErrorCode::io_error, "index: cannot read it from memory");
     try {
       a.impl_->index->loadIndex(f);
-    } catch (const flann::FLANNException& e) {
+    } catch (const std::exception& e) {  // FLANNException, or bad_alloc
       std::fclose(f);
       return Status(ErrorCode::corruption, std::string("index: FLANN could not read it: ") + e.what());
     }

@@ -989,6 +989,10 @@ class Recompute {
 Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
   return detail::guarded([&]() -> Result<RecomputeReport> {
     impl_->require_writable();
+    if (options.approximate && options.ann.kind != AnnParams::Kind::kmeans)
+      return Status(ErrorCode::invalid_argument,
+                    "approximate distinction keeps a k-means index (" + options.ann.describe() +
+                        " is not reproducible and is not read back)");
     detail::Connection& db = *impl_->db;
     // Recompute reads the whole profile table (and all descriptors) per scale.
     const detail::ScopedMmap mapped(db, options.memory_map);

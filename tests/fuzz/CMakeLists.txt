@@ -1,7 +1,7 @@
 # Fuzz targets (tests/fuzz/README.md). With DISTINCT_FUZZ=ON (clang) each is a libFuzzer
 # program fuzz_NAME; otherwise each is built with replay_main.cpp as replay_NAME, and ctest
 # replays the saved corpus and crash inputs through it (under the sanitizers in CI's ASan build).
-set(fuzz_targets mesh_off mesh_ply mesh_obj mesh_any cla class_list database store_blobs sql_functions)
+set(fuzz_targets mesh_off mesh_ply mesh_obj mesh_any cla class_list database store_blobs sql_functions ann_index)
 set(fuzz_source_mesh_off fuzz_mesh.cpp)
 set(fuzz_defs_mesh_off DISTINCT_FUZZ_FORMAT=off)
 set(fuzz_source_mesh_ply fuzz_mesh.cpp)
@@ -20,6 +20,8 @@ set(fuzz_source_store_blobs fuzz_store_blobs.cpp)
 set(fuzz_defs_store_blobs "")
 set(fuzz_source_sql_functions fuzz_sql_functions.cpp)
 set(fuzz_defs_sql_functions "")
+set(fuzz_source_ann_index fuzz_ann_index.cpp)
+set(fuzz_defs_ann_index "")
 
 foreach(name ${fuzz_targets})
   if(DISTINCT_FUZZ)
@@ -31,7 +33,8 @@ foreach(name ${fuzz_targets})
     add_executable(${exe} ${fuzz_source_${name}} replay_main.cpp)
   endif()
   target_compile_definitions(${exe} PRIVATE ${fuzz_defs_${name}})
-  target_link_libraries(${exe} PRIVATE distinct SQLite::SQLite3)
+  target_link_libraries(${exe} PRIVATE distinct SQLite::SQLite3 ${DISTINCT_LZ4_LIBRARY})
+  target_include_directories(${exe} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
   distinct_target_flags(${exe})
   if(NOT DISTINCT_FUZZ)
     set(inputs ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})

@@ -13,7 +13,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 work=${3:-$(mktemp -d)}
 mkdir -p "$work/tmp"
 status=0
-for t in ${TARGETS:-mesh_off mesh_ply mesh_obj mesh_any cla class_list database store_blobs sql_functions}; do
+for t in ${TARGETS:-mesh_off mesh_ply mesh_obj mesh_any cla class_list database store_blobs sql_functions ann_index}; do
   exe=$build/tests/fuzz/fuzz_$t
   [ -x "$exe" ] || { echo "$t: $exe not built"; status=1; continue; }
   mkdir -p "$work/$t" "$work/crashes/$t"

@@ -3,9 +3,12 @@
 #   mpi_test.sh setup     DISTINCT DISTINCT_MPI MPIEXEC WORK MESHES CLASSES
 #   mpi_test.sh identical DISTINCT DISTINCT_MPI MPIEXEC WORK
 #   mpi_test.sh kill      DISTINCT DISTINCT_MPI MPIEXEC WORK
+#   mpi_test.sh approx    DISTINCT DISTINCT_MPI MPIEXEC WORK
 # setup: a 24-mesh database (4 per demo class, 64 points) without profiles or runs.
 # identical: a 2-rank recompute equals the single-process one bit for bit (profile bytes,
 #   scores, vertex maps), from scratch and after an added mesh, a removed one and a relabel.
+# approx: `recompute --approx` is reproducible (issue 38 item 4): two runs on copies of one
+#   store, and a 2-rank run, give the same scores and the same index bytes.
 # kill: a 2-rank run killed (first one rank, then the whole mpirun) keeps what it committed
 #   and opens sound; resumed with 2 ranks and with 1 process it completes to the very result
 #   of an uninterrupted single-process recompute.
@@ -52,6 +55,22 @@ setup)
   "$distinct" init "$base" >/dev/null
   "$distinct" ingest "$base" "$work/meshes" -n 64 >/dev/null
   "$distinct" classify "$base" --list "$work/classes.txt" --name demo
+  ;;
+approx)
+  for db in approx1 approx2 approx_ranks; do cp "$base" "$work/$db.db"; done
+  "$distinct" recompute "$work/approx1.db" --approx --neighbors 32 --checks 128 >/dev/null
+  "$distinct" recompute "$work/approx2.db" --approx --neighbors 32 --checks 128 >/dev/null
+  "${mpi[@]}" "$distinct_mpi" recompute "$work/approx_ranks.db" --approx --neighbors 32 --checks 128 --threads 1 >/dev/null
+  for other in approx2 approx_ranks; do
+    same "$work/approx1.db" "$work/$other.db"
+    d=$(sqlite3 "$work/approx1.db" "attach '$work/$other.db' as o;
+      select count(*) from ann_indexes;
+      select count(*) from ann_indexes x join o.ann_indexes y using (parameter_set_id, scale_index)
+        where x.index_data = y.index_data and x.index_sha256 = y.index_sha256 and x.slots = y.slots;" | tr '\n' ' ')
+    set -- $d
+    [ "$1" -gt 0 ] && [ "$1" = "$2" ] || fail "approx1 and $other: of $1 indexes, $2 have the same bytes"
+    echo "approx1 and $other: the same scores and $2 of $1 index blobs byte for byte"
+  done
   ;;
 identical)
   cp "$base" "$work/serial.db" && cp "$base" "$work/ranks.db"

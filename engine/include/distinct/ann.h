@@ -31,8 +31,8 @@ struct AnnParams {
   int branching = 64;   // kmeans: children per node
   int iterations = 5;   // kmeans: Lloyd iterations per node
   int trees = 8;        // kdtree: randomized trees
-  // Canonical text of the build parameters ('kmeans branching=64 iterations=5'): an index
-  // built with other parameters is rebuilt.
+  // Canonical text of the build parameters ('kmeans branching=64 iterations=5
+  // centres=kmeans++'): an index built with other parameters is rebuilt.
   std::string describe() const;
 };
 
@@ -51,11 +51,14 @@ class AnnIndex {
   // order; its first `base_points` rows are the tree's, removed ones included with the
   // vectors they were built with (a search still visits them); removed points beside the
   // tree may hold any values. Removals are the caller's to keep: save() does not hold them,
-  // so call remove() again after loading. The saved header is checked first (FLANN terminates the
-  // process on a malformed stream): FLANN signature and version, float data, the index kind
-  // of `params`, point count = base_points, dimension, a first block within the bytes. The
-  // rest of the stream is trusted: callers keep a checksum of it (the store does).
-  // Errors: corruption when a check fails, invalid_argument on a bad dataset size.
+  // so call remove() again after loading. The whole stream is checked before FLANN reads it
+  // (FLANN terminates the process on a malformed stream and trusts the point numbers in it):
+  // FLANN signature and version, float data, point count = base_points, dimension, every LZ4
+  // block, and the tree (each point in exactly one leaf, `branching` children per inner node),
+  // so a damaged stream is an error even when its checksum matches. Only k-means indexes are
+  // read back (a kd-tree's build is not reproducible and its stream is not walked).
+  // Errors: corruption when a check fails, not_supported for a kd-tree, invalid_argument on a
+  // bad dataset size.
   static Result<AnnIndex> load(std::span<const std::uint8_t> saved, std::vector<float> dataset, std::size_t dimension,
                                const AnnParams& params, std::size_t base_points);
 
