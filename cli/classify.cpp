@@ -73,7 +73,7 @@ void add_classify(CLI::App& app, int& exit_code) {
   cmd->callback([a, &exit_code] { exit_code = run_classify(*a); });
 
   struct RelabelArgs {
-    std::string db, mesh, cls, classification = "default";
+    std::string db, mesh, cls, classification;
     bool create = false;
   };
   auto r = std::make_shared<RelabelArgs>();
@@ -81,7 +81,8 @@ void add_classify(CLI::App& app, int& exit_code) {
   rel->add_option("db", r->db, "Database file")->required();
   rel->add_option("mesh", r->mesh, "Mesh name")->required();
   rel->add_option("class", r->cls, "Class name (created at the root if new)")->required();
-  rel->add_option("--classification", r->classification, "Classification")->capture_default_str();
+  rel->add_option("--classification", r->classification,
+                  "Classification (default: the only one; with --create in a database without any: 'default')");
   rel->add_flag("--create", r->create, "Create the classification if it does not exist (else: an error)");
   rel->callback([r, &exit_code] {
     auto db = open_or_report(r->db, "relabel");
@@ -95,7 +96,8 @@ void add_classify(CLI::App& app, int& exit_code) {
       exit_code = 1;
       return;
     }
-    std::cout << r->mesh << " is now in class " << r->cls << " of " << r->classification << "\n";
+    std::cout << r->mesh << " is now in class " << r->cls << (r->classification.empty() ? "" : " of " + r->classification)
+              << "\n";
   });
 }
 

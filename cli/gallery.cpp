@@ -1,8 +1,8 @@
 // `distinct gallery DB --out DIR`: a static HTML page (no server, no network) with, per class,
 // each mesh's render and icon (paper Figs. 1, 4-9, Sec. 6.2) and its mean distinction, plus
 // the precision-recall plot of `distinct eval --out` if given. The page checks on load that
-// every image decoded and says so in an element with id "gallery-status" (what the
-// headless-browser test reads).
+// every image decoded and records it in the body's data-gallery-status attribute (what the
+// headless-browser test reads; out of sight), telling the reader only of images that failed.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -52,9 +52,22 @@ std::string url_encode(const std::string& s) {
 }  // namespace
 
 std::string file_stem(const std::string& name) {
+  constexpr std::size_t kPlain = 80;  // a plain name longer than this is shortened, and hashed
+  bool plain = !name.empty() && name.size() <= kPlain;
   std::string o;
-  for (char c : name) o += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' ? c : '_';
-  return o;
+  for (char c : name) {
+    const bool safe = std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_';
+    plain = plain && safe;
+    if (o.size() < 40) o += safe ? c : '_';
+  }
+  if (plain) return o;
+  // FNV-1a 64 of the whole name after a '.', which no plain stem holds: two names never share
+  // a stem (but by a 64-bit hash collision), whatever their characters.
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (unsigned char c : name) h = (h ^ c) * 0x100000001b3ull;
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return o + "." + hex;
 }
 
 namespace {
@@ -120,11 +133,11 @@ int write_gallery(Database& db, const GalleryOptions& o) {
           ".m img{display:inline-block;vertical-align:top;border:1px solid #ddd;margin:0 2px 2px 0}"
           ".bar{display:inline-block;height:0.7em;background:#b40426}"
           ".cbar{display:inline-block;width:16em;height:1em;vertical-align:middle;border:1px solid #555;background:"
-       << css_gradient() << "}#gallery-status{font-weight:bold}</style></head>\n<body>\n<h1>Distinction of " << html(o.label)
+       << css_gradient() << "}#gallery-missing{font-weight:bold;color:#a00}</style></head>\n<body>\n<h1>Distinction of " << html(o.label)
        << "</h1>\n<p>Classification " << html(cf) << ", " << members->meshes.size() << " meshes in " << class_sizes.size()
        << " classes. Each mesh coloured by its distinction at scale " << o.scale
        << " (Moreland's cool-to-warm map), with its icon, the view onto its most distinctive region; click a picture "
-          "for it at full size. <span id=\"gallery-status\">checking images...</span></p>\n<p>Colours: ";
+          "for it at full size.</p>\n<p id=\"gallery-missing\" hidden></p>\n<p>Colours: ";
   if (o.range == "mesh") {
     page << "<span class=\"cbar\"></span> each mesh from its own lowest (blue) to highest (red) value.";
   } else {
@@ -226,8 +239,12 @@ int write_gallery(Database& db, const GalleryOptions& o) {
           "  var left = srcs.length, bad = [];\n"
           "  function done() {\n"
           "    if (--left > 0) return;\n"
-          "    document.getElementById('gallery-status').textContent = bad.length ? 'gallery-status: missing ' + bad.join(' ')\n"
-          "        : 'gallery-status: ok ' + srcs.length + ' images';\n"
+          "    document.body.setAttribute('data-gallery-status', bad.length ? 'missing ' + bad.join(' ') : 'ok ' + srcs.length + ' images');\n"
+          "    if (bad.length) {\n"
+          "      var note = document.getElementById('gallery-missing');\n"
+          "      note.textContent = bad.length + ' image(s) could not be loaded: ' + bad.join(', ');\n"
+          "      note.hidden = false;\n"
+          "    }\n"
           "  }\n"
           "  srcs.forEach(function (src) {\n"
           "    var im = new Image();\n"

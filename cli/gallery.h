@@ -18,8 +18,11 @@ struct GalleryOptions {
   double scale = 0.25;         // the renders' scale
 };
 
-// A file name for a mesh name (names may hold any character): what the gallery's images and
-// the viewer's data files are called.
+// A file name stem for a mesh or class name (names may hold any character): what the
+// gallery's images, the icons and the viewer's data files are called. Unique by construction:
+// a name of at most 80 letters, digits, '-' and '_' is its own stem; any other is its first 40
+// characters made safe, a '.', and a 64-bit hash of the whole name (so `a<b`, `a>b` and `a_b`
+// get three stems).
 std::string file_stem(const std::string& name);
 
 // Writes the gallery; prints what it wrote (or why not) and returns the exit code (0 or 1).

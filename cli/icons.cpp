@@ -11,6 +11,7 @@
 #include "commands.h"
 #include "output.h"
 #include "distinct/render.h"
+#include "gallery.h"
 #include "icon.h"
 
 namespace distinct::cli {
@@ -196,7 +197,7 @@ void add_icons(CLI::App& app, int& exit_code) {
       const auto& [mesh, cls] = members->meshes[std::size_t(i)];
       progress.update(std::size_t(i), std::size_t(n), mesh);
       Result<IconInfo> icon = make_icon(*db, mesh, cell, cf, colours);
-      Status s = icon.ok() ? write_png((std::filesystem::path(b->out) / (mesh + ".png")).string(), icon->image) : icon.status();
+      Status s = icon.ok() ? write_png((std::filesystem::path(b->out) / (file_stem(mesh) + ".png")).string(), icon->image) : icon.status();
       if (!s.ok()) {
         std::cerr << "\ndistinct icons: " << s.message() << "\n";
         ++failed;

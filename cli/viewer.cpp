@@ -211,7 +211,6 @@ Result<ViewerSummary> write_viewer(Database& db, const ClassifiedMeshes& members
   }
   index << "],\"meshes\":[";
   bool first = true;
-  std::map<std::string, int> stems;  // distinct file names for names that map to the same stem
   for (const auto& [mesh, cls] : members.meshes) {
     progress.update(summary.meshes + summary.failed, members.meshes.size(), "viewer: " + mesh);
     auto fail_mesh = [&](const Status& s) {
@@ -292,9 +291,7 @@ Result<ViewerSummary> write_viewer(Database& db, const ClassifiedMeshes& members
       js << "]";
     }
     js << "],\"data\":\"" << base64(bin) << "\"});\n";
-    const std::string stem = file_stem(mesh);
-    const int seen = stems[stem]++;
-    const std::string file = stem + (seen ? "_" + std::to_string(seen) : "") + ".js";
+    const std::string file = file_stem(mesh) + ".js";
     const std::string text = js.str();
     if (Status s = write_file(root / "data" / file, text); !s.ok()) return s;
     summary.bytes += double(text.size());

@@ -291,6 +291,10 @@ set_tests_properties(gallery_in_browser_missing PROPERTIES FIXTURES_REQUIRED gal
 # no console error, the mesh on the canvas, another scale other colours, a click a region.
 find_program(browser_python NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(browser_python)
+# Names that one file-name stem would join (a<b, a>b, a_b, ...): a file per mesh everywhere.
+  add_test(NAME gallery_colliding_names COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/gallery_names.py ${cli}
+    ${scratch}/gallery_names)
+  set_tests_properties(gallery_colliding_names PROPERTIES PASS_REGULAR_EXPRESSION "gallery names: ok")
   add_test(NAME viewer_in_browser COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_check.py ${scratch}/gallery mug_03
     --max-seconds 20)
   set_tests_properties(viewer_in_browser PROPERTIES FIXTURES_REQUIRED gallery PASS_REGULAR_EXPRESSION "viewer check: ok"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Opens a `distinct gallery` page in headless Chromium and prints what the page reports about
 # its images ("gallery-status: ok N images" or "gallery-status: missing ..."): the page checks
-# on load that every <img> decoded. With --remove-one, a copy of the gallery loses one image
+# on load that every <img> decoded and records it in the body's data-gallery-status attribute,
+# out of a reader's sight (the check fails if the words "gallery-status" show on the page). With --remove-one, a copy of the gallery loses one image
 # first (the test that the check can fail).
 #   gallery_check.sh GALLERY_DIR [--remove-one]
 set -euo pipefail
@@ -19,4 +20,10 @@ if [ "${2:-}" = "--remove-one" ]; then
   dir=$work/gallery
 fi
 "$browser" --headless --no-sandbox --disable-gpu --user-data-dir="$work/profile" --virtual-time-budget=30000 \
-  --dump-dom "file://$(realpath "$dir")/index.html" 2>/dev/null | grep -o 'id="gallery-status">[^<]*' | sed 's/.*>//'
+  --dump-dom "file://$(realpath "$dir")/index.html" 2>/dev/null >"$work/dom.html"
+if perl -0pe 's/<script.*?<\/script>//gs; s/<[^>]*>//g' "$work/dom.html" | grep -q 'gallery-status'; then
+  echo "gallery_check: the page shows its test hook to readers"
+  exit 1
+fi
+grep -o 'data-gallery-status="[^"]*"' "$work/dom.html" | sed 's/data-gallery-status="\(.*\)"/gallery-status: \1/'
+grep -o '<p id="gallery-missing">[^<]*' "$work/dom.html" | sed 's/.*>/shown to the reader: /' || true

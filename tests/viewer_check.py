@@ -159,7 +159,10 @@ CANVAS_STATS = r'''(function () {
 })()'''
 
 # Robust to the moment after a navigation when the old document, or none, is current.
-STATUS = "(function () { var e = document.getElementById('viewer-status'); return e ? e.textContent : ''; })()"
+STATUS = ("(function () { var e = document.getElementById('viewer-status');"
+          " return e ? 'viewer-status: ' + (e.getAttribute('data-status') || '') : ''; })()")
+# What a reader sees of the page: the test hook's words must not be in it.
+VISIBLE = "document.body.innerText"
 
 
 def file_url(path):
@@ -218,6 +221,8 @@ def main():
             failures.append('the viewer did not open %s: %s' % (mesh, status))
         elif median > max_seconds:
             failures.append('the viewer took %.2f s (median of 3) to show %s (limit %.1f s)' % (median, mesh, max_seconds))
+        if 'viewer-status' in (browser.evaluate(VISIBLE) or ''):
+            failures.append('the page shows its test hook to readers')
         browser.pump(0.5)
 
         # 2. Pixels of the mesh on the canvas.

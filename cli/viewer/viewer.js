@@ -11,7 +11,13 @@
   var status = document.getElementById('viewer-status');
   var info = document.getElementById('info');
   var state = { index: null, mesh: null, scale: 0, region: -1, object: null, balls: [], pending: null };
-  function setStatus(text) { status.textContent = 'viewer-status: ' + text; }
+  // The state a test reads, in an attribute out of sight; a reader sees only an error.
+  function setStatus(text) {
+    status.setAttribute('data-status', text);
+    var error = text.indexOf('error') === 0;
+    status.textContent = error ? 'Error: ' + text.slice(6) : '';
+    status.hidden = !error;
+  }
   window.addEventListener('error', function (e) { setStatus('error ' + (e.message || e)); });
 
   // ---- three.js scene ----

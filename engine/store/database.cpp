@@ -9,6 +9,7 @@
 #include <set>
 
 #include "store/database_impl.h"
+#include "store/tables.h"
 #include "util/failure.h"
 #include "util/text.h"
 
@@ -227,9 +228,16 @@ Status Database::relabel(const std::string& classification, const std::string& m
     s.bind(1, mesh);
     if (!s.step()) return Status(ErrorCode::not_found, "no mesh named '" + mesh + "'");
     const std::int64_t mesh_id = s.integer(0);
-    const std::int64_t cf = impl_->classification_id(classification, create_classification);
+    // No name: the only classification, as every reading call takes it (or, asked to create
+    // one in a database without any, "default").
+    std::string name = classification;
+    if (name.empty()) {
+      Statement any = impl_->prepare("classification_ids");
+      name = !any.step() && create_classification ? "default" : detail::resolve_classification(*impl_->db, "").name;
+    }
+    const std::int64_t cf = impl_->classification_id(name, create_classification);
     if (cf == 0)
-      return Status(ErrorCode::not_found, "no classification named '" + classification +
+      return Status(ErrorCode::not_found, "no classification named '" + name +
                                               "' (nothing was changed; to start a new one, ask to create it)");
     const std::int64_t cls = impl_->class_id(cf, class_name);
     Statement cur = impl_->prepare("membership_class");

@@ -4,7 +4,8 @@
 // brute force (sgemm), then for each FLANN configuration its build time, query time and
 // recall (fraction of the exact k neighbours it returns), and how many distinct meshes the
 // exact k neighbours cover (what an approximate distinction gets to rank).
-//   ./build/tests/bench_flann DB [QUERIES=1000] [K=256] [SCALES=0,1,2,3]
+//   ./build/tests/bench_flann DB [QUERIES=1000] [K=256] [SCALES=0,1,2,3] [ONLY]
+// ONLY: run only the configurations whose name holds that text (e.g. "branching=64").
 #include <cblas.h>
 #include <flann/flann.hpp>
 
@@ -87,9 +88,13 @@ static int run(int argc, char** argv) {
       {"kmeans branching=16 iter=5", flann::KMeansIndexParams(16, 5), {256, 1024, 4096}},
       {"kmeans branching=32 iter=5", flann::KMeansIndexParams(32, 5), {256, 1024, 4096}},
       {"kmeans branching=64 iter=5", flann::KMeansIndexParams(64, 5), {256, 1024, 4096}},
+      // The stored index's centres (AnnParams: reproducible, seeded; random centres are not).
+      {"kmeans branching=64 iter=5 kmeans++", flann::KMeansIndexParams(64, 5, flann::FLANN_CENTERS_KMEANSPP), {256, 1024, 4096}},
       {"hierarchical branching=32 trees=4", flann::HierarchicalClusteringIndexParams(32, flann::FLANN_CENTERS_RANDOM, 4, 100),
        {256, 1024, 4096}},
   };
+  if (argc > 5)
+    std::erase_if(configs, [&](const Config& c) { return std::string(c.name).find(argv[5]) == std::string::npos; });
   std::printf("%-34s %5s %7s %9s %12s %8s\n", "index", "scale", "checks", "build s", "query ms", "recall");
   for (int scale : scales) {
     Scale s = load(db, scale_values, scale);

@@ -412,7 +412,9 @@ class Database {
   Result<std::size_t> remove(const std::vector<std::string>& names);
   // Moves `mesh` into `class_name` of `classification` (the class is created at the root if
   // new). An unknown classification is not_found unless `create_classification` is set, so a
-  // mistyped name does not silently start a new one.
+  // mistyped name does not silently start a new one. An empty name is the only
+  // classification (invalid_argument when there are several), or "default" when there is none
+  // and `create_classification` is set.
   Status relabel(const std::string& classification, const std::string& mesh, const std::string& class_name,
                  bool create_classification = false);
   // With `check`, also reads every page (PRAGMA quick_check, ~0.7 s per GB cached, up to
