@@ -21,7 +21,7 @@ void add_export(CLI::App& app, int& exit_code) {
   struct Args {
     std::string db, mesh, out, format = "ply", classification;
     double scale = 0.25;
-    bool stretch = false;
+    bool stretch = false, allow_stale = false;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("export", "Write a mesh coloured by its distinction (PLY for MeshLab) or its per-vertex values (CSV)");
@@ -34,6 +34,7 @@ void add_export(CLI::App& app, int& exit_code) {
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
   cmd->add_flag("--stretch", a->stretch,
                 "Colour from the mesh's own lowest to highest value instead of the fixed 0 (blue) to 1 (red)");
+  add_allow_stale_option(cmd, a->allow_stale);
   cmd->callback([a, &exit_code] {
     OpenOptions ro;
     ro.read_only = true;
@@ -51,12 +52,14 @@ void add_export(CLI::App& app, int& exit_code) {
     ScoreQuery q;
     q.classification = a->classification;
     q.scale = a->scale;
+    q.allow_stale = a->allow_stale;
     Result<StoredVertexMap> vm = db->vertex_map(a->mesh, q);
     if (!vm.ok()) {
       std::cerr << "distinct export: " << vm.status().message() << "\n";
       exit_code = 1;
       return;
     }
+    note_stale(vm->run);
     double lo = 0, hi = 1;
     if (a->stretch) std::tie(lo, hi) = value_range(vm->values);
     const Status s = a->format == "csv" ? write_vertex_csv(a->out, m->mesh, vm->values)
@@ -98,7 +101,7 @@ void add_render(CLI::App& app, int& exit_code) {
     std::string db, mesh, out, classification, size = "512x512", view = "auto", range = "shared";
     double scale = 0.25;
     std::size_t regions = 0;
-    bool stretch = false, no_bar = false;
+    bool stretch = false, no_bar = false, allow_stale = false;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("render", "Render a mesh coloured by its distinction to a PNG (on the CPU)");
@@ -115,6 +118,7 @@ void add_render(CLI::App& app, int& exit_code) {
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
   add_range_options(cmd, a->range, a->stretch);
   cmd->add_flag("--no-colour-bar", a->no_bar, "Leave out the colour bar below the picture");
+  add_allow_stale_option(cmd, a->allow_stale);
   cmd->callback([a, &exit_code] {
     RenderOptions ro;
     if (!parse_size(a->size, ro.width, ro.height)) {
@@ -145,12 +149,11 @@ void add_render(CLI::App& app, int& exit_code) {
     };
     Result<StoredMesh> m = db->mesh(a->mesh);
     if (!m.ok()) return fail(m.status());
-    ScoreQuery q;
-    q.classification = a->classification;
-    q.scale = a->scale;
+    ColourRanges colours(*db, a->stretch ? "mesh" : a->range, a->classification, a->allow_stale);
+    const ScoreQuery q = colours.query(a->scale);
     Result<StoredVertexMap> vm = db->vertex_map(a->mesh, q);
     if (!vm.ok()) return fail(vm.status());
-    ColourRanges colours(*db, a->stretch ? "mesh" : a->range, a->classification);
+    note_stale(vm->run);
     Result<std::pair<double, double>> range = colours.range(a->scale, vm->values);
     if (!range.ok()) return fail(range.status());
     std::tie(ro.lo, ro.hi) = *range;

@@ -115,7 +115,7 @@ int write_gallery(Database& db, const GalleryOptions& o) {
   std::error_code ec;
   fs::create_directories(fs::path(o.out) / "img", ec);
   if (ec) return fail("cannot create " + o.out + ": " + ec.message());
-  ColourRanges colours(db, o.range, cf);
+  ColourRanges colours(db, o.range, cf, o.allow_stale);
   double lo = 0, hi = 1;
   if (o.range != "mesh") {
     Result<std::pair<double, double>> r = colours.range(o.scale, {});
@@ -172,11 +172,10 @@ int write_gallery(Database& db, const GalleryOptions& o) {
       current = cls;
     }
     Result<StoredMesh> m = db.mesh(mesh);
-    ScoreQuery q;
-    q.classification = cf;
-    q.scale = o.scale;
+    const ScoreQuery q = colours.query(o.scale);
     Result<StoredVertexMap> vm = m.ok() ? db.vertex_map(mesh, q) : Result<StoredVertexMap>(m.status());
     Result<RegionScores> rs = vm.ok() ? db.region_scores(mesh, q) : Result<RegionScores>(vm.status());
+    if (rs.ok()) note_stale(rs->run);
     if (!rs.ok()) {
       std::cerr << "\ndistinct gallery: " << mesh << ": " << rs.status().message() << "\n";
       ++failed;
@@ -196,7 +195,7 @@ int write_gallery(Database& db, const GalleryOptions& o) {
     if (st.ok()) st = add_colour_bar(*img, ro.lo, ro.hi, colours.caption());
     if (st.ok()) st = write_png((fs::path(o.out) / "img" / (stem + ".png")).string(), *img);
     if (st.ok()) {
-      Result<IconInfo> icon = make_icon(db, mesh, o.icon, cf, colours);
+      Result<IconInfo> icon = make_icon(db, mesh, o.icon, colours);
       st = icon.ok() ? write_png((fs::path(o.out) / "img" / (stem + "-icon.png")).string(), icon->image) : icon.status();
     }
     if (!st.ok()) {
@@ -277,6 +276,7 @@ void add_gallery(CLI::App& app, int& exit_code) {
   add_range_options(cmd, a->range, *stretch);
   auto no_viewer = std::make_shared<bool>(false);
   cmd->add_flag("--no-viewer", *no_viewer, "Leave out the interactive 3D viewer (DIR/viewer/)");
+  add_allow_stale_option(cmd, a->allow_stale);
   cmd->callback([a, db_path, stretch, no_viewer, &exit_code] {
     OpenOptions oo;
     oo.read_only = true;

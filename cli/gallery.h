@@ -15,6 +15,7 @@ struct GalleryOptions {
   int size = 512, icon = 96;   // render and icon sizes in pixels (thumbnails: size / 2)
   std::string range = "shared";  // colour range: shared, unit or mesh (icon.h, ColourRanges)
   bool viewer = true;            // also the interactive viewer, DIR/viewer/ (viewer.h)
+  bool allow_stale = false;      // draw the scores of a stale run (noted on standard error)
   double scale = 0.25;         // the renders' scale
 };
 

@@ -20,8 +20,17 @@ namespace distinct::cli {
 //   mesh: each mesh's own lowest to highest value (the old --stretch).
 class ColourRanges {
  public:
-  ColourRanges(Database& db, std::string mode, std::string classification)
-      : db_(db), mode_(std::move(mode)), classification_(std::move(classification)) {}
+  ColourRanges(Database& db, std::string mode, std::string classification, bool allow_stale = false)
+      : db_(db), mode_(std::move(mode)), classification_(std::move(classification)), allow_stale_(allow_stale) {}
+  // The scores to draw at `scale`: the classification's, stale ones too when allowed
+  // (--allow-stale; each stale read is then the caller's to note).
+  ScoreQuery query(double scale) const {
+    ScoreQuery q;
+    q.classification = classification_;
+    q.scale = scale;
+    q.allow_stale = allow_stale_;
+    return q;
+  }
   // The range for one mesh's vertex map at `scale` (shared ranges are read once per scale).
   Result<std::pair<double, double>> range(double scale, const std::vector<float>& values);
   // What the colour bar's caption says: "shared 5-95%", "0 to 1", "this mesh".
@@ -31,11 +40,17 @@ class ColourRanges {
  private:
   Database& db_;
   std::string mode_, classification_;
+  bool allow_stale_ = false;
   std::vector<std::pair<double, std::pair<double, double>>> shared_;  // scale -> range
 };
 
 // Adds --range (shared|unit|mesh, default shared) and --stretch (the same as --range mesh).
 void add_range_options(CLI::App* cmd, std::string& mode, bool& stretch);
+// Adds --allow-stale: draw the scores of a stale run (what the stale error suggests), noted on
+// standard error.
+void add_allow_stale_option(CLI::App* cmd, bool& allow_stale);
+// Notes once per process on standard error that what is drawn comes from a stale run.
+void note_stale(const RunInfo& run);
 
 struct IconInfo {
   Image image;
@@ -48,7 +63,7 @@ struct IconInfo {
 // the direction from the mesh's centre to it, unless the z-buffer finds that occluded or a
 // clearly better side), coloured by the vertex map of that scale in `colours`' range. Errors:
 // the store's, or not_found without a scored region.
-Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, const std::string& classification,
+Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size,
                            ColourRanges& colours);
 
 // The meshes of `classification` (empty: the database's only one) with their classes, ordered

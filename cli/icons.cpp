@@ -21,10 +21,7 @@ Result<std::pair<double, double>> ColourRanges::range(double scale, const std::v
   if (mode_ == "mesh") return value_range(values);
   for (const auto& [s, r] : shared_)
     if (s == scale) return r;
-  ScoreQuery q;
-  q.classification = classification_;
-  q.scale = scale;
-  Result<ScoreRange> r = db_.score_range(q, 0.05, 0.95);
+  Result<ScoreRange> r = db_.score_range(query(scale), 0.05, 0.95);
   if (!r.ok()) return r.status();
   // A run whose scores are all one value would give an empty range: widen it to be drawn.
   const std::pair<double, double> lohi = r->hi > r->lo ? std::pair{r->lo, r->hi} : std::pair{r->lo - 0.05, r->hi + 0.05};
@@ -38,6 +35,19 @@ std::string ColourRanges::caption() const {
   return "5-95% of all";
 }
 
+void add_allow_stale_option(CLI::App* cmd, bool& allow_stale) {
+  cmd->add_flag("--allow-stale", allow_stale,
+                "Draw the scores of a stale run (the classification or the meshes changed since its recompute); noted "
+                "on standard error");
+}
+
+void note_stale(const RunInfo& run) {
+  static bool noted = false;
+  if (run.fresh || noted) return;
+  noted = true;
+  std::cerr << "distinct: note: drawn from a stale run (" << run.state << ")\n";
+}
+
 void add_range_options(CLI::App* cmd, std::string& mode, bool& stretch) {
   cmd->add_option("--range", mode,
                   "Colour range: shared (the 5th-95th percentile of every region score of the classification at "
@@ -48,18 +58,16 @@ void add_range_options(CLI::App* cmd, std::string& mode, bool& stretch) {
 }
 
 // The icon of `mesh` (icon.h).
-Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, const std::string& classification,
-                           ColourRanges& colours) {
+Result<IconInfo> make_icon(Database& db, const std::string& mesh, int size, ColourRanges& colours) {
   Result<StoredMesh> m = db.mesh(mesh);
   if (!m.ok()) return m.status();
   Result<StoredRegions> regions = db.regions(mesh);
   if (!regions.ok()) return regions.status();
   if (regions->scales.empty()) return Status(ErrorCode::not_found, mesh + ": no regions");
-  ScoreQuery q;
-  q.classification = classification;
-  q.scale = *std::min_element(regions->scales.begin(), regions->scales.end());
+  const ScoreQuery q = colours.query(*std::min_element(regions->scales.begin(), regions->scales.end()));
   Result<RegionScores> rs = db.region_scores(mesh, q);
   if (!rs.ok()) return rs.status();
+  note_stale(rs->run);
   Result<StoredVertexMap> vm = db.vertex_map(mesh, q);
   if (!vm.ok()) return vm.status();
   std::size_t best = SIZE_MAX;
@@ -122,7 +130,7 @@ void add_icons(CLI::App& app, int& exit_code) {
     std::string db, mesh, out, classification;
     int size = 128;
     int columns = 8;
-    bool stretch = false;
+    bool stretch = false, allow_stale = false;
     std::string range = "shared";
   };
   auto a = std::make_shared<Args>();
@@ -133,6 +141,7 @@ void add_icons(CLI::App& app, int& exit_code) {
   one->add_option("--size", a->size, "Icon size in pixels (square)")->capture_default_str()->check(CLI::Range(16, 4096));
   one->add_option("--classification", a->classification, "Classification (default: the only one)");
   add_range_options(one, a->range, a->stretch);
+  add_allow_stale_option(one, a->allow_stale);
   one->callback([a, &exit_code] {
     OpenOptions oo;
     oo.read_only = true;
@@ -141,8 +150,8 @@ void add_icons(CLI::App& app, int& exit_code) {
       exit_code = 1;
       return;
     }
-    ColourRanges colours(*db, a->stretch ? "mesh" : a->range, a->classification);
-    Result<IconInfo> icon = make_icon(*db, a->mesh, a->size, a->classification, colours);
+    ColourRanges colours(*db, a->stretch ? "mesh" : a->range, a->classification, a->allow_stale);
+    Result<IconInfo> icon = make_icon(*db, a->mesh, a->size, colours);
     Status s = icon.ok() ? write_png(a->out, icon->image) : icon.status();
     if (!s.ok()) {
       std::cerr << "distinct icon: " << s.message() << "\n";
@@ -161,6 +170,7 @@ void add_icons(CLI::App& app, int& exit_code) {
   all->add_option("--size", b->size, "Icon size in pixels")->capture_default_str()->check(CLI::Range(16, 1024));
   all->add_option("--columns", b->columns, "Icons per row of the contact sheet")->capture_default_str()->check(CLI::Range(1, 64));
   add_range_options(all, b->range, b->stretch);
+  add_allow_stale_option(all, b->allow_stale);
   all->callback([b, &exit_code] {
     OpenOptions oo;
     oo.read_only = true;
@@ -176,7 +186,7 @@ void add_icons(CLI::App& app, int& exit_code) {
       return;
     }
     const std::string& cf = members->classification;
-    ColourRanges colours(*db, b->stretch ? "mesh" : b->range, cf);
+    ColourRanges colours(*db, b->stretch ? "mesh" : b->range, cf, b->allow_stale);
     std::error_code ec;
     std::filesystem::create_directories(b->out, ec);
     if (ec) {
@@ -196,7 +206,7 @@ void add_icons(CLI::App& app, int& exit_code) {
     for (int i = 0; i < n; ++i) {
       const auto& [mesh, cls] = members->meshes[std::size_t(i)];
       progress.update(std::size_t(i), std::size_t(n), mesh);
-      Result<IconInfo> icon = make_icon(*db, mesh, cell, cf, colours);
+      Result<IconInfo> icon = make_icon(*db, mesh, cell, colours);
       Status s = icon.ok() ? write_png((std::filesystem::path(b->out) / (file_stem(mesh) + ".png")).string(), icon->image) : icon.status();
       if (!s.ok()) {
         std::cerr << "\ndistinct icons: " << s.message() << "\n";

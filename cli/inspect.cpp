@@ -9,7 +9,7 @@ namespace {
 
 struct InspectArgs {
   std::string db, classification, format = "table";
-  bool json = false, no_check = false;
+  bool json = false, no_check = false, deep = false;
 };
 
 std::string fmt(const InspectArgs& a) { return a.json ? "json" : a.format; }
@@ -61,12 +61,20 @@ int run_status(const InspectArgs& a) {
   ro.read_only = true;
   auto db = open_or_report(a.db, "status", ro);
   if (!db) return 1;
-  Result<StoreStatus> st = db->status(10, !a.no_check);
+  Result<StoreStatus> st = db->status(10, !a.no_check, a.deep);
   if (!st.ok()) {
     std::cerr << "distinct status: " << st.status().message() << "\n";
     return 1;
   }
   const StoreStatus& s = *st;
+  // Tables dropped by hand: the rest of the status cannot be read; recompute makes them again.
+  if (!s.damage.empty() && s.damage.front().rfind("missing ", 0) == 0 && fmt(a) != "json") {
+    std::cout << s.path << ": schema version " << s.schema_version << "\n  file: INCOMPLETE:\n";
+    for (const std::string& d : s.damage) std::cout << "    " << d << "\n";
+    std::cerr << "distinct status: " << s.path << " lacks part of its schema; run `distinct recompute " << s.path
+              << "` to make it again and recompute what it held\n";
+    return 1;
+  }
   if (fmt(a) == "json") {
     std::cout << "{\"path\":" << json_string(s.path) << ",\"schema_version\":" << s.schema_version
               << ",\"meshes\":" << s.meshes << ",\"regions\":" << s.regions << ",\"descriptors\":" << s.descriptors
@@ -148,9 +156,9 @@ int run_status(const InspectArgs& a) {
   if (!s.checked) {
     std::cout << "  file: not checked (--no-check)\n";
   } else if (s.damage.empty()) {
-    std::cout << "  file: sound (PRAGMA quick_check)\n";
+    std::cout << "  file: sound (PRAGMA quick_check" << (s.deep ? ", every blob's size" : "") << ")\n";
   } else {
-    std::cout << "  file: DAMAGED (PRAGMA quick_check):\n";
+    std::cout << "  file: DAMAGED (PRAGMA quick_check" << (s.deep ? ", every blob's size" : "") << "):\n";
     for (const std::string& d : s.damage) std::cout << "    " << d << "\n";
     std::cerr << "distinct status: " << s.path << " is damaged; do not write to it. Recover what is readable with `sqlite3 "
               << s.path << " .recover`, or restore a copy\n";
@@ -179,7 +187,11 @@ void add_inspect(CLI::App& app, int& exit_code) {
   auto* c3 = app.add_subcommand("status", "Counts, parameter sets, classifications, and what is stale and why");
   c3->add_option("db", st->db, "Database file")->required();
   c3->add_flag("--json", st->json, "Print JSON");
-  c3->add_flag("--no-check", st->no_check, "Skip reading every page for damage (PRAGMA quick_check, ~1 s per GB)");
+  auto* no_check = c3->add_flag("--no-check", st->no_check, "Skip reading every page for damage (PRAGMA quick_check, ~1 s per GB)");
+  c3->add_flag("--deep", st->deep,
+               "Also check every stored blob's size against its row (geometry, descriptors, profiles, vertex maps, "
+               "index slots): damage that SQLite's page check cannot see")
+      ->excludes(no_check);
   c3->callback([st, &exit_code] { exit_code = run_status(*st); });
 }
 

@@ -109,6 +109,8 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
       std::cout << "}\n";
       return;
     }
+    for (const std::string& what : r->restored)
+      std::cout << "made again: " << what << " (it was missing from the file; what it held is recomputed)\n";
     if (a->approx) {
       std::cout << r->meshes << " meshes, approximate (" << a->neighbors << " neighbours, " << a->checks << " checks)";
       if (!r->scores_were_fresh) {

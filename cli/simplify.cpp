@@ -7,6 +7,7 @@
 #include <tuple>
 
 #include "commands.h"
+#include "icon.h"
 #include "output.h"
 #include "distinct/render.h"
 #include "distinct/retrieval.h"
@@ -19,6 +20,7 @@ void add_simplify(CLI::App& app, int& exit_code) {
     std::string db, mesh, out, weight = "distinction", classification;
     std::size_t faces = 0;
     double scale = 0.25;
+    bool allow_stale = false;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("simplify", "Simplify a mesh by quadric edge collapse, weighted by distinction (paper Sec. 6.1)");
@@ -31,6 +33,7 @@ void add_simplify(CLI::App& app, int& exit_code) {
   cmd->add_option("--scale", a->scale, "--weight distinction: which scale's vertex map")->capture_default_str();
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
   cmd->add_option("--out", a->out, "Output PLY (coloured by the weight each vertex kept)")->required();
+  add_allow_stale_option(cmd, a->allow_stale);
   cmd->callback([a, &exit_code] {
     auto db = open_or_report(a->db, "simplify");  // writable: saliency computed is kept
     if (!db) {
@@ -49,8 +52,10 @@ void add_simplify(CLI::App& app, int& exit_code) {
       ScoreQuery q;
       q.classification = a->classification;
       q.scale = a->scale;
+      q.allow_stale = a->allow_stale;
       Result<StoredVertexMap> vm = db->vertex_map(a->mesh, q);
       if (!vm.ok()) return fail(vm.status());
+      note_stale(vm->run);
       so.weights = vm->values;
       for (float& w : so.weights)
         if (std::isnan(w)) w = 0;
@@ -73,6 +78,10 @@ void add_simplify(CLI::App& app, int& exit_code) {
     if (Status s = write_colored_ply(a->out, r->mesh, shown, lo, hi, "weight"); !s.ok()) return fail(s);
     std::printf("wrote %s: %zu -> %zu triangles (%s weights, %zu vertices welded, %zu collapses) in %.2f s\n", a->out.c_str(),
                 m->mesh.triangles.size(), r->mesh.triangles.size(), a->weight.c_str(), r->welded, r->collapses, secs);
+    if (r->mesh.triangles.size() != a->faces)
+      std::printf("  reached %zu triangles, not the %zu asked for: any further edge collapse would leave fewer or flip a "
+                  "triangle\n",
+                  r->mesh.triangles.size(), a->faces);
   });
 }
 

@@ -140,10 +140,7 @@ Result<ViewerSummary> write_viewer(Database& db, const ClassifiedMeshes& members
       auto& per_scale = shown[mesh];
       per_scale.resize(scales.size());
       const auto own = row_mesh.find(mesh);
-      ScoreQuery q;
-      q.classification = members.classification;
-      q.scale = scales[si];
-      Result<RegionScores> rs = db.region_scores(mesh, q);
+      Result<RegionScores> rs = db.region_scores(mesh, colours.query(scales[si]));
       if (!rs.ok() || own == row_mesh.end()) continue;
       std::vector<double> score(rs->scores.size());
       for (std::size_t i = 0; i < score.size(); ++i) score[i] = rs->scores[i] ? *rs->scores[i] : std::nan("");
@@ -246,10 +243,7 @@ Result<ViewerSummary> write_viewer(Database& db, const ClassifiedMeshes& members
     std::vector<std::pair<double, double>> ranges;
     bool ok = true;
     for (double scale : scales) {
-      ScoreQuery q;
-      q.classification = members.classification;
-      q.scale = scale;
-      Result<StoredVertexMap> vm = db.vertex_map(mesh, q);
+      Result<StoredVertexMap> vm = db.vertex_map(mesh, colours.query(scale));
       Result<std::pair<double, double>> range = vm.ok() ? colours.range(scale, vm->values)
                                                         : Result<std::pair<double, double>>(vm.status());
       if (!range.ok()) {

@@ -228,6 +228,35 @@ UPDATE distinction_runs SET labels = ?2 WHERE id = ?1 AND labels IS NULL;
 -- name: run_score_count
 SELECT count(*) FROM distinctions WHERE run_id = ?1;
 
+-- name: profiles_exist
+SELECT EXISTS (SELECT 1 FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2);
+
+-- Blobs whose size does not match what their row says they hold (`distinct status --deep`):
+-- the count of such rows and the first of them.
+-- name: deep_mesh_blobs
+SELECT count(*), min(name) FROM meshes
+WHERE length(vertices) != 12 * vertex_count OR length(triangles) != 12 * triangle_count;
+
+-- name: deep_descriptor_blobs
+SELECT count(*), min(r.id) FROM descriptors d JOIN regions r ON r.id = d.region_id
+JOIN parameter_sets p ON p.id = r.parameter_set_id WHERE length(d.value) != 4 * p.dimension;
+
+-- name: deep_missing_descriptors
+SELECT count(*), min(id) FROM (
+  SELECT r.id FROM regions r JOIN parameter_sets p ON p.id = r.parameter_set_id
+  WHERE (SELECT count(*) FROM descriptors d WHERE d.region_id = r.id) NOT IN (0, json_array_length(p.scales)));
+
+-- name: deep_profile_blobs
+SELECT count(*), min(f.mesh_id) FROM profiles f JOIN parameter_sets p ON p.id = f.parameter_set_id
+WHERE length(f.distances) != 4 * p.points;
+
+-- name: deep_vertex_map_blobs
+SELECT count(*), min(m.name) FROM vertex_maps v JOIN meshes m ON m.id = v.mesh_id
+WHERE length(v.vertex_values) != 4 * m.vertex_count;
+
+-- name: deep_ann_blobs
+SELECT count(*), min(scale_index) FROM ann_indexes WHERE length(slots) % 8 != 0 OR length(slots) = 0;
+
 -- name: drop_run_scale_scores
 DELETE FROM distinctions WHERE run_id = ?1 AND scale_index NOT IN (SELECT value FROM json_each(?2));
 

@@ -358,6 +358,13 @@ foreach(case usage_exit_2 full_output partial_files readonly_wal utf8_json bad_o
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hardening_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/hardening_cli)
   set_tests_properties(hardening_cli_${case} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
+# The command line's edges of issue 38 (tests/edges_cli.sh): a dropped table, blob sizes,
+# stale scores drawn on request, simplification targets, relabel's classification.
+foreach(case missing_table status_deep allow_stale simplify_target relabel_only)
+  add_test(NAME edges_cli_${case}
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/edges_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/edges_cli)
+  set_tests_properties(edges_cli_${case} PROPERTIES PASS_REGULAR_EXPRESSION "${case}: ok" TIMEOUT 300)
+endforeach()
 add_subdirectory(fuzz)
 
 # A ';' in a doctest name splits it into two ctest tests that match nothing and pass (CMake's

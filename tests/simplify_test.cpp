@@ -72,8 +72,22 @@ TEST_CASE("polygon soups, duplicates and non-manifold input simplify without har
   o.target_faces = 200;
   const SimplifyResult r = simplify(soup, o).value();
   CHECK(r.welded > soup.vertices.size() / 2);  // the soup's copies found each other
-  CHECK(r.mesh.triangles.size() <= 200);
+  CHECK(r.mesh.triangles.size() >= 200);  // never below the target
+  CHECK(r.mesh.triangles.size() <= 203);
   CHECK(check_mesh(r.mesh).ok());
+}
+
+TEST_CASE("simplification never goes below the target, down to the fewest triangles a mesh keeps") {
+  // Before: --faces 1 gave 0 triangles, --faces 20 gave 17 (a collapse removes two or more).
+  const Mesh m = synth::example("mug").value();
+  for (std::size_t target : {std::size_t(1), std::size_t(2), std::size_t(3), std::size_t(20), std::size_t(21), std::size_t(101)}) {
+    SimplifyOptions o;
+    o.target_faces = target;
+    const SimplifyResult r = simplify(m, o).value();
+    CHECK_MESSAGE(r.mesh.triangles.size() >= target, target);
+    CHECK_MESSAGE(r.mesh.triangles.size() <= std::max<std::size_t>(target + 3, 8), target);
+    CHECK(check_mesh(r.mesh).ok());
+  }
 }
 
 TEST_CASE("simplification refuses a bad face count or weights") {

@@ -123,6 +123,17 @@ class Simplifier {
     return false;
   }
 
+  // Triangles collapsing a-b removes: those holding both.
+  std::size_t removed_by(std::uint32_t a, std::uint32_t b) const {
+    std::size_t n = 0;
+    for (std::uint32_t f : vf[b]) {
+      if (!face_alive[f]) continue;
+      const auto& t = faces[f];
+      if (t[0] == a || t[1] == a || t[2] == a) ++n;
+    }
+    return n;
+  }
+
   void collapse(const Candidate& c) {
     const std::uint32_t a = c.a, b = c.b;
     pos[a] = c.at;
@@ -267,6 +278,8 @@ Result<SimplifyResult> simplify(const Mesh& mesh, const SimplifyOptions& o) {
       s.heap.pop();
       if (!s.vertex_alive[c.a] || !s.vertex_alive[c.b] || s.version[c.a] != c.va || s.version[c.b] != c.vb) continue;
       if (s.flips(c.a, c.b, c.at)) continue;
+      // Never below the target: a collapse removes two triangles or more (non-manifold edges).
+      if (s.alive_faces - std::min(s.alive_faces, s.removed_by(c.a, c.b)) < o.target_faces) continue;
       s.collapse(c);
       ++out.collapses;
     }

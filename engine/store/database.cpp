@@ -9,6 +9,7 @@
 #include <set>
 
 #include "store/database_impl.h"
+#include "store/schema.h"
 #include "store/tables.h"
 #include "util/failure.h"
 #include "util/text.h"
@@ -250,7 +251,7 @@ Status Database::relabel(const std::string& classification, const std::string& m
   });
 }
 
-Result<StoreStatus> Database::status(std::size_t stale_limit, bool check) {
+Result<StoreStatus> Database::status(std::size_t stale_limit, bool check, bool deep) {
   return guarded([&]() -> Result<StoreStatus> {
     StoreStatus st;
     if (check) {
@@ -259,6 +260,30 @@ Result<StoreStatus> Database::status(std::size_t stale_limit, bool check) {
     }
     st.schema_version = impl_->schema_version;
     st.path = impl_->path;
+    // Objects dropped by hand: the rest of the status would read them, so it stops here.
+    const std::vector<detail::SchemaObject> missing = detail::missing_schema(*impl_->db);
+    for (const detail::SchemaObject& o : missing)
+      st.damage.push_back("missing " + o.type + " " + o.name + " (dropped outside distinct): `distinct recompute` makes it again and recomputes what it held");
+    if (!missing.empty()) {
+      st.checked = true;
+      return st;
+    }
+    if (deep) {
+      st.deep = st.checked = true;
+      const std::pair<const char*, const char*> blobs[] = {
+          {"deep_mesh_blobs", "meshes: geometry blobs of the wrong size (first: mesh "},
+          {"deep_descriptor_blobs", "descriptors: blobs of the wrong size (first: region "},
+          {"deep_missing_descriptors", "regions: without a descriptor at every scale (first: region "},
+          {"deep_profile_blobs", "profiles: blobs of the wrong size (first: of mesh id "},
+          {"deep_vertex_map_blobs", "vertex_maps: blobs of the wrong size (first: mesh "},
+          {"deep_ann_blobs", "ann_indexes: slot lists of the wrong size (first: scale "}};
+      for (const auto& [name, what] : blobs) {
+        Statement s = impl_->prepare(name);
+        if (s.step() && s.integer(0) > 0)
+          st.damage.push_back(std::to_string(s.integer(0)) + " " + what + s.text(1) +
+                              "): reingest the meshes or recompute what the rows hold");
+      }
+    }
     {
       Statement s = impl_->prepare("counts");
       s.step();

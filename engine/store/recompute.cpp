@@ -35,6 +35,7 @@
 #include "distinction/pair_cover.h"
 #include "store/ann_store.h"
 #include "store/database_impl.h"
+#include "store/schema.h"
 #include "store/tables.h"
 #include "util/clock.h"
 #include "util/failure.h"
@@ -55,7 +56,8 @@ class Recompute {
   // (detail::damage), on a connection of its own: the first check runs beside the run's
   // reads and ranking and is awaited before the first write.
   using Check = std::function<std::vector<std::string>(const std::vector<std::string>& tables)>;
-  Recompute(detail::Connection& db, const RecomputeOptions& o, Check check) : db_(db), o_(o), check_(std::move(check)) {}
+  Recompute(detail::Connection& db, const RecomputeOptions& o, Check check, bool profiles_restored)
+      : db_(db), o_(o), check_(std::move(check)), profiles_restored_(profiles_restored) {}
 
   Result<RecomputeReport> run() {
     if (!(o_.sigma > 0) || !std::isfinite(o_.sigma)) return Status(ErrorCode::invalid_argument, "sigma must be positive");
@@ -63,6 +65,11 @@ class Recompute {
       return Status(ErrorCode::invalid_argument, "--neighbors and --checks must be positive");
     resolve();
     if (meshes_.size() < 2) return report_;
+    // Profiles gone wholesale (the table dropped and made again, or emptied, by hand) while a
+    // run stands: every pair is computed again, on the full path (evaluation reads them all).
+    profiles_lost_ = !o_.approximate && (profiles_restored_ || std::any_of(scale_idx_.begin(), scale_idx_.end(), [&](std::size_t si) {
+                       return !detail::profiles_exist(db_, ps_.id, si);
+                     }));
     // The integrity check covers what this run can write, not the whole file (at 907 meshes
     // the profiles are 2.2 GB of 3.5 and a relabel writes none of them): the run, its scores
     // and maps, the ANN tables when approximate; the profiles just before pairs are stored.
@@ -311,6 +318,7 @@ class Recompute {
   // keeps its stored score. At 907 meshes that reads ~2% of the profiles instead of all.
   // False when this does not apply (or a row is not fresh): then every region is ranked.
   bool rerank_relabelled() {
+    if (profiles_lost_) return false;
     if (!o_.scales.empty()) return false;
     const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
     if (!run || run->inputs.fingerprint != inputs_.fingerprint || run->inputs.sigma != inputs_.sigma) return false;
@@ -421,6 +429,7 @@ class Recompute {
   // profile rows. So an add or remove reads and ranks a few meshes' rows instead of all.
   // False when this does not apply (nothing is changed then): every region is ranked.
   bool rank_joined_left() {
+    if (profiles_lost_) return false;
     if (!o_.scales.empty()) return false;
     const std::optional<detail::StoredRun> run = detail::find_run(db_, key_);
     if (!run || run->inputs.fingerprint == inputs_.fingerprint || run->inputs.sigma != inputs_.sigma) return false;
@@ -663,6 +672,7 @@ class Recompute {
         in.sigma != inputs_.sigma)
       return false;
     if (detail::run_score_count(db_, run->id) != meshes_.size() * ps_.points * scale_idx_.size()) return false;
+    if (profiles_lost_) return false;
     // Maps asked to be stored and some missing (the run was computed without): written then.
     if (o_.store_vertex_maps) {
       const std::vector<std::size_t> have = detail::vertex_map_counts(db_, run->id, meshes_);
@@ -950,6 +960,8 @@ class Recompute {
   Check check_;
   std::future<std::vector<std::string>> checked_;  // the first check, running beside the reads
   bool profiles_checked_ = false;
+  bool profiles_restored_ = false;  // the profiles table was made again before this run
+  bool profiles_lost_ = false;      // ... or a scale has no profile at all: every pair is computed
   RecomputeReport report_;
   // Inputs.
   detail::ParameterSetInfo ps_;
@@ -994,6 +1006,12 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
                     "approximate distinction keeps a k-means index (" + options.ann.describe() +
                         " is not reproducible and is not read back)");
     detail::Connection& db = *impl_->db;
+    std::vector<std::string> restored;
+    bool profiles_restored = false;
+    for (const detail::SchemaObject& o : detail::restore_schema(db)) {
+      restored.push_back(o.type + " " + o.name);
+      profiles_restored = profiles_restored || (o.type == "table" && o.name == "profiles");
+    }
     // Recompute reads the whole profile table (and all descriptors) per scale.
     const detail::ScopedMmap mapped(db, options.memory_map);
     Recompute::Check check;
@@ -1002,7 +1020,9 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         const detail::Connection own(path, false, true);
         return detail::damage(own, tables);
       };
-    return Recompute(db, options, std::move(check)).run();
+    Result<RecomputeReport> report = Recompute(db, options, std::move(check), profiles_restored).run();
+    if (report.ok()) report->restored = std::move(restored);
+    return report;
   });
 }
 

@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <map>
+#include <set>
 #include <string_view>
 #include <vector>
 
@@ -141,6 +142,45 @@ int migrate(Connection& db, bool read_only) {
   create_views(db);
   tx.commit();
   return latest;
+}
+
+namespace {
+
+const std::vector<SchemaObject>& expected_schema() {
+  static const std::vector<SchemaObject> objects = [] {
+    Connection mem(":memory:", true, false);
+    migrate(mem, false);
+    std::vector<SchemaObject> out;
+    Statement s = mem.prepare(
+        "SELECT type, name, sql FROM sqlite_schema WHERE type IN ('table', 'index', 'trigger') AND sql IS NOT NULL "
+        "AND name NOT LIKE 'sqlite_%' ORDER BY CASE type WHEN 'table' THEN 0 WHEN 'index' THEN 1 ELSE 2 END, name");
+    while (s.step()) out.push_back({s.text(0), s.text(1), s.text(2)});
+    return out;
+  }();
+  return objects;
+}
+
+}  // namespace
+
+std::vector<SchemaObject> missing_schema(Connection& db) {
+  std::set<std::pair<std::string, std::string>> present;
+  {
+    Statement s = db.prepare("SELECT type, name FROM sqlite_schema");
+    while (s.step()) present.emplace(s.text(0), s.text(1));
+  }
+  std::vector<SchemaObject> out;
+  for (const SchemaObject& o : expected_schema())
+    if (!present.count({o.type, o.name})) out.push_back(o);
+  return out;
+}
+
+std::vector<SchemaObject> restore_schema(Connection& db) {
+  std::vector<SchemaObject> missing = missing_schema(db);
+  if (missing.empty()) return missing;
+  Transaction tx(db);
+  for (const SchemaObject& o : missing) db.exec(o.sql);
+  tx.commit();
+  return missing;
 }
 
 }  // namespace distinct::detail

@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <string>
+#include <vector>
 
 #include "store/sqlite.h"
 
@@ -29,5 +30,17 @@ const std::string& statement(const std::string& name);
 // sql/views.sql when they changed. Refuses a newer schema or a foreign database, leaving the
 // file untouched. With read_only, only checks. Returns the schema version.
 int migrate(Connection& db, bool read_only);
+
+// A table, index or trigger of the latest schema (views aside: migrate() makes them again).
+struct SchemaObject {
+  std::string type, name, sql;
+};
+// Those of the latest schema that `db` lacks (dropped by hand, say), tables first. Cheap: one
+// read of sqlite_schema (the expected list is made once per process, from the migrations run
+// on an in-memory database).
+std::vector<SchemaObject> missing_schema(Connection& db);
+// Makes the missing ones again, empty, in one transaction; returns them. What they held is
+// for the caller to recompute (recompute does: an empty profiles table is pairs to compute).
+std::vector<SchemaObject> restore_schema(Connection& db);
 
 }  // namespace distinct::detail

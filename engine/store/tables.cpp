@@ -383,6 +383,13 @@ void set_run_labels(const Connection& db, std::int64_t run, std::span<const std:
   named(db, "set_run_labels").bind(1, run).bind_blob(2, labels.data(), labels.size() * sizeof(std::int64_t)).run();
 }
 
+bool profiles_exist(const Connection& db, std::int64_t parameter_set, std::size_t scale) {
+  Statement n = named(db, "profiles_exist");
+  n.bind(1, parameter_set).bind(2, std::int64_t(scale));
+  n.step();
+  return n.integer(0) != 0;
+}
+
 std::size_t run_score_count(const Connection& db, std::int64_t run) {
   Statement n = named(db, "run_score_count");
   n.bind(1, run);

@@ -175,6 +175,8 @@ std::vector<RunRow> runs_for(const Connection& db, std::int64_t parameter_set, s
 // Creates the run or updates its inputs (and computed_at) in place; returns its id.
 std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs& inputs, std::optional<std::int64_t> existing);
 std::size_t run_score_count(const Connection& db, std::int64_t run);
+// Whether a parameter set's scale has any stored profile row.
+bool profiles_exist(const Connection& db, std::int64_t parameter_set, std::size_t scale);
 // Records the labels of a fresh run that has none (computed before schema 10).
 void set_run_labels(const Connection& db, std::int64_t run, std::span<const std::int64_t> labels);
 // Drops the run's scores and vertex maps of scales not in `kept` (all maps

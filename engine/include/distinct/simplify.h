@@ -14,7 +14,10 @@
 namespace distinct {
 
 struct SimplifyOptions {
-  std::size_t target_faces = 0;     // stop at this many triangles (or when no edge can collapse)
+  // Stop at this many triangles, never fewer: the result holds target_faces, or a few more where
+  // every remaining collapse would remove more than are left to remove (or no edge can
+  // collapse without flipping a triangle).
+  std::size_t target_faces = 0;
   // Per input vertex (empty: plain Garland-Heckbert). Values below the `flatten` quantile are
   // set to the smallest value (the paper: 65%); every weight is then floored at 1e-3 x the
   // largest, so that edges of equal weight are still ordered by their quadric error.

@@ -125,6 +125,7 @@ struct StoreStatus {
   std::size_t stale_total = 0;   // (mesh, parameter set) pairs needing descriptors
   std::vector<StaleRow> stale;   // the first few of them
   bool checked = false;               // the file was checked (PRAGMA quick_check)
+  bool deep = false;                  // ... and every blob's size (status(..., deep = true))
   std::vector<std::string> damage;    // what the check found (empty: sound)
 };
 
@@ -233,6 +234,9 @@ struct RecomputeReport {
   std::size_t rows_rescored = 0;
   std::size_t vertex_maps_written = 0;  // (mesh, scale) vertex maps stored (store_vertex_maps: meshes with a changed score)
   bool scores_were_fresh = false;   // nothing changed since the last recompute: nothing written
+  // Tables, indexes and triggers the file lacked (dropped outside distinct) and made again,
+  // empty, before the run: what they held is recomputed (the run is not taken as fresh).
+  std::vector<std::string> restored;
   double profile_seconds = 0, score_seconds = 0;
   // Where the profile time goes: reading descriptors, the distance kernel, writing profile rows
   // (including their commits; from scratch on a second thread while the kernel runs, so
@@ -419,7 +423,12 @@ class Database {
                  bool create_classification = false);
   // With `check`, also reads every page (PRAGMA quick_check, ~0.7 s per GB cached, up to
   // ~20 s per GB from disk) and reports damage in StoreStatus::damage.
-  Result<StoreStatus> status(std::size_t stale_limit = 10, bool check = true);
+  // Tables, indexes and triggers missing from the file (dropped outside distinct) are always
+  // reported in StoreStatus::damage (recompute makes them again). With `deep`, also every
+  // stored blob's size against what its row says it holds (geometry, descriptors and their
+  // count per region, profiles, vertex maps, index slots): a shortened blob is damage even
+  // where SQLite's pages are sound.
+  Result<StoreStatus> status(std::size_t stale_limit = 10, bool check = true, bool deep = false);
   // Brings distance profiles, distinctions and vertex maps up to date for one parameter set
   // and classification, computing only what is stale: adding k meshes to m costs k x m
   // profile work, removing one none, a new or changed classification only re-ranking.
