@@ -9,7 +9,8 @@ distinct_embed_files(${CMAKE_CURRENT_BINARY_DIR}/embedded_viewer.cpp distinct::c
 add_executable(distinct_cli main.cpp output.cpp options.cpp describe.cpp generate.cpp init.cpp ingest.cpp classify.cpp
   inspect.cpp remove.cpp sql.cpp recompute.cpp demo.cpp retrieve.cpp plot.cpp export.cpp icons.cpp simplify.cpp gallery.cpp
   viewer.cpp learn.cpp ${CMAKE_CURRENT_BINARY_DIR}/embedded_viewer.cpp)
-set_target_properties(distinct_cli PROPERTIES OUTPUT_NAME distinct)
+# Installed, it finds libdistinct beside it (P/bin -> P/lib), wherever the prefix is moved.
+set_target_properties(distinct_cli PROPERTIES OUTPUT_NAME distinct INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 target_link_libraries(distinct_cli PRIVATE distinct CLI11::CLI11)
 # Header-only helpers shared with the engine (util/atomic_file.h: output files never half written).
 target_include_directories(distinct_cli PRIVATE ${PROJECT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR})
@@ -30,7 +31,7 @@ endif()
 set(DISTINCT_HAVE_MPI ${MPI_CXX_FOUND} PARENT_SCOPE)
 if(MPI_CXX_FOUND AND NOT DISTINCT_MPI STREQUAL "OFF")
   add_executable(distinct_mpi mpi/main.cpp mpi/mpi_runner.cpp recompute.cpp output.cpp options.cpp)
-  set_target_properties(distinct_mpi PROPERTIES OUTPUT_NAME distinct-mpi)
+  set_target_properties(distinct_mpi PROPERTIES OUTPUT_NAME distinct-mpi INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   target_link_libraries(distinct_mpi PRIVATE distinct CLI11::CLI11 MPI::MPI_CXX Threads::Threads)
   target_include_directories(distinct_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/engine)
   distinct_target_flags(distinct_mpi)

@@ -46,7 +46,8 @@ add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BI
   -DCHECK_BINARIES=$<OR:$<CONFIG:Release>,$<CONFIG:MinSizeRel>>
   -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(install_consumer PROPERTIES FIXTURES_SETUP consumer_app
-  PASS_REGULAR_EXPRESSION "mug_00: 16 regions at scale 0.25, classification demo \\(exact, fresh\\).*\n +1 +[0-9]+ +[01][.][0-9]+ .*\n +10 .*wrote the vertex map of [0-9]+ vertices")
+  PASS_REGULAR_EXPRESSION "mug_00: 16 regions at scale 0.25, classification demo \\(exact, fresh\\).*\n +1 +[0-9]+ +[01][.][0-9]+ .*\n +10 .*wrote the vertex map of [0-9]+ vertices.*installed CLI from the moved prefix: ok"
+  FAIL_REGULAR_EXPRESSION "CMake Error")
 
 # The command line: help, a generated mesh described in each format, errors on bad input.
 set(cli $<TARGET_FILE:distinct_cli>)
@@ -509,6 +510,21 @@ if(docs_python)
   # distinct-mpi --help under the sanitizers: OpenMPI's own allocations are not ours to free.
   set_tests_properties(docs_links_and_tour PROPERTIES PASS_REGULAR_EXPRESSION "pages checked, 0 problems"
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  # The tour run as written, from the README's own text, in an empty directory (36 s here; not
+  # under the sanitizers, where each of its commands is run by the tests above).
+  if(NOT DISTINCT_SANITIZE)
+    set(tour_mpi "")
+    if(TARGET distinct_mpi)
+      set(tour_mpi $<TARGET_FILE:distinct_mpi> ${MPIEXEC_EXECUTABLE})
+    endif()
+    set(tour_python "")
+    if(DISTINCT_HAVE_PYTHON)
+      set(tour_python --python ${Python_EXECUTABLE} ${PROJECT_BINARY_DIR}/python)
+    endif()
+    add_test(NAME readme_tour_runs COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/tour_check.py ${PROJECT_SOURCE_DIR}/README.md
+      $<TARGET_FILE:distinct_cli> ${CMAKE_CURRENT_BINARY_DIR}/tour ${tour_mpi} ${tour_python})
+    set_tests_properties(readme_tour_runs PROPERTIES PASS_REGULAR_EXPRESSION "tour: ok" TIMEOUT 900 RESOURCE_LOCK mpi)
+  endif()
 else()
   message(WARNING "no python3: the docs check (docs_links_and_tour) is not registered")
 endif()

@@ -68,6 +68,21 @@ string(REGEX MATCH "-L([^ ;]+)" libdir_flag "${pcflags}")
 run(c++ ${SOURCE_DIR}/tests/consumer/main.cpp -o ${WORK_DIR}/app-pkgconfig ${pcflags} -Wl,-rpath,${CMAKE_MATCH_1} ${LINK_FLAGS})
 run(${WORK_DIR}/app-pkgconfig)
 message(STATUS "pkg-config: distinct ${pcversion}")
+# The installed command line runs from the moved prefix (its RUNPATH finds the library there,
+# not in the build tree) and does real work: a database made, described, listed.
+foreach(exe distinct distinct-mpi)
+  if(EXISTS ${WORK_DIR}/prefix/bin/${exe})
+    run(${WORK_DIR}/prefix/bin/${exe} --version)
+  endif()
+endforeach()
+run(${WORK_DIR}/prefix/bin/distinct generate cup ${WORK_DIR}/cup.off)
+run(${WORK_DIR}/prefix/bin/distinct init ${WORK_DIR}/cli.db)
+run(${WORK_DIR}/prefix/bin/distinct ingest ${WORK_DIR}/cli.db ${WORK_DIR}/cup.off -n 4 --class cups)
+execute_process(COMMAND ${WORK_DIR}/prefix/bin/distinct ls ${WORK_DIR}/cli.db RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0 OR NOT out MATCHES "cup")
+  message(FATAL_ERROR "the installed distinct from the moved prefix: ${rc} ${out} ${err}")
+endif()
+message(STATUS "installed CLI from the moved prefix: ok")
 # The Python package, where built: imports from the moved prefix and finds its library there
 # (no ';' in the code: run() would split the argument there).
 if(PYTHON AND EXISTS ${WORK_DIR}/prefix/lib/python3/dist-packages/distinct)
