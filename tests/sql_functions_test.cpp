@@ -152,8 +152,25 @@ TEST_CASE("similar_regions and retrieve refuse bad arguments with SQL errors") {
   CHECK(error_of(*db, "SELECT * FROM similar_regions('x', 5)").find("region (a region id) must be an integer") != std::string::npos);
   CHECK(error_of(*db, "SELECT * FROM similar_regions(1, 5, 0.7)").find("is not one of parameter set") != std::string::npos);
   CHECK(error_of(*db, "SELECT * FROM similar_regions(1, 5, 'big')").find("scale must be a number") != std::string::npos);
-  CHECK_FALSE(db->query("SELECT * FROM similar_regions").ok());        // no region, no k
-  CHECK_FALSE(db->query("SELECT * FROM similar_regions(1)").ok());     // no k
+  // A missing argument is named (SQLite's own message was "no query solution").
+  CHECK(error_of(*db, "SELECT * FROM similar_regions").find("the region argument is missing") != std::string::npos);
+  CHECK(error_of(*db, "SELECT * FROM similar_regions(1)").find("the k argument is missing") != std::string::npos);
+  CHECK(error_of(*db, "SELECT * FROM similar_regions WHERE region = 1").find("the k argument is missing") != std::string::npos);
+  CHECK(error_of(*db, "SELECT * FROM retrieve()").find("the query argument is missing") != std::string::npos);
+  CHECK(error_of(*db, "SELECT * FROM retrieve WHERE top = 3").find("the query argument is missing") != std::string::npos);
+  // ... and a join still puts the table that gives the argument first.
+  CHECK(db->query("SELECT count(*) FROM regions r, similar_regions(r.id, 2) WHERE r.id < 3").ok());
+  for (const char* bad : {"2", "-1", "7"}) {
+    CHECK(error_of(*db, std::string("SELECT * FROM similar_regions(1, 5, NULL, ") + bad + ")").find("include_own must be 0 or 1") !=
+          std::string::npos);
+    CHECK(error_of(*db, std::string("SELECT * FROM similar_regions(1, 5, NULL, 0, ") + bad + ")").find("exact must be 0 or 1") !=
+          std::string::npos);
+  }
+  // NULL for the method is the default, so that the classification can be given after it.
+  CHECK(db->query("SELECT * FROM retrieve('s1', 3, 5, NULL, 'kinds')").ok());
+  // A NaN or infinite descriptor is an error, not a NULL (the answer for a NULL argument).
+  CHECK(error_of(*db, "SELECT hsd_norm(x'0000c07f')").find("not finite") != std::string::npos);
+  CHECK(error_of(*db, "SELECT hsd_distance(x'0000807f', x'00000000')").find("not finite") != std::string::npos);
   CHECK(error_of(*db, "SELECT * FROM retrieve(3)").find("mesh name") != std::string::npos);
   CHECK(error_of(*db, "SELECT * FROM retrieve('nope')").find("nope") != std::string::npos);
   CHECK(error_of(*db, "SELECT * FROM retrieve('s1', 0)").find("k_points must be 1 to 64") != std::string::npos);

@@ -78,6 +78,11 @@ void hsd_distance(sqlite3_context* ctx, int, sqlite3_value** argv) {
     const double d = double(at(a, i)) - double(at(b, i));
     s += d * d;
   }
+  // SQLite stores a NaN result as NULL, the answer for a NULL argument: say it instead.
+  if (!std::isfinite(s)) {
+    sqlite3_result_error(ctx, "hsd_distance: a descriptor holds a value that is not finite (NaN or infinity)", -1);
+    return;
+  }
   sqlite3_result_double(ctx, std::sqrt(s));
 }
 
@@ -91,6 +96,10 @@ void hsd_norm(sqlite3_context* ctx, int, sqlite3_value** argv) {
   if (!descriptor_arg(ctx, argv[0], "hsd_norm", &a, &n)) return;
   double s = 0;
   for (int i = 0; i < n; ++i) s += double(at(a, i)) * at(a, i);
+  if (!std::isfinite(s)) {
+    sqlite3_result_error(ctx, "hsd_norm: the descriptor holds a value that is not finite (NaN or infinity)", -1);
+    return;
+  }
   sqlite3_result_double(ctx, std::sqrt(s));
 }
 
@@ -276,14 +285,19 @@ int disconnect(sqlite3_vtab* v) {
 
 // Hidden argument columns `first`..`first + count - 1`: equality constraints on them become
 // xFilter's arguments in column order; idxNum is the bitmask of those given. `required` of
-// them must be (SQLITE_CONSTRAINT otherwise: the planner tries another way, or reports it).
+// them must be: a required one that is not usable yet (a join's other side first) is
+// SQLITE_CONSTRAINT, so the planner tries another order; one not given at all is a plan with
+// kMissingArgument set, at a prohibitive cost, whose xFilter names what is missing (SQLite's
+// own "no query solution" names nothing).
+constexpr int kMissingArgument = 1 << 20;
 int best_index(sqlite3_index_info* info, int first, int count, int required) {
   int position[16] = {};
-  int mask = 0;
+  int mask = 0, mentioned = 0;
   for (int i = 0; i < info->nConstraint; ++i) {
     const auto& c = info->aConstraint[i];
     const int arg = c.iColumn - first;
     if (arg < 0 || arg >= count) continue;
+    mentioned |= 1 << arg;
     if (!c.usable) {
       if (arg < required) return SQLITE_CONSTRAINT;
       continue;
@@ -292,21 +306,24 @@ int best_index(sqlite3_index_info* info, int first, int count, int required) {
     mask |= 1 << arg;
     position[arg] = i + 1;
   }
-  if ((mask & ((1 << required) - 1)) != (1 << required) - 1) return SQLITE_CONSTRAINT;
+  const int all_required = (1 << required) - 1;
+  const bool missing = (mentioned & all_required) != all_required;
+  if ((mask & all_required) != all_required && !missing) return SQLITE_CONSTRAINT;
   int next_arg = 1;
   for (int arg = 0; arg < count; ++arg)
     if (mask & (1 << arg)) {
       info->aConstraintUsage[position[arg] - 1].argvIndex = next_arg++;
       info->aConstraintUsage[position[arg] - 1].omit = 1;
     }
-  info->idxNum = mask;
-  info->estimatedCost = 1000;
-  info->estimatedRows = 10;
+  info->idxNum = missing ? mask | kMissingArgument : mask;
+  info->estimatedCost = missing ? 1e300 : 1000;
+  info->estimatedRows = missing ? 1 : 10;
   return SQLITE_OK;
 }
 
 // The arguments xFilter received, by hidden-column position (nullptr where not given).
 std::vector<sqlite3_value*> arguments(int mask, int count, int argc, sqlite3_value** argv) {
+  mask &= ~kMissingArgument;
   std::vector<sqlite3_value*> out(std::size_t(count), nullptr);
   int k = 0;
   for (int arg = 0; arg < count; ++arg)
@@ -355,12 +372,23 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
   k->rows.clear();
   k->at = 0;
   const std::vector<sqlite3_value*> a = arguments(mask, 5, argc, argv);
+  if (!a[0] || !a[1]) {
+    fail_similar(t, std::string("the ") + (!a[0] ? "region" : "k") +
+                        " argument is missing: similar_regions(REGION, K[, SCALE, INCLUDE_OWN, EXACT]), or WHERE region = "
+                        "... AND k = ...");
+    return SQLITE_ERROR;
+  }
   std::string why;
   std::int64_t region = 0, count = 0, include_own = 0, force_exact = 0;
   if (!integer_arg(a[0], "region (a region id)", region, why) || !integer_arg(a[1], "k", count, why) ||
       !integer_arg(a[3], "include_own (0 or 1)", include_own, why) ||
       !integer_arg(a[4], "exact (0 or 1)", force_exact, why)) {
     fail_similar(t, why);
+    return SQLITE_ERROR;
+  }
+  if ((include_own != 0 && include_own != 1) || (force_exact != 0 && force_exact != 1)) {
+    fail_similar(t, std::string(include_own != 0 && include_own != 1 ? "include_own" : "exact") + " must be 0 or 1, not " +
+                        std::to_string(include_own != 0 && include_own != 1 ? include_own : force_exact));
     return SQLITE_ERROR;
   }
   if (count < 1 || count > kMaxSimilarRegions) {
@@ -543,6 +571,9 @@ int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc
     return SQLITE_ERROR;
   };
   const std::vector<sqlite3_value*> a = arguments(mask, 6, argc, argv);
+  if (!a[0])
+    return fail("the query argument is missing: retrieve(MESH[, K_POINTS, TOP, METHOD, CLASSIFICATION, STALE]), or WHERE "
+                "query = ...");
   if (sqlite3_value_type(a[0]) != SQLITE_TEXT) return fail("the query must be a mesh name (text)");
   const std::string mesh = reinterpret_cast<const char*>(sqlite3_value_text(a[0]));
   std::string why;
@@ -554,7 +585,7 @@ int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc
   query.k = std::size_t(k_points);
   query.top = std::size_t(top);
   std::string method = "distinction";
-  if (a[3]) {
+  if (a[3] && sqlite3_value_type(a[3]) != SQLITE_NULL) {  // NULL: the default, so later arguments can be given
     if (sqlite3_value_type(a[3]) != SQLITE_TEXT) return fail("method must be text (distinction, random, ...)");
     method = reinterpret_cast<const char*>(sqlite3_value_text(a[3]));
     if (!parse_selection(method, query.method)) return fail("no selection method named '" + method + "'");
