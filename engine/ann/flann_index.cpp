@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstddef>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -123,8 +124,14 @@ Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector
     return Status(ErrorCode::corruption, std::string("index: written by FLANN ") +
                                              std::string(h.version, strnlen(h.version, sizeof h.version)) + ", this is " +
                                              FLANN_VERSION_);
-  if (h.data_type != flann::FLANN_FLOAT32) return Status(ErrorCode::corruption, "index: not of float vectors");
-  if (h.index_type != flann_kind(params)) return Status(ErrorCode::corruption, "index: of another kind than " + params.describe());
+  // The two enums as the integers they are stored as (an enum holding a value it does not
+  // name is undefined behaviour to read).
+  std::int32_t data_type = 0, index_type = 0;
+  static_assert(sizeof(h.data_type) == sizeof data_type && sizeof(h.index_type) == sizeof index_type);
+  std::memcpy(&data_type, saved.data() + offsetof(flann::IndexHeaderStruct, data_type), sizeof data_type);
+  std::memcpy(&index_type, saved.data() + offsetof(flann::IndexHeaderStruct, index_type), sizeof index_type);
+  if (data_type != flann::FLANN_FLOAT32) return Status(ErrorCode::corruption, "index: not of float vectors");
+  if (index_type != flann_kind(params)) return Status(ErrorCode::corruption, "index: of another kind than " + params.describe());
   if (h.rows != n) return Status(ErrorCode::corruption, "index: holds " + std::to_string(h.rows) + " points, the dataset " + std::to_string(n));
   if (h.cols != dimension) return Status(ErrorCode::corruption, "index: of dimension " + std::to_string(h.cols));
   if (h.compression != 1 || h.first_block_size == 0 || h.first_block_size > saved.size())

@@ -133,7 +133,9 @@ Status check_kmeans_stream(std::span<const std::uint8_t> saved, std::size_t poin
       h.cols != dimension)
     return Status(ErrorCode::corruption, "index: not a k-means index of these points");
   std::size_t size = 0, veclen = 0, size_at_build = 0, last_id = 0, ids = 0, removed_count = 0;
-  bool save_dataset = true, removed = true;
+  // FLANN's bools, read as the bytes they are (a bool holding another value than 0 or 1 is
+  // undefined behaviour to read, here and in FLANN): ours are always 0.
+  std::uint8_t save_dataset = 1, removed = 1;
   if (!r.value(size, why) || !r.value(veclen, why) || !r.value(size_at_build, why) || !r.value(save_dataset, why))
     return corrupt();
   if (size != points || veclen != dimension || size_at_build != points)
