@@ -466,12 +466,16 @@ endif()
 # read API's, SQL's and the CLI's; every bad input is an exception.
 if(DISTINCT_HAVE_PYTHON)
   # Under the sanitizers the interpreter is not instrumented: ASan's runtime is preloaded so
-  # that the module can load, and leaks are not reported (the interpreter's own are not ours).
+  # that the module can load, with libstdc++ (the interpreter does not link it, and ASan's
+  # __cxa_throw interceptor finds no real one otherwise: a CHECK failure at the first C++
+  # throw), and leaks are not reported (the interpreter's own are not ours).
   set(python_sanitizer_env "")
   if(DISTINCT_SANITIZE)
     execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE asan_runtime
       OUTPUT_STRIP_TRAILING_WHITESPACE)
-    set(python_sanitizer_env "LD_PRELOAD=${asan_runtime};ASAN_OPTIONS=detect_leaks=0")
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so OUTPUT_VARIABLE cxx_runtime
+      OUTPUT_STRIP_TRAILING_WHITESPACE)
+    set(python_sanitizer_env "LD_PRELOAD=${asan_runtime}:${cxx_runtime};ASAN_OPTIONS=detect_leaks=0")
   endif()
   add_test(NAME python_tests COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(python_tests PROPERTIES
