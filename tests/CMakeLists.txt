@@ -364,7 +364,7 @@ endforeach()
 foreach(case missing_table status_deep allow_stale simplify_target relabel_only)
   add_test(NAME edges_cli_${case}
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/edges_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/edges_cli)
-  set_tests_properties(edges_cli_${case} PROPERTIES PASS_REGULAR_EXPRESSION "${case}: ok" TIMEOUT 300)
+  set_tests_properties(edges_cli_${case} PROPERTIES PASS_REGULAR_EXPRESSION "ok: ${case}" TIMEOUT 300)
 endforeach()
 add_subdirectory(fuzz)
 

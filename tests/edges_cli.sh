@@ -2,27 +2,7 @@
 # Regression tests of the command line for issue 38 (numbered as there). Usage:
 #   edges_cli.sh CASE DISTINCT SCRATCH
 # Each case exits 0 when the behaviour is right and prints what was wrong otherwise.
-set -uo pipefail
-case_name=$1
-distinct=$2
-scratch=$3/$case_name
-rm -rf "$scratch"
-mkdir -p "$scratch"
-cd "$scratch" || exit 1
-
-fails=0
-fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-# expect CODE CMD...: runs CMD (stdout to out.txt, stderr to err.txt), checks its exit code.
-expect() {
-  local want=$1
-  shift
-  "$@" > out.txt 2> err.txt
-  local got=$?
-  [ "$got" -eq "$want" ] || fail "'$*' exited $got, expected $want: $(head -c 300 err.txt)"
-}
-need_in() {  # need_in FILE TEXT
-  grep -qF -- "$2" "$1" || fail "$1 lacks '$2': $(head -c 400 "$1")"
-}
+source "$(dirname "$0")/cli_cases.sh"
 small_db() {  # small_db NAME: 12 meshes in 4 classes, 8 points, recomputed
   "$distinct" generate --database gen --per-class 3 --seed 2 > /dev/null || exit 1
   grep -E '^(mug|cup|chair|hammer)_' gen/classes.txt > classes.txt
@@ -98,5 +78,4 @@ case "$case_name" in
     ;;
   *) echo "unknown case $case_name"; exit 2 ;;
 esac
-[ "$fails" -eq 0 ] && echo "$case_name: ok"
-exit $((fails > 0))
+finish

@@ -2,27 +2,7 @@
 # Regression tests of the command line for the bugs of issue 12 (numbered as there; the list
 # with each guard is in tests/fuzz/README.md). Usage: hardening_cli.sh CASE DISTINCT SCRATCH
 # Each case exits 0 when the behaviour is right and prints what was wrong otherwise.
-set -uo pipefail
-case_name=$1
-distinct=$2
-scratch=$3/$case_name
-rm -rf "$scratch"
-mkdir -p "$scratch"
-cd "$scratch" || exit 1
-
-fails=0
-fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-# expect CODE CMD...: runs CMD, stderr to err.txt, checks its exit code.
-expect() {
-  local want=$1
-  shift
-  "$@" > out.txt 2> err.txt
-  local got=$?
-  [ "$got" -eq "$want" ] || fail "'$*' exited $got, expected $want: $(head -c 300 err.txt)"
-}
-need_in() {  # need_in FILE TEXT
-  grep -qF -- "$2" "$1" || fail "$1 lacks '$2': $(head -c 300 "$1")"
-}
+source "$(dirname "$0")/cli_cases.sh"
 small_db() {  # small_db NAME: a database with three classified meshes (two classes)
   "$distinct" init "$1" > /dev/null || exit 1
   for s in sphere torus box; do "$distinct" generate "$s" "$s.off" > /dev/null 2>&1 || exit 1; done
@@ -196,5 +176,4 @@ case "$case_name" in
   *) echo "unknown case $case_name"; exit 2 ;;
 esac
 
-[ $fails -eq 0 ] || exit 1
-echo "ok: $case_name"
+finish
