@@ -6,7 +6,7 @@
 # and fused with the default's distances, D / (1 + lam x evidence / its median), over a grid.
 # Analysis by hand (python3-numpy; ~2 GB of memory per 1,000 meshes squared x 0.8):
 #   distinct eval DB --K 3 --protocol strict --methods distinction --matrix P
-#   python3 tests/bench/analysis/reverse_evidence.py DB P
+#   python3 research/reverse_evidence.py DB P
 import os, sqlite3, sys
 import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))

@@ -3,7 +3,7 @@
 # distances to that class's members (the query left out), over an eval --matrix dump. With
 # m = 1 the nearest neighbour is unchanged and whole classes move up behind it: retrieval
 # becomes classification. Analysis by hand (python3-numpy).
-# Usage: python3 tests/bench/analysis/class_grouping.py DB PREFIX (reads PREFIX.distinction.K3.strict.f32)
+# Usage: python3 research/class_grouping.py DB PREFIX (reads PREFIX.distinction.K3.strict.f32)
 import os, sys
 import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))

@@ -2,7 +2,7 @@
 # where it stops"): of the queries whose nearest target is of another class, how many land in a
 # class that a coarser classification of the same meshes groups with the query's (the PSB's
 # coarse1/2/3 .cla files), against the chance that a wrong-class mesh drawn at random does.
-# Usage: python3 tests/bench/analysis/misses_by_coarse.py DB PREFIX FILE CLASSIFICATION COARSE.cla [COARSE.cla ...]
+# Usage: python3 research/misses_by_coarse.py DB PREFIX FILE CLASSIFICATION COARSE.cla [COARSE.cla ...]
 #   (a .cla model id names the mesh of that name, or "m" + id as the PSB's file names do)
 import os, sys
 import numpy as np

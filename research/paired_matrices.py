@@ -4,7 +4,7 @@
 # list the same meshes in another order (two stores of the same files): B is put in A's.
 # Either file may be a comma-separated list of dumps of the same prefix (random selection's
 # seeds, one eval --seed each): the per-query statistics are then averaged over them.
-# Usage: python3 tests/bench/analysis/paired_matrices.py DB PREFIX_A FILE_A PREFIX_B FILE_B [CLASSIFICATION]
+# Usage: python3 research/paired_matrices.py DB PREFIX_A FILE_A PREFIX_B FILE_B [CLASSIFICATION]
 #   e.g. ... shrec.db /tmp/a /tmp/a.distinction.K3.strict.f32 /tmp/b /tmp/b.distinction.K3.strict.f32
 import os, sys
 import numpy as np

@@ -6,7 +6,7 @@
 # store whose map was not learned on its content. Every dump must rank the same meshes (in any
 # order); the output is in the first dump's order. Writes OUT.names.txt and OUT.f32, to
 # compare with paired_matrices.py.
-# Usage: python3 tests/bench/analysis/merge_folds.py OUT DB_1 PREFIX_1 FILE_1 [DB_2 PREFIX_2 FILE_2 ...]
+# Usage: python3 research/merge_folds.py OUT DB_1 PREFIX_1 FILE_1 [DB_2 PREFIX_2 FILE_2 ...]
 import sqlite3, sys
 import numpy as np
 

@@ -11,7 +11,7 @@
 # Random selection: seeds 1-5, merged per seed, averaged per query.
 # An analysis run by hand (per fold ~3 min on SHREC07, ~5 min on the PSB subset, 2 cores), not
 # part of the suite; needs Debian's python3-numpy. Reuses OUT_DIR/plain.db when it is there.
-#   tests/bench/analysis/nested_metric.sh BUILD_DIR MESH_DIR CLA OUT_DIR FOLDS [EVAL_OPTIONS...]
+#   research/nested_metric.sh BUILD_DIR MESH_DIR CLA OUT_DIR FOLDS [EVAL_OPTIONS...]
 # e.g. ... build $DATA/psb-train/obj $DATA/psb-train/train-present.cla /tmp/nested-psb 2
 #      ... build $DATA/psb-train/obj $DATA/psb-train/train-present.cla /tmp/nested-psb 2 --reverse-weight 0.25
 set -euo pipefail

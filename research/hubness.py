@@ -14,7 +14,7 @@
 # Last, a vote for the first result: the class with the most weight among the query's top m
 # targets (weights exp(-5 (d / d_1 - 1)), d_1 the nearest's distance) gives the first result,
 # its best-ranked member; the NN rate of that choice is printed for m = 3, 5, 10.
-# Usage: python3 tests/bench/analysis/hubness.py DB PREFIX FILE [CLASSIFICATION]
+# Usage: python3 research/hubness.py DB PREFIX FILE [CLASSIFICATION]
 import os, sys
 import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))

@@ -6,7 +6,7 @@
 # what a map for those queries may learn from), each the original hierarchy with only those
 # members. A mesh not in a training file is unclassified there, so learn-projection neither
 # samples nor mines it.
-# Usage: python3 tests/bench/analysis/fold_cla.py IN.cla OUT_PREFIX [FOLDS=2] [SEED=1]
+# Usage: python3 research/fold_cla.py IN.cla OUT_PREFIX [FOLDS=2] [SEED=1]
 import os, random, sys
 sys.path.insert(0, os.path.dirname(__file__))
 from fusion_lib import read_cla

@@ -9,7 +9,7 @@
 # Inputs: the dumps of `eval DB --K 3 --protocol strict --methods distinction --centroid-weight 0
 # --predicted-weight 0 --matrix P` and `eval DB --K 1 --protocol strict --methods
 # centroid,predicted --matrix P` (fusion_grid.py --calibrated reads the same).
-# Usage: python3 tests/bench/analysis/calibrated_predicted.py DB P CLASSIFICATION
+# Usage: python3 research/calibrated_predicted.py DB P CLASSIFICATION
 import os, sys
 import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))

@@ -4,7 +4,7 @@
 # (docs/retrieval.md "Reverse evidence", the last rows): D + lam D^T (each row divided by its
 # median first; row t of an `eval --matrix` dump is t as the query, the query among its
 # targets), and the two lists' ranks summed. Analysis by hand (python3-numpy).
-# Usage: python3 tests/bench/analysis/symmetrised.py DB PREFIX [CLASSIFICATION] (reads PREFIX.distinction.K3.strict.f32)
+# Usage: python3 research/symmetrised.py DB PREFIX [CLASSIFICATION] (reads PREFIX.distinction.K3.strict.f32)
 import os, sys
 import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))

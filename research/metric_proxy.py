@@ -7,7 +7,7 @@
 # distinction with its own mesh left out) and the meshes ranked by the sum over the query's
 # regions of each row over its median (NN / FT / ST / DCG, percent).
 # Analysis by hand (python3-numpy), ~25 s per map on PSB.
-# Usage: python3 tests/bench/analysis/metric_proxy.py A.db A_CLASSIFICATION B.db B_CLASSIFICATION SCALE_INDEX
+# Usage: python3 research/metric_proxy.py A.db A_CLASSIFICATION B.db B_CLASSIFICATION SCALE_INDEX
 #   e.g. ... shrec.db shrec07 psb.db train-present 2
 import sqlite3, sys, time
 import numpy as np

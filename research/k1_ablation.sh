@@ -6,7 +6,7 @@
 #    as wide (--sigma), descriptors not normalised (--no-normalize), the paper's one fine grid
 #    (--grid-scale 0.25).
 # An analysis run by hand (SHREC07 ~10 min, the PSB subset ~20 min), not part of the suite.
-#   tests/bench/analysis/k1_ablation.sh BUILD_DIR STORE MESH_DIR CLA OUT_DIR
+#   research/k1_ablation.sh BUILD_DIR STORE MESH_DIR CLA OUT_DIR
 # STORE: an ingested, classified, recomputed store of MESH_DIR with the default parameters.
 set -euo pipefail
 build=$1 store=$2 meshes=$3 cla=$4 out=$5

@@ -5,7 +5,7 @@
 # region's row raw (each scale's sums divided by their median over classes), divided by its
 # median, or that squared; the predicted class is the lowest. Its accuracy is the NN that
 # grouping results by that class would give. Analysis by hand (python3-numpy).
-# Usage: python3 tests/bench/analysis/nbnn.py DB CLASSIFICATION
+# Usage: python3 research/nbnn.py DB CLASSIFICATION
 import sqlite3, sys
 import numpy as np
 
