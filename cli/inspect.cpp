@@ -68,7 +68,7 @@ int run_status(const InspectArgs& a) {
   }
   const StoreStatus& s = *st;
   // Tables dropped by hand: the rest of the status cannot be read; recompute makes them again.
-  if (!s.damage.empty() && s.damage.front().rfind("missing ", 0) == 0 && fmt(a) != "json") {
+  if (s.incomplete && fmt(a) != "json") {
     std::cout << s.path << ": schema version " << s.schema_version << "\n  file: INCOMPLETE:\n";
     for (const std::string& d : s.damage) std::cout << "    " << d << "\n";
     std::cerr << "distinct status: " << s.path << " lacks part of its schema; run `distinct recompute " << s.path

@@ -79,8 +79,6 @@ py::array_t<double> vec3s(const std::vector<Vec3>& v) {
   return array(std::move(out), {py::ssize_t(v.size()), 3});
 }
 
-// A Mesh from (vertices (n, 3), triangles (t, 3)) arrays of any numeric dtype; bad shapes,
-// non-finite values and out-of-range or negative indices are ValueErrors (via invalid_argument).
 // An array of what the caller passed, in its own dtype (a list becomes numpy's natural dtype),
 // so that the dtype can be checked before anything is cast.
 py::array as_array(const py::handle& x, const char* what) {
@@ -92,6 +90,9 @@ py::array as_array(const py::handle& x, const char* what) {
   return a;
 }
 
+// A Mesh from (vertices (n, 3), triangles (t, 3)) arrays of real numbers (integer triangles);
+// other dtypes, bad shapes, non-finite values and out-of-range or negative indices are
+// ValueErrors (via invalid_argument).
 Mesh mesh_from(const py::handle& vertices, const py::handle& triangles) {
   const py::array va = as_array(vertices, "vertices"), ta = as_array(triangles, "triangles");
   // Real numbers only: complex parts, booleans, strings and objects are refused, not cast.
@@ -103,14 +104,9 @@ Mesh mesh_from(const py::handle& vertices, const py::handle& triangles) {
   if (tk != 'i' && tk != 'u' && !(tk == 'f' && ta.size() == 0))
     raise(Status(ErrorCode::invalid_argument, std::string("triangles must be integers (got dtype ") +
                                                   py::str(ta.dtype()).cast<std::string>() + ")"));
-  py::array_t<double, py::array::c_style | py::array::forcecast> v;
-  py::array_t<std::int64_t, py::array::c_style | py::array::forcecast> t;
-  try {
-    v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(va);
-    t = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(ta);
-  } catch (const py::error_already_set&) {
-    raise(Status(ErrorCode::invalid_argument, "vertices and triangles must be numeric arrays"));
-  }
+  // Real arrays cast to these always (ensure() returns an empty handle only when out of memory).
+  const auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(va);
+  const auto t = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(ta);
   if (!v || !t) {
     PyErr_Clear();
     raise(Status(ErrorCode::invalid_argument, "vertices and triangles must be numeric arrays"));
@@ -202,14 +198,10 @@ class PyDatabase {
   };
 
   void close() {
-    std::unique_ptr<Database> closing;
-    {
-      py::gil_scoped_release unlocked;
-      std::lock_guard<std::mutex> lock(mu_);
-      closing = std::move(db_);
-      open_ = false;
-      closing.reset();  // SQLite's close, without the GIL
-    }
+    py::gil_scoped_release unlocked;  // waiting for a running call, and SQLite's close
+    const std::lock_guard<std::mutex> lock(mu_);
+    db_.reset();
+    open_ = false;
   }
   bool closed() const { return !open_; }
   std::string path() { return Call(*this).db().path(); }

@@ -117,9 +117,9 @@ Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector
   flann::IndexHeaderStruct h;
   if (saved.size() < sizeof h) return Status(ErrorCode::corruption, "index: shorter than its header");
   std::memcpy(&h, saved.data(), sizeof h);
-  const std::string prefix = "FLANN_INDEX_v";
-  if (std::strncmp(h.signature, prefix.c_str(), prefix.size()) != 0 || h.signature[sizeof h.signature - 1] != '\0')
-    return Status(ErrorCode::corruption, "index: not a FLANN index (bad signature)");
+  // Exactly the signature FLANN writes: another one (v1.0) takes another load path.
+  if (std::strncmp(h.signature, FLANN_SIGNATURE_, sizeof h.signature) != 0 || h.signature[sizeof h.signature - 1] != '\0')
+    return Status(ErrorCode::corruption, "index: not a FLANN " FLANN_SIGNATURE_ " index (bad signature)");
   if (std::string(h.version, strnlen(h.version, sizeof h.version)) != FLANN_VERSION_)
     return Status(ErrorCode::corruption, std::string("index: written by FLANN ") +
                                              std::string(h.version, strnlen(h.version, sizeof h.version)) + ", this is " +

@@ -120,18 +120,9 @@ Status check_kmeans_stream(std::span<const std::uint8_t> saved, std::size_t poin
   auto corrupt = [&] { return Status(ErrorCode::corruption, "index: " + why); };
   Reader r(saved);
   if (!r.start(why)) return corrupt();
-  // NNIndex::serialize: the header again (as read into the block), sizes, flags.
-  flann::IndexHeaderStruct h;
-  if (!r.value(h.signature, why) || !r.value(h.version, why)) return corrupt();
-  int data_type = 0, index_type = 0;
-  if (!r.value(data_type, why) || !r.value(index_type, why) || !r.value(h.rows, why) || !r.value(h.cols, why) ||
-      !r.value(h.compression, why) || !r.value(h.first_block_size, why))
-    return corrupt();
-  if (std::strncmp(h.signature, FLANN_SIGNATURE_, sizeof h.signature) != 0)
-    return Status(ErrorCode::corruption, "index: not a FLANN " FLANN_SIGNATURE_ " stream");
-  if (data_type != flann::FLANN_FLOAT32 || index_type != flann::FLANN_INDEX_KMEANS || h.rows != points ||
-      h.cols != dimension)
-    return Status(ErrorCode::corruption, "index: not a k-means index of these points");
+  // NNIndex::serialize: the header again (the very bytes the caller checked: the block holds
+  // a copy of them), then sizes and flags.
+  if (!r.skip_binary(sizeof(flann::IndexHeaderStruct), why)) return corrupt();
   std::size_t size = 0, veclen = 0, size_at_build = 0, last_id = 0, ids = 0, removed_count = 0;
   // FLANN's bools, read as the bytes they are (a bool holding another value than 0 or 1 is
   // undefined behaviour to read, here and in FLANN): ours are always 0.

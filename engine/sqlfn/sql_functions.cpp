@@ -341,6 +341,14 @@ bool integer_arg(sqlite3_value* v, const char* what, std::int64_t& out, std::str
   return true;
 }
 
+// An integer argument that must be 0 or 1 (a flag); left unchanged when not given.
+bool flag_arg(sqlite3_value* v, const char* what, std::int64_t& out, std::string& why) {
+  if (!integer_arg(v, (std::string(what) + " (0 or 1)").c_str(), out, why)) return false;
+  if (out == 0 || out == 1) return true;
+  why = std::string(what) + " must be 0 or 1, not " + std::to_string(out);
+  return false;
+}
+
 // xConnect of both tables: declares `schema` and shares the connection's context.
 int connect_table(sqlite3* db, void* aux, sqlite3_vtab** out, const char* schema) {
   const int rc = sqlite3_declare_vtab(db, schema);
@@ -381,14 +389,8 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
   std::string why;
   std::int64_t region = 0, count = 0, include_own = 0, force_exact = 0;
   if (!integer_arg(a[0], "region (a region id)", region, why) || !integer_arg(a[1], "k", count, why) ||
-      !integer_arg(a[3], "include_own (0 or 1)", include_own, why) ||
-      !integer_arg(a[4], "exact (0 or 1)", force_exact, why)) {
+      !flag_arg(a[3], "include_own", include_own, why) || !flag_arg(a[4], "exact", force_exact, why)) {
     fail_similar(t, why);
-    return SQLITE_ERROR;
-  }
-  if ((include_own != 0 && include_own != 1) || (force_exact != 0 && force_exact != 1)) {
-    fail_similar(t, std::string(include_own != 0 && include_own != 1 ? "include_own" : "exact") + " must be 0 or 1, not " +
-                        std::to_string(include_own != 0 && include_own != 1 ? include_own : force_exact));
     return SQLITE_ERROR;
   }
   if (count < 1 || count > kMaxSimilarRegions) {
@@ -595,8 +597,7 @@ int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc
     query.classification = reinterpret_cast<const char*>(sqlite3_value_text(a[4]));
   }
   std::int64_t stale = 0;
-  if (!integer_arg(a[5], "stale", stale, why)) return fail(why);
-  if (stale != 0 && stale != 1) return fail("stale must be 0 or 1, not " + std::to_string(stale));
+  if (!flag_arg(a[5], "stale", stale, why)) return fail(why);
   query.allow_stale = stale == 1;
   Context& c = *t->context;
   Database* db = database(c, why);

@@ -265,7 +265,7 @@ Result<StoreStatus> Database::status(std::size_t stale_limit, bool check, bool d
     for (const detail::SchemaObject& o : missing)
       st.damage.push_back("missing " + o.type + " " + o.name + " (dropped outside distinct): `distinct recompute` makes it again and recomputes what it held");
     if (!missing.empty()) {
-      st.checked = true;
+      st.checked = st.incomplete = true;
       return st;
     }
     if (deep) {

@@ -56,8 +56,7 @@ class Recompute {
   // (detail::damage), on a connection of its own: the first check runs beside the run's
   // reads and ranking and is awaited before the first write.
   using Check = std::function<std::vector<std::string>(const std::vector<std::string>& tables)>;
-  Recompute(detail::Connection& db, const RecomputeOptions& o, Check check, bool profiles_restored)
-      : db_(db), o_(o), check_(std::move(check)), profiles_restored_(profiles_restored) {}
+  Recompute(detail::Connection& db, const RecomputeOptions& o, Check check) : db_(db), o_(o), check_(std::move(check)) {}
 
   Result<RecomputeReport> run() {
     if (!(o_.sigma > 0) || !std::isfinite(o_.sigma)) return Status(ErrorCode::invalid_argument, "sigma must be positive");
@@ -67,9 +66,9 @@ class Recompute {
     if (meshes_.size() < 2) return report_;
     // Profiles gone wholesale (the table dropped and made again, or emptied, by hand) while a
     // run stands: every pair is computed again, on the full path (evaluation reads them all).
-    profiles_lost_ = !o_.approximate && (profiles_restored_ || std::any_of(scale_idx_.begin(), scale_idx_.end(), [&](std::size_t si) {
+    profiles_lost_ = !o_.approximate && std::any_of(scale_idx_.begin(), scale_idx_.end(), [&](std::size_t si) {
                        return !detail::profiles_exist(db_, ps_.id, si);
-                     }));
+                     });
     // The integrity check covers what this run can write, not the whole file (at 907 meshes
     // the profiles are 2.2 GB of 3.5 and a relabel writes none of them): the run, its scores
     // and maps, the ANN tables when approximate; the profiles just before pairs are stored.
@@ -960,8 +959,7 @@ class Recompute {
   Check check_;
   std::future<std::vector<std::string>> checked_;  // the first check, running beside the reads
   bool profiles_checked_ = false;
-  bool profiles_restored_ = false;  // the profiles table was made again before this run
-  bool profiles_lost_ = false;      // ... or a scale has no profile at all: every pair is computed
+  bool profiles_lost_ = false;      // a scale has no profile at all (a table made again, emptied): every pair is computed
   RecomputeReport report_;
   // Inputs.
   detail::ParameterSetInfo ps_;
@@ -1007,11 +1005,7 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
                         " is not reproducible and is not read back)");
     detail::Connection& db = *impl_->db;
     std::vector<std::string> restored;
-    bool profiles_restored = false;
-    for (const detail::SchemaObject& o : detail::restore_schema(db)) {
-      restored.push_back(o.type + " " + o.name);
-      profiles_restored = profiles_restored || (o.type == "table" && o.name == "profiles");
-    }
+    for (const detail::SchemaObject& o : detail::restore_schema(db)) restored.push_back(o.type + " " + o.name);
     // Recompute reads the whole profile table (and all descriptors) per scale.
     const detail::ScopedMmap mapped(db, options.memory_map);
     Recompute::Check check;
@@ -1020,7 +1014,7 @@ Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
         const detail::Connection own(path, false, true);
         return detail::damage(own, tables);
       };
-    Result<RecomputeReport> report = Recompute(db, options, std::move(check), profiles_restored).run();
+    Result<RecomputeReport> report = Recompute(db, options, std::move(check)).run();
     if (report.ok()) report->restored = std::move(restored);
     return report;
   });

@@ -126,6 +126,7 @@ struct StoreStatus {
   std::vector<StaleRow> stale;   // the first few of them
   bool checked = false;               // the file was checked (PRAGMA quick_check)
   bool deep = false;                  // ... and every blob's size (status(..., deep = true))
+  bool incomplete = false;            // tables dropped outside distinct (named in damage): nothing else was read
   std::vector<std::string> damage;    // what the check found (empty: sound)
 };
 
