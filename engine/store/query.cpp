@@ -12,6 +12,7 @@
 #include <limits>
 #include <numeric>
 #include <optional>
+#include <unordered_map>
 #include <sstream>
 
 #include "distinct/evaluation.h"
@@ -20,6 +21,7 @@
 #include "retrieval/strict.h"
 #include "store/corpus.h"
 #include "store/database_impl.h"
+#include "store/tables.h"
 #include "util/blas.h"
 #include "util/clock.h"
 #include "util/failure.h"
@@ -69,11 +71,12 @@ struct PreparedRetrieval::Impl {
   std::vector<std::string> names, class_names;
   std::vector<std::vector<std::uint32_t>> selected;  // per target: region point indices
   RegionMatcher matcher;
-  // Fusion (RetrievalSettings::predicted_weight, centroid_weight): every descriptor of every
-  // target ([scale] targets x points x dim, with squared norms) and the classes; the targets'
+  // Fusion (RetrievalSettings::predicted_weight, centroid_weight): the targets' classes,
+  // content hashes and positions (a stored query's profile rows are read by them), and their
   // centroid descriptors (targets x dim).
   std::vector<int> labels;
-  std::vector<std::vector<float>> all_desc, all_norm;
+  std::vector<std::string> hashes;
+  std::unordered_map<std::int64_t, std::size_t> position;  // mesh id -> target
   std::vector<float> centroid;
   std::size_t centroid_dim = 0;
   bool from_target_set = false;  // the targets came from a stored target set
@@ -406,7 +409,7 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   if (!set) {
     // Select afresh: every region (and, for distinction, its stored score) of every target.
     LoadWhat what;
-    what.descriptors = o.method == Selection::likelihood || o.settings.predicted_weight > 0;
+    what.descriptors = o.method == Selection::likelihood;
     what.scores = o.method == Selection::distinction;
     what.profiles = o.settings.calibrate;
     what.allow_stale = o.allow_stale;
@@ -425,21 +428,8 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   if (o.method == Selection::distinction && o.settings.target_weight > 0)
     T.weight = Retriever::target_weights(set->values, o.settings.target_weight);
   p.matcher = build_matcher(std::move(T), mo);
-  if (o.settings.predicted_weight > 0 && c.desc.empty()) {
-    LoadWhat all;
-    all.regions = all.scores = false;
-    all.descriptors = true;
-    c = load_corpus(db, path, o.parameter_set, o.classification, all);
-  }
-  if (o.settings.predicted_weight > 0) {
-    p.all_norm.resize(c.S);
-    for (std::size_t s = 0; s < c.S; ++s) {
-      if (o.settings.sqrt_descriptors) sqrt_all(c.desc[s]);
-      p.all_norm[s].resize(c.n * c.P);
-      for (std::size_t r = 0; r < c.n * c.P; ++r) p.all_norm[s][r] = squared_norm(c.desc[s].data() + r * c.dim, c.dim);
-    }
-    p.all_desc = std::move(c.desc);
-  }
+  p.hashes = c.hashes;
+  for (std::size_t t = 0; t < p.ids.size(); ++t) p.position.emplace(p.ids[t], t);
   if (o.settings.centroid_weight > 0) {
     p.centroid_dim = HarmonicShapeDescriptor(p.recipe.hsd).info().dimension;
     p.centroid = stored_centroids(db, writable, c.ids, c.hashes, c.names, p.recipe.hsd, o.settings.threads);
@@ -463,6 +453,8 @@ void check_prepared(const detail::Connection& db, const void* owner, const Prepa
     fail(ErrorCode::stale, "the meshes or classes of '" + p.classification + "' have changed since the retrieval was prepared: " + again);
 }
 
+using ProfileRows = std::vector<std::vector<float>>;  // [scale] P x n
+
 // What a query brings: descriptors at every scale of the parameter set ([scale][point][dim]),
 // points and radius.
 struct QueryInput {
@@ -472,33 +464,96 @@ struct QueryInput {
   std::vector<Vec3> centres, normals;
   double radius = 0;
   std::vector<float> centroid;  // its centroid descriptor (centroid fusion)
+  ProfileRows rows;             // its profile rows (predicted fusion)
 };
 
 // The query's profile rows against every target ([scale] P x n: the distance of each query
-// descriptor to the closest descriptor of each target), by one product per scale and block.
-std::vector<std::vector<float>> query_profile_rows(const PreparedRetrieval::Impl& p, const QueryInput& in, unsigned threads) {
+// descriptor to the closest descriptor of each target; paper Sec. 3.2), what the predicted
+// part ranks and sums (fusion.cpp, as in eval).
+// A stored target's rows as recompute stored them (table profiles, one primary-key range per
+// scale: n x P floats), or nothing when a row is missing or of other contents (then computed).
+std::optional<ProfileRows> stored_profile_rows(const detail::Connection& db, const PreparedRetrieval::Impl& p, std::size_t self) {
+  const std::size_t S = p.ps.scales.size(), P = p.ps.points, n = p.ids.size();
+  const std::string_view own = std::string_view(p.hashes[self]).substr(0, detail::kProfileHashDigits);
+  ProfileRows rows(S, std::vector<float>(P * n, kInfF));
+  Statement s = db.prepare(detail::statement("profiles_of_mesh"));
+  for (std::size_t x = 0; x < S; ++x) {
+    s.reset();
+    s.bind(1, p.ps.id).bind(2, std::int64_t(x)).bind(3, p.ids[self]);
+    std::size_t found = 0;
+    while (s.step()) {
+      const auto it = p.position.find(s.integer(0));
+      if (it == p.position.end() || it->second == self) continue;
+      const std::size_t t = it->second;
+      if (s.text(2) != own || s.text(3) != std::string_view(p.hashes[t]).substr(0, detail::kProfileHashDigits)) return std::nullopt;
+      const auto blob = s.blob(1);
+      if (blob.size() != P * sizeof(float)) return std::nullopt;
+      const float* v = reinterpret_cast<const float*>(blob.data());
+      for (std::size_t i = 0; i < P; ++i) rows[x][i * n + t] = v[i];
+      ++found;
+    }
+    if (found + 1 != n) return std::nullopt;
+  }
+  return rows;
+}
+
+// Any query's rows, from the targets' descriptors streamed scale by scale in blocks (one
+// product per block): memory stays a block, whatever the database's size.
+ProfileRows computed_profile_rows(const detail::Connection& db, const PreparedRetrieval::Impl& p, const std::vector<float>& values,
+                                  unsigned threads) {
   const std::size_t S = p.ps.scales.size(), P = p.ps.points, dim = p.ps.dimension, n = p.ids.size();
-  std::vector<std::vector<float>> rows(S, std::vector<float>(P * n, kInfF));
-  std::vector<float> qn(P);
-  for (std::size_t s = 0; s < S; ++s) {
-    const float* Q = in.values.data() + s * P * dim;
+  if (values.size() != S * P * dim) fail(ErrorCode::invalid_argument, "the query's descriptors do not match the parameter set");
+  // Region id -> target (the regions of the targets' fresh descriptors).
+  std::unordered_map<std::int64_t, std::uint32_t> target_of;
+  {
+    Statement r = db.prepare(detail::statement("regions_of_set"));
+    r.bind(1, p.ps.id);
+    while (r.step()) {
+      const auto it = p.position.find(r.integer(1));
+      if (it != p.position.end()) target_of.emplace(r.integer(0), std::uint32_t(it->second));
+    }
+  }
+  ProfileRows rows(S, std::vector<float>(P * n, kInfF));
+  constexpr std::size_t kBlock = 4096;  // descriptors per product (8 MB at 512 floats)
+  std::vector<float> block(kBlock * dim), bn(kBlock), qn(P), g;
+  std::vector<std::uint32_t> owner(kBlock);
+  Statement s = db.prepare(detail::statement("scale_descriptors"));
+  for (std::size_t x = 0; x < S; ++x) {
+    const float* Q = values.data() + x * P * dim;
     for (std::size_t i = 0; i < P; ++i) qn[i] = squared_norm(Q + i * dim, dim);
-    constexpr std::size_t kBlock = 16;  // targets per product
-    detail::parallel_for(n, threads, kBlock, [&](std::size_t b, std::size_t e, unsigned) {
-      std::vector<float> g(P * (e - b) * P);
-      const std::size_t cols = (e - b) * P;
-      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(P), int(cols), int(dim), 1.0f, Q, int(dim),
-                  p.all_desc[s].data() + b * P * dim, int(dim), 0.0f, g.data(), int(cols));
-      for (std::size_t i = 0; i < P; ++i)
-        for (std::size_t t = b; t < e; ++t) {
-          float best = kInfF;
-          for (std::size_t j = 0; j < P; ++j) {
-            const std::size_t col = (t - b) * P + j;
-            best = std::min(best, qn[i] + p.all_norm[s][t * P + j] - 2.0f * g[i * cols + col]);
+    float* row = rows[x].data();
+    auto flush = [&](std::size_t m) {
+      if (m == 0) return;
+      g.resize(P * m);
+      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(P), int(m), int(dim), 1.0f, Q, int(dim), block.data(), int(dim), 0.0f,
+                  g.data(), int(m));
+      detail::parallel_for(P, threads, 16, [&](std::size_t b, std::size_t e, unsigned) {
+        for (std::size_t i = b; i < e; ++i)
+          for (std::size_t j = 0; j < m; ++j) {
+            const float d2 = std::max(0.0f, qn[i] + bn[j] - 2.0f * g[i * m + j]);
+            float& best = row[i * n + owner[j]];
+            best = std::min(best, d2);
           }
-          rows[s][i * n + t] = std::sqrt(std::max(0.0f, best));
-        }
-    });
+      });
+    };
+    std::size_t m = 0;
+    s.reset();
+    s.bind(1, std::int64_t(x));
+    while (s.step()) {
+      const auto it = target_of.find(s.integer(0));
+      if (it == target_of.end()) continue;
+      const auto blob = s.blob(1);
+      if (blob.size() != dim * sizeof(float)) fail(ErrorCode::corruption, "a descriptor of the wrong size");
+      std::memcpy(block.data() + m * dim, blob.data(), blob.size());
+      bn[m] = squared_norm(block.data() + m * dim, dim);
+      owner[m] = it->second;
+      if (++m == kBlock) {
+        flush(m);
+        m = 0;
+      }
+    }
+    flush(m);
+    for (float& v : rows[x]) v = std::sqrt(v);
   }
   return rows;
 }
@@ -537,9 +592,9 @@ RetrievalReport run_query(const PreparedRetrieval::Impl& p, QueryInput in) {
     parts.push_back({cd.data(), o.settings.centroid_weight});
   }
   if (o.settings.predicted_weight > 0) {
-    const std::vector<std::vector<float>> rows = query_profile_rows(p, in, std::max(1u, o.settings.threads));
+    if (in.rows.size() != S) fail(ErrorCode::internal, in.name + ": no profile rows for the fusion");
     std::vector<const float*> ptr;
-    for (const auto& r : rows) ptr.push_back(r.data());
+    for (const auto& r : in.rows) ptr.push_back(r.data());
     predicted_from_rows(ptr, P, p.labels, self, o.settings, pd, tmp);
     parts.push_back({pd.data(), o.settings.predicted_weight});
   }
@@ -596,12 +651,24 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Prepar
     in.values = std::move(d->values);
     in.centres = std::move(r->centres);
     in.normals = std::move(r->normals);
-    if (prepared.impl_->o.settings.centroid_weight > 0) {
-      Result<StoredMesh> m = this->mesh(mesh);
-      if (!m.ok()) return m.status();
-      Result<std::vector<float>> c = centroid_descriptor(m->mesh, HarmonicShapeDescriptor(prepared.impl_->recipe.hsd));
-      if (!c.ok()) return Status(c.status().code(), mesh + ": centroid descriptor: " + c.status().message());
-      in.centroid = std::move(*c);
+    const PreparedRetrieval::Impl& p = *prepared.impl_;
+    const auto self = p.position.find(d->mesh_id);
+    if (p.o.settings.centroid_weight > 0) {
+      if (self != p.position.end()) {  // a target: its centroid descriptor is read already
+        in.centroid.assign(p.centroid.begin() + std::ptrdiff_t(self->second * p.centroid_dim),
+                           p.centroid.begin() + std::ptrdiff_t((self->second + 1) * p.centroid_dim));
+      } else {
+        Result<StoredMesh> m = this->mesh(mesh);
+        if (!m.ok()) return m.status();
+        Result<std::vector<float>> c = centroid_descriptor(m->mesh, HarmonicShapeDescriptor(p.recipe.hsd));
+        if (!c.ok()) return Status(c.status().code(), mesh + ": centroid descriptor: " + c.status().message());
+        in.centroid = std::move(*c);
+      }
+    }
+    if (p.o.settings.predicted_weight > 0) {
+      std::optional<ProfileRows> rows;
+      if (self != p.position.end()) rows = stored_profile_rows(*impl_->db, p, self->second);
+      in.rows = rows ? std::move(*rows) : computed_profile_rows(*impl_->db, p, in.values, std::max(1u, p.o.settings.threads));
     }
     return run_query(*prepared.impl_, std::move(in));
   });
@@ -630,6 +697,7 @@ Result<RetrievalReport> Database::retrieve(const Mesh& mesh, const std::string& 
       if (!c.ok()) return Status(c.status().code(), label + ": centroid descriptor: " + c.status().message());
       in.centroid = std::move(*c);
     }
+    if (p.o.settings.predicted_weight > 0) in.rows = computed_profile_rows(*impl_->db, p, in.values, std::max(1u, p.o.settings.threads));
     return run_query(p, std::move(in));
   });
 }

@@ -171,10 +171,8 @@ struct RetrievalQuery {
   Selection method = Selection::distinction;
   std::size_t k = 3;
   std::size_t top = 10;            // results returned (0: all)
-  // The paper's matching by default: the fused settings (RetrievalSettings{}, eval's default)
-  // cost a one-off query centroid descriptors of every target and every target's descriptors
-  // (docs/retrieval.md "Retrieval": 12 s instead of 0.7 s on the PSB subset), so they are asked for.
-  RetrievalSettings settings = RetrievalSettings::plain();
+  // Eval's default (RetrievalSettings{}); RetrievalSettings::plain() for the paper's matching.
+  RetrievalSettings settings;
   // Serve from the classification's newest exact run even when it is stale (a relabel, an
   // added or removed mesh since): its scores as last computed, regions of meshes added since
   // unscored (chosen after every scored one). Off: a stale run is an ErrorCode::stale error.
