@@ -207,10 +207,15 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
       detail::read_profiles(db, c.ps, s, ranked, all, fresh);
       for (std::size_t a : pick)
         for (std::size_t b : pick)
-          if (a != b && !fresh[a * m + b])
+          if (a != b && !fresh[a * m + b]) {
+            if (what.allow_stale) {  // a mesh added or changed since the run: no distances to it (+infinity)
+              for (std::size_t p = 0; p < P; ++p) all[(a * P + p) * m + b] = std::numeric_limits<float>::infinity();
+              continue;
+            }
             fail(ErrorCode::stale, "distance profiles at scale " + std::to_string(c.ps.scales[s]) +
                                        " are missing or stale: run `distinct recompute " + db_path + " --classification " +
                                        cf.name + "` (exact, not --approx)");
+          }
       c.prof[s].resize(n * P * n);
       for (std::size_t e = 0; e < n; ++e)
         for (std::size_t p = 0; p < P; ++p) {

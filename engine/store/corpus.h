@@ -41,7 +41,8 @@ struct Corpus : RetrievalCorpus {
 // classification's exact distinction is fresh (and note its id), as `scores` does.
 struct LoadWhat {
   bool regions = true, profiles = false, descriptors = false, scores = true, run = false;
-  // Accept the newest exact run when stale (RetrievalQuery::allow_stale): absent scores are NaN.
+  // Accept the newest exact run when stale (RetrievalQuery::allow_stale): absent scores are NaN,
+  // absent or stale profile pairs +infinity (no distance to a mesh added since).
   bool allow_stale = false;
 };
 
