@@ -16,92 +16,110 @@
 namespace distinct::cli {
 namespace {
 
-// Settings both commands take, defaults from RetrievalSettings.
+// What a user chooses, both commands (defaults from RetrievalSettings, the one default).
 void add_settings(CLI::App& cmd, RetrievalSettings& s) {
   cmd.add_option("--spacing", s.spacing, "Selection: minimum distance between selected region centres, x mesh radius")
       ->capture_default_str()->check(CLI::Range(0.0, 100.0));
   cmd.add_option("--regions", s.max_regions, "Selection: most regions kept per target mesh (0: no cap)")
       ->capture_default_str()->check(CLI::Range(std::size_t(0), std::size_t(1) << 16));
-  cmd.add_option("--k1-scale", s.k1_scale, "K = 1: the scale matched (x mesh radius; one of the parameter set's)")
-      ->capture_default_str();
-  cmd.add_option("--candidates", s.candidates, "K >= 2: query points kept per selected target region")
-      ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 10));
   cmd.add_option_function<std::string>(
          "--search", [&s](const std::string& v) { parse_candidate_search(v, s.search); },
-         "Candidate correspondences: exhaustive (every pair by matrix products, exact) or flann (each query region's "
-         "--neighbors nearest selected target regions in a FLANN index); default exhaustive")
+         "Candidate correspondences: exhaustive (every pair by matrix products, exact) or flann (a FLANN index over the "
+         "selected target regions, approximate); default exhaustive")
       ->check(CLI::IsMember({"exhaustive", "flann"}));
-  cmd.add_option("--neighbors", s.neighbors, "--search flann: target regions looked up per query region")
-      ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 16));
-  cmd.add_option("--checks", s.checks, "--search flann: leaves FLANN visits per lookup")
-      ->capture_default_str()->check(CLI::Range(1, 1 << 24));
-  cmd.add_option_function<std::string>(
-         "--index",
-         [&s](const std::string& v) { s.index.kind = v == "kdtree" ? AnnParams::Kind::kdtree : AnnParams::Kind::kmeans; },
-         "--search flann: FLANN index over the selected target regions, kdtree (8 randomized trees) or kmeans (branching 64); default kdtree")
-      ->check(CLI::IsMember({"kmeans", "kdtree"}));
-  cmd.add_option("--distance-weight", s.cost.distance_weight, "K >= 2: weight of inter-feature distance agreement")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd.add_option("--normal-weight", s.cost.normal_weight, "K >= 2: weight of normal agreement")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd.add_option("--max-distance-ratio", s.cost.max_distance_ratio,
-                 "K >= 2: pairs whose inter-feature distances differ by more than this fraction are rejected")
-      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd.add_option("--seed", s.seed, "Random selection seed")->capture_default_str();
-  cmd.add_flag("--sqrt", s.sqrt_descriptors, "Compare element-wise square roots of the descriptors");
-  cmd.add_flag("--max-over-scales", s.max_over_scales,
-               "K >= 2: score a point by its best scale instead of the mean over scales");
-  cmd.add_option_function<std::string>(
-         "--query-predict", [&s](const std::string& v) { parse_query_prediction(v, s.focus.predict); },
-         "Query side: predict each query region's distinction from how it ranks the targets' classes: excess-dcg, "
-         "dcg-z, class-margin or none (default none)")
-      ->check(CLI::IsMember({"none", "excess-dcg", "dcg-z", "class-margin"}));
-  cmd.add_option("--query-weight", s.focus.weight,
-                 "Query side: scale a query region's correspondence costs by 1 - W x its prediction / the best (needs --query-predict)")
-      ->capture_default_str()->check(CLI::Range(0.0, 0.99));
-  cmd.add_option("--query-regions", s.focus.regions,
-                 "Query side: match only the N query regions of highest prediction (0: all; needs --query-predict)")
-      ->capture_default_str()->check(CLI::Range(std::size_t(0), std::size_t(1) << 16));
-  cmd.add_option("--query-spacing", s.focus.spacing, "Query side: minimum distance between those regions, x mesh radius")
-      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
-  cmd.add_option("--target-weight", s.target_weight,
-                 "Target side (distinction only): scale a correspondence's cost by 1 - W x the target region's distinction")
-      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
-  cmd.add_flag_function(
-      "--calibrate", [&s](std::int64_t) { s.calibrate = true; },
-      "Divide a target region's descriptor distances by its distance to the nearest mesh of another class, x the "
-      "scale's median of those (the query left out; on by default in eval and with query --fused)");
-  cmd.add_flag_function(
-      "--no-calibrate", [&s](std::int64_t) { s.calibrate = false; }, "Compare target regions by plain descriptor distances");
-  cmd.add_flag_function(
-      "--no-fallback", [&s](std::int64_t) { s.fallback = false; },
-      "Rank targets without a valid K-match last (default: costed by the best match with the distance-ratio limit lifted)");
-  cmd.add_option("--centroid-weight", s.centroid_weight,
-                 "Fuse with the global shape: cost / median + W x centroid distance / median (0: off)")
-      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
-  cmd.add_option("--predicted-weight", s.predicted_weight,
-                 "Fuse with the query side: + W x the distance by the query's own descriptors of highest predicted "
-                 "distinction / its median (0: off)")
-      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
-  cmd.add_option("--predicted-regions", s.predicted_regions,
-                 "Query side: how many of the query's own descriptors (over all scales) the predicted part uses")
-      ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 16));
-  cmd.add_option_function<std::string>(
-         "--predicted-by", [&s](const std::string& v) { parse_query_prediction(v, s.predicted_kind); },
-         "Query side: the prediction that ranks the query's descriptors for the predicted part: class-margin (default), "
-         "dcg-z or excess-dcg")
-      ->check(CLI::IsMember({"excess-dcg", "dcg-z", "class-margin"}));
-  cmd.add_option("--reverse-weight", s.reverse_weight,
-                 "eval: distance / (1 + W x reverse evidence / its median): how high the query ranks in the target "
-                 "regions' own ranked lists, weighted by their distinction (0: off; distinction and random rows)")
-      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
-  cmd.add_option("--reverse-gamma", s.reverse_gamma,
-                 "eval: reverse evidence weighs a target region by its distinction (or random score) to this power")
-      ->capture_default_str()->check(CLI::Range(0.0, 64.0));
   cmd.add_flag_function(
       "--plain", [&s](std::int64_t) { s = s.as_plain(); },
-      "The paper's matching alone: no calibration, no fallback, no fusion, no reverse evidence (overrides --calibrate, --centroid-weight, --predicted-weight, --reverse-weight)");
+      "The paper's matching alone (Sec. 5), for comparisons: no calibration, no fallback, no fusion with the centroid "
+      "or the query's predicted descriptors");
   add_threads_option(cmd, s.threads, "Threads");
+}
+
+// The research settings (RetrievalResearch): accepted, but out of --help; --help-research
+// lists them. Their defaults are the product's; they reproduce experiments (research/).
+void add_research(CLI::App& cmd, RetrievalResearch& s) {
+  std::vector<CLI::Option*> all;
+  auto add = [&](CLI::Option* o) { all.push_back(o->group("")); };
+  add(cmd.add_option("--k1-scale", s.k1_scale, "K = 1: the scale matched (x mesh radius; one of the parameter set's)")
+          ->capture_default_str());
+  add(cmd.add_option("--candidates", s.candidates, "K >= 2: query points kept per selected target region")
+          ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 10)));
+  add(cmd.add_option("--neighbors", s.neighbors, "--search flann: target regions looked up per query region")
+          ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 16)));
+  add(cmd.add_option("--checks", s.checks, "--search flann: leaves FLANN visits per lookup")
+          ->capture_default_str()->check(CLI::Range(1, 1 << 24)));
+  add(cmd.add_option_function<std::string>(
+             "--index",
+             [&s](const std::string& v) { s.index.kind = v == "kdtree" ? AnnParams::Kind::kdtree : AnnParams::Kind::kmeans; },
+             "--search flann: kdtree (8 randomized trees, default) or kmeans (branching 64)")
+          ->check(CLI::IsMember({"kmeans", "kdtree"})));
+  add(cmd.add_option("--distance-weight", s.cost.distance_weight, "K >= 2: weight of inter-feature distance agreement")
+          ->capture_default_str()->check(CLI::NonNegativeNumber));
+  add(cmd.add_option("--normal-weight", s.cost.normal_weight, "K >= 2: weight of normal agreement")
+          ->capture_default_str()->check(CLI::NonNegativeNumber));
+  add(cmd.add_option("--max-distance-ratio", s.cost.max_distance_ratio,
+                     "K >= 2: pairs whose inter-feature distances differ by more than this fraction are rejected")
+          ->capture_default_str()->check(CLI::Range(0.0, 1.0)));
+  add(cmd.add_flag("--sqrt", s.sqrt_descriptors, "Compare element-wise square roots of the descriptors"));
+  add(cmd.add_flag("--max-over-scales", s.max_over_scales, "K >= 2: score a point by its best scale instead of the mean over scales"));
+  add(cmd.add_flag_function("--no-calibrate", [&s](std::int64_t) { s.calibrate = false; },
+                            "Compare target regions by plain descriptor distances (default: divided by each region's distance "
+                            "to the nearest mesh of another class, x the scale's median of those)"));
+  add(cmd.add_option("--centroid-weight", s.centroid_weight, "Fusion with the global shape: cost / median + W x centroid distance / median (0: off)")
+          ->capture_default_str()->check(CLI::Range(0.0, 100.0)));
+  add(cmd.add_option("--predicted-weight", s.predicted_weight,
+                     "Fusion with the query side: + W x the distance by the query's own descriptors of highest predicted "
+                     "distinction / its median (0: off)")
+          ->capture_default_str()->check(CLI::Range(0.0, 100.0)));
+  add(cmd.add_option("--predicted-regions", s.predicted_regions, "Query side: how many of the query's own descriptors (over all scales) the predicted part uses")
+          ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 16)));
+  add(cmd.add_option_function<std::string>(
+             "--predicted-by", [&s](const std::string& v) { parse_query_prediction(v, s.predicted_kind); },
+             "Query side: the prediction ranking the query's descriptors: class-margin (default), dcg-z or excess-dcg")
+          ->check(CLI::IsMember({"excess-dcg", "dcg-z", "class-margin"})));
+  add(cmd.add_option("--reverse-weight", s.reverse_weight,
+                     "eval: distance / (1 + W x reverse evidence / its median): how high the query ranks in the target "
+                     "regions' own ranked lists, weighted by their distinction (0: off)")
+          ->capture_default_str()->check(CLI::Range(0.0, 100.0)));
+  add(cmd.add_option("--reverse-gamma", s.reverse_gamma, "eval: reverse evidence weighs a target region by its distinction to this power")
+          ->capture_default_str()->check(CLI::Range(0.0, 64.0)));
+  cmd.add_flag_callback(
+      "--help-research",
+      [&cmd, all] {
+        for (CLI::Option* o : all) o->group("Research settings (experiments: research/README.md; the defaults are the product's)");
+        std::cout << cmd.help();
+        throw CLI::Success();
+      },
+      "List the research settings: what the default was chosen with, for reproducing experiments");
+}
+
+// Options that were removed or renamed: an error saying where each went.
+void add_removed(CLI::App& cmd, const std::vector<std::pair<std::string, std::string>>& gone, bool flags) {
+  for (const auto& [name, why] : gone) {
+    const std::string n = name, w = why;
+    if (flags)
+      cmd.add_flag_function(n, [n, w](std::int64_t) { throw CLI::ValidationError(n, w); })->group("");
+    else
+      cmd.add_option_function<std::string>(n, [n, w](const std::string&) { throw CLI::ValidationError(n, w); })->group("");
+  }
+}
+
+void add_removed_settings(CLI::App& cmd) {
+  const std::string focus =
+      "removed: the query focus measured 6 NN below the default (research/HISTORY.md); the default's predicted part "
+      "uses the query's predicted descriptors instead";
+  add_removed(cmd,
+              {{"--target-weight", "removed: measured 6.7 NN below the default (research/HISTORY.md)"},
+               {"--query-predict", focus},
+               {"--query-weight", focus},
+               {"--query-regions", focus},
+               {"--query-spacing", focus}},
+              false);
+  add_removed(cmd,
+              {{"--no-fallback", "removed: it changed no ranking of the default (research/HISTORY.md); --plain ranks "
+                                 "targets without a valid match last, as the paper does"},
+               {"--calibrate", "calibration is the default (--plain turns it off; --no-calibrate is a research setting)"}},
+              true);
 }
 
 std::string pct(double v) {
@@ -163,7 +181,7 @@ void add_eval(CLI::App& app, int& exit_code) {
                   "own descriptors of highest predicted distinction, K = 1)")
       ->delimiter(',')->capture_default_str()
       ->check(CLI::IsMember({"distinction", "random", "likelihood", "saliency", "centroid", "oracle", "predicted"}));
-  cmd->add_option("--K", a->ks, "Correspondences per match (1: single descriptor at --k1-scale; 3: multi-point)")
+  cmd->add_option("--k", a->ks, "Correspondences per match, one row each (1: single descriptor; 3: multi-point)")
       ->delimiter(',')->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(64)));
   cmd->add_option("--protocol", a->protocol,
                   "strict: target distinction computed without the query; paper: the stored scores (query included); both")
@@ -180,6 +198,9 @@ void add_eval(CLI::App& app, int& exit_code) {
   cmd->add_flag("--against-plain", a->against_plain,
                 "Also evaluate distinction with --plain settings and compare the two, paired over the queries");
   add_settings(*cmd, a->options.settings);
+  add_research(*cmd, a->options.settings.research);
+  add_removed_settings(*cmd);
+  add_removed(*cmd, {{"--K", "spelled --k now, as in distinct query"}}, false);
   cmd->callback([a, &exit_code] {
     auto db = open_or_report(a->db, "eval");  // writable: saliency is kept once computed
     if (!db) {
@@ -375,23 +396,17 @@ void add_query(CLI::App& app, int& exit_code) {
   cmd->add_option("--parameter-set", a->parameter_set, "Parameter set id (default: the only one)");
   cmd->add_option("--method", a->method, "Target region selection: distinction, random, likelihood or saliency")
       ->capture_default_str()->check(CLI::IsMember({"distinction", "random", "likelihood", "saliency"}));
-  cmd->add_option("--k", a->q.k, "Correspondences per match (1: single descriptor at --k1-scale)")->capture_default_str()
+  cmd->add_option("--k", a->q.k, "Correspondences per match (1: single descriptor; 3: multi-point)")->capture_default_str()
       ->check(CLI::Range(std::size_t(1), std::size_t(64)));
   cmd->add_option("--top", a->q.top, "Results shown (0: all)")->capture_default_str();
   cmd->add_flag("--json", a->json, "Print the results as JSON");
   cmd->add_flag("--allow-stale", a->q.allow_stale,
                 "Serve from the newest distinction run even when stale (scores as last computed; meshes added since "
                 "unscored); default: a stale run is an error naming `distinct recompute`");
-  cmd->add_flag_function(
-      "--fused",
-      [a](std::int64_t) {
-        const RetrievalSettings fused;
-        a->q.settings.fallback = fused.fallback, a->q.settings.centroid_weight = fused.centroid_weight;
-        a->q.settings.predicted_weight = fused.predicted_weight, a->q.settings.calibrate = fused.calibrate;
-      },
-      "Rank as `distinct eval` does by default: calibration, fallback, fusion with the centroid and the query's predicted descriptors "
-      "(slower: every target's centroid descriptor and descriptors are read or computed); --centroid-weight etc. still apply");
   add_settings(*cmd, a->q.settings);
+  add_research(*cmd, a->q.settings.research);
+  add_removed_settings(*cmd);
+  add_removed(*cmd, {{"--fused", "the fused ranking is the default now (--plain: the paper's matching)"}}, true);
   cmd->callback([a, &exit_code] {
     if (a->file.empty() == a->mesh.empty()) {
       std::cerr << "distinct query: give a mesh file or --mesh NAME\n";

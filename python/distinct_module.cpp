@@ -480,9 +480,10 @@ class PyDatabase {
   // Leave-one-out retrieval (`distinct eval`), with eval's defaults: the rows of `eval --json`
   // (statistics in percent, unrounded).
   py::list evaluate(const std::vector<std::string>& methods, const std::vector<std::size_t>& ks, const std::string& protocol,
-                    const std::string& classification, std::size_t seeds) {
+                    const std::string& classification, std::size_t seeds, bool plain) {
     EvaluationOptions o;
     o.classification = classification;
+    if (plain) o.settings = o.settings.as_plain();
     o.methods.clear();
     for (const std::string& m : methods) {
       Selection sel;
@@ -522,8 +523,9 @@ class PyDatabase {
   }
 
   py::list retrieve(const py::object& what, std::size_t k, std::size_t top, const std::string& classification,
-                    bool allow_stale) {
+                    bool allow_stale, bool plain) {
     RetrievalQuery q;
+    if (plain) q.settings = q.settings.as_plain();
     q.k = k;
     q.top = top;
     q.classification = classification;
@@ -692,9 +694,12 @@ PYBIND11_MODULE(_distinct, m) {
       .def("evaluate", &PyDatabase::evaluate,
            py::arg("methods") = std::vector<std::string>{"distinction", "random", "likelihood", "saliency", "centroid", "oracle"},
            py::arg("K") = std::vector<std::size_t>{1, 3}, py::arg("protocol") = "both", py::arg("classification") = "",
-           py::arg("seeds") = 1, "Leave-one-out retrieval, the rows of `distinct eval --json` (statistics in percent)")
+           py::arg("seeds") = 1, py::arg("plain") = false,
+           "Leave-one-out retrieval, the rows of `distinct eval --json` (statistics in percent; plain: the paper's "
+           "matching alone, as `distinct eval --plain`)")
       .def("retrieve", &PyDatabase::retrieve, py::arg("query"), py::arg("k") = 3, py::arg("top") = 10,
-           py::arg("classification") = "", py::arg("allow_stale") = false,
+           py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("plain") = false,
            "The database ranked for a mesh name or (vertices, triangles): [(mesh, class, cost)], as `distinct query` "
-           "(allow_stale: rank by a stale distinction run, as `distinct query --allow-stale`)");
+           "(allow_stale: rank by a stale distinction run, as `distinct query --allow-stale`; plain: the paper's "
+           "matching alone, as `distinct query --plain`)");
 }

@@ -6,8 +6,8 @@
 # highest class margin, each against every descriptor of every target) is not calibrated; this
 # computes it with the same weights, from the stored descriptors and profiles, and fuses it as
 # the default does: K3 / median + 0.5 centroid / median + w predicted / median.
-# Inputs: the dumps of `eval DB --K 3 --protocol strict --methods distinction --centroid-weight 0
-# --predicted-weight 0 --matrix P` and `eval DB --K 1 --protocol strict --methods
+# Inputs: the dumps of `eval DB --k 3 --protocol strict --methods distinction --centroid-weight 0
+# --predicted-weight 0 --matrix P` and `eval DB --k 1 --protocol strict --methods
 # centroid,predicted --matrix P` (fusion_grid.py --calibrated reads the same).
 # Usage: python3 research/calibrated_predicted.py DB P CLASSIFICATION
 import os, sys

@@ -1,11 +1,11 @@
 # The offline fusion grid behind the default (docs/retrieval.md "The query side and fusion"): reads the
-# `distinct eval DB --K 1,3 --protocol strict --methods distinction,random,centroid --plain --matrix P`
+# `distinct eval DB --k 1,3 --protocol strict --methods distinction,random,centroid --plain --matrix P`
 # dumps and the two `--methods predicted --predicted-by dcg-z|class-margin --matrix P_<kind>` ones,
 # and prints NN / FT / ST / DCG of each weighted sum. Analysis by hand (needs python3-numpy).
 # Usage: python3 research/fusion_grid.py DB P
 # After calibration (schema 12; docs/retrieval.md "Calibrated distances"), the weights again, on
-# `eval DB --K 3 --protocol strict --methods distinction --centroid-weight 0 --predicted-weight 0
-# --matrix P` and `eval DB --K 1 --protocol strict --methods centroid,predicted --matrix P`:
+# `eval DB --k 3 --protocol strict --methods distinction --centroid-weight 0 --predicted-weight 0
+# --matrix P` and `eval DB --k 1 --protocol strict --methods centroid,predicted --matrix P`:
 #        python3 research/fusion_grid.py DB P --calibrated [CLASSIFICATION]
 import os, sys; sys.path.insert(0, os.path.dirname(__file__))
 from fusion_lib import *

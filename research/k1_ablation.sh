@@ -12,7 +12,7 @@ set -euo pipefail
 build=$1 store=$2 meshes=$3 cla=$4 out=$5
 D=$build/cli/distinct
 mkdir -p "$out"
-row() { "$D" eval "$1" --methods distinction,random,oracle --K 1 --plain --seeds 3 "${@:2}"; }
+row() { "$D" eval "$1" --methods distinction,random,oracle --k 1 --plain --seeds 3 "${@:2}"; }
 for s in 0.25 0.5 1 2; do row "$store" --k1-scale "$s" > "$out/scale$s.txt"; done
 row "$store" --sqrt > "$out/sqrt.txt"
 for v in "sigma1.41:--sigma 1.41421" "sigma5.66:--sigma 5.65685" "raw:--no-normalize" "fine:--grid-scale 0.25"; do

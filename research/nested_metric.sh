@@ -31,7 +31,7 @@ if [ ! -f "$plain" ]; then
   "$D" ingest "$plain" "$meshes" --cla "$cla" | tail -1
   "$D" recompute "$plain" --classification "$cl" | tail -1
 fi
-"$D" eval "$plain" --classification "$cl" --K 3 --protocol strict --methods distinction "${extra[@]}" \
+"$D" eval "$plain" --classification "$cl" --k 3 --protocol strict --methods distinction "${extra[@]}" \
   --matrix "$out/plain_$tag" > "$out/plain_$tag.eval.txt"
 merge=() random=()
 for s in 1 2 3 4 5; do random[$s]=""; done
@@ -45,10 +45,10 @@ for f in $(seq 1 "$folds"); do
     "$D" recompute "$db" | tail -1
   fi
   p=$out/${tag}_$f
-  "$D" eval "$db" --K 3 --protocol strict --methods distinction "${extra[@]}" --matrix "$p" > "$p.eval.txt"
+  "$D" eval "$db" --k 3 --protocol strict --methods distinction "${extra[@]}" --matrix "$p" > "$p.eval.txt"
   merge+=("$db" "$p" "$p.distinction.K3.strict.f32")
   for s in 1 2 3 4 5; do
-    "$D" eval "$db" --K 3 --protocol strict --methods random --seed "$s" "${extra[@]}" --matrix "${p}_s$s" > /dev/null
+    "$D" eval "$db" --k 3 --protocol strict --methods random --seed "$s" "${extra[@]}" --matrix "${p}_s$s" > /dev/null
     random[$s]+=" $db ${p}_s$s ${p}_s$s.random.K3.strict.f32"
   done
 done

@@ -5,7 +5,7 @@
 # database, exactly) to a power gamma, or uniformly. Prints the evidence alone as a ranking
 # and fused with the default's distances, D / (1 + lam x evidence / its median), over a grid.
 # Analysis by hand (python3-numpy; ~2 GB of memory per 1,000 meshes squared x 0.8):
-#   distinct eval DB --K 3 --protocol strict --methods distinction --matrix P
+#   distinct eval DB --k 3 --protocol strict --methods distinction --matrix P
 #   python3 research/reverse_evidence.py DB P
 import os, sqlite3, sys
 import numpy as np

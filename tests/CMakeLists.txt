@@ -13,7 +13,7 @@ find_package(doctest REQUIRED)
 include(doctest)
 add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descriptor_test.cpp retrieval_test.cpp
   store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp read_test.cpp sql_functions_test.cpp contract_test.cpp
-  retrieval_match_test.cpp retrieval_focus_test.cpp retrieval_corpus_test.cpp
+  retrieval_match_test.cpp retrieval_query_side_test.cpp retrieval_corpus_test.cpp
   render_test.cpp
   simplify_test.cpp
   hardening_test.cpp
@@ -193,10 +193,10 @@ set_tests_properties(cli_status_approx PROPERTIES FIXTURES_REQUIRED demoapprox D
 # Retrieval on the demo database (exact distinction from `distinct demo`): the table, the
 # files it writes, queries by name and by file, and bad input.
 file(MAKE_DIRECTORY ${scratch}/evalout)
-add_test(NAME cli_eval COMMAND ${cli} eval ${scratch}/demo/demo.db --K 1,3 --out ${scratch}/evalout --matrix ${scratch}/evalout/m --json)
+add_test(NAME cli_eval COMMAND ${cli} eval ${scratch}/demo/demo.db --k 1,3 --out ${scratch}/evalout --matrix ${scratch}/evalout/m --json)
 set_tests_properties(cli_eval PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP demoeval
   PASS_REGULAR_EXPRESSION "\\[\\{\"method\":\"distinction\",\"K\":1,\"protocol\":\"strict\",\"NN\":[0-9.]+,\"FT\":.*\"method\":\"oracle\",\"K\":1,\"protocol\":\"paper\"")
-add_test(NAME cli_eval_table COMMAND ${cli} eval ${scratch}/demo/demo.db --K 1 --methods distinction,centroid --protocol paper)
+add_test(NAME cli_eval_table COMMAND ${cli} eval ${scratch}/demo/demo.db --k 1 --methods distinction,centroid --protocol paper)
 set_tests_properties(cli_eval_table PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "method +K +protocol +NN +FT +ST +E +DCG.*\ndistinction +1 +paper.*\ncentroid +1 +paper.*oracle scale \\(Table II\\)")
 add_test(NAME cli_eval_files COMMAND ${CMAKE_COMMAND} -E cat ${scratch}/evalout/pr.csv ${scratch}/evalout/m.names.txt)
@@ -224,9 +224,9 @@ set_tests_properties(cli_status_target_set PROPERTIES FIXTURES_REQUIRED demodb D
 add_test(NAME cli_query_flann COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 3 --top 3 --search flann --neighbors 8 --checks 32)
 set_tests_properties(cli_query_flann PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "mug_03: [0-9]+ meshes ranked by distinction K=3.*\n +1 +[a-z]+_[0-9]+ +[a-z]+ +[0-9.e-]+ +[0-9]+->[0-9]+ [0-9]+->[0-9]+ [0-9]+->[0-9]+")
-add_test(NAME cli_eval_flann_strict COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --search flann --methods distinction)
+add_test(NAME cli_eval_flann_strict COMMAND ${cli} eval ${scratch}/demo/demo.db --k 3 --search flann --methods distinction)
 set_tests_properties(cli_eval_flann_strict PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "--protocol paper")
-add_test(NAME cli_eval_flann_paper COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --search flann --protocol paper --methods distinction,random)
+add_test(NAME cli_eval_flann_paper COMMAND ${cli} eval ${scratch}/demo/demo.db --k 3 --search flann --protocol paper --methods distinction,random)
 set_tests_properties(cli_eval_flann_paper PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "distinction +3 +paper +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+")
 add_test(NAME cli_export_ply COMMAND ${cli} export ${scratch}/demo/demo.db mug_03 --out ${scratch}/mug_03.ply)
@@ -417,23 +417,23 @@ set_tests_properties(bench_incremental_smoke PROPERTIES ENVIRONMENT "CLA=demo;ME
   PASS_REGULAR_EXPRESSION "relabel 1 mesh .*nothing changed")
 set_tests_properties(make_princeton_size_store_smoke PROPERTIES PASS_REGULAR_EXPRESSION "combined +psb_")
 
-# Smoke runs of the query benchmark the README names (the query's default settings and --fused).
+# Smoke runs of the query benchmark the README names (the default settings and --plain).
 add_test(NAME bench_query_smoke COMMAND bench_query ${scratch}/demo/demo.db --queries 2)
 set_tests_properties(bench_query_smoke PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "whole call")
-add_test(NAME bench_query_smoke_fused COMMAND bench_query ${scratch}/demo/demo.db --queries 2 --fused)
-set_tests_properties(bench_query_smoke_fused PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "whole call")
+add_test(NAME bench_query_smoke_plain COMMAND bench_query ${scratch}/demo/demo.db --queries 2 --plain)
+set_tests_properties(bench_query_smoke_plain PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "whole call")
 
-# The fused default of eval, its paired comparisons and seeds, and query --fused.
-add_test(NAME cli_eval_paired COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --methods distinction,random --protocol strict
+# The default of eval, its paired comparisons and seeds, and query --plain.
+add_test(NAME cli_eval_paired COMMAND ${cli} eval ${scratch}/demo/demo.db --k 3 --methods distinction,random --protocol strict
   --seeds 2 --against-plain)
 set_tests_properties(cli_eval_paired PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "random \\(2 seeds\\).*distinction \\(--plain\\).*distinction - distinction --plain K=3 strict.*distinction - random K=3 strict")
-add_test(NAME cli_eval_reverse COMMAND ${cli} eval ${scratch}/demo/demo.db --K 3 --methods distinction,random --protocol strict
+add_test(NAME cli_eval_reverse COMMAND ${cli} eval ${scratch}/demo/demo.db --k 3 --methods distinction,random --protocol strict
   --reverse-weight 0.5)
 set_tests_properties(cli_eval_reverse PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "distinction +3 +strict.*random +3 +strict.*distinction - random K=3 strict")
-add_test(NAME cli_query_fused COMMAND ${cli} query ${scratch}/demo/demo.db --mesh chair_00 --fused --top 1)
-set_tests_properties(cli_query_fused PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "1  chair_")
+add_test(NAME cli_query_plain COMMAND ${cli} query ${scratch}/demo/demo.db --mesh chair_00 --plain --top 1)
+set_tests_properties(cli_query_plain PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "1  chair_")
 
 # distinct-mpi with 2 ranks (docs/mpi.md "Recompute over MPI"): bit-identical to one process, from
 # scratch and incrementally; a kill during a 2-rank run loses only uncommitted chunks.

@@ -25,7 +25,7 @@ store p "$d" --projection "$d/p.proj"
 store o "$d" --projection "$d/o.proj"
 "$cli" sql "$d/p.db" "SELECT dimension, (SELECT count(*) FROM projection_training) AS trained FROM parameter_sets" -f csv
 echo "own map:"
-"$cli" eval "$d/p.db" --K 1 --methods distinction 2>&1
+"$cli" eval "$d/p.db" --k 1 --methods distinction 2>&1
 echo "other database's map:"
-"$cli" eval "$d/o.db" --K 1 --methods distinction 2>&1 | grep 'note:'
-echo "plain store notes: $("$cli" eval "$d/plain.db" --K 1 --methods distinction 2>&1 | grep -c 'note:' || true)"
+"$cli" eval "$d/o.db" --k 1 --methods distinction 2>&1 | grep 'note:'
+echo "plain store notes: $("$cli" eval "$d/plain.db" --k 1 --methods distinction 2>&1 | grep -c 'note:' || true)"

@@ -102,8 +102,8 @@ def check_links(root, page, queue):
                 queue.append(resolved)
 
 
-def help_text(binary, *args):
-    run = subprocess.run([binary, *args, '--help'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+def help_text(binary, *args, flag='--help'):
+    run = subprocess.run([binary, *args, flag], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                          universal_newlines=True, timeout=60)
     if run.returncode != 0:
         raise SystemExit('%s %s --help failed (%d):\n%s' % (binary, ' '.join(args), run.returncode, run.stdout))
@@ -120,6 +120,8 @@ def options(binary, sub, cache={}):
     key = (binary, sub)
     if key not in cache:
         text = help_text(binary, sub)
+        if '--help-research' in text:  # the research settings, listed apart (eval, query)
+            text += help_text(binary, sub, flag='--help-research')
         found = set()
         for m in re.finditer(r'^  (-[^\s]+)', text, re.M):
             found.update(m.group(1).split(','))

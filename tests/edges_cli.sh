@@ -25,7 +25,7 @@ case "$case_name" in
     need_in out.txt "12 meshes: 528 profile pairs computed, 0 reused"
     expect 0 "$distinct" status s.db
     need_in out.txt "file: sound"
-    expect 0 "$distinct" eval s.db --K 1 --methods distinction
+    expect 0 "$distinct" eval s.db --k 1 --methods distinction
     expect 0 "$distinct" recompute s.db
     need_in out.txt "distinctions already fresh"
     # Emptied rather than dropped: the same.

@@ -116,7 +116,7 @@ TEST_CASE("evaluate_corpus: centroid distances given, fusion, random over seeds,
   CHECK(a.rows[0].mean.nearest_neighbor == doctest::Approx(1.0));  // centroid
   CHECK(a.rows[1].mean.nearest_neighbor == doctest::Approx(0.0));  // distinction, the wrong region
   // Fused with a heavy centroid weight, the wrong region is outvoted.
-  o.settings.centroid_weight = 10;
+  o.settings.research.centroid_weight = 10;
   const EvaluationReport f = run(c, o, &centroid);
   CHECK(f.rows[1].mean.nearest_neighbor == doctest::Approx(1.0));
   // Fusion or the centroid row without the centroid distances is an error, not a guess.
@@ -143,7 +143,7 @@ TEST_CASE("evaluate_corpus: the other-class calibration, worked from the profile
   EvaluationOptions o = one_region({Selection::distinction});
   o.settings.max_regions = 2;
   o.settings.spacing = 0;
-  o.settings.calibrate = true;
+  o.settings.research.calibrate = true;
   o.keep_distances = true;
   const EvaluationReport rep = run(c, o);
   REQUIRE(rep.rows.size() == 1);
@@ -176,7 +176,7 @@ TEST_CASE("evaluate_corpus: the other-class calibration, worked from the profile
     }
   CHECK(alternative > 0);  // some region's nearest other-class mesh was the query itself
   // Off, the distances are the profiles' own.
-  o.settings.calibrate = false;
+  o.settings.research.calibrate = false;
   const EvaluationReport raw = run(c, o);
   CHECK(raw.rows[0].distances != rep.rows[0].distances);
 }
@@ -190,8 +190,8 @@ TEST_CASE("evaluate_corpus: reverse evidence, worked from the profiles with the 
   o.settings.spacing = 0;
   o.keep_distances = true;
   const EvaluationReport base = run(c, o);
-  o.settings.reverse_weight = 0.5;
-  o.settings.reverse_gamma = 2;
+  o.settings.research.reverse_weight = 0.5;
+  o.settings.research.reverse_gamma = 2;
   const EvaluationReport rev = run(c, o);
   REQUIRE(base.rows.size() == 4);
   REQUIRE(rev.rows.size() == 4);

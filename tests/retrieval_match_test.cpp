@@ -386,8 +386,8 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
   // region looked up and every leaf visited, the costs are the exhaustive ones.
   RetrievalQuery fq = q;
   fq.settings.search = CandidateSearch::flann;
-  fq.settings.neighbors = 4 * n;
-  fq.settings.checks = 1 << 20;
+  fq.settings.research.neighbors = 4 * n;
+  fq.settings.research.checks = 1 << 20;
   const RetrievalReport fr = db->retrieve(name, fq).value();
   for (const RetrievalResult& res : fr.results) {
     const std::size_t t = std::size_t(std::find(r.names.begin(), r.names.end(), res.mesh) - r.names.begin());
@@ -409,13 +409,13 @@ TEST_CASE("evaluation and queries over the store, and their errors") {
 
   // Square-rooted descriptors: the evaluation's row and a query agree the same way.
   EvaluationOptions so = o;
-  so.settings.sqrt_descriptors = true;
+  so.settings.research.sqrt_descriptors = true;
   so.methods = {Selection::distinction};
   so.protocols = {Protocol::paper};
   so.ks = {3};
   const EvaluationReport sr = db->evaluate(so).value();
   RetrievalQuery sq = q;
-  sq.settings.sqrt_descriptors = true;
+  sq.settings.research.sqrt_descriptors = true;
   sq.top = 0;
   std::size_t compared = 0;
   const RetrievalReport srr = db->retrieve(name, sq).value();
@@ -565,10 +565,10 @@ TEST_CASE("fused retrieval: the evaluation's row and a query agree, random over 
   EvaluationOptions o;
   o.settings.max_regions = 4;
   o.settings.spacing = 0.2;
-  o.settings.fallback = true;
-  o.settings.predicted_weight = 1.0;
-  o.settings.predicted_regions = 5;
-  o.settings.centroid_weight = 0.5;
+  o.settings.research.fallback = true;
+  o.settings.research.predicted_weight = 1.0;
+  o.settings.research.predicted_regions = 5;
+  o.settings.research.centroid_weight = 0.5;
   o.methods = {Selection::distinction, Selection::random, Selection::predicted};
   o.ks = {1, 3};
   o.protocols = {Protocol::paper};
@@ -612,7 +612,7 @@ TEST_CASE("fused retrieval: the evaluation's row and a query agree, random over 
     REQUIRE(a.results.size() == b.results.size());
     for (std::size_t i = 0; i < a.results.size(); ++i) CHECK(a.results[i].cost == b.results[i].cost);
     RetrievalQuery raw = q;
-    raw.settings.calibrate = false;
+    raw.settings.research.calibrate = false;
     const RetrievalReport c = db->retrieve(r.names[2], raw).value();
     bool differ = false;
     for (std::size_t i = 0; i < c.results.size(); ++i) differ |= c.results[i].cost != b.results[i].cost;
@@ -631,8 +631,8 @@ TEST_CASE("fused retrieval: the evaluation's row and a query agree, random over 
   }
   // The fused rows differ from the plain ones (both parts take effect).
   EvaluationOptions plain = o;
-  plain.settings.predicted_weight = 0;
-  plain.settings.centroid_weight = 0;
+  plain.settings.research.predicted_weight = 0;
+  plain.settings.research.centroid_weight = 0;
   plain.methods = {Selection::distinction};
   plain.ks = {3};
   const EvaluationReport pr = db->evaluate(plain).value();
@@ -656,7 +656,7 @@ TEST_CASE("fused retrieval: the evaluation's row and a query agree, random over 
   CHECK(db->retrieve(r.names[0], bad).status().code() == ErrorCode::invalid_argument);
   // Reverse evidence is an evaluation option: a query says so instead of ignoring it.
   RetrievalQuery rev = q;
-  rev.settings.reverse_weight = 0.5;
+  rev.settings.research.reverse_weight = 0.5;
   const Status st = db->retrieve(r.names[0], rev).status();
   CHECK(st.code() == ErrorCode::invalid_argument);
   CHECK(st.message().find("--reverse-weight") != std::string::npos);
@@ -720,7 +720,7 @@ TEST_CASE("target sets: a query from a stored set equals one selected afresh, an
   // Settings that do not change the selection share it (K = 2 and 3, --sqrt); those that do, not.
   RetrievalQuery k2 = q, rooted = q, k1 = q, spaced = q, random = q;
   k2.k = 2;
-  rooted.settings.sqrt_descriptors = true;
+  rooted.settings.research.sqrt_descriptors = true;
   k1.k = 1;
   spaced.settings.spacing = 0.4;
   random.method = Selection::random;

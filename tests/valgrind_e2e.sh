@@ -19,7 +19,7 @@ steps=(
   "recompute v.db --approx --neighbors 8 --checks 16"
   "status v.db"
   "query v.db --mesh mug --k 1 --top 3"
-  "eval v.db --K 1 --methods distinction,random"
+  "eval v.db --k 1 --methods distinction,random"
   "export v.db mug --out mug.ply"
   "render v.db mug --out mug.png --size 64x64"
   "simplify v.db mug --faces 200 --out mug_small.ply"

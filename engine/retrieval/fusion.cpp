@@ -29,7 +29,7 @@ double median_except(const float* row, std::size_t n, std::size_t skip, std::vec
 void predicted_from_rows(const std::vector<const float*>& rows, std::size_t P, std::span<const int> labels, std::size_t self,
                          const RetrievalSettings& set, std::vector<float>& d, std::vector<float>& tmp) {
   const std::size_t n = labels.size();
-  const QueryPrediction kind = set.predicted_kind == QueryPrediction::none ? QueryPrediction::dcg_z : set.predicted_kind;
+  const QueryPrediction kind = set.research.predicted_kind == QueryPrediction::none ? QueryPrediction::dcg_z : set.research.predicted_kind;
   std::vector<std::uint8_t> skip(n, 0);
   if (self < n) skip[self] = 1;
   std::vector<std::pair<double, std::size_t>> ranked;  // (-prediction, scale x P + point)
@@ -41,7 +41,7 @@ void predicted_from_rows(const std::vector<const float*>& rows, std::size_t P, s
   }
   std::sort(ranked.begin(), ranked.end());
   d.assign(n, 0.0f);
-  const std::size_t take = std::min(ranked.size(), std::max<std::size_t>(1, set.predicted_regions));
+  const std::size_t take = std::min(ranked.size(), std::max<std::size_t>(1, set.research.predicted_regions));
   if (take == 0) d.assign(n, kInfF);
   for (std::size_t k = 0; k < take; ++k) {
     const float* row = rows[ranked[k].second / P] + (ranked[k].second % P) * n;

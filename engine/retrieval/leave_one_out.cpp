@@ -86,8 +86,8 @@ EvaluationNeeds evaluation_needs(const EvaluationOptions& o) {
   bool distinction = false, strict = false;
   for (std::size_t k : o.ks) w.k2 |= k > 1;
   for (Protocol p : o.protocols) strict |= p == Protocol::strict;
-  w.centroid = o.settings.centroid_weight > 0;
-  w.predicted = o.settings.predicted_weight > 0;
+  w.centroid = o.settings.research.centroid_weight > 0;
+  w.predicted = o.settings.research.predicted_weight > 0;
   for (Selection m : o.methods) {
     distinction |= m == Selection::distinction;
     w.likelihood |= m == Selection::likelihood;
@@ -96,20 +96,20 @@ EvaluationNeeds evaluation_needs(const EvaluationOptions& o) {
     w.predicted |= m == Selection::predicted;
   }
   w.strict_distinction = distinction && strict;
-  w.descriptors = w.k2 || w.likelihood || o.settings.sqrt_descriptors || o.settings.focus.active();
+  w.descriptors = w.k2 || w.likelihood || o.settings.research.sqrt_descriptors;
   return w;
 }
 
 void prepare_retriever(const RetrievalCorpus& c, Retriever& R, const EvaluationOptions& o,
                        const std::vector<std::vector<float>>& raw) {
   const EvaluationNeeds w = evaluation_needs(o);
-  std::vector<std::size_t> all_scales(c.S), k1_scales{c.scale_of(o.settings.k1_scale)};
+  std::vector<std::size_t> all_scales(c.S), k1_scales{c.scale_of(o.settings.research.k1_scale)};
   std::iota(all_scales.begin(), all_scales.end(), 0);
-  if (w.strict_distinction) R.need_strict(w.k2 || o.settings.reverse_weight > 0 ? all_scales : k1_scales);
+  if (w.strict_distinction) R.need_strict(w.k2 || o.settings.research.reverse_weight > 0 ? all_scales : k1_scales);
   if (w.likelihood) R.need_likelihood(w.k2 ? all_scales : k1_scales, &raw);
-  if (w.k2 || o.settings.sqrt_descriptors) R.need_norms();
-  if (o.settings.calibrate) R.need_calibration(w.k2 ? all_scales : k1_scales);
-  if (o.settings.reverse_weight > 0) R.need_places();
+  if (w.k2 || o.settings.research.sqrt_descriptors) R.need_norms();
+  if (o.settings.research.calibrate) R.need_calibration(w.k2 ? all_scales : k1_scales);
+  if (o.settings.research.reverse_weight > 0) R.need_places();
 }
 
 void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOptions& o, const EvaluationInputs& in,
@@ -143,7 +143,6 @@ void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOpt
   const unsigned threads = std::max(1u, o.settings.threads);
   std::vector<SelectionScratch> scratch(threads);
   std::vector<TargetPoints> target_buffers(threads);
-  const bool focused = o.settings.focus.active();
   const EvaluationNeeds needs = evaluation_needs(o);
   if (needs.centroid && (!in.centroid || in.centroid->size() != c.n * c.n))
     fail(ErrorCode::internal, "evaluation: the centroid distances were not given");
@@ -179,26 +178,23 @@ void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOpt
     // under the strict protocol's distinction (the query is left out of its scores), so
     // one matcher (and FLANN index) serves the whole row; otherwise one per query.
     const bool by_descriptors = method != Selection::centroid && method != Selection::oracle && method != Selection::predicted &&
-                                (K > 1 || o.settings.sqrt_descriptors || focused);
+                                (K > 1 || o.settings.research.sqrt_descriptors);
     const bool per_query = method == Selection::distinction && protocol == Protocol::strict;
-    const bool weighted = method == Selection::distinction && o.settings.target_weight > 0;
     // Reverse evidence weighs a target's regions by distinction or random scores; the other
     // rows carry no score in [0, 1] and are left as they are.
-    const bool reversed = o.settings.reverse_weight > 0 && (method == Selection::distinction || method == Selection::random);
+    const bool reversed = o.settings.research.reverse_weight > 0 && (method == Selection::distinction || method == Selection::random);
     std::optional<RegionMatcher> shared;
     if (by_descriptors && !per_query) {
       std::vector<std::vector<std::uint32_t>> sel(c.n);
-      std::vector<std::vector<double>> val(c.n);
-      for (std::size_t t = 0; t < c.n; ++t) sel[t] = R.select(t, method, K, protocol, SIZE_MAX, scratch[0], &val[t]);
+      for (std::size_t t = 0; t < c.n; ++t) sel[t] = R.select(t, method, K, protocol, SIZE_MAX, scratch[0]);
       TargetPoints T;
-      R.targets(sel, K, T, weighted ? &val : nullptr);
+      R.targets(sel, K, T);
       shared = build_matcher(std::move(T), R.matcher_options(K));
     }
     detail::parallel_for(queries.size(), threads, 1, [&](std::size_t b, std::size_t e, unsigned wi) {
       SelectionScratch& w = scratch[wi];
       std::vector<float> d, tmp, evidence;
       std::vector<std::vector<std::uint32_t>> sel(c.n);
-      std::vector<std::vector<double>> val(c.n);
       std::vector<MatchPoint> qpoints;
       TargetPoints& buffers = target_buffers[wi];  // reused from query to query (per_query)
       for (std::size_t qi = b; qi < e; ++qi) {
@@ -222,12 +218,11 @@ void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOpt
             for (std::size_t t = 0; t < c.n; ++t) {
               if (t == q) {
                 sel[t].clear();
-                val[t].clear();
               } else {
-                sel[t] = R.select(t, method, K, protocol, q, w, &val[t]);
+                sel[t] = R.select(t, method, K, protocol, q, w);
               }
             }
-            R.targets(sel, K, buffers, weighted ? &val : nullptr);
+            R.targets(sel, K, buffers);
             own = build_matcher(std::move(buffers), R.matcher_options(K));
           }
           const RegionMatcher& matcher = own ? *own : *shared;
@@ -238,18 +233,18 @@ void evaluate_corpus(const RetrievalCorpus& c, Retriever& R, const EvaluationOpt
           fell += stats.fallback;
           if (own) buffers = own->release();
         }
-        if ((o.settings.centroid_weight > 0 || o.settings.predicted_weight > 0) && method != Selection::centroid &&
+        if ((o.settings.research.centroid_weight > 0 || o.settings.research.predicted_weight > 0) && method != Selection::centroid &&
             method != Selection::predicted && method != Selection::oracle) {
           std::vector<FusionPart> parts;
-          if (o.settings.centroid_weight > 0) parts.push_back({centroid.data() + q * c.n, o.settings.centroid_weight});
-          if (o.settings.predicted_weight > 0) parts.push_back({predicted.data() + q * c.n, o.settings.predicted_weight});
+          if (o.settings.research.centroid_weight > 0) parts.push_back({centroid.data() + q * c.n, o.settings.research.centroid_weight});
+          if (o.settings.research.predicted_weight > 0) parts.push_back({predicted.data() + q * c.n, o.settings.research.predicted_weight});
           fuse(d, q, parts, tmp);
         }
         if (reversed) {
           R.reverse_evidence(q, method, protocol, evidence, w);
           const double med = median_except(evidence.data(), c.n, q, tmp);
           for (std::size_t t = 0; t < c.n; ++t)
-            if (std::isfinite(d[t])) d[t] = float(d[t] / (1.0 + o.settings.reverse_weight * evidence[t] / med));
+            if (std::isfinite(d[t])) d[t] = float(d[t] / (1.0 + o.settings.research.reverse_weight * evidence[t] / med));
         }
         score_query(c, q, d, per[qi], prs[qi]);
         if (o.keep_distances) {

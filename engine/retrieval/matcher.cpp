@@ -136,10 +136,6 @@ Result<RegionMatcher> RegionMatcher::build(TargetPoints targets, const MatcherOp
       m.t.norm[s].resize(m.M);
       for (std::size_t j = 0; j < m.M; ++j) m.t.norm[s][j] = squared_norm(t.desc[s].data() + j * t.dim, t.dim);
     }
-    if (!t.weight.empty() && t.weight.size() != m.M)
-      return Status(ErrorCode::invalid_argument, "matcher: target weights must be empty or one per target point");
-    for (float w : t.weight)
-      if (!(w >= 0) || !std::isfinite(w)) return Status(ErrorCode::invalid_argument, "matcher: target weights must be finite and >= 0");
     const bool calibrated = !t.scale_weight.empty();
     if (calibrated && (t.scale_weight.size() != t.desc.size() || t.alt_weight.size() != t.desc.size() ||
                        t.alt_mesh.size() != t.desc.size()))
@@ -152,16 +148,6 @@ Result<RegionMatcher> RegionMatcher::build(TargetPoints targets, const MatcherOp
         if (!(t.scale_weight[s][j] >= 0) || !std::isfinite(t.scale_weight[s][j]) || !(t.alt_weight[s][j] >= 0) ||
             !std::isfinite(t.alt_weight[s][j]))
           return Status(ErrorCode::invalid_argument, "matcher: scale weights must be finite and >= 0");
-    }
-    if (!t.label.empty() && t.label.size() != m.n)
-      return Status(ErrorCode::invalid_argument, "matcher: target labels must be empty or one per target");
-    const QueryFocus& f = m.o.focus;
-    if (f.predict != QueryPrediction::none) {
-      if (m.o.search != CandidateSearch::exhaustive)
-        return Status(ErrorCode::invalid_argument, "matcher: the query focus needs exhaustive candidates");
-      if (t.label.size() != m.n) return Status(ErrorCode::invalid_argument, "matcher: the query focus needs the targets' classes");
-      if (!(f.weight >= 0 && f.weight < 1)) return Status(ErrorCode::invalid_argument, "matcher: the query focus weight must be in [0, 1)");
-      if (!(f.spacing >= 0)) return Status(ErrorCode::invalid_argument, "matcher: the query focus spacing must be >= 0");
     }
     m.target_of.resize(m.M);
     for (std::size_t k = 0; k < m.n; ++k)
@@ -212,7 +198,6 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
       for (std::size_t i = 0; i < P; ++i) qnorm[s][i] = squared_norm(q.desc[s] + i * dim, dim);
     }
     const std::size_t keep = std::min(m.o.candidates, P);
-    const std::vector<float>& tw = m.t.weight;
     // Target point j's multiplier of its scale-s distances (TargetPoints::scale_weight).
     const bool calibrated = !m.t.scale_weight.empty();
     auto scale_weight = [&](std::size_t s, std::size_t j) -> float {
@@ -243,98 +228,32 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           first = false;
         }
       };
-      // Per target: each of its points keeps its cheapest query points (costs x its weight x
-      // the query point's multiplier; an infinite multiplier leaves the query point out), then
-      // the match. rows: the target's first point's cost row.
-      std::vector<float> mult(P, 1.0f);
+      // Per target: each of its points keeps its cheapest query points, then the match.
+      // rows: the target's first point's cost row.
       auto finish = [&](std::size_t target, const float* rows, BlockScratch& w) {
         w.best.resize(P);
         w.cand.clear();
         for (std::size_t j = m.t.start[target]; j < m.t.start[target + 1]; ++j) {
           const float* row = rows + (j - m.t.start[target]) * P;
-          const float scale = tw.empty() ? 1.0f : tw[j];
-          std::size_t live = 0;
-          for (std::size_t i = 0; i < P; ++i) {
-            if (mult[i] == kInfF) continue;
-            w.best[live++] = {row[i] * scale * mult[i], std::uint32_t(i)};
-          }
-          const std::size_t k = std::min(keep, live);
-          std::partial_sort(w.best.begin(), w.best.begin() + std::ptrdiff_t(k), w.best.begin() + std::ptrdiff_t(live));
-          for (std::size_t c = 0; c < k; ++c)
+          for (std::size_t i = 0; i < P; ++i) w.best[i] = {row[i], std::uint32_t(i)};
+          std::partial_sort(w.best.begin(), w.best.begin() + std::ptrdiff_t(keep), w.best.end());
+          for (std::size_t c = 0; c < keep; ++c)
             w.cand.push_back({w.best[c].second, std::uint32_t(j - m.t.start[target]), w.best[c].first});
         }
         if (m.finish_target(target, w.cand, q, K, cost, matches)) ++fell;
       };
       constexpr std::size_t kGrain = 64;
-      const QueryFocus& f = m.o.focus;
-      if (!f.active()) {
-        // One pass over blocks of targets: their costs (a block's fit in cache), candidates and matches.
-        detail::parallel_for(n, threads, kGrain, [&](std::size_t b, std::size_t e, unsigned) {
-          const std::size_t j0 = m.t.start[b], Mb = m.t.start[e] - j0;
-          if (Mb == 0) return;
-          // Reused per thread: fresh buffers of this size come from mmap, page-faulted in and
-          // zeroed every time.
-          static thread_local BlockScratch w;
-          w.cost.resize(Mb * P);
-          block_costs(j0, Mb, w.cost.data(), w.gram);
-          for (std::size_t target = b; target < e; ++target)
-            if (target != skip) finish(target, w.cost.data() + (m.t.start[target] - j0) * P, w);
-        });
-        count();
-        return Status();
-      }
-      // The query focus needs every cost first: each query point's predicted distinction comes
-      // from its cheapest correspondence with every target. 1. all[j * P + i], reused per
-      // calling thread.
-      static thread_local std::vector<float> buffer;
-      std::vector<float>& all = buffer;  // (a reference: the workers below must see this thread's)
-      all.resize(m.M * P);
+      // One pass over blocks of targets: their costs (a block's fit in cache), candidates and matches.
       detail::parallel_for(n, threads, kGrain, [&](std::size_t b, std::size_t e, unsigned) {
         const std::size_t j0 = m.t.start[b], Mb = m.t.start[e] - j0;
         if (Mb == 0) return;
+        // Reused per thread: fresh buffers of this size come from mmap, page-faulted in and
+        // zeroed every time.
         static thread_local BlockScratch w;
-        block_costs(j0, Mb, all.data() + j0 * P, w.gram);
-      });
-      // 2. The prediction, and what it makes of the query points' costs.
-      {
-        std::vector<float> best(P * n, kInfF);
-        for (std::size_t t = 0; t < n; ++t)
-          for (std::size_t j = m.t.start[t]; j < m.t.start[t + 1]; ++j) {
-            const float* row = all.data() + j * P;
-            for (std::size_t i = 0; i < P; ++i) best[i * n + t] = std::min(best[i * n + t], row[i]);
-          }
-        std::vector<std::uint8_t> left_out(n, 0);
-        if (skip < n) left_out[skip] = 1;
-        Result<std::vector<double>> pred = predict_query_points(best, P, m.t.label, f.predict, left_out);
-        if (!pred.ok()) return pred.status();
-        st.prediction = std::move(*pred);
-        st.used.assign(P, 1);
-        if (f.regions > 0 && f.regions < P) {
-          std::vector<Vec3> at(P);
-          for (std::size_t i = 0; i < P; ++i) at[i] = q.points[i].position;
-          std::vector<double> score(st.prediction);
-          for (double& v : score)
-            if (std::isnan(v)) v = -1e300;  // eligible, after every predicted point
-          st.used.assign(P, 0);
-          for (std::uint32_t i : select_regions(score, at, f.spacing, f.regions)) st.used[i] = 1;
-        }
-        double top = 0;
-        for (double v : st.prediction)
-          if (std::isfinite(v)) top = std::max(top, v);
-        for (std::size_t i = 0; i < P; ++i) {
-          if (!st.used[i]) {
-            mult[i] = kInfF;
-            continue;
-          }
-          const double v = st.prediction[i];
-          if (f.weight > 0 && top > 0 && std::isfinite(v)) mult[i] = float(1.0 - f.weight * std::max(0.0, v) / top);
-        }
-      }
-      // 3. Per target: candidates and the match.
-      detail::parallel_for(n, threads, 16, [&](std::size_t b, std::size_t e, unsigned) {
-        static thread_local BlockScratch w;
+        w.cost.resize(Mb * P);
+        block_costs(j0, Mb, w.cost.data(), w.gram);
         for (std::size_t target = b; target < e; ++target)
-          if (target != skip) finish(target, all.data() + m.t.start[target] * P, w);
+          if (target != skip) finish(target, w.cost.data() + (m.t.start[target] - j0) * P, w);
       });
       count();
       return Status();
@@ -363,7 +282,7 @@ Status RegionMatcher::match(const QueryPoints& q, std::size_t K, std::vector<flo
           for (std::size_t s : m.o.scales)
             c += scale_weight(s, j) * l2_from_gram(qnorm[s][i], m.t.norm[s][j],
                                                    cblas_sdot(int(dim), q.desc[s] + i * dim, 1, m.t.desc[s].data() + j * dim, 1));
-          hits[i * k + r] = {std::uint32_t(j), std::uint32_t(i), tw.empty() ? c : c * tw[j]};
+          hits[i * k + r] = {std::uint32_t(j), std::uint32_t(i), c};
         }
     });
     std::erase_if(hits, [](const Hit& h) { return h.cost == kInfF; });

@@ -86,15 +86,14 @@ MatcherOptions retrieval_matcher_options(const RetrievalSettings& set, std::size
     m.candidates = 1;
   } else {
     for (std::size_t s = 0; s < S; ++s) m.scales.push_back(s);
-    m.candidates = std::max<std::size_t>(1, set.candidates);
+    m.candidates = std::max<std::size_t>(1, set.research.candidates);
   }
   m.search = set.search;
-  m.neighbors = set.neighbors;
-  m.checks = set.checks;
-  m.index = set.index;
-  m.cost = set.cost;
-  m.fallback = set.fallback;
-  m.focus = set.focus;
+  m.neighbors = set.research.neighbors;
+  m.checks = set.research.checks;
+  m.index = set.research.index;
+  m.cost = set.research.cost;
+  m.fallback = set.research.fallback;
   return m;
 }
 
@@ -203,7 +202,7 @@ const Retriever::Calibration& Retriever::computed_calibration(std::size_t s) con
 }
 
 float Retriever::calibration(std::size_t s, std::size_t r, std::size_t q) const {
-  if (!set_.calibrate) return 1.0f;
+  if (!set_.research.calibrate) return 1.0f;
   const Calibration& cal = computed_calibration(s);
   return q != SIZE_MAX && cal.a1[r] == q ? cal.w2[r] : cal.w1[r];
 }
@@ -212,7 +211,7 @@ std::vector<std::uint32_t> Retriever::select(std::size_t t, Selection method, st
                                              SelectionScratch& w, std::vector<double>* values) const {
   const std::size_t P = c_.P;
   w.scores.assign(P, 0.0);
-  const std::size_t s1 = c_.scale_of(set_.k1_scale);
+  const std::size_t s1 = c_.scale_of(set_.research.k1_scale);
   for (std::size_t p = 0; p < P; ++p) {
     double v = 0;
     if (method == Selection::random) {
@@ -236,7 +235,7 @@ std::vector<std::uint32_t> Retriever::select(std::size_t t, Selection method, st
           ++used;
         }
       }
-      v = used ? (set_.max_over_scales ? best : sum / double(used)) : kNaN;
+      v = used ? (set_.research.max_over_scales ? best : sum / double(used)) : kNaN;
     }
     // No score (a class without another member): random order, below every scored region.
     w.scores[p] = std::isnan(v) ? -1.0 - random_score(set_.seed, c_.keys.at(t), p) : v;
@@ -270,7 +269,7 @@ MatchPoint Retriever::point(const Vec3& x, const Vec3& n, double radius) {
 
 void Retriever::k1_from_profiles(std::size_t q, Selection method, Protocol protocol, std::vector<float>& d,
                                  SelectionScratch& w) const {
-  const std::size_t s1 = c_.scale_of(set_.k1_scale);
+  const std::size_t s1 = c_.scale_of(set_.research.k1_scale);
   d.assign(c_.n, kInfF);
   for (std::size_t t = 0; t < c_.n; ++t) {
     if (t == q) continue;
@@ -321,7 +320,7 @@ void Retriever::reverse_evidence(std::size_t q, Selection method, Protocol proto
         else if (protocol == Protocol::strict) x = strict_at(s, r, q, w);
         else x = c_.score.at(s).at(r);
         if (!(x > 0)) continue;  // unrankable (NaN) or of no weight
-        const double wt = std::pow(std::min(x, 1.0), set_.reverse_gamma);
+        const double wt = std::pow(std::min(x, 1.0), set_.research.reverse_gamma);
         num += wt * gain[places[r]];
         den += wt;
       }
@@ -330,12 +329,9 @@ void Retriever::reverse_evidence(std::size_t q, Selection method, Protocol proto
   }
 }
 
-void Retriever::targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T,
-                        const std::vector<std::vector<double>>* values) const {
+void Retriever::targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T) const {
   const std::size_t n = c_.n, dim = c_.dim;
   T.dim = dim;
-  T.label = c_.labels;
-  T.weight.clear();
   T.start.assign(n + 1, 0);
   for (std::size_t t = 0; t < n; ++t) T.start[t + 1] = T.start[t] + selected[t].size();
   const std::size_t M = T.start[n];
@@ -360,14 +356,13 @@ void Retriever::targets(const std::vector<std::vector<std::uint32_t>>& selected,
   T.scale_weight.clear();
   T.alt_weight.clear();
   T.alt_mesh.clear();
-  if (set_.calibrate) calibrate_targets(selected, mo.scales, T);
+  if (set_.research.calibrate) calibrate_targets(selected, mo.scales, T);
   T.points.resize(M);
   for (std::size_t t = 0; t < n; ++t)
     for (std::size_t j = 0; j < selected[t].size(); ++j) {
       const std::size_t r = t * c_.P + selected[t][j];
       T.points[T.start[t] + j] = point(c_.centres[r], c_.normals[r], c_.radius[t]);
     }
-  if (values && set_.target_weight > 0) T.weight = target_weights(*values, set_.target_weight);
 }
 
 void Retriever::calibrate_targets(const std::vector<std::vector<std::uint32_t>>& selected, const std::vector<std::size_t>& scales,
@@ -395,11 +390,5 @@ void Retriever::calibrate_targets(const std::vector<std::vector<std::uint32_t>>&
   }
 }
 
-std::vector<float> Retriever::target_weights(const std::vector<std::vector<double>>& values, double w) {
-  std::vector<float> out;
-  for (const auto& v : values)
-    for (double x : v) out.push_back(std::isnan(x) ? 1.0f : float(std::max(0.0, 1.0 - w * x)));
-  return out;
-}
 
 }  // namespace distinct::detail

@@ -123,22 +123,17 @@ class Retriever {
 
   // How targets are matched for K: K = 1 compares the K = 1 scale's descriptors and keeps each
   // target point's single nearest query point; K >= 2 sums over every scale.
-  MatcherOptions matcher_options(std::size_t K) const { return retrieval_matcher_options(set_, c_.scale_of(set_.k1_scale), c_.S, K); }
+  MatcherOptions matcher_options(std::size_t K) const { return retrieval_matcher_options(set_, c_.scale_of(set_.research.k1_scale), c_.S, K); }
 
   // The selected regions of every target as the matcher's target points, written into T's
   // buffers (reused: 48 MB per query on the PSB subset, which fresh allocations would
-  // page-fault in and zero every time). values (if given): the selected regions'
-  // distinction, for the target weight.
-  void targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T,
-               const std::vector<std::vector<double>>* values = nullptr) const;
+  // page-fault in and zero every time).
+  void targets(const std::vector<std::vector<std::uint32_t>>& selected, std::size_t K, TargetPoints& T) const;
 
   // T's scale weights (TargetPoints::scale_weight, alt_weight, alt_mesh) for these selected
   // regions at these scales, from need_calibration(); targets in corpus order.
   void calibrate_targets(const std::vector<std::vector<std::uint32_t>>& selected, const std::vector<std::size_t>& scales,
                          TargetPoints& T) const;
-
-  // 1 - w x distinction per selected region (1 where it has none).
-  static std::vector<float> target_weights(const std::vector<std::vector<double>>& values, double w);
 
  private:
   const RetrievalCorpus& c_;

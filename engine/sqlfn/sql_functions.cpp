@@ -558,10 +558,10 @@ int similar_column(sqlite3_vtab_cursor* cursor, sqlite3_context* ctx, int column
 int retrieve_connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vtab** out, char**) {
   return connect_table(db, aux, out,
                        "CREATE TABLE x(rank INTEGER, mesh TEXT, class TEXT, cost REAL, query HIDDEN, k_points HIDDEN,"
-                       " top HIDDEN, method HIDDEN, classification HIDDEN, stale HIDDEN)");
+                       " top HIDDEN, method HIDDEN, classification HIDDEN, stale HIDDEN, plain HIDDEN)");
 }
 
-int retrieve_best_index(sqlite3_vtab*, sqlite3_index_info* info) { return best_index(info, 4, 6, 1); }
+int retrieve_best_index(sqlite3_vtab*, sqlite3_index_info* info) { return best_index(info, 4, 7, 1); }
 
 int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc, sqlite3_value** argv) {
   auto* k = reinterpret_cast<Cursor*>(cursor);
@@ -572,9 +572,9 @@ int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc
     set_error(&t->base, "retrieve: " + why);
     return SQLITE_ERROR;
   };
-  const std::vector<sqlite3_value*> a = arguments(mask, 6, argc, argv);
+  const std::vector<sqlite3_value*> a = arguments(mask, 7, argc, argv);
   if (!a[0])
-    return fail("the query argument is missing: retrieve(MESH[, K_POINTS, TOP, METHOD, CLASSIFICATION, STALE]), or WHERE "
+    return fail("the query argument is missing: retrieve(MESH[, K_POINTS, TOP, METHOD, CLASSIFICATION, STALE, PLAIN]), or WHERE "
                 "query = ...");
   if (sqlite3_value_type(a[0]) != SQLITE_TEXT) return fail("the query must be a mesh name (text)");
   const std::string mesh = reinterpret_cast<const char*>(sqlite3_value_text(a[0]));
@@ -599,10 +599,13 @@ int retrieve_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc
   std::int64_t stale = 0;
   if (!flag_arg(a[5], "stale", stale, why)) return fail(why);
   query.allow_stale = stale == 1;
+  std::int64_t plain = 0;  // 1: the paper's matching alone (distinct query --plain)
+  if (!flag_arg(a[6], "plain", plain, why)) return fail(why);
+  if (plain == 1) query.settings = query.settings.as_plain();
   Context& c = *t->context;
   Database* db = database(c, why);
   if (!db) return fail(why);
-  const std::string key = method + " " + std::to_string(k_points) + " " + std::to_string(stale) + " " + query.classification;
+  const std::string key = method + " " + std::to_string(k_points) + " " + std::to_string(stale) + " " + std::to_string(plain) + " " + query.classification;
   auto it = c.retrievals.find(key);
   if (it == c.retrievals.end()) {
     RetrievalQuery prepared_for = query;

@@ -66,7 +66,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
                                                        std::to_string(o.settings.max_regions) + " regions selected per mesh");
     }
     const detail::EvaluationNeeds needs = detail::evaluation_needs(o);
-    if (o.settings.search == CandidateSearch::flann && (needs.k2 || o.settings.sqrt_descriptors) && needs.strict_distinction)
+    if (o.settings.search == CandidateSearch::flann && (needs.k2 || o.settings.research.sqrt_descriptors) && needs.strict_distinction)
       return Status(ErrorCode::invalid_argument,
                     "--search flann needs one index per query under the strict protocol's distinction (its selection "
                     "leaves each query out): evaluate it with --protocol paper, or use --search exhaustive");
@@ -77,12 +77,12 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     what.descriptors = needs.descriptors;
     Corpus loaded = load_corpus(*impl_->db, impl_->path, o.parameter_set, o.classification, what);
     std::vector<std::vector<float>> raw;  // likelihood is of the descriptors as computed
-    if (o.settings.sqrt_descriptors) {
+    if (o.settings.research.sqrt_descriptors) {
       if (needs.likelihood) raw = loaded.desc;
       for (auto& d : loaded.desc) detail::sqrt_all(d);
     }
     const Corpus& c = loaded;
-    const std::size_t s1 = detail::scale_index(c.ps, o.settings.k1_scale);
+    const std::size_t s1 = detail::scale_index(c.ps, o.settings.research.k1_scale);
     Retriever R(c, o.settings);
     detail::prepare_retriever(c, R, o, raw);
     raw.clear();
@@ -114,7 +114,7 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
         for (int scope = 0; scope < 2; ++scope) {
           if ((scope == 0 && !k1) || (scope == 1 && !k2)) continue;
           std::ostringstream name;
-          name << (scope == 0 ? "scale " : o.settings.max_over_scales ? "best scale" : "all scales");
+          name << (scope == 0 ? "scale " : o.settings.research.max_over_scales ? "best scale" : "all scales");
           if (scope == 0) name << c.ps.scales[s1];
           del.reset();
           del.bind(1, c.run_id).bind(2, selection_name(method)).bind(3, name.str()).bind(4, settings.str()).run();

@@ -140,10 +140,10 @@ std::string sha256_text(const std::string& s) {
 std::string target_set_selection(const RetrievalQuery& o, const detail::ParameterSetInfo& ps) {
   std::ostringstream k;
   k << selection_name(o.method) << "; ";
-  if (o.k == 1) k << "scale " << number_text(ps.scales[detail::scale_index(ps, o.settings.k1_scale)]);
-  else k << (o.settings.max_over_scales ? "best scale" : "all scales");
+  if (o.k == 1) k << "scale " << number_text(ps.scales[detail::scale_index(ps, o.settings.research.k1_scale)]);
+  else k << (o.settings.research.max_over_scales ? "best scale" : "all scales");
   k << "; spacing " << number_text(o.settings.spacing) << "; regions " << o.settings.max_regions << "; seed " << o.settings.seed;
-  if (o.settings.calibrate) k << "; calibrated";
+  if (o.settings.research.calibrate) k << "; calibrated";
   return k.str();
 }
 
@@ -328,7 +328,7 @@ TargetSet select_target_set(detail::Connection& db, bool writable, const Corpus&
   const std::size_t M = T.start[c.n];
   T.desc.assign(c.S, {});
   for (std::size_t s : mo.scales) T.desc[s].resize(M * c.dim);
-  if (o.settings.calibrate) {
+  if (o.settings.research.calibrate) {
     R.need_calibration(mo.scales);
     R.calibrate_targets(set.selected, mo.scales, T);
   }
@@ -369,7 +369,7 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   if (o.method == Selection::centroid || o.method == Selection::oracle || o.method == Selection::predicted)
     fail(ErrorCode::invalid_argument, std::string("method '") + selection_name(o.method) +
                                           "' is an evaluation baseline (distinct eval), not a query method");
-  if (o.settings.reverse_weight > 0)
+  if (o.settings.research.reverse_weight > 0)
     fail(ErrorCode::invalid_argument,
          "--reverse-weight is an evaluation option (distinct eval): it needs the query's place in every stored "
          "region's profile");
@@ -377,7 +377,7 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   LoadWhat header;
   header.regions = false;
   header.scores = false;
-  header.run = o.method == Selection::distinction || o.settings.calibrate;  // calibration reads the run's profiles
+  header.run = o.method == Selection::distinction || o.settings.research.calibrate;  // calibration reads the run's profiles
   header.allow_stale = o.allow_stale;
   Corpus c = load_corpus(db, path, o.parameter_set, o.classification, header);
   auto out = std::make_unique<PreparedRetrieval::Impl>();
@@ -390,7 +390,7 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   p.run_id = c.run_id;
   p.ps = c.ps;
   p.recipe = {c.sampling, c.hsd};
-  p.s1 = detail::scale_index(c.ps, o.settings.k1_scale);
+  p.s1 = detail::scale_index(c.ps, o.settings.research.k1_scale);
   p.ids = c.ids;
   p.names = c.names;
   p.class_names = c.class_names;
@@ -404,14 +404,14 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   key.corpus_sha256 = sha256_text(p.fingerprint);
   key.run_id = c.run_id;
   const std::size_t most = o.settings.max_regions == 0 ? c.P : std::min(c.P, o.settings.max_regions);
-  std::optional<TargetSet> set = read_target_set(db, key, c.ids, c.P, c.dim, most, mo.scales, o.settings.calibrate);
+  std::optional<TargetSet> set = read_target_set(db, key, c.ids, c.P, c.dim, most, mo.scales, o.settings.research.calibrate);
   p.from_target_set = set.has_value();
   if (!set) {
     // Select afresh: every region (and, for distinction, its stored score) of every target.
     LoadWhat what;
     what.descriptors = o.method == Selection::likelihood;
     what.scores = o.method == Selection::distinction;
-    what.profiles = o.settings.calibrate;
+    what.profiles = o.settings.research.calibrate;
     what.allow_stale = o.allow_stale;
     c = load_corpus(db, path, o.parameter_set, o.classification, what);
     set = select_target_set(db, writable, c, o, mo);
@@ -420,17 +420,14 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
   }
   p.selected = std::move(set->selected);
   TargetPoints T = std::move(set->targets);
-  T.label = c.labels;
-  if (o.settings.sqrt_descriptors) {
+  if (o.settings.research.sqrt_descriptors) {
     for (auto& d : T.desc) sqrt_all(d);
     T.norm.clear();  // of the stored descriptors: the matcher computes those of the roots
   }
-  if (o.method == Selection::distinction && o.settings.target_weight > 0)
-    T.weight = Retriever::target_weights(set->values, o.settings.target_weight);
   p.matcher = build_matcher(std::move(T), mo);
   p.hashes = c.hashes;
   for (std::size_t t = 0; t < p.ids.size(); ++t) p.position.emplace(p.ids[t], t);
-  if (o.settings.centroid_weight > 0) {
+  if (o.settings.research.centroid_weight > 0) {
     p.centroid_dim = HarmonicShapeDescriptor(p.recipe.hsd).info().dimension;
     p.centroid = stored_centroids(db, writable, c.ids, c.hashes, c.names, p.recipe.hsd, o.settings.threads);
   }
@@ -564,7 +561,7 @@ RetrievalReport run_query(const PreparedRetrieval::Impl& p, QueryInput in) {
   if (in.values.size() != S * P * dim || in.centres.size() != P || in.normals.size() != P)
     fail(ErrorCode::invalid_argument, in.name + ": its descriptors do not match the parameter set");
   const auto t0 = Clock::now();
-  if (o.settings.sqrt_descriptors) sqrt_all(in.values);
+  if (o.settings.research.sqrt_descriptors) sqrt_all(in.values);
   detail::SingleThreadedBlas blas_guard;
   QueryPoints Q;
   for (std::size_t s = 0; s < S; ++s) Q.desc.push_back(in.values.data() + s * P * dim);
@@ -581,7 +578,7 @@ RetrievalReport run_query(const PreparedRetrieval::Impl& p, QueryInput in) {
   const std::size_t n = p.ids.size();
   std::vector<float> pd, cd, tmp;
   std::vector<FusionPart> parts;
-  if (o.settings.centroid_weight > 0) {
+  if (o.settings.research.centroid_weight > 0) {
     if (in.centroid.size() != p.centroid_dim) fail(ErrorCode::internal, in.name + ": no centroid descriptor for the fusion");
     cd.assign(n, 0.0f);
     for (std::size_t t = 0; t < n; ++t) {
@@ -589,14 +586,14 @@ RetrievalReport run_query(const PreparedRetrieval::Impl& p, QueryInput in) {
       for (std::size_t k = 0; k < p.centroid_dim; ++k) a += std::pow(double(in.centroid[k]) - p.centroid[t * p.centroid_dim + k], 2);
       cd[t] = float(std::sqrt(a));
     }
-    parts.push_back({cd.data(), o.settings.centroid_weight});
+    parts.push_back({cd.data(), o.settings.research.centroid_weight});
   }
-  if (o.settings.predicted_weight > 0) {
+  if (o.settings.research.predicted_weight > 0) {
     if (in.rows.size() != S) fail(ErrorCode::internal, in.name + ": no profile rows for the fusion");
     std::vector<const float*> ptr;
     for (const auto& r : in.rows) ptr.push_back(r.data());
     predicted_from_rows(ptr, P, p.labels, self, o.settings, pd, tmp);
-    parts.push_back({pd.data(), o.settings.predicted_weight});
+    parts.push_back({pd.data(), o.settings.research.predicted_weight});
   }
   if (!parts.empty()) fuse(d, self, parts, tmp);
   RetrievalReport rep;
@@ -653,7 +650,7 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Prepar
     in.normals = std::move(r->normals);
     const PreparedRetrieval::Impl& p = *prepared.impl_;
     const auto self = p.position.find(d->mesh_id);
-    if (p.o.settings.centroid_weight > 0) {
+    if (p.o.settings.research.centroid_weight > 0) {
       if (self != p.position.end()) {  // a target: its centroid descriptor is read already
         in.centroid.assign(p.centroid.begin() + std::ptrdiff_t(self->second * p.centroid_dim),
                            p.centroid.begin() + std::ptrdiff_t((self->second + 1) * p.centroid_dim));
@@ -665,7 +662,7 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Prepar
         in.centroid = std::move(*c);
       }
     }
-    if (p.o.settings.predicted_weight > 0) {
+    if (p.o.settings.research.predicted_weight > 0) {
       std::optional<ProfileRows> rows;
       if (self != p.position.end()) rows = stored_profile_rows(*impl_->db, p, self->second);
       in.rows = rows ? std::move(*rows) : computed_profile_rows(*impl_->db, p, in.values, std::max(1u, p.o.settings.threads));
@@ -692,12 +689,12 @@ Result<RetrievalReport> Database::retrieve(const Mesh& mesh, const std::string& 
       in.centres.push_back(sp.position);
       in.normals.push_back(sp.normal);
     }
-    if (p.o.settings.centroid_weight > 0) {
+    if (p.o.settings.research.centroid_weight > 0) {
       Result<std::vector<float>> c = centroid_descriptor(mesh, hsd);
       if (!c.ok()) return Status(c.status().code(), label + ": centroid descriptor: " + c.status().message());
       in.centroid = std::move(*c);
     }
-    if (p.o.settings.predicted_weight > 0) in.rows = computed_profile_rows(*impl_->db, p, in.values, std::max(1u, p.o.settings.threads));
+    if (p.o.settings.research.predicted_weight > 0) in.rows = computed_profile_rows(*impl_->db, p, in.values, std::max(1u, p.o.settings.threads));
     return run_query(p, std::move(in));
   });
 }

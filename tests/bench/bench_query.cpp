@@ -10,8 +10,8 @@
 // call as one `distinct query` makes it (prepare + query) for a few meshes.
 //
 //   bench_query DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree]
-//   [--fused]  (eval's default settings: fusion with the centroid and the predicted part, fallback;
-//              without it, the paper's matching, what `distinct query` does by default)
+//   [--plain]  (the paper's matching; without it the default every command ranks with: calibrated
+//              distances fused with the centroid and the query's predicted descriptors)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -34,15 +34,15 @@ double since(std::chrono::steady_clock::time_point t) {
 
 static int run(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree] [--fused]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s DB [--queries N] [--classification C] [--threads T] [--neighbors K] [--checks C] [--index kmeans|kdtree] [--plain]\n", argv[0]);
     return 2;
   }
   std::size_t queries = 40;
   RetrievalQuery base;
   for (int i = 2; i < argc; ++i)
-    if (!std::strcmp(argv[i], "--fused")) base.settings = RetrievalSettings{};  // eval's default: fusion, fallback
+    if (!std::strcmp(argv[i], "--plain")) base.settings = RetrievalSettings::plain();
   for (int i = 2; i < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--fused")) {
+    if (!std::strcmp(argv[i], "--plain")) {
       --i;  // a flag: no value
       continue;
     }
@@ -50,9 +50,9 @@ static int run(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--queries")) queries = std::size_t(std::atoi(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--classification")) base.classification = argv[i + 1];
     else if (!std::strcmp(argv[i], "--threads")) base.settings.threads = unsigned(std::atoi(argv[i + 1]));
-    else if (!std::strcmp(argv[i], "--neighbors")) base.settings.neighbors = std::size_t(std::atoi(argv[i + 1]));
-    else if (!std::strcmp(argv[i], "--checks")) base.settings.checks = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--index")) base.settings.index.kind = std::strcmp(argv[i + 1], "kdtree") ? AnnParams::Kind::kmeans : AnnParams::Kind::kdtree;
+    else if (!std::strcmp(argv[i], "--neighbors")) base.settings.research.neighbors = std::size_t(std::atoi(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--checks")) base.settings.research.checks = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--index")) base.settings.research.index.kind = std::strcmp(argv[i + 1], "kdtree") ? AnnParams::Kind::kmeans : AnnParams::Kind::kdtree;
   }
   auto db = bench::open_read_only(argv[1]);
   if (!db) return 1;

@@ -103,7 +103,7 @@ def test_evaluate_equals_eval_json(demo, tmp_path):
     shutil.copy(demo["path"], path)  # eval keeps its selections: a copy of its own
     with distinct.open(path) as db:
         got = db.evaluate(methods=["distinction", "random", "oracle"], K=[1, 3], protocol="both")
-    want = json.loads(cli("eval", path, "--methods", "distinction,random,oracle", "--K", "1,3", "--json"))
+    want = json.loads(cli("eval", path, "--methods", "distinction,random,oracle", "--k", "1,3", "--json"))
     assert [(g["method"], g["K"], g["protocol"]) for g in got] == [(w["method"], w["K"], w["protocol"]) for w in want]
     for g, w in zip(got, want):
         for stat in ("NN", "FT", "ST", "E", "DCG"):

@@ -38,12 +38,11 @@ enum class Protocol {
 };
 const char* protocol_name(Protocol p);
 
-// Selection and matching settings shared by evaluation and queries.
-struct RetrievalSettings {
-  // Greedy selection: minimum spacing of selected centres (x the target's radius_max) and the
-  // most regions kept per target.
-  double spacing = 0.3;
-  std::size_t max_regions = 10;
+// The research settings of retrieval: what the default configuration was chosen with and what
+// the experiments in research/ vary (`distinct eval --help-research`). Their defaults are the
+// product's; a user changes them to reproduce an experiment, not to get a better ranking
+// (docs/retrieval.md has the figures, research/HISTORY.md what each tried).
+struct RetrievalResearch {
   // K = 1: the scale whose descriptors are matched (the paper's single-descriptor rows: 1.0).
   double k1_scale = 1.0;
   // K >= 2: a region is a surface point with descriptors at every scale; its selection score
@@ -52,69 +51,71 @@ struct RetrievalSettings {
   // cheapest query points.
   std::size_t candidates = 3;
   bool max_over_scales = false;
-  // Where candidate correspondences come from (MatcherOptions): every pair by matrix
-  // products (exact), or each query point's `neighbors` nearest selected target points in a
-  // FLANN index visiting `checks` leaves. Chosen by measurement on the PSB subset (README
-  // "Retrieval": flann with these settings is 8x faster per evaluation row, 2.5x per query,
-  // and 0.2 NN / 1.2 DCG below exhaustive).
-  CandidateSearch search = CandidateSearch::exhaustive;
+  // search = flann (RetrievalSettings::search): each query point's `neighbors` nearest selected
+  // target points in a FLANN index visiting `checks` leaves.
   std::size_t neighbors = 32;
   int checks = 64;
-  AnnParams index{.kind = AnnParams::Kind::kdtree};  // 8 randomized trees (docs/retrieval.md "Retrieval")
+  AnnParams index{.kind = AnnParams::Kind::kdtree};  // 8 randomized trees
   MatchCost cost;
   // Compare element-wise square roots of the descriptors (a Hellinger-like distance, which
   // weighs small harmonic energies up). K = 1 then goes through the descriptors instead of
   // the stored (plain L2) profiles.
   bool sqrt_descriptors = false;
-  // The query side: weight or select the query's points by predicted distinction
-  // (QueryFocus, distinct/retrieval.h); exhaustive candidates only.
-  QueryFocus focus;
-  // The target side: a correspondence's cost x (1 - target_weight x the target region's
-  // distinction), distinction selection only (the others carry no distinction).
-  double target_weight = 0;
   // Targets without a valid K-match are costed by the fallback (MatcherOptions::fallback)
-  // instead of ranking last in index order.
+  // instead of ranking last in index order (off only in the paper's matching, plain()).
   bool fallback = true;
-  // Other-class calibration (docs/retrieval.md "Calibrated distances"): a target region's
-  // descriptor distance at each scale is divided by its distance to the closest mesh of
-  // another class (from the stored profiles; the query itself left out), times that scale's
-  // median of those, so a query counts as close to a region when it is closer than the
-  // region's nearest other-class mesh, not merely close in descriptor units.
+  // Other-class calibration (docs/retrieval.md "The default"): a target region's descriptor
+  // distance at each scale is divided by its distance to the closest mesh of another class
+  // (from the stored profiles; the query itself left out), times that scale's median of
+  // those, so a query counts as close to a region when it is closer than the region's
+  // nearest other-class mesh, not merely close in descriptor units.
   bool calibrate = true;
   // Fusion with the global shape: a target's distance becomes cost / median cost + w x
   // centroid distance / median centroid distance (medians over the query's targets).
   double centroid_weight = 0.5;
   // Fusion with the query side (the "predicted" row: the query's own `predicted_regions`
   // descriptors of highest predicted distinction by `predicted_kind`, each against every
-  // descriptor of its scale): + predicted_weight x its distance / its median.
-  // The defaults (fallback, centroid 0.5, predicted 1 by class margin over 60 descriptors)
-  // were chosen on the PSB training subset and confirmed on SHREC07 (docs/retrieval.md "Retrieval").
-  // Plain() gives the paper's matching alone (the defaults before them).
+  // descriptor of its scale, i.e. the query's profile rows): + predicted_weight x its
+  // distance / its median. The defaults (fallback, centroid 0.5, predicted 1 by class margin
+  // over 60 descriptors) were chosen on the PSB training subset and confirmed on SHREC07.
   double predicted_weight = 1.0;
   std::size_t predicted_regions = 60;
   QueryPrediction predicted_kind = QueryPrediction::class_margin;
-  // Reverse evidence (docs/retrieval.md "Reverse evidence"; eval only: it needs the query's
-  // column of the stored profiles). Each target region ranks every mesh (its profile row);
-  // the query's place in that list, as a DCG gain (1 / log2(1 + place)), averaged over the
-  // target's regions at every scale with weights = the region's selection score^reverse_gamma
-  // (distinction: strict under the strict protocol; random: its random score; no other
-  // method), is how strongly the target's regions retrieve the query. Distances become
-  // distance / (1 + reverse_weight x evidence / its median over the query's targets). 0: off.
+  // Reverse evidence (eval only: it needs the query's column of the stored profiles). Each
+  // target region ranks every mesh (its profile row); the query's place in that list, as a
+  // DCG gain (1 / log2(1 + place)), averaged over the target's regions at every scale with
+  // weights = the region's selection score^reverse_gamma (distinction: strict under the
+  // strict protocol; random: its random score; no other method), is how strongly the
+  // target's regions retrieve the query. Distances become distance / (1 + reverse_weight x
+  // evidence / its median over the query's targets). 0: off.
   double reverse_weight = 0;
   double reverse_gamma = 4;
+};
+
+// Selection and matching settings shared by evaluation and queries: what a user chooses, and
+// the research settings beside them. RetrievalSettings{} is the one default everything ranks
+// with (distinct query, distinct eval, Database::retrieve, prepare_retrieval, Python, SQL).
+struct RetrievalSettings {
+  // Greedy selection: minimum spacing of selected centres (x the target's radius_max) and the
+  // most regions kept per target (0: no cap).
+  double spacing = 0.3;
+  std::size_t max_regions = 10;
+  // Where candidate correspondences come from (MatcherOptions): every pair by matrix
+  // products (exact), or a FLANN index over the selected target regions (approximate).
+  CandidateSearch search = CandidateSearch::exhaustive;
   std::uint64_t seed = 1;  // random selection
   unsigned threads = 2;
+  RetrievalResearch research;
 
-  // The paper's selection and matching without this project's additions (no fallback, no
-  // fusion): the default configuration before the fused one.
-  // as_plain(): these settings with the additions (calibration, fallback, the fusions, reverse evidence) turned off.
+  // These settings with this project's additions (calibration, fallback, the fusions, reverse
+  // evidence) turned off: the paper's selection and matching (Sec. 5), for comparisons.
   RetrievalSettings as_plain() const {
     RetrievalSettings s = *this;
-    s.fallback = false;
-    s.calibrate = false;
-    s.centroid_weight = 0;
-    s.predicted_weight = 0;
-    s.reverse_weight = 0;
+    s.research.fallback = false;
+    s.research.calibrate = false;
+    s.research.centroid_weight = 0;
+    s.research.predicted_weight = 0;
+    s.research.reverse_weight = 0;
     return s;
   }
   static RetrievalSettings plain() { return RetrievalSettings{}.as_plain(); }

@@ -217,18 +217,6 @@ bool parse_query_prediction(const std::string& name, QueryPrediction& out);
 Result<std::vector<double>> predict_query_points(std::span<const float> best, std::size_t P, std::span<const int> labels,
                                                  QueryPrediction kind, std::span<const std::uint8_t> skip = {});
 
-// Focus the match on the query points predicted distinctive. With weight w > 0 each query
-// point's correspondence costs are multiplied by 1 - w * pred_i / max_j pred_j (the best point's
-// costs shrink most); with regions N > 0 only the N points of highest prediction, greedily at
-// least `spacing` (mesh radii) apart, take part at all.
-struct QueryFocus {
-  QueryPrediction predict = QueryPrediction::none;
-  double weight = 0;
-  std::size_t regions = 0;
-  double spacing = 0.3;
-  bool active() const { return predict != QueryPrediction::none && (weight > 0 || regions > 0); }
-};
-
 struct MatcherOptions {
   // A correspondence costs the sum over these scales (indices into the descriptor arrays) of
   // the L2 distances of its two points' descriptors. Empty: every scale given.
@@ -249,8 +237,6 @@ struct MatcherOptions {
   // distance terms still count), or, failing that, its best match of as many points as it has,
   // scaled by K / k; without fallback it gets +infinity and ranks last.
   bool fallback = false;
-  // Exhaustive search only: weight or select query points by predicted distinction.
-  QueryFocus focus;
 };
 
 // The target side: target t owns points [start[t], start[t + 1]) of `points` and of each
@@ -262,10 +248,6 @@ struct TargetPoints {
   std::vector<std::vector<float>> desc;
   std::vector<MatchPoint> points;
   std::vector<std::vector<float>> norm;
-  // Optional: per point a multiplier of its correspondence costs (empty: 1), e.g. lower for a
-  // more distinctive target region; per target its class (the query focus needs them).
-  std::vector<float> weight;
-  std::vector<int> label;
   // Optional, per scale (empty: none at that scale): a multiplier of each point's descriptor
   // distance at that scale before the scales are summed, `scale_weight[s][j]`, except when
   // the match call's `skip` is `alt_mesh[s][j]`, then `alt_weight[s][j]` (the other-class
@@ -279,8 +261,6 @@ struct TargetPoints {
 struct MatchStats {
   std::size_t fallback = 0;        // targets costed by the fallback
   std::size_t unmatched = 0;       // targets left at +infinity (skip excluded)
-  std::vector<double> prediction;  // the query focus: per query point (NaN: none)
-  std::vector<std::uint8_t> used;  // the query focus: per query point, taking part
 };
 
 // The query side: its points and, per scale, their descriptors (points x dim).

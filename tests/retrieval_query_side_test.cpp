@@ -1,6 +1,6 @@
 // Retrieval beyond the paper's Sec. 5 (docs/retrieval.md "Retrieval", "What each choice adds"): the
-// query side's predicted distinction, the query focus and target weights in the matcher, the
-// fallback for targets without a valid K-match, and the paired comparison eval prints.
+// query side's predicted distinction, the fallback for targets without a valid K-match, and the
+// paired comparison eval prints.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -71,81 +71,6 @@ TEST_CASE("predicted query distinction: excess DCG by hand, class margin, skips 
   CHECK_FALSE(parse_query_prediction("margin", p));
 }
 
-namespace {
-
-// Two targets of one point each and a query of three points on a line, one scale of dim 2:
-// query point i has descriptor (i, 0); target t's point has (t, 0) (t = 0, 1).
-struct Tiny {
-  TargetPoints T;
-  std::vector<float> qd;
-  std::vector<MatchPoint> qp;
-  QueryPoints Q;
-  Tiny() {
-    T.dim = 2;
-    T.start = {0, 1, 2};
-    T.desc = {{0, 0, 1, 0}};
-    T.points = line_points(2, 1);
-    T.label = {0, 1};
-    qd = {0, 0, 1, 0, 2, 0};
-    qp = line_points(3, 1);
-    Q.desc = {qd.data()};
-    Q.points = qp;
-  }
-};
-
-}  // namespace
-
-TEST_CASE("target weights scale the costs, and the query focus weights and selects query points") {
-  Tiny x;
-  MatcherOptions mo;
-  mo.candidates = 3;
-  std::vector<float> cost;
-  REQUIRE(RegionMatcher::build(x.T, mo).value().match(x.Q, 1, cost).ok());
-  CHECK(cost[0] == 0.0f);  // query point 0 = target 0
-  CHECK(cost[1] == 0.0f);  // query point 1 = target 1
-  // Target weights: target 1's costs halved; its best stays 0, and with the exact points
-  // taken out of the query (descriptor shift) the weight shows.
-  x.qd = {0.5f, 0, 3, 0, 4, 0};
-  x.Q.desc = {x.qd.data()};
-  TargetPoints w = x.T;
-  w.weight = {1.0f, 0.5f};
-  REQUIRE(RegionMatcher::build(w, mo).value().match(x.Q, 1, cost).ok());
-  CHECK(cost[0] == doctest::Approx(0.5));
-  CHECK(cost[1] == doctest::Approx(0.25));  // |0.5 - 1| x 0.5
-  w.weight = {1.0f};
-  CHECK(RegionMatcher::build(w, mo).status().code() == ErrorCode::invalid_argument);
-  w.weight = {1.0f, -1.0f};
-  CHECK(RegionMatcher::build(w, mo).status().code() == ErrorCode::invalid_argument);
-  // The focus: predictions by class margin, then only the best query point takes part.
-  mo.focus.predict = QueryPrediction::class_margin;
-  mo.focus.regions = 1;
-  mo.focus.spacing = 0;
-  MatchStats st;
-  REQUIRE(RegionMatcher::build(x.T, mo).value().match(x.Q, 1, cost, nullptr, SIZE_MAX, 1, &st).ok());
-  // Query point 0 (0.5): 0.5 to class 0, 0.5 to class 1: margin 0. Point 1 (3): 3 and 2 -> 1/3.
-  // Point 2 (4): 4 and 3 -> 1/4. So point 1 alone is used.
-  REQUIRE(st.prediction.size() == 3);
-  CHECK(st.prediction[0] == doctest::Approx(0.0));
-  CHECK(st.prediction[1] == doctest::Approx(1.0 / 3.0));
-  CHECK(st.used == std::vector<std::uint8_t>{0, 1, 0});
-  CHECK(cost[0] == doctest::Approx(3.0));
-  CHECK(cost[1] == doctest::Approx(2.0));
-  // Weighting instead: every point used, point 1's costs x (1 - 0.5).
-  mo.focus.regions = 0;
-  mo.focus.weight = 0.5;
-  REQUIRE(RegionMatcher::build(x.T, mo).value().match(x.Q, 1, cost, nullptr, SIZE_MAX, 1, &st).ok());
-  CHECK(cost[0] == doctest::Approx(0.5));          // point 0, unweighted (prediction 0)
-  CHECK(cost[1] == doctest::Approx(std::min(0.5, 2.0 * 0.5)));
-  // The focus needs labels and exhaustive candidates.
-  TargetPoints unlabelled = x.T;
-  unlabelled.label.clear();
-  CHECK(RegionMatcher::build(unlabelled, mo).status().code() == ErrorCode::invalid_argument);
-  MatcherOptions fl = mo;
-  fl.search = CandidateSearch::flann;
-  CHECK(RegionMatcher::build(x.T, fl).status().code() == ErrorCode::invalid_argument);
-  mo.focus.weight = 1.5;
-  CHECK(RegionMatcher::build(x.T, mo).status().code() == ErrorCode::invalid_argument);
-}
 
 TEST_CASE("the fallback costs targets whose every K-match breaks the distance ratio") {
   // One target with two points 1 apart; the query's two points are 4 apart: ratio 0.75 > 0.5.
