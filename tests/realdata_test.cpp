@@ -16,6 +16,7 @@
 #include "distinct/descriptor.h"
 #include "distinct/retrieval.h"
 #include "distinct/store.h"
+#include "retrieval_identity.h"
 #include "rotation_util.h"
 #include "util/random.h"
 
@@ -142,6 +143,29 @@ TEST_CASE("centroid descriptor retrieval matches the reference implementation wi
     const double ref[5] = {63.9, 36.9, 48.0, 26.7, 63.9};
     check_within(centroid_retrieval(g_data + "/psb-train/obj", g_data + "/psb-train/train-present.cla"), ref, 2.0);
   }
+}
+
+TEST_CASE("the default query ranks a real store as the default evaluation's row (paper protocol)") {
+  // SHREC07's first five classes (100 meshes), the default sampling and scales.
+  const fs::path dir = fs::temp_directory_path() / ("distinct_real_identity_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  OpenOptions create;
+  create.create = true;
+  auto db = Database::open((dir / "s.db").string(), create).value();
+  std::vector<std::string> paths;
+  std::string list;
+  static const char* names[] = {"Human", "Cup", "Glasses", "Airplane", "Ant"};
+  for (int id = 1; id <= 100; ++id) {
+    paths.push_back(g_data + "/shrec07/off/" + std::to_string(id) + ".off");
+    list += std::to_string(id) + " " + names[(id - 1) / 20] + "\n";
+  }
+  REQUIRE(db->ingest(paths, IngestOptions{}).value().added >= 98);
+  db->classify("shrec", parse_class_list(list, "shrec").value()).value();
+  db->recompute().value();
+  distinct::test::check_default_query_is_eval_row(*db, 8);
+  db.reset();
+  fs::remove_all(dir);
 }
 
 TEST_CASE("incremental recompute equals from-scratch on a real SHREC subset") {

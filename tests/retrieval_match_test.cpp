@@ -16,6 +16,7 @@
 #include "retrieval/retriever.h"
 #include "retrieval/strict.h"
 #include "demo_files.h"
+#include "retrieval_identity.h"
 #include "scratch_dir.h"
 
 using namespace distinct;
@@ -557,6 +558,30 @@ TEST_CASE("evaluation without a computed distinction names the command that comp
   CHECK(r.status().code() == ErrorCode::not_found);
   CHECK(r.status().message().find("distinct recompute") != std::string::npos);
   CHECK(db->retrieve(db->meshes().value().front().name).status().code() == ErrorCode::not_found);
+}
+
+TEST_CASE("the default query ranks the database as the default evaluation's row (paper protocol)") {
+  Dir dir;
+  auto db = build(dir);
+  distinct::test::check_default_query_is_eval_row(*db, 6);
+  // ... the paper's matching too, when both are asked for it.
+  RetrievalQuery plain;
+  plain.top = 0;
+  plain.settings = RetrievalSettings::plain();
+  EvaluationOptions o;
+  o.methods = {Selection::distinction};
+  o.ks = {3};
+  o.protocols = {Protocol::paper};
+  o.settings = RetrievalSettings::plain();
+  o.keep_distances = true;
+  const EvaluationReport rep = db->evaluate(o).value();
+  const RetrievalReport r = db->retrieve(rep.names[1], plain).value();
+  const std::size_t n = rep.names.size();
+  for (const RetrievalResult& res : r.results) {
+    const std::size_t t = std::size_t(std::find(rep.names.begin(), rep.names.end(), res.mesh) - rep.names.begin());
+    REQUIRE(t < n);
+    if (std::isfinite(res.cost)) CHECK(res.cost == doctest::Approx(rep.rows[0].distances[n + t]).epsilon(1e-5));
+  }
 }
 
 TEST_CASE("fused retrieval: the evaluation's row and a query agree, random over seeds, the predicted row") {
