@@ -381,6 +381,11 @@ SELECT mesh_id, regions, scores, points, descriptors, norms, calibration FROM ta
 -- name: delete_target_set
 DELETE FROM target_sets WHERE parameter_set_id = ?1 AND classification_id = ?2 AND selection = ?3;
 
+-- Rows of a set deleted without the cascade (foreign keys off, e.g. by the sqlite3 shell): a new
+-- set may take the old id, and they would collide with its rows.
+-- name: delete_orphan_target_set_meshes
+DELETE FROM target_set_meshes WHERE set_id NOT IN (SELECT id FROM target_sets);
+
 -- name: put_target_set
 INSERT INTO target_sets (parameter_set_id, classification_id, selection, corpus_sha256, run_id) VALUES (?1, ?2, ?3, ?4, ?5);
 

@@ -156,17 +156,26 @@ void Retriever::need_calibration(const std::vector<std::size_t>& scales) {
         cal.a1[r] = a;
       }
     });
-    std::vector<float> tmp;
-    const double median = median_except(o1.data(), R, SIZE_MAX, tmp);
-    // A region with no other-class mesh keeps its distances (x 1); one at distance ~0 from
-    // another class (a duplicate) is weighted by at most 1000.
-    auto weight = [&](float o) { return std::isfinite(o) ? float(median / std::max(double(o), 1e-3 * median)) : 1.0f; };
-    cal.w1.resize(R);
-    cal.w2.resize(R);
-    for (std::size_t r = 0; r < R; ++r) {
-      cal.w1[r] = weight(o1[r]);
-      cal.w2[r] = weight(o2[r]);
-    }
+    set_nearest_other(s, o1, o2, std::move(cal.a1));
+  }
+}
+
+void Retriever::set_nearest_other(std::size_t s, const std::vector<float>& o1, const std::vector<float>& o2, std::vector<std::uint32_t> a1) {
+  const std::size_t R = c_.n * c_.P;
+  if (o1.size() != R || o2.size() != R || a1.size() != R) fail(ErrorCode::internal, "calibration: one distance per region");
+  if (calib_.size() < c_.S) calib_.resize(c_.S);
+  Calibration& cal = calib_.at(s);
+  cal.a1 = std::move(a1);
+  std::vector<float> tmp;
+  const double median = median_except(o1.data(), R, SIZE_MAX, tmp);
+  // A region with no other-class mesh keeps its distances (x 1); one at distance ~0 from
+  // another class (a duplicate) is weighted by at most 1000.
+  auto weight = [&](float o) { return std::isfinite(o) ? float(median / std::max(double(o), 1e-3 * median)) : 1.0f; };
+  cal.w1.resize(R);
+  cal.w2.resize(R);
+  for (std::size_t r = 0; r < R; ++r) {
+    cal.w1[r] = weight(o1[r]);
+    cal.w2[r] = weight(o2[r]);
   }
 }
 

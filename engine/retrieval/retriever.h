@@ -88,6 +88,10 @@ class Retriever {
   // profiles: per region its two smallest distances to meshes of another class, the mesh of
   // the smallest, and each scale's median of the smallest.
   void need_calibration(const std::vector<std::size_t>& scales);
+  // The same from each region's nearest distances found elsewhere (n x P each: the smallest and
+  // second smallest distance to a mesh of another class, +infinity for none; the mesh of the
+  // smallest, UINT32_MAX for none), e.g. streamed from the store without the profiles in memory.
+  void set_nearest_other(std::size_t s, const std::vector<float>& o1, const std::vector<float>& o2, std::vector<std::uint32_t> a1);
   // Region r's multiplier of its scale-s distances with corpus mesh q left out (SIZE_MAX:
   // none): the scale's median / r's distance to its nearest other-class mesh other than q.
   float calibration(std::size_t s, std::size_t r, std::size_t q) const;

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <limits>
 #include <map>
+#include <unordered_map>
 
 #include "descriptor/parameters.h"
 #include "distinct/retrieval.h"
@@ -207,15 +208,10 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
       detail::read_profiles(db, c.ps, s, ranked, all, fresh);
       for (std::size_t a : pick)
         for (std::size_t b : pick)
-          if (a != b && !fresh[a * m + b]) {
-            if (what.allow_stale) {  // a mesh added or changed since the run: no distances to it (+infinity)
-              for (std::size_t p = 0; p < P; ++p) all[(a * P + p) * m + b] = std::numeric_limits<float>::infinity();
-              continue;
-            }
+          if (a != b && !fresh[a * m + b])
             fail(ErrorCode::stale, "distance profiles at scale " + std::to_string(c.ps.scales[s]) +
                                        " are missing or stale: run `distinct recompute " + db_path + " --classification " +
                                        cf.name + "` (exact, not --approx)");
-          }
       c.prof[s].resize(n * P * n);
       for (std::size_t e = 0; e < n; ++e)
         for (std::size_t p = 0; p < P; ++p) {
@@ -226,6 +222,50 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
     }
   }
   return c;
+}
+
+void nearest_other_class(const Connection& db, const Corpus& c, std::size_t scale, bool allow_stale, std::vector<float>& o1,
+                         std::vector<float>& o2, std::vector<std::uint32_t>& a1) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  const std::size_t n = c.n, P = c.P;
+  o1.assign(n * P, kInf);
+  o2.assign(n * P, kInf);
+  a1.assign(n * P, UINT32_MAX);
+  std::unordered_map<std::int64_t, std::size_t> at;
+  for (std::size_t e = 0; e < n; ++e) at.emplace(c.ids[e], e);
+  std::vector<std::uint8_t> seen(n * n, 0);
+  std::size_t fresh = 0;
+  Statement s = db.prepare(statement("profiles_of_scale"));
+  s.bind(1, c.ps.id).bind(2, std::int64_t(scale));
+  while (s.step()) {
+    const auto ia = at.find(s.integer(0)), ib = at.find(s.integer(1));
+    if (ia == at.end() || ib == at.end() || ia == ib) continue;
+    const std::size_t a = ia->second, b = ib->second;
+    if (s.text(3) != std::string_view(c.hashes[a]).substr(0, kProfileHashDigits) ||
+        s.text(4) != std::string_view(c.hashes[b]).substr(0, kProfileHashDigits))
+      continue;  // of other contents: as if missing
+    const auto blob = s.blob(2);
+    if (blob.size() != P * sizeof(float)) fail(ErrorCode::corruption, "profile of the wrong size");
+    if (!seen[a * n + b]) ++fresh;
+    seen[a * n + b] = 1;
+    if (c.labels[b] < 0 || c.labels[b] == c.labels[a]) continue;
+    const float* v = reinterpret_cast<const float*>(blob.data());
+    for (std::size_t p = 0; p < P; ++p) {
+      const std::size_t r = a * P + p;
+      const float d = v[p];
+      if (d < o1[r] || (d == o1[r] && b < a1[r])) {
+        o2[r] = o1[r];
+        o1[r] = d;
+        a1[r] = std::uint32_t(b);
+      } else if (d < o2[r]) {
+        o2[r] = d;
+      }
+    }
+  }
+  if (fresh != n * (n - 1) && !allow_stale)
+    fail(ErrorCode::stale, "distance profiles at scale " + std::to_string(c.ps.scales[scale]) +
+                               " are missing or stale: run `distinct recompute " + c.db_path + " --classification " +
+                               c.classification + "` (exact, not --approx)");
 }
 
 std::vector<std::vector<float>> vertex_saliencies(detail::Connection& db, bool writable, const std::vector<std::int64_t>& ids,

@@ -41,8 +41,7 @@ struct Corpus : RetrievalCorpus {
 // classification's exact distinction is fresh (and note its id), as `scores` does.
 struct LoadWhat {
   bool regions = true, profiles = false, descriptors = false, scores = true, run = false;
-  // Accept the newest exact run when stale (RetrievalQuery::allow_stale): absent scores are NaN,
-  // absent or stale profile pairs +infinity (no distance to a mesh added since).
+  // Accept the newest exact run when stale (RetrievalQuery::allow_stale): absent scores are NaN.
   bool allow_stale = false;
 };
 
@@ -51,6 +50,15 @@ struct LoadWhat {
 // descriptors and profiles as `what` says. Errors name the command that fixes them.
 Corpus load_corpus(const Connection& db, const std::string& db_path, std::int64_t ps_id, const std::string& classification,
                    const LoadWhat& what);
+
+// Per region of corpus `c` at `scale` (n x P): its smallest and second smallest stored profile
+// distance to a mesh of another class (+infinity: none) and the mesh of the smallest (UINT32_MAX:
+// none; ties: the lower index), streamed from table profiles in one scan: memory n x P, not the
+// n x P x n of the profiles (what the other-class calibration needs, Retriever::set_nearest_other).
+// Fails stale unless every pair of the corpus has a row of the meshes' contents; allow_stale:
+// a missing one is no distance.
+void nearest_other_class(const Connection& db, const Corpus& c, std::size_t scale, bool allow_stale, std::vector<float>& o1,
+                         std::vector<float>& o2, std::vector<std::uint32_t>& a1);
 
 // Mesh saliency per vertex of each mesh (ids, content hashes, names, geometry): the stored
 // values where they are of the current content, else computed (in parallel) and, when the

@@ -244,6 +244,7 @@ void write_target_set(detail::Connection& db, const TargetSetKey& key, const std
   const TargetPoints& T = set.targets;
   detail::Transaction tx(db);
   db.prepare(detail::statement("delete_target_set")).bind(1, key.ps).bind(2, key.classification).bind(3, key.selection).run();
+  db.prepare(detail::statement("delete_orphan_target_set_meshes")).run();
   Statement head = db.prepare(detail::statement("put_target_set"));
   head.bind(1, key.ps).bind(2, key.classification).bind(3, key.selection).bind(4, key.corpus_sha256);
   if (key.run_id == 0) head.bind_null(5);
@@ -329,7 +330,12 @@ TargetSet select_target_set(detail::Connection& db, bool writable, const Corpus&
   T.desc.assign(c.S, {});
   for (std::size_t s : mo.scales) T.desc[s].resize(M * c.dim);
   if (o.settings.research.calibrate) {
-    R.need_calibration(mo.scales);
+    std::vector<float> o1, o2;
+    std::vector<std::uint32_t> a1;
+    for (std::size_t s : mo.scales) {
+      detail::nearest_other_class(db, c, s, o.allow_stale, o1, o2, a1);
+      R.set_nearest_other(s, o1, o2, std::move(a1));
+    }
     R.calibrate_targets(set.selected, mo.scales, T);
   }
   T.points.resize(M);
@@ -411,7 +417,6 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
     LoadWhat what;
     what.descriptors = o.method == Selection::likelihood;
     what.scores = o.method == Selection::distinction;
-    what.profiles = o.settings.research.calibrate;
     what.allow_stale = o.allow_stale;
     c = load_corpus(db, path, o.parameter_set, o.classification, what);
     set = select_target_set(db, writable, c, o, mo);
