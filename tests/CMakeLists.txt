@@ -330,11 +330,14 @@ add_test(NAME cli_query_unreadable COMMAND ${cli} query ${scratch}/demo/demo.db 
 set_tests_properties(cli_query_unreadable PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "broken.off: line 4")
 add_test(NAME cli_query_unreadable_fails COMMAND ${cli} query ${scratch}/demo/demo.db ${scratch}/broken.off)
 set_tests_properties(cli_query_unreadable_fails PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
-add_test(NAME cli_query_k_too_large COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 12 --regions 10)
+add_test(NAME cli_query_k_too_large COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 12 --regions 10 --plain)
 set_tests_properties(cli_query_k_too_large PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "--k 12 is larger than the 10 regions selected per mesh")
-add_test(NAME cli_query_k_too_large_fails COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 12 --regions 10)
+add_test(NAME cli_query_k_too_large_fails COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 12 --regions 10 --plain)
 set_tests_properties(cli_query_k_too_large_fails PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
+# The default's fallback matches targets with fewer regions than K (as many pairs as they have).
+add_test(NAME cli_query_budget_below_k COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 3 --regions 1 --top 1)
+set_tests_properties(cli_query_budget_below_k PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "1  (mug|cup)_")
 
 add_executable(bench_query bench/bench_query.cpp)
 target_link_libraries(bench_query PRIVATE distinct SQLite::SQLite3)

@@ -61,9 +61,12 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     const auto t0 = Clock::now();
     for (std::size_t k : o.ks) {
       if (k == 0) return Status(ErrorCode::invalid_argument, "K must be at least 1");
-      if (k > o.settings.max_regions && o.settings.max_regions != 0)
+      // Fewer regions than K: only the fallback can match them (as many pairs as there are, x K / k).
+      if (k > o.settings.max_regions && o.settings.max_regions != 0 && !o.settings.research.fallback)
         return Status(ErrorCode::invalid_argument, "K = " + std::to_string(k) + " is larger than the " +
-                                                       std::to_string(o.settings.max_regions) + " regions selected per mesh");
+                                                       std::to_string(o.settings.max_regions) +
+                                                       " regions selected per mesh (the paper's matching, --plain, "
+                                                       "needs K of them)");
     }
     const detail::EvaluationNeeds needs = detail::evaluation_needs(o);
     if (o.settings.search == CandidateSearch::flann && (needs.k2 || o.settings.research.sqrt_descriptors) && needs.strict_distinction)

@@ -369,9 +369,10 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
                           const RetrievalQuery& o) {
   const auto t0 = Clock::now();
   if (o.k == 0) fail(ErrorCode::invalid_argument, "--k must be at least 1");
-  if (o.settings.max_regions != 0 && o.k > o.settings.max_regions)
+  if (o.settings.max_regions != 0 && o.k > o.settings.max_regions && !o.settings.research.fallback)
     fail(ErrorCode::invalid_argument, "--k " + std::to_string(o.k) + " is larger than the " +
-                                          std::to_string(o.settings.max_regions) + " regions selected per mesh (--regions)");
+                                          std::to_string(o.settings.max_regions) +
+                                          " regions selected per mesh (--regions; the paper's matching, --plain, needs K of them)");
   if (o.method == Selection::centroid || o.method == Selection::oracle || o.method == Selection::predicted)
     fail(ErrorCode::invalid_argument, std::string("method '") + selection_name(o.method) +
                                           "' is an evaluation baseline (distinct eval), not a query method");
