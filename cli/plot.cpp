@@ -179,22 +179,30 @@ std::string encode_png(const Image& img) {
 }  // namespace
 
 std::string plot_png(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& x_label,
-                     const std::string& y_label) {
+                     const std::string& y_label, const PlotAxes& axes) {
   Image img;
   const int pw = kW - kLeft - kRight, ph = kH - kTop - kBottom;
+  const double span = axes.y_high > axes.y_low ? axes.y_high - axes.y_low : 1.0;
   auto X = [&](double x) { return kLeft + x * pw; };
-  auto Y = [&](double y) { return kTop + (1 - y) * ph; };
+  auto Y = [&](double y) { return kTop + (1 - (y - axes.y_low) / span) * ph; };
   for (int k = 0; k <= 10; ++k) {
-    const double v = k / 10.0;
-    img.line(X(v), Y(0), X(v), Y(1), 2, 0);
-    img.line(X(0), Y(v), X(1), Y(v), 2, 0);
-    char buf[8];
+    const double v = k / 10.0, y = axes.y_low + v * span;
+    img.line(X(0), Y(y), X(1), Y(y), 2, 0);
+    char buf[16];
+    std::snprintf(buf, sizeof buf, span < 0.5 ? "%.2f" : "%.1f", y);
+    img.text(kLeft - (span < 0.5 ? 42 : 34), int(Y(y)) - 5, buf, 1);
+    if (!axes.x_ticks.empty()) continue;
+    img.line(X(v), Y(axes.y_low), X(v), Y(axes.y_low + span), 2, 0);
     std::snprintf(buf, sizeof buf, "%.1f", v);
-    img.text(int(X(v)) - 11, int(Y(0)) + 8, buf, 1);
-    img.text(kLeft - 34, int(Y(v)) - 5, buf, 1);
+    img.text(int(X(v)) - 11, int(Y(axes.y_low)) + 8, buf, 1);
   }
-  img.line(X(0), Y(0), X(1), Y(0), 1, 0);
-  img.line(X(0), Y(0), X(0), Y(1), 1, 0);
+  for (const auto& [x, label] : axes.x_ticks) {
+    img.line(X(x), Y(axes.y_low), X(x), Y(axes.y_low + span), 2, 0);
+    img.text(int(X(x)) - int(label.size()) * 4, int(Y(axes.y_low)) + 8, label, 1);
+  }
+  auto Y01 = [&](double y) { return Y(axes.y_low + y * span); };
+  img.line(X(0), Y01(0), X(1), Y01(0), 1, 0);
+  img.line(X(0), Y01(0), X(0), Y01(1), 1, 0);
   img.text(kLeft, 14, title, 1);
   img.text(kLeft + pw / 2 - int(x_label.size()) * 4, kH - 24, x_label, 1);
   img.text(12, kTop + ph / 2 + int(y_label.size()) * 4, y_label, 1, true);

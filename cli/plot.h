@@ -16,8 +16,15 @@ struct PlotCurve {
   bool dashed = false;
 };
 
-// The PNG file's bytes: axes [0, 1] x [0, 1], grid every 0.1, a colour (and dash) per curve, legend.
+// Axes other than [0, 1] x [0, 1] with a grid and labels every 0.1: y from y_low to y_high
+// (ten grid lines), and x ticks at given positions in [0, 1] with their own labels.
+struct PlotAxes {
+  double y_low = 0, y_high = 1;
+  std::vector<std::pair<double, std::string>> x_ticks;  // empty: 0.0 .. 1.0
+};
+
+// The PNG file's bytes: the axes, a colour (and dash) per curve, legend.
 std::string plot_png(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& x_label,
-                     const std::string& y_label);
+                     const std::string& y_label, const PlotAxes& axes = {});
 
 }  // namespace distinct::cli

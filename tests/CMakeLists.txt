@@ -431,6 +431,14 @@ add_test(NAME cli_eval_paired COMMAND ${cli} eval ${scratch}/demo/demo.db --k 3 
   --seeds 2 --against-plain)
 set_tests_properties(cli_eval_paired PROPERTIES FIXTURES_REQUIRED demodb
   PASS_REGULAR_EXPRESSION "random \\(2 seeds\\).*distinction \\(--plain\\).*distinction - distinction --plain K=3 strict.*distinction - random K=3 strict")
+# The research surface's budget study (research/README.md): a row per budget and method, the
+# paired differences, budget.csv and budget.png; without --out it is refused.
+add_test(NAME cli_eval_budgets COMMAND ${cli} eval ${scratch}/demo/demo.db --k 3 --methods distinction,random --protocol strict
+  --budgets 1,0 --out ${scratch}/budgets)
+set_tests_properties(cli_eval_budgets PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "1  distinction .*1  random .*all  random  +3  strict  +[0-9.]+  +[0-9.]+  [+-][0-9.]+ \\[")
+add_test(NAME cli_eval_budgets_need_out COMMAND ${cli} eval ${scratch}/demo/demo.db --budgets 1,0)
+set_tests_properties(cli_eval_budgets_need_out PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "--budgets needs --out DIR")
 add_test(NAME cli_eval_reverse COMMAND ${cli} eval ${scratch}/demo/demo.db --k 3 --methods distinction,random --protocol strict
   --reverse-weight 0.5)
 set_tests_properties(cli_eval_reverse PROPERTIES FIXTURES_REQUIRED demodb
