@@ -693,7 +693,7 @@ PYBIND11_MODULE(_distinct, m) {
            py::arg("threads") = 2, py::arg("parameter_set") = 0)
       .def("evaluate", &PyDatabase::evaluate,
            py::arg("methods") = std::vector<std::string>{"distinction", "random", "likelihood", "saliency", "centroid", "oracle"},
-           py::arg("K") = std::vector<std::size_t>{1, 3}, py::arg("protocol") = "both", py::arg("classification") = "",
+           py::arg("k") = std::vector<std::size_t>{1, 3}, py::arg("protocol") = "both", py::arg("classification") = "",
            py::arg("seeds") = 1, py::arg("plain") = false,
            "Leave-one-out retrieval, the rows of `distinct eval --json` (statistics in percent; plain: the paper's "
            "matching alone, as `distinct eval --plain`)")

@@ -96,13 +96,23 @@ def test_retrieval_equals_the_cli(demo):
         v, t = distinct.read_mesh(str(demo["meshes"] / "mug_01.off"))
         outside = db.retrieve((v, t), k=3, top=5)
         assert len(outside) == 5 and all(a[2] <= b[2] for a, b in zip(outside, outside[1:]))
+        # plain=True is the paper's matching, as `distinct query --plain` and SQL retrieve's plain column.
+        plain = db.retrieve("mug_01", k=3, top=5, plain=True)
+        want = json.loads(cli("query", demo["path"], "--mesh", "mug_01", "--top", 5, "--plain", "--json"))["results"]
+        assert [g[0] for g in plain] == [w["mesh"] for w in want]
+        assert np.allclose([g[2] for g in plain], [w["cost"] for w in want], rtol=1e-5)
+        assert [g[2] for g in plain] != [g[2] for g in got]
+        sql = db.query("SELECT mesh, cost FROM retrieve WHERE query = 'mug_01' AND top = 5 AND plain = 1")
+        assert [r[0] for r in sql] == [g[0] for g in plain]
+        with pytest.raises(ValueError, match="plain must be 0 or 1"):
+            db.query("SELECT * FROM retrieve('mug_01', 3, 5, NULL, NULL, 0, 2)")
 
 
 def test_evaluate_equals_eval_json(demo, tmp_path):
     path = str(tmp_path / "eval.db")
     shutil.copy(demo["path"], path)  # eval keeps its selections: a copy of its own
     with distinct.open(path) as db:
-        got = db.evaluate(methods=["distinction", "random", "oracle"], K=[1, 3], protocol="both")
+        got = db.evaluate(methods=["distinction", "random", "oracle"], k=[1, 3], protocol="both")
     want = json.loads(cli("eval", path, "--methods", "distinction,random,oracle", "--k", "1,3", "--json"))
     assert [(g["method"], g["K"], g["protocol"]) for g in got] == [(w["method"], w["K"], w["protocol"]) for w in want]
     for g, w in zip(got, want):

@@ -38,7 +38,7 @@ def test_calls_on_a_closed_database_raise(demo, tmp_path):
         "ingest": lambda: db.ingest([str(demo["meshes"])]),
         "retrieve by name": lambda: db.retrieve("mug_01"),
         "retrieve a mesh": lambda: db.retrieve((tri, faces)),
-        "evaluate": lambda: db.evaluate(methods=["distinction"], K=[1]),
+        "evaluate": lambda: db.evaluate(methods=["distinction"], k=[1]),
         "learn_projection": lambda: db.learn_projection(str(tmp_path / "x.proj")),
         "meshes": lambda: db.meshes(),
         "region_scores": lambda: db.region_scores("mug_01"),
