@@ -117,7 +117,7 @@ void add_ingest(CLI::App& app, int& exit_code) {
   cmd->add_flag("--no-normalize", a->no_normalize, "Descriptor: keep each descriptor's own L2 norm instead of scaling it to 1" + unremembered);
   cmd->add_option("--projection", a->projection,
                   "Descriptor: map every descriptor by this learned projection (`distinct learn-projection` on another "
-                  "classified database; docs/retrieval.md \"A learned metric\")" + unremembered)
+                  "classified database; docs/learned-metric.md)" + unremembered)
       ->check(CLI::ExistingFile);
   add_threads_option(*cmd, a->threads, "Descriptor threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");

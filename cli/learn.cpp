@@ -1,7 +1,7 @@
 // `distinct learn-projection DB --out FILE`: a descriptor map learned from DB's classified
 // meshes (KISSME over mined nearest-neighbour pairs, distinct/projection.h), for describing
 // a database with (`ingest --projection FILE`): another one, or the same meshes again for
-// queries from outside. docs/retrieval.md "A learned metric" and "A metric learned on the
+// queries from outside. docs/learned-metric.md and research/HISTORY.md "The metric learned on the
 // database itself".
 #include "commands.h"
 #include "options.h"

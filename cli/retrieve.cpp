@@ -138,12 +138,12 @@ bool write_file(const std::string& path, const std::string& data) {
 // A map learned on this database's classes shaped the descriptors its own queries are ranked
 // by, so leave-one-out no longer leaves them out. Says on stderr when the descriptors are
 // mapped by a learned projection, and how many of the queries it was learned on
-// (docs/retrieval.md "A metric learned on the database itself").
+// (docs/learned-metric.md).
 void note_projection(Database& db, const std::string& classification, std::int64_t parameter_set) {
   Result<ProjectionUse> u = db.projection_use(classification, parameter_set);
   if (!u.ok() || u->id.empty()) return;  // (evaluate reports the error itself)
   const std::string map = "note: the descriptors are mapped by learned projection " + u->id.substr(0, 12);
-  const char* nested = " (docs/retrieval.md \"A metric learned on the database itself\" measures it nested)\n";
+  const char* nested = " (research/nested_metric.sh measures it nested: docs/learned-metric.md)\n";
   if (!u->provenance)
     std::cerr << map << ", whose file named no training meshes; if it was learned on this database's classes, the "
                         "queries' own labels shaped it and these figures are optimistic" << nested;
@@ -313,7 +313,7 @@ void add_eval(CLI::App& app, int& exit_code) {
   auto* budgets = cmd->add_option("--budgets", a->budgets,
                                   "Research: evaluate at each of these numbers of regions kept per target (0: all) instead of "
                                   "--regions; distinction paired against each other method per budget; writes budget.csv and "
-                                  "budget.png to --out (research/README.md \"Where the selection earns its place\")")
+                                  "budget.png to --out (docs/retrieval.md \"Where the selection earns its place\")")
                       ->delimiter(',')->check(CLI::Range(std::size_t(0), std::size_t(1) << 16));
   add_research(*cmd, a->options.settings.research, {budgets});
   add_removed_settings(*cmd);

@@ -3,7 +3,7 @@
 // every scale, sees the same shells-voxel radius and the same Gaussian width relative to its
 // size as the reference's global descriptor (a per-scale grid: the paper's single fine grid
 // aliases badly at the 2.0 scale, see reference/hsd.md; HsdOptions::grid_scale builds that
-// grid instead, measured in docs/retrieval.md "The K = 1 gap"). The grid covers only the mesh and
+// grid instead, measured in research/HISTORY.md "The K = 1 gap to the paper"). The grid covers only the mesh and
 // the regions' balls, plus margins. Shell i has radius (i + 0.5) voxels; its samples are
 // trilinear GEDT values times sqrt(4 pi) r_i, so that descriptor L2 approximates volume L2.
 #include <algorithm>

@@ -1,5 +1,5 @@
-// Fusion of retrieval distances and the query side's predicted part (docs/retrieval.md "The query
-// side and fusion"; paper Sec. 5's future work: "improving the selection of descriptors from
+// Fusion of retrieval distances and the query side's predicted part (docs/retrieval.md "The
+// default"; paper Sec. 5's future work: "improving the selection of descriptors from
 // the query shape"). Each part is normalised by its median over the query's targets, the
 // scale-free combination of distances of different units (late fusion by score
 // normalisation); the query's descriptors are ranked by predict_query_points (predict.cpp).

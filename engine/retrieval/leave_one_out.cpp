@@ -14,7 +14,7 @@
 //  * rows "centroid" (the global HSD), "oracle" (the query's own most distinctive descriptor,
 //    its class known) and "predicted" (its descriptors of highest predicted distinction),
 //    and the fusion of the others with centroid and predicted (fusion.cpp);
-//  * reverse evidence (docs/retrieval.md "Reverse evidence"): the query's place in each target
+//  * reverse evidence (a research setting, research/HISTORY.md): the query's place in each target
 //    region's own ranked list, weighted by the region's (strict) distinction.
 #include <algorithm>
 #include <atomic>

@@ -1,7 +1,7 @@
 // Paired comparison of two retrieval methods over the same queries: the bootstrap confidence
 // interval of the mean per-query difference (Efron & Tibshirani 1993, percentile method) and
 // the sign test (exact binomial, ties dropped). Used by `distinct eval` to say whether one row
-// beats another (docs/retrieval.md "Retrieval").
+// beats another (docs/retrieval.md "Table I on our data").
 #include <algorithm>
 #include <cmath>
 

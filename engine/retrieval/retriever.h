@@ -1,4 +1,4 @@
-// Retrieval over a corpus held in memory (paper Sec. 5, Table I; docs/retrieval.md "Retrieval"):
+// Retrieval over a corpus held in memory (paper Sec. 5, Table I; docs/retrieval.md "How it ranks"):
 // the arrays the store loads (RetrievalCorpus), the selection of each target's regions by
 // every method's score (distinction, strict distinction, random, likelihood, saliency),
 // the matcher's targets, the query side's predicted part, the fusion of distances, and the

@@ -1,4 +1,4 @@
-// Strict leave-one-out distinction (issue "Retrieval", docs/retrieval.md "Retrieval"): the DCG
+// Strict leave-one-out distinction (issue "Retrieval", docs/retrieval.md "How it ranks"): the DCG
 // distinction (paper Sec. 3.3) of a region as if one mesh q were not in the database,
 // from the stored distance profile. Taking q out of a ranked list moves every relevant mesh
 // behind it up one rank, and if q is relevant the class shrinks by one; nothing else

@@ -1,4 +1,4 @@
-// The store's side of retrieval (paper Sec. 5; docs/retrieval.md "Retrieval"): what `distinct eval` and
+// The store's side of retrieval (paper Sec. 5; docs/retrieval.md "How it ranks"): what `distinct eval` and
 // queries read from the store as a RetrievalCorpus (retrieval/retriever.h), and what they keep
 // there per mesh (saliency, centroid descriptors). Internal; store/evaluate.cpp and
 // store/query.cpp are its users.

@@ -1,5 +1,5 @@
 // Queries against targets prepared once (Database::prepare_retrieval, Database::retrieve;
-// paper Sec. 5, docs/retrieval.md "Retrieval" and "Queries from the store"): each target's selected
+// paper Sec. 5, docs/retrieval.md "The default" and "Queries from the store"): each target's selected
 // regions read from a stored target set (schema 8) while it is valid, else selected afresh
 // from the corpus and stored; the query's descriptors matched by RegionMatcher, fused with the
 // centroid and predicted parts when asked (retrieval/fusion.cpp).

@@ -7,7 +7,7 @@
 // (x - y)' M (x - y). Local regions of one class are not alike part for part, so the pairs
 // are mined as a matcher sees them: each sampled region with its nearest region in another
 // mesh of its class (S+) and its nearest region of another class (S-), at every scale, pooled
-// into one map for all scales. docs/retrieval.md "A learned metric" has the measurements.
+// into one map for all scales. docs/learned-metric.md describes it, research/HISTORY.md has its measurements.
 #pragma once
 
 #include <cstddef>

@@ -476,7 +476,7 @@ class Database {
   // rankable score at that scale.
   Result<ScoreRange> score_range(const ScoreQuery& query = {}, double lower = 0.05, double upper = 0.95);
 
-  // ---- Retrieval (paper Sec. 5; distinct/evaluation.h, docs/retrieval.md "Retrieval") ----
+  // ---- Retrieval (paper Sec. 5; distinct/evaluation.h, docs/retrieval.md "How it ranks") ----
   //
   // Leave-one-out retrieval over every classified mesh with fresh descriptors: each query
   // ranks every other mesh, each represented by the regions its method selects, and the
