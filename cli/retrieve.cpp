@@ -38,9 +38,25 @@ void add_settings(CLI::App& cmd, RetrievalSettings& s) {
 
 // The research settings (RetrievalResearch): accepted, but out of --help; --help-research
 // lists them. Their defaults are the product's; they reproduce experiments (research/).
+// They are a named option group (hidden options have no name in CLI11's error messages),
+// which this formatter leaves out of the help unless --help-research asked for it.
+constexpr const char* kResearchGroup = "Research settings (experiments: research/README.md; the defaults are the product's)";
+
+class ResearchFormatter : public CLI::Formatter {
+ public:
+  explicit ResearchFormatter(std::shared_ptr<bool> show) : show_(std::move(show)) {}
+  std::string make_group(std::string group, bool is_positional, std::vector<const CLI::Option*> opts) const override {
+    if (group == kResearchGroup && !*show_) return "";
+    return CLI::Formatter::make_group(std::move(group), is_positional, std::move(opts));
+  }
+
+ private:
+  std::shared_ptr<bool> show_;
+};
+
 void add_research(CLI::App& cmd, RetrievalResearch& s, std::vector<CLI::Option*> all = {}) {
-  for (CLI::Option* o : all) o->group("");
-  auto add = [&](CLI::Option* o) { all.push_back(o->group("")); };
+  for (CLI::Option* o : all) o->group(kResearchGroup);
+  auto add = [&](CLI::Option* o) { all.push_back(o->group(kResearchGroup)); };
   add(cmd.add_option("--k1-scale", s.k1_scale, "K = 1: the scale matched (x mesh radius; one of the parameter set's)")
           ->capture_default_str());
   add(cmd.add_option("--candidates", s.candidates, "K >= 2: query points kept per selected target region")
@@ -84,10 +100,12 @@ void add_research(CLI::App& cmd, RetrievalResearch& s, std::vector<CLI::Option*>
           ->capture_default_str()->check(CLI::Range(0.0, 100.0)));
   add(cmd.add_option("--reverse-gamma", s.reverse_gamma, "eval: reverse evidence weighs a target region by its distinction to this power")
           ->capture_default_str()->check(CLI::Range(0.0, 64.0)));
+  auto show = std::make_shared<bool>(false);
+  cmd.formatter(std::make_shared<ResearchFormatter>(show));
   cmd.add_flag_callback(
       "--help-research",
-      [&cmd, all] {
-        for (CLI::Option* o : all) o->group("Research settings (experiments: research/README.md; the defaults are the product's)");
+      [&cmd, show] {
+        *show = true;
         std::cout << cmd.help();
         throw CLI::Success();
       },

@@ -369,6 +369,13 @@ foreach(case missing_table status_deep allow_stale simplify_target relabel_only)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/edges_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/edges_cli)
   set_tests_properties(edges_cli_${case} PROPERTIES PASS_REGULAR_EXPRESSION "ok: ${case}" TIMEOUT 300)
 endforeach()
+# The retrieval surface of issue 39 (tests/surface_cli.sh): short help, research settings apart,
+# removed options saying where they went, bad values naming their option.
+foreach(case help removed bad_values)
+  add_test(NAME surface_cli_${case}
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/surface_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/surface_cli)
+  set_tests_properties(surface_cli_${case} PROPERTIES PASS_REGULAR_EXPRESSION "ok: ${case}" TIMEOUT 120)
+endforeach()
 add_subdirectory(fuzz)
 
 # A ';' in a doctest name splits it into two ctest tests that match nothing and pass (CMake's
