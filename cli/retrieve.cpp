@@ -270,9 +270,16 @@ int eval_budgets(Database& db, EvaluationOptions o, const std::vector<std::size_
       curves.push_back(std::move(c));
     }
   PlotAxes axes;
-  axes.y_low = std::max(0.0, std::floor(lo * 20 - 1) / 20);
-  // A span of a whole number of tenths: grid lines at round values.
-  axes.y_high = axes.y_low + std::max(1.0, std::ceil((hi + 0.02 - axes.y_low) * 10 - 1e-9)) / 10;
+  // Ten grid steps of a round size (0.01, 0.02, 0.05 or 0.1) covering the values, inside [0, 1].
+  double step = 0.1;
+  for (double c : {0.01, 0.02, 0.05})
+    if (std::floor(lo / c) * c + 10 * c >= hi + c / 2) {
+      step = c;
+      break;
+    }
+  axes.y_low = std::floor(lo / step) * step;
+  if (axes.y_low + 10 * step > 1.0) axes.y_low = std::max(0.0, 1.0 - 10 * step);
+  axes.y_high = axes.y_low + 10 * step;
   for (std::size_t b : budgets) axes.x_ticks.push_back({x_of(b), label(b)});
   const std::string title = "NN (solid) and DCG (dashed) by regions kept per target, " + classification + " (" +
                             std::to_string(queries) + " queries)";
