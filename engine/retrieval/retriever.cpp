@@ -133,30 +133,16 @@ void Retriever::need_calibration(const std::vector<std::size_t>& scales) {
     const std::vector<float>& prof = c_.prof.at(s);
     if (prof.size() != R * n) fail(ErrorCode::internal, "calibration without the profiles of scale " + std::to_string(s));
     std::vector<float> o1(R, kInfF), o2(R, kInfF);
-    cal.a1.assign(R, UINT32_MAX);
+    std::vector<std::uint32_t> a1(R, UINT32_MAX);
     parallel_for(R, set_.threads, 256, [&](std::size_t b, std::size_t e, unsigned) {
       for (std::size_t r = b; r < e; ++r) {
         const int own = c_.labels[r / c_.P];
         const float* row = prof.data() + r * n;
-        float d1 = kInfF, d2 = kInfF;
-        std::uint32_t a = UINT32_MAX;
-        for (std::size_t l = 0; l < n; ++l) {
-          if (c_.labels[l] < 0 || c_.labels[l] == own) continue;
-          const float d = row[l];
-          if (d < d1) {
-            d2 = d1;
-            d1 = d;
-            a = std::uint32_t(l);
-          } else if (d < d2) {
-            d2 = d;
-          }
-        }
-        o1[r] = d1;
-        o2[r] = d2;
-        cal.a1[r] = a;
+        for (std::size_t l = 0; l < n; ++l)
+          if (c_.labels[l] >= 0 && c_.labels[l] != own) offer_nearest(row[l], std::uint32_t(l), o1[r], o2[r], a1[r]);
       }
     });
-    set_nearest_other(s, o1, o2, std::move(cal.a1));
+    set_nearest_other(s, o1, o2, std::move(a1));
   }
 }
 

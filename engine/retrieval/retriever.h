@@ -159,6 +159,18 @@ class Retriever {
   std::vector<double> saliency_;          // n x P, at the region centres
 };
 
+// The other-class calibration's running minimum: distance d to mesh l offered to a region
+// whose two smallest so far are d1 <= d2, d1 to mesh a (ties: the lower mesh index).
+inline void offer_nearest(float d, std::uint32_t l, float& d1, float& d2, std::uint32_t& a) {
+  if (d < d1 || (d == d1 && l < a)) {
+    d2 = d1;
+    d1 = d;
+    a = l;
+  } else if (d < d2) {
+    d2 = d;
+  }
+}
+
 // ---- Fusion and the query side (fusion.cpp) ----
 
 // The median of row[t] over the finite entries t != skip; 1 when there are none or it is not

@@ -241,26 +241,14 @@ void nearest_other_class(const Connection& db, const Corpus& c, std::size_t scal
     const auto ia = at.find(s.integer(0)), ib = at.find(s.integer(1));
     if (ia == at.end() || ib == at.end() || ia == ib) continue;
     const std::size_t a = ia->second, b = ib->second;
-    if (s.text(3) != std::string_view(c.hashes[a]).substr(0, kProfileHashDigits) ||
-        s.text(4) != std::string_view(c.hashes[b]).substr(0, kProfileHashDigits))
-      continue;  // of other contents: as if missing
+    if (s.text(3) != profile_hash(c.hashes[a]) || s.text(4) != profile_hash(c.hashes[b])) continue;  // other contents: missing
     const auto blob = s.blob(2);
     if (blob.size() != P * sizeof(float)) fail(ErrorCode::corruption, "profile of the wrong size");
     if (!seen[a * n + b]) ++fresh;
     seen[a * n + b] = 1;
     if (c.labels[b] < 0 || c.labels[b] == c.labels[a]) continue;
     const float* v = reinterpret_cast<const float*>(blob.data());
-    for (std::size_t p = 0; p < P; ++p) {
-      const std::size_t r = a * P + p;
-      const float d = v[p];
-      if (d < o1[r] || (d == o1[r] && b < a1[r])) {
-        o2[r] = o1[r];
-        o1[r] = d;
-        a1[r] = std::uint32_t(b);
-      } else if (d < o2[r]) {
-        o2[r] = d;
-      }
-    }
+    for (std::size_t p = 0; p < P; ++p) offer_nearest(v[p], std::uint32_t(b), o1[a * P + p], o2[a * P + p], a1[a * P + p]);
   }
   if (fresh != n * (n - 1) && !allow_stale)
     fail(ErrorCode::stale, "distance profiles at scale " + std::to_string(c.ps.scales[scale]) +

@@ -12,8 +12,8 @@
 #include <limits>
 #include <numeric>
 #include <optional>
-#include <unordered_map>
 #include <sstream>
+#include <unordered_map>
 
 #include "distinct/evaluation.h"
 #include "distinct/store.h"
@@ -71,12 +71,11 @@ struct PreparedRetrieval::Impl {
   std::vector<std::string> names, class_names;
   std::vector<std::vector<std::uint32_t>> selected;  // per target: region point indices
   RegionMatcher matcher;
-  // Fusion (RetrievalSettings::predicted_weight, centroid_weight): the targets' classes,
-  // content hashes and positions (a stored query's profile rows are read by them), and their
-  // centroid descriptors (targets x dim).
+  // Fusion (RetrievalSettings::predicted_weight, centroid_weight): the targets' classes, the
+  // targets as ranked meshes (ids, content hashes, positions: a stored query's profile rows
+  // are read by them), and their centroid descriptors (targets x dim).
   std::vector<int> labels;
-  std::vector<std::string> hashes;
-  std::unordered_map<std::int64_t, std::size_t> position;  // mesh id -> target
+  detail::RankedMeshes targets;
   std::vector<float> centroid;
   std::size_t centroid_dim = 0;
   bool from_target_set = false;  // the targets came from a stored target set
@@ -431,8 +430,10 @@ std::unique_ptr<PreparedRetrieval::Impl> prepare(detail::Connection& db, bool wr
     T.norm.clear();  // of the stored descriptors: the matcher computes those of the roots
   }
   p.matcher = build_matcher(std::move(T), mo);
-  p.hashes = c.hashes;
-  for (std::size_t t = 0; t < p.ids.size(); ++t) p.position.emplace(p.ids[t], t);
+  for (std::size_t t = 0; t < p.ids.size(); ++t) {
+    p.targets.meshes.push_back({p.ids[t], c.hashes[t], c.radius[t]});
+    p.targets.position.emplace(p.ids[t], t);
+  }
   if (o.settings.research.centroid_weight > 0) {
     p.centroid_dim = HarmonicShapeDescriptor(p.recipe.hsd).info().dimension;
     p.centroid = stored_centroids(db, writable, c.ids, c.hashes, c.names, p.recipe.hsd, o.settings.threads);
@@ -473,30 +474,14 @@ struct QueryInput {
 // The query's profile rows against every target ([scale] P x n: the distance of each query
 // descriptor to the closest descriptor of each target; paper Sec. 3.2), what the predicted
 // part ranks and sums (fusion.cpp, as in eval).
-// A stored target's rows as recompute stored them (table profiles, one primary-key range per
-// scale: n x P floats), or nothing when a row is missing or of other contents (then computed).
+// A stored target's rows as recompute stored them (table profiles, read as recompute reads a
+// mesh's rows: its own column 0), or nothing when a row is missing or of other contents (then
+// computed).
 std::optional<ProfileRows> stored_profile_rows(const detail::Connection& db, const PreparedRetrieval::Impl& p, std::size_t self) {
-  const std::size_t S = p.ps.scales.size(), P = p.ps.points, n = p.ids.size();
-  const std::string_view own = std::string_view(p.hashes[self]).substr(0, detail::kProfileHashDigits);
-  ProfileRows rows(S, std::vector<float>(P * n, kInfF));
-  Statement s = db.prepare(detail::statement("profiles_of_mesh"));
-  for (std::size_t x = 0; x < S; ++x) {
-    s.reset();
-    s.bind(1, p.ps.id).bind(2, std::int64_t(x)).bind(3, p.ids[self]);
-    std::size_t found = 0;
-    while (s.step()) {
-      const auto it = p.position.find(s.integer(0));
-      if (it == p.position.end() || it->second == self) continue;
-      const std::size_t t = it->second;
-      if (s.text(2) != own || s.text(3) != std::string_view(p.hashes[t]).substr(0, detail::kProfileHashDigits)) return std::nullopt;
-      const auto blob = s.blob(1);
-      if (blob.size() != P * sizeof(float)) return std::nullopt;
-      const float* v = reinterpret_cast<const float*>(blob.data());
-      for (std::size_t i = 0; i < P; ++i) rows[x][i * n + t] = v[i];
-      ++found;
-    }
-    if (found + 1 != n) return std::nullopt;
-  }
+  ProfileRows rows(p.ps.scales.size());
+  const std::size_t one[] = {self};
+  for (std::size_t x = 0; x < rows.size(); ++x)
+    if (!detail::read_profile_rows(db, p.ps, x, p.targets, one, rows[x])) return std::nullopt;
   return rows;
 }
 
@@ -512,8 +497,8 @@ ProfileRows computed_profile_rows(const detail::Connection& db, const PreparedRe
     Statement r = db.prepare(detail::statement("regions_of_set"));
     r.bind(1, p.ps.id);
     while (r.step()) {
-      const auto it = p.position.find(r.integer(1));
-      if (it != p.position.end()) target_of.emplace(r.integer(0), std::uint32_t(it->second));
+      const std::size_t t = p.targets.find(r.integer(1));
+      if (t != SIZE_MAX) target_of.emplace(r.integer(0), std::uint32_t(t));
     }
   }
   ProfileRows rows(S, std::vector<float>(P * n, kInfF));
@@ -655,11 +640,11 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Prepar
     in.centres = std::move(r->centres);
     in.normals = std::move(r->normals);
     const PreparedRetrieval::Impl& p = *prepared.impl_;
-    const auto self = p.position.find(d->mesh_id);
+    const std::size_t self = p.targets.find(d->mesh_id);
     if (p.o.settings.research.centroid_weight > 0) {
-      if (self != p.position.end()) {  // a target: its centroid descriptor is read already
-        in.centroid.assign(p.centroid.begin() + std::ptrdiff_t(self->second * p.centroid_dim),
-                           p.centroid.begin() + std::ptrdiff_t((self->second + 1) * p.centroid_dim));
+      if (self != SIZE_MAX) {  // a target: its centroid descriptor is read already
+        in.centroid.assign(p.centroid.begin() + std::ptrdiff_t(self * p.centroid_dim),
+                           p.centroid.begin() + std::ptrdiff_t((self + 1) * p.centroid_dim));
       } else {
         Result<StoredMesh> m = this->mesh(mesh);
         if (!m.ok()) return m.status();
@@ -670,7 +655,7 @@ Result<RetrievalReport> Database::retrieve(const std::string& mesh, const Prepar
     }
     if (p.o.settings.research.predicted_weight > 0) {
       std::optional<ProfileRows> rows;
-      if (self != p.position.end()) rows = stored_profile_rows(*impl_->db, p, self->second);
+      if (self != SIZE_MAX) rows = stored_profile_rows(*impl_->db, p, self);
       in.rows = rows ? std::move(*rows) : computed_profile_rows(*impl_->db, p, in.values, std::max(1u, p.o.settings.threads));
     }
     return run_query(*prepared.impl_, std::move(in));

@@ -260,7 +260,7 @@ Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangl
 }
 
 namespace {
-std::string_view profile_hash(const RankedMesh& m) { return std::string_view(m.hash).substr(0, kProfileHashDigits); }
+std::string_view profile_hash(const RankedMesh& m) { return detail::profile_hash(m.hash); }
 }  // namespace
 
 void read_profiles(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,

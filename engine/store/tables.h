@@ -10,6 +10,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <unordered_map>
 #include <vector>
 
@@ -110,6 +111,8 @@ Mesh read_geometry(const Connection& db, std::int64_t mesh_id, bool with_triangl
 // records the first kProfileHashDigits hex digits of both meshes' content hashes (migration
 // 0006).
 inline constexpr std::size_t kProfileHashDigits = 16;
+// What a profile row records of a mesh's content hash.
+inline std::string_view profile_hash(std::string_view content_hash) { return content_hash.substr(0, kProfileHashDigits); }
 // All stored profiles of one scale into out[(a * points + p) * m + b] (m = ranked meshes),
 // and in the same pass which are fresh: fresh[a * m + b] = 1 where the stored pair (a, b) was
 // computed from both current contents (stale ones are read too: the caller overwrites them).
