@@ -13,7 +13,7 @@ add_executable(distinct_cli main.cpp output.cpp options.cpp describe.cpp generat
 set_target_properties(distinct_cli PROPERTIES OUTPUT_NAME distinct INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 target_link_libraries(distinct_cli PRIVATE distinct CLI11::CLI11)
 # Header-only helpers shared with the engine (util/atomic_file.h: output files never half written).
-target_include_directories(distinct_cli PRIVATE ${PROJECT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(distinct_cli PRIVATE ${DISTINCT_CLI_VIEW} ${CMAKE_CURRENT_SOURCE_DIR})
 distinct_target_flags(distinct_cli)
 
 # `distinct-mpi`: recompute with the exact profiles over MPI ranks (docs/mpi.md "Recompute over MPI"),
@@ -33,7 +33,7 @@ if(MPI_CXX_FOUND AND NOT DISTINCT_MPI STREQUAL "OFF")
   add_executable(distinct_mpi mpi/main.cpp mpi/mpi_runner.cpp recompute.cpp output.cpp options.cpp)
   set_target_properties(distinct_mpi PROPERTIES OUTPUT_NAME distinct-mpi INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   target_link_libraries(distinct_mpi PRIVATE distinct CLI11::CLI11 MPI::MPI_CXX Threads::Threads)
-  target_include_directories(distinct_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/engine)
+  target_include_directories(distinct_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${DISTINCT_CLI_VIEW})
   distinct_target_flags(distinct_mpi)
   install(TARGETS distinct_mpi RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   message(STATUS "distinct-mpi: building with MPI ${MPI_CXX_VERSION}")

@@ -127,7 +127,7 @@ int eval_budgets(Database& db, EvaluationOptions o, const std::vector<std::size_
     return 1;
   }
   if (!write_file(out + "/budget.csv", csv.str()) ||
-      !write_file(out + "/budget.png", plot_png(curves, title, "regions kept per target mesh", "NN, DCG", axes)))
+      !write_plot(out + "/budget.png", curves, title, "regions kept per target mesh", "NN, DCG", axes))
     return 1;
   return 0;
 }

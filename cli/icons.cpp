@@ -114,10 +114,8 @@ Result<ClassifiedMeshes> classified_meshes(Database& db, const std::string& clas
                     "give --classification (the database has " + std::to_string(r->rows.size()) + " classifications)");
     out.classification = r->rows[0][0].text;
   }
-  std::string quoted = "'";
-  for (char ch : out.classification) quoted += ch == '\'' ? std::string("''") : std::string(1, ch);
   Result<QueryResult> members =
-      db.query("SELECT mesh, class FROM mesh_classes WHERE classification = " + quoted + "' ORDER BY class, mesh");
+      db.query("SELECT mesh, class FROM mesh_classes WHERE classification = ? ORDER BY class, mesh", {}, {out.classification});
   if (!members.ok()) return members.status();
   if (members->rows.empty())
     return Status(ErrorCode::not_found, "no classified meshes in '" + out.classification + "'");

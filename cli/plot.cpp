@@ -1,7 +1,8 @@
-// PNG line plots (see plot.h). PNG: ISO/IEC 15948 (8-bit palette image, filter 0); zlib
-// (RFC 1950) around deflate (RFC 1951) with the fixed Huffman code and distance-1 runs,
-// which is all that flat-coloured plots need to come out small.
+// Line plots (see plot.h), drawn in a palette of flat colours and written by libpng
+// (distinct::write_png, engine/render/raster.cpp).
 #include "plot.h"
+
+#include <iostream>
 
 #include "distinct/render.h"
 
@@ -22,7 +23,7 @@ const std::vector<std::array<std::uint8_t, 3>> kPalette = {
     {120, 0, 0}, {0, 60, 120}};
 constexpr int kCurveColours = 12;
 
-struct Image {
+struct Canvas {
   std::vector<std::uint8_t> px = std::vector<std::uint8_t>(std::size_t(kW) * kH, 0);
   void set(int x, int y, std::uint8_t c) {
     if (x >= 0 && y >= 0 && x < kW && y < kH) px[std::size_t(y) * kW + std::size_t(x)] = c;
@@ -60,127 +61,11 @@ struct Image {
   }
 };
 
-std::uint32_t crc32(const std::string& s) {
-  static std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t n = 0; n < 256; ++n) {
-      std::uint32_t c = n;
-      for (int k = 0; k < 8; ++k) c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[n] = c;
-    }
-    return t;
-  }();
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (unsigned char b : s) c = table[(c ^ b) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
-
-void put32(std::string& s, std::uint32_t v) {
-  for (int k = 3; k >= 0; --k) s.push_back(char((v >> (8 * k)) & 0xFF));
-}
-
-void chunk(std::string& out, const char* type, const std::string& data) {
-  put32(out, std::uint32_t(data.size()));
-  const std::string body = std::string(type, 4) + data;
-  out += body;
-  put32(out, crc32(body));
-}
-
-// Deflate bit writer (LSB first); Huffman codes are written most significant bit first.
-struct Bits {
-  std::string out;
-  std::uint32_t acc = 0;
-  int n = 0;
-  void put(std::uint32_t v, int bits) {
-    for (int i = 0; i < bits; ++i) {
-      acc |= ((v >> i) & 1u) << n;
-      if (++n == 8) {
-        out.push_back(char(acc));
-        acc = 0;
-        n = 0;
-      }
-    }
-  }
-  void code(std::uint32_t c, int bits) {
-    std::uint32_t r = 0;
-    for (int i = 0; i < bits; ++i) r |= ((c >> i) & 1u) << (bits - 1 - i);
-    put(r, bits);
-  }
-  void literal(int v) {  // fixed code, 0..287
-    if (v < 144) code(std::uint32_t(0x30 + v), 8);
-    else if (v < 256) code(std::uint32_t(0x190 + v - 144), 9);
-    else if (v < 280) code(std::uint32_t(v - 256), 7);
-    else code(std::uint32_t(0xC0 + v - 280), 8);
-  }
-  void flush() {
-    if (n) out.push_back(char(acc));
-    acc = 0;
-    n = 0;
-  }
-};
-
-std::string zlib_compress(const std::string& data) {
-  static const int base[29] = {3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258};
-  static const int extra[29] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
-  Bits b;
-  b.put(1, 1);  // final block
-  b.put(1, 2);  // fixed Huffman
-  std::size_t i = 0;
-  while (i < data.size()) {
-    std::size_t run = 0;  // repeats of the previous byte (distance 1)
-    if (i > 0)
-      while (i + run < data.size() && run < 258 && data[i + run] == data[i - 1]) ++run;
-    if (run >= 3) {
-      int k = 28;
-      while (base[k] > int(run)) --k;
-      b.literal(257 + k);
-      b.put(std::uint32_t(int(run) - base[k]), extra[k]);
-      b.code(0, 5);  // distance code 0: distance 1
-      i += run;
-    } else {
-      b.literal(static_cast<unsigned char>(data[i]));
-      ++i;
-    }
-  }
-  b.literal(256);
-  b.flush();
-  std::uint32_t a = 1, s2 = 0;
-  for (unsigned char c : data) {
-    a = (a + c) % 65521;
-    s2 = (s2 + a) % 65521;
-  }
-  std::string z = "\x78\x01";
-  z += b.out;
-  put32(z, (s2 << 16) | a);
-  return z;
-}
-
-std::string encode_png(const Image& img) {
-  std::string out = "\x89PNG\r\n\x1a\n";
-  std::string ihdr;
-  put32(ihdr, kW);
-  put32(ihdr, kH);
-  ihdr += std::string("\x08\x03\x00\x00\x00", 5);  // 8-bit palette, no interlace
-  chunk(out, "IHDR", ihdr);
-  std::string plte;
-  for (const auto& c : kPalette) plte += std::string{char(c[0]), char(c[1]), char(c[2])};
-  chunk(out, "PLTE", plte);
-  std::string raw;
-  raw.reserve(std::size_t(kW + 1) * kH);
-  for (int y = 0; y < kH; ++y) {
-    raw.push_back('\0');
-    raw.append(reinterpret_cast<const char*>(img.px.data()) + std::size_t(y) * kW, kW);
-  }
-  chunk(out, "IDAT", zlib_compress(raw));
-  chunk(out, "IEND", "");
-  return out;
-}
-
 }  // namespace
 
-std::string plot_png(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& x_label,
-                     const std::string& y_label, const PlotAxes& axes) {
-  Image img;
+Image plot_image(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& x_label,
+                 const std::string& y_label, const PlotAxes& axes) {
+  Canvas img;
   const int pw = kW - kLeft - kRight, ph = kH - kTop - kBottom;
   const double span = axes.y_high > axes.y_low ? axes.y_high - axes.y_low : 1.0;
   auto X = [&](double x) { return kLeft + x * pw; };
@@ -219,7 +104,19 @@ std::string plot_png(const std::vector<PlotCurve>& curves, const std::string& ti
     img.line(kW - kRight + 20, ly + 4, kW - kRight + 44, ly + 4, colour, 1, dashed);
     img.text(kW - kRight + 52, ly, curves[c].label, 1);
   }
-  return encode_png(img);
+  Image out;
+  out.width = kW;
+  out.height = kH;
+  out.rgb.reserve(img.px.size() * 3);
+  for (std::uint8_t c : img.px) out.rgb.insert(out.rgb.end(), kPalette[c].begin(), kPalette[c].end());
+  return out;
+}
+
+bool write_plot(const std::string& path, const std::vector<PlotCurve>& curves, const std::string& title,
+                const std::string& x_label, const std::string& y_label, const PlotAxes& axes) {
+  const Status st = write_png(path, plot_image(curves, title, x_label, y_label, axes));
+  if (!st.ok()) std::cerr << "distinct: " << st.message() << "\n";
+  return st.ok();
 }
 
 }  // namespace distinct::cli

@@ -1,7 +1,9 @@
-// A small line-plot renderer writing PNG, for the precision-recall plots of `distinct eval`
-// (paper Figs. 11-12). No plotting or image library is needed for lines, a grid and
-// labels; PNG is written with its own minimal deflate (fixed Huffman codes, runs).
+// A small line-plot renderer, for the precision-recall plots of `distinct eval` (paper Figs.
+// 11-12) and its budget curve: lines, a grid and labels need no plotting library; the image
+// is written as PNG by libpng (distinct::write_png).
 #pragma once
+
+#include "distinct/render.h"
 
 #include <string>
 #include <utility>
@@ -23,8 +25,11 @@ struct PlotAxes {
   std::vector<std::pair<double, std::string>> x_ticks;  // empty: 0.0 .. 1.0
 };
 
-// The PNG file's bytes: the axes, a colour (and dash) per curve, legend.
-std::string plot_png(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& x_label,
-                     const std::string& y_label, const PlotAxes& axes = {});
+// The plot: the axes, a colour (and dash) per curve, legend.
+Image plot_image(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& x_label,
+                 const std::string& y_label, const PlotAxes& axes = {});
+// ... written to `path` as PNG; false (with the error on stderr) when it cannot be.
+bool write_plot(const std::string& path, const std::vector<PlotCurve>& curves, const std::string& title,
+                const std::string& x_label, const std::string& y_label, const PlotAxes& axes = {});
 
 }  // namespace distinct::cli

@@ -18,7 +18,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     bool store_vertex_maps = false, no_vertex_maps = false, json = false;
     unsigned threads = 0;
     std::size_t chunk = 0;
-    bool approx = false, mmap = false, no_mmap = false, no_check = false;
+    bool approx = false, mmap = false, no_check = false;
     std::size_t neighbors = 0;
     int checks = 0;
   };
@@ -55,7 +55,6 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
   cmd->add_flag("--mmap", a->mmap,
                 "Read the database through mmap instead of read() (slower where page faults cost, as on the machines "
                 "measured: docs/measurements.md)");
-  cmd->add_flag("--no-mmap", a->no_mmap, "The default (kept for scripts written when mmap was)")->group("");
   add_threads_option(*cmd, a->threads, "Threads");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_flag("--no-check", a->no_check,
@@ -77,7 +76,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     o.threads = a->threads;
     o.chunk_meshes = a->chunk;
     o.approximate = a->approx;
-    o.memory_map = a->mmap && !a->no_mmap;
+    o.memory_map = a->mmap;
     o.check_integrity = !a->no_check;
     o.neighbors = a->neighbors;
     o.checks = a->checks;

@@ -255,7 +255,7 @@ void add_eval(CLI::App& app, int& exit_code) {
       const std::string title = "Precision-recall, " + r->classification + " (" + std::to_string(r->queries) + " queries)";
       if (!write_file(a->out + "/pr.csv", pr.str()) || !write_file(a->out + "/table.csv", tab.str()) ||
           !write_file(a->out + "/oracle_scales.csv", orc.str()) ||
-          !write_file(a->out + "/pr.png", plot_png(curves, title, "recall", "precision"))) {
+          !write_plot(a->out + "/pr.png", curves, title, "recall", "precision")) {
         exit_code = 1;
         return;
       }

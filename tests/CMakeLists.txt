@@ -18,7 +18,8 @@ add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descri
   simplify_test.cpp
   hardening_test.cpp
   projection_test.cpp
-  fault_test.cpp fault_vfs.cpp)
+  fault_test.cpp fault_vfs.cpp
+  unit/reuse_plan_test.cpp)
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY}
   ${DISTINCT_LZ4_LIBRARY})
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
@@ -377,6 +378,7 @@ foreach(case help removed bad_values)
   set_tests_properties(surface_cli_${case} PROPERTIES PASS_REGULAR_EXPRESSION "ok: ${case}" TIMEOUT 120)
 endforeach()
 add_subdirectory(fuzz)
+add_subdirectory(layering)
 
 # A ';' in a doctest name splits it into two ctest tests that match nothing and pass (CMake's
 # list separator): no test name may hold one.

@@ -14,7 +14,7 @@
 #include "distinct/store.h"
 #include "distinct/synth.h"
 #include "retrieval/retriever.h"
-#include "retrieval/strict.h"
+#include "distinction/strict.h"
 #include "demo_files.h"
 #include "retrieval_identity.h"
 #include "scratch_dir.h"

@@ -19,13 +19,11 @@
 #include <memory>
 #include <mutex>
 
-#include "util/clock.h"
-
 namespace distinct::mpi {
 namespace {
 
-using detail::Clock;
-using detail::seconds_since;
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 enum Kind : std::uint64_t { kExit = 0, kSymmetric = 1, kCross = 2 };
 enum Tag : int { kHeaderTag = 1, kDataTag = 2, kMessageTag = 3 };

@@ -1,7 +1,7 @@
 // Distinction of a descriptor (paper Sec. 3.3): rank the other meshes by their distance in
 // the descriptor's profile and score the list with a retrieval statistic; DCG is the paper's
 // choice, nearest neighbour, first tier and E-measure its cheaper alternatives (statistics as
-// ../shared/reference/psb-metrics.md, shared with retrieval/metrics.cpp).
+// ../shared/reference/psb-metrics.md, distinction/metrics.cpp).
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -10,9 +10,9 @@
 #include <string>
 
 #include "distinct/distinction.h"
-#include "distinct/retrieval.h"
+#include "distinct/metrics.h"
 #include "distinction/relevant_ranks.h"
-#include "retrieval/strict.h"
+#include "distinction/strict.h"
 #include "util/parallel.h"
 
 namespace distinct {

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "distinct/distinction.h"
-#include "retrieval/strict.h"
+#include "distinction/strict.h"
 
 namespace distinct::detail {
 

@@ -16,7 +16,7 @@
 
 #include "distinct/evaluation.h"
 #include "distinct/retrieval.h"
-#include "retrieval/strict.h"
+#include "distinction/strict.h"
 
 namespace distinct::detail {
 

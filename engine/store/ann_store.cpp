@@ -16,12 +16,6 @@ namespace distinct::detail {
 
 namespace {
 
-std::string sha256_hex(std::span<const std::uint8_t> bytes) {
-  Sha256 h;
-  h.update(bytes.data(), bytes.size());
-  return h.hex();
-}
-
 // The removed points of an index (kept by the trigger of migrations/0011 when their region
 // went): writes the vectors of the tree's into `dataset` and returns which slots are removed
 // (also where the region id was given to a new region since). A removal not yet matched to
@@ -65,6 +59,50 @@ std::vector<char> removed_points(Connection& db, std::int64_t parameter_set, std
 
 }  // namespace
 
+bool read_ann_tree(Connection& db, std::int64_t parameter_set, std::size_t scale, std::size_t dimension,
+                   const std::string& params, StoredAnnTree& out, std::string& why) {
+  Statement s = db.prepare(statement("ann_index"));
+  s.bind(1, parameter_set).bind(2, std::int64_t(scale));
+  if (!s.step()) {
+    why = "no index yet";
+    return false;
+  }
+  out.params = s.text(0);
+  if (!params.empty() && out.params != params) {
+    why = "parameters changed (" + out.params + " -> " + params + ")";
+    return false;
+  }
+  if (s.text(1) != AnnIndex::flann_version()) {
+    why = "written by FLANN " + s.text(1);
+    return false;
+  }
+  if (std::size_t(s.integer(2)) != dimension) {
+    why = "dimension changed";
+    return false;
+  }
+  const auto slots = s.blob(3);
+  const auto data = s.blob(5);
+  if (slots.size() % sizeof(std::int64_t) != 0 || slots.empty()) {
+    why = "damaged: bad slot list";
+    return false;
+  }
+  if (sha256_hex(data.data(), data.size()) != s.text(6)) {
+    why = "damaged: checksum mismatch";
+    return false;
+  }
+  const std::int64_t base = s.integer(4);
+  if (base <= 0 || std::size_t(base) > slots.size() / sizeof(std::int64_t)) {
+    why = "damaged: bad base point count";
+    return false;
+  }
+  out.slots.resize(slots.size() / sizeof(std::int64_t));
+  std::memcpy(out.slots.data(), slots.data(), slots.size());
+  out.base = std::size_t(base);
+  out.tree.assign(data.begin(), data.end());
+  out.sha256 = s.text(6);
+  return true;
+}
+
 void build_ann_index(AnnSync& sync, std::span<const float> rows, std::size_t dimension, const AnnParams& params) {
   Result<AnnIndex> r = AnnIndex::build(rows, dimension, params);
   if (!r.ok()) fail(r.status().code(), r.status().message());
@@ -75,7 +113,7 @@ void store_ann_index(Connection& db, std::int64_t parameter_set, std::size_t sca
                      std::size_t dimension, AnnSync& sync) {
   Result<std::vector<std::uint8_t>> saved = sync.index.save();
   if (!saved.ok()) fail(saved.status().code(), saved.status().message());
-  sync.sha256 = sha256_hex(*saved);
+  sync.sha256 = sha256_hex(saved->data(), saved->size());
   db.prepare(statement("put_ann_index"))
       .bind(1, parameter_set)
       .bind(2, std::int64_t(scale))
@@ -101,47 +139,28 @@ AnnSync sync_ann_index(Connection& db, std::int64_t parameter_set, std::size_t s
   bool loaded = false;
   std::vector<char> gone;  // slots whose region was removed (ann_removed_points)
   {
-    Statement s = db.prepare(statement("ann_index"));
-    s.bind(1, parameter_set).bind(2, std::int64_t(scale));
-    if (!s.step()) {
-      out.why_built = "no index yet";
-    } else if (s.text(0) != params.describe()) {
-      out.why_built = "parameters changed (" + s.text(0) + " -> " + params.describe() + ")";
-    } else if (s.text(1) != AnnIndex::flann_version()) {
-      out.why_built = "written by FLANN " + s.text(1);
-    } else if (std::size_t(s.integer(2)) != dimension) {
-      out.why_built = "dimension changed";
-    } else {
-      const auto slots_blob = s.blob(3);
-      const auto data = s.blob(5);
-      if (slots_blob.size() % sizeof(std::int64_t) != 0 || slots_blob.empty()) {
-        out.why_built = "damaged: bad slot list";
-      } else if (sha256_hex(data) != s.text(6)) {
-        out.why_built = "damaged: checksum mismatch";
+    StoredAnnTree tree;
+    if (read_ann_tree(db, parameter_set, scale, dimension, params.describe(), tree, out.why_built)) {
+      out.slots = std::move(tree.slots);
+      const std::size_t base = tree.base;
+      // The dataset in slot order: the regions' descriptors, and for the tree's removed
+      // points the descriptors they were built with (FLANN still visits them).
+      std::vector<float> dataset(out.slots.size() * dimension, 0.0f);
+      gone = removed_points(db, parameter_set, scale, out.slots, base, dimension, dataset);
+      for (std::size_t k = 0; k < out.slots.size(); ++k) {
+        auto it = gone[k] ? row_of.end() : row_of.find(out.slots[k]);
+        if (it != row_of.end())
+          std::memcpy(dataset.data() + k * dimension, rows.data() + it->second * dimension, dimension * sizeof(float));
+      }
+      Result<AnnIndex> r = AnnIndex::load(tree.tree, std::move(dataset), dimension, params, base);
+      if (!r.ok()) {
+        out.why_built = "damaged: " + r.status().message();
+        out.slots.clear();
       } else {
-        out.slots.resize(slots_blob.size() / sizeof(std::int64_t));
-        std::memcpy(out.slots.data(), slots_blob.data(), slots_blob.size());
-        const std::size_t base = std::size_t(std::max<std::int64_t>(0, s.integer(4)));
-        // The dataset in slot order: the regions' descriptors, and for the tree's removed
-        // points the descriptors they were built with (FLANN still visits them).
-        std::vector<float> dataset(out.slots.size() * dimension, 0.0f);
-        gone = removed_points(db, parameter_set, scale, out.slots, base, dimension, dataset);
-        for (std::size_t k = 0; k < out.slots.size(); ++k) {
-          auto it = gone[k] ? row_of.end() : row_of.find(out.slots[k]);
-          if (it != row_of.end())
-            std::memcpy(dataset.data() + k * dimension, rows.data() + it->second * dimension, dimension * sizeof(float));
-        }
-        Result<AnnIndex> r = base == 0 || base > out.slots.size()
-                                 ? Result<AnnIndex>(Status(ErrorCode::corruption, "bad base point count"))
-                                 : AnnIndex::load(data, std::move(dataset), dimension, params, base);
-        if (!r.ok()) {
-          out.why_built = "damaged: " + r.status().message();
-        } else {
-          out.index = std::move(r).value();
-          out.sha256 = s.text(6);
-          built_points = base;
-          loaded = true;
-        }
+        out.index = std::move(r).value();
+        out.sha256 = tree.sha256;
+        built_points = base;
+        loaded = true;
       }
     }
   }

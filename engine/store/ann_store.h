@@ -23,6 +23,20 @@ struct AnnSync {
   std::string sha256;               // of the stored tree (empty while a deferred build is pending)
 };
 
+// The stored tree of one scale, read and checked: FLANN version, dimension, slot list,
+// checksum, and (when `params` is not empty) that it was built with `params`. False, with
+// *why, when there is none or a check fails. The one reader of table ann_indexes: recompute
+// (sync_ann_index) and the read API (Database::stored_ann_index) go through it.
+struct StoredAnnTree {
+  std::string params;               // AnnParams::describe() of the build
+  std::vector<std::int64_t> slots;  // region id per FLANN point, 0 where removed
+  std::size_t base = 0;             // points of the tree (the rest were added beside it)
+  std::vector<std::uint8_t> tree;   // FLANN's saved index
+  std::string sha256;
+};
+bool read_ann_tree(Connection& db, std::int64_t parameter_set, std::size_t scale, std::size_t dimension,
+                   const std::string& params, StoredAnnTree& out, std::string& why);
+
 // Loads the stored index (after checking its checksum, FLANN version, parameters and shape;
 // any failure means a rebuild, never a crash), removes the points of regions no longer in
 // `region_ids`, adds the new ones (searched exhaustively beside the tree), rebuilds from

@@ -6,8 +6,10 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <unordered_map>
 
 #include "distinct/distinction.h"
+#include "store/ann_store.h"
 #include "store/database_impl.h"
 #include "store/schema.h"
 #include "store/tables.h"
@@ -218,6 +220,50 @@ Result<ScaleDescriptors> Database::scale_descriptors(double scale, std::int64_t 
     detail::read_scale_descriptors(*impl_->db, ps, d.scale_index, regions, d.values);
     d.region_ids = std::move(regions.ids);
     return d;
+  });
+}
+
+Result<StoredAnnIndex> Database::stored_ann_index(const ScaleDescriptors& fresh) {
+  return guarded([&]() -> Result<StoredAnnIndex> {
+    StoredAnnIndex out;
+    const std::size_t dim = fresh.dimension, rows = fresh.region_ids.size();
+    if (fresh.values.size() != rows * dim)
+      return Status(ErrorCode::invalid_argument, "stored_ann_index: descriptors do not match their region ids");
+    detail::StoredAnnTree tree;
+    if (!detail::read_ann_tree(*impl_->db, fresh.parameter_set_id, fresh.scale_index, dim, "", tree, out.why)) return out;
+    if (tree.base != rows || tree.slots.size() != rows) {
+      out.why = "points added or removed since the build";
+      return out;
+    }
+    std::unordered_map<std::int64_t, std::size_t> row_of;
+    for (std::size_t i = 0; i < rows; ++i) row_of[fresh.region_ids[i]] = i;
+    std::vector<float> dataset(rows * dim);
+    std::vector<char> seen(rows, 0);
+    for (std::size_t k = 0; k < rows; ++k) {
+      const auto it = row_of.find(tree.slots[k]);
+      if (it == row_of.end() || seen[it->second]) {
+        out.why = "the index does not cover the current descriptors";
+        return out;
+      }
+      seen[it->second] = 1;
+      std::copy_n(fresh.values.data() + it->second * dim, dim, dataset.data() + k * dim);
+    }
+    AnnParams kmeans, kdtree;
+    kdtree.kind = AnnParams::Kind::kdtree;
+    const AnnParams* params = tree.params == kmeans.describe() ? &kmeans : tree.params == kdtree.describe() ? &kdtree : nullptr;
+    if (!params) {
+      out.why = "built with parameters this build does not read (" + tree.params + ")";
+      return out;
+    }
+    Result<AnnIndex> index = AnnIndex::load(tree.tree, std::move(dataset), dim, *params, rows);
+    if (!index.ok()) {
+      out.why = "damaged: " + index.status().message();
+      return out;
+    }
+    out.index = std::move(*index);
+    out.region_ids = std::move(tree.slots);
+    out.usable = true;
+    return out;
   });
 }
 

@@ -30,9 +30,7 @@ std::int64_t pragma(Connection& db, const char* name) {
 
 std::string views_hash() {
   const SqlFile* views = sql_file("views.sql");
-  Sha256 h;
-  if (views) h.update(views->text, std::char_traits<char>::length(views->text));
-  return h.hex();
+  return sha256_hex(views ? std::string_view(views->text) : std::string_view());
 }
 
 // Views are dropped before migrations run (a migration may rebuild a table a view reads:

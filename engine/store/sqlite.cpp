@@ -5,10 +5,31 @@
 #include <cstring>
 #include <filesystem>
 
-#include "distinct/sql_functions.h"
+#include <mutex>
+#include <vector>
+
+#include "store/hooks.h"
 #include "util/failure.h"
 
 namespace distinct::detail {
+namespace {
+
+std::mutex& hooks_mutex() {
+  static std::mutex m;
+  return m;
+}
+std::vector<ConnectionHook>& hooks() {
+  static std::vector<ConnectionHook> h;
+  return h;
+}
+
+}  // namespace
+
+bool add_connection_hook(ConnectionHook hook) {
+  std::lock_guard lock(hooks_mutex());
+  hooks().push_back(hook);
+  return true;
+}
 
 void Connection::fail(int rc, const std::string& what) const {
   std::string detail = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
@@ -103,14 +124,21 @@ Connection::Connection(const std::string& path, bool create, bool read_only) : p
   sqlite3_db_config(db_, SQLITE_DBCONFIG_ENABLE_FTS3_TOKENIZER, 0, nullptr);
   sqlite3_db_config(db_, SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
   sqlite3_limit(db_, SQLITE_LIMIT_ATTACHED, 0);
-  // The SQL functions (distinct/sql_functions.h), for Database::query and `distinct sql`.
-  char* error = nullptr;
-  if (register_sql_functions(db_, &error) != SQLITE_OK) {
-    const std::string message = error ? error : "unknown error";
-    sqlite3_free(error);
-    sqlite3_close_v2(db_);
-    db_ = nullptr;
-    detail::fail(ErrorCode::internal, path + ": " + message);
+  // The hooks (store/hooks.h): the SQL functions, for Database::query and `distinct sql`.
+  std::vector<ConnectionHook> run;
+  {
+    std::lock_guard lock(hooks_mutex());
+    run = hooks();
+  }
+  for (ConnectionHook hook : run) {
+    char* error = nullptr;
+    if (hook(db_, &error) != SQLITE_OK) {
+      const std::string message = error ? error : "unknown error";
+      sqlite3_free(error);
+      sqlite3_close_v2(db_);
+      db_ = nullptr;
+      detail::fail(ErrorCode::internal, path + ": " + message);
+    }
   }
 }
 

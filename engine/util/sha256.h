@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 namespace distinct::detail {
 
@@ -21,6 +22,14 @@ class Sha256 {
   std::size_t used_ = 0;
   std::uint64_t bytes_ = 0;
 };
+
+// The digest of one buffer: the one wrapper every caller with a single buffer uses.
+inline std::string sha256_hex(const void* data, std::size_t size) {
+  Sha256 h;
+  h.update(data, size);
+  return h.hex();
+}
+inline std::string sha256_hex(std::string_view text) { return sha256_hex(text.data(), text.size()); }
 
 // The value of one digit of hex() (0-9, a-f); -1 for any other character.
 inline int hex_digit(char c) { return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1; }

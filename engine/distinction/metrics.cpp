@@ -6,8 +6,8 @@
 #include <cmath>
 #include <numeric>
 
-#include "distinct/retrieval.h"
-#include "retrieval/strict.h"
+#include "distinct/metrics.h"
+#include "distinction/strict.h"
 
 namespace distinct {
 

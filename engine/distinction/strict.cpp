@@ -1,12 +1,12 @@
 // Strict leave-one-out distinction: see strict.h (paper Sec. 3.3 DCG, Sec. 5 evaluation).
-#include "retrieval/strict.h"
+#include "distinction/strict.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
 
-#include "distinct/retrieval.h"
+#include "distinct/metrics.h"
 #include "util/parallel.h"
 
 namespace distinct::detail {

@@ -1,0 +1,245 @@
+// Recompute, exact profiles (paper Sec. 3.3; see recompute.h): the stored rows of a scale read
+// in one pass, the stale pairs computed chunk by chunk (distinction/profiles.cpp through the
+// options' ProfileRunner), stored, and the scale ranked in memory (distinction/measures.cpp).
+#include "store/recompute.h"
+
+namespace distinct::detail {
+
+Status Recompute::update_profiles(std::size_t scale) {
+  const std::size_t m = meshes_.size();
+  std::vector<float>& prof = matrix_;
+  std::vector<char> fresh, dirty;
+  const auto t_stored = Clock::now();
+  detail::read_profiles(db_, ps_, scale, meshes_, prof, fresh);
+  report_.profile_read_seconds += seconds_since(t_stored);
+  const std::vector<std::size_t> d = detail::pair_cover(fresh, m, dirty);
+  fresh = {};
+  if (!d.empty()) {
+    await_check();
+    if (check_ && !profiles_checked_) detail::fail_if_damaged(db_.path(), check_({"profiles"}));
+    profiles_checked_ = true;
+    if (Status st = compute_profiles(scale, d, dirty, prof); !st.ok()) return st;
+  }
+  const auto t_score = Clock::now();
+  std::vector<detail::RelevantRank> mates;
+  std::vector<std::size_t> offsets;
+  Result<std::vector<double>> exact = detail::distinctions_with_ranks(prof, m, row_mesh_, labels_, o_.measure, o_.threads, mates, offsets);
+  if (!exact.ok()) return exact.status();
+  exact_[scale] = std::move(*exact);
+  std::vector<std::size_t> all(m);
+  std::iota(all.begin(), all.end(), std::size_t(0));
+  keep_ranks(scale, all, mates, offsets);
+  ranks_complete_ = true;
+  report_.rows_ranked += m * ps_.points;
+  early_score_seconds_ += seconds_since(t_score);
+  return {};
+}
+
+Status Recompute::compute_profiles(std::size_t scale, const std::vector<std::size_t>& d, const std::vector<char>& dirty,
+                        std::vector<float>& prof, const Keep& keep) {
+  const std::size_t m = meshes_.size(), points = ps_.points;
+  const std::size_t chunk = std::max<std::size_t>(1, o_.chunk_meshes);
+  // One incremental chunk computed here (an add of a few meshes): streamed (stream_chunk), from
+  // a database file other connections can read (not an in-memory one).
+  std::error_code ec;
+  const bool streamed = !o_.runner && d.size() + 1 < m && d.size() <= chunk &&
+                        std::filesystem::is_regular_file(db_.path(), ec) && !ranges().order.empty();
+  DescriptorSet set;
+  if (!streamed) {
+    const auto t_read = Clock::now();
+    set = load_descriptors(scale);
+    report_.descriptor_read_seconds += seconds_since(t_read);
+  }
+  detail::ProfileWriter put(db_, ps_.id, scale, meshes_);
+  ProfileRunner local;
+  ProfileRunner& runner = o_.runner ? *o_.runner : local;
+  ProfileOptions po;
+  po.threads = o_.threads;
+  const std::string stage = "profiles scale " + std::to_string(ps_.scales[scale]);
+  const std::size_t before = put.written();
+  double stored_seconds = 0;  // time inside the ready callbacks: not the kernel's
+  const auto t_run = Clock::now();
+  if (d.size() + 1 >= m) {
+    // From scratch (the cover of all pairs holds all meshes but one, and every pair has one
+    // of them): symmetric chunks over all meshes, each pair of blocks once. (Taking the
+    // cross path here computed every pair from both sides: twice the kernel time.) Chunk c
+    // completes the rows of its own meshes (their pairs with earlier meshes came from
+    // earlier chunks), and only those are written: in key order, so every insert appends.
+    // A kill loses the other direction of the chunks done; the resumed run takes the
+    // incremental path for the meshes whose rows are missing.
+    //
+    // Chunk c's rows are written on a second thread (the only one talking to SQLite
+    // meanwhile) while the kernel computes chunk c + 1, which writes only rows of later
+    // meshes: the writes overlap the kernel instead of following it (SHREC07: 4.8 s of
+    // writes, of which the kernel waited 0.2 s). Progress is reported on the calling thread.
+    const std::vector<SymmetricChunk> chunks = symmetric_chunks(m, chunk);
+    std::future<void> writing;
+    auto write_chunk = [&](SymmetricChunk c) {
+      const auto t_write = Clock::now();
+      detail::Transaction tx(db_);
+      for (std::size_t a = c.begin; a < c.end; ++a) put.put_mesh(a, prof.data() + a * points * m, points);
+      tx.commit();
+      report_.profile_write_seconds += seconds_since(t_write);
+    };
+    auto wait_for_write = [&](std::size_t done) {
+      const auto t_wait = Clock::now();
+      writing.get();
+      report_.profile_write_wait_seconds += seconds_since(t_wait);
+      if (o_.progress) o_.progress({stage, done, chunks.size()});
+    };
+    Status st = runner.symmetric(set, chunks, po, prof, [&](std::size_t c) -> Status {
+      const auto t_ready = Clock::now();
+      if (writing.valid()) wait_for_write(c);
+      writing = std::async(std::launch::async, write_chunk, chunks[c]);
+      stored_seconds += seconds_since(t_ready);
+      return {};
+    });
+    const auto t_last = Clock::now();
+    if (writing.valid()) wait_for_write(chunks.size());  // also when the runner failed: no write left running
+    stored_seconds += seconds_since(t_last);
+    if (!st.ok()) return st;
+  } else {
+    // Incremental: pairs of the dirty meshes with everything, chunk by chunk; both
+    // directions come from one pass (the dirty rows of `back` are not needed: pairs among
+    // dirty meshes are rows of their own chunk's `out`).
+    std::vector<std::vector<std::size_t>> members;
+    for (std::size_t b = 0; b < d.size(); b += chunk)
+      members.emplace_back(d.begin() + std::ptrdiff_t(b), d.begin() + std::ptrdiff_t(std::min(d.size(), b + chunk)));
+    auto ready = [&](std::size_t c, std::span<const float> out, std::span<const float> back) -> Status {
+      const auto t_ready = Clock::now();
+      const std::vector<std::size_t>& mem = members[c];
+      if (keep) {
+        keep(mem, out, back);
+      } else {  // into the matrix
+        for (std::size_t k = 0; k < mem.size(); ++k)
+          for (std::size_t p = 0; p < points; ++p) {
+            float* row = prof.data() + (mem[k] * points + p) * m;
+            const float* from = out.data() + (k * points + p) * m;
+            for (std::size_t b = 0; b < m; ++b)
+              if (b != mem[k]) row[b] = from[b];
+          }
+        for (std::size_t y = 0; y < m; ++y)
+          if (!dirty[y])
+            for (std::size_t p = 0; p < points; ++p)
+              for (std::size_t k = 0; k < mem.size(); ++k)
+                prof[(y * points + p) * m + mem[k]] = back[(y * points + p) * mem.size() + k];
+      }
+      const auto t_write = Clock::now();
+      detail::Transaction tx(db_);
+      for (std::size_t k = 0; k < mem.size(); ++k) put.put_mesh(mem[k], out.data() + k * points * m, points);
+      for (std::size_t y = 0; y < m; ++y)
+        if (!dirty[y])
+          for (std::size_t k = 0; k < mem.size(); ++k)
+            put.put(y, mem[k], back.data() + y * points * mem.size() + k, mem.size(), points);
+      tx.commit();
+      report_.profile_write_seconds += seconds_since(t_write);
+      if (o_.progress) o_.progress({stage, c + 1, members.size()});
+      stored_seconds += seconds_since(t_ready);
+      return {};
+    };
+    Status st;
+    if (streamed) {
+      std::vector<float> out, back;
+      double read_seconds = 0;
+      stream_chunk(scale, members.front(), out, back, read_seconds);
+      report_.descriptor_read_seconds += read_seconds;
+      stored_seconds += read_seconds;  // (not the kernel's)
+      st = ready(0, out, back);
+    } else {
+      st = runner.cross(set, members, po, ready);
+    }
+    if (!st.ok()) return st;
+  }
+  report_.kernel_seconds += seconds_since(t_run) - stored_seconds;
+  report_.pairs_computed += put.written() - before;
+  return {};
+}
+
+void Recompute::stream_chunk(std::size_t scale, const std::vector<std::size_t>& mem, std::vector<float>& out,
+                  std::vector<float>& back, double& read_seconds) {
+  const std::size_t m = meshes_.size(), points = ps_.points, dim = ps_.dimension;
+  const detail::MeshIdRanges& rg = ranges();
+  std::vector<std::size_t> at(m);  // mesh -> its place in rg.order
+  for (std::size_t i = 0; i < m; ++i) at[rg.order[i]] = i;
+  const auto t_members = Clock::now();
+  std::vector<float> members(mem.size() * points * dim);
+  DescriptorSet q;
+  q.dimension = dim;
+  q.mesh_offsets = {0};
+  if (blocks_.empty()) blocks_.resize(1);
+  for (std::size_t k = 0; k < mem.size(); ++k) {
+    detail::stream_scale_descriptors(db_, ps_, scale, regions_, rg, at[mem[k]], at[mem[k]] + 1, points, blocks_[0],
+                                     [&](std::size_t, std::size_t, std::span<const float> rows) {
+      std::copy(rows.begin(), rows.end(), members.begin() + std::ptrdiff_t(k * points * dim));
+    });
+    q.mesh_offsets.push_back((k + 1) * points);
+  }
+  q.data = members;
+  const double members_seconds = seconds_since(t_members);
+  std::vector<std::size_t> offsets(m + 1);
+  for (std::size_t l = 0; l <= m; ++l) offsets[l] = l * points;
+  out.assign(mem.size() * points * m, 0.0f);
+  back.assign(m * points * mem.size(), 0.0f);
+  const unsigned readers = unsigned(std::clamp<std::size_t>(o_.threads, 1, m));
+  while (readers_.size() < readers) readers_.push_back(std::make_unique<detail::Connection>(db_.path(), false, true));
+  if (blocks_.size() < readers) blocks_.resize(readers);
+  ProfileOptions po;
+  po.threads = 1;  // one per reader
+  std::vector<double> reading(readers, 0.0);
+  detail::run_workers(readers, [&](unsigned w) {
+    std::vector<std::size_t> block_meshes;
+    DescriptorSet b;
+    b.dimension = dim;
+    auto t = Clock::now();
+    detail::stream_scale_descriptors(*readers_[w], ps_, scale, regions_, rg, m * w / readers, m * (w + 1) / readers,
+                                     po.block_rows, blocks_[w],
+                                     [&](std::size_t first, std::size_t last, std::span<const float> rows) {
+      reading[w] += seconds_since(t);
+      block_meshes.assign(rg.order.begin() + std::ptrdiff_t(first), rg.order.begin() + std::ptrdiff_t(last));
+      b.data = rows;
+      b.mesh_offsets.resize(last - first + 1);
+      for (std::size_t i = 0; i <= last - first; ++i) b.mesh_offsets[i] = i * points;
+      if (Status s = compute_cross_block(q, b, block_meshes, offsets, po, out, back); !s.ok()) fail(s.code(), s.message());
+      t = Clock::now();
+    });
+    reading[w] += seconds_since(t);
+  });
+  read_seconds = members_seconds + std::accumulate(reading.begin(), reading.end(), 0.0) / readers;
+}
+
+bool Recompute::rank_rows(std::size_t scale, std::span<const std::size_t> rows, std::vector<double>& scores) {
+  const std::size_t points = ps_.points;
+  const auto t_read = Clock::now();
+  if (!detail::read_profile_rows(db_, ps_, scale, meshes_, rows, rows_)) return false;
+  report_.profile_read_seconds += seconds_since(t_read);
+  const auto t_rank = Clock::now();
+  std::vector<std::uint32_t> row_mesh(rows.size() * points);
+  for (std::size_t i = 0; i < row_mesh.size(); ++i) row_mesh[i] = std::uint32_t(rows[i / points]);
+  std::vector<detail::RelevantRank> mates;
+  std::vector<std::size_t> offsets;
+  Result<std::vector<double>> r =
+      detail::distinctions_with_ranks(rows_, meshes_.size(), row_mesh, labels_, o_.measure, o_.threads, mates, offsets);
+  if (!r.ok()) fail(r.status().code(), r.status().message());
+  keep_ranks(scale, rows, mates, offsets);
+  for (std::size_t i = 0; i < row_mesh.size(); ++i) scores[rows[i / points] * points + i % points] = (*r)[i];
+  early_score_seconds_ += seconds_since(t_rank);
+  return true;
+}
+
+void Recompute::keep_ranks(std::size_t scale, std::span<const std::size_t> meshes, const std::vector<detail::RelevantRank>& mates,
+                const std::vector<std::size_t>& offsets) {
+  ScaleRanks& r = ranks_[scale];
+  if (r.have.empty()) {
+    r.have.assign(meshes_.size(), 0);
+    r.keys.assign(meshes_.size(), 0);
+    r.mates.assign(meshes_.size(), {});
+  }
+  const std::size_t points = ps_.points;
+  for (std::size_t k = 0; k < meshes.size(); ++k) {
+    const std::size_t l = meshes[k];
+    r.mates[l].assign(mates.begin() + std::ptrdiff_t(offsets[k * points]), mates.begin() + std::ptrdiff_t(offsets[(k + 1) * points]));
+    r.have[l] = r.keys[l] = 1;
+  }
+}
+
+}  // namespace distinct::detail
