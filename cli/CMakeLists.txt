@@ -7,7 +7,7 @@ distinct_embed_files(${CMAKE_CURRENT_BINARY_DIR}/embedded_viewer.cpp distinct::c
   ${CMAKE_CURRENT_SOURCE_DIR}/viewer/three/three.min.js ${CMAKE_CURRENT_SOURCE_DIR}/viewer/three/OrbitControls.js
   ${CMAKE_CURRENT_SOURCE_DIR}/viewer/three/LICENSE)
 add_executable(distinct_cli main.cpp output.cpp options.cpp describe.cpp generate.cpp init.cpp ingest.cpp classify.cpp
-  inspect.cpp remove.cpp sql.cpp recompute.cpp demo.cpp retrieve.cpp retrieval_options.cpp eval_budgets.cpp plot.cpp export.cpp icons.cpp simplify.cpp gallery.cpp
+  inspect.cpp remove.cpp sql.cpp recompute.cpp demo.cpp retrieve.cpp eval.cpp eval_output.cpp retrieval_options.cpp eval_budgets.cpp plot.cpp export.cpp icons.cpp simplify.cpp gallery.cpp
   viewer.cpp learn.cpp ${CMAKE_CURRENT_BINARY_DIR}/embedded_viewer.cpp)
 # Installed, it finds libdistinct beside it (P/bin -> P/lib), wherever the prefix is moved.
 set_target_properties(distinct_cli PROPERTIES OUTPUT_NAME distinct INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")

@@ -27,6 +27,9 @@ std::string pct(double v);
 // Writes `data` to `path` atomically; false (said on stderr) on failure.
 bool write_file(const std::string& path, const std::string& data);
 
+// `distinct eval` (eval.cpp).
+void add_eval(CLI::App& app, int& exit_code);
+
 // `eval --budgets`: the evaluation at each budget of regions per target (eval_budgets.cpp).
 int eval_budgets(Database& db, EvaluationOptions o, const std::vector<std::size_t>& budgets, std::size_t resamples,
                  const std::string& out);

@@ -3,7 +3,7 @@
 # (lib/python3/dist-packages/distinct). Built against Debian's interpreter by default
 # (/usr/bin/python3, which the Debian numpy and pytest packages serve).
 # NO_EXTRAS: no link-time optimisation (its serial-LTRANS note is a build warning).
-pybind11_add_module(distinct_python MODULE NO_EXTRAS distinct_module.cpp)
+pybind11_add_module(distinct_python MODULE NO_EXTRAS module.cpp support.cpp database_reads.cpp database_work.cpp)
 set_target_properties(distinct_python PROPERTIES OUTPUT_NAME _distinct
   LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python/distinct
   # Finds libdistinct beside it in the build tree and in the install tree.

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "distinct/evaluation.h"
 #include "distinct/retrieval.h"
 #include "util/random.h"
 
@@ -63,6 +64,26 @@ Result<PairedComparison> paired_comparison(std::span<const RetrievalScores> a, s
   one(&RetrievalScores::second_tier, out.second_tier);
   one(&RetrievalScores::e_measure, out.e_measure);
   one(&RetrievalScores::dcg, out.dcg);
+  return out;
+}
+
+std::vector<EvaluationComparison> compare_rows(const std::vector<EvaluationRow>& rows,
+                                               const std::vector<EvaluationRow>& plain_rows, std::size_t resamples) {
+  std::vector<EvaluationComparison> out;
+  for (const EvaluationRow& d : rows) {
+    if (d.method != Selection::distinction) continue;
+    const std::string tail = " K=" + std::to_string(d.k) + " " + protocol_name(d.protocol);
+    for (const EvaluationRow& x : plain_rows) {
+      if (x.k != d.k || x.protocol != d.protocol) continue;
+      Result<PairedComparison> c = paired_comparison(d.per_query, x.per_query, resamples, 1);
+      if (c.ok()) out.push_back({"distinction - distinction --plain" + tail, *c});
+    }
+    for (const EvaluationRow& x : rows) {
+      if (x.method == Selection::distinction || x.k != d.k || x.protocol != d.protocol) continue;
+      Result<PairedComparison> c = paired_comparison(d.per_query, x.per_query, resamples, 1);
+      if (c.ok()) out.push_back({"distinction - " + std::string(selection_name(x.method)) + tail, *c});
+    }
+  }
   return out;
 }
 

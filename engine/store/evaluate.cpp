@@ -42,6 +42,14 @@ bool parse_selection(const std::string& name, Selection& out) {
 
 const char* protocol_name(Protocol p) { return p == Protocol::strict ? "strict" : "paper"; }
 
+bool parse_protocols(const std::string& name, std::vector<Protocol>& out) {
+  if (name != "strict" && name != "paper" && name != "both") return false;
+  out.clear();
+  if (name != "paper") out.push_back(Protocol::strict);
+  if (name != "strict") out.push_back(Protocol::paper);
+  return true;
+}
+
 namespace {
 
 using detail::centroid_distances;
@@ -56,7 +64,10 @@ using detail::seconds_since;
 
 }  // namespace
 
-Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
+namespace {
+
+// The rows of one evaluation (Database::evaluate without the plain pass and comparisons).
+Result<EvaluationReport> evaluate_rows(Database::Impl* impl_, const EvaluationOptions& o) {
   return detail::guarded([&]() -> Result<EvaluationReport> {
     const auto t0 = Clock::now();
     for (std::size_t k : o.ks) {
@@ -144,6 +155,26 @@ Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
     detail::evaluate_corpus(c, R, o, in, rep);
     return rep;
   });
+}
+
+}  // namespace
+
+Result<EvaluationReport> Database::evaluate(const EvaluationOptions& o) {
+  Result<EvaluationReport> r = evaluate_rows(impl_.get(), o);
+  if (!r.ok() || !o.against_plain) {
+    if (r.ok()) r->comparisons = compare_rows(r->rows, {}, o.resamples);
+    return r;
+  }
+  EvaluationOptions p = o;
+  p.settings = o.settings.as_plain();  // every other setting as given (--sqrt, --search, ...)
+  p.methods = {Selection::distinction};
+  p.keep_distances = false;
+  p.against_plain = false;
+  Result<EvaluationReport> plain = evaluate_rows(impl_.get(), p);
+  if (!plain.ok()) return plain.status();
+  r->plain_rows = std::move(plain->rows);
+  r->comparisons = compare_rows(r->rows, r->plain_rows, o.resamples);
+  return r;
 }
 
 Result<std::vector<float>> Database::vertex_saliency(const std::string& mesh) {

@@ -183,6 +183,7 @@ class Recompute {
   std::vector<std::vector<double>> exact_;  // per scale: exact scores, ranked with the profiles
   double early_score_seconds_ = 0;          // time spent computing exact_
   std::vector<std::vector<double>> old_;    // the stored run's scores, when already read
+  detail::RunLeftovers leftovers_;          // ... and what it holds beyond the ranked meshes
   // Class-mate ranks computed now, per scale: mesh l's (points x class-mates) when have[l].
   // keys[l]: mesh l's class-mates (and so their distance keys) are not the stored ones.
   struct ScaleRanks {

@@ -18,7 +18,7 @@ bool Recompute::rerank_relabelled() {
   const std::optional<std::vector<std::size_t>> plan = plan_relabel(was, now);
   if (!plan) return false;  // the ranked meshes change: every list
   const std::vector<std::size_t>& rows = *plan;  // the meshes whose scores can change
-  old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions(), meshes_);
+  old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions(), meshes_, leftovers_);
   for (const std::vector<double>& o : old_)
     if (std::find(o.begin(), o.end(), detail::kAbsent) != o.end()) return false;
   std::vector<std::vector<double>> ranked(scales);
@@ -55,7 +55,7 @@ bool Recompute::rank_joined_left() {
   const std::vector<char>& added = plan.added;
   const std::vector<std::size_t>& joined = plan.joined;
   const std::vector<RemovedMesh>& gone = plan.gone;
-  old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions(), meshes_);
+  old_ = detail::read_run_scores(db_, run->id, scales, scale_idx_, regions(), meshes_, leftovers_);
   for (std::size_t l = 0; l < m; ++l)
     if (!added[l])
       for (std::size_t s = 0; s < scales; ++s)

@@ -12,7 +12,9 @@ Status Recompute::write_run(std::vector<std::vector<double>>& scores) {
   // Scales not computed now leave the run: the run's inputs no longer describe them.
   if (stored) detail::drop_run_scales(db_, run, scale_idx_, o_.store_vertex_maps);
   const std::vector<std::vector<double>> old =
-      old_.empty() ? detail::read_run_scores(db_, run, ps_.scales.size(), scale_idx_, regions_, meshes_) : std::move(old_);
+      old_.empty() ? detail::read_run_scores(db_, run, ps_.scales.size(), scale_idx_, regions_, meshes_, leftovers_)
+                   : std::move(old_);
+  if (leftovers_.run == run) detail::drop_run_leftovers(db_, leftovers_);
   std::vector<char> changed(meshes_.size(), old_sigma != o_.sigma);  // meshes whose vertex maps are out of date
   // The changed scores are written in the table's key order (region, then scale): each
   // write lands beside the last (in scale order, 1.6x as long on SHREC07's 136k).

@@ -188,12 +188,23 @@ void drop_run_scales(const Connection& db, std::int64_t run, std::span<const std
 
 // Score of a stored row: NaN for NULL (unrankable); kAbsent where no row exists.
 inline constexpr double kAbsent = std::numeric_limits<double>::infinity();
+// What a run holds that its meshes no longer explain: scores of regions not in the ranked
+// regions (or of a scale past the set's), and vertex maps of meshes not ranked. Found by
+// read_run_scores, deleted by drop_run_leftovers when the run is written.
+struct RunLeftovers {
+  std::int64_t run = 0;
+  std::vector<std::pair<std::int64_t, std::int64_t>> scores;  // (region id, scale index)
+  std::vector<std::int64_t> map_meshes;                       // ascending
+};
+
 // The run's stored scores per scale index (rows in `regions` order; kAbsent where none), for
-// the scales listed. Rows of regions that are not in `regions`, and vertex maps of meshes not
-// ranked, are deleted.
+// the scales listed; what it holds beyond `regions` and `meshes` goes into `leftovers`
+// (a read: nothing is deleted).
 std::vector<std::vector<double>> read_run_scores(const Connection& db, std::int64_t run, std::size_t scales,
                                                  std::span<const std::size_t> computed, const RegionTable& regions,
-                                                 const RankedMeshes& meshes);
+                                                 const RankedMeshes& meshes, RunLeftovers& leftovers);
+// Deletes the leftovers (inside the caller's transaction).
+void drop_run_leftovers(const Connection& db, const RunLeftovers& leftovers);
 
 class ScoreWriter {
  public:

@@ -1,6 +1,7 @@
 """The Python module against the C++ library's own answers (through SQL and the CLI), and
 its errors: every bad input the C++ tests try raises a Python exception, never a crash."""
 import json
+import re
 import shutil
 import threading
 import time
@@ -121,6 +122,25 @@ def test_evaluate_equals_eval_json(demo, tmp_path):
         assert g["unmatched"] == w["unmatched"] and g["seeds"] == w["seeds"]
     with pytest.raises(ValueError):
         distinct.open(path).evaluate(methods=["best"])
+
+
+def test_evaluation_comparisons_are_eval_paired_table(demo, tmp_path):
+    # The paired statistics live in the engine's EvaluationReport: the module and the CLI print
+    # the same comparisons, in the same order.
+    path = str(tmp_path / "paired.db")
+    shutil.copy(demo["path"], path)
+    with distinct.open(path) as db:
+        got = db.evaluation(methods=["distinction", "random"], k=[1], protocol="strict", against_plain=True)
+    assert [r["method"] for r in got["plain_rows"]] == ["distinction"]
+    text = cli("eval", path, "--methods", "distinction,random", "--k", "1", "--protocol", "strict", "--against-plain")
+    table = text.split("resamplings]\n", 1)[1].splitlines()[1:]  # past the header
+    rows = [line for line in table if line.startswith("distinction - ")]
+    assert [c["comparison"] for c in got["comparisons"]] == [re.split(r"\s{2,}", r)[0] for r in rows]
+    assert len(rows) == 2
+    for c, line in zip(got["comparisons"], rows):
+        dcg = float(re.split(r"\s{2,}", line.strip())[-1].split(" ")[0])
+        assert abs(c["DCG"]["mean"] - dcg) <= 0.05 + 1e-9, (c, line)
+        assert c["DCG"]["low"] <= c["DCG"]["mean"] <= c["DCG"]["high"]
 
 
 def test_write_side_relabel_stale_and_remove(demo, tmp_path):

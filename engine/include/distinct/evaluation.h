@@ -37,6 +37,8 @@ enum class Protocol {
   paper,   // the stored scores, q included (the paper's protocol)
 };
 const char* protocol_name(Protocol p);
+// "strict", "paper" or "both" (strict, then paper) into `out`; false for any other name.
+bool parse_protocols(const std::string& name, std::vector<Protocol>& out);
 
 // The research settings of retrieval: what the default configuration was chosen with and what
 // the experiments in research/ vary (`distinct eval --help-research`). Their defaults are the
@@ -133,6 +135,10 @@ struct EvaluationOptions {
   // row is the mean (per query too), with the spread over seeds.
   std::size_t seeds = 1;
   bool keep_distances = false;     // fill EvaluationRow::distances (n x n float32 each)
+  // Also evaluate distinction with settings.as_plain() (every other setting as given), into
+  // EvaluationReport::plain_rows, and compare the two.
+  bool against_plain = false;
+  std::size_t resamples = 2000;    // bootstrap resamplings of the queries for the comparisons
   std::function<void(const std::string& stage, std::size_t done, std::size_t total)> progress;
 };
 
@@ -151,6 +157,13 @@ struct EvaluationRow {
   std::size_t fallback = 0;                            // ... of which the fallback costed
 };
 
+// One paired comparison of an evaluation: "distinction - <other> K=<k> <protocol>" (other:
+// a method's name, or "distinction --plain").
+struct EvaluationComparison {
+  std::string label;
+  PairedComparison paired;
+};
+
 struct EvaluationReport {
   std::string classification;
   std::size_t meshes = 0;          // classified meshes with fresh descriptors: the database
@@ -161,9 +174,17 @@ struct EvaluationReport {
   std::vector<double> scales;
   std::vector<std::size_t> oracle_scale_counts;  // Table II: queries whose oracle descriptor is at each scale
   std::vector<EvaluationRow> rows;
+  std::vector<EvaluationRow> plain_rows;         // against_plain: distinction with the plain settings
+  // Paired over the queries (paired_comparison, seed 1): each distinction row against its
+  // plain row, then against every other method's row of the same K and protocol.
+  std::vector<EvaluationComparison> comparisons;
   std::size_t selection_sets = 0;  // paper-protocol selections stored (table selections), 0 if read-only
   double load_seconds = 0;
 };
+
+// The comparisons of a report's rows (EvaluationReport::comparisons, in that order).
+std::vector<EvaluationComparison> compare_rows(const std::vector<EvaluationRow>& rows,
+                                               const std::vector<EvaluationRow>& plain_rows, std::size_t resamples);
 
 // One query against the store: a stored mesh (by name) or a mesh described on the fly.
 struct RetrievalQuery {

@@ -165,8 +165,10 @@ class Database {
   Result<RetrievalReport> retrieve(const std::string& mesh, const PreparedRetrieval& prepared);
   Result<RetrievalReport> retrieve(const Mesh& mesh, const std::string& label, const PreparedRetrieval& prepared);
 
- private:
+  // The store's state, opaque outside the library (store/database_impl.h).
   struct Impl;
+
+ private:
   explicit Database(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
