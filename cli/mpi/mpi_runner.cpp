@@ -11,6 +11,8 @@
 //     chunk's meshes; cross: `out`, then `back`.
 #include "mpi/mpi_runner.h"
 
+#include "mpi/wire.h"
+
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
@@ -22,116 +24,10 @@
 namespace distinct::mpi {
 namespace {
 
+using namespace wire;
+
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-enum Kind : std::uint64_t { kExit = 0, kSymmetric = 1, kCross = 2 };
-enum Tag : int { kHeaderTag = 1, kDataTag = 2, kMessageTag = 3 };
-constexpr std::size_t kPiece = std::size_t(1) << 27;  // elements per message piece (< INT_MAX)
-
-// Waits for a request by polling: OpenMPI's blocking waits spin a core.
-void wait_polling(MPI_Request& r) {
-  for (;;) {
-    int done = 0;
-    MPI_Test(&r, &done, MPI_STATUS_IGNORE);
-    if (done) return;
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
-  }
-}
-
-template <class T>
-MPI_Datatype type_of();
-template <>
-MPI_Datatype type_of<float>() { return MPI_FLOAT; }
-template <>
-MPI_Datatype type_of<std::uint64_t>() { return MPI_UINT64_T; }
-template <>
-MPI_Datatype type_of<char>() { return MPI_CHAR; }
-
-template <class T>
-void bcast(T* data, std::size_t n, MPI_Comm comm) {
-  for (std::size_t at = 0; at < n; at += kPiece) {  // n is known to every rank: none calls for n == 0
-    MPI_Request r;
-    MPI_Ibcast(data + at, int(std::min(kPiece, n - at)), type_of<T>(), 0, comm, &r);
-    wait_polling(r);
-  }
-}
-
-template <class T>
-void send(const T* data, std::size_t n, int to, int tag, MPI_Comm comm) {
-  for (std::size_t at = 0; at < n; at += kPiece) {
-    MPI_Request r;
-    MPI_Isend(const_cast<T*>(data + at), int(std::min(kPiece, n - at)), type_of<T>(), to, tag, comm, &r);
-    wait_polling(r);
-  }
-}
-
-template <class T>
-void recv(T* data, std::size_t n, int from, int tag, MPI_Comm comm) {
-  for (std::size_t at = 0; at < n; at += kPiece) {
-    MPI_Request r;
-    MPI_Irecv(data + at, int(std::min(kPiece, n - at)), type_of<T>(), from, tag, comm, &r);
-    wait_polling(r);
-  }
-}
-
-struct JobHeader {
-  std::uint64_t kind = kExit, rows = 0, dimension = 0, meshes = 0, threads = 1, block_rows = 0, chunks = 0, members = 0;
-};
-constexpr std::size_t kHeaderWords = sizeof(JobHeader) / sizeof(std::uint64_t);
-
-// Rank 0: a job's header, mesh offsets and descriptors (its plan follows).
-void send_job(JobHeader h, const DescriptorSet& set, MPI_Comm comm) {
-  bcast(reinterpret_cast<std::uint64_t*>(&h), kHeaderWords, comm);
-  std::vector<std::uint64_t> off(set.mesh_offsets.begin(), set.mesh_offsets.end());
-  bcast(off.data(), off.size(), comm);
-  bcast(const_cast<float*>(set.data.data()), set.data.size(), comm);
-}
-
-// The sizes of chunk results, from the set's mesh offsets.
-std::size_t symmetric_result_floats(const std::vector<std::size_t>& off, SymmetricChunk c) {
-  const std::size_t m = off.size() - 1, rows = off.back();
-  return (off[c.end] - off[c.begin]) * (m - c.begin) + (rows - off[c.end]) * (c.end - c.begin);
-}
-
-// A symmetric chunk's entries of the full matrix `prof` <-> the packed result.
-template <class Copy>
-void walk_symmetric(const std::vector<std::size_t>& off, SymmetricChunk c, Copy&& copy) {
-  const std::size_t m = off.size() - 1, rows = off.back();
-  std::size_t at = 0;
-  for (std::size_t r = off[c.begin]; r < off[c.end]; ++r, at += m - c.begin) copy(r * m + c.begin, at, m - c.begin);
-  for (std::size_t r = off[c.end]; r < rows; ++r, at += c.end - c.begin) copy(r * m + c.begin, at, c.end - c.begin);
-}
-
-// Which rank computes each chunk: in chunk order, each to the rank with the least work so far
-// (ties: the lowest rank), the work of a chunk being its descriptor pairs. Every rank derives
-// the same owners from the same plan.
-std::vector<int> chunk_owners(const std::vector<std::uint64_t>& work, int size) {
-  std::vector<std::uint64_t> load(std::size_t(size), 0);
-  std::vector<int> owner(work.size());
-  for (std::size_t c = 0; c < work.size(); ++c) {
-    const auto least = std::min_element(load.begin(), load.end());
-    owner[c] = int(least - load.begin());
-    *least += work[c];
-  }
-  return owner;
-}
-
-std::vector<std::uint64_t> symmetric_work(const std::vector<std::size_t>& off, const std::vector<SymmetricChunk>& chunks) {
-  std::vector<std::uint64_t> w;
-  for (const SymmetricChunk& c : chunks) w.push_back((off[c.end] - off[c.begin]) * (off.back() - off[c.begin]));
-  return w;
-}
-
-std::vector<std::uint64_t> cross_work(const std::vector<std::size_t>& off, const std::vector<std::vector<std::size_t>>& members) {
-  std::vector<std::uint64_t> w;
-  for (const auto& mem : members) {
-    std::uint64_t rows = 0;
-    for (std::size_t l : mem) rows += off[l + 1] - off[l];
-    w.push_back(rows * off.back());
-  }
-  return w;
-}
 
 // State shared by rank 0's computing thread and its receiver thread; on the heap so that an
 // abandoned receiver (a phase that ended early) never touches freed memory.

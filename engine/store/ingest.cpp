@@ -18,6 +18,7 @@
 #include <set>
 
 #include "store/database_impl.h"
+#include "store/ingest.h"
 #include "store/schema.h"
 #include "store/tables.h"
 #include "util/failure.h"
@@ -28,91 +29,15 @@ namespace distinct {
 
 static_assert(std::endian::native == std::endian::little, "blobs are stored little-endian as in memory");
 
+using detail::Action;
+using detail::Prepared;
 using detail::Statement;
+using detail::is_mesh_file;
+using detail::hash_geometry;
+using detail::sampling_for;
+using detail::scales_json;
 namespace fs = std::filesystem;
 
-constexpr double kMaxScale = 100;  // region radius / radius_max: beyond 2 a region is the whole mesh
-
-namespace {
-
-bool is_mesh_file(const fs::path& p) {
-  std::string ext = p.extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return ext == ".obj" || ext == ".off" || ext == ".ply";
-}
-
-std::string hash_geometry(const Mesh& m) {
-  detail::Sha256 h;
-  h.update(m.vertices.data(), m.vertices.size() * sizeof(Vec3));
-  h.update(m.triangles.data(), m.triangles.size() * sizeof(Triangle));
-  return h.hex();
-}
-
-std::string scales_json(const std::vector<double>& scales) {
-  std::string s = "[";
-  char buf[32];
-  for (std::size_t i = 0; i < scales.size(); ++i) {
-    std::snprintf(buf, sizeof buf, "%.17g", scales[i]);
-    if (i) s += ',';
-    s += buf;
-  }
-  return s + "]";
-}
-
-// The sampling an ingest uses: each option left unset comes from the base parameter set
-// (store.h, IngestOptions). `sets` receives how many parameter sets the database has.
-Result<DescribeOptions> sampling_for(const detail::Connection& db, const IngestOptions& o, std::size_t& sets) {
-  DescribeOptions d;  // the defaults, for an empty database
-  bool have_base = false;
-  std::int64_t base_id = 0;
-  {
-    Statement s = db.prepare(detail::statement("parameter_sets_sampling"));
-    while (s.step()) {
-      ++sets;
-      if (o.parameter_set != 0 ? s.integer(0) == o.parameter_set : sets == 1) {
-        have_base = true;
-        base_id = s.integer(0);
-        d.sampling.count = std::uint32_t(s.integer(1));
-        d.sampling.seed = std::uint64_t(s.integer(2));
-      }
-    }
-  }
-  if (o.parameter_set != 0 && !have_base)
-    return Status(ErrorCode::not_found, "no parameter set " + std::to_string(o.parameter_set) + " (see `distinct status`)");
-  if (o.parameter_set == 0 && sets > 1 && !(o.points && o.seed && o.scales))
-    return Status(ErrorCode::invalid_argument, "the database has " + std::to_string(sets) +
-                                                   " parameter sets: choose one with --parameter-set (see `distinct status`), "
-                                                   "or give --points, --seed and --scales");
-  if (have_base) d.scales = detail::resolve_parameter_set(db, base_id).scales;
-  if (o.points) d.sampling.count = *o.points;
-  if (o.seed) d.sampling.seed = *o.seed;
-  if (o.scales) d.scales = *o.scales;
-  if (d.sampling.count == 0 || d.sampling.count > kMaxRegionPoints)
-    return Status(ErrorCode::invalid_argument, "points per mesh must be 1 to " + std::to_string(kMaxRegionPoints));
-  if (d.scales.empty()) return Status(ErrorCode::invalid_argument, "no scales given");
-  for (double s : d.scales)
-    if (!(s > 0) || !(s <= kMaxScale))
-      return Status(ErrorCode::invalid_argument, "scales must be positive and at most " + std::to_string(int(kMaxScale)));
-  return d;
-}
-
-enum class Action { add, replace, describe_existing, duplicate, failed };
-
-// One file's outcome, handed from a worker to the writer.
-struct Prepared {
-  std::string path, name;
-  Action action = Action::failed;
-  Status status;              // why it failed
-  std::string note;           // for duplicates
-  Mesh mesh;
-  LoadReport load;
-  SurfaceFrame frame;
-  std::string hash;
-  MeshDescriptors descriptors;
-  double seconds = 0;
-};
-
-}  // namespace
 
 Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, const IngestOptions& options) {
   return detail::guarded([&]() -> Result<IngestReport> {
@@ -155,23 +80,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
     const DescriptorInfo info = hsd.info();
 
     // Expand the arguments into files: directories recursively (mesh extensions), files as given.
-    std::vector<std::string> files;
-    for (const std::string& p : paths) {
-      std::error_code ec;
-      if (fs::is_directory(p, ec)) {
-        std::vector<std::string> found;
-        for (auto it = fs::recursive_directory_iterator(p, fs::directory_options::skip_permission_denied, ec);
-             !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
-          if (it->is_regular_file(ec) && is_mesh_file(it->path())) found.push_back(it->path().string());
-        if (ec) report.failures.push_back({p, Status(ErrorCode::io_error, p + ": " + ec.message())});
-        std::sort(found.begin(), found.end());
-        files.insert(files.end(), found.begin(), found.end());
-      } else if (fs::exists(p, ec)) {
-        files.push_back(p);
-      } else {
-        report.failures.push_back({p, Status(ErrorCode::not_found, p + ": no such file or directory")});
-      }
-    }
+    const std::vector<std::string> files = detail::expand_mesh_files(paths, report.failures);
     report.files = files.size();
     const unsigned workers = std::max(1u, std::min<unsigned>(options.threads, unsigned(std::max<std::size_t>(files.size(), 1))));
     // Fewer files than threads: each worker describes several scales at once (same values).
@@ -307,89 +216,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
 
     // Writer: the calling thread (worker 0 below), the only one that talks to SQLite.
     std::int64_t cf = 0, cls = 0;
-    Statement insert_mesh = impl_->prepare("insert_mesh"), update_mesh = impl_->prepare("update_mesh");
-    Statement insert_region = impl_->prepare("insert_region"), insert_desc = impl_->prepare("insert_descriptor");
-    Statement upsert_run = impl_->prepare("upsert_descriptor_run"), delete_regions = impl_->prepare("delete_regions");
-    Statement by_name = impl_->prepare("mesh_by_name"), by_hash = impl_->prepare("mesh_by_hash");
-    Statement run_fresh = impl_->prepare("descriptor_run_fresh");
-    // Decides again, inside the write transaction (which holds the database's write lock),
-    // what to do with `p`: another process may have stored, replaced or removed meshes since
-    // the snapshot the workers decided from. Returns the action taken (duplicate: nothing).
-    auto write = [&](Prepared& p) -> Action {
-      std::int64_t id = 0;
-      by_name.reset();
-      by_name.bind(1, p.name);
-      const bool named = by_name.step();
-      const std::int64_t named_id = named ? by_name.integer(0) : 0;
-      const std::string named_hash = named ? by_name.text(1) : std::string();
-      by_name.reset();
-      Action action;
-      if (named && named_hash == p.hash) {
-        run_fresh.reset();
-        run_fresh.bind(1, named_id).bind(2, ps);
-        const bool fresh_now = run_fresh.step();
-        run_fresh.reset();
-        if (fresh_now) {
-          p.note = p.path + ": already stored as mesh " + p.name + " (by another ingest meanwhile)";
-          return Action::duplicate;
-        }
-        action = Action::describe_existing;
-        id = named_id;
-      } else {
-        if (!options.keep_duplicates) {
-          by_hash.reset();
-          by_hash.bind(1, p.hash);
-          if (by_hash.step()) {
-            p.note = p.path + ": same content as mesh " + by_hash.text(0) + "; skipped";
-            by_hash.reset();
-            return Action::duplicate;
-          }
-          by_hash.reset();
-        }
-        if (named && !options.replace) {
-          p.status = Status(ErrorCode::invalid_argument, p.path + ": a different mesh named " + p.name +
-                                                             " is already stored (use --replace to replace it)");
-          return Action::failed;
-        }
-        action = named ? Action::replace : Action::add;
-        id = named_id;
-      }
-      if (action == Action::add || action == Action::replace) {
-        Statement& s = action == Action::add ? insert_mesh : update_mesh;
-        const SurfaceFrame& f = p.descriptors.frame;
-        s.reset();
-        if (action == Action::add) s.bind(1, p.name);
-        else s.bind(1, id);
-        s.bind(2, p.path).bind(3, p.hash).bind(4, std::string_view(mesh_format_name(p.load.format)))
-            .bind(5, std::int64_t(p.mesh.vertices.size())).bind(6, std::int64_t(p.mesh.triangles.size()))
-            .bind(7, std::int64_t(p.load.degenerate_dropped)).bind(8, f.centre[0]).bind(9, f.centre[1])
-            .bind(10, f.centre[2]).bind(11, f.radius_max).bind(12, f.radius_rms).bind(13, f.area)
-            .bind_blob(14, p.mesh.vertices.data(), p.mesh.vertices.size() * sizeof(Vec3))
-            .bind_blob(15, p.mesh.triangles.data(), p.mesh.triangles.size() * sizeof(Triangle));
-        s.run();
-        if (action == Action::add) id = db.last_insert_rowid();
-      }
-      delete_regions.reset();
-      delete_regions.bind(1, id).bind(2, ps).run();
-      const MeshDescriptors& d = p.descriptors;
-      for (std::size_t i = 0; i < d.points.size(); ++i) {
-        const SurfacePoint& pt = d.points[i];
-        insert_region.reset();
-        insert_region.bind(1, id).bind(2, ps).bind(3, std::int64_t(i)).bind(4, double(pt.position[0]))
-            .bind(5, double(pt.position[1])).bind(6, double(pt.position[2])).bind(7, double(pt.normal[0]))
-            .bind(8, double(pt.normal[1])).bind(9, double(pt.normal[2])).run();
-        const std::int64_t region = db.last_insert_rowid();
-        for (std::size_t s = 0; s < d.scales.size(); ++s) {
-          insert_desc.reset();
-          insert_desc.bind(1, region).bind(2, std::int64_t(s)).bind_blob(3, d.at(s, i), d.info.dimension * sizeof(float)).run();
-        }
-      }
-      upsert_run.reset();
-      upsert_run.bind(1, id).bind(2, ps).bind(3, p.hash).bind(4, p.seconds).run();
-      if (action == Action::add) impl_->attach_pending(id, p.name);
-      if (cf) impl_->prepare("set_membership").bind(1, cf).bind(2, id).bind(3, cls).run();
-      return action;
-    };
+    detail::MeshWriter mesh_writer(*impl_, options);
 
     std::optional<detail::Transaction> tx;
     std::size_t in_tx = 0, finished = 0;
@@ -432,7 +259,7 @@ Result<IngestReport> Database::ingest(const std::vector<std::string>& paths, con
               cls = impl_->class_id(cf, options.class_name);
             }
           }
-          switch (write(p)) {
+          switch (mesh_writer.write(p, ps, cf, cls)) {
             case Action::add: ++report.added; break;
             case Action::replace: ++report.replaced; break;
             case Action::describe_existing: ++report.described; break;
