@@ -38,7 +38,18 @@ function(distinct_stage name)
   target_compile_definitions(distinct_${name} PRIVATE EIGEN_NO_DEBUG EIGEN_FAST_MATH=0)
   distinct_target_flags(distinct_${name})
   set(DISTINCT_STAGES ${DISTINCT_STAGES} ${name} CACHE INTERNAL "")
+  # One line of the build graph (ARCHITECTURE.md shows it; the test architecture_graph compares).
+  list(JOIN S_USES " " uses_text)
+  list(JOIN S_LIBS " " libs_text)
+  if(uses_text STREQUAL "")
+    set(uses_text "-")
+  endif()
+  if(NOT libs_text STREQUAL "")
+    set(libs_text " + ${libs_text}")
+  endif()
+  set_property(GLOBAL APPEND_STRING PROPERTY DISTINCT_GRAPH "distinct_${name}: ${uses_text}${libs_text}\n")
 endfunction()
+set_property(GLOBAL PROPERTY DISTINCT_GRAPH "")
 
 # The version header is generated and every stage may read it.
 configure_file(${PROJECT_SOURCE_DIR}/cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/distinct/version.h @ONLY)
@@ -58,9 +69,10 @@ distinct_stage(descriptor
   SOURCES descriptor/gedt.cpp descriptor/spherical_harmonics.cpp descriptor/hsd.cpp descriptor/projection.cpp
   PUBLIC descriptor.h projection.h OFFERS parameters.h USES sample LIBS Eigen3::Eigen)
 distinct_stage(classify SOURCES classify/cla.cpp PUBLIC classification.h USES util)
-distinct_stage(ann SOURCES ann/flann_index.cpp ann/flann_stream.cpp PUBLIC ann.h USES util)
-# FLANN is ann's alone (header-only use).
-target_include_directories(distinct_ann SYSTEM PRIVATE ${DISTINCT_FLANN_INCLUDE_DIR})
+# FLANN (header-only use) is ann's alone.
+add_library(distinct_flann INTERFACE)
+target_include_directories(distinct_flann SYSTEM INTERFACE ${DISTINCT_FLANN_INCLUDE_DIR})
+distinct_stage(ann SOURCES ann/flann_index.cpp ann/flann_stream.cpp PUBLIC ann.h USES util LIBS distinct_flann)
 distinct_stage(distinction
   SOURCES distinction/metrics.cpp distinction/strict.cpp distinction/profiles.cpp distinction/profile_runner.cpp
           distinction/measures.cpp distinction/vertex_maps.cpp distinction/approximate.cpp distinction/pair_cover.cpp
@@ -84,6 +96,9 @@ distinct_stage(sqlfn
   PUBLIC sql_functions.h USES store LIBS SQLite::SQLite3)
 include(${PROJECT_SOURCE_DIR}/cmake/embed_sql.cmake)
 distinct_embed_sql(${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp)
+
+get_property(graph GLOBAL PROPERTY DISTINCT_GRAPH)
+file(WRITE ${DISTINCT_LAYERS}/graph.txt "${graph}")
 
 add_library(distinct SHARED)
 foreach(stage IN LISTS DISTINCT_STAGES)

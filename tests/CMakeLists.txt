@@ -1,4 +1,9 @@
-# Tests (doctest via ctest) and benchmark programs (tests/bench, run by hand; see README).
+# Tests (doctest via ctest) and benchmark programs, grouped by what they exercise: unit/ (the
+# pure stages, no database), store/ (through a Database: ingest, recompute, reads, SQL, faults,
+# kills, the real data), cli/ (the command line, docs and install), python/, browser/ (the
+# gallery and viewer pages), fuzz/, layering/ (the build's layer rules), mpi/, bench/
+# (benchmarks, run by hand; see README; each has a smoke test here); support/ the helpers
+# they share.
 add_executable(centroid_retrieval bench/centroid_retrieval.cpp)
 target_link_libraries(centroid_retrieval PRIVATE distinct Threads::Threads)
 target_include_directories(centroid_retrieval PRIVATE ${PROJECT_SOURCE_DIR}/engine)
@@ -11,29 +16,29 @@ distinct_target_flags(bench_describe)
 # Core tests: need nothing outside the repository.
 find_package(doctest REQUIRED)
 include(doctest)
-add_executable(distinct_tests test_main.cpp mesh_test.cpp sample_test.cpp descriptor_test.cpp retrieval_test.cpp
-  store_test.cpp distinction_test.cpp recompute_test.cpp demo_test.cpp ann_test.cpp read_test.cpp sql_functions_test.cpp contract_test.cpp
-  retrieval_match_test.cpp retrieval_query_side_test.cpp retrieval_corpus_test.cpp
-  render_test.cpp
-  simplify_test.cpp
-  hardening_test.cpp
-  projection_test.cpp
-  fault_test.cpp fault_vfs.cpp
+add_executable(distinct_tests test_main.cpp unit/mesh_test.cpp unit/sample_test.cpp unit/descriptor_test.cpp unit/retrieval_test.cpp
+  store/store_test.cpp unit/distinction_test.cpp store/recompute_test.cpp unit/demo_test.cpp unit/ann_test.cpp store/read_test.cpp store/sql_functions_test.cpp unit/contract_test.cpp
+  unit/retrieval_match_test.cpp unit/retrieval_query_side_test.cpp unit/retrieval_corpus_test.cpp
+  unit/render_test.cpp
+  unit/simplify_test.cpp
+  store/hardening_test.cpp
+  unit/projection_test.cpp
+  store/fault_test.cpp store/fault_vfs.cpp
   unit/reuse_plan_test.cpp)
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY}
   ${DISTINCT_LZ4_LIBRARY})
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
-target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_include_directories(distinct_tests SYSTEM PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR})
 distinct_target_flags(distinct_tests)
-set_source_files_properties(descriptor_test.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
+set_source_files_properties(unit/descriptor_test.cpp PROPERTIES COMPILE_OPTIONS "${DISTINCT_EIGEN_WARNING_FIX}")
 doctest_discover_tests(distinct_tests)
 
 # Real-data tests: ../shared/data beside the repository (or $DISTINCT_SHARED). Skipped (77)
 # when absent, unless CI=true.
-add_executable(realdata_tests realdata_test.cpp)
+add_executable(realdata_tests store/realdata_test.cpp)
 target_link_libraries(realdata_tests PRIVATE distinct doctest::doctest Threads::Threads)
-target_include_directories(realdata_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(realdata_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_compile_definitions(realdata_tests PRIVATE DISTINCT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
 distinct_target_flags(realdata_tests)
 add_test(NAME realdata COMMAND realdata_tests)
@@ -45,7 +50,7 @@ add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BI
   -DLINK_FLAGS=$<$<BOOL:${DISTINCT_SANITIZE}>:-fsanitize=address,undefined>
   -DPYTHON=$<$<AND:$<BOOL:${DISTINCT_HAVE_PYTHON}>,$<NOT:$<BOOL:${DISTINCT_SANITIZE}>>>:${Python_EXECUTABLE}>
   -DCHECK_BINARIES=$<OR:$<CONFIG:Release>,$<CONFIG:MinSizeRel>>
-  -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/install_test.cmake)
 set_tests_properties(install_consumer PROPERTIES FIXTURES_SETUP consumer_app
   PASS_REGULAR_EXPRESSION "mug_00: 16 regions at scale 0.25, classification demo \\(exact, fresh\\).*\n +1 +[0-9]+ +[01][.][0-9]+ .*\n +10 .*wrote the vertex map of [0-9]+ vertices.*installed CLI from the moved prefix: ok"
   FAIL_REGULAR_EXPRESSION "CMake Error")
@@ -69,7 +74,7 @@ add_test(NAME cli_describe_bin COMMAND ${cli} describe ${scratch}/mug.off -n 2 -
 set_tests_properties(cli_describe_bin PROPERTIES FIXTURES_REQUIRED mug FIXTURES_SETUP mugbin)
 # 8 magic + 16 header + 4 x 8 scales + 2 x 24 points + 4 x 2 x 512 x 4 values = 16488 bytes.
 add_test(NAME cli_describe_bin_size COMMAND ${CMAKE_COMMAND} -DFILE=${scratch}/mug.bin -DSIZE=16488
-  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_size.cmake)
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_size.cmake)
 set_tests_properties(cli_describe_bin_size PROPERTIES FIXTURES_REQUIRED mugbin)
 add_test(NAME cli_describe_broken COMMAND ${cli} describe ${scratch}/broken.off)
 set_tests_properties(cli_describe_broken PROPERTIES WILL_FAIL TRUE)
@@ -80,9 +85,9 @@ add_test(NAME cli_describe_missing COMMAND ${cli} describe ${scratch}/nope.off)
 set_tests_properties(cli_describe_missing PROPERTIES PASS_REGULAR_EXPRESSION "nope.off: no such file")
 
 # Crash safety: SIGKILL an ingest child at random moments (needs the CLI).
-add_executable(kill_tests test_main.cpp kill_test.cpp)
+add_executable(kill_tests test_main.cpp store/kill_test.cpp)
 target_link_libraries(kill_tests PRIVATE distinct doctest::doctest)
-target_include_directories(kill_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+target_include_directories(kill_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_compile_definitions(kill_tests PRIVATE DISTINCT_CLI="$<TARGET_FILE:distinct_cli>")
 add_dependencies(kill_tests distinct_cli)
 distinct_target_flags(kill_tests)
@@ -105,7 +110,7 @@ set_tests_properties(cli_ingest_broken_message PROPERTIES FIXTURES_REQUIRED clid
   PASS_REGULAR_EXPRESSION "FAILED .*broken.off: line 4")
 # --sigma and --no-normalize make another parameter set, with those parameters.
 add_test(NAME cli_ingest_sigma COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:distinct_cli> -DDB=${scratch}/sigma.db
-  -DMESH=${scratch}/mug.off -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_ingest_sigma.cmake)
+  -DMESH=${scratch}/mug.off -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_ingest_sigma.cmake)
 set_tests_properties(cli_ingest_sigma PROPERTIES FIXTURES_REQUIRED mug
   PASS_REGULAR_EXPRESSION "sigma\"+:1\\.5,.*normalize\"+:false")
 add_test(NAME cli_ingest_no_db COMMAND ${cli} ingest ${scratch}/absent.db ${scratch}/mug.off)
@@ -136,7 +141,7 @@ add_test(NAME cli_generate_database COMMAND sh -c "rm -rf '${scratch}/gen' && '$
 set_tests_properties(cli_generate_database PROPERTIES
   PASS_REGULAR_EXPRESSION "wrote 18 meshes \\(3 per class, seed 7\\).*\n18\n18\n.*18 meshes")
 # learn-projection -> ingest --projection -> recompute -> eval, and eval's note on a learned map.
-add_test(NAME cli_learn_projection COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli_learn_projection.sh $<TARGET_FILE:distinct_cli> ${scratch})
+add_test(NAME cli_learn_projection COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_learn_projection.sh $<TARGET_FILE:distinct_cli> ${scratch})
 set_tests_properties(cli_learn_projection PROPERTIES PASS_REGULAR_EXPRESSION
   "512 -> 16 dimensions from [0-9]+ pairs of each kind, learned on the labels of 18 meshes.*dimension,trained\n16,18\nown map:\nnote: the descriptors are mapped by learned projection [0-9a-f]+, learned on the labels of 18 of these 18 queries.*distinction  1  strict.*other database's map:\nnote: the descriptors are mapped by learned projection [0-9a-f]+, learned on 18 meshes, none of them among these 18 queries\nplain store notes: 0")
 add_test(NAME cli_generate_both COMMAND ${cli} generate mug ${scratch}/x.off --database ${scratch}/gen2)
@@ -256,7 +261,7 @@ add_test(NAME cli_render_bad_size COMMAND ${cli} render ${scratch}/demo/demo.db 
 set_tests_properties(cli_render_bad_size PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "--size must be WxH")
 add_test(NAME cli_render_unwritable COMMAND ${cli} render ${scratch}/demo/demo.db mug_03 --out ${scratch}/no/such/dir/x.png)
 set_tests_properties(cli_render_unwritable PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "x.png: cannot write")
-add_test(NAME cli_demo_gallery COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gallery_check.sh ${scratch}/demo/gallery)
+add_test(NAME cli_demo_gallery COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/gallery_check.sh ${scratch}/demo/gallery)
 set_tests_properties(cli_demo_gallery PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "gallery-status: ok 144 images")
 add_test(NAME cli_render_unknown_mesh COMMAND ${cli} render ${scratch}/demo/demo.db nope --out ${scratch}/x.png)
 set_tests_properties(cli_render_unknown_mesh PROPERTIES FIXTURES_REQUIRED demodb WILL_FAIL TRUE)
@@ -283,32 +288,32 @@ add_test(NAME cli_gallery COMMAND ${cli} gallery ${scratch}/demo/demo.db --out $
 set_tests_properties(cli_gallery PROPERTIES FIXTURES_REQUIRED "demodb;demoeval" FIXTURES_SETUP gallery
   PASS_REGULAR_EXPRESSION "wrote .*gallery/index.html: 48 meshes")
 # The page in a real (headless) browser: every image must load, and a missing one must show.
-add_test(NAME gallery_in_browser COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gallery_check.sh ${scratch}/gallery)
+add_test(NAME gallery_in_browser COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/gallery_check.sh ${scratch}/gallery)
 set_tests_properties(gallery_in_browser PROPERTIES FIXTURES_REQUIRED gallery
   PASS_REGULAR_EXPRESSION "gallery-status: ok 145 images" FAIL_REGULAR_EXPRESSION "missing")
-add_test(NAME gallery_in_browser_missing COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gallery_check.sh ${scratch}/gallery --remove-one)
+add_test(NAME gallery_in_browser_missing COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/gallery_check.sh ${scratch}/gallery --remove-one)
 set_tests_properties(gallery_in_browser_missing PROPERTIES FIXTURES_REQUIRED gallery
   PASS_REGULAR_EXPRESSION "gallery-status: missing img/")
-# The interactive viewer in headless Chromium over the DevTools protocol (tests/viewer_check.py):
+# The interactive viewer in headless Chromium over the DevTools protocol (tests/browser/viewer_check.py):
 # no console error, the mesh on the canvas, another scale other colours, a click a region.
 find_program(browser_python NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(browser_python)
 # Names that one file-name stem would join (a<b, a>b, a_b, ...): a file per mesh everywhere.
-  add_test(NAME gallery_colliding_names COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/gallery_names.py ${cli}
+  add_test(NAME gallery_colliding_names COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/cli/gallery_names.py ${cli}
     ${scratch}/gallery_names)
   set_tests_properties(gallery_colliding_names PROPERTIES PASS_REGULAR_EXPRESSION "gallery names: ok")
-  add_test(NAME viewer_in_browser COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_check.py ${scratch}/gallery mug_03
+  add_test(NAME viewer_in_browser COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/browser/viewer_check.py ${scratch}/gallery mug_03
     --max-seconds 20)
   set_tests_properties(viewer_in_browser PROPERTIES FIXTURES_REQUIRED gallery PASS_REGULAR_EXPRESSION "viewer check: ok"
     RESOURCE_LOCK browser)
   # At 400 meshes the gallery page and the viewer open in under 3 s (not under the sanitizers,
   # whose CLI is several times slower at building the gallery: the timing is the browser's).
   if(NOT DISTINCT_SANITIZE)
-    add_test(NAME gallery_400_setup COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gallery_400.sh $<TARGET_FILE:distinct_cli>
+    add_test(NAME gallery_400_setup COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/gallery_400.sh $<TARGET_FILE:distinct_cli>
       ${scratch}/g400)
     set_tests_properties(gallery_400_setup PROPERTIES FIXTURES_SETUP g400 TIMEOUT 900
       PASS_REGULAR_EXPRESSION "index.html: 402 meshes; viewer/index.html: 402 meshes")
-    add_test(NAME viewer_400_meshes COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_check.py ${scratch}/g400/gallery
+    add_test(NAME viewer_400_meshes COMMAND ${browser_python} ${CMAKE_CURRENT_SOURCE_DIR}/browser/viewer_check.py ${scratch}/g400/gallery
       mug_03 --max-seconds 3)
     # Alone: beside the suite's other tests (-j2 on two cores) the browser took 5.3 s twice.
     set_tests_properties(viewer_400_meshes PROPERTIES FIXTURES_REQUIRED g400 PASS_REGULAR_EXPRESSION "viewer check: ok"
@@ -318,7 +323,7 @@ endif()
 # The SQL functions' loadable extension in the stock sqlite3 shell and Python's sqlite3
 # (docs/sql-functions.md): the same answers as distinct sql and distinct query.
 if(NOT DISTINCT_SANITIZE)  # the shell and Python are not instrumented: an ASan library cannot load into them
-add_test(NAME sql_extension_shell COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sql_extension_check.sh $<TARGET_FILE:distinct_cli>
+add_test(NAME sql_extension_shell COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sql_extension_check.sh $<TARGET_FILE:distinct_cli>
   $<TARGET_FILE:distinct_sqlite> ${scratch}/demo/demo.db ${browser_python})
 set_tests_properties(sql_extension_shell PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "extension check: ok")
 endif()
@@ -360,21 +365,21 @@ distinct_target_flags(bench_simplify)
 foreach(case usage_exit_2 full_output partial_files readonly_wal utf8_json bad_options remove_twice two_ingests
     wait_for_writer)
   add_test(NAME hardening_cli_${case}
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hardening_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/hardening_cli)
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/hardening_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/hardening_cli)
   set_tests_properties(hardening_cli_${case} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
-# The command line's edges of issue 38 (tests/edges_cli.sh): a dropped table, blob sizes,
+# The command line's edges of issue 38 (tests/cli/edges_cli.sh): a dropped table, blob sizes,
 # stale scores drawn on request, simplification targets, relabel's classification.
 foreach(case missing_table status_deep allow_stale simplify_target relabel_only)
   add_test(NAME edges_cli_${case}
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/edges_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/edges_cli)
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/edges_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/edges_cli)
   set_tests_properties(edges_cli_${case} PROPERTIES PASS_REGULAR_EXPRESSION "ok: ${case}" TIMEOUT 300)
 endforeach()
-# The retrieval surface of issue 39 (tests/surface_cli.sh): short help, research settings apart,
+# The retrieval surface of issue 39 (tests/cli/surface_cli.sh): short help, research settings apart,
 # removed options saying where they went, bad values naming their option.
 foreach(case help removed bad_values)
   add_test(NAME surface_cli_${case}
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/surface_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/surface_cli)
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/surface_cli.sh ${case} ${cli} ${CMAKE_CURRENT_BINARY_DIR}/surface_cli)
   set_tests_properties(surface_cli_${case} PROPERTIES PASS_REGULAR_EXPRESSION "ok: ${case}" TIMEOUT 120)
 endforeach()
 add_subdirectory(fuzz)
@@ -529,7 +534,7 @@ if(docs_python)
   if(TARGET distinct_mpi)
     set(docs_mpi $<TARGET_FILE:distinct_mpi>)
   endif()
-  add_test(NAME docs_links_and_tour COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.py ${PROJECT_SOURCE_DIR}
+  add_test(NAME docs_links_and_tour COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/cli/docs_check.py ${PROJECT_SOURCE_DIR}
     $<TARGET_FILE:distinct_cli> ${docs_mpi})
   # distinct-mpi --help under the sanitizers: OpenMPI's own allocations are not ours to free.
   set_tests_properties(docs_links_and_tour PROPERTIES PASS_REGULAR_EXPRESSION "pages checked, 0 problems"
@@ -545,7 +550,7 @@ if(docs_python)
     if(DISTINCT_HAVE_PYTHON)
       set(tour_python --python ${Python_EXECUTABLE} ${PROJECT_BINARY_DIR}/python)
     endif()
-    add_test(NAME readme_tour_runs COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/tour_check.py ${PROJECT_SOURCE_DIR}/README.md
+    add_test(NAME readme_tour_runs COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/cli/tour_check.py ${PROJECT_SOURCE_DIR}/README.md
       $<TARGET_FILE:distinct_cli> ${CMAKE_CURRENT_BINARY_DIR}/tour ${tour_mpi} ${tour_python})
     set_tests_properties(readme_tour_runs PROPERTIES PASS_REGULAR_EXPRESSION "tour: ok" TIMEOUT 900 RESOURCE_LOCK mpi)
   endif()

@@ -3,7 +3,7 @@
 // every method's score (distinction, strict distinction, random, likelihood, saliency),
 // the matcher's targets, the query side's predicted part, the fusion of distances, and the
 // leave-one-out evaluation loop (evaluate_corpus). Pure: no database, tested with corpora
-// built by hand (tests/retrieval_corpus_test.cpp). Internal; the store's
+// built by hand (tests/unit/retrieval_corpus_test.cpp). Internal; the store's
 // Database::evaluate and prepare_retrieval are its users.
 #pragma once
 

@@ -40,11 +40,6 @@ namespace {
 
 using detail::build_matcher;
 using detail::fail;
-using detail::fuse;
-using detail::FusionPart;
-using detail::number_text;
-using detail::predicted_from_rows;
-using detail::rank_key;
 using detail::retrieval_matcher_options;
 using detail::Retriever;
 using detail::sqrt_all;
@@ -53,10 +48,8 @@ using detail::Statement;
 using detail::Corpus;
 using detail::LoadWhat;
 using detail::load_corpus;
-using detail::SetRecipe;
 using detail::region_saliency;
 using detail::stored_centroids;
-constexpr float kInfF = std::numeric_limits<float>::infinity();
 using detail::Clock;
 using detail::seconds_since;
 

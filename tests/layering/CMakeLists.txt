@@ -48,3 +48,7 @@ add_test(NAME layering_refuses_forbidden_include
           -P ${CMAKE_CURRENT_SOURCE_DIR}/check.cmake)
 # It runs the build tool in this build tree: alone, so no other test's build overlaps it.
 set_tests_properties(layering_refuses_forbidden_include PROPERTIES RUN_SERIAL TRUE)
+
+add_test(NAME architecture_graph
+  COMMAND ${CMAKE_COMMAND} -DDOC=${PROJECT_SOURCE_DIR}/ARCHITECTURE.md -DGRAPH=${PROJECT_BINARY_DIR}/engine/layers/graph.txt
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/graph_check.cmake)

@@ -10,11 +10,15 @@
 
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "test_support.h"
 
 using namespace distinct;
 namespace fs = std::filesystem;
 
 namespace {
+
+using testing::file_bytes;
+using testing::write_shape;
 
 struct TempDir {
   fs::path path;
@@ -28,18 +32,8 @@ struct TempDir {
   std::string operator/(const std::string& name) const { return (path / name).string(); }
 };
 
-void write_shape(const std::string& path, const std::string& shape, double scale = 1.0) {
-  Mesh m = synth::scaled(synth::example(shape).value(), {scale, scale, scale});
-  REQUIRE(write_off(m, path).ok());
-}
 
-IngestOptions small() {
-  IngestOptions o;
-  o.points = 4;
-  o.seed = 1;
-  o.scales = std::vector<double>{0.5, 1.0};
-  return o;
-}
+IngestOptions small() { return testing::small(4); }
 
 std::unique_ptr<Database> create(const std::string& path) {
   OpenOptions o;
@@ -54,12 +48,6 @@ std::int64_t count(Database& db, const std::string& sql) {
   return std::stoll(r.rows.at(0).at(0).text);
 }
 
-std::string file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 }  // namespace
 

@@ -15,23 +15,17 @@
 #include "distinct/store.h"
 #include "distinct/synth.h"
 #include "scratch_dir.h"
+#include "test_support.h"
 
 using namespace distinct;
 
 namespace {
 
-void write_shape(const std::string& path, const std::string& shape) {
-  REQUIRE(write_off(synth::example(shape).value(), path).ok());
-}
+using testing::file_bytes;
+using testing::write_shape;
 
-IngestOptions small() {
-  IngestOptions o;
-  o.points = 4;
-  o.seed = 1;
-  o.scales = std::vector<double>{0.5, 1.0};
-  o.threads = 1;
-  return o;
-}
+
+IngestOptions small() { return testing::small(4, 1); }
 
 std::unique_ptr<Database> open_db(const std::string& path, bool create = true) {
   OpenOptions o;
@@ -41,12 +35,6 @@ std::unique_ptr<Database> open_db(const std::string& path, bool create = true) {
   return std::move(*db);
 }
 
-std::string file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 std::int64_t count(Database& db, const std::string& sql) {
   QueryResult r = db.query(sql).value();

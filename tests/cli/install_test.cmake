@@ -1,6 +1,6 @@
 # Installs the build tree into a scratch prefix, moves the prefix elsewhere (the install tree
 # must hold no path of the build or the source, and be relocatable), then builds and runs
-# tests/consumer against it three ways: find_package with no C++ standard set, with C++17
+# tests/cli/consumer against it three ways: find_package with no C++ standard set, with C++17
 # set (the target must bring the C++20 its headers need), and through pkg-config.
 # cmake -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=... [-DLINK_FLAGS=...] -P install_test.cmake
 # (LINK_FLAGS: e.g. the sanitizer runtime when the library was built with sanitizers)
@@ -45,7 +45,7 @@ foreach(std none 17)
   if(NOT std STREQUAL "none")
     set(flags -DCMAKE_CXX_STANDARD=${std})
   endif()
-  run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${WORK_DIR}/build-${std} -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix
+  run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/cli/consumer -B ${WORK_DIR}/build-${std} -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix
       -DCMAKE_BUILD_TYPE=Release "-DCMAKE_EXE_LINKER_FLAGS=${LINK_FLAGS}" ${flags})
   run(${CMAKE_COMMAND} --build ${WORK_DIR}/build-${std})
   run(${WORK_DIR}/build-${std}/app)
@@ -65,7 +65,7 @@ execute_process(COMMAND ${CMAKE_COMMAND} -E env PKG_CONFIG_PATH=${pcdir} ${PKG_C
   OUTPUT_VARIABLE pcversion OUTPUT_STRIP_TRAILING_WHITESPACE)
 separate_arguments(pcflags UNIX_COMMAND "${pcflags}")
 string(REGEX MATCH "-L([^ ;]+)" libdir_flag "${pcflags}")
-run(c++ ${SOURCE_DIR}/tests/consumer/main.cpp -o ${WORK_DIR}/app-pkgconfig ${pcflags} -Wl,-rpath,${CMAKE_MATCH_1} ${LINK_FLAGS})
+run(c++ ${SOURCE_DIR}/tests/cli/consumer/main.cpp -o ${WORK_DIR}/app-pkgconfig ${pcflags} -Wl,-rpath,${CMAKE_MATCH_1} ${LINK_FLAGS})
 run(${WORK_DIR}/app-pkgconfig)
 message(STATUS "pkg-config: distinct ${pcversion}")
 # The installed command line runs from the moved prefix (its RUNPATH finds the library there,

@@ -13,6 +13,7 @@
 #include "distinct/store.h"
 #include "distinct/synth.h"
 #include "scratch_dir.h"
+#include "test_support.h"
 
 using namespace distinct;
 
@@ -24,27 +25,18 @@ struct Dir : ScratchDir {
 
 // Six meshes in three kinds plus one alone in its class; file i is "k<i>.off".
 void write_meshes(const Dir& dir) {
-  const char* kinds[] = {"mug", "cup", "torus"};
-  for (int i = 0; i < 7; ++i) {
+  testing::write_kinds(dir.path, "k", 7, [](int i) {
     const double a = 0.8 + 0.05 * i;
-    Mesh m = synth::scaled(synth::example(kinds[i % 3]).value(), {a, 1.0, 2.0 - a});
-    REQUIRE(write_off(m, dir / ("k" + std::to_string(i) + ".off")).ok());
-  }
+    return std::array<double, 3>{a, 1.0, 2.0 - a};
+  });
 }
 
-IngestOptions small() {
-  IngestOptions o;
-  o.points = 6;
-  o.scales = std::vector<double>{0.5, 1.0};
-  return o;
-}
+IngestOptions small() { return testing::small(6); }
 
 Classification kinds(const std::string& moved_class = "") {
-  std::string text;
-  const char* names[] = {"mug", "cup", "torus"};
-  for (int i = 0; i < 6; ++i) text += "k" + std::to_string(i) + " " + (i == 0 && !moved_class.empty() ? moved_class : names[i % 3]) + "\n";
-  text += "k6 loner\n";
-  return parse_class_list(text, "kinds").value();
+  std::map<int, std::string> moved;
+  if (!moved_class.empty()) moved[0] = moved_class;
+  return testing::kinds_of("k", {0, 1, 2, 3, 4, 5}, moved, "k6 loner\n");
 }
 
 std::unique_ptr<Database> build(const Dir& dir) {

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # valgrind memcheck over a small end-to-end run of the CLI (docs/testing.md "Checks"):
-#   tests/valgrind_e2e.sh build/cli/distinct [SCRATCH]
+#   tests/cli/valgrind_e2e.sh build/cli/distinct [SCRATCH]
 # init, ingest, classify, recompute (exact and approximate), query, eval, export, render,
 # simplify, sql; every step must be free of memcheck errors and definite leaks.
 set -euo pipefail

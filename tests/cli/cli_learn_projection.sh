@@ -3,7 +3,7 @@
 # eval's note on a learned map (docs/retrieval.md "A metric learned on the database itself"):
 # for a map learned on these very meshes it counts the queries it saw, for a map learned on
 # another database it says none, and the plain store gets no note.
-#   tests/cli_learn_projection.sh CLI SCRATCH_DIR
+#   tests/cli/cli_learn_projection.sh CLI SCRATCH_DIR
 set -e
 cli=$1 d=$2/learn
 rm -rf "$d"

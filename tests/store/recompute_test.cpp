@@ -14,6 +14,7 @@
 #include "store/tables.h"
 #include "scratch_dir.h"
 #include "util/random.h"
+#include "test_support.h"
 
 using namespace distinct;
 namespace fs = std::filesystem;
@@ -27,28 +28,16 @@ struct Dir : ScratchDir {
 // Ten meshes in three kinds with random proportions; file i is "s<i>.off".
 void write_meshes(const Dir& dir) {
   detail::SplitMix64 rng(17);
-  const char* kinds[] = {"mug", "cup", "torus"};
-  for (int i = 0; i < 10; ++i) {
+  testing::write_kinds(dir.path, "s", 10, [&](int) {
     const double a = 0.8 + 0.4 * rng.uniform(), b = 0.8 + 0.4 * rng.uniform();
-    Mesh m = synth::scaled(synth::example(kinds[i % 3]).value(), {a, a, b});
-    REQUIRE(write_off(m, dir / ("s" + std::to_string(i) + ".off")).ok());
-  }
+    return std::array<double, 3>{a, a, b};
+  });
 }
 
-IngestOptions small() {
-  IngestOptions o;
-  o.points = 6;
-  o.scales = std::vector<double>{0.5, 1.0};
-  return o;
-}
+IngestOptions small() { return testing::small(6); }
 
-Classification kinds(const std::vector<int>& present, std::map<int, std::string> override = {}) {
-  std::string text;
-  for (int i : present) {
-    static const char* names[] = {"mug", "cup", "torus"};
-    text += "s" + std::to_string(i) + " " + (override.count(i) ? override[i] : names[i % 3]) + "\n";
-  }
-  return parse_class_list(text, "kinds").value();
+Classification kinds(const std::vector<int>& present, const std::map<int, std::string>& moved = {}) {
+  return testing::kinds_of("s", present, moved);
 }
 
 // (mesh, point, scale) -> distinction, NaN as -1.

@@ -1,0 +1,17 @@
+# ARCHITECTURE.md's build graph is the configured one: the block between <!-- build-graph -->
+# and <!-- /build-graph --> equals build/engine/layers/graph.txt (written by distinct_stage).
+file(READ ${DOC} doc)
+file(READ ${GRAPH} graph)
+string(FIND "${doc}" "<!-- build-graph -->\n```\n" begin)
+string(FIND "${doc}" "```\n<!-- /build-graph -->" end)
+if(begin EQUAL -1 OR end EQUAL -1)
+  message(FATAL_ERROR "${DOC}: no build-graph block")
+endif()
+string(LENGTH "<!-- build-graph -->\n```\n" skip)
+math(EXPR begin "${begin} + ${skip}")
+math(EXPR length "${end} - ${begin}")
+string(SUBSTRING "${doc}" ${begin} ${length} shown)
+if(NOT shown STREQUAL graph)
+  message(FATAL_ERROR "${DOC}'s build graph is not the build's. The build's (${GRAPH}):\n${graph}\nThe document's:\n${shown}")
+endif()
+message(STATUS "ARCHITECTURE.md's build graph is the build's")
