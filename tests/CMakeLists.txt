@@ -557,3 +557,13 @@ if(docs_python)
 else()
   message(WARNING "no python3: the docs check (docs_links_and_tour) is not registered")
 endif()
+
+# The fast set (`ctest -LE slow`, about a minute on two cores): everything but the tests that
+# build or load a large store, run the whole README tour, a browser on 400 meshes, the real
+# data, kills, the install round trip, the layering probes' builds and the Python suite.
+foreach(slow gallery_400_setup viewer_400_meshes readme_tour_runs realdata python_tests python_threads kill_ingest
+             install_consumer consumer_on_demo layering_refuses_forbidden_include hardening_cli_wait_for_writer)
+  if(TEST ${slow})
+    set_property(TEST ${slow} APPEND PROPERTY LABELS slow)
+  endif()
+endforeach()

@@ -3,7 +3,6 @@
 // regions read from a stored target set (schema 8) while it is valid, else selected afresh
 // from the corpus and stored; the query's descriptors matched by RegionMatcher, fused with the
 // centroid and predicted parts when asked (retrieval/fusion.cpp).
-#include <cblas.h>
 
 #include <algorithm>
 #include <chrono>
