@@ -10,7 +10,7 @@
 //  * K >= 2: correspondence costs by matrix products of the query's descriptors with the
 //    selected ones (all scales), then best_match() per target (RegionMatcher);
 //  * strict protocol: a target region's distinction as if the query were not in the
-//    database, from the stored profile in O(class size) (retrieval/strict.h);
+//    database, from the stored profile in O(class size) (distinction/strict.h);
 //  * rows "centroid" (the global HSD), "oracle" (the query's own most distinctive descriptor,
 //    its class known) and "predicted" (its descriptors of highest predicted distinction),
 //    and the fusion of the others with centroid and predicted (fusion.cpp);

@@ -1,7 +1,7 @@
 // Selection of each target's regions and the matcher's targets over a corpus in memory
 // (paper Sec. 5: "distinction", "random", "likelihood" and "saliency" selections, Table I;
 // likelihood after Shilane & Funkhouser's Gaussian of all descriptors, saliency after Lee,
-// Varshney & Jacobs 2005 at the region centres; strict distinction retrieval/strict.h).
+// Varshney & Jacobs 2005 at the region centres; strict distinction distinction/strict.h).
 #include <Eigen/Cholesky>
 #include <Eigen/Dense>
 

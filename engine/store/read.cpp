@@ -1,7 +1,7 @@
 // The library's read side (store.h, "Reading back what the store holds"): stored meshes,
 // regions, descriptors, distinction scores (paper Sec. 3.3) and vertex maps (Sec. 3.4), with
 // the freshness of the run they come from, so that an app is never handed stale scores
-// without being told. Table access goes through store/tables.cpp and sql/statements.sql.
+// without being told. Table access goes through store/tables*.cpp and sql/statements.sql.
 #include <algorithm>
 #include <cmath>
 #include <cstring>

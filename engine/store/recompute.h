@@ -24,6 +24,7 @@
 #include <set>
 #include <tuple>
 #include <unordered_map>
+
 #include "distinct/profile_runner.h"
 #include "distinction/pair_cover.h"
 #include "store/ann_store.h"
