@@ -3,7 +3,9 @@
 // stored run's meshes and labels and the current ones, what an add, a remove or a relabel
 // keeps, re-ranks from profile rows and re-scores from stored class-mate ranks. Pure code
 // over arrays; store/recompute_reuse.cpp reads the inputs and carries the plan out.
-// Internal (tests/unit/reuse_plan_test.cpp checks it, and against the store's reports).
+// Internal. tests/unit/reuse_plan_test.cpp checks it without a database; recompute_test
+// ("an added or removed mesh ...") plans each step from the store's own tables and checks the
+// store ranks and re-scores exactly the meshes the plan names.
 #pragma once
 
 #include <cstddef>

@@ -4,13 +4,16 @@
 #include <doctest/doctest.h>
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "distinction/reuse_plan.h"
 #include "store/tables.h"
 #include "scratch_dir.h"
 #include "util/random.h"
@@ -193,6 +196,39 @@ void exec_beside(const std::string& path, const char* sql) {
   sqlite3_close(raw);
 }
 
+// The add/remove plan the pure planner (distinction/reuse_plan.h) makes from the store's own
+// tables: the run's meshes and labels, its stored class-mate ranks, the meshes now and the
+// ones removed since. {meshes ranked from their rows, meshes re-scored}, or nothing when the
+// planner says the step is no add/remove.
+std::optional<std::pair<std::size_t, std::size_t>> planned(const std::string& file, std::size_t points, std::size_t scales) {
+  const detail::Connection c(file, false, true);
+  detail::Statement r = c.prepare("SELECT id, meshes_fingerprint, labels FROM distinction_runs");
+  REQUIRE(r.step());
+  detail::RunMembers run, now;
+  REQUIRE(detail::parse_fingerprint(r.text(1), run.ids, run.hashes));
+  const auto labels = r.blob(2);
+  run.labels.resize(labels.size() / sizeof(std::int64_t));
+  std::memcpy(run.labels.data(), labels.data(), labels.size());
+  const std::int64_t run_id = r.integer(0);
+  const detail::RankedMeshes meshes = detail::ranked_meshes(c, 1);
+  for (const detail::RankedMesh& m : meshes.meshes) {
+    now.ids.push_back(m.id);
+    now.hashes.push_back(m.hash);
+  }
+  now.labels = detail::class_ids(c, detail::resolve_classification(c, "kinds").id, meshes);
+  std::vector<detail::RemovedMesh> removed;
+  for (const auto& [id, hash] : detail::removed_meshes(c)) removed.push_back({id, hash});
+  std::optional<detail::JoinLeavePlan> plan = detail::plan_join_leave(run, now, removed);
+  if (!plan) return std::nullopt;
+  const detail::RunRanks ranks = detail::read_run_ranks(c, run_id, scales);
+  detail::plan_rescore(*plan, run, now, points, [&](std::int64_t id) {
+    const auto it = ranks.find(id);
+    return it == ranks.end() ? SIZE_MAX : it->second.each;
+  });
+  auto count = [](const std::vector<char>& v) { return std::size_t(std::count(v.begin(), v.end(), 1)); };
+  return std::make_pair(count(plan->full), count(plan->rescored));
+}
+
 }  // namespace
 
 TEST_CASE("an added or removed mesh re-scores the regions of other classes from their stored class-mate ranks, as from scratch") {
@@ -240,7 +276,11 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
   // A cup joins: the cups' regions are ranked from their rows, every other region re-scored.
   db->ingest({file(7)}, small()).value();
   db->classify("kinds", kinds({0, 1, 2, 3, 4, 5, 6, 7})).value();
+  auto plan = planned(dir / "ranks.db", 6, 2);  // what the pure planner makes of the store's tables
+  REQUIRE(plan);
   r = db->recompute(o).value();
+  CHECK(r.rows_ranked == plan->first * 6 * 2);
+  CHECK(r.rows_rescored == plan->second * 6 * 2);
   CHECK(r.pairs_computed == 7 * 2 * 2);
   CHECK(r.rows_ranked == 3 * 6 * 2);
   CHECK(r.rows_rescored == 5 * 6 * 2);
@@ -255,7 +295,11 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
               "CREATE TRIGGER log_ranks AFTER INSERT ON run_ranks BEGIN "
               "INSERT INTO written SELECT 'ranks', name FROM meshes WHERE id = NEW.mesh_id; END;");
   db->remove({"s3", "s5"}).value();
+  plan = planned(dir / "ranks.db", 6, 2);
+  REQUIRE(plan);
   r = db->recompute(o).value();
+  CHECK(r.rows_ranked == plan->first * 6 * 2);
+  CHECK(r.rows_rescored == plan->second * 6 * 2);
   CHECK(r.pairs_computed == 0);
   CHECK(r.rows_ranked == 0);
   CHECK(r.rows_rescored == 6 * 6 * 2);
@@ -272,7 +316,11 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
   db->remove({"s0"}).value();
   db->ingest({file(8), file(9)}, small()).value();
   db->classify("kinds", kinds({1, 2, 4, 6, 7, 8})).value();
+  plan = planned(dir / "ranks.db", 6, 2);
+  REQUIRE(plan);
   r = db->recompute(o).value();
+  CHECK(r.rows_ranked == plan->first * 6 * 2);
+  CHECK(r.rows_rescored == plan->second * 6 * 2);
   CHECK(r.rows_ranked == 2 * 6 * 2);    // the tori s2, s8
   CHECK(r.rows_rescored == 4 * 6 * 2);  // s1 s4 s6 s7
   CHECK(r.unrankable == 6 * 2 + 6 * 2);  // s9, unclassified, and s6, the last mug
@@ -291,7 +339,11 @@ TEST_CASE("an added or removed mesh re-scores the regions of other classes from 
       "UPDATE run_mate_keys SET keys = substr(keys, 5) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's4');"
       "UPDATE run_ranks SET ranks = substr(ranks, 3) WHERE mesh_id = (SELECT id FROM meshes WHERE name = 's4');");
   db->remove({"s7"}).value();
+  plan = planned(dir / "ranks.db", 6, 2);
+  REQUIRE(plan);
   r = db->recompute(o).value();
+  CHECK(r.rows_ranked == plan->first * 6 * 2);
+  CHECK(r.rows_rescored == plan->second * 6 * 2);
   CHECK(r.rows_ranked == 2 * 6 * 2);  // s1 (places too short), s4 (one entry fewer in both)
   CHECK(r.rows_rescored == 3 * 6 * 2);
   same_as_scratch({1, 2, 4, 6, 8, 9}, {1, 2, 4, 6, 8});
