@@ -13,10 +13,7 @@ py::dict PyDatabase::ingest(const std::vector<std::string>& paths, std::optional
   o.threads = threads;
   if (!projection.empty()) o.hsd.projection = std::make_shared<const Projection>(take(read_projection(projection)));
   const Call call(*this);
-  Result<IngestReport> r = [&] {
-    py::gil_scoped_release unlocked;
-    return call.db().ingest(paths, o);
-  }();
+  Result<IngestReport> r = without_gil([&] { return call.db().ingest(paths, o); });
   IngestReport rep = take(std::move(r));
   py::dict d;
   d["files"] = rep.files;
@@ -41,10 +38,7 @@ py::dict PyDatabase::learn_projection(const std::string& out, const std::string&
   o.rank = rank;
   o.seed = seed;
   o.threads = threads;
-  Result<LearnedProjection> r = [&] {
-    py::gil_scoped_release unlocked;
-    return call.db().learn_projection(classification, 0, o);
-  }();
+  Result<LearnedProjection> r = without_gil([&] { return call.db().learn_projection(classification, 0, o); });
   LearnedProjection l = take(std::move(r));
   check(write_projection(l.projection, out));
   py::dict d;
@@ -120,10 +114,7 @@ py::dict PyDatabase::recompute(const std::string& classification, bool approx, s
   o.store_vertex_maps = store_vertex_maps;
   o.threads = threads;
   o.parameter_set = parameter_set;
-  Result<RecomputeReport> r = [&] {
-    py::gil_scoped_release unlocked;
-    return call.db().recompute(o);
-  }();
+  Result<RecomputeReport> r = without_gil([&] { return call.db().recompute(o); });
   RecomputeReport rep = take(std::move(r));
   py::dict d;
   d["meshes"] = rep.meshes;
@@ -194,10 +185,7 @@ EvaluationReport PyDatabase::run_evaluation(const std::vector<std::string>& meth
   o.against_plain = against_plain;
   o.resamples = resamples;
   const Call call(*this);
-  Result<EvaluationReport> r = [&] {
-    py::gil_scoped_release unlocked;
-    return call.db().evaluate(o);
-  }();
+  Result<EvaluationReport> r = without_gil([&] { return call.db().evaluate(o); });
   return take(std::move(r));
 }
 
@@ -251,10 +239,7 @@ py::list PyDatabase::retrieve(const py::object& what, std::size_t k, std::size_t
     raise(Status(ErrorCode::invalid_argument, "retrieve: give a mesh name or (vertices, triangles)"));
   }
   const Call call(*this);
-  Result<RetrievalReport> r = [&] {
-    py::gil_scoped_release unlocked;
-    return name ? call.db().retrieve(*name, q) : call.db().retrieve(*mesh, "query", q);
-  }();
+  Result<RetrievalReport> r = without_gil([&] { return name ? call.db().retrieve(*name, q) : call.db().retrieve(*mesh, "query", q); });
   RetrievalReport rep = take(std::move(r));
   py::list out;
   for (const RetrievalResult& x : rep.results) out.append(py::make_tuple(x.mesh, x.class_name, x.cost));

@@ -61,10 +61,7 @@ PYBIND11_MODULE(_distinct, m) {
   m.def(
       "read_mesh",
       [](const std::string& path) {
-        Result<Mesh> r = [&] {
-          py::gil_scoped_release unlocked;
-          return read_mesh(path);
-        }();
+        Result<Mesh> r = without_gil([&] { return read_mesh(path); });
         return mesh_arrays(take(std::move(r)));
       },
       py::arg("path"), "Reads an OBJ, OFF or PLY file: (vertices (n, 3) float64, triangles (t, 3) int32).");

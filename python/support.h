@@ -76,4 +76,11 @@ py::array_t<T> array(std::vector<T>&& v, std::vector<py::ssize_t> shape) {
   return py::array_t<T>(shape, owner->data(), free_it);  // no copy: numpy owns the vector
 }
 
+// Runs f() with the GIL released (the library's work: no Python object touched inside).
+template <typename F>
+auto without_gil(F&& f) {
+  py::gil_scoped_release unlocked;
+  return f();
+}
+
 }  // namespace distinct::python

@@ -4,14 +4,21 @@
 # gallery and viewer pages), fuzz/, layering/ (the build's layer rules), mpi/, bench/
 # (benchmarks, run by hand; see README; each has a smoke test here); support/ the helpers
 # they share.
-add_executable(centroid_retrieval bench/centroid_retrieval.cpp)
-target_link_libraries(centroid_retrieval PRIVATE distinct Threads::Threads)
-target_include_directories(centroid_retrieval PRIVATE ${PROJECT_SOURCE_DIR}/engine)
-distinct_target_flags(centroid_retrieval)
-add_executable(bench_describe bench/bench_describe.cpp)
-target_link_libraries(bench_describe PRIVATE distinct Threads::Threads)
-target_include_directories(bench_describe PRIVATE ${PROJECT_SOURCE_DIR}/engine)
-distinct_target_flags(bench_describe)
+# A benchmark program of bench/ (NAME.cpp), linked with the library and LIBS; CBLAS: it
+# includes cblas.h itself.
+function(distinct_bench name)
+  cmake_parse_arguments(B "CBLAS" "" "" ${ARGN})
+  add_executable(${name} bench/${name}.cpp)
+  target_link_libraries(${name} PRIVATE distinct ${B_UNPARSED_ARGUMENTS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/engine)
+  if(B_CBLAS)
+    target_include_directories(${name} PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR})
+  endif()
+  distinct_target_flags(${name})
+endfunction()
+
+distinct_bench(centroid_retrieval Threads::Threads)
+distinct_bench(bench_describe Threads::Threads)
 
 # Core tests: need nothing outside the repository.
 find_package(doctest REQUIRED)
@@ -159,20 +166,11 @@ set_tests_properties(cli_sql_write_refused PROPERTIES FIXTURES_REQUIRED clidb_mu
 add_test(NAME cli_sql_not_db COMMAND ${cli} sql ${scratch}/broken.off "SELECT 1")
 set_tests_properties(cli_sql_not_db PROPERTIES PASS_REGULAR_EXPRESSION "broken.off: not a distinct database")
 
-add_executable(bench_distinction bench/bench_distinction.cpp)
-target_link_libraries(bench_distinction PRIVATE distinct ${DISTINCT_BLAS_LIBRARY} Threads::Threads)
-target_include_directories(bench_distinction PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
-distinct_target_flags(bench_distinction)
+distinct_bench(bench_distinction ${DISTINCT_BLAS_LIBRARY} Threads::Threads CBLAS)
 
-add_executable(bench_read bench/bench_read.cpp)
-target_link_libraries(bench_read PRIVATE distinct SQLite::SQLite3)
-target_include_directories(bench_read PRIVATE ${PROJECT_SOURCE_DIR}/engine)
-distinct_target_flags(bench_read)
+distinct_bench(bench_read SQLite::SQLite3)
 
-add_executable(bench_flann bench/bench_flann.cpp)
-target_link_libraries(bench_flann PRIVATE distinct ${DISTINCT_BLAS_LIBRARY} ${DISTINCT_LZ4_LIBRARY} Threads::Threads)
-target_include_directories(bench_flann PRIVATE ${PROJECT_SOURCE_DIR}/engine ${DISTINCT_CBLAS_INCLUDE_DIR})
-distinct_target_flags(bench_flann)
+distinct_bench(bench_flann ${DISTINCT_BLAS_LIBRARY} ${DISTINCT_LZ4_LIBRARY} Threads::Threads CBLAS)
 
 # The README's main job: the demo runs end to end and names every planted part.
 add_test(NAME cli_demo COMMAND ${cli} demo ${scratch}/demo -n 32)
@@ -345,20 +343,11 @@ set_tests_properties(cli_query_k_too_large_fails PROPERTIES FIXTURES_REQUIRED de
 add_test(NAME cli_query_budget_below_k COMMAND ${cli} query ${scratch}/demo/demo.db --mesh mug_03 --k 3 --regions 1 --top 1)
 set_tests_properties(cli_query_budget_below_k PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION "1  (mug|cup)_")
 
-add_executable(bench_query bench/bench_query.cpp)
-target_link_libraries(bench_query PRIVATE distinct SQLite::SQLite3)
-target_include_directories(bench_query PRIVATE ${PROJECT_SOURCE_DIR}/engine)
-distinct_target_flags(bench_query)
+distinct_bench(bench_query SQLite::SQLite3)
 
-add_executable(bench_render bench/bench_render.cpp)
-target_link_libraries(bench_render PRIVATE distinct SQLite::SQLite3)
-target_include_directories(bench_render PRIVATE ${PROJECT_SOURCE_DIR}/engine)
-distinct_target_flags(bench_render)
+distinct_bench(bench_render SQLite::SQLite3)
 
-add_executable(bench_simplify bench/bench_simplify.cpp)
-target_link_libraries(bench_simplify PRIVATE distinct SQLite::SQLite3)
-target_include_directories(bench_simplify PRIVATE ${PROJECT_SOURCE_DIR}/engine)
-distinct_target_flags(bench_simplify)
+distinct_bench(bench_simplify SQLite::SQLite3)
 
 # Hardening of the command line (issue 12): exit codes, failed writes, read-only WAL access,
 # UTF-8 JSON, option ranges, concurrent writers. One ctest test per case of the script.

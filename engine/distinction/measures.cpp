@@ -14,6 +14,7 @@
 #include "distinction/relevant_ranks.h"
 #include "distinction/strict.h"
 #include "util/parallel.h"
+#include "util/text.h"
 
 namespace distinct {
 
@@ -28,12 +29,7 @@ const char* measure_name(Measure m) {
 }
 
 bool parse_measure(const std::string& name, Measure& out) {
-  for (Measure m : {Measure::dcg, Measure::nearest_neighbor, Measure::first_tier, Measure::e_measure})
-    if (name == measure_name(m)) {
-      out = m;
-      return true;
-    }
-  return false;
+  return detail::parse_named(name, {Measure::dcg, Measure::nearest_neighbor, Measure::first_tier, Measure::e_measure}, measure_name, out);
 }
 
 namespace {

@@ -18,18 +18,14 @@
 #include "util/failure.h"
 #include "util/norms.h"
 #include "util/parallel.h"
+#include "util/text.h"
 
 namespace distinct {
 
 const char* candidate_search_name(CandidateSearch s) { return s == CandidateSearch::flann ? "flann" : "exhaustive"; }
 
 bool parse_candidate_search(const std::string& name, CandidateSearch& out) {
-  for (CandidateSearch s : {CandidateSearch::exhaustive, CandidateSearch::flann})
-    if (name == candidate_search_name(s)) {
-      out = s;
-      return true;
-    }
-  return false;
+  return detail::parse_named(name, {CandidateSearch::exhaustive, CandidateSearch::flann}, candidate_search_name, out);
 }
 
 namespace {

@@ -10,6 +10,7 @@
 #include <numeric>
 
 #include "distinct/retrieval.h"
+#include "util/text.h"
 
 namespace distinct {
 
@@ -24,12 +25,8 @@ const char* query_prediction_name(QueryPrediction p) {
 }
 
 bool parse_query_prediction(const std::string& name, QueryPrediction& out) {
-  for (QueryPrediction p : {QueryPrediction::none, QueryPrediction::excess_dcg, QueryPrediction::dcg_z, QueryPrediction::class_margin})
-    if (name == query_prediction_name(p)) {
-      out = p;
-      return true;
-    }
-  return false;
+  return detail::parse_named(name, {QueryPrediction::none, QueryPrediction::excess_dcg, QueryPrediction::dcg_z, QueryPrediction::class_margin},
+                             query_prediction_name, out);
 }
 
 Result<std::vector<double>> predict_query_points(std::span<const float> best, std::size_t P, std::span<const int> labels,

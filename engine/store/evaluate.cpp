@@ -14,6 +14,7 @@
 #include "store/database_impl.h"
 #include "util/clock.h"
 #include "util/failure.h"
+#include "util/text.h"
 
 namespace distinct {
 
@@ -31,13 +32,9 @@ const char* selection_name(Selection s) {
 }
 
 bool parse_selection(const std::string& name, Selection& out) {
-  for (Selection s : {Selection::distinction, Selection::random, Selection::likelihood, Selection::saliency,
-                      Selection::centroid, Selection::oracle, Selection::predicted})
-    if (name == selection_name(s)) {
-      out = s;
-      return true;
-    }
-  return false;
+  return detail::parse_named(name, {Selection::distinction, Selection::random, Selection::likelihood, Selection::saliency,
+                              Selection::centroid, Selection::oracle, Selection::predicted},
+                             selection_name, out);
 }
 
 const char* protocol_name(Protocol p) { return p == Protocol::strict ? "strict" : "paper"; }

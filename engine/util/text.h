@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <initializer_list>
 #include <string>
 #include <string_view>
 
@@ -34,6 +35,18 @@ class LineReader {
   std::size_t pos_ = 0;
   std::size_t line_ = 0;
 };
+
+// The value among `all` whose name(value) is `text` into `out`: the parse_* of the enums that
+// have a *_name(); false (out unchanged) when none is.
+template <class T, class Name>
+bool parse_named(std::string_view text, std::initializer_list<T> all, Name name, T& out) {
+  for (T v : all)
+    if (text == name(v)) {
+      out = v;
+      return true;
+    }
+  return false;
+}
 
 inline bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
 
