@@ -21,7 +21,7 @@ Result<std::pair<double, double>> ColourRanges::range(double scale, const std::v
   if (mode_ == "mesh") return value_range(values);
   for (const auto& [s, r] : shared_)
     if (s == scale) return r;
-  Result<ScoreRange> r = db_.score_range(query(scale), 0.05, 0.95);
+  Result<ScoreRange> r = db_.score_range(query(scale), kScoreRangeLower, kScoreRangeUpper);
   if (!r.ok()) return r.status();
   // A run whose scores are all one value would give an empty range: widen it to be drawn.
   const std::pair<double, double> lohi = r->hi > r->lo ? std::pair{r->lo, r->hi} : std::pair{r->lo - 0.05, r->hi + 0.05};

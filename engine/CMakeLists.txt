@@ -87,7 +87,7 @@ distinct_stage(render SOURCES render/export.cpp render/raster.cpp render/views.c
 distinct_stage(simplify SOURCES simplify/simplify.cpp PUBLIC simplify.h USES mesh)
 distinct_stage(synth SOURCES synth/shapes.cpp synth/demo.cpp PUBLIC synth.h USES mesh)
 distinct_stage(store
-  SOURCES store/sqlite.cpp store/schema.cpp store/database.cpp store/sql_query.cpp store/classify.cpp store/ingest.cpp store/ingest_inputs.cpp store/ingest_write.cpp store/recompute.cpp store/recompute_exact.cpp store/recompute_reuse.cpp store/recompute_approx.cpp store/recompute_write.cpp
+  SOURCES store/sqlite.cpp store/schema.cpp store/database.cpp store/sql_query.cpp store/classify.cpp store/ingest.cpp store/ingest_inputs.cpp store/ingest_write.cpp store/recompute.cpp store/recompute_exact.cpp store/recompute_stream.cpp store/recompute_reuse.cpp store/recompute_approx.cpp store/recompute_write.cpp
           store/ann_store.cpp store/tables.cpp store/tables_profiles.cpp store/tables_runs.cpp store/read.cpp store/corpus.cpp store/evaluate.cpp store/query.cpp store/query_run.cpp store/target_sets.cpp
           ${CMAKE_CURRENT_BINARY_DIR}/embedded_sql.cpp
   PUBLIC store.h store_reads.h store_rows.h store_work.h OFFERS hooks.h USES classify retrieval LIBS SQLite::SQLite3)

@@ -118,17 +118,17 @@ PYBIND11_MODULE(_distinct, m) {
            "(scales, points, 512) float32: every scale, or the one given")
       .def("scale_descriptors", &PyDatabase::scale_descriptors, py::arg("scale"), py::arg("parameter_set") = 0,
            "(values (rows, 512) float32, mesh_ids, region_ids) of every fresh mesh at one scale")
-      .def("region_scores", &PyDatabase::region_scores, py::arg("name"), py::arg("scale") = 1.0, py::arg("measure") = "dcg",
+      .def("region_scores", &PyDatabase::region_scores, py::arg("name"), py::arg("scale") = ScoreQuery{}.scale, py::arg("measure") = measure_name(ScoreQuery{}.measure),
            py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "", py::arg("parameter_set") = 0,
            "Distinction per region (by point index), NaN where it cannot be ranked; StaleError unless allow_stale")
-      .def("run", &PyDatabase::run_of, py::arg("name"), py::arg("scale") = 1.0, py::arg("measure") = "dcg",
+      .def("run", &PyDatabase::run_of, py::arg("name"), py::arg("scale") = ScoreQuery{}.scale, py::arg("measure") = measure_name(ScoreQuery{}.measure),
            py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "", py::arg("parameter_set") = 0,
            "The run region_scores reads, as a dict (method, state, fresh, ...)")
-      .def("score_range", &PyDatabase::score_range, py::arg("scale") = 1.0, py::arg("lower") = 0.05, py::arg("upper") = 0.95,
-           py::arg("measure") = "dcg", py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "",
+      .def("score_range", &PyDatabase::score_range, py::arg("scale") = ScoreQuery{}.scale, py::arg("lower") = kScoreRangeLower, py::arg("upper") = kScoreRangeUpper,
+           py::arg("measure") = measure_name(ScoreQuery{}.measure), py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "",
            py::arg("parameter_set") = 0,
            "(lo, hi): quantiles of every region score of the run at that scale (the pictures' shared colour range)")
-      .def("vertex_map", &PyDatabase::vertex_map, py::arg("name"), py::arg("scale") = 1.0, py::arg("measure") = "dcg",
+      .def("vertex_map", &PyDatabase::vertex_map, py::arg("name"), py::arg("scale") = ScoreQuery{}.scale, py::arg("measure") = measure_name(ScoreQuery{}.measure),
            py::arg("classification") = "", py::arg("allow_stale") = false, py::arg("method") = "", py::arg("parameter_set") = 0,
            "Distinction per vertex (float32), NaN where no region is near")
       .def("query", &PyDatabase::query, py::arg("sql"), "Rows of one read-only SQL statement (blobs as bytes)")

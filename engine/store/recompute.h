@@ -2,7 +2,8 @@
 // in separate files (one job each):
 //   recompute.cpp         run(): the order of the stages, what is fresh, the inputs
 //   recompute_exact.cpp   exact profiles: stored rows read, missing pairs computed chunk by
-//                         chunk (from scratch, or streamed over reader connections), ranking
+//                         chunk, ranking
+//   recompute_stream.cpp  an incremental chunk from descriptors streamed over reader connections
 //   recompute_reuse.cpp   the incremental paths: a relabel re-ranks a few meshes' rows; an add
 //                         or remove re-scores from the stored class-mate ranks
 //   recompute_approx.cpp  approximate distinction: FLANN indexes and neighbour lists

@@ -124,7 +124,8 @@ class Database {
   // scores of the run `query` names at its scale, over every mesh. Errors as region_scores,
   // invalid_argument for quantiles out of order or range, not_found when the run has no
   // rankable score at that scale.
-  Result<ScoreRange> score_range(const ScoreQuery& query = {}, double lower = 0.05, double upper = 0.95);
+  Result<ScoreRange> score_range(const ScoreQuery& query = {}, double lower = kScoreRangeLower,
+                                 double upper = kScoreRangeUpper);
 
   // ---- Retrieval (paper Sec. 5; distinct/evaluation.h, docs/retrieval.md "How it ranks") ----
   //

@@ -128,6 +128,10 @@ struct RegionScores {
   std::vector<std::optional<double>> scores;
 };
 
+// The quantiles of score_range's default: the pictures' shared colour range (5th to 95th
+// percentile of the run's region scores).
+inline constexpr double kScoreRangeLower = 0.05, kScoreRangeUpper = 0.95;
+
 // Quantiles of every region score of one run at one scale (the whole database's, not one
 // mesh's): what a picture's colour map spans so that meshes compare and the range that occurs
 // fills the colours (docs/pictures.md "Colour ranges").
