@@ -7,6 +7,41 @@
 #include "output.h"
 
 namespace distinct::cli {
+namespace {
+
+// "0", "512M", "4G", "1.5T" (powers of 1024; a plain number is bytes) or "unlimited".
+bool parse_budget(const std::string& text, std::uint64_t& out) {
+  if (text == "unlimited") {
+    out = UINT64_MAX;
+    return true;
+  }
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (...) {
+    return false;
+  }
+  double unit = 1;
+  const std::string rest = text.substr(used);
+  if (rest == "K") unit = 1024.0;
+  else if (rest == "M") unit = 1024.0 * 1024;
+  else if (rest == "G") unit = 1024.0 * 1024 * 1024;
+  else if (rest == "T") unit = 1024.0 * 1024 * 1024 * 1024;
+  else if (!rest.empty()) return false;
+  if (!(v >= 0) || v * unit >= 1.8e19) return false;
+  out = std::uint64_t(v * unit);
+  return true;
+}
+
+std::string budget_text(std::uint64_t b) {
+  if (b == UINT64_MAX) return "unlimited";
+  if (b % (std::uint64_t(1) << 30) == 0) return std::to_string(b >> 30) + "G";
+  if (b % (std::uint64_t(1) << 20) == 0) return std::to_string(b >> 20) + "M";
+  return std::to_string(b);
+}
+
+}  // namespace
 
 void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
   const RecomputeOptions defaults;
@@ -21,6 +56,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     bool approx = false, mmap = false, no_check = false;
     std::size_t neighbors = 0;
     int checks = 0;
+    std::string budget;
   };
   auto a = std::make_shared<Args>();
   a->measure = measure_name(defaults.measure);
@@ -29,6 +65,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
   a->chunk = defaults.chunk_meshes;
   a->neighbors = defaults.neighbors;
   a->checks = defaults.checks;
+  a->budget = budget_text(defaults.profile_budget);
   auto* cmd = app.add_subcommand("recompute", "Compute what is stale: distance profiles, distinctions (and, if asked, stored vertex maps)");
   cmd->add_option("db", a->db, "Database file")->required();
   cmd->add_option("--classification", a->classification, "Classification (default: the only one)");
@@ -45,6 +82,11 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
       ->excludes(store_maps);
   cmd->add_option("--chunk-meshes", a->chunk, "Meshes of profile work per committed chunk")->capture_default_str()
       ->check(CLI::Range(std::size_t(1), std::size_t(1) << 20));
+  cmd->add_option("--profile-budget", a->budget,
+                  "Store the exact run's distance profiles (read by eval, the strict protocol, cheap relabels and "
+                  "removals) while they fit this size (0, 512M, 4G, unlimited); above it only each region's "
+                  "class-mate distances and ranks are kept: the same scores (docs/scale.md)")
+      ->capture_default_str();
   cmd->add_flag("--approx", a->approx,
                 "Rank meshes by each descriptor's nearest descriptors from a FLANN index (kept in the database) "
                 "instead of exact all-pairs profiles: for databases too large for those");
@@ -81,6 +123,12 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     o.neighbors = a->neighbors;
     o.checks = a->checks;
     o.runner = runner;
+    if (!parse_budget(a->budget, o.profile_budget)) {
+      std::cerr << "distinct recompute: --profile-budget '" << a->budget
+                << "' is not a size (a number of bytes, or with K, M, G or T, or unlimited)\n";
+      exit_code = 2;
+      return;
+    }
     Progress progress;
     o.progress = [&](const RecomputeProgress& p) { progress.update(p.done, p.total, p.stage); };
     Result<RecomputeReport> r = db->recompute(o);
@@ -100,7 +148,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
                 << ",\"descriptor_read_seconds\":" << r->descriptor_read_seconds
                 << ",\"kernel_seconds\":" << r->kernel_seconds << ",\"profile_write_seconds\":" << r->profile_write_seconds
                 << ",\"profile_write_wait_seconds\":" << r->profile_write_wait_seconds << ",\"vertex_map_seconds\":" << r->vertex_map_seconds
-                << ",\"score_seconds\":" << r->score_seconds;
+                << ",\"score_seconds\":" << r->score_seconds << ",\"profiles_stored\":" << (r->profiles_stored ? "true" : "false");
       if (a->approx)
         std::cout << ",\"ann_built\":" << r->ann_built << ",\"ann_added\":" << r->ann_added << ",\"ann_removed\":" << r->ann_removed
                   << ",\"ann_lists_searched\":" << r->ann_lists_searched << ",\"ann_lists_merged\":" << r->ann_lists_merged
@@ -126,8 +174,12 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
       }
       std::cout << "; ";
     } else {
-      std::cout << r->meshes << " meshes: " << r->pairs_computed << " profile pairs computed, " << r->pairs_reused
-                << " reused (" << r->profile_seconds << " s); ";
+      if (r->profiles_stored || r->scores_were_fresh)
+        std::cout << r->meshes << " meshes: " << r->pairs_computed << " profile pairs computed, " << r->pairs_reused
+                  << " reused (" << r->profile_seconds << " s); ";
+      else
+        std::cout << r->meshes << " meshes, exact without stored profiles (over --profile-budget " << a->budget << "): "
+                  << r->pairs_computed << " pairs computed (" << r->profile_seconds << " s); ";
     }
     if (r->scores_were_fresh) std::cout << "distinctions already fresh\n";
     else

@@ -76,7 +76,7 @@ distinct_stage(ann SOURCES ann/flann_index.cpp ann/flann_stream.cpp PUBLIC ann.h
 distinct_stage(distinction
   SOURCES distinction/metrics.cpp distinction/strict.cpp distinction/profiles.cpp distinction/profile_runner.cpp
           distinction/measures.cpp distinction/vertex_maps.cpp distinction/approximate.cpp distinction/pair_cover.cpp
-          distinction/reuse_plan.cpp
+          distinction/reuse_plan.cpp distinction/counted.cpp
   PUBLIC distinction.h metrics.h profile_runner.h OFFERS pair_cover.h relevant_ranks.h reuse_plan.h strict.h USES ann sample)
 distinct_stage(retrieval
   SOURCES retrieval/select.cpp retrieval/match.cpp retrieval/matcher.cpp retrieval/predict.cpp retrieval/paired.cpp

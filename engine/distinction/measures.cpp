@@ -32,10 +32,7 @@ bool parse_measure(const std::string& name, Measure& out) {
   return detail::parse_named(name, {Measure::dcg, Measure::nearest_neighbor, Measure::first_tier, Measure::e_measure}, measure_name, out);
 }
 
-namespace {
-
-// The statistic of a scored list that is the distinction.
-double pick(const RetrievalScores& s, Measure measure) {
+double detail::measure_value(const RetrievalScores& s, Measure measure) {
   switch (measure) {
     case Measure::dcg: return s.dcg;
     case Measure::nearest_neighbor: return s.nearest_neighbor;
@@ -44,6 +41,10 @@ double pick(const RetrievalScores& s, Measure measure) {
   }
   return s.dcg;
 }
+
+namespace {
+
+double pick(const RetrievalScores& s, Measure measure) { return detail::measure_value(s, measure); }
 
 // Scratch reused across rows of one thread. Only the ranks of the relevant meshes matter to
 // every measure, so instead of sorting the whole list the ranker sorts the C relevant

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "distinct/distinction.h"
+#include "distinct/metrics.h"
 #include "distinction/strict.h"
 
 namespace distinct::detail {
@@ -23,6 +24,9 @@ struct RelevantRank {
   std::uint32_t key = 0;
   std::uint32_t rank = 0;
 };
+
+// The statistic of a scored list that is the distinction.
+double measure_value(const RetrievalScores& s, Measure measure);
 
 // A distance as ranked: rank_key's distance bits.
 inline std::uint32_t distance_key(float d) { return std::uint32_t(rank_key(d, 0) >> 32); }

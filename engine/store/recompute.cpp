@@ -53,9 +53,15 @@ Result<RecomputeReport> Recompute::run() {
     return Status(ErrorCode::invalid_argument, "--neighbors and --checks must be positive");
   resolve();
   if (meshes_.size() < 2) return report_;
+  {  // Profiles kept while they fit the budget: m (m - 1) pairs a scale of points floats and a row's keys.
+    const double m = double(meshes_.size());
+    const double bytes = m * (m - 1) * double(scale_idx_.size()) * (double(ps_.points) * sizeof(float) + kProfileRowOverhead);
+    free_ = !o_.approximate && bytes > double(o_.profile_budget);
+    report_.profiles_stored = !o_.approximate && !free_;
+  }
   // Profiles gone wholesale (the table dropped and made again, or emptied, by hand) while a
   // run stands: every pair is computed again, on the full path (evaluation reads them all).
-  profiles_lost_ = !o_.approximate && std::any_of(scale_idx_.begin(), scale_idx_.end(), [&](std::size_t si) {
+  profiles_lost_ = !o_.approximate && !free_ && std::any_of(scale_idx_.begin(), scale_idx_.end(), [&](std::size_t si) {
                      return !detail::profiles_exist(db_, ps_.id, si);
                    });
   // The integrity check covers what this run can write, not the whole file (at 907 meshes
@@ -72,7 +78,7 @@ Result<RecomputeReport> Recompute::run() {
   // Pairs will be stored when a ranked mesh is new to the run (or there is none): then the
   // profiles are checked in the same pass, beside the reads (otherwise just before storing).
   std::vector<std::string> first = tables;
-  if (!o_.approximate && meshes_new_to_run()) {
+  if (!o_.approximate && !free_ && meshes_new_to_run()) {
     first.push_back("profiles");
     profiles_checked_ = true;
   }
@@ -88,7 +94,7 @@ Result<RecomputeReport> Recompute::run() {
   }
   if (!o_.approximate) {
     const std::size_t m = meshes_.size(), all = m * (m - 1) * scale_idx_.size();
-    report_.pairs_reused = all - std::min(report_.pairs_computed, all);
+    report_.pairs_reused = free_ ? 0 : all - std::min(report_.pairs_computed, all);
   }
   report_.profile_seconds = seconds_since(t_prof) - early_score_seconds_;
   const auto t_score = Clock::now();

@@ -38,6 +38,10 @@
 
 namespace distinct::detail {
 
+// A stored profile row's bytes beyond its floats (keys, hashes, the index and page overhead),
+// as measured on SHREC07 and at 907 meshes (670-760 bytes a row of 128 floats).
+inline constexpr double kProfileRowOverhead = 200;
+
 class Recompute {
  public:
   // check (if given): the damage in the named tables' trees, the schema or the freelist
@@ -84,6 +88,11 @@ class Recompute {
   // scores[(mesh * points + p)], keeping their class-mate ranks. False when a row is missing
   // or stale.
   bool rank_rows(std::size_t scale, std::span<const std::size_t> rows, std::vector<double>& scores);
+
+  // Without profiles (free_): ranks the regions of the meshes `rows` from their distances to
+  // every mesh, counted tile by tile and dropped (distinct/profile_runner.h, MateKeys), into
+  // scores[(mesh * points + p)], keeping their class-mate ranks.
+  void count_rows(std::size_t scale, std::vector<std::size_t> rows, std::vector<double>& scores);
 
   // Keeps the class-mate ranks distinctions_with_ranks gave for the rows of `meshes` (points
   // rows each, in that order), to be stored with the run.
@@ -171,6 +180,7 @@ class Recompute {
   Check check_;
   std::future<std::vector<std::string>> checked_;  // the first check, running beside the reads
   bool profiles_checked_ = false;
+  bool free_ = false;               // exact without stored profiles (over RecomputeOptions::profile_budget)
   bool profiles_lost_ = false;      // a scale has no profile at all (a table made again, emptied): every pair is computed
   RecomputeReport report_;
   // Inputs.

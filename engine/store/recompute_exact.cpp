@@ -7,6 +7,15 @@ namespace distinct::detail {
 
 Status Recompute::update_profiles(std::size_t scale) {
   const std::size_t m = meshes_.size();
+  if (free_) {
+    std::vector<std::size_t> all(m);
+    std::iota(all.begin(), all.end(), std::size_t(0));
+    exact_[scale].assign(m * ps_.points, std::numeric_limits<double>::quiet_NaN());
+    count_rows(scale, std::move(all), exact_[scale]);
+    ranks_complete_ = true;
+    report_.rows_ranked += m * ps_.points;
+    return {};
+  }
   std::vector<float>& prof = matrix_;
   std::vector<char> fresh, dirty;
   const auto t_stored = Clock::now();
@@ -124,6 +133,12 @@ Status Recompute::compute_profiles(std::size_t scale, const std::vector<std::siz
               for (std::size_t k = 0; k < mem.size(); ++k)
                 prof[(y * points + p) * m + mem[k]] = back[(y * points + p) * mem.size() + k];
       }
+      if (free_) {  // nothing stored: the pairs were counted
+        report_.pairs_computed += mem.size() * (m - 1) * 2;
+        if (o_.progress) o_.progress({stage, c + 1, members.size()});
+        stored_seconds += seconds_since(t_ready);
+        return {};
+      }
       const auto t_write = Clock::now();
       detail::Transaction tx(db_);
       for (std::size_t k = 0; k < mem.size(); ++k) put.put_mesh(mem[k], out.data() + k * points * m, points);
@@ -157,6 +172,10 @@ Status Recompute::compute_profiles(std::size_t scale, const std::vector<std::siz
 
 bool Recompute::rank_rows(std::size_t scale, std::span<const std::size_t> rows, std::vector<double>& scores) {
   const std::size_t points = ps_.points;
+  if (free_) {
+    count_rows(scale, std::vector<std::size_t>(rows.begin(), rows.end()), scores);
+    return true;
+  }
   const auto t_read = Clock::now();
   if (!detail::read_profile_rows(db_, ps_, scale, meshes_, rows, rows_)) return false;
   report_.profile_read_seconds += seconds_since(t_read);
@@ -188,6 +207,39 @@ void Recompute::keep_ranks(std::size_t scale, std::span<const std::size_t> meshe
     r.mates[l].assign(mates.begin() + std::ptrdiff_t(offsets[k * points]), mates.begin() + std::ptrdiff_t(offsets[(k + 1) * points]));
     r.have[l] = r.keys[l] = 1;
   }
+}
+
+void Recompute::count_rows(std::size_t scale, std::vector<std::size_t> rows, std::vector<double>& scores) {
+  std::sort(rows.begin(), rows.end());
+  if (rows.empty()) return;
+  const std::size_t m = meshes_.size(), points = ps_.points;
+  const auto t_read = Clock::now();
+  const DescriptorSet set = load_descriptors(scale);
+  report_.descriptor_read_seconds += seconds_since(t_read);
+  const auto t_run = Clock::now();
+  ProfileOptions po;
+  po.threads = o_.threads;
+  MateKeys mates;
+  if (Status s = mate_keys(set, labels_, rows, po, mates); !s.ok()) fail(s.code(), s.message());
+  const std::vector<CountTile> tiles = count_tiles(m, mates, std::max<std::size_t>(1, o_.chunk_meshes));
+  std::vector<std::uint32_t> counts(mates.keys.size(), 0);
+  ProfileRunner local;
+  ProfileRunner& runner = o_.runner ? *o_.runner : local;
+  const std::string stage = "distances scale " + std::to_string(ps_.scales[scale]);
+  Status st = runner.counted(set, labels_, mates, tiles, po, counts, [&](std::size_t done, std::size_t total) {
+    if (o_.progress) o_.progress({stage, done, total});
+  });
+  if (!st.ok()) fail(st.code(), st.message());
+  report_.kernel_seconds += seconds_since(t_run);
+  report_.pairs_computed += rows.size() == m ? m * (m - 1) : rows.size() * (m - 1);
+  const auto t_score = Clock::now();
+  Result<CountedScores> r = counted_scores(labels_, mates, counts, o_.measure);
+  if (!r.ok()) fail(r.status().code(), r.status().message());
+  std::vector<detail::RelevantRank> mates_ranks(mates.keys.size());
+  for (std::size_t i = 0; i < mates_ranks.size(); ++i) mates_ranks[i] = {r->mate_key[i], r->mate_rank[i]};
+  keep_ranks(scale, rows, mates_ranks, mates.offsets);
+  for (std::size_t i = 0; i < rows.size() * points; ++i) scores[rows[i / points] * points + i % points] = r->scores[i];
+  early_score_seconds_ += seconds_since(t_score);
 }
 
 }  // namespace distinct::detail

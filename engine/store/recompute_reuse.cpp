@@ -95,7 +95,7 @@ bool Recompute::rank_joined_left() {
                                    [&](const std::vector<std::size_t>& mem, std::span<const float>, std::span<const float> back) {
         // Before the chunk's pairs are stored (the check ran beside the reads and the kernel).
         await_check();
-        if (check_ && !profiles_checked_) detail::fail_if_damaged(db_.path(), check_({"profiles"}));
+        if (!free_ && check_ && !profiles_checked_) detail::fail_if_damaged(db_.path(), check_({"profiles"}));
         profiles_checked_ = true;
         for (std::size_t y = 0; y < m; ++y)
           if (!added[y])

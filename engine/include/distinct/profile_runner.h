@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <span>
 #include <vector>
@@ -51,6 +52,56 @@ Status compute_cross_block(const DescriptorSet& queries, const DescriptorSet& bl
                            std::span<const std::size_t> offsets, const ProfileOptions& options, std::span<float> out,
                            std::span<float> back);
 
+// Exact distinction without stored profiles (docs/scale.md "Exact without profiles"): every
+// measure depends only on where a region's class-mates lie in its ranked list (Sec. 3.3), so
+// a region needs, beside its class-mates' distances, only how many other labelled meshes rank
+// ahead of each. Those counts add up over blocks of target meshes, so each block's distances
+// are counted and dropped: nothing of size meshes x meshes is held or stored.
+//
+// The ranked rows and their class-mates (pass 1, class by class: cheap beside the counts):
+// ranked mesh k is mesh `meshes[k]` of the set; its rows' class-mates (the labelled members of
+// its class but itself) are `keys[offsets[r], offsets[r + 1])` for ranked row r (rows of
+// ranked mesh after ranked mesh), as rank keys (detail::rank_key: distance bits above the mesh
+// index) in ascending order. Rows of an unlabelled mesh, or of a class of one, have none.
+struct MateKeys {
+  std::vector<std::size_t> meshes;   // ranked meshes, ascending indices into the set
+  std::vector<std::size_t> offsets;  // ranked rows + 1
+  std::vector<std::uint64_t> keys;
+};
+Status mate_keys(const DescriptorSet& set, std::span<const int> labels, std::span<const std::size_t> meshes,
+                 const ProfileOptions& options, MateKeys& out);
+
+// One unit of counting work: the ranked meshes at positions [q_begin, q_end) of MateKeys::meshes
+// against the set's meshes [t_begin, t_end); with `both` (from scratch, every mesh ranked, so
+// a ranked position is the mesh index) the target meshes' rows are counted against the query
+// meshes too, from the same distances.
+struct CountTile {
+  std::size_t q_begin = 0, q_end = 0, t_begin = 0, t_end = 0;
+  bool both = false;
+};
+// The tiles that count every ranked row against every mesh once: from scratch (every mesh
+// ranked) tiles of `tile_meshes` meshes, each pair of them once (half the kernel work);
+// otherwise the ranked meshes in tiles against every tile of the set.
+std::vector<CountTile> count_tiles(std::size_t set_meshes, const MateKeys& mates, std::size_t tile_meshes);
+
+// Adds tile `t`'s counts into `counts` (one per class-mate entry, as mates.keys): for ranked
+// row r and its j-th class-mate, the labelled meshes of the tile (not r's mesh, not of its
+// class) whose key is below class-mate j's and above class-mate j-1's.
+Status count_tile(const DescriptorSet& set, std::span<const int> labels, const MateKeys& mates, const CountTile& t,
+                  const ProfileOptions& options, std::span<std::uint32_t> counts);
+
+// The scores of the ranked rows from their counts (every tile added): each row's measure as
+// distinctions() gives it from the full profile, bit for bit, NaN for a row without
+// class-mates; `ranks` / `offsets` as distinctions_with_ranks gives them (class-mates in mesh
+// order, their distance bits and ranks).
+struct CountedScores {
+  std::vector<double> scores;           // per ranked row
+  std::vector<std::uint32_t> mate_key;  // per class-mate entry, in mesh order: distance bits
+  std::vector<std::uint32_t> mate_rank; // ... and rank
+};
+Result<CountedScores> counted_scores(std::span<const int> labels, const MateKeys& mates, std::span<const std::uint32_t> counts,
+                                     Measure measure);
+
 class ProfileRunner {
  public:
   virtual ~ProfileRunner() = default;
@@ -69,6 +120,13 @@ class ProfileRunner {
                        const ProfileOptions& options,
                        const std::function<Status(std::size_t chunk, std::span<const float> out,
                                                   std::span<const float> back)>& ready);
+
+  // Without profiles: every tile's counts added into `counts` (mates.keys.size() entries,
+  // zeroed by the caller); progress(done, total) in tiles. The sum does not depend on the
+  // order or the process that counts a tile.
+  virtual Status counted(const DescriptorSet& set, std::span<const int> labels, const MateKeys& mates,
+                         const std::vector<CountTile>& tiles, const ProfileOptions& options,
+                         std::span<std::uint32_t> counts, const std::function<void(std::size_t, std::size_t)>& progress);
 };
 
 }  // namespace distinct

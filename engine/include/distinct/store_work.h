@@ -89,7 +89,13 @@ struct RecomputeOptions {
   // rewriting those of the meshes with a changed score; without it the run's stored maps are
   // dropped (an add or remove changes most meshes' scores: rewriting every map was half of it).
   bool store_vertex_maps = false;
-  std::size_t chunk_meshes = 32;    // profile work committed per transaction
+  std::size_t chunk_meshes = 32;    // profile work committed per transaction (without profiles: meshes per tile)
+  // Exact runs store their distance profiles (what `eval`, the strict protocol and cheap
+  // relabels and removals read) while they would take at most this many bytes (estimated:
+  // meshes x (meshes - 1) x scales pairs of points floats plus a row's keys); above it the run
+  // keeps only each region's class-mate distances and ranks (docs/scale.md "Exact without
+  // profiles"): the same scores, O(meshes x points) storage. 0: never store profiles.
+  std::uint64_t profile_budget = std::uint64_t(4) << 30;
   bool memory_map = false;          // read the database through mmap, not read() (slower here: docs/measurements.md)
   // Approximate distinction (docs/approximate.md "Approximate distinction"): rank meshes by each
   // descriptor's `neighbors` nearest descriptors from the scale's FLANN index instead of
@@ -112,6 +118,7 @@ struct RecomputeOptions {
 struct RecomputeReport {
   std::size_t meshes = 0;           // meshes with fresh descriptors: the ranked database
   std::size_t pairs_computed = 0;   // (mesh, target, scale) profiles computed now
+  bool profiles_stored = false;     // an exact run that keeps its profiles (within profile_budget)
   std::size_t pairs_reused = 0;     // ... found fresh in the database
   std::size_t scores = 0;           // (region, scale) distinctions computed
   std::size_t unrankable = 0;       // ... of which NULL (class without another member)
