@@ -24,7 +24,7 @@ distinct_bench(bench_describe Threads::Threads)
 find_package(doctest REQUIRED)
 include(doctest)
 add_executable(distinct_tests test_main.cpp unit/mesh_test.cpp unit/sample_test.cpp unit/descriptor_test.cpp unit/retrieval_test.cpp
-  store/store_test.cpp unit/distinction_test.cpp store/recompute_test.cpp unit/demo_test.cpp unit/ann_test.cpp store/read_test.cpp store/sql_functions_test.cpp unit/contract_test.cpp
+  store/store_test.cpp unit/distinction_test.cpp store/recompute_test.cpp store/profile_free_test.cpp unit/demo_test.cpp unit/ann_test.cpp store/read_test.cpp store/sql_functions_test.cpp unit/contract_test.cpp
   unit/retrieval_match_test.cpp unit/retrieval_query_side_test.cpp unit/retrieval_corpus_test.cpp
   unit/render_test.cpp
   unit/simplify_test.cpp

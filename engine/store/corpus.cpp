@@ -211,7 +211,8 @@ Corpus load_corpus(const detail::Connection& db, const std::string& db_path, std
           if (a != b && !fresh[a * m + b])
             fail(ErrorCode::stale, "distance profiles at scale " + std::to_string(c.ps.scales[s]) +
                                        " are missing or stale: run `distinct recompute " + db_path + " --classification " +
-                                       cf.name + "` (exact, not --approx)");
+                                       cf.name + " --profile-budget unlimited` (exact, not --approx; an exact run "
+                                       "over its budget keeps no profiles, and evaluation reads every pair's)");
       c.prof[s].resize(n * P * n);
       for (std::size_t e = 0; e < n; ++e)
         for (std::size_t p = 0; p < P; ++p) {
@@ -253,7 +254,8 @@ void nearest_other_class(const Connection& db, const Corpus& c, std::size_t scal
   if (fresh != n * (n - 1) && !allow_stale)
     fail(ErrorCode::stale, "distance profiles at scale " + std::to_string(c.ps.scales[scale]) +
                                " are missing or stale: run `distinct recompute " + c.db_path + " --classification " +
-                               c.classification + "` (exact, not --approx)");
+                               c.classification + " --profile-budget unlimited` (exact, not --approx; an exact run "
+                               "over its budget keeps no profiles)");
 }
 
 std::vector<std::vector<float>> vertex_saliencies(detail::Connection& db, bool writable, const std::vector<std::int64_t>& ids,

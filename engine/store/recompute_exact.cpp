@@ -211,7 +211,10 @@ void Recompute::keep_ranks(std::size_t scale, std::span<const std::size_t> meshe
 
 void Recompute::count_rows(std::size_t scale, std::vector<std::size_t> rows, std::vector<double>& scores) {
   std::sort(rows.begin(), rows.end());
-  if (rows.empty()) return;
+  if (rows.empty()) {  // (the scale's kept ranks are made, as rank_rows makes them)
+    keep_ranks(scale, rows, {}, {});
+    return;
+  }
   const std::size_t m = meshes_.size(), points = ps_.points;
   const auto t_read = Clock::now();
   const DescriptorSet set = load_descriptors(scale);
