@@ -459,6 +459,7 @@ if(TARGET distinct_mpi)
   set_tests_properties(mpi_setup PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP mpidb TIMEOUT 600)
   add_test(NAME mpi_identical COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh identical ${mpi_args})
   add_test(NAME mpi_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh kill ${mpi_args})
+  add_test(NAME mpi_free COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh free ${mpi_args})
   add_test(NAME approx_reproducible COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh approx ${mpi_args})
   # Not at once: each runs 2 ranks on this machine's 2 cores. OpenMPI's own allocations are
   # not ours to free: no leak report for it under the sanitizers.
@@ -466,7 +467,7 @@ if(TARGET distinct_mpi)
   add_test(NAME bench_mpi_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_mpi.sh ${PROJECT_BINARY_DIR}
     ${mpi_work}/base.db demo 2)
   set_tests_properties(approx_reproducible PROPERTIES PASS_REGULAR_EXPRESSION "approx1 and approx_ranks: the same scores")
-  set_tests_properties(mpi_identical mpi_kill approx_reproducible bench_mpi_smoke PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi
+  set_tests_properties(mpi_identical mpi_kill mpi_free approx_reproducible bench_mpi_smoke PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi
     TIMEOUT 900 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0;MPIEXEC=${MPIEXEC_EXECUTABLE}")
   set_tests_properties(bench_mpi_smoke PROPERTIES PASS_REGULAR_EXPRESSION "2 ranks.*identical to the single process")
   # The README's crossover benchmark (exact against --approx by size), on the same database.

@@ -46,6 +46,13 @@ class MpiRunner : public ProfileRunner {
                const ProfileOptions& options,
                const std::function<Status(std::size_t, std::span<const float>, std::span<const float>)>& ready) override;
 
+  // Without profiles: tile t is counted by the rank chunk_owners gives it, into that rank's
+  // own counts, and the counts are summed on rank 0 (integers: the sum is that of one
+  // process whatever the ranks). Each rank sends its counts once: 4 bytes per class-mate entry.
+  Status counted(const DescriptorSet& set, std::span<const int> labels, const MateKeys& mates,
+                 const std::vector<CountTile>& tiles, const ProfileOptions& options, std::span<std::uint32_t> counts,
+                 const std::function<void(std::size_t, std::size_t)>& progress) override;
+
   // Rank 0: ends the workers' loops (call once the recompute returned). False when a phase
   // ended early (an error on rank 0 or a rank): the workers may still be sending, and the
   // caller must MPI_Abort instead.

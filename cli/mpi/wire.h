@@ -14,7 +14,7 @@
 
 namespace distinct::mpi::wire {
 
-enum Kind : std::uint64_t { kExit = 0, kSymmetric = 1, kCross = 2 };
+enum Kind : std::uint64_t { kExit = 0, kSymmetric = 1, kCross = 2, kCounted = 3 };
 enum Tag : int { kHeaderTag = 1, kDataTag = 2, kMessageTag = 3 };
 constexpr std::size_t kPiece = std::size_t(1) << 27;  // elements per message piece (< INT_MAX)
 
@@ -36,6 +36,8 @@ template <>
 inline MPI_Datatype type_of<std::uint64_t>() { return MPI_UINT64_T; }
 template <>
 inline MPI_Datatype type_of<char>() { return MPI_CHAR; }
+template <>
+inline MPI_Datatype type_of<std::uint32_t>() { return MPI_UINT32_T; }
 
 template <class T>
 void bcast(T* data, std::size_t n, MPI_Comm comm) {
@@ -60,6 +62,16 @@ void recv(T* data, std::size_t n, int from, int tag, MPI_Comm comm) {
   for (std::size_t at = 0; at < n; at += kPiece) {
     MPI_Request r;
     MPI_Irecv(data + at, int(std::min(kPiece, n - at)), type_of<T>(), from, tag, comm, &r);
+    wait_polling(r);
+  }
+}
+
+// Sums every rank's `data` into rank 0's (in place there), by polling.
+template <class T>
+void reduce_sum(T* data, std::size_t n, bool root, MPI_Comm comm) {
+  for (std::size_t at = 0; at < n; at += kPiece) {
+    MPI_Request r;
+    MPI_Ireduce(root ? MPI_IN_PLACE : data + at, data + at, int(std::min(kPiece, n - at)), type_of<T>(), MPI_SUM, 0, comm, &r);
     wait_polling(r);
   }
 }
@@ -109,6 +121,18 @@ inline std::vector<int> chunk_owners(const std::vector<std::uint64_t>& work, int
 inline std::vector<std::uint64_t> symmetric_work(const std::vector<std::size_t>& off, const std::vector<SymmetricChunk>& chunks) {
   std::vector<std::uint64_t> w;
   for (const SymmetricChunk& c : chunks) w.push_back((off[c.end] - off[c.begin]) * (off.back() - off[c.begin]));
+  return w;
+}
+
+// A counting tile's work: its query rows times its target rows.
+inline std::vector<std::uint64_t> counted_work(const std::vector<std::size_t>& off, const MateKeys& mates,
+                                               const std::vector<CountTile>& tiles) {
+  std::vector<std::uint64_t> w;
+  for (const CountTile& t : tiles) {
+    std::uint64_t rows = 0;
+    for (std::size_t k = t.q_begin; k < t.q_end; ++k) rows += off[mates.meshes[k] + 1] - off[mates.meshes[k]];
+    w.push_back(rows * (off[t.t_end] - off[t.t_begin]));
+  }
   return w;
 }
 

@@ -3,10 +3,15 @@
 #   mpi_test.sh setup     DISTINCT DISTINCT_MPI MPIEXEC WORK MESHES CLASSES
 #   mpi_test.sh identical DISTINCT DISTINCT_MPI MPIEXEC WORK
 #   mpi_test.sh kill      DISTINCT DISTINCT_MPI MPIEXEC WORK
+#   mpi_test.sh free      DISTINCT DISTINCT_MPI MPIEXEC WORK
 #   mpi_test.sh approx    DISTINCT DISTINCT_MPI MPIEXEC WORK
 # setup: a 24-mesh database (4 per demo class, 64 points) without profiles or runs.
 # identical: a 2-rank recompute equals the single-process one bit for bit (profile bytes,
 #   scores, vertex maps), from scratch and after an added mesh, a removed one and a relabel.
+# free: exact without stored profiles (--profile-budget 0, docs/scale.md): 2 ranks equal one
+#   process (scores and kept ranks) from scratch and after an add, a remove and a relabel; and
+#   a 2-rank run with rank 1 killed from outside mid-run leaves the database sound with nothing
+#   of the run written, and the rerun completes to the single process's result.
 # approx: `recompute --approx` is reproducible (issue 38 item 4): two runs on copies of one
 #   store, and a 2-rank run, give the same scores and the same index bytes.
 # kill: a 2-rank run killed (first one rank, then the whole mpirun) keeps what it committed
@@ -40,8 +45,32 @@ same() {
   echo "same: $a $b ($n profile rows, scores)"
 }
 
-serial() { "$distinct" recompute "$1" --chunk-meshes 2 --store-vertex-maps >/dev/null; }
-ranks() { "${mpi[@]}" "$distinct_mpi" recompute "$1" --chunk-meshes 2 --threads 1 --store-vertex-maps; }
+flags=()
+serial() { "$distinct" recompute "$1" --chunk-meshes 2 --store-vertex-maps ${flags[@]+"${flags[@]}"} >/dev/null; }
+ranks() { "${mpi[@]}" "$distinct_mpi" recompute "$1" --chunk-meshes 2 --threads 1 --store-vertex-maps ${flags[@]+"${flags[@]}"}; }
+
+# Without profiles: the same scores and maps (same), the same kept class-mate ranks, no profile.
+same_free() {
+  same "$1" "$2"
+  local d
+  d=$(sqlite3 "$1" "attach '$2' as o; select count(*) from run_ranks;
+    select count(*) from (select mesh_id, ranks from run_ranks except select mesh_id, ranks from o.run_ranks);
+    select count(*) from profiles; select count(*) from o.profiles;" | tr '\n' ' ')
+  set -- $d
+  [ "$1" -gt 0 ] && [ "$2" = 0 ] && [ "$3" = 0 ] && [ "$4" = 0 ] || fail "kept ranks or profiles differ (ranks rows, differing, profiles a, b: $d)"
+}
+
+# One incremental step on a copy: add (a labelled mesh), remove, relabel.
+step() {
+  local db=$1
+  case $2 in
+  add) "$distinct" ingest "$db" "$work/extra.off" >/dev/null
+       "$distinct" relabel "$db" extra cup --classification demo >/dev/null ;;
+  remove) "$distinct" remove "$db" "$(awk 'NR == 1 {print $1}' "$work/classes.txt")" >/dev/null ;;
+  relabel) "$distinct" relabel "$db" "$(awk 'NR == 2 {print $1}' "$work/classes.txt")" hammer \
+             --classification demo >/dev/null ;;
+  esac
+}
 
 case $what in
 setup)
@@ -78,19 +107,11 @@ identical)
   ranks "$work/ranks.db"
   same "$work/serial.db" "$work/ranks.db"
   # Incremental steps, each with ranks against the same step in one process.
-  for step in add remove relabel; do
-    for db in serial ranks; do
-      case $step in
-      add) "$distinct" ingest "$work/$db.db" "$work/extra.off" >/dev/null
-           "$distinct" relabel "$work/$db.db" extra cup --classification demo >/dev/null ;;
-      remove) "$distinct" remove "$work/$db.db" "$(awk 'NR == 1 {print $1}' "$work/classes.txt")" >/dev/null ;;
-      relabel) "$distinct" relabel "$work/$db.db" "$(awk 'NR == 2 {print $1}' "$work/classes.txt")" hammer \
-                 --classification demo >/dev/null ;;
-      esac
-    done
+  for s in add remove relabel; do
+    for db in serial ranks; do step "$work/$db.db" "$s"; done
     serial "$work/serial.db"
     out=$(ranks "$work/ranks.db")
-    echo "$step with 2 ranks: $out"
+    echo "$s with 2 ranks: $out"
     same "$work/serial.db" "$work/ranks.db"
   done
   # The ranks computed only what was missing: the relabel computed no profile pair.
@@ -145,6 +166,52 @@ kill)
   killed_run "$work/b.db" all
   serial "$work/b.db"
   same "$work/reference.db" "$work/b.db"
+  ;;
+free)
+  flags=(--profile-budget 0)
+  cp "$base" "$work/free_serial.db" && cp "$base" "$work/free_ranks.db"
+  serial "$work/free_serial.db"
+  out=$(ranks "$work/free_ranks.db")
+  echo "$out" | grep -q "without stored profiles" || fail "the run kept profiles: $out"
+  same_free "$work/free_serial.db" "$work/free_ranks.db"
+  for s in add remove relabel; do
+    for db in free_serial free_ranks; do step "$work/$db.db" "$s"; done
+    serial "$work/free_serial.db"
+    echo "$s with 2 ranks, no profiles: $(ranks "$work/free_ranks.db")"
+    same_free "$work/free_serial.db" "$work/free_ranks.db"
+  done
+  # Rank 1 killed from outside while the ranks count (a pause after each tile makes the run
+  # last ~15 s): nothing of the run is written (it commits once, at the end), the file is sound.
+  cp "$base" "$work/free_reference.db" && cp "$base" "$work/free_killed.db"
+  serial "$work/free_reference.db"
+  db=$work/free_killed.db
+  rm -f "$work/run.log"
+  DISTINCT_MPI_TEST_DELAY_MS=50 setsid "${mpi[@]}" -x DISTINCT_MPI_TEST_DELAY_MS "$distinct_mpi" recompute "$db" \
+    --chunk-meshes 2 --threads 1 --profile-budget 0 >"$work/run.log" 2>&1 &
+  group=$!
+  pid=""
+  for _ in $(seq 1 300); do
+    for p in $(pgrep -f "distinct-mpi recompute $db" || true); do
+      tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx OMPI_COMM_WORLD_RANK=1 && pid=$p
+    done
+    [ -n "$pid" ] && break
+    sleep 0.05
+  done
+  [ -n "$pid" ] || fail "rank 1 not found: $(cat "$work/run.log")"
+  sleep 2
+  kill -9 "$pid"
+  wait "$group" && fail "the run ended normally: it was not killed (its log: $(cat "$work/run.log"))"
+  for _ in $(seq 1 300); do
+    pgrep -f "distinct-mpi recompute $db" >/dev/null || break
+    sleep 0.1
+  done
+  ! pgrep -f "distinct-mpi recompute $db" >/dev/null || fail "a rank outlived the kill by 30 s"
+  [ "$(sqlite3 "$db" "pragma quick_check")" = ok ] || fail "$db is damaged after the kill"
+  n=$(sqlite3 "$db" "select count(*) from distinctions; select count(*) from distinction_runs; select count(*) from profiles" | tr '\n' ' ')
+  [ "$n" = "0 0 0 " ] || fail "the killed run left scores, runs or profiles: $n"
+  echo "rank 1 killed mid-run: the database is sound and holds nothing of the run ($n)"
+  ranks "$work/free_killed.db" >/dev/null
+  same_free "$work/free_reference.db" "$work/free_killed.db"
   ;;
 *) fail "unknown case $what" ;;
 esac
