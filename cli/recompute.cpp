@@ -80,8 +80,10 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
                                    "are computed when read: export, icons, viewer, the library's vertex_map)");
   cmd->add_flag("--no-vertex-maps", a->no_vertex_maps, "Store no vertex maps (the default; they are computed when read)")
       ->excludes(store_maps);
-  cmd->add_option("--chunk-meshes", a->chunk, "Meshes of profile work per committed chunk")->capture_default_str()
-      ->check(CLI::Range(std::size_t(1), std::size_t(1) << 20));
+  auto* chunk = cmd->add_option("--chunk-meshes", a->chunk,
+                                 "Meshes of profile work per committed chunk (without profiles, if given: meshes per "
+                                 "counted tile; by default ~16,384 descriptors)")
+                    ->capture_default_str()->check(CLI::Range(std::size_t(1), std::size_t(1) << 20));
   cmd->add_option("--profile-budget", a->budget,
                   "Store the exact run's distance profiles (read by eval, the strict protocol, cheap relabels and "
                   "removals) while they fit this size (0, 512M, 4G, unlimited); above it only each region's "
@@ -102,7 +104,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
   cmd->add_flag("--no-check", a->no_check,
                 "Skip the damage check of what recompute writes (PRAGMA quick_check of the schema, freelist, the run's tables and, "
                 "when pairs are stored, the profiles)");
-  cmd->callback([a, &exit_code, runner] {
+  cmd->callback([a, &exit_code, runner, chunk] {
     auto db = open_or_report(a->db, "recompute");
     if (!db) {
       exit_code = 1;
@@ -117,6 +119,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     o.store_vertex_maps = a->store_vertex_maps;
     o.threads = a->threads;
     o.chunk_meshes = a->chunk;
+    if (chunk->count() > 0) o.tile_meshes = a->chunk;
     o.approximate = a->approx;
     o.memory_map = a->mmap;
     o.check_integrity = !a->no_check;

@@ -49,7 +49,9 @@ target_include_directories(realdata_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine $
 target_compile_definitions(realdata_tests PRIVATE DISTINCT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
 distinct_target_flags(realdata_tests)
 add_test(NAME realdata COMMAND realdata_tests)
-set_tests_properties(realdata PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
+# Label realdata: the sanitizer pass of .ci/run leaves it out (ASan made it ~10 minutes of the
+# run; the code it runs is the core tests' code, which that pass covers).
+set_tests_properties(realdata PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200 LABELS realdata)
 
 # The installed package works for a downstream CMake project.
 add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
@@ -171,6 +173,25 @@ distinct_bench(bench_distinction ${DISTINCT_BLAS_LIBRARY} Threads::Threads CBLAS
 distinct_bench(bench_read SQLite::SQLite3)
 
 distinct_bench(bench_flann ${DISTINCT_BLAS_LIBRARY} ${DISTINCT_LZ4_LIBRARY} Threads::Threads CBLAS)
+
+# The growth plot (docs/scale.md "Growth"), drawn by the CLI's plot renderer.
+add_executable(plot_growth bench/plot_growth.cpp ${PROJECT_SOURCE_DIR}/cli/plot.cpp)
+target_link_libraries(plot_growth PRIVATE distinct)
+target_include_directories(plot_growth PRIVATE ${PROJECT_SOURCE_DIR}/cli)
+distinct_target_flags(plot_growth)
+
+# FLANN against faiss (docs/scale.md "Which index library"): faiss is measured here only, the
+# product does not link it. Debian's libfaiss-dev (.ci/install-deps).
+find_package(faiss CONFIG QUIET)
+find_package(OpenMP QUIET)
+if(faiss_FOUND AND OpenMP_CXX_FOUND)
+  distinct_bench(bench_ann faiss OpenMP::OpenMP_CXX ${DISTINCT_BLAS_LIBRARY} ${DISTINCT_LZ4_LIBRARY} Threads::Threads CBLAS)
+  add_test(NAME bench_ann_smoke COMMAND bench_ann ${bench_demo}/demo.db demo 40 16 0 flann,HNSW)
+  set_tests_properties(bench_ann_smoke PROPERTIES FIXTURES_REQUIRED demodb PASS_REGULAR_EXPRESSION
+    "faiss HNSW32 [^\n]* [01][.][0-9]+ +[0-9.]+ +-?[01][.][0-9]+")
+else()
+  message(WARNING "no faiss (libfaiss-dev) or OpenMP: bench_ann is not built")
+endif()
 
 # The README's main job: the demo runs end to end and names every planted part.
 add_test(NAME cli_demo COMMAND ${cli} demo ${scratch}/demo -n 32)
@@ -475,6 +496,16 @@ if(TARGET distinct_mpi)
     ${mpi_work}/base.db demo 24)
   set_tests_properties(bench_crossover_smoke PROPERTIES FIXTURES_REQUIRED mpidb PASS_REGULAR_EXPRESSION
     "\n +24 [|] +[0-9.]+ +[0-9]+ [|] +[0-9.]+ +[0-9]+ [|] +[0-9]+ [|] [01][.][0-9]+ / ")
+  # The growth curve's benchmark (docs/scale.md "Growth") on the 24 test meshes: two sizes, every mode.
+  add_test(NAME bench_growth_smoke COMMAND bash -c
+    "awk 'NR == FNR {c[$1] = $2; next} {n = $0; sub(\".*/\", \"\", n); sub(\"[.]off$\", \"\", n); print $0, c[n]}' \
+       $1/classes.txt <(ls $1/meshes/*.off) > $2/growth_order.txt && \
+     bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_growth.sh ${PROJECT_BINARY_DIR} $2/growth_order.txt $2/growth 12 24"
+    _ ${CMAKE_CURRENT_BINARY_DIR}/mpi_test ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(bench_growth_smoke PROPERTIES FIXTURES_REQUIRED mpidb PASS_REGULAR_EXPRESSION
+    "[|] 24 [|] without [|] [0-9.]+ [|] [0-9]+ [|] [0-9]+ [|] [0-9]+ [|]")
+  add_test(NAME plot_growth_smoke COMMAND sh -c "$<TARGET_FILE:plot_growth> '${CMAKE_CURRENT_BINARY_DIR}/growth/table.md' '${CMAKE_CURRENT_BINARY_DIR}/growth/growth.png' && test -s '${CMAKE_CURRENT_BINARY_DIR}/growth/growth.png'")
+  set_tests_properties(plot_growth_smoke PROPERTIES DEPENDS bench_growth_smoke FIXTURES_REQUIRED mpidb)
 endif()
 
 # The Python module (tests/python, pytest from Debian's python3-pytest): values equal the C++

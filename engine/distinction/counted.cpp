@@ -149,12 +149,16 @@ Status count_tile(const DescriptorSet& set, std::span<const int> labels, const M
   if (first.back() + 1 > mates.offsets.size()) return Status(ErrorCode::invalid_argument, "count tile: class-mates of too few rows");
   std::vector<float> qrows;
   const std::span<const std::size_t> qmeshes(mates.meshes.data() + t.q_begin, t.q_end - t.q_begin);
-  const DescriptorSet q = gather(set, qmeshes, qrows);
+  // A tile against itself (every mesh ranked): its block pairs once, reduced both ways.
+  const bool diagonal = !t.both && n == set.meshes() && t.q_begin == t.t_begin && t.q_end == t.t_end;
   const DescriptorSet tg = slice(set, t.t_begin, t.t_end);
+  const DescriptorSet q = diagonal ? tg : gather(set, qmeshes, qrows);
   const std::size_t tm = tg.meshes(), qm = q.meshes();
   std::vector<float> out(q.rows() * tm), back(t.both ? tg.rows() * qm : 0);
-  if (Status s = t.both ? cross_distance_profiles(q, tg, out, back, options) : distance_profiles(q, tg, out, options); !s.ok())
-    return s;
+  Status s = diagonal ? self_distance_profiles(tg, out, options)
+             : t.both ? cross_distance_profiles(q, tg, out, back, options)
+                      : distance_profiles(q, tg, out, options);
+  if (!s.ok()) return s;
   const std::uint64_t* keys = mates.keys.data();
   // Query rows against the target meshes.
   detail::parallel_for(qm, options.threads, 1, [&](std::size_t begin, std::size_t end, unsigned) {

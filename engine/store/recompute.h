@@ -42,6 +42,9 @@ namespace distinct::detail {
 // as measured on SHREC07 and at 907 meshes (670-760 bytes a row of 128 floats).
 inline constexpr double kProfileRowOverhead = 200;
 
+// Descriptors per counted tile when RecomputeOptions::tile_meshes is 0.
+inline constexpr std::size_t kTileRows = 16384;
+
 class Recompute {
  public:
   // check (if given): the damage in the named tables' trees, the schema or the freelist

@@ -224,7 +224,8 @@ void Recompute::count_rows(std::size_t scale, std::vector<std::size_t> rows, std
   po.threads = o_.threads;
   MateKeys mates;
   if (Status s = mate_keys(set, labels_, rows, po, mates); !s.ok()) fail(s.code(), s.message());
-  const std::vector<CountTile> tiles = count_tiles(m, mates, std::max<std::size_t>(1, o_.chunk_meshes));
+  const std::size_t tile = o_.tile_meshes > 0 ? o_.tile_meshes : std::max<std::size_t>(1, kTileRows / std::max<std::size_t>(1, points));
+  const std::vector<CountTile> tiles = count_tiles(m, mates, tile);
   std::vector<std::uint32_t> counts(mates.keys.size(), 0);
   ProfileRunner local;
   ProfileRunner& runner = o_.runner ? *o_.runner : local;

@@ -8,6 +8,7 @@
 # copy ends with the very profiles and scores of the baseline.
 #   tests/bench/bench_mpi.sh BUILD_DIR STORE CLASSIFICATION [N ...]      (default N: 1 2)
 # STORE: a database after ingest + classify (its profiles and runs, if any, are not used).
+# RECOMPUTE_FLAGS are passed to every recompute (e.g. --profile-budget 0: without profiles).
 set -euo pipefail
 build=$1 src=$2 cla=$3
 shift 3
@@ -41,7 +42,7 @@ timed() {
 }
 
 fresh_copy "$work/base.db"
-timed "$work/base.json" "$work/base.err" "$D" recompute "$work/base.db" --classification "$cla" --json
+timed "$work/base.json" "$work/base.err" "$D" recompute "$work/base.db" --classification "$cla" --json ${RECOMPUTE_FLAGS:-}
 base_wall=$(cat "$work/wall")
 printf "store %s: %s meshes, classification %s\n" "$src" "$(field "$work/base.json" meshes)" "$cla"
 printf "%-22s %8s %6s | rank 0: %7s %7s %7s %7s %7s %7s\n" run "wall s" "ratio" "read" "kernel" "writes" "waited" "scores" "maps"
@@ -57,7 +58,7 @@ row "distinct (1 process)" "$work/base.json" "$base_wall"
 for n in "${ranks[@]}"; do
   fresh_copy "$work/r$n.db"
   timed "$work/r$n.json" "$work/r$n.err" "$mpirun" -np "$n" "${mpi_flags[@]}" "$M" recompute "$work/r$n.db" \
-    --classification "$cla" --json
+    --classification "$cla" --json ${RECOMPUTE_FLAGS:-}
   row "distinct-mpi, $n rank$([ "$n" -gt 1 ] && echo s)" "$work/r$n.json" "$(cat "$work/wall")"
   sed -n 's/^distinct-mpi: /    /p' "$work/r$n.err"
   d=$(sqlite3 "$work/base.db" "attach '$work/r$n.db' as o;

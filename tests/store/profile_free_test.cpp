@@ -78,7 +78,7 @@ TEST_CASE("exact without profiles equals the profile path bit for bit, from scra
     auto with = create(dir / ("with" + std::to_string(tile) + ".db"));
     auto without = create(dir / ("without" + std::to_string(tile) + ".db"));
     RecomputeOptions keep, drop;
-    keep.chunk_meshes = drop.chunk_meshes = tile;
+    keep.chunk_meshes = drop.chunk_meshes = drop.tile_meshes = tile;
     drop.profile_budget = 0;
     for (Database* db : {with.get(), without.get()}) {
       db->ingest(files, testing::small(5)).value();

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <numbers>
 #include <string>
 
@@ -165,6 +166,52 @@ TEST_CASE("the default query ranks a real store as the default evaluation's row 
   db->recompute().value();
   distinct::test::check_default_query_is_eval_row(*db, 8);
   db.reset();
+  fs::remove_all(dir);
+}
+
+TEST_CASE("exact distinction without profiles equals the profile path on SHREC07, bit for bit") {
+  // The whole of SHREC07 at the default sampling and scales (docs/scale.md "Exact without
+  // profiles"): one ingest, two copies, one recompute storing its profiles and one keeping
+  // none; every score's bits and every region's kept class-mate ranks compared.
+  const fs::path dir = fs::temp_directory_path() / ("distinct_real_free_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  OpenOptions create;
+  create.create = true;
+  {
+    auto db = Database::open((dir / "with.db").string(), create).value();
+    std::vector<std::string> paths;
+    for (int id = 1; id <= 400; ++id) paths.push_back(g_data + "/shrec07/off/" + std::to_string(id) + ".off");
+    REQUIRE(db->ingest(paths, IngestOptions{}).value().added >= 390);
+    db->classify("shrec07", read_cla(g_data + "/shrec07/shrec07.cla").value()).value();
+  }
+  fs::copy_file(dir / "with.db", dir / "without.db");
+  auto with = Database::open((dir / "with.db").string()).value();
+  auto without = Database::open((dir / "without.db").string()).value();
+  RecomputeOptions drop;
+  drop.profile_budget = 0;
+  const RecomputeReport rw = with->recompute(RecomputeOptions{}).value();
+  const RecomputeReport rf = without->recompute(drop).value();
+  CHECK(rw.profiles_stored);
+  CHECK_FALSE(rf.profiles_stored);
+  MESSAGE("with profiles " << rw.profile_seconds + rw.score_seconds << " s, without " << rf.profile_seconds + rf.score_seconds << " s");
+  auto state = [](Database& db, const std::string& sql) {
+    std::map<std::string, std::string> out;
+    const QueryResult r = db.query(sql).value();
+    for (const auto& row : r.rows) out[row[0].text] = row[1].text;
+    return out;
+  };
+  const std::string scores = "SELECT region_id || '/' || scale_index, coalesce(hex(CAST(value AS BLOB)) || printf(':%!.17g', value), 'null') FROM distinctions";
+  const std::string ranks = "SELECT mesh_id, hex(ranks) FROM run_ranks";
+  for (const std::string& sql : {scores, ranks}) {
+    const auto a = state(*with, sql), b = state(*without, sql);
+    CHECK(a.size() > 300);
+    CHECK(a == b);
+    MESSAGE(a.size() << " rows compared");
+  }
+  CHECK(without->query("SELECT count(*) FROM profiles").value().rows[0][0].text == "0");
+  with.reset();
+  without.reset();
   fs::remove_all(dir);
 }
 

@@ -89,7 +89,10 @@ struct RecomputeOptions {
   // rewriting those of the meshes with a changed score; without it the run's stored maps are
   // dropped (an add or remove changes most meshes' scores: rewriting every map was half of it).
   bool store_vertex_maps = false;
-  std::size_t chunk_meshes = 32;    // profile work committed per transaction (without profiles: meshes per tile)
+  std::size_t chunk_meshes = 32;    // profile work committed per transaction
+  // Without profiles: meshes per counted tile (distinct/profile_runner.h, CountTile); 0: about
+  // 16,384 descriptors a tile (the kernel's serial part per tile is then ~2% of its work).
+  std::size_t tile_meshes = 0;
   // Exact runs store their distance profiles (what `eval`, the strict protocol and cheap
   // relabels and removals read) while they would take at most this many bytes (estimated:
   // meshes x (meshes - 1) x scales pairs of points floats plus a row's keys); above it the run
