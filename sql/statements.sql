@@ -231,6 +231,10 @@ SELECT count(*) FROM distinctions WHERE run_id = ?1;
 -- name: profiles_exist
 SELECT EXISTS (SELECT 1 FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2);
 
+-- An exact run over its profile budget keeps none (docs/scale.md): those a run stored before go.
+-- name: drop_scale_profiles
+DELETE FROM profiles WHERE parameter_set_id = ?1 AND scale_index = ?2;
+
 -- Blobs whose size does not match what their row says they hold (`distinct status --deep`):
 -- the count of such rows and the first of them.
 -- name: deep_mesh_blobs

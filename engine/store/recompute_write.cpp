@@ -5,7 +5,14 @@
 namespace distinct::detail {
 
 Status Recompute::write_run(std::vector<std::vector<double>>& scores) {
+  // Over the profile budget the run keeps no profiles: those stored before go with this write.
+  std::vector<std::size_t> drop;
+  if (free_)
+    for (std::size_t si : scale_idx_)
+      if (detail::profiles_exist(db_, ps_.id, si)) drop.push_back(si);
+  if (!drop.empty() && check_) detail::fail_if_damaged(db_.path(), check_({"profiles"}));
   detail::Transaction tx(db_);
+  for (std::size_t si : drop) detail::drop_scale_profiles(db_, ps_.id, si);
   const std::optional<detail::StoredRun> stored = detail::find_run(db_, key_);
   const double old_sigma = stored ? stored->inputs.sigma : o_.sigma;
   const std::int64_t run = detail::upsert_run(db_, key_, inputs_, stored ? std::optional(stored->id) : std::nullopt);

@@ -180,6 +180,8 @@ std::int64_t upsert_run(const Connection& db, const RunKey& key, const RunInputs
 std::size_t run_score_count(const Connection& db, std::int64_t run);
 // Whether a parameter set's scale has any stored profile row.
 bool profiles_exist(const Connection& db, std::int64_t parameter_set, std::size_t scale);
+// Deletes a scale's stored profiles (an exact run over its budget keeps none).
+void drop_scale_profiles(const Connection& db, std::int64_t parameter_set, std::size_t scale);
 // Records the labels of a fresh run that has none (computed before schema 10).
 void set_run_labels(const Connection& db, std::int64_t run, std::span<const std::int64_t> labels);
 // Drops the run's scores and vertex maps of scales not in `kept` (all maps

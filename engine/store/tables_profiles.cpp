@@ -108,6 +108,10 @@ bool profiles_exist(const Connection& db, std::int64_t parameter_set, std::size_
   return n.integer(0) != 0;
 }
 
+void drop_scale_profiles(const Connection& db, std::int64_t parameter_set, std::size_t scale) {
+  named(db, "drop_scale_profiles").bind(1, parameter_set).bind(2, std::int64_t(scale)).run();
+}
+
 bool read_profile_column(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
                          std::int64_t removed, const std::string& removed_hash, std::span<const char> need,
                          std::vector<float>& out) {

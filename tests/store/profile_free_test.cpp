@@ -141,6 +141,15 @@ TEST_CASE("eval on a run without profiles names what it needs; a budget that fit
   CHECK(again.profiles_stored);
   CHECK(profile_rows(*db) == 6 * 5 * 2);
   CHECK(db->evaluate(eo).ok());
+  // Over the budget again after a change: the stored profiles go with the run's write, and a
+  // budget that fits computes them again (not a fresh run over a partial table).
+  REQUIRE(db->relabel("kinds", "s1", "mug").ok());
+  db->recompute(drop).value();
+  CHECK(profile_rows(*db) == 0);
+  REQUIRE(db->relabel("kinds", "s1", "cup").ok());
+  db->recompute(RecomputeOptions{}).value();
+  CHECK(profile_rows(*db) == 6 * 5 * 2);
+  CHECK(db->evaluate(eo).ok());
 }
 
 TEST_CASE("counted scores equal distinctions_with_ranks over the full profile, ties and all") {
