@@ -51,7 +51,10 @@ void check_same(Database& with, Database& without) {
   const auto a = run_state(with), b = run_state(without);
   REQUIRE(a.size() == b.size());
   std::size_t differ = 0;
-  for (const auto& [k, v] : a) differ += !b.count(k) || b.at(k) != v;
+  for (const auto& [k, v] : a)
+    if (!b.count(k) || b.at(k) != v) {
+      if (++differ <= 3) MESSAGE(k << ": " << v << " against " << (b.count(k) ? b.at(k) : std::string("none")));
+    }
   CHECK(differ == 0);
   CHECK(profile_rows(without) == 0);
   MESSAGE(a.size() << " scores and rank rows compared, " << differ << " differ");
@@ -81,7 +84,7 @@ TEST_CASE("exact without profiles equals the profile path bit for bit, from scra
     keep.chunk_meshes = drop.chunk_meshes = drop.tile_meshes = tile;
     drop.profile_budget = 0;
     for (Database* db : {with.get(), without.get()}) {
-      db->ingest(files, testing::small(5)).value();
+      db->ingest(files, testing::small(5, 1)).value();  // one worker: mesh ids in file order in both
       db->classify("kinds", testing::kinds_of("s", {0, 1, 2, 3, 4, 5, 6, 7, 8}, {}, extra_lines)).value();
     }
     const RecomputeReport rw = with->recompute(keep).value(), rf = without->recompute(drop).value();
@@ -92,7 +95,7 @@ TEST_CASE("exact without profiles equals the profile path bit for bit, from scra
     // An unlabelled mesh joins and gets a label (every list changes), then a labelled one
     // joins (rows of its class counted again, the others re-scored from their kept ranks),
     // one leaves (a full pass), one moves (only the rows of the two classes it moves between).
-    for (Database* db : {with.get(), without.get()}) db->ingest({dir / "extra.off"}, testing::small(5)).value();
+    for (Database* db : {with.get(), without.get()}) db->ingest({dir / "extra.off"}, testing::small(5, 1)).value();
     with->recompute(keep).value();
     without->recompute(drop).value();
     check_same(*with, *without);
@@ -101,7 +104,7 @@ TEST_CASE("exact without profiles equals the profile path bit for bit, from scra
     without->recompute(drop).value();
     check_same(*with, *without);
     for (Database* db : {with.get(), without.get()}) {
-      db->ingest({dir / "extra2.off"}, testing::small(5)).value();
+      db->ingest({dir / "extra2.off"}, testing::small(5, 1)).value();
       REQUIRE(db->relabel("kinds", "extra2", "mug").ok());
     }
     with->recompute(keep).value();
