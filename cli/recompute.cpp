@@ -105,6 +105,13 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
                 "Skip the damage check of what recompute writes (PRAGMA quick_check of the schema, freelist, the run's tables and, "
                 "when pairs are stored, the profiles)");
   cmd->callback([a, &exit_code, runner, chunk] {
+    std::uint64_t budget = 0;
+    if (!parse_budget(a->budget, budget)) {
+      std::cerr << "distinct recompute: --profile-budget '" << a->budget
+                << "' is not a size (a number of bytes, or with K, M, G or T, or unlimited)\n";
+      exit_code = 2;
+      return;
+    }
     auto db = open_or_report(a->db, "recompute");
     if (!db) {
       exit_code = 1;
@@ -126,12 +133,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     o.neighbors = a->neighbors;
     o.checks = a->checks;
     o.runner = runner;
-    if (!parse_budget(a->budget, o.profile_budget)) {
-      std::cerr << "distinct recompute: --profile-budget '" << a->budget
-                << "' is not a size (a number of bytes, or with K, M, G or T, or unlimited)\n";
-      exit_code = 2;
-      return;
-    }
+    o.profile_budget = budget;
     Progress progress;
     o.progress = [&](const RecomputeProgress& p) { progress.update(p.done, p.total, p.stage); };
     Result<RecomputeReport> r = db->recompute(o);

@@ -204,6 +204,10 @@ add_test(NAME consumer_on_demo COMMAND ${CMAKE_CURRENT_BINARY_DIR}/install_test/
   ${scratch}/mug_03_distinction.csv)
 set_tests_properties(consumer_on_demo PROPERTIES FIXTURES_REQUIRED "demodb;consumer_app"
   PASS_REGULAR_EXPRESSION "mug_03: 32 regions at scale 0.25.*wrote the vertex map of [0-9]+ vertices")
+# --profile-budget that is not a size: a clear error, exit 2, before anything is opened.
+add_test(NAME cli_recompute_bad_budget COMMAND sh -c "'${cli}' recompute '${scratch}/no-such.db' --profile-budget 4X; echo \"exit $?\"")
+set_tests_properties(cli_recompute_bad_budget PROPERTIES
+  PASS_REGULAR_EXPRESSION "--profile-budget '4X' is not a size .*exit 2")
 # Approximate distinction on the demo database: indexes built, stored, then reused.
 add_test(NAME cli_recompute_approx COMMAND ${cli} recompute ${scratch}/demo/demo.db --approx --neighbors 32 --checks 64 --json)
 set_tests_properties(cli_recompute_approx PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP demoapprox

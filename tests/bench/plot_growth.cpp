@@ -62,11 +62,11 @@ int main(int argc, char** argv) {
   if (x1 <= x0) x1 = x0 + 1;
   if (y1 <= y0) y1 = y0 + 1;
   auto fx = [&](double m) { return (std::log10(m) - x0) / (x1 - x0); };
-  auto fy = [&](double s) { return (std::log10(s) - y0) / (y1 - y0); };
+  auto fy = [&](double s) { return std::log10(s); };  // (the axes map y_low..y_high)
   std::vector<distinct::cli::PlotCurve> curves;
   int colour = 0;
   for (const std::string& name : order) {
-    distinct::cli::PlotCurve measured{name, {}, colour, false}, extrapolated{name + " (extrapolated)", {}, colour, true};
+    distinct::cli::PlotCurve measured{name, {}, colour, false}, extrapolated{name + ", extrap.", {}, colour, true};
     for (const Point& p : steps[name]) {
       if (!p.extrapolated) measured.points.push_back({fx(p.meshes), fy(p.seconds)});
       else {
@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
   axes.y_high = y1;
   for (double m : {250.0, 500.0, 1000.0, 2000.0, 5000.0, 10000.0, 20000.0, 51300.0})
     if (std::log10(m) >= x0 - 1e-9 && std::log10(m) <= x1 + 1e-9) axes.x_ticks.push_back({fx(m), std::to_string(int(m))});
-  return distinct::cli::write_plot(argv[2], curves, "Recompute time against database size (log-log)", "meshes (log scale)",
+  return distinct::cli::write_plot(argv[2], curves, "Time against database size, one scale, 128 points (log-log)", "meshes (log scale)",
                                    "log10 seconds", axes)
              ? 0
              : 1;
