@@ -82,18 +82,10 @@ static int run(int argc, char** argv) {
   }
   const std::size_t nq_want = argc > 3 ? std::stoul(argv[3]) : 1000, k = argc > 4 ? std::stoul(argv[4]) : 256;
   const std::size_t scale_index = argc > 5 ? std::stoul(argv[5]) : 0;
-  distinct::OpenOptions ro;
-  ro.read_only = true;
-  auto opened = distinct::Database::open(argv[1], ro);
-  if (!opened.ok()) {
-    std::fprintf(stderr, "bench_ann: %s\n", opened.status().to_string().c_str());
-    return 1;
-  }
-  distinct::Database& db = **opened;
-  std::vector<double> scale_values;
-  const distinct::QueryResult scale_rows =
-      db.query("SELECT j.value FROM parameter_sets p, json_each(p.scales) j ORDER BY p.id, j.key").value();
-  for (const auto& row : scale_rows.rows) scale_values.push_back(std::stod(row[0].text));
+  const std::unique_ptr<distinct::Database> opened = bench::open_read_only(argv[1]);
+  if (!opened) return 1;
+  distinct::Database& db = *opened;
+  const std::vector<double> scale_values = bench::scale_values(db);
   if (scale_index >= scale_values.size()) {
     std::fprintf(stderr, "bench_ann: the store has %zu scales\n", scale_values.size());
     return 2;

@@ -70,18 +70,10 @@ static int run(int argc, char** argv) {
     while (*p && *p != ',') ++p;
     if (*p == ',') ++p;
   }
-  distinct::OpenOptions ro;
-  ro.read_only = true;
-  auto opened = distinct::Database::open(argv[1], ro);
-  if (!opened.ok()) {
-    std::fprintf(stderr, "bench_flann: %s\n", opened.status().to_string().c_str());
-    return 1;
-  }
-  distinct::Database& db = **opened;
-  std::vector<double> scale_values;
-  const distinct::QueryResult scale_rows =
-      db.query("SELECT j.value FROM parameter_sets p, json_each(p.scales) j ORDER BY p.id, j.key").value();
-  for (const auto& row : scale_rows.rows) scale_values.push_back(std::stod(row[0].text));
+  const std::unique_ptr<distinct::Database> opened = bench::open_read_only(argv[1]);
+  if (!opened) return 1;
+  distinct::Database& db = *opened;
+  const std::vector<double> scale_values = bench::scale_values(db);
   std::vector<Config> configs = {
       {"kdtree trees=4", flann::KDTreeIndexParams(4), {256, 1024, 4096}},
       {"kdtree trees=8", flann::KDTreeIndexParams(8), {256, 1024, 4096}},

@@ -33,6 +33,15 @@ inline std::unique_ptr<distinct::Database> open_read_only(const std::string& pat
   return std::move(*db);
 }
 
+// The scale values of a store's parameter sets, in order (a bench names a scale by its index).
+inline std::vector<double> scale_values(distinct::Database& db) {
+  std::vector<double> out;
+  const distinct::QueryResult rows =
+      db.query("SELECT j.value FROM parameter_sets p, json_each(p.scales) j ORDER BY p.id, j.key").value();
+  for (const auto& row : rows.rows) out.push_back(std::stod(row[0].text));
+  return out;
+}
+
 // Runs f(i) for i in [0, n) on `threads` threads (dynamic scheduling): the engine's helper.
 inline void parallel_for(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& f) {
   distinct::detail::parallel_for(n, threads, 1, [&](std::size_t i, std::size_t, unsigned) { f(i); });

@@ -60,6 +60,28 @@ same_free() {
   [ "$1" -gt 0 ] && [ "$2" = 0 ] && [ "$3" = 0 ] && [ "$4" = 0 ] || fail "kept ranks or profiles differ (ranks rows, differing, profiles a, b: $d)"
 }
 
+# The pid of rank 1 of the run on database $1 (polled for up to 15 s; empty if there is none).
+rank1_pid() {
+  local p
+  for _ in $(seq 1 300); do
+    for p in $(pgrep -f "distinct-mpi recompute $1" || true); do
+      tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx OMPI_COMM_WORLD_RANK=1 && { echo "$p"; return; }
+    done
+    sleep 0.05
+  done
+}
+
+# The killed run (mpirun's pid $1) on database $2 failed, and no rank of it is left (mpirun
+# ends the other ranks after a killed one).
+killed_run_ended() {
+  wait "$1" && fail "the run ended normally: it was not killed (its log: $(cat "$work/run.log"))"
+  for _ in $(seq 1 300); do
+    pgrep -f "distinct-mpi recompute $2" >/dev/null || break
+    sleep 0.1
+  done
+  ! pgrep -f "distinct-mpi recompute $2" >/dev/null || fail "a rank outlived the kill by 30 s"
+}
+
 # One incremental step on a copy: add (a labelled mesh), remove, relabel.
 step() {
   local db=$1
@@ -136,23 +158,14 @@ kill)
     done
     [ "$n" -gt 0 ] || fail "no profile was committed in 30 s: $(cat "$work/run.log")"
     if [ "$victim" = rank1 ]; then
-      pid=""
-      for p in $(pgrep -f "distinct-mpi recompute $db" || true); do
-        tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx OMPI_COMM_WORLD_RANK=1 && pid=$p
-      done
+      pid=$(rank1_pid "$db")
       [ -n "$pid" ] || fail "rank 1 not found"
       kill -9 "$pid"
     else
       # mpirun and every rank (OpenMPI may start ranks in process groups of their own).
       kill -9 -- "-$group" $(pgrep -f "distinct-mpi recompute $db" || true) 2>/dev/null || true
     fi
-    wait "$group" && fail "the run ended normally: it was not killed (its log: $(cat "$work/run.log"))"
-    # Until no rank of the run is left (mpirun ends the other rank after a killed one).
-    for _ in $(seq 1 300); do
-      pgrep -f "distinct-mpi recompute $db" >/dev/null || break
-      sleep 0.1
-    done
-    ! pgrep -f "distinct-mpi recompute $db" >/dev/null || fail "a rank outlived the kill by 30 s"
+    killed_run_ended "$group" "$db"
     n=$(sqlite3 "$db" "select count(*) from profiles")
     [ "$n" -gt 0 ] && [ "$n" -lt "$total" ] || fail "after the kill $n of $total profile rows (expected some, not all)"
     [ "$(sqlite3 "$db" "pragma quick_check")" = ok ] || fail "$db is damaged after the kill"
@@ -189,23 +202,11 @@ free)
   DISTINCT_MPI_TEST_DELAY_MS=50 setsid "${mpi[@]}" -x DISTINCT_MPI_TEST_DELAY_MS "$distinct_mpi" recompute "$db" \
     --chunk-meshes 2 --threads 1 --profile-budget 0 >"$work/run.log" 2>&1 &
   group=$!
-  pid=""
-  for _ in $(seq 1 300); do
-    for p in $(pgrep -f "distinct-mpi recompute $db" || true); do
-      tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx OMPI_COMM_WORLD_RANK=1 && pid=$p
-    done
-    [ -n "$pid" ] && break
-    sleep 0.05
-  done
+  pid=$(rank1_pid "$db")
   [ -n "$pid" ] || fail "rank 1 not found: $(cat "$work/run.log")"
   sleep 2
   kill -9 "$pid"
-  wait "$group" && fail "the run ended normally: it was not killed (its log: $(cat "$work/run.log"))"
-  for _ in $(seq 1 300); do
-    pgrep -f "distinct-mpi recompute $db" >/dev/null || break
-    sleep 0.1
-  done
-  ! pgrep -f "distinct-mpi recompute $db" >/dev/null || fail "a rank outlived the kill by 30 s"
+  killed_run_ended "$group" "$db"
   [ "$(sqlite3 "$db" "pragma quick_check")" = ok ] || fail "$db is damaged after the kill"
   n=$(sqlite3 "$db" "select count(*) from distinctions; select count(*) from distinction_runs; select count(*) from profiles" | tr '\n' ' ')
   [ "$n" = "0 0 0 " ] || fail "the killed run left scores, runs or profiles: $n"
