@@ -170,9 +170,11 @@ TEST_CASE("the default query ranks a real store as the default evaluation's row 
 }
 
 TEST_CASE("exact distinction without profiles equals the profile path on SHREC07, bit for bit") {
-  // The whole of SHREC07 at the default sampling and scales (docs/scale.md "Exact without
-  // profiles"): one ingest, two copies, one recompute storing its profiles and one keeping
-  // none; every score's bits and every region's kept class-mate ranks compared.
+  // The whole of SHREC07 at the default sampling, at the smallest and the largest default
+  // scale (docs/scale.md "Exact without profiles"; the four scales are independent runs of the
+  // same code, and all four cost the suite ~3 minutes more): one ingest, two copies, one
+  // recompute storing its profiles and one keeping none; every score's bits and every
+  // region's kept class-mate ranks compared.
   const fs::path dir = fs::temp_directory_path() / ("distinct_real_free_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -182,7 +184,9 @@ TEST_CASE("exact distinction without profiles equals the profile path on SHREC07
     auto db = Database::open((dir / "with.db").string(), create).value();
     std::vector<std::string> paths;
     for (int id = 1; id <= 400; ++id) paths.push_back(g_data + "/shrec07/off/" + std::to_string(id) + ".off");
-    REQUIRE(db->ingest(paths, IngestOptions{}).value().added >= 390);
+    IngestOptions io;
+    io.scales = std::vector<double>{0.25, 2.0};
+    REQUIRE(db->ingest(paths, io).value().added >= 390);
     db->classify("shrec07", read_cla(g_data + "/shrec07/shrec07.cla").value()).value();
   }
   fs::copy_file(dir / "with.db", dir / "without.db");
