@@ -25,6 +25,10 @@
 
 namespace distinct::mpi {
 
+namespace wire {
+struct JobHeader;
+}
+
 // What one rank did, for the per-rank report.
 struct RankTimes {
   double kernel_seconds = 0;   // computing its chunks
@@ -62,6 +66,14 @@ class MpiRunner : public ProfileRunner {
   // Every rank: the per-rank report, gathered on rank 0 (empty elsewhere). Call after finish/serve.
   std::vector<RankTimes> gather_times();
 
+  // Approximate: the queries split in equal shares over the ranks, in rank order; each rank
+  // loads the very index rank 0 searches (its FLANN tree, vectors and removals, broadcast) and
+  // sends back only its lists (4 bytes per neighbour). A kd-tree index (not reproducible on
+  // load) is searched on rank 0 alone.
+  Status search(const AnnIndex& index, std::span<const float> rows, std::span<const std::size_t> which, std::size_t k,
+                int checks, unsigned threads, std::span<std::size_t> ids,
+                const std::function<void(std::size_t, std::size_t)>& progress) override;
+
   int rank() const { return rank_; }
   int size() const { return size_; }
 
@@ -72,6 +84,10 @@ class MpiRunner : public ProfileRunner {
   bool broken_ = false;        // a phase ended early on rank 0
   std::thread receiver_;       // left running only when broken_
   RankTimes times_;
+
+  // Ranks > 0, one job each (mpi_counted.cpp, mpi_search.cpp).
+  void serve_counted(const wire::JobHeader& h, const DescriptorSet& set, const ProfileOptions& po, int delay_ms);
+  void serve_search(const wire::JobHeader& h, int delay_ms);
 };
 
 }  // namespace distinct::mpi

@@ -5,6 +5,7 @@
 
 #include <mpi.h>
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <thread>
@@ -14,8 +15,11 @@
 
 namespace distinct::mpi::wire {
 
-enum Kind : std::uint64_t { kExit = 0, kSymmetric = 1, kCross = 2, kCounted = 3 };
+enum Kind : std::uint64_t { kExit = 0, kSymmetric = 1, kCross = 2, kCounted = 3, kSearch = 4 };
 enum Tag : int { kHeaderTag = 1, kDataTag = 2, kMessageTag = 3 };
+using Clock = std::chrono::steady_clock;
+inline double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
 constexpr std::size_t kPiece = std::size_t(1) << 27;  // elements per message piece (< INT_MAX)
 
 // Waits for a request by polling: OpenMPI's blocking waits spin a core.

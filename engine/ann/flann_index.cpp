@@ -34,6 +34,7 @@ std::string AnnParams::describe() const {
 
 struct AnnIndex::Impl {
   std::size_t dim = 0;
+  AnnParams params;
   std::vector<float> base;         // the tree's vectors: FLANN points into them, never moved
   std::unique_ptr<Base> index;
   std::size_t base_n = 0;
@@ -84,6 +85,7 @@ Result<AnnIndex> AnnIndex::build(std::span<const float> rows, std::size_t dimens
   return detail::guarded([&]() -> Result<AnnIndex> {
     AnnIndex a;
     a.impl_->dim = dimension;
+    a.impl_->params = params;
     a.impl_->base.assign(rows.begin(), rows.end());
     const std::size_t n = rows.size() / dimension;
     a.impl_->base_n = n;
@@ -143,6 +145,7 @@ Result<AnnIndex> AnnIndex::load(std::span<const std::uint8_t> saved, std::vector
   return detail::guarded([&]() -> Result<AnnIndex> {
     AnnIndex a;
     a.impl_->dim = dimension;
+    a.impl_->params = params;
     a.impl_->extra.assign(dataset.begin() + std::ptrdiff_t(n * dimension), dataset.end());
     a.impl_->extra_removed.assign(total - n, 0);
     a.impl_->extra_live = total - n;
@@ -223,6 +226,13 @@ bool AnnIndex::is_live(std::size_t id) const {
   return id - impl_->base_n < impl_->extra_removed.size() && !impl_->extra_removed[id - impl_->base_n];
 }
 std::size_t AnnIndex::dimension() const { return impl_->dim; }
+const AnnParams& AnnIndex::params() const { return impl_->params; }
+
+std::vector<float> AnnIndex::dataset() const {
+  std::vector<float> out(impl_->base);
+  out.insert(out.end(), impl_->extra.begin(), impl_->extra.end());
+  return out;
+}
 
 // The k nearest of each query's candidates, nearest first (ties by point number: the order
 // does not depend on how the candidates were found): the live points among ids[q * k ..]

@@ -20,22 +20,6 @@
 namespace distinct {
 namespace {
 
-// The rows of the given meshes of a set, gathered mesh after mesh.
-DescriptorSet gather(const DescriptorSet& set, std::span<const std::size_t> meshes, std::vector<float>& rows) {
-  const std::size_t dim = set.dimension;
-  rows.clear();
-  DescriptorSet out;
-  out.dimension = dim;
-  out.mesh_offsets = {0};
-  for (std::size_t l : meshes) {
-    const std::size_t r0 = set.mesh_offsets[l], r1 = set.mesh_offsets[l + 1];
-    rows.insert(rows.end(), set.data.begin() + std::ptrdiff_t(r0 * dim), set.data.begin() + std::ptrdiff_t(r1 * dim));
-    out.mesh_offsets.push_back(out.mesh_offsets.back() + (r1 - r0));
-  }
-  out.data = rows;
-  return out;
-}
-
 // Meshes [begin, end) of a set, without copying.
 DescriptorSet slice(const DescriptorSet& set, std::size_t begin, std::size_t end) {
   DescriptorSet out;
@@ -97,7 +81,10 @@ Status mate_keys(const DescriptorSet& set, std::span<const int> labels, std::spa
     if (mem.size() < 2 || rk.empty()) continue;
     qmeshes.clear();
     for (std::size_t k : rk) qmeshes.push_back(meshes[k]);
-    const DescriptorSet q = gather(set, qmeshes, qrows), t = gather(set, mem, trows);
+    Result<DescriptorSet> qg = gather_meshes(set, qmeshes, qrows), tg = gather_meshes(set, mem, trows);
+    if (!qg.ok()) return qg.status();
+    if (!tg.ok()) return tg.status();
+    const DescriptorSet &q = *qg, &t = *tg;
     d.assign(q.rows() * t.meshes(), 0.0f);
     if (Status s = distance_profiles(q, t, d, options); !s.ok()) return s;
     for (std::size_t i = 0; i < rk.size(); ++i) {
@@ -152,7 +139,9 @@ Status count_tile(const DescriptorSet& set, std::span<const int> labels, const M
   // A tile against itself (every mesh ranked): its block pairs once, reduced both ways.
   const bool diagonal = !t.both && n == set.meshes() && t.q_begin == t.t_begin && t.q_end == t.t_end;
   const DescriptorSet tg = slice(set, t.t_begin, t.t_end);
-  const DescriptorSet q = diagonal ? tg : gather(set, qmeshes, qrows);
+  Result<DescriptorSet> qg = diagonal ? Result<DescriptorSet>(tg) : gather_meshes(set, qmeshes, qrows);
+  if (!qg.ok()) return qg.status();
+  const DescriptorSet& q = *qg;
   const std::size_t tm = tg.meshes(), qm = q.meshes();
   std::vector<float> out(q.rows() * tm), back(t.both ? tg.rows() * qm : 0);
   Status s = diagonal ? self_distance_profiles(tg, out, options)

@@ -25,23 +25,30 @@ Status compute_symmetric_chunk(const DescriptorSet& set, SymmetricChunk c, const
   return self_distance_profiles(set, prof, po);
 }
 
-Status compute_cross_chunk(const DescriptorSet& set, std::span<const std::size_t> members,
-                           const ProfileOptions& options, std::vector<float>& out, std::vector<float>& back) {
+Result<DescriptorSet> gather_meshes(const DescriptorSet& set, std::span<const std::size_t> meshes, std::vector<float>& rows) {
   const std::size_t dim = set.dimension;
-  std::vector<float> rows;
-  DescriptorSet cs;
-  cs.dimension = dim;
-  cs.mesh_offsets = {0};
-  for (std::size_t l : members) {
-    if (l >= set.meshes()) return Status(ErrorCode::invalid_argument, "profile chunk member outside the descriptor set");
+  rows.clear();
+  DescriptorSet out;
+  out.dimension = dim;
+  out.mesh_offsets = {0};
+  for (std::size_t l : meshes) {
+    if (l >= set.meshes()) return Status(ErrorCode::invalid_argument, "descriptor set: a mesh outside the set");
     const std::size_t r0 = set.mesh_offsets[l], r1 = set.mesh_offsets[l + 1];
     rows.insert(rows.end(), set.data.begin() + std::ptrdiff_t(r0 * dim), set.data.begin() + std::ptrdiff_t(r1 * dim));
-    cs.mesh_offsets.push_back(cs.mesh_offsets.back() + (r1 - r0));
+    out.mesh_offsets.push_back(out.mesh_offsets.back() + (r1 - r0));
   }
-  cs.data = rows;
-  out.assign(cs.rows() * set.meshes(), 0.0f);
-  back.assign(set.rows() * cs.meshes(), 0.0f);
-  return cross_distance_profiles(cs, set, out, back, options);
+  out.data = rows;
+  return out;
+}
+
+Status compute_cross_chunk(const DescriptorSet& set, std::span<const std::size_t> members,
+                           const ProfileOptions& options, std::vector<float>& out, std::vector<float>& back) {
+  std::vector<float> rows;
+  Result<DescriptorSet> cs = gather_meshes(set, members, rows);
+  if (!cs.ok()) return Status(ErrorCode::invalid_argument, "profile chunk member outside the descriptor set");
+  out.assign(cs->rows() * set.meshes(), 0.0f);
+  back.assign(set.rows() * cs->meshes(), 0.0f);
+  return cross_distance_profiles(*cs, set, out, back, options);
 }
 
 Status compute_cross_block(const DescriptorSet& queries, const DescriptorSet& block, std::span<const std::size_t> meshes,
@@ -82,6 +89,27 @@ Status ProfileRunner::cross(const DescriptorSet& set, const std::vector<std::vec
   for (std::size_t c = 0; c < members.size(); ++c) {
     if (Status s = compute_cross_chunk(set, members[c], options, out, back); !s.ok()) return s;
     if (Status s = ready(c, out, back); !s.ok()) return s;
+  }
+  return {};
+}
+
+Status ProfileRunner::search(const AnnIndex& index, std::span<const float> rows, std::span<const std::size_t> which,
+                             std::size_t k, int checks, unsigned threads, std::span<std::size_t> ids,
+                             const std::function<void(std::size_t, std::size_t)>& progress) {
+  const std::size_t d = index.dimension(), n = which.size();
+  if (d == 0 || rows.size() % d != 0 || ids.size() != n * k)
+    return Status(ErrorCode::invalid_argument, "search: rows must be of the index's dimension, ids k per query");
+  for (std::size_t r : which)
+    if (r >= rows.size() / d) return Status(ErrorCode::invalid_argument, "search: a query row outside the rows");
+  const std::size_t blocks = (n + kSearchBlock - 1) / kSearchBlock;
+  std::vector<float> q, dists;
+  for (std::size_t b = 0; b < n; b += kSearchBlock) {
+    const std::size_t m = std::min(kSearchBlock, n - b);
+    q.resize(m * d);
+    dists.resize(m * k);
+    for (std::size_t i = 0; i < m; ++i) std::copy_n(rows.data() + which[b + i] * d, d, q.data() + i * d);
+    if (Status s = index.knn(q, k, checks, ids.subspan(b * k, m * k), dists, threads); !s.ok()) return s;
+    if (progress) progress(b / kSearchBlock + 1, blocks);
   }
   return {};
 }

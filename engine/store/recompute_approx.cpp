@@ -92,22 +92,22 @@ Status Recompute::search_scale(std::size_t si, const ScaleIndex& in, std::vector
   report_.ann_lists_searched += to_search.size();
   report_.ann_lists_merged += to_merge.size();
   report_.ann_lists_kept += m * points - to_search.size() - to_merge.size();
-  // Search, in blocks of queries gathered from the scale's descriptors.
-  const std::size_t block = 8192, blocks = (to_search.size() + block - 1) / block;
+  // Search (by the runner: distinct-mpi splits the queries over its ranks).
+  if (!to_search.empty()) {
+    const bool every_row = to_search.size() == m * points;  // in row order: searched in place
+    std::vector<std::size_t> found(every_row ? 0 : to_search.size() * k);
+    ProfileRunner local;
+    ProfileRunner& runner = o_.runner ? *o_.runner : local;
+    Status st = runner.search(index, in.x, to_search, k, o_.checks, o_.threads, every_row ? std::span<std::size_t>(ids) : found,
+                              [&](std::size_t done, std::size_t total) {
+                                if (o_.progress) o_.progress({"search" + where, done, total});
+                              });
+    if (!st.ok()) return st;
+    for (std::size_t i = 0; i < found.size() / k; ++i) std::copy_n(found.data() + i * k, k, ids.data() + to_search[i] * k);
+  }
+  const std::size_t block = ProfileRunner::kSearchBlock;
   std::vector<float> q;
   std::vector<std::size_t> bid;
-  std::vector<float> bdist;
-  for (std::size_t b = 0; b < to_search.size(); b += block) {
-    const std::size_t n = std::min(block, to_search.size() - b);
-    q.resize(n * d);
-    bid.resize(n * k);
-    bdist.resize(n * k);
-    for (std::size_t i = 0; i < n; ++i)
-      std::copy_n(in.x.data() + to_search[b + i] * d, d, q.data() + i * d);
-    if (Status st = index.knn(q, k, o_.checks, bid, bdist, o_.threads); !st.ok()) return st;
-    for (std::size_t i = 0; i < n; ++i) std::copy_n(bid.data() + i * k, k, ids.data() + to_search[b + i] * k);
-    if (o_.progress) o_.progress({"search" + where, b / block + 1, blocks});
-  }
   // Merge, grouped by the points each list was searched against.
   std::sort(to_merge.begin(), to_merge.end());
   for (std::size_t b = 0; b < to_merge.size();) {

@@ -8,7 +8,9 @@
 # copy ends with the very profiles and scores of the baseline.
 #   tests/bench/bench_mpi.sh BUILD_DIR STORE CLASSIFICATION [N ...]      (default N: 1 2)
 # STORE: a database after ingest + classify (its profiles and runs, if any, are not used).
-# RECOMPUTE_FLAGS are passed to every recompute (e.g. --profile-budget 0: without profiles).
+# RECOMPUTE_FLAGS are passed to every recompute (e.g. --profile-budget 0: without profiles;
+# --approx: the approximate mode, its searches split over the ranks). Each copy also loses its
+# FLANN indexes and neighbour lists, so that every run starts from scratch.
 set -euo pipefail
 build=$1 src=$2 cla=$3
 shift 3
@@ -26,7 +28,8 @@ trap 'rm -rf "$work"' EXIT
 sqlite3 "$src" "pragma quick_check" >/dev/null  # warm the page cache for the first copy
 fresh_copy() {
   cp "$src" "$1"
-  sqlite3 "$1" "pragma foreign_keys = on; delete from profiles; delete from distinction_runs;"
+  sqlite3 "$1" "pragma foreign_keys = on; delete from profiles; delete from distinction_runs;
+    delete from ann_indexes; delete from ann_neighbor_lists; delete from ann_removed_points;"
 }
 field() { sed -n "s/.*\"$2\":\([0-9.e+-]*\).*/\1/p" "$1"; }
 
@@ -45,14 +48,17 @@ fresh_copy "$work/base.db"
 timed "$work/base.json" "$work/base.err" "$D" recompute "$work/base.db" --classification "$cla" --json ${RECOMPUTE_FLAGS:-}
 base_wall=$(cat "$work/wall")
 printf "store %s: %s meshes, classification %s\n" "$src" "$(field "$work/base.json" meshes)" "$cla"
-printf "%-22s %8s %6s | rank 0: %7s %7s %7s %7s %7s %7s\n" run "wall s" "ratio" "read" "kernel" "writes" "waited" "scores" "maps"
+printf "%-22s %8s %6s | rank 0: %7s %7s %7s %7s %7s %7s %7s %7s\n" run "wall s" "ratio" "read" "kernel" "writes" "waited" "scores" \
+  "maps" "index" "search"
 row() {
   local label=$1 json=$2 wall=$3
   awk -v l="$label" -v w="$wall" -v b="$base_wall" -v r="$(field "$json" descriptor_read_seconds)" \
     -v pr="$(field "$json" profile_read_seconds)" -v k="$(field "$json" kernel_seconds)" \
     -v wr="$(field "$json" profile_write_seconds)" -v wt="$(field "$json" profile_write_wait_seconds)" \
     -v s="$(field "$json" score_seconds)" -v vm="$(field "$json" vertex_map_seconds)" \
-    'BEGIN { printf "%-22s %8.2f %5.2fx | rank 0: %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f\n", l, w, w / b, r + pr, k, wr, wt, s - vm, vm }'
+    -v ai="$(field "$json" ann_index_seconds)" -v as="$(field "$json" ann_search_seconds)" \
+    'BEGIN { printf "%-22s %8.2f %5.2fx | rank 0: %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f\n", l, w, w / b, r + pr, k, wr, wt,
+             s - vm, vm, ai, as }'
 }
 row "distinct (1 process)" "$work/base.json" "$base_wall"
 for n in "${ranks[@]}"; do
@@ -71,4 +77,4 @@ for n in "${ranks[@]}"; do
     { echo "    DIFFERS from the single process's ($d rows)"; exit 1; }
   rm -f "$work/r$n.db"
 done
-echo "(read: descriptors and stored profiles; kernel: rank 0's own chunks plus its waits for the others'; writes: profile rows on the writer thread, waited: what the kernel waited for them; scores: ranking and writing the run; maps: vertex maps)"
+echo "(read: descriptors and stored profiles; kernel: rank 0's own chunks plus its waits for the others'; writes: profile rows on the writer thread, waited: what the kernel waited for them; scores: ranking and writing the run; maps: vertex maps; --approx: index: building, loading and storing FLANN indexes, search: the searches (rank 0's share and its waits for the others'), merges and scoring)"

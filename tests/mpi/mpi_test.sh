@@ -13,7 +13,9 @@
 #   a 2-rank run with rank 1 killed from outside mid-run leaves the database sound with nothing
 #   of the run written, and the rerun completes to the single process's result.
 # approx: `recompute --approx` is reproducible (issue 38 item 4): two runs on copies of one
-#   store, and a 2-rank run, give the same scores and the same index bytes.
+#   store, and a 2-rank run (rank 1 searches half the queries), give the same scores, index
+#   bytes and neighbour lists, also after an add and a remove; a 2-rank run with rank 1 killed
+#   mid-search leaves the file sound without scores, and the rerun completes.
 # kill: a 2-rank run killed (first one rank, then the whole mpirun) keeps what it committed
 #   and opens sound; resumed with 2 ranks and with 1 process it completes to the very result
 #   of an uninterrupted single-process recompute.
@@ -108,20 +110,63 @@ setup)
   "$distinct" classify "$base" --list "$work/classes.txt" --name demo
   ;;
 approx)
-  for db in approx1 approx2 approx_ranks; do cp "$base" "$work/$db.db"; done
-  "$distinct" recompute "$work/approx1.db" --approx --neighbors 32 --checks 128 >/dev/null
-  "$distinct" recompute "$work/approx2.db" --approx --neighbors 32 --checks 128 >/dev/null
-  "${mpi[@]}" "$distinct_mpi" recompute "$work/approx_ranks.db" --approx --neighbors 32 --checks 128 --threads 1 >/dev/null
-  for other in approx2 approx_ranks; do
-    same "$work/approx1.db" "$work/$other.db"
-    d=$(sqlite3 "$work/approx1.db" "attach '$work/$other.db' as o;
+  aflags=(--approx --neighbors 32 --checks 128)
+  for db in approx1 approx2 approx_ranks approx_killed; do cp "$base" "$work/$db.db"; done
+  "$distinct" recompute "$work/approx1.db" "${aflags[@]}" >/dev/null
+  "$distinct" recompute "$work/approx2.db" "${aflags[@]}" >/dev/null
+  "${mpi[@]}" "$distinct_mpi" recompute "$work/approx_ranks.db" "${aflags[@]}" --threads 1 >/dev/null 2>"$work/ranks.err"
+  # Rank 1 searched half of the queries and sent back its lists.
+  grep -Eq "rank 1: [1-9][0-9]* chunks.* [0-9.]*[1-9][0-9.]* MB sent" "$work/ranks.err" ||
+    fail "rank 1 searched nothing: $(cat "$work/ranks.err")"
+  # Same scores, index bytes and neighbour lists.
+  same_approx() {
+    same "$1" "$2"
+    local d
+    d=$(sqlite3 "$1" "attach '$2' as o;
       select count(*) from ann_indexes;
       select count(*) from ann_indexes x join o.ann_indexes y using (parameter_set_id, scale_index)
-        where x.index_data = y.index_data and x.index_sha256 = y.index_sha256 and x.slots = y.slots;" | tr '\n' ' ')
+        where x.index_data = y.index_data and x.index_sha256 = y.index_sha256 and x.slots = y.slots;
+      select count(*) from ann_neighbor_lists;
+      select count(*) from (select scale_index, search, mesh_id, index_points, lists from ann_neighbor_lists
+        except select scale_index, search, mesh_id, index_points, lists from o.ann_neighbor_lists);" | tr '\n' ' ')
     set -- $d
-    [ "$1" -gt 0 ] && [ "$1" = "$2" ] || fail "approx1 and $other: of $1 indexes, $2 have the same bytes"
-    echo "approx1 and $other: the same scores and $2 of $1 index blobs byte for byte"
+    [ "$1" -gt 0 ] && [ "$1" = "$2" ] && [ "$3" -gt 0 ] && [ "$4" = 0 ] ||
+      fail "$1 and $2: of $1 indexes $2 have the same bytes; of $3 list rows $4 differ"
+  }
+  for other in approx2 approx_ranks; do
+    same_approx "$work/approx1.db" "$work/$other.db"
+    echo "approx1 and $other: the same scores, index blobs and neighbour lists"
   done
+  # Incremental steps (an added mesh's lists searched, the others merged; a removal's lists
+  # searched again), 2 ranks against one process.
+  for s in add remove; do
+    for db in approx1 approx_ranks; do step "$work/$db.db" "$s"; done
+    "$distinct" recompute "$work/approx1.db" "${aflags[@]}" >/dev/null
+    "${mpi[@]}" "$distinct_mpi" recompute "$work/approx_ranks.db" "${aflags[@]}" --threads 1 >/dev/null 2>&1
+    same_approx "$work/approx1.db" "$work/approx_ranks.db"
+    echo "$s, approx with 2 ranks: the same scores, index blobs and neighbour lists"
+  done
+  # Rank 1 killed from outside while it holds its lists (a pause before it sends them): the
+  # file is sound and holds no score; the rerun completes to one process's result.
+  db=$work/approx_killed.db
+  rm -f "$work/run.log"
+  DISTINCT_MPI_TEST_DELAY_MS=20000 setsid "${mpi[@]}" -x DISTINCT_MPI_TEST_DELAY_MS "$distinct_mpi" recompute "$db" \
+    "${aflags[@]}" --threads 1 >"$work/run.log" 2>&1 &
+  group=$!
+  pid=$(rank1_pid "$db")
+  [ -n "$pid" ] || fail "rank 1 not found: $(cat "$work/run.log")"
+  sleep 2
+  kill -9 "$pid"
+  killed_run_ended "$group" "$db"
+  [ "$(sqlite3 "$db" "pragma quick_check")" = ok ] || fail "$db is damaged after the kill"
+  n=$(sqlite3 "$db" "select count(*) from distinctions; select count(*) from distinction_runs" | tr '\n' ' ')
+  [ "$n" = "0 0 " ] || fail "the killed run left scores or runs: $n"
+  echo "rank 1 killed mid-search: the database is sound and holds no score"
+  "${mpi[@]}" "$distinct_mpi" recompute "$db" "${aflags[@]}" --threads 1 >/dev/null 2>&1
+  cp "$base" "$work/approx_reference.db"
+  "$distinct" recompute "$work/approx_reference.db" "${aflags[@]}" >/dev/null
+  same_approx "$work/approx_reference.db" "$db"
+  echo "the rerun after the kill: the same scores, index blobs and neighbour lists as one process"
   ;;
 identical)
   cp "$base" "$work/serial.db" && cp "$base" "$work/ranks.db"

@@ -22,6 +22,9 @@ namespace {
 struct Work {
   std::vector<std::string> files;
   Classification kinds;
+  // The recomputes of the job: the profile path by default; the issue-41 modes (exact without
+  // profiles, then approximate) when set.
+  bool scale_modes = false;
 };
 
 IngestOptions ingest_options() {
@@ -54,16 +57,31 @@ Status run_job(const std::string& path, const Work& w) {
   if (!in->failures.empty()) return in->failures.front().status;
   Result<ClassifyReport> c = (*db)->classify("kinds", w.kinds);
   if (!c.ok()) return c.status();
-  Result<RecomputeReport> r = (*db)->recompute(recompute_options());
-  if (!r.ok()) return r.status();
+  if (!w.scale_modes) {
+    Result<RecomputeReport> r = (*db)->recompute(recompute_options());
+    if (!r.ok()) return r.status();
+  } else {
+    RecomputeOptions free = recompute_options();
+    free.profile_budget = 0;
+    Result<RecomputeReport> r = (*db)->recompute(free);
+    if (!r.ok()) return r.status();
+    RecomputeOptions approx = recompute_options();
+    approx.approximate = true;
+    approx.neighbors = 3;
+    approx.checks = 16;
+    r = (*db)->recompute(approx);
+    if (!r.ok()) return r.status();
+  }
   return {};
 }
 
-// What the job leaves: the scores of every region, in order, as text.
+// What the job leaves: the scores of every run and region, in order, as text.
 std::string scores(Database& db) {
   QueryResult r = db.query(
-                        "SELECT mesh, point_index, scale_index, quote(distinction) FROM region_distinctions "
-                        "ORDER BY mesh, point_index, scale_index")
+                        "SELECT r.method || ' ' || m.name, g.point_index, d.scale_index, quote(d.value) "
+                        "FROM distinctions d JOIN distinction_runs r ON r.id = d.run_id "
+                        "JOIN regions g ON g.id = d.region_id JOIN meshes m ON m.id = g.mesh_id "
+                        "ORDER BY r.method, m.name, g.point_index, d.scale_index")
                       .value();
   std::string out;
   for (const auto& row : r.rows) out += row[0].text + " " + row[1].text + " " + row[2].text + " " + row[3].text + "\n";
@@ -91,6 +109,13 @@ std::string check_after_fault(const std::string& path) {
 
 }  // namespace
 
+namespace {
+
+// The sweep: the job once without faults, then with a fault at each of ~40 points of every kind.
+void sweep_faults(Work& w, const std::string& dir);
+
+}  // namespace
+
 TEST_CASE("faults injected at every Nth write, sync and read of ingest + recompute lose nothing committed") {
   ScratchDir dir("distinct_fault");
   Work w;
@@ -99,7 +124,28 @@ TEST_CASE("faults injected at every Nth write, sync and read of ingest + recompu
     REQUIRE(write_off(synth::example(shape).value(), w.files.back()).ok());
   }
   w.kinds = parse_class_list("sphere round\ntorus round\nbox square\ncup square\n", "kinds").value();
+  sweep_faults(w, dir.path.string());
+}
 
+// Issue 41's modes write other tables (class-mate ranks instead of profiles; the FLANN index
+// and neighbour lists): a fault at any point of those writes, a full disk included, loses
+// nothing committed either.
+TEST_CASE("faults injected into exact-without-profiles and approximate recomputes lose nothing committed") {
+  ScratchDir dir("distinct_fault_modes");
+  Work w;
+  for (const char* shape : {"sphere", "torus", "box", "cup"}) {
+    w.files.push_back(dir / (std::string(shape) + ".off"));
+    REQUIRE(write_off(synth::example(shape).value(), w.files.back()).ok());
+  }
+  w.kinds = parse_class_list("sphere round\ntorus round\nbox square\ncup square\n", "kinds").value();
+  w.scale_modes = true;
+  sweep_faults(w, dir.path.string());
+}
+
+namespace {
+
+void sweep_faults(Work& w, const std::string& dir_path) {
+  const std::filesystem::path dir(dir_path);
   fault::FaultVfs vfs;
   // The run never interrupted, counting its operations.
   const std::string clean = dir / "clean.db";
@@ -111,6 +157,11 @@ TEST_CASE("faults injected at every Nth write, sync and read of ingest + recompu
   {
     auto db = std::move(Database::open(clean, {}).value());
     expected = scores(*db);
+    if (w.scale_modes) {  // both runs are there, and the exact one kept no profile
+      REQUIRE(expected.rfind("approx ", 0) == 0);  // in method order
+      REQUIRE(expected.find("\nexact ") != std::string::npos);
+      REQUIRE(db->query("SELECT count(*) FROM profiles").value().rows.at(0).at(0).text == "0");
+    }
   }
   REQUIRE(!expected.empty());
 
@@ -166,3 +217,5 @@ TEST_CASE("faults injected at every Nth write, sync and read of ingest + recompu
   }
   MESSAGE(runs << " faulty runs in all");
 }
+
+}  // namespace

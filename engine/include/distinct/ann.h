@@ -78,6 +78,11 @@ class AnnIndex {
   std::size_t base_points() const;  // ... of which in FLANN's tree (the rest added since the build)
   std::size_t live() const;         // points not removed
   std::size_t dimension() const;
+  // What another process needs to search this very index (distinct-mpi's searches,
+  // docs/scale.md "Approximate over MPI ranks"): load(save(), dataset(), dimension(), params(),
+  // base_points()), then remove() of every point !is_live(), gives the same lists from knn().
+  const AnnParams& params() const;
+  std::vector<float> dataset() const;  // every point's vector in number order (points() x dimension)
 
   // The k nearest live points of each query (queries x dimension): ids[q * k + j] and squared
   // L2 distances dists[q * k + j], nearest first; missing results (fewer than k live points

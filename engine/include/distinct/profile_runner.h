@@ -17,6 +17,7 @@
 #include <span>
 #include <vector>
 
+#include "distinct/ann.h"
 #include "distinct/distinction.h"
 #include "distinct/status.h"
 
@@ -33,6 +34,11 @@ std::vector<SymmetricChunk> symmetric_chunks(std::size_t meshes, std::size_t chu
 // the meshes [begin, end). Nothing else of `prof` is touched.
 Status compute_symmetric_chunk(const DescriptorSet& set, SymmetricChunk c, const ProfileOptions& options,
                                std::span<float> prof);
+
+// The rows of meshes `meshes` (indices into `set`, any order) gathered into `rows`, mesh after
+// mesh, as a set of their own (its data points into `rows`). Errors: invalid_argument on a
+// mesh outside the set.
+Result<DescriptorSet> gather_meshes(const DescriptorSet& set, std::span<const std::size_t> meshes, std::vector<float>& rows);
 
 // Computes one incremental chunk: the pairs of the meshes `members` (indices into `set`) with
 // every mesh of `set`. out: members' rows x set.meshes(); back: set.rows() x members.size()
@@ -127,6 +133,16 @@ class ProfileRunner {
   virtual Status counted(const DescriptorSet& set, std::span<const int> labels, const MateKeys& mates,
                          const std::vector<CountTile>& tiles, const ProfileOptions& options,
                          std::span<std::uint32_t> counts, const std::function<void(std::size_t, std::size_t)>& progress);
+
+  // Approximate (`recompute --approx`): for each i, the k nearest points of `index` to query
+  // row `which[i]` of `rows` (rows of index.dimension() floats), as index.knn(query, k,
+  // checks, ..., threads) gives them, into ids[i * k, (i + 1) * k); progress(done, total) in
+  // blocks of kSearchBlock queries. A query's list does not depend on what else is searched,
+  // nor where: a runner may split the queries over processes.
+  static constexpr std::size_t kSearchBlock = 8192;
+  virtual Status search(const AnnIndex& index, std::span<const float> rows, std::span<const std::size_t> which,
+                        std::size_t k, int checks, unsigned threads, std::span<std::size_t> ids,
+                        const std::function<void(std::size_t, std::size_t)>& progress);
 };
 
 }  // namespace distinct

@@ -113,8 +113,8 @@ struct RecomputeOptions {
   // elsewhere in the file is left to `status` / Database::status(check), which reads every page.
   bool check_integrity = true;
   std::function<void(const RecomputeProgress&)> progress;
-  // Who computes the exact profiles' chunks (distinct/profile_runner.h); null: this process.
-  // Not owned; distinct-mpi passes its MPI runner. Approximate runs do not use it.
+  // Who computes the exact profiles' chunks, the counted tiles and the approximate searches
+  // (distinct/profile_runner.h); null: this process. Not owned; distinct-mpi passes its MPI runner.
   ProfileRunner* runner = nullptr;
 };
 
