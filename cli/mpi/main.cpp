@@ -1,5 +1,6 @@
-// `distinct-mpi recompute DB ...`: `distinct recompute` with the exact profiles computed over
-// MPI ranks (docs/mpi.md "Recompute over MPI"; mpi_runner.h says how the work is split).
+// `distinct-mpi recompute DB ...`: `distinct recompute` with its work spread over MPI ranks:
+// the exact profiles, the counts of the mode without profiles, the approximate searches
+// (docs/mpi.md "Recompute over MPI"; mpi_runner.h says how the work is split).
 //
 //   mpirun -np N distinct-mpi recompute DB [the options of distinct recompute]
 //
@@ -36,7 +37,7 @@ int ranks_on_node(MPI_Comm comm) {
 }
 
 int run_rank0(distinct::mpi::MpiRunner& runner, int argc, char** argv) {
-  CLI::App app{"distinct-mpi: distinct recompute with the exact distance profiles computed over MPI ranks"};
+  CLI::App app{"distinct-mpi: distinct recompute with its work over MPI ranks (exact profiles or counts, approximate searches)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "distinct-mpi 0.1.0");
   int exit_code = 0;

@@ -1,5 +1,7 @@
-// The profile chunks of an exact recompute spread over MPI ranks (docs/mpi.md "Recompute over
-// MPI"; the chunks and the kernel are distinct/profile_runner.h's, paper Sec. 3.3).
+// A recompute's work spread over MPI ranks (docs/mpi.md "Recompute over MPI"; the chunks, tiles
+// and the kernel are distinct/profile_runner.h's, paper Sec. 3.3): the exact profile chunks
+// (this file's .cpp), the counted tiles without profiles (mpi_counted.cpp) and the approximate
+// searches (mpi_search.cpp).
 //
 // Rank 0 runs the recompute and is the only process that opens the database: it reads the
 // descriptors and the stored profiles, decides what is stale, broadcasts each scale's

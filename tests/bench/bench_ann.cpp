@@ -4,8 +4,11 @@
 // descriptors (sgemm) and the exact distinction of each query's region (its full profile row,
 // distinction/profiles.cpp); then for each index its build time, serialized size, query time
 // on one core, recall@k, and the agreement of the approximate distinction its k neighbours
-// give (neighbor_distinctions, as `recompute --approx` scores) with the exact one: mean
-// absolute difference and Spearman correlation over the queries.
+// give (neighbor_distinctions, as `recompute --approx` scores) with the exact one (query time:
+// the median of three searches of all the queries): mean
+// absolute difference and Spearman correlation over the queries, and, paired over the queries
+// against FLANN at its default (1024 checks), the mean difference of the per-query absolute
+// error with its 95% bootstrap interval (2,000 resamplings of the queries, seeded).
 //   ./build/tests/bench_ann DB CLASSIFICATION [QUERIES=1000] [K=256] [SCALE_INDEX=0] [ONLY]
 // ONLY: run only the indexes whose names hold one of these comma-separated texts.
 #include <cblas.h>
@@ -19,6 +22,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +30,7 @@
 #include <functional>
 #include <map>
 #include <numeric>
+#include <random>
 #include <set>
 #include <sstream>
 #include <string>
@@ -65,6 +70,21 @@ double spearman(const std::vector<double>& a, const std::vector<double>& b) {
     sbb += (rb[i] - mb) * (rb[i] - mb);
   }
   return sab / std::sqrt(saa * sbb);
+}
+
+// The mean of x and its 95% percentile bootstrap interval (2,000 resamplings, seeded).
+std::array<double, 3> bootstrap_mean(const std::vector<double>& x) {
+  const std::size_t n = x.size();
+  std::mt19937_64 rng(20071);
+  std::uniform_int_distribution<std::size_t> pick(0, n - 1);
+  std::vector<double> means(2000);
+  for (double& mean : means) {
+    double sum = 0;
+    for (std::size_t i = 0; i < n; ++i) sum += x[pick(rng)];
+    mean = sum / double(n);
+  }
+  std::sort(means.begin(), means.end());
+  return {std::accumulate(x.begin(), x.end(), 0.0) / double(n), means[49], means[1949]};
 }
 
 // An index under test: build(data) then search(queries, k, setting) -> row ids (k per query).
@@ -141,17 +161,20 @@ static int run(int argc, char** argv) {
     }
   }
   const double exact_seconds = since(t_exact);
-  auto agreement = [&](const std::vector<std::int64_t>& ids, double& mad, double& rho) {
+  // Per query: |approximate - exact| (NaN where either is NaN).
+  auto agreement = [&](const std::vector<std::int64_t>& ids, double& mad, double& rho, std::vector<double>& err) {
     std::vector<std::uint32_t> nm(nq * k);
     for (std::size_t i = 0; i < nq * k; ++i) nm[i] = ids[i] < 0 ? std::uint32_t(m) : std::uint32_t(std::size_t(ids[i]) / P);
     const std::vector<double> approx = distinct::neighbor_distinctions(nm, k, row_mesh, labels, distinct::Measure::dcg, 2).value();
     std::vector<double> a, b;
     mad = 0;
+    err.assign(nq, std::nan(""));
     for (std::size_t i = 0; i < nq; ++i)
       if (!std::isnan(exact[i]) && !std::isnan(approx[i])) {
         a.push_back(exact[i]);
         b.push_back(approx[i]);
-        mad += std::fabs(exact[i] - approx[i]);
+        err[i] = std::fabs(exact[i] - approx[i]);
+        mad += err[i];
       }
     mad /= double(a.size());
     rho = spearman(a, b);
@@ -162,7 +185,7 @@ static int run(int argc, char** argv) {
   std::unique_ptr<faiss::Index> fi;
   std::unique_ptr<faiss::Index> quantizer, inner;
   std::vector<Library> libs;
-  libs.push_back({"flann kmeans branching=64 kmeans++", {256, 1024, 4096},
+  libs.push_back({"flann kmeans branching=64 kmeans++", {1024, 256, 4096},  // the reference first
                   [&](const std::vector<float>& x, std::size_t rows, std::size_t dim) {
                     flann::Matrix<float> dataset(const_cast<float*>(x.data()), rows, dim);
                     fl = std::make_unique<flann::Index<flann::L2<float>>>(dataset, flann::KMeansIndexParams(64, 5, flann::FLANN_CENTERS_KMEANSPP));
@@ -248,26 +271,46 @@ static int run(int argc, char** argv) {
   }
   std::printf("%zu descriptors (%zu meshes x %zu points, scale %g), %zu queries, k = %zu; exact (sgemm + profiles) %.2f ms a query\n", n,
               m, P, scale_values[scale_index], nq, k, 1e3 * exact_seconds / double(nq));
-  std::printf("%-36s %8s %9s %10s %10s %8s %10s %9s\n", "index", "setting", "build s", "index MB", "query ms", "recall", "mean |d|",
-              "Spearman");
+  std::printf("%-36s %8s %9s %10s %10s %8s %10s %9s  %s\n", "index", "setting", "build s", "index MB", "query ms", "recall", "mean |d|",
+              "Spearman", "|d| - FLANN 1024's, paired [95% bootstrap]");
+  std::vector<double> reference;  // FLANN at 1024 checks (measured first): the errors the others are paired with
   for (Library& lib : libs) {
     const auto t_build = Clock::now();
     const double bytes = lib.build(sd.values, n, d);
     const double build = since(t_build);
     for (int setting : lib.settings) {
+      // The median of three timed searches of every query (the lists are the same each time).
       std::vector<std::int64_t> ids;
-      const auto t_q = Clock::now();
-      lib.search(q, nq, k, setting, ids);
-      const double per = 1e3 * since(t_q) / double(nq);
+      std::vector<double> times;
+      for (int rep = 0; rep < 3; ++rep) {
+        const auto t_q = Clock::now();
+        lib.search(q, nq, k, setting, ids);
+        times.push_back(since(t_q));
+      }
+      std::sort(times.begin(), times.end());
+      const double per = 1e3 * times[1] / double(nq);
       std::size_t hit = 0;
       for (std::size_t i = 0; i < nq; ++i) {
         std::set<std::int64_t> want(truth[i].begin(), truth[i].end());
         for (std::size_t t = 0; t < k; ++t) hit += want.count(ids[i * k + t]);
       }
       double mad = 0, rho = 0;
-      agreement(ids, mad, rho);
-      std::printf("%-36s %8d %9.1f %10.1f %10.3f %8.3f %10.4f %9.4f\n", lib.name.c_str(), setting, build, bytes / 1e6, per,
-                  double(hit) / double(nq * k), mad, rho);
+      std::vector<double> err;
+      agreement(ids, mad, rho, err);
+      const bool is_reference = lib.name.rfind("flann", 0) == 0 && setting == 1024;
+      if (is_reference) reference = err;
+      std::string paired = is_reference ? "(the reference)" : "";
+      if (!reference.empty() && !is_reference) {
+        std::vector<double> diff;
+        for (std::size_t i = 0; i < nq; ++i)
+          if (!std::isnan(err[i]) && !std::isnan(reference[i])) diff.push_back(err[i] - reference[i]);
+        const std::array<double, 3> b = bootstrap_mean(diff);
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "%+.4f [%+.4f, %+.4f]", b[0], b[1], b[2]);
+        paired = buf;
+      }
+      std::printf("%-36s %8d %9.1f %10.1f %10.3f %8.3f %10.4f %9.4f  %s\n", lib.name.c_str(), setting, build, bytes / 1e6, per,
+                  double(hit) / double(nq * k), mad, rho, paired.c_str());
       std::fflush(stdout);
     }
   }

@@ -84,6 +84,26 @@ killed_run_ended() {
   ! pgrep -f "distinct-mpi recompute $2" >/dev/null || fail "a rank outlived the kill by 30 s"
 }
 
+# A 2-rank run on database $1 with pause $2 ms (DISTINCT_MPI_TEST_DELAY_MS) and the recompute
+# flags after it, rank 1 killed from outside 2 s in: the run ended, the file is sound, and it
+# holds no score, no run and no profile.
+kill_rank1_midrun() {
+  local db=$1 delay=$2 group pid n
+  shift 2
+  rm -f "$work/run.log"
+  DISTINCT_MPI_TEST_DELAY_MS=$delay setsid "${mpi[@]}" -x DISTINCT_MPI_TEST_DELAY_MS "$distinct_mpi" recompute "$db" \
+    --threads 1 "$@" >"$work/run.log" 2>&1 &
+  group=$!
+  pid=$(rank1_pid "$db")
+  [ -n "$pid" ] || fail "rank 1 not found: $(cat "$work/run.log")"
+  sleep 2
+  kill -9 "$pid"
+  killed_run_ended "$group" "$db"
+  [ "$(sqlite3 "$db" "pragma quick_check")" = ok ] || fail "$db is damaged after the kill"
+  n=$(sqlite3 "$db" "select count(*) from distinctions; select count(*) from distinction_runs; select count(*) from profiles" | tr '\n' ' ')
+  [ "$n" = "0 0 0 " ] || fail "the killed run left scores, runs or profiles: $n"
+}
+
 # One incremental step on a copy: add (a labelled mesh), remove, relabel.
 step() {
   local db=$1
@@ -149,18 +169,7 @@ approx)
   # Rank 1 killed from outside while it holds its lists (a pause before it sends them): the
   # file is sound and holds no score; the rerun completes to one process's result.
   db=$work/approx_killed.db
-  rm -f "$work/run.log"
-  DISTINCT_MPI_TEST_DELAY_MS=20000 setsid "${mpi[@]}" -x DISTINCT_MPI_TEST_DELAY_MS "$distinct_mpi" recompute "$db" \
-    "${aflags[@]}" --threads 1 >"$work/run.log" 2>&1 &
-  group=$!
-  pid=$(rank1_pid "$db")
-  [ -n "$pid" ] || fail "rank 1 not found: $(cat "$work/run.log")"
-  sleep 2
-  kill -9 "$pid"
-  killed_run_ended "$group" "$db"
-  [ "$(sqlite3 "$db" "pragma quick_check")" = ok ] || fail "$db is damaged after the kill"
-  n=$(sqlite3 "$db" "select count(*) from distinctions; select count(*) from distinction_runs" | tr '\n' ' ')
-  [ "$n" = "0 0 " ] || fail "the killed run left scores or runs: $n"
+  kill_rank1_midrun "$db" 20000 "${aflags[@]}"
   echo "rank 1 killed mid-search: the database is sound and holds no score"
   "${mpi[@]}" "$distinct_mpi" recompute "$db" "${aflags[@]}" --threads 1 >/dev/null 2>&1
   cp "$base" "$work/approx_reference.db"
@@ -242,20 +251,8 @@ free)
   # last ~15 s): nothing of the run is written (it commits once, at the end), the file is sound.
   cp "$base" "$work/free_reference.db" && cp "$base" "$work/free_killed.db"
   serial "$work/free_reference.db"
-  db=$work/free_killed.db
-  rm -f "$work/run.log"
-  DISTINCT_MPI_TEST_DELAY_MS=50 setsid "${mpi[@]}" -x DISTINCT_MPI_TEST_DELAY_MS "$distinct_mpi" recompute "$db" \
-    --chunk-meshes 2 --threads 1 --profile-budget 0 >"$work/run.log" 2>&1 &
-  group=$!
-  pid=$(rank1_pid "$db")
-  [ -n "$pid" ] || fail "rank 1 not found: $(cat "$work/run.log")"
-  sleep 2
-  kill -9 "$pid"
-  killed_run_ended "$group" "$db"
-  [ "$(sqlite3 "$db" "pragma quick_check")" = ok ] || fail "$db is damaged after the kill"
-  n=$(sqlite3 "$db" "select count(*) from distinctions; select count(*) from distinction_runs; select count(*) from profiles" | tr '\n' ' ')
-  [ "$n" = "0 0 0 " ] || fail "the killed run left scores, runs or profiles: $n"
-  echo "rank 1 killed mid-run: the database is sound and holds nothing of the run ($n)"
+  kill_rank1_midrun "$work/free_killed.db" 50 --chunk-meshes 2 --profile-budget 0
+  echo "rank 1 killed mid-run: the database is sound and holds nothing of the run"
   ranks "$work/free_killed.db" >/dev/null
   same_free "$work/free_reference.db" "$work/free_killed.db"
   ;;

@@ -111,6 +111,23 @@ std::string check_after_fault(const std::string& path) {
 
 namespace {
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr std::size_t kSweepPoints = 12;
+#else
+constexpr std::size_t kSweepPoints = 40;
+#endif
+
+// Four meshes in `dir` and their two classes.
+Work four_meshes(const ScratchDir& dir) {
+  Work w;
+  for (const char* shape : {"sphere", "torus", "box", "cup"}) {
+    w.files.push_back(dir / (std::string(shape) + ".off"));
+    REQUIRE(write_off(synth::example(shape).value(), w.files.back()).ok());
+  }
+  w.kinds = parse_class_list("sphere round\ntorus round\nbox square\ncup square\n", "kinds").value();
+  return w;
+}
+
 // The sweep: the job once without faults, then with a fault at each of ~40 points of every kind.
 void sweep_faults(Work& w, const std::string& dir);
 
@@ -118,12 +135,7 @@ void sweep_faults(Work& w, const std::string& dir);
 
 TEST_CASE("faults injected at every Nth write, sync and read of ingest + recompute lose nothing committed") {
   ScratchDir dir("distinct_fault");
-  Work w;
-  for (const char* shape : {"sphere", "torus", "box", "cup"}) {
-    w.files.push_back(dir / (std::string(shape) + ".off"));
-    REQUIRE(write_off(synth::example(shape).value(), w.files.back()).ok());
-  }
-  w.kinds = parse_class_list("sphere round\ntorus round\nbox square\ncup square\n", "kinds").value();
+  Work w = four_meshes(dir);
   sweep_faults(w, dir.path.string());
 }
 
@@ -132,12 +144,7 @@ TEST_CASE("faults injected at every Nth write, sync and read of ingest + recompu
 // nothing committed either.
 TEST_CASE("faults injected into exact-without-profiles and approximate recomputes lose nothing committed") {
   ScratchDir dir("distinct_fault_modes");
-  Work w;
-  for (const char* shape : {"sphere", "torus", "box", "cup"}) {
-    w.files.push_back(dir / (std::string(shape) + ".off"));
-    REQUIRE(write_off(synth::example(shape).value(), w.files.back()).ok());
-  }
-  w.kinds = parse_class_list("sphere round\ntorus round\nbox square\ncup square\n", "kinds").value();
+  Work w = four_meshes(dir);
   w.scale_modes = true;
   sweep_faults(w, dir.path.string());
 }
@@ -176,9 +183,10 @@ void sweep_faults(Work& w, const std::string& dir_path) {
                           {fault::Kind::read, "read", reads}};
   std::size_t runs = 0;
   for (const Sweep& s : sweeps) {
-    // Every point when there are few; otherwise ~40 spread evenly, first and last included.
+    // Every point when there are few; otherwise ~40 spread evenly (~12 under the sanitizers,
+    // where a run is ~10x slower: CI's time), first and last included.
     std::vector<std::size_t> points;
-    const std::size_t step = std::max<std::size_t>(1, s.operations / 40);
+    const std::size_t step = std::max<std::size_t>(1, s.operations / kSweepPoints);
     for (std::size_t n = 1; n <= s.operations; n += step) points.push_back(n);
     if (s.operations > 0 && points.back() != s.operations) points.push_back(s.operations);
     std::size_t failed_runs = 0;
