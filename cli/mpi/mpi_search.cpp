@@ -1,11 +1,12 @@
-// The approximate mode's searches over MPI ranks (docs/scale.md "Approximate over MPI ranks";
+// The approximate mode's searches over MPI ranks (docs/scale.md "Over MPI ranks";
 // the index is distinct/ann.h's FLANN k-means tree, Muja & Lowe 2014): the queries are split in
 // equal shares, in rank order, and every rank searches its share in the very index rank 0
 // holds, so the lists are those of one process (a query's list depends only on the index).
 //
 // Messages: the job header (kind kSearch; rows = queries, meshes = index points, block_rows =
 // the tree's points, chunks = k, members = checks), then broadcast {tree bytes, removed points,
-// branching, iterations, trees}, the FLANN tree, every point's vector, the removed points; then
+// branching, iterations, trees}, the FLANN tree, the tree's vectors and the added points' (into
+// one buffer on the ranks), the removed points; then
 // rank 0 -> r: rank r's queries (tag 2); r -> 0: a header {error code, ids, message bytes}
 // (tag 1), then the ids (4 bytes each, UINT32_MAX where a list is short; tag 2) or the message
 // (tag 3).
@@ -38,14 +39,11 @@ Status MpiRunner::search(const AnnIndex& index, std::span<const float> rows, std
   if (size_ == 1 || index.params().kind != AnnParams::Kind::kmeans)
     return ProfileRunner::search(index, rows, which, k, checks, th, ids, progress);
   if (broken_) return Status(ErrorCode::internal, "an earlier MPI phase ended early");
+  if (Status s = check_search(index, rows, which, k, ids); !s.ok()) return s;
+  if (index.points() >= kNone) return Status(ErrorCode::invalid_argument, "search: too many index points for 4-byte lists");
   const std::size_t d = index.dimension(), n = which.size();
-  if (d == 0 || rows.size() % d != 0 || ids.size() != n * k || index.points() >= kNone)
-    return Status(ErrorCode::invalid_argument, "search: rows must be of the index's dimension, ids k per query");
-  for (std::size_t r : which)
-    if (r >= rows.size() / d) return Status(ErrorCode::invalid_argument, "search: a query row outside the rows");
   Result<std::vector<std::uint8_t>> tree = index.save();
   if (!tree.ok()) return tree.status();
-  const std::vector<float> data = index.dataset();
   std::vector<std::uint64_t> removed;
   for (std::size_t p = 0; p < index.points(); ++p)
     if (!index.is_live(p)) removed.push_back(p);
@@ -56,7 +54,8 @@ Status MpiRunner::search(const AnnIndex& index, std::span<const float> rows, std
                            std::uint64_t(params.trees)};
   bcast(meta, 5, comm_);
   bcast(reinterpret_cast<char*>(tree->data()), tree->size(), comm_);
-  bcast(const_cast<float*>(data.data()), data.size(), comm_);
+  for (std::span<const float> part : {index.tree_vectors(), index.added_vectors()})
+    if (!part.empty()) bcast(const_cast<float*>(part.data()), part.size(), comm_);
   if (!removed.empty()) bcast(removed.data(), removed.size(), comm_);
   std::vector<float> q;
   for (int r = 1; r < size_; ++r) {
@@ -102,8 +101,10 @@ void MpiRunner::serve_search(const JobHeader& h, int delay_ms) {
   bcast(meta, 5, comm_);
   std::vector<std::uint8_t> tree(meta[0]);
   bcast(reinterpret_cast<char*>(tree.data()), tree.size(), comm_);
-  std::vector<float> data(h.meshes * h.dimension);
-  bcast(data.data(), data.size(), comm_);
+  std::vector<float> data(h.meshes * h.dimension);  // the tree's vectors, then the added ones
+  const std::size_t tree_floats = h.block_rows * h.dimension;
+  bcast(data.data(), tree_floats, comm_);
+  if (data.size() > tree_floats) bcast(data.data() + tree_floats, data.size() - tree_floats, comm_);
   std::vector<std::uint64_t> removed(meta[1]);
   if (!removed.empty()) bcast(removed.data(), removed.size(), comm_);
   const auto [b, e] = share(h.rows, rank_, size_);

@@ -228,11 +228,8 @@ bool AnnIndex::is_live(std::size_t id) const {
 std::size_t AnnIndex::dimension() const { return impl_->dim; }
 const AnnParams& AnnIndex::params() const { return impl_->params; }
 
-std::vector<float> AnnIndex::dataset() const {
-  std::vector<float> out(impl_->base);
-  out.insert(out.end(), impl_->extra.begin(), impl_->extra.end());
-  return out;
-}
+std::span<const float> AnnIndex::tree_vectors() const { return impl_->base; }
+std::span<const float> AnnIndex::added_vectors() const { return impl_->extra; }
 
 // The k nearest of each query's candidates, nearest first (ties by point number: the order
 // does not depend on how the candidates were found): the live points among ids[q * k ..]

@@ -93,14 +93,21 @@ Status ProfileRunner::cross(const DescriptorSet& set, const std::vector<std::vec
   return {};
 }
 
-Status ProfileRunner::search(const AnnIndex& index, std::span<const float> rows, std::span<const std::size_t> which,
-                             std::size_t k, int checks, unsigned threads, std::span<std::size_t> ids,
-                             const std::function<void(std::size_t, std::size_t)>& progress) {
-  const std::size_t d = index.dimension(), n = which.size();
-  if (d == 0 || rows.size() % d != 0 || ids.size() != n * k)
+Status ProfileRunner::check_search(const AnnIndex& index, std::span<const float> rows, std::span<const std::size_t> which,
+                                   std::size_t k, std::span<const std::size_t> ids) {
+  const std::size_t d = index.dimension();
+  if (d == 0 || rows.size() % d != 0 || ids.size() != which.size() * k)
     return Status(ErrorCode::invalid_argument, "search: rows must be of the index's dimension, ids k per query");
   for (std::size_t r : which)
     if (r >= rows.size() / d) return Status(ErrorCode::invalid_argument, "search: a query row outside the rows");
+  return {};
+}
+
+Status ProfileRunner::search(const AnnIndex& index, std::span<const float> rows, std::span<const std::size_t> which,
+                             std::size_t k, int checks, unsigned threads, std::span<std::size_t> ids,
+                             const std::function<void(std::size_t, std::size_t)>& progress) {
+  if (Status s = check_search(index, rows, which, k, ids); !s.ok()) return s;
+  const std::size_t d = index.dimension(), n = which.size();
   const std::size_t blocks = (n + kSearchBlock - 1) / kSearchBlock;
   std::vector<float> q, dists;
   for (std::size_t b = 0; b < n; b += kSearchBlock) {

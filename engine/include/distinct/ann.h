@@ -79,10 +79,12 @@ class AnnIndex {
   std::size_t live() const;         // points not removed
   std::size_t dimension() const;
   // What another process needs to search this very index (distinct-mpi's searches,
-  // docs/scale.md "Approximate over MPI ranks"): load(save(), dataset(), dimension(), params(),
-  // base_points()), then remove() of every point !is_live(), gives the same lists from knn().
+  // docs/scale.md "Over MPI ranks"): load(save(), the tree's vectors then the added ones,
+  // dimension(), params(), base_points()), then remove() of every point !is_live(), gives the
+  // same lists from knn().
   const AnnParams& params() const;
-  std::vector<float> dataset() const;  // every point's vector in number order (points() x dimension)
+  std::span<const float> tree_vectors() const;   // base_points() x dimension, removed ones included
+  std::span<const float> added_vectors() const;  // (points() - base_points()) x dimension
 
   // The k nearest live points of each query (queries x dimension): ids[q * k + j] and squared
   // L2 distances dists[q * k + j], nearest first; missing results (fewer than k live points

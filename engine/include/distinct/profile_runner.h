@@ -143,6 +143,12 @@ class ProfileRunner {
   virtual Status search(const AnnIndex& index, std::span<const float> rows, std::span<const std::size_t> which,
                         std::size_t k, int checks, unsigned threads, std::span<std::size_t> ids,
                         const std::function<void(std::size_t, std::size_t)>& progress);
+
+ protected:
+  // search()'s arguments checked (invalid_argument): rows of the index's dimension, every
+  // `which` a row, k ids per query. A runner checks before it hands any of them on.
+  static Status check_search(const AnnIndex& index, std::span<const float> rows, std::span<const std::size_t> which,
+                             std::size_t k, std::span<const std::size_t> ids);
 };
 
 }  // namespace distinct
