@@ -31,6 +31,10 @@ find_library(DISTINCT_BLAS_LIBRARY NAMES openblas REQUIRED)
 find_path(DISTINCT_CBLAS_INCLUDE_DIR cblas.h PATH_SUFFIXES openblas-pthread openblas x86_64-linux-gnu/openblas-pthread
   REQUIRED)
 find_package(Threads REQUIRED)
+# faiss (libfaiss-dev) for the ivfpq index of --approx (docs/scale.md "Which index library"):
+# it reaches FLANN's agreement with exact several times faster from ~2,000 meshes.
+find_package(faiss CONFIG REQUIRED)
+find_package(OpenMP REQUIRED)
 # FLANN (header-only use) for the approximate nearest-neighbour index; its saved indexes are
 # LZ4-compressed and its CMake/pkg-config files do not add lz4 (reference/libraries.md).
 find_path(DISTINCT_FLANN_INCLUDE_DIR flann/flann.hpp REQUIRED)
@@ -49,9 +53,11 @@ function(distinct_target_flags target)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     target_compile_options(${target} PRIVATE -Wno-restrict)
   endif()
+  # Sanitizer builds compile at -O1 with line tables only (-g1), whatever the build type: their
+  # reports keep file and line, and the build takes about half the time of -O2 -g.
   if(DISTINCT_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
-      -fno-sanitize-recover=undefined)
+      -fno-sanitize-recover=undefined -O1 -g1)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
   if(DISTINCT_FUZZ)

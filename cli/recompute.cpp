@@ -56,6 +56,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     bool approx = false, mmap = false, no_check = false;
     std::size_t neighbors = 0;
     int checks = 0;
+    std::string index = "kmeans";
     std::string budget;
   };
   auto a = std::make_shared<Args>();
@@ -90,12 +91,18 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
                   "class-mate distances and ranks are kept: the same scores (docs/scale.md)")
       ->capture_default_str();
   cmd->add_flag("--approx", a->approx,
-                "Rank meshes by each descriptor's nearest descriptors from a FLANN index (kept in the database) "
+                "Rank meshes by each descriptor's nearest descriptors from an index (kept in the database; --index) "
                 "instead of exact all-pairs profiles: for databases too large for those");
   cmd->add_option("--neighbors", a->neighbors, "--approx: nearest descriptors per query")->capture_default_str()
       ->check(CLI::Range(std::size_t(1), std::size_t(1) << 16));
-  cmd->add_option("--checks", a->checks, "--approx: FLANN leaves visited per query (more: better recall, slower)")
-      ->capture_default_str()->check(CLI::Range(1, 1 << 24));
+  cmd->add_option("--index", a->index,
+                  "--approx: the index, kmeans (FLANN's k-means tree) or ivfpq (faiss's IVF-PQ, exactly re-ranked: "
+                  "at equal agreement with exact several times faster from ~2,000 meshes, docs/scale.md)")
+      ->capture_default_str()->check(CLI::IsMember({"kmeans", "ivfpq"}));
+  cmd->add_option("--checks", a->checks,
+                  "--approx: search effort per query, FLANN leaves visited or faiss lists probed (more: better recall, "
+                  "slower; 0: the index's default, 1024 leaves or 16 lists)")
+      ->capture_default_str()->check(CLI::Range(0, 1 << 24));
   cmd->add_flag("--mmap", a->mmap,
                 "Read the database through mmap instead of read() (slower where page faults cost, as on the machines "
                 "measured: docs/measurements.md)");
@@ -132,6 +139,8 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     o.check_integrity = !a->no_check;
     o.neighbors = a->neighbors;
     o.checks = a->checks;
+    if (a->index == "ivfpq") o.ann.kind = AnnParams::Kind::ivfpq;
+    if (o.checks == 0) o.checks = o.ann.default_checks();
     o.runner = runner;
     o.profile_budget = budget;
     Progress progress;
@@ -164,9 +173,9 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     for (const std::string& what : r->restored)
       std::cout << "made again: " << what << " (it was missing from the file; what it held is recomputed)\n";
     if (a->approx) {
-      std::cout << r->meshes << " meshes, approximate (" << a->neighbors << " neighbours, " << a->checks << " checks)";
+      std::cout << r->meshes << " meshes, approximate (" << a->neighbors << " neighbours, " << o.checks << " checks)";
       if (!r->scores_were_fresh) {
-        std::cout << ": FLANN indexes " << r->ann_built << " built, +" << r->ann_added << " / -" << r->ann_removed
+        std::cout << (a->index == "ivfpq" ? ": faiss" : ": FLANN") << " indexes " << r->ann_built << " built, +" << r->ann_added << " / -" << r->ann_removed
                   << " points in stored ones (" << r->ann_index_seconds << " s); neighbour lists " << r->ann_lists_searched
                   << " searched, " << r->ann_lists_merged << " merged with added points, " << r->ann_lists_kept << " kept ("
                   << r->ann_search_seconds << " s)";

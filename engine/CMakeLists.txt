@@ -72,7 +72,9 @@ distinct_stage(classify SOURCES classify/cla.cpp PUBLIC classification.h USES ut
 # FLANN (header-only use) is ann's alone.
 add_library(distinct_flann INTERFACE)
 target_include_directories(distinct_flann SYSTEM INTERFACE ${DISTINCT_FLANN_INCLUDE_DIR})
-distinct_stage(ann SOURCES ann/flann_index.cpp ann/flann_stream.cpp PUBLIC ann.h USES util LIBS distinct_flann)
+# faiss (Debian's static libfaiss, with OpenMP) for the ivfpq index: ann's alone.
+distinct_stage(ann SOURCES ann/flann_index.cpp ann/flann_stream.cpp ann/merge.cpp ann/ivfpq.cpp ann/params.cpp PUBLIC ann.h
+  USES util LIBS distinct_flann faiss OpenMP::OpenMP_CXX)
 distinct_stage(distinction
   SOURCES distinction/metrics.cpp distinction/strict.cpp distinction/profiles.cpp distinction/profile_runner.cpp
           distinction/measures.cpp distinction/vertex_maps.cpp distinction/approximate.cpp distinction/pair_cover.cpp
@@ -113,7 +115,7 @@ target_include_directories(distinct
 # whatever it sets itself.
 target_compile_features(distinct PUBLIC cxx_std_20)
 target_link_libraries(distinct PRIVATE tinyobjloader::tinyobjloader SQLite::SQLite3 PNG::PNG ${DISTINCT_BLAS_LIBRARY}
-  ${DISTINCT_LZ4_LIBRARY} Threads::Threads)
+  ${DISTINCT_LZ4_LIBRARY} faiss OpenMP::OpenMP_CXX Threads::Threads)
 distinct_target_flags(distinct)
 # GCC 12 reports a false (maybe-)uninitialized inside its own AVX-512 intrinsics when inlining
 # Eigen's packet code (Eigen issue 2558); silence only that, only where Eigen is used.
@@ -125,7 +127,7 @@ endif()
 # Neighbour lists are merged with points added later, their distances recomputed with
 # FLANN's L2 functor: the bits must be those FLANN's search computed, so no FMA contraction
 # (which the compiler may apply differently where the functor is inlined).
-set_source_files_properties(ann/flann_index.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+set_source_files_properties(ann/flann_index.cpp ann/merge.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 # Vertex maps: without -fno-trapping-math GCC does not if-convert the clamps of the weights'
 # exponent, and the weight loop ran scalar (~4x slower). No value changes (FP exceptions are
 # never enabled); not -ffast-math, which would fold the exponential's rounding away.

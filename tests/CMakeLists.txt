@@ -24,7 +24,7 @@ distinct_bench(bench_describe Threads::Threads)
 find_package(doctest REQUIRED)
 include(doctest)
 add_executable(distinct_tests test_main.cpp unit/mesh_test.cpp unit/sample_test.cpp unit/descriptor_test.cpp unit/retrieval_test.cpp
-  store/store_test.cpp unit/distinction_test.cpp store/recompute_test.cpp store/profile_free_test.cpp unit/demo_test.cpp unit/ann_test.cpp store/read_test.cpp store/sql_functions_test.cpp unit/contract_test.cpp
+  store/store_test.cpp unit/distinction_test.cpp store/recompute_test.cpp store/profile_free_test.cpp unit/demo_test.cpp unit/ann_test.cpp unit/ann_ivfpq_test.cpp store/read_test.cpp store/sql_functions_test.cpp unit/contract_test.cpp
   unit/retrieval_match_test.cpp unit/retrieval_query_side_test.cpp unit/retrieval_corpus_test.cpp
   unit/render_test.cpp
   unit/simplify_test.cpp
@@ -33,7 +33,7 @@ add_executable(distinct_tests test_main.cpp unit/mesh_test.cpp unit/sample_test.
   store/fault_test.cpp store/fault_vfs.cpp
   unit/reuse_plan_test.cpp)
 target_link_libraries(distinct_tests PRIVATE distinct doctest::doctest Eigen3::Eigen SQLite::SQLite3 ${DISTINCT_BLAS_LIBRARY}
-  ${DISTINCT_LZ4_LIBRARY})
+  ${DISTINCT_LZ4_LIBRARY} OpenMP::OpenMP_CXX)
 target_compile_definitions(distinct_tests PRIVATE DISTINCT_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 target_include_directories(distinct_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_include_directories(distinct_tests SYSTEM PRIVATE ${DISTINCT_CBLAS_INCLUDE_DIR})
@@ -180,15 +180,8 @@ target_link_libraries(plot_growth PRIVATE distinct)
 target_include_directories(plot_growth PRIVATE ${PROJECT_SOURCE_DIR}/cli)
 distinct_target_flags(plot_growth)
 
-# FLANN against faiss (docs/scale.md "Which index library"): faiss is measured here only, the
-# product does not link it. Debian's libfaiss-dev (.ci/install-deps).
-find_package(faiss CONFIG QUIET)
-find_package(OpenMP QUIET)
-if(faiss_FOUND AND OpenMP_CXX_FOUND)
-  distinct_bench(bench_ann faiss OpenMP::OpenMP_CXX ${DISTINCT_BLAS_LIBRARY} ${DISTINCT_LZ4_LIBRARY} Threads::Threads CBLAS)
-else()
-  message(WARNING "no faiss (libfaiss-dev) or OpenMP: bench_ann is not built")
-endif()
+# FLANN against faiss (docs/scale.md "Which index library"), each library called directly.
+distinct_bench(bench_ann faiss OpenMP::OpenMP_CXX ${DISTINCT_BLAS_LIBRARY} ${DISTINCT_LZ4_LIBRARY} Threads::Threads CBLAS)
 
 # The README's main job: the demo runs end to end and names every planted part.
 add_test(NAME cli_demo COMMAND ${cli} demo ${scratch}/demo -n 32)
@@ -416,11 +409,9 @@ add_test(NAME bench_describe_bad_dir_message COMMAND bench_describe ${scratch}/n
 set_tests_properties(bench_describe_bad_dir_message PROPERTIES PASS_REGULAR_EXPRESSION "bench_describe: error: .*no-such-dir")
 add_test(NAME bench_distinction_smoke COMMAND bench_distinction --store ${scratch}/bench/demo.db --kernel-scales 1)
 add_test(NAME bench_flann_smoke COMMAND bench_flann ${bench_demo}/demo.db 20 16 0)
-if(TARGET bench_ann)
-  add_test(NAME bench_ann_smoke COMMAND bench_ann ${bench_demo}/demo.db demo 40 16 0 flann,HNSW)
-  set_tests_properties(bench_ann_smoke PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "OMP_WAIT_POLICY=passive"
-    PASS_REGULAR_EXPRESSION "faiss HNSW32 [^\n]* [01][.][0-9]+ +[0-9.]+ +-?[01][.][0-9]+")
-endif()
+add_test(NAME bench_ann_smoke COMMAND bench_ann ${bench_demo}/demo.db demo 40 16 0 flann,HNSW)
+set_tests_properties(bench_ann_smoke PROPERTIES FIXTURES_REQUIRED demodb ENVIRONMENT "OMP_WAIT_POLICY=passive"
+  PASS_REGULAR_EXPRESSION "faiss HNSW32 [^\n]* [01][.][0-9]+ +[0-9.]+ +-?[01][.][0-9]+")
 add_test(NAME bench_read_smoke COMMAND bench_read ${bench_demo}/demo.db 1)
 add_test(NAME bench_render_smoke COMMAND bench_render ${bench_demo}/demo.db mug_03 --runs 1)
 add_test(NAME bench_simplify_smoke COMMAND bench_simplify ${bench_demo}/demo.db --count 2 --samples 2000 --no-speed)
@@ -488,13 +479,15 @@ if(TARGET distinct_mpi)
   add_test(NAME mpi_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh kill ${mpi_args})
   add_test(NAME mpi_free COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh free ${mpi_args})
   add_test(NAME approx_reproducible COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh approx ${mpi_args})
+  add_test(NAME approx_reproducible_ivfpq COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh approx ${mpi_args} ivfpq)
   # Not at once: each runs 2 ranks on this machine's 2 cores. OpenMPI's own allocations are
   # not ours to free: no leak report for it under the sanitizers.
   # The README's MPI benchmark, on the same small database.
   add_test(NAME bench_mpi_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_mpi.sh ${PROJECT_BINARY_DIR}
     ${mpi_work}/base.db demo 2)
-  set_tests_properties(approx_reproducible PROPERTIES PASS_REGULAR_EXPRESSION "approx1 and approx_ranks: the same scores")
-  set_tests_properties(mpi_identical mpi_kill mpi_free approx_reproducible bench_mpi_smoke PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi
+  set_tests_properties(approx_reproducible approx_reproducible_ivfpq PROPERTIES
+    PASS_REGULAR_EXPRESSION "approx1 and approx_ranks: the same scores.*remove, approx with 2 ranks: the same")
+  set_tests_properties(mpi_identical mpi_kill mpi_free approx_reproducible approx_reproducible_ivfpq bench_mpi_smoke PROPERTIES FIXTURES_REQUIRED mpidb RESOURCE_LOCK mpi
     TIMEOUT 900 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0;MPIEXEC=${MPIEXEC_EXECUTABLE}")
   set_tests_properties(bench_mpi_smoke PROPERTIES PASS_REGULAR_EXPRESSION "2 ranks.*identical to the single process")
   # The README's crossover benchmark (exact against --approx by size), on the same database.

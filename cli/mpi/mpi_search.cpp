@@ -30,13 +30,16 @@ std::pair<std::size_t, std::size_t> share(std::size_t n, int r, int size) {
   return {n * std::size_t(r) / std::size_t(size), n * std::size_t(r + 1) / std::size_t(size)};
 }
 
+// The index's description sent before it: stream bytes, removed points, then AnnParams.
+constexpr int kMetaWords = 9;
+
 }  // namespace
 
 Status MpiRunner::search(const AnnIndex& index, std::span<const float> rows, std::span<const std::size_t> which,
                          std::size_t k, int checks, unsigned threads, std::span<std::size_t> ids,
                          const std::function<void(std::size_t, std::size_t)>& progress) {
   const unsigned th = std::min(std::max(1u, threads), threads_cap_);
-  if (size_ == 1 || index.params().kind != AnnParams::Kind::kmeans)
+  if (size_ == 1 || index.params().kind == AnnParams::Kind::kdtree)
     return ProfileRunner::search(index, rows, which, k, checks, th, ids, progress);
   if (broken_) return Status(ErrorCode::internal, "an earlier MPI phase ended early");
   if (Status s = check_search(index, rows, which, k, ids); !s.ok()) return s;
@@ -50,9 +53,10 @@ Status MpiRunner::search(const AnnIndex& index, std::span<const float> rows, std
   const AnnParams& params = index.params();
   JobHeader h{kSearch, n, d, index.points(), th, index.base_points(), k, std::uint64_t(checks)};
   bcast(reinterpret_cast<std::uint64_t*>(&h), kHeaderWords, comm_);
-  std::uint64_t meta[5] = {tree->size(), removed.size(), std::uint64_t(params.branching), std::uint64_t(params.iterations),
-                           std::uint64_t(params.trees)};
-  bcast(meta, 5, comm_);
+  std::uint64_t meta[kMetaWords] = {tree->size(), removed.size(), std::uint64_t(params.kind), std::uint64_t(params.branching),
+                                    std::uint64_t(params.iterations), std::uint64_t(params.lists),
+                                    std::uint64_t(params.subquantizers), std::uint64_t(params.bits), std::uint64_t(params.refine)};
+  bcast(meta, kMetaWords, comm_);
   bcast(reinterpret_cast<char*>(tree->data()), tree->size(), comm_);
   for (std::span<const float> part : {index.tree_vectors(), index.added_vectors()})
     if (!part.empty()) bcast(const_cast<float*>(part.data()), part.size(), comm_);
@@ -97,8 +101,8 @@ Status MpiRunner::search(const AnnIndex& index, std::span<const float> rows, std
 }
 
 void MpiRunner::serve_search(const JobHeader& h, int delay_ms) {
-  std::uint64_t meta[5];
-  bcast(meta, 5, comm_);
+  std::uint64_t meta[kMetaWords];
+  bcast(meta, kMetaWords, comm_);
   std::vector<std::uint8_t> tree(meta[0]);
   bcast(reinterpret_cast<char*>(tree.data()), tree.size(), comm_);
   std::vector<float> data(h.meshes * h.dimension);  // the tree's vectors, then the added ones
@@ -112,11 +116,14 @@ void MpiRunner::serve_search(const JobHeader& h, int delay_ms) {
   std::vector<float> q(n * d);
   recv(q.data(), q.size(), 0, kDataTag, comm_);
   const auto t = Clock::now();
-  AnnParams params;
-  params.kind = AnnParams::Kind::kmeans;
-  params.branching = int(meta[2]);
-  params.iterations = int(meta[3]);
-  params.trees = int(meta[4]);
+  AnnParams params;  // a kmeans or ivfpq index (a kd-tree is searched on rank 0 alone)
+  params.kind = meta[2] == std::uint64_t(AnnParams::Kind::ivfpq) ? AnnParams::Kind::ivfpq : AnnParams::Kind::kmeans;
+  params.branching = int(meta[3]);
+  params.iterations = int(meta[4]);
+  params.lists = int(meta[5]);
+  params.subquantizers = int(meta[6]);
+  params.bits = int(meta[7]);
+  params.refine = int(meta[8]);
   std::vector<std::uint32_t> out;
   Status st;
   Result<AnnIndex> index = AnnIndex::load(tree, std::move(data), d, params, h.block_rows);

@@ -57,6 +57,13 @@ std::vector<char> removed_points(Connection& db, std::int64_t parameter_set, std
   return gone;
 }
 
+// The library that wrote an index of these parameters, as column flann_version holds it:
+// FLANN's version, or "faiss 1.7.3" for an ivfpq index.
+bool is_faiss(const std::string& algorithm) { return algorithm.rfind("ivfpq", 0) == 0; }
+std::string library_version(const std::string& algorithm) {
+  return is_faiss(algorithm) ? std::string("faiss ") + AnnIndex::faiss_version() : std::string(AnnIndex::flann_version());
+}
+
 }  // namespace
 
 bool read_ann_tree(Connection& db, std::int64_t parameter_set, std::size_t scale, std::size_t dimension,
@@ -72,8 +79,8 @@ bool read_ann_tree(Connection& db, std::int64_t parameter_set, std::size_t scale
     why = "parameters changed (" + out.params + " -> " + params + ")";
     return false;
   }
-  if (s.text(1) != AnnIndex::flann_version()) {
-    why = "written by FLANN " + s.text(1);
+  if (s.text(1) != library_version(out.params)) {
+    why = "written by " + std::string(is_faiss(out.params) ? "" : "FLANN ") + s.text(1);
     return false;
   }
   if (std::size_t(s.integer(2)) != dimension) {
@@ -118,7 +125,7 @@ void store_ann_index(Connection& db, std::int64_t parameter_set, std::size_t sca
       .bind(1, parameter_set)
       .bind(2, std::int64_t(scale))
       .bind(3, params.describe())
-      .bind(4, std::string(AnnIndex::flann_version()))
+      .bind(4, library_version(params.describe()))
       .bind(5, std::int64_t(dimension))
       .bind_blob(6, sync.slots.data(), sync.slots.size() * sizeof(std::int64_t))
       .bind(7, std::int64_t(sync.built_points))

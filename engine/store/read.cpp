@@ -248,9 +248,8 @@ Result<StoredAnnIndex> Database::stored_ann_index(const ScaleDescriptors& fresh)
       seen[it->second] = 1;
       std::copy_n(fresh.values.data() + it->second * dim, dim, dataset.data() + k * dim);
     }
-    AnnParams kmeans, kdtree;
-    kdtree.kind = AnnParams::Kind::kdtree;
-    const AnnParams* params = tree.params == kmeans.describe() ? &kmeans : tree.params == kdtree.describe() ? &kdtree : nullptr;
+    AnnParams parsed;
+    const AnnParams* params = AnnParams::parse(tree.params, parsed) ? &parsed : nullptr;
     if (!params) {
       out.why = "built with parameters this build does not read (" + tree.params + ")";
       return out;

@@ -49,8 +49,8 @@ namespace detail {
 
 Result<RecomputeReport> Recompute::run() {
   if (!(o_.sigma > 0) || !std::isfinite(o_.sigma)) return Status(ErrorCode::invalid_argument, "sigma must be positive");
-  if (o_.approximate && (o_.neighbors == 0 || o_.checks < 1))
-    return Status(ErrorCode::invalid_argument, "--neighbors and --checks must be positive");
+  if (o_.approximate && (o_.neighbors == 0 || o_.checks < 0))
+    return Status(ErrorCode::invalid_argument, "--neighbors must be positive and --checks not negative");
   resolve();
   if (meshes_.size() < 2) return report_;
   {  // Profiles kept while they fit the budget: m (m - 1) pairs a scale of points floats and a row's keys.
@@ -120,7 +120,7 @@ void Recompute::resolve() {
   inputs_.labels = detail::class_ids(db_, cf_.id, meshes_);
   labels_ = detail::dense_labels(inputs_.labels);
   key_ = {ps_.id, cf_.id, measure_name(o_.measure),
-          o_.approximate ? "approx checks=" + std::to_string(o_.checks) + " " + o_.ann.describe() : std::string("exact"),
+          o_.approximate ? "approx checks=" + std::to_string(checks()) + " " + o_.ann.describe() : std::string("exact"),
           o_.approximate ? std::int64_t(o_.neighbors) : 0};
   inputs_.classification_version = cf_.version;
   inputs_.fingerprint = meshes_.fingerprint();
@@ -201,9 +201,9 @@ bool Recompute::meshes_new_to_run() {
 Result<RecomputeReport> Database::recompute(const RecomputeOptions& options) {
   return detail::guarded([&]() -> Result<RecomputeReport> {
     impl_->require_writable();
-    if (options.approximate && options.ann.kind != AnnParams::Kind::kmeans)
+    if (options.approximate && options.ann.kind == AnnParams::Kind::kdtree)
       return Status(ErrorCode::invalid_argument,
-                    "approximate distinction keeps a k-means index (" + options.ann.describe() +
+                    "approximate distinction keeps a kmeans or ivfpq index (" + options.ann.describe() +
                         " is not reproducible and is not read back)");
     detail::Connection& db = *impl_->db;
     std::vector<std::string> restored;

@@ -178,6 +178,9 @@ class Recompute {
   // Geometry is read here (one thread talks to SQLite); maps are computed on all threads.
   Status write_vertex_maps(std::int64_t run, const std::vector<std::vector<double>>& scores, std::vector<char>& changed);
 
+  // The approximate search's effort: the options', or the index's default (AnnParams).
+  int checks() const { return o_.checks > 0 ? o_.checks : o_.ann.default_checks(); }
+
   detail::Connection& db_;
   const RecomputeOptions& o_;
   Check check_;

@@ -61,7 +61,7 @@ Status Recompute::search_scale(std::size_t si, const ScaleIndex& in, std::vector
   const auto t_knn = Clock::now();
   // The stored lists; those of an earlier index build are gone with it.
   if (sync.built) detail::drop_neighbor_lists_of_other_builds(db_, ps_.id, scale, sync.sha256);
-  const std::string search = "checks=" + std::to_string(o_.checks) + " neighbors=" + std::to_string(k);
+  const std::string search = "checks=" + std::to_string(checks()) + " neighbors=" + std::to_string(k);
   std::vector<std::size_t> ids;
   const std::vector<detail::NeighborListStamp> stamp =
       detail::read_neighbor_lists(db_, ps_.id, scale, search, meshes_, points, k, ids);
@@ -98,7 +98,7 @@ Status Recompute::search_scale(std::size_t si, const ScaleIndex& in, std::vector
     std::vector<std::size_t> found(every_row ? 0 : to_search.size() * k);
     ProfileRunner local;
     ProfileRunner& runner = o_.runner ? *o_.runner : local;
-    Status st = runner.search(index, in.x, to_search, k, o_.checks, o_.threads, every_row ? std::span<std::size_t>(ids) : found,
+    Status st = runner.search(index, in.x, to_search, k, checks(), o_.threads, every_row ? std::span<std::size_t>(ids) : found,
                               [&](std::size_t done, std::size_t total) {
                                 if (o_.progress) o_.progress({"search" + where, done, total});
                               });

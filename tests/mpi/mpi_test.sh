@@ -4,7 +4,7 @@
 #   mpi_test.sh identical DISTINCT DISTINCT_MPI MPIEXEC WORK
 #   mpi_test.sh kill      DISTINCT DISTINCT_MPI MPIEXEC WORK
 #   mpi_test.sh free      DISTINCT DISTINCT_MPI MPIEXEC WORK
-#   mpi_test.sh approx    DISTINCT DISTINCT_MPI MPIEXEC WORK
+#   mpi_test.sh approx    DISTINCT DISTINCT_MPI MPIEXEC WORK [INDEX]
 # setup: a 24-mesh database (4 per demo class, 64 points) without profiles or runs.
 # identical: a 2-rank recompute equals the single-process one bit for bit (profile bytes,
 #   scores, vertex maps), from scratch and after an added mesh, a removed one and a relabel.
@@ -15,7 +15,9 @@
 # approx: `recompute --approx` is reproducible (issue 38 item 4): two runs on copies of one
 #   store, and a 2-rank run (rank 1 searches half the queries), give the same scores, index
 #   bytes and neighbour lists, also after an add and a remove; a 2-rank run with rank 1 killed
-#   mid-search leaves the file sound without scores, and the rerun completes.
+#   mid-search leaves the file sound without scores, and the rerun completes. INDEX: kmeans
+#   (the default), or ivfpq (faiss's index sent to the ranks as its checked arrays; the kill,
+#   which does not depend on the index, is left to the kmeans run).
 # kill: a 2-rank run killed (first one rank, then the whole mpirun) keeps what it committed
 #   and opens sound; resumed with 2 ranks and with 1 process it completes to the very result
 #   of an uninterrupted single-process recompute.
@@ -130,7 +132,9 @@ setup)
   "$distinct" classify "$base" --list "$work/classes.txt" --name demo
   ;;
 approx)
+  index=${6:-kmeans}
   aflags=(--approx --neighbors 32 --checks 128)
+  [ "$index" = ivfpq ] && aflags=(--approx --index ivfpq --neighbors 32 --checks 4)
   for db in approx1 approx2 approx_ranks approx_killed; do cp "$base" "$work/$db.db"; done
   "$distinct" recompute "$work/approx1.db" "${aflags[@]}" >/dev/null
   "$distinct" recompute "$work/approx2.db" "${aflags[@]}" >/dev/null
@@ -166,6 +170,7 @@ approx)
     same_approx "$work/approx1.db" "$work/approx_ranks.db"
     echo "$s, approx with 2 ranks: the same scores, index blobs and neighbour lists"
   done
+  [ "$index" = kmeans ] || exit 0
   # Rank 1 killed from outside while it holds its lists (a pause before it sends them): the
   # file is sound and holds no score; the rerun completes to one process's result.
   db=$work/approx_killed.db

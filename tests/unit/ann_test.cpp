@@ -519,6 +519,16 @@ std::string neighbor_lists(Database& db) {
 }  // namespace
 
 TEST_CASE("approximate incremental steps (add, remove, relabel) equal a run of the same index without stored lists") {
+  // Both stored kinds: FLANN's k-means tree, and faiss's IVF-PQ probing 2 of its 11 lists.
+  AnnParams ann;
+  ann.branching = 4;
+  int checks = 16;
+  SUBCASE("kmeans") {}
+  SUBCASE("ivfpq") {
+    ann = AnnParams{};
+    ann.kind = AnnParams::Kind::ivfpq;
+    checks = 2;
+  }
   Dir dir;
   const char* kinds[] = {"mug", "cup", "torus", "box"};
   std::vector<std::string> files;
@@ -548,12 +558,13 @@ TEST_CASE("approximate incremental steps (add, remove, relabel) equal a run of t
   approx.classification = "kinds";
   approx.approximate = true;
   approx.neighbors = 12;
-  approx.checks = 16;
-  approx.ann.branching = 4;
+  approx.checks = checks;
+  approx.ann = ann;
   RecomputeReport r = db->recompute(approx).value();
   CHECK(r.ann_built == 2);
   CHECK(r.ann_lists_searched == 16 * P * 2);
   CHECK(db->query("SELECT count(*) FROM ann_neighbor_lists").value().rows[0][0].text == "32");
+  CHECK(db->query("SELECT count(*) FROM ann_indexes WHERE algorithm = '" + ann.describe() + "'").value().rows[0][0].text == "2");
 
   // The same database without stored lists or run, recomputed: the same index, searched anew.
   int step = 0;
@@ -615,7 +626,8 @@ TEST_CASE("approximate incremental steps (add, remove, relabel) equal a run of t
   same_as_fresh_search("after a remove and an add that reuse region ids");
 
   // An index rebuild drops the lists of the old build: everything is searched.
-  approx.ann.branching = 3;
+  if (ann.kind == AnnParams::Kind::ivfpq) approx.ann.lists = 5;
+  else approx.ann.branching = 3;
   r = db->recompute(approx).value();
   CHECK(r.ann_built == 2);
   CHECK(r.ann_lists_searched == 16 * P * 2);

@@ -1,7 +1,8 @@
 // Approximate nearest neighbours over the descriptors of one scale (FLANN 1.9, Muja & Lowe,
-// "Scalable Nearest Neighbor Algorithms for High Dimensional Data", TPAMI 2014), for
-// distinction on databases too large for exact all-pairs profiles (issue 4). FLANN stays an
-// implementation detail: nothing here includes its headers.
+// "Scalable Nearest Neighbor Algorithms for High Dimensional Data", TPAMI 2014; or faiss's
+// IVF-PQ, Jegou et al., TPAMI 2011), for distinction on databases too large for exact
+// all-pairs profiles (issue 4). The libraries stay implementation details: nothing here
+// includes their headers.
 //
 // Points are numbered in insertion order from 0 and keep their number; removal is lazy (the
 // point is marked and never returned again). The first base_points() points are in FLANN's
@@ -23,7 +24,11 @@
 namespace distinct {
 
 struct AnnParams {
-  enum class Kind { kmeans, kdtree };
+  // kmeans: FLANN's hierarchical k-means tree, the default. ivfpq: faiss's inverted file with
+  // product-quantized codes, its candidates re-ranked exactly (the faster index from ~2,000
+  // meshes at equal agreement with exact: docs/scale.md "Which index library"). kdtree:
+  // FLANN's randomized kd-trees (not reproducible, never stored).
+  enum class Kind { kmeans, kdtree, ivfpq };
   // Chosen by measured recall on SHREC07 descriptors (docs/approximate.md "Approximate distinction",
   // `bench_flann`): hierarchical k-means beats randomized kd-trees at every query budget on
   // this 512-dimensional data.
@@ -31,9 +36,21 @@ struct AnnParams {
   int branching = 64;   // kmeans: children per node
   int iterations = 5;   // kmeans: Lloyd iterations per node
   int trees = 8;        // kdtree: randomized trees
+  // ivfpq, 0 = chosen from the points at the build: lists ~4 sqrt(points) (at least 64, at
+  // most points / 39); the largest subquantizer count up to 64 dividing the dimension; 8-bit
+  // codes (fewer where the training sample is too small for 256 centres a subquantizer).
+  int lists = 0;
+  int subquantizers = 0;
+  int bits = 0;
+  int refine = 4;       // ivfpq: candidates re-ranked exactly per neighbour asked
   // Canonical text of the build parameters ('kmeans branching=64 iterations=5
   // centres=kmeans++'): an index built with other parameters is rebuilt.
   std::string describe() const;
+  // The search effort a query gets by default: FLANN leaves checked (1024), or faiss lists
+  // probed (16): the settings docs/scale.md measures.
+  int default_checks() const { return kind == Kind::ivfpq ? 16 : 1024; }
+  // The parameters describe() wrote (one of the three kinds), or nothing for other text.
+  static bool parse(const std::string& text, AnnParams& out);
 };
 
 class AnnIndex {
@@ -55,7 +72,8 @@ class AnnIndex {
   // (FLANN terminates the process on a malformed stream and trusts the point numbers in it):
   // FLANN signature and version, float data, point count = base_points, dimension, every LZ4
   // block, and the tree (each point in exactly one leaf, `branching` children per inner node),
-  // so a damaged stream is an error even when its checksum matches. Only k-means indexes are
+  // so a damaged stream is an error even when its checksum matches; an ivfpq index's arrays
+  // are checked likewise before faiss gets them (ann/ivfpq.cpp). k-means and ivfpq indexes are
   // read back (a kd-tree's build is not reproducible and its stream is not walked).
   // Errors: corruption when a check fails, not_supported for a kd-tree, invalid_argument on a
   // bad dataset size.
@@ -88,7 +106,9 @@ class AnnIndex {
 
   // The k nearest live points of each query (queries x dimension): ids[q * k + j] and squared
   // L2 distances dists[q * k + j], nearest first; missing results (fewer than k live points
-  // reached) have id SIZE_MAX and distance +inf. `checks` bounds the leaves FLANN visits.
+  // reached) have id SIZE_MAX and distance +inf. `checks` bounds the leaves FLANN visits, or
+  // is the lists an ivfpq index probes (its refine x k candidates by code, then re-ranked with
+  // exact distances).
   // Runs on `threads` threads. Errors: invalid_argument on bad sizes.
   Status knn(std::span<const float> queries, std::size_t k, int checks, std::span<std::size_t> ids, std::span<float> dists,
              unsigned threads = 2) const;
@@ -104,10 +124,11 @@ class AnnIndex {
                unsigned threads = 2) const;
 
   static const char* flann_version();
+  static const char* faiss_version();
 
  private:
   void merge_from(const float* queries, std::size_t rows, std::size_t k, std::size_t from, std::size_t* ids, float* dists,
-                  bool recompute) const;
+                  bool recompute, const std::size_t* candidates = nullptr, std::size_t per = 0) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -105,8 +105,10 @@ struct RecomputeOptions {
   // all-pairs profiles. No profiles are computed or stored; the index is kept in the database.
   bool approximate = false;
   std::size_t neighbors = 256;
-  int checks = 1024;                // FLANN leaves visited per query (recall vs time)
-  AnnParams ann;
+  // Search effort per query (recall vs time): FLANN leaves visited, or faiss lists probed;
+  // 0: the index's default (AnnParams::default_checks).
+  int checks = 0;
+  AnnParams ann;                    // kmeans (FLANN, the default) or ivfpq (faiss)
   unsigned threads = 2;
   // PRAGMA quick_check of what the run writes before writing it (the schema and freelist, the
   // run's tables, the profiles before pairs are stored): corruption if damaged. Damage
