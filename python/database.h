@@ -83,8 +83,9 @@ class PyDatabase {
 
   std::size_t remove(const std::vector<std::string>& names);
 
+  // index: "kmeans" (FLANN, the default) or "ivfpq" (faiss), for approx=True.
   py::dict recompute(const std::string& classification, bool approx, std::size_t neighbors, int checks, const std::string& measure,
-                     bool store_vertex_maps, unsigned threads, std::int64_t parameter_set);
+                     bool store_vertex_maps, unsigned threads, std::int64_t parameter_set, const std::string& index);
 
   // Leave-one-out retrieval (`distinct eval`), with eval's defaults: the rows of `eval --json`
   // (statistics in percent, unrounded).

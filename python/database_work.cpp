@@ -103,9 +103,11 @@ std::size_t PyDatabase::remove(const std::vector<std::string>& names) {
 }
 
 py::dict PyDatabase::recompute(const std::string& classification, bool approx, std::size_t neighbors, int checks, const std::string& measure,
-                   bool store_vertex_maps, unsigned threads, std::int64_t parameter_set) {
+                   bool store_vertex_maps, unsigned threads, std::int64_t parameter_set, const std::string& index) {
   const Call call(*this);
   RecomputeOptions o;
+  if (index == "ivfpq") o.ann.kind = AnnParams::Kind::ivfpq;
+  else if (index != "kmeans") raise(Status(ErrorCode::invalid_argument, "index must be kmeans or ivfpq, not '" + index + "'"));
   o.classification = classification;
   o.approximate = approx;
   o.neighbors = neighbors;
@@ -127,6 +129,7 @@ py::dict PyDatabase::recompute(const std::string& classification, bool approx, s
   d["rows_rescored"] = rep.rows_rescored;
   d["vertex_maps_written"] = rep.vertex_maps_written;
   d["scores_were_fresh"] = rep.scores_were_fresh;
+  d["ann_built"] = rep.ann_built;
   d["ann_lists_searched"] = rep.ann_lists_searched;
   return d;
 }

@@ -154,7 +154,7 @@ PYBIND11_MODULE(_distinct, m) {
            py::arg("neighbors") = RecomputeOptions{}.neighbors, py::arg("checks") = RecomputeOptions{}.checks,
            py::arg("measure") = measure_name(RecomputeOptions{}.measure),
            py::arg("store_vertex_maps") = RecomputeOptions{}.store_vertex_maps, py::arg("threads") = RecomputeOptions{}.threads,
-           py::arg("parameter_set") = 0)
+           py::arg("parameter_set") = 0, py::arg("index") = "kmeans")
       .def("evaluate", &PyDatabase::evaluate,
            py::arg("methods") = default_methods(), py::arg("k") = EvaluationOptions{}.ks,
            py::arg("protocol") = default_protocol(), py::arg("classification") = "", py::arg("seeds") = EvaluationOptions{}.seeds,

@@ -202,6 +202,11 @@ set_tests_properties(cli_recompute_bad_budget PROPERTIES
 add_test(NAME cli_recompute_approx COMMAND ${cli} recompute ${scratch}/demo/demo.db --approx --neighbors 32 --checks 64 --json)
 set_tests_properties(cli_recompute_approx PROPERTIES FIXTURES_REQUIRED demodb FIXTURES_SETUP demoapprox
   PASS_REGULAR_EXPRESSION "\"scores_were_fresh\":false.*\"ann_built\":4,\"ann_added\":0,\"ann_removed\":0")
+# --approx --index ivfpq (faiss) on a snapshot of the demo database: built and stored, then
+# reused at another search setting.
+add_test(NAME cli_recompute_ivfpq COMMAND sh -c "rm -f '${scratch}/demo_ivfpq.db' && sqlite3 '${scratch}/demo/demo.db' \"VACUUM INTO '${scratch}/demo_ivfpq.db'\" && '${cli}' recompute '${scratch}/demo_ivfpq.db' --approx --index ivfpq --neighbors 32 && '${cli}' recompute '${scratch}/demo_ivfpq.db' --approx --index ivfpq --neighbors 32 --checks 8")
+set_tests_properties(cli_recompute_ivfpq PROPERTIES FIXTURES_REQUIRED demodb
+  PASS_REGULAR_EXPRESSION "approximate \\(32 neighbours, 16 checks\\): faiss indexes 4 built.*approximate \\(32 neighbours, 8 checks\\): faiss indexes 0 built")
 add_test(NAME cli_recompute_approx_again COMMAND ${cli} recompute ${scratch}/demo/demo.db --approx --neighbors 32 --checks 128)
 set_tests_properties(cli_recompute_approx_again PROPERTIES FIXTURES_REQUIRED demoapprox
   PASS_REGULAR_EXPRESSION "approximate \\(32 neighbours, 128 checks\\): FLANN indexes 0 built")
@@ -585,5 +590,14 @@ foreach(slow gallery_400_setup viewer_400_meshes readme_tour_runs realdata pytho
              install_consumer consumer_on_demo layering_refuses_forbidden_include hardening_cli_wait_for_writer)
   if(TEST ${slow})
     set_property(TEST ${slow} APPEND PROPERTY LABELS slow)
+  endif()
+endforeach()
+# Left out of the sanitizer pass (.ci/run; each runs in release): the kill test (the file's
+# state after SIGKILL, ~5 minutes under ASan over ingest code the core tests cover) and the
+# build's own checks (the install round trip and the layering probes compile; they run little
+# of ours).
+foreach(t kill_ingest install_consumer consumer_on_demo layering_refuses_forbidden_include)
+  if(TEST ${t})
+    set_property(TEST ${t} APPEND PROPERTY LABELS nosan)
   endif()
 endforeach()

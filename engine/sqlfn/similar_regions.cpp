@@ -19,9 +19,6 @@
 namespace distinct::detail {
 namespace {
 
-// Leaves FLANN visits per search in index mode: recompute --approx's default budget.
-constexpr int kIndexChecks = 1024;
-
 int similar_connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vtab** out, char**) {
   return connect_table(db, aux, out,
                        "CREATE TABLE x(rank INTEGER, region_id INTEGER, mesh TEXT, point_index INTEGER, distance REAL,"
@@ -164,7 +161,8 @@ int similar_filter(sqlite3_vtab_cursor* cursor, int mask, const char*, int argc,
     const std::size_t want = std::min(sc.ann.index.live(), std::size_t(count) + (include_own ? 0 : points));
     std::vector<std::size_t> ids(want);
     std::vector<float> dists(want);
-    if (const Status st = sc.ann.index.knn(std::span<const float>(q, dim), want, kIndexChecks, ids, dists, 1); !st.ok()) {
+    const int checks = sc.ann.index.params().default_checks();  // recompute's default: 1024 leaves, or 16 lists
+    if (const Status st = sc.ann.index.knn(std::span<const float>(q, dim), want, checks, ids, dists, 1); !st.ok()) {
       fail_similar(t, st.message());
       return SQLITE_ERROR;
     }

@@ -4,7 +4,9 @@
 // (offset low, offset high, value), applied to the stream's decompressed body (first input
 // byte even) or to the compressed stream itself (odd); the result goes to AnnIndex::load, and
 // an index that loads is searched. Loading must be ok or corruption; nothing may abort, read
-// out of bounds or crash.
+// out of bounds or crash. An input whose first byte has bit 1 set edits an ivfpq index's
+// saved arrays instead (200 points: 64 lists of 3-bit codes), which load() checks before faiss
+// gets them.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -17,7 +19,7 @@ namespace {
 
 using namespace distinct;
 
-constexpr std::size_t kPoints = 64, kDim = 8;
+constexpr std::size_t kPoints = 64, kDim = 8, kIvfPoints = 200;
 
 struct Template {
   std::vector<float> data;
@@ -43,11 +45,55 @@ const Template& base() {
   return t;
 }
 
+struct IvfTemplate {
+  std::vector<float> data;
+  AnnParams params;
+  std::vector<std::uint8_t> saved;
+};
+
+const IvfTemplate& ivf_base() {
+  static const IvfTemplate t = [] {
+    IvfTemplate b;
+    b.data.resize(kIvfPoints * kDim);
+    std::uint32_t x = 54321;
+    for (float& v : b.data) {
+      x = x * 1664525u + 1013904223u;
+      v = float(x >> 8) / float(1 << 24);
+    }
+    b.params.kind = AnnParams::Kind::ivfpq;
+    b.saved = AnnIndex::build(b.data, kDim, b.params).value().save().value();
+    return b;
+  }();
+  return t;
+}
+
+int fuzz_ivfpq(const std::uint8_t* bytes, std::size_t size) {
+  const IvfTemplate& t = ivf_base();
+  std::vector<std::uint8_t> stream = t.saved;
+  for (std::size_t i = 1; i + 3 <= size; i += 3) {
+    const std::size_t at = std::size_t(bytes[i]) | std::size_t(bytes[i + 1]) << 8;
+    if (at < stream.size()) stream[at] = bytes[i + 2];
+    else if (at == 0xFFFF) stream.resize(stream.size() - std::min<std::size_t>(stream.size(), bytes[i + 2]));
+  }
+  Result<AnnIndex> r = AnnIndex::load(stream, t.data, kDim, t.params, kIvfPoints);
+  if (!r.ok()) {
+    if (r.status().code() != ErrorCode::corruption) std::abort();
+    return 0;
+  }
+  std::vector<std::size_t> ids(4);
+  std::vector<float> d(4);
+  if (!r->knn(std::span<const float>(t.data).first(kDim), 4, 8, ids, d).ok()) std::abort();
+  for (std::size_t id : ids)
+    if (id >= kIvfPoints && id != SIZE_MAX) std::abort();
+  return 0;
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t size) {
-  const Template& t = base();
   if (size == 0) return 0;
+  if (bytes[0] & 2) return fuzz_ivfpq(bytes, size);
+  const Template& t = base();
   const bool raw = bytes[0] & 1;
   std::vector<std::uint8_t> stream;
   test::FlannParts parts = t.parts;

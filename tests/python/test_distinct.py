@@ -166,6 +166,11 @@ def test_write_side_relabel_stale_and_remove(demo, tmp_path):
         approx = db.recompute(approx=True, neighbors=32, checks=64)
         assert approx["ann_lists_searched"] == 17 * 16 * 2
         assert db.run("cup_00", scale=1.0, method="approx")["method"].startswith("approx")
+        # faiss's index: built and stored beside the runs; another name is a clear error.
+        ivf = db.recompute(approx=True, neighbors=32, checks=4, index="ivfpq")
+        assert ivf["ann_built"] == 2 and ivf["ann_lists_searched"] == 17 * 16 * 2
+        with pytest.raises(ValueError, match="index must be kmeans or ivfpq"):
+            db.recompute(approx=True, index="hnsw")
 
 
 def test_learn_a_projection_and_describe_another_database_with_it(demo, tmp_path):
