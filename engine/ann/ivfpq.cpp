@@ -224,7 +224,12 @@ void IvfPq::search(const float* queries, std::size_t rows, std::size_t candidate
   // One query a call, on this thread alone: faiss's coarse search takes a BLAS product for
   // batches of 20 queries or more and a direct loop below, and the two can round apart, so a
   // list would depend on its batch (and so on the MPI split); single queries always loop.
-  omp_set_num_threads(1);
+  // The caller's OpenMP setting (the calling thread may build an index next) is restored.
+  struct OneOmpThread {
+    int saved = omp_get_max_threads();
+    OneOmpThread() { omp_set_num_threads(1); }
+    ~OneOmpThread() { omp_set_num_threads(saved); }
+  } one;
   faiss::SearchParametersIVF sp;
   sp.nprobe = std::size_t(std::max(1, probes));
   std::vector<float> dist(candidates);

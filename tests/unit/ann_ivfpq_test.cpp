@@ -183,3 +183,23 @@ TEST_CASE("a damaged ivfpq index is refused before faiss gets it, never a crash"
     CHECK((c == ErrorCode::ok || c == ErrorCode::corruption));
   }
 }
+
+TEST_CASE("index parameters read back exactly what describe() wrote, and nothing else") {
+  AnnParams kd, ivf = ivfpq(), sized = ivfpq();
+  kd.kind = AnnParams::Kind::kdtree;
+  sized.lists = 5;
+  sized.bits = 6;
+  for (const AnnParams& p : {AnnParams{}, kd, ivf, sized}) {
+    AnnParams back;
+    REQUIRE(AnnParams::parse(p.describe(), back));
+    CHECK(back.describe() == p.describe());
+    CHECK(back.kind == p.kind);
+  }
+  CHECK(sized.describe() == "ivfpq lists=5 subquantizers=auto bits=6 refine=4");
+  AnnParams out;
+  for (const char* bad : {"", "ivfpq", "ivfpq lists=x subquantizers=auto bits=auto refine=4",
+                          "kmeans branching=64 iterations=5 centres=kmeans++ extra=1", "hnsw m=32"})
+    CHECK_FALSE(AnnParams::parse(bad, out));
+  CHECK(ivf.default_checks() == 16);
+  CHECK(AnnParams{}.default_checks() == 1024);
+}
