@@ -92,6 +92,19 @@ struct IvfPq::Impl {
 };
 
 IvfPq::IvfPq() : impl_(std::make_unique<Impl>()) {}
+
+// An untrained index of n points of dimension d (faiss may throw).
+std::unique_ptr<IvfPq> IvfPq::make(std::size_t n, std::size_t d, std::size_t lists, std::size_t sub, std::size_t bits,
+                                   const float* centres) {
+  std::unique_ptr<IvfPq> out(new IvfPq());
+  Impl& m = *out->impl_;
+  m.d = d;
+  m.n = n;
+  m.quantizer = std::make_unique<faiss::IndexFlatL2>(int(d));
+  if (centres != nullptr) m.quantizer->add(faiss::Index::idx_t(lists), centres);
+  m.ivf = std::make_unique<faiss::IndexIVFPQ>(m.quantizer.get(), d, lists, sub, bits);
+  return out;
+}
 IvfPq::~IvfPq() = default;
 std::size_t IvfPq::lists() const { return impl_->ivf->nlist; }
 
@@ -105,12 +118,8 @@ Result<std::unique_ptr<IvfPq>> IvfPq::build(const float* points, std::size_t n, 
                                                    " subquantizers must divide the dimension " + std::to_string(d) +
                                                    ", bits be 1..8 and lists at most the points");
   try {
-    std::unique_ptr<IvfPq> out(new IvfPq());
+    std::unique_ptr<IvfPq> out = make(n, d, s.lists, s.subquantizers, s.bits, nullptr);
     Impl& m = *out->impl_;
-    m.d = d;
-    m.n = n;
-    m.quantizer = std::make_unique<faiss::IndexFlatL2>(int(d));
-    m.ivf = std::make_unique<faiss::IndexIVFPQ>(m.quantizer.get(), d, s.lists, s.subquantizers, s.bits);
     m.ivf->cp.seed = 20071;  // faiss's k-means samples and initializes from this seed
     m.ivf->pq.cp.seed = 20071;
     const std::size_t train = std::min(n, s.lists * 64);
@@ -198,13 +207,8 @@ Result<std::unique_ptr<IvfPq>> IvfPq::load(std::span<const std::uint8_t> saved, 
   if (!std::all_of(seen.begin(), seen.end(), [](char c) { return c != 0; }))
     return Status(ErrorCode::corruption, "index: ivfpq lists miss a point");
   try {
-    std::unique_ptr<IvfPq> out(new IvfPq());
+    std::unique_ptr<IvfPq> out = make(n, d, lists, sub, bits, centres.data());
     Impl& m = *out->impl_;
-    m.d = d;
-    m.n = n;
-    m.quantizer = std::make_unique<faiss::IndexFlatL2>(int(d));
-    m.quantizer->add(faiss::Index::idx_t(lists), centres.data());
-    m.ivf = std::make_unique<faiss::IndexIVFPQ>(m.quantizer.get(), d, lists, sub, bits);
     m.ivf->pq.centroids = std::move(pq_centres);
     m.ivf->is_trained = true;
     m.ivf->precompute_table();

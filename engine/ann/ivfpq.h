@@ -37,6 +37,8 @@ class IvfPq {
 
  private:
   IvfPq();
+  static std::unique_ptr<IvfPq> make(std::size_t n, std::size_t d, std::size_t lists, std::size_t sub, std::size_t bits,
+                                     const float* centres);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -5,7 +5,8 @@
 # wall time, peak memory (max RSS, /usr/bin/time) and the file size before and after.
 #   tests/bench/bench_growth.sh BUILD_DIR ORDER OUT_DIR SIZE...
 # MODES (default "with without approx"): with = exact storing profiles (--profile-budget
-# unlimited), without = exact keeping none (--profile-budget 0), approx = --approx (FLANN).
+# unlimited), without = exact keeping none (--profile-budget 0), approx = --approx (FLANN),
+# ivfpq = --approx --index ivfpq (faiss).
 # INGEST_FLAGS (default "-s 1": one scale of the four, see docs/scale.md) and RECOMPUTE_FLAGS
 # are passed on. WITH_MAX (default 2000): the largest size at which `with` runs (its file
 # grows as m^2). Prints one line per (size, mode) as it goes, then the table (also written to
@@ -49,6 +50,7 @@ for size in "$@"; do
     with) flags=(--profile-budget unlimited) ;;
     without) flags=(--profile-budget 0) ;;
     approx) flags=(--approx) ;;
+    ivfpq) flags=(--approx --index ivfpq) ;;
     esac
     t=$(measure ${mode}_$size "$D" recompute "$out/run.db" --classification growth "${flags[@]}" ${RECOMPUTE_FLAGS:-})
     read -r secs peak <<<"$t"

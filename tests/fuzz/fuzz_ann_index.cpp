@@ -67,24 +67,29 @@ const IvfTemplate& ivf_base() {
   return t;
 }
 
-int fuzz_ivfpq(const std::uint8_t* bytes, std::size_t size) {
-  const IvfTemplate& t = ivf_base();
-  std::vector<std::uint8_t> stream = t.saved;
+// The input's edits (3 bytes each after the first: offset low, offset high, value; offset
+// 0xFFFF cuts `value` bytes off the end) applied to `target`.
+void apply_edits(const std::uint8_t* bytes, std::size_t size, std::vector<std::uint8_t>& target) {
   for (std::size_t i = 1; i + 3 <= size; i += 3) {
     const std::size_t at = std::size_t(bytes[i]) | std::size_t(bytes[i + 1]) << 8;
-    if (at < stream.size()) stream[at] = bytes[i + 2];
-    else if (at == 0xFFFF) stream.resize(stream.size() - std::min<std::size_t>(stream.size(), bytes[i + 2]));
+    if (at < target.size()) target[at] = bytes[i + 2];
+    else if (at == 0xFFFF) target.resize(target.size() - std::min<std::size_t>(target.size(), bytes[i + 2]));
   }
-  Result<AnnIndex> r = AnnIndex::load(stream, t.data, kDim, t.params, kIvfPoints);
+}
+
+// Loading is ok or corruption; a loaded index is searched and returns only its own points.
+int load_and_search(const std::vector<std::uint8_t>& stream, const std::vector<float>& data, const AnnParams& params,
+                    std::size_t points, int checks) {
+  Result<AnnIndex> r = AnnIndex::load(stream, data, kDim, params, points);
   if (!r.ok()) {
     if (r.status().code() != ErrorCode::corruption) std::abort();
     return 0;
   }
   std::vector<std::size_t> ids(4);
   std::vector<float> d(4);
-  if (!r->knn(std::span<const float>(t.data).first(kDim), 4, 8, ids, d).ok()) std::abort();
+  if (!r->knn(std::span<const float>(data).first(kDim), 4, checks, ids, d).ok()) std::abort();
   for (std::size_t id : ids)
-    if (id >= kIvfPoints && id != SIZE_MAX) std::abort();
+    if (id >= points && id != SIZE_MAX) std::abort();
   return 0;
 }
 
@@ -92,28 +97,22 @@ int fuzz_ivfpq(const std::uint8_t* bytes, std::size_t size) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t size) {
   if (size == 0) return 0;
-  if (bytes[0] & 2) return fuzz_ivfpq(bytes, size);
+  if (bytes[0] & 2) {
+    const IvfTemplate& t = ivf_base();
+    std::vector<std::uint8_t> stream = t.saved;
+    apply_edits(bytes, size, stream);
+    return load_and_search(stream, t.data, t.params, kIvfPoints, 8);
+  }
   const Template& t = base();
   const bool raw = bytes[0] & 1;
   std::vector<std::uint8_t> stream;
   test::FlannParts parts = t.parts;
-  std::vector<std::uint8_t>& target = raw ? stream : parts.body;
-  if (raw) stream = t.saved;
-  for (std::size_t i = 1; i + 3 <= size; i += 3) {
-    const std::size_t at = std::size_t(bytes[i]) | std::size_t(bytes[i + 1]) << 8;
-    if (at < target.size()) target[at] = bytes[i + 2];
-    else if (at == 0xFFFF && !target.empty()) target.resize(target.size() - std::min<std::size_t>(target.size(), bytes[i + 2]));
+  if (raw) {
+    stream = t.saved;
+    apply_edits(bytes, size, stream);
+  } else {
+    apply_edits(bytes, size, parts.body);
+    stream = test::join_flann(parts);
   }
-  if (!raw) stream = test::join_flann(parts);
-  Result<AnnIndex> r = AnnIndex::load(stream, t.data, kDim, t.params, kPoints);
-  if (!r.ok()) {
-    if (r.status().code() != ErrorCode::corruption) std::abort();
-    return 0;
-  }
-  std::vector<std::size_t> ids(4);
-  std::vector<float> d(4);
-  if (!r->knn(std::span<const float>(t.data).first(kDim), 4, 32, ids, d).ok()) std::abort();
-  for (std::size_t id : ids)
-    if (id >= kPoints && id != SIZE_MAX) std::abort();
-  return 0;
+  return load_and_search(stream, t.data, t.params, kPoints, 32);
 }

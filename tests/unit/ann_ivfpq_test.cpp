@@ -11,8 +11,8 @@
 #include <limits>
 #include <set>
 
+#include "clustered.h"
 #include "distinct/ann.h"
-#include "util/random.h"
 
 using namespace distinct;
 
@@ -20,16 +20,7 @@ namespace {
 
 constexpr std::size_t kDim = 32;
 
-std::vector<float> clustered(std::size_t n, std::uint64_t seed) {
-  detail::SplitMix64 rng(seed);
-  std::vector<float> centres(40 * kDim), out(n * kDim);
-  for (float& c : centres) c = float(4 * rng.uniform());
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t c = rng.next() % 40;
-    for (std::size_t k = 0; k < kDim; ++k) out[i * kDim + k] = centres[c * kDim + k] + float(0.5 * rng.uniform());
-  }
-  return out;
-}
+std::vector<float> clustered(std::size_t n, std::uint64_t seed) { return test::clustered_points(n, kDim, 40, 0.5, seed); }
 
 AnnParams ivfpq() {
   AnnParams p;

@@ -19,6 +19,7 @@
 #include "distinct/ann.h"
 #include "distinct/store.h"
 #include "distinct/synth.h"
+#include "clustered.h"
 #include "flann_framing.h"
 #include "scratch_dir.h"
 #include "util/random.h"
@@ -31,16 +32,7 @@ namespace {
 constexpr std::size_t kDim = 24;
 
 // Clustered points: 30 centres, noise around them (structure FLANN can exploit).
-std::vector<float> clustered(std::size_t n, std::uint64_t seed) {
-  detail::SplitMix64 rng(seed);
-  std::vector<float> centres(30 * kDim), out(n * kDim);
-  for (float& c : centres) c = float(4 * rng.uniform());
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t c = rng.next() % 30;
-    for (std::size_t k = 0; k < kDim; ++k) out[i * kDim + k] = centres[c * kDim + k] + float(0.3 * rng.uniform());
-  }
-  return out;
-}
+std::vector<float> clustered(std::size_t n, std::uint64_t seed) { return test::clustered_points(n, kDim, 30, 0.3, seed); }
 
 std::vector<std::size_t> brute_knn(const std::vector<float>& data, const float* q, std::size_t k,
                                    const std::set<std::size_t>& skip = {}) {
