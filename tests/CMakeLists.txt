@@ -593,10 +593,12 @@ foreach(slow gallery_400_setup viewer_400_meshes readme_tour_runs realdata pytho
   endif()
 endforeach()
 # Left out of the sanitizer pass (.ci/run; each runs in release): the kill test (the file's
-# state after SIGKILL, ~5 minutes under ASan over ingest code the core tests cover) and the
+# state after SIGKILL, ~5 minutes under ASan over ingest code the core tests cover), the
 # build's own checks (the install round trip and the layering probes compile; they run little
-# of ours).
-foreach(t kill_ingest install_consumer consumer_on_demo layering_refuses_forbidden_include)
+# of ours), and three whole-command runs of ~100-130 s each under ASan whose code the unit
+# tests run there (ann_ivfpq_test, projection_test).
+foreach(t kill_ingest install_consumer consumer_on_demo layering_refuses_forbidden_include approx_reproducible_ivfpq
+          cli_recompute_ivfpq cli_learn_projection)
   if(TEST ${t})
     set_property(TEST ${t} APPEND PROPERTY LABELS nosan)
   endif()

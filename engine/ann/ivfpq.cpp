@@ -68,6 +68,7 @@ struct Reader {
   std::span<const std::uint8_t> in;
   std::size_t at = 0;
   bool take(void* out, std::size_t bytes) {
+    if (bytes == 0) return true;  // an empty list's arrays may be null: memcpy must not see them
     if (bytes > in.size() - at) return false;
     std::memcpy(out, in.data() + at, bytes);
     at += bytes;

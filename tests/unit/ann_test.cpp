@@ -511,16 +511,19 @@ std::string neighbor_lists(Database& db) {
 }  // namespace
 
 TEST_CASE("approximate incremental steps (add, remove, relabel) equal a run of the same index without stored lists") {
-  // Both stored kinds: FLANN's k-means tree, and faiss's IVF-PQ probing 2 of its 11 lists.
+  // Both stored kinds: FLANN's k-means tree, and faiss's IVF-PQ probing 2 of its 11 lists
+  // (in release only: ~85 s under ASan, whose pass runs ann_ivfpq_test's index-level checks).
   AnnParams ann;
   ann.branching = 4;
   int checks = 16;
   SUBCASE("kmeans") {}
+#if !defined(__SANITIZE_ADDRESS__)
   SUBCASE("ivfpq") {
     ann = AnnParams{};
     ann.kind = AnnParams::Kind::ivfpq;
     checks = 2;
   }
+#endif
   Dir dir;
   const char* kinds[] = {"mug", "cup", "torus", "box"};
   std::vector<std::string> files;
