@@ -21,13 +21,10 @@
 #include "ann/flann_stream.h"
 #include "ann/index_impl.h"
 #include "distinct/ann.h"
-#include "util/blas.h"
 #include "util/failure.h"
 #include "util/parallel.h"
 
 namespace distinct {
-
-
 
 namespace {
 

@@ -107,7 +107,6 @@ std::unique_ptr<IvfPq> IvfPq::make(std::size_t n, std::size_t d, std::size_t lis
   return out;
 }
 IvfPq::~IvfPq() = default;
-std::size_t IvfPq::lists() const { return impl_->ivf->nlist; }
 
 Result<std::unique_ptr<IvfPq>> IvfPq::build(const float* points, std::size_t n, std::size_t d, const AnnParams& params) {
   if (n < kMinPoints)

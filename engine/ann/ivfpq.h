@@ -33,7 +33,6 @@ class IvfPq {
   // fewer were found), probing `probes` lists. Each query is searched alone, so a list
   // depends on its query only, not on the others searched with it. Single-threaded.
   void search(const float* queries, std::size_t rows, std::size_t candidates, int probes, std::size_t* ids) const;
-  std::size_t lists() const;
 
  private:
   IvfPq();
