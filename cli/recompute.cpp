@@ -140,7 +140,6 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     o.neighbors = a->neighbors;
     o.checks = a->checks;
     if (a->index == "ivfpq") o.ann.kind = AnnParams::Kind::ivfpq;
-    if (o.checks == 0) o.checks = o.ann.default_checks();
     o.runner = runner;
     o.profile_budget = budget;
     Progress progress;
@@ -173,7 +172,7 @@ void add_recompute(CLI::App& app, int& exit_code, ProfileRunner* runner) {
     for (const std::string& what : r->restored)
       std::cout << "made again: " << what << " (it was missing from the file; what it held is recomputed)\n";
     if (a->approx) {
-      std::cout << r->meshes << " meshes, approximate (" << a->neighbors << " neighbours, " << o.checks << " checks)";
+      std::cout << r->meshes << " meshes, approximate (" << a->neighbors << " neighbours, " << r->ann_checks << " checks)";
       if (!r->scores_were_fresh) {
         std::cout << (a->index == "ivfpq" ? ": faiss" : ": FLANN") << " indexes " << r->ann_built << " built, +" << r->ann_added << " / -" << r->ann_removed
                   << " points in stored ones (" << r->ann_index_seconds << " s); neighbour lists " << r->ann_lists_searched

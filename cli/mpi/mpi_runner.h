@@ -52,11 +52,13 @@ class MpiRunner : public ProfileRunner {
                const ProfileOptions& options,
                const std::function<Status(std::size_t, std::span<const float>, std::span<const float>)>& ready) override;
 
-  // Without profiles: tile t is counted by the rank chunk_owners gives it, into that rank's
-  // own counts, and the counts are summed on rank 0 (integers: the sum is that of one
-  // process whatever the ranks). Each rank sends its counts once: 4 bytes per class-mate entry.
-  Status counted(const DescriptorSet& set, std::span<const int> labels, const MateKeys& mates,
-                 const std::vector<CountTile>& tiles, const ProfileOptions& options, std::span<std::uint32_t> counts,
+  // Without profiles: every rank computes the class-mate keys of its share of the classes
+  // (mate_keys with share = rank), summed on every rank; tile t is then counted by the rank
+  // chunk_owners gives it, into that rank's own counts, and the counts are summed on rank 0
+  // (integers: the sums are one process's whatever the ranks). Each rank sends its keys'
+  // share (8 bytes per class-mate entry, in a sum over all ranks) and its counts once (4 bytes).
+  Status counted(const DescriptorSet& set, std::span<const int> labels, std::span<const std::size_t> ranked,
+                 std::size_t tile_meshes, const ProfileOptions& options, MateKeys& mates, std::vector<std::uint32_t>& counts,
                  const std::function<void(std::size_t, std::size_t)>& progress) override;
 
   // Rank 0: ends the workers' loops (call once the recompute returned). False when a phase

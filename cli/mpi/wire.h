@@ -70,6 +70,16 @@ void recv(T* data, std::size_t n, int from, int tag, MPI_Comm comm) {
   }
 }
 
+// Sums every rank's `data` into every rank's (in place), by polling.
+template <class T>
+void allreduce_sum(T* data, std::size_t n, MPI_Comm comm) {
+  for (std::size_t at = 0; at < n; at += kPiece) {
+    MPI_Request r;
+    MPI_Iallreduce(MPI_IN_PLACE, data + at, int(std::min(kPiece, n - at)), type_of<T>(), MPI_SUM, comm, &r);
+    wait_polling(r);
+  }
+}
+
 // Sums every rank's `data` into rank 0's (in place there), by polling.
 template <class T>
 void reduce_sum(T* data, std::size_t n, bool root, MPI_Comm comm) {
@@ -108,19 +118,9 @@ void walk_symmetric(const std::vector<std::size_t>& off, SymmetricChunk c, Copy&
   for (std::size_t r = off[c.end]; r < rows; ++r, at += c.end - c.begin) copy(r * m + c.begin, at, c.end - c.begin);
 }
 
-// Which rank computes each chunk: in chunk order, each to the rank with the least work so far
-// (ties: the lowest rank), the work of a chunk being its descriptor pairs. Every rank derives
-// the same owners from the same plan.
-inline std::vector<int> chunk_owners(const std::vector<std::uint64_t>& work, int size) {
-  std::vector<std::uint64_t> load(std::size_t(size), 0);
-  std::vector<int> owner(work.size());
-  for (std::size_t c = 0; c < work.size(); ++c) {
-    const auto least = std::min_element(load.begin(), load.end());
-    owner[c] = int(least - load.begin());
-    *least += work[c];
-  }
-  return owner;
-}
+// Which rank computes each chunk: balance_owners of the chunks' work (their descriptor pairs).
+// Every rank derives the same owners from the same plan.
+inline std::vector<int> chunk_owners(const std::vector<std::uint64_t>& work, int size) { return balance_owners(work, size); }
 
 inline std::vector<std::uint64_t> symmetric_work(const std::vector<std::size_t>& off, const std::vector<SymmetricChunk>& chunks) {
   std::vector<std::uint64_t> w;

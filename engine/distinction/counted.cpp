@@ -47,9 +47,21 @@ inline void count_row(const std::uint64_t* keys, std::size_t c, std::uint32_t* c
 
 }  // namespace
 
+std::vector<int> balance_owners(const std::vector<std::uint64_t>& work, int shares) {
+  std::vector<std::uint64_t> load(std::size_t(std::max(1, shares)), 0);
+  std::vector<int> owner(work.size());
+  for (std::size_t c = 0; c < work.size(); ++c) {
+    const auto least = std::min_element(load.begin(), load.end());
+    owner[c] = int(least - load.begin());
+    *least += work[c];
+  }
+  return owner;
+}
+
 Status mate_keys(const DescriptorSet& set, std::span<const int> labels, std::span<const std::size_t> meshes,
-                 const ProfileOptions& options, MateKeys& out) {
+                 const ProfileOptions& options, MateKeys& out, int share, int shares) {
   if (labels.size() != set.meshes()) return Status(ErrorCode::invalid_argument, "mate keys: one label per mesh of the set");
+  if (shares < 1 || share < 0 || share >= shares) return Status(ErrorCode::invalid_argument, "mate keys: share outside the shares");
   for (std::size_t k = 0; k < meshes.size(); ++k)
     if (meshes[k] >= set.meshes() || (k > 0 && meshes[k] <= meshes[k - 1]))
       return Status(ErrorCode::invalid_argument, "mate keys: ranked meshes must be ascending indices into the set");
@@ -73,12 +85,20 @@ Status mate_keys(const DescriptorSet& set, std::span<const int> labels, std::spa
   std::vector<std::vector<std::size_t>> ranked(static_cast<std::size_t>(classes));  // positions in `meshes`
   for (std::size_t k = 0; k < meshes.size(); ++k)
     if (labels[meshes[k]] >= 0) ranked[std::size_t(labels[meshes[k]])].push_back(k);
+  std::vector<std::uint64_t> work(static_cast<std::size_t>(classes), 0);  // ranked rows x member rows
+  for (int cls = 0; cls < classes; ++cls) {
+    std::uint64_t q = 0, t = 0;
+    for (std::size_t k : ranked[std::size_t(cls)]) q += set.mesh_offsets[meshes[k] + 1] - set.mesh_offsets[meshes[k]];
+    for (std::size_t l : members[std::size_t(cls)]) t += set.mesh_offsets[l + 1] - set.mesh_offsets[l];
+    work[std::size_t(cls)] = members[std::size_t(cls)].size() < 2 ? 0 : q * t;
+  }
+  const std::vector<int> owner = balance_owners(work, shares);
   std::vector<float> qrows, trows, d;
   std::vector<std::size_t> qmeshes;
   for (int cls = 0; cls < classes; ++cls) {
     const std::vector<std::size_t>& mem = members[std::size_t(cls)];
     const std::vector<std::size_t>& rk = ranked[std::size_t(cls)];
-    if (mem.size() < 2 || rk.empty()) continue;
+    if (mem.size() < 2 || rk.empty() || owner[std::size_t(cls)] != share) continue;
     qmeshes.clear();
     for (std::size_t k : rk) qmeshes.push_back(meshes[k]);
     Result<DescriptorSet> qg = gather_meshes(set, qmeshes, qrows), tg = gather_meshes(set, mem, trows);
@@ -211,9 +231,12 @@ Result<CountedScores> counted_scores(std::span<const int> labels, const MateKeys
   return out;
 }
 
-Status ProfileRunner::counted(const DescriptorSet& set, std::span<const int> labels, const MateKeys& mates,
-                              const std::vector<CountTile>& tiles, const ProfileOptions& options,
-                              std::span<std::uint32_t> counts, const std::function<void(std::size_t, std::size_t)>& progress) {
+Status ProfileRunner::counted(const DescriptorSet& set, std::span<const int> labels, std::span<const std::size_t> ranked,
+                              std::size_t tile_meshes, const ProfileOptions& options, MateKeys& mates,
+                              std::vector<std::uint32_t>& counts, const std::function<void(std::size_t, std::size_t)>& progress) {
+  if (Status s = mate_keys(set, labels, ranked, options, mates); !s.ok()) return s;
+  const std::vector<CountTile> tiles = count_tiles(set.meshes(), mates, tile_meshes);
+  counts.assign(mates.keys.size(), 0);
   for (std::size_t i = 0; i < tiles.size(); ++i) {
     if (Status s = count_tile(set, labels, mates, tiles[i], options, counts); !s.ok()) return s;
     if (progress) progress(i + 1, tiles.size());

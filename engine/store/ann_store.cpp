@@ -59,7 +59,10 @@ std::vector<char> removed_points(Connection& db, std::int64_t parameter_set, std
 
 // The library that wrote an index of these parameters, as column flann_version holds it:
 // FLANN's version, or "faiss 1.7.3" for an ivfpq index.
-bool is_faiss(const std::string& algorithm) { return algorithm.rfind("ivfpq", 0) == 0; }
+bool is_faiss(const std::string& algorithm) {
+  AnnParams p;
+  return AnnParams::parse(algorithm, p) && p.kind == AnnParams::Kind::ivfpq;
+}
 std::string library_version(const std::string& algorithm) {
   return is_faiss(algorithm) ? std::string("faiss ") + AnnIndex::faiss_version() : std::string(AnnIndex::flann_version());
 }

@@ -117,6 +117,7 @@ void Recompute::resolve() {
   }
   meshes_ = detail::ranked_meshes(db_, ps_.id);
   report_.meshes = meshes_.size();
+  if (o_.approximate) report_.ann_checks = checks();
   inputs_.labels = detail::class_ids(db_, cf_.id, meshes_);
   labels_ = detail::dense_labels(inputs_.labels);
   key_ = {ps_.id, cf_.id, measure_name(o_.measure),

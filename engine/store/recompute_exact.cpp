@@ -223,14 +223,12 @@ void Recompute::count_rows(std::size_t scale, std::vector<std::size_t> rows, std
   ProfileOptions po;
   po.threads = o_.threads;
   MateKeys mates;
-  if (Status s = mate_keys(set, labels_, rows, po, mates); !s.ok()) fail(s.code(), s.message());
+  std::vector<std::uint32_t> counts;
   const std::size_t tile = o_.tile_meshes > 0 ? o_.tile_meshes : std::max<std::size_t>(1, kTileRows / std::max<std::size_t>(1, points));
-  const std::vector<CountTile> tiles = count_tiles(m, mates, tile);
-  std::vector<std::uint32_t> counts(mates.keys.size(), 0);
   ProfileRunner local;
   ProfileRunner& runner = o_.runner ? *o_.runner : local;
   const std::string stage = "distances scale " + std::to_string(ps_.scales[scale]);
-  Status st = runner.counted(set, labels_, mates, tiles, po, counts, [&](std::size_t done, std::size_t total) {
+  Status st = runner.counted(set, labels_, rows, tile, po, mates, counts, [&](std::size_t done, std::size_t total) {
     if (o_.progress) o_.progress({stage, done, total});
   });
   if (!st.ok()) fail(st.code(), st.message());

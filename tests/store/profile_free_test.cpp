@@ -187,10 +187,28 @@ TEST_CASE("counted scores equal distinctions_with_ranks over the full profile, t
       }
       for (std::size_t tile : {1u, 4u, 20u}) {
         MateKeys mates;
-        REQUIRE(mate_keys(set, labels, rows, po, mates).ok());
-        std::vector<std::uint32_t> counts(mates.keys.size(), 0);
+        std::vector<std::uint32_t> counts;
         ProfileRunner runner;
-        REQUIRE(runner.counted(set, labels, mates, count_tiles(m, mates, tile), po, counts, {}).ok());
+        REQUIRE(runner.counted(set, labels, rows, tile, po, mates, counts, {}).ok());
+        // The class-mate pass split in shares: their keys summed are the whole pass's.
+        for (int shares : {2, 3}) {
+          std::vector<std::uint64_t> sum(mates.keys.size(), 0);
+          std::size_t nonzero_shares = 0;
+          for (int share = 0; share < shares; ++share) {
+            MateKeys part;
+            REQUIRE(mate_keys(set, labels, rows, po, part, share, shares).ok());
+            REQUIRE(part.offsets == mates.offsets);
+            bool any = false;
+            for (std::size_t i = 0; i < sum.size(); ++i) {
+              CHECK((sum[i] == 0 || part.keys[i] == 0));  // each class in one share
+              sum[i] += part.keys[i];
+              any = any || part.keys[i] != 0;
+            }
+            nonzero_shares += any;
+          }
+          CHECK(sum == mates.keys);
+          CHECK(nonzero_shares >= 2);  // two classes or more have ranked rows: the work is split
+        }
         const CountedScores got = counted_scores(labels, mates, counts, measure).value();
         for (std::size_t k = 0; k < rows.size(); ++k)
           for (std::size_t p = 0; p < P; ++p) {

@@ -74,8 +74,16 @@ struct MateKeys {
   std::vector<std::size_t> offsets;  // ranked rows + 1
   std::vector<std::uint64_t> keys;
 };
+//
+// The pass can be split into `shares` (MPI ranks): share `share` computes the keys of the
+// classes balance_owners gives it (in class order, by ranked rows x member rows) and leaves
+// the others' keys 0, so the shares' keys summed entry by entry are the whole pass's.
 Status mate_keys(const DescriptorSet& set, std::span<const int> labels, std::span<const std::size_t> meshes,
-                 const ProfileOptions& options, MateKeys& out);
+                 const ProfileOptions& options, MateKeys& out, int share = 0, int shares = 1);
+
+// Items of work `work` dealt to `shares` owners: in item order, each to the owner with the
+// least work so far (ties: the lowest). Every process derives the same owners from the same work.
+std::vector<int> balance_owners(const std::vector<std::uint64_t>& work, int shares);
 
 // One unit of counting work: the ranked meshes at positions [q_begin, q_end) of MateKeys::meshes
 // against the set's meshes [t_begin, t_end); with `both` (from scratch, every mesh ranked, so
@@ -127,12 +135,13 @@ class ProfileRunner {
                        const std::function<Status(std::size_t chunk, std::span<const float> out,
                                                   std::span<const float> back)>& ready);
 
-  // Without profiles: every tile's counts added into `counts` (mates.keys.size() entries,
-  // zeroed by the caller); progress(done, total) in tiles. The sum does not depend on the
-  // order or the process that counts a tile.
-  virtual Status counted(const DescriptorSet& set, std::span<const int> labels, const MateKeys& mates,
-                         const std::vector<CountTile>& tiles, const ProfileOptions& options,
-                         std::span<std::uint32_t> counts, const std::function<void(std::size_t, std::size_t)>& progress);
+  // Without profiles: the class-mate keys of the ranked meshes `ranked` (mate_keys) into
+  // `mates`, and the counts of every tile of count_tiles(set.meshes(), mates, tile_meshes)
+  // into `counts` (resized to mates.keys.size()); progress(done, total) in tiles. Neither the
+  // keys nor the sums depend on the order or the process that computes a class or a tile.
+  virtual Status counted(const DescriptorSet& set, std::span<const int> labels, std::span<const std::size_t> ranked,
+                         std::size_t tile_meshes, const ProfileOptions& options, MateKeys& mates,
+                         std::vector<std::uint32_t>& counts, const std::function<void(std::size_t, std::size_t)>& progress);
 
   // Approximate (`recompute --approx`): for each i, the k nearest points of `index` to query
   // row `which[i]` of `rows` (rows of index.dimension() floats), as index.knn(query, k,

@@ -149,6 +149,7 @@ struct RecomputeReport {
   // Approximate runs: FLANN indexes built from scratch (and why), points added to / removed
   // from stored indexes, time to load/update/build them and to search.
   std::size_t ann_built = 0, ann_added = 0, ann_removed = 0;
+  int ann_checks = 0;  // the search effort used (RecomputeOptions::checks, or the index's default for 0)
   std::vector<std::string> ann_build_reasons;
   // Approximate runs' neighbour lists (one per region and scale; docs/approximate.md "Approximate
   // distinction"): searched in the index (new meshes, lists holding a removed point, all after
