@@ -484,6 +484,17 @@ INSERT OR REPLACE INTO removed_meshes (mesh_id, content_hash) SELECT id, content
 -- name: removed_meshes
 SELECT mesh_id, content_hash FROM removed_meshes ORDER BY mesh_id;
 
+-- A mesh's descriptors, every parameter set and scale, kept as it is removed (after its
+-- removed_meshes row, before its regions go).
+-- name: keep_removed_descriptors
+INSERT OR REPLACE INTO removed_descriptors (mesh_id, parameter_set_id, scale_index, point_index, value)
+SELECT r.mesh_id, r.parameter_set_id, d.scale_index, r.point_index, d.value
+FROM regions r JOIN descriptors d ON d.region_id = r.id WHERE r.mesh_id = ?1;
+
+-- name: removed_descriptors
+SELECT point_index, value FROM removed_descriptors
+WHERE mesh_id = ?1 AND parameter_set_id = ?2 AND scale_index = ?3 ORDER BY point_index;
+
 -- The pairs of the ranked meshes to a removed mesh (PRIMARY KEY lookups per mesh, as
 -- delete_profiles_from_mesh).
 -- name: profiles_to_mesh
@@ -496,6 +507,9 @@ WHERE parameter_set_id = ?1 AND scale_index = ?2 AND mesh_id IN (SELECT id FROM 
 DELETE FROM profiles WHERE (parameter_set_id, scale_index) IN (SELECT ps.id, s.key FROM parameter_sets ps, json_each(ps.scales) s)
   AND mesh_id IN (SELECT id FROM meshes) AND target_id = ?1 AND target_hash = substr(?2, 1, 16)
   AND NOT EXISTS (SELECT 1 FROM meshes WHERE id = ?1 AND content_hash = ?2);
+
+-- name: forget_removed_descriptors
+DELETE FROM removed_descriptors WHERE mesh_id = ?1;
 
 -- name: forget_removed_mesh
 DELETE FROM removed_meshes WHERE mesh_id = ?1;

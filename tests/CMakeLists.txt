@@ -108,7 +108,7 @@ add_test(NAME cli_db_clean COMMAND ${CMAKE_COMMAND} -E rm -f ${scratch}/cli.db $
 set_tests_properties(cli_db_clean PROPERTIES FIXTURES_SETUP clidb_clean)
 add_test(NAME cli_init COMMAND ${cli} init ${scratch}/cli.db)
 set_tests_properties(cli_init PROPERTIES FIXTURES_REQUIRED clidb_clean FIXTURES_SETUP clidb
-  PASS_REGULAR_EXPRESSION "created .*cli.db \\(schema version 18\\)")
+  PASS_REGULAR_EXPRESSION "created .*cli.db \\(schema version 19\\)")
 add_test(NAME cli_ingest COMMAND ${cli} ingest ${scratch}/cli.db ${scratch}/mug.off -n 4 --class mugs --json)
 set_tests_properties(cli_ingest PROPERTIES FIXTURES_REQUIRED "clidb;mug" FIXTURES_SETUP clidb_mug
   PASS_REGULAR_EXPRESSION "\"added\":1,.*\"failed\":0")
@@ -132,10 +132,10 @@ set_tests_properties(cli_classes PROPERTIES FIXTURES_REQUIRED clidb_mug
   PASS_REGULAR_EXPRESSION "classification,class,parent,members\ndefault,mugs,,1")
 add_test(NAME cli_status COMMAND ${cli} status ${scratch}/cli.db)
 set_tests_properties(cli_status PROPERTIES FIXTURES_REQUIRED clidb_mug
-  PASS_REGULAR_EXPRESSION "schema version 18.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
+  PASS_REGULAR_EXPRESSION "schema version 19.*1 meshes.*4 regions, 16 descriptors.*descriptors: nothing is stale")
 add_test(NAME cli_status_json COMMAND ${cli} status ${scratch}/cli.db --json)
 set_tests_properties(cli_status_json PROPERTIES FIXTURES_REQUIRED clidb_mug
-  PASS_REGULAR_EXPRESSION "\"schema_version\":18,\"meshes\":1,")
+  PASS_REGULAR_EXPRESSION "\"schema_version\":19,\"meshes\":1,")
 add_test(NAME cli_sql COMMAND ${cli} sql ${scratch}/cli.db "SELECT mesh, class FROM mesh_classes" -f csv)
 set_tests_properties(cli_sql PROPERTIES FIXTURES_REQUIRED clidb_mug PASS_REGULAR_EXPRESSION "mesh,class\nmug,mugs")
 # Blobs print as their length in a table, as X'hex' in CSV (or as asked).

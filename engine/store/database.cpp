@@ -211,6 +211,9 @@ Result<std::size_t> Database::remove(const std::vector<std::string>& names) {
       // recompute has taken it out of their regions' lists (removed_meshes, migration 0013).
       impl_->prepare("delete_profiles_from_mesh").bind(1, id).run();
       impl_->prepare("insert_removed_mesh").bind(1, id).run();
+      // And its descriptors, from which a recompute without stored profiles takes it out of
+      // the regions' lists (removed_descriptors, migration 0019).
+      impl_->prepare("keep_removed_descriptors").bind(1, id).run();
       impl_->prepare("delete_mesh").bind(1, id).run();
       ++removed;
     }

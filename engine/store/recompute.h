@@ -28,6 +28,7 @@
 
 #include "distinct/profile_runner.h"
 #include "distinction/pair_cover.h"
+#include "distinction/reuse_plan.h"
 #include "store/ann_store.h"
 #include "store/database_impl.h"
 #include "store/schema.h"
@@ -111,11 +112,17 @@ class Recompute {
   // stored run complete with its labels and class-mate ranks): a region's list changed only by
   // the meshes that joined or left it. A region whose class gained no member is re-scored from
   // its stored class-mate ranks and its distances to those meshes (detail::rescore): the pairs
-  // just computed for an added mesh, the pairs a removed mesh left behind (removed_meshes);
-  // the regions of the new meshes and of a class that gained one are ranked from their
-  // profile rows. So an add or remove reads and ranks a few meshes' rows instead of all.
-  // False when this does not apply (nothing is changed then): every region is ranked.
+  // just computed for an added mesh, the pairs a removed mesh left behind (removed_meshes) or,
+  // without stored profiles, its distances computed from its kept descriptors
+  // (removed_columns); the regions of the new meshes and of a class that gained one are ranked
+  // from their profile rows. So an add or remove reads and ranks a few meshes' rows instead of
+  // all. False when this does not apply (nothing is changed then): every region is ranked.
   bool rank_joined_left();
+  // The columns cols[g] (every region's distance to removed mesh gone[g], for g in `which`)
+  // from the removed meshes' kept descriptors, by the profile kernel. False when one's are
+  // not kept (a mesh removed before schema version 19).
+  bool removed_columns(std::size_t scale, const std::vector<RemovedMesh>& gone, const std::vector<std::size_t>& which,
+                       std::vector<std::vector<float>>& cols);
 
   // The meshes' region id ranges (detail::mesh_id_ranges), found when first needed.
   const detail::MeshIdRanges& ranges();

@@ -3,8 +3,6 @@
 // stored class-mate ranks and its distances to the meshes that joined or left its list.
 #include "store/recompute.h"
 
-#include "distinction/reuse_plan.h"
-
 namespace distinct::detail {
 
 bool Recompute::rerank_relabelled() {
@@ -28,6 +26,31 @@ bool Recompute::rerank_relabelled() {
   }
   for (std::size_t scale : scale_idx_) exact_[scale] = std::move(ranked[scale]);
   report_.rows_ranked = rows.size() * points * scale_idx_.size();
+  return true;
+}
+
+bool Recompute::removed_columns(std::size_t scale, const std::vector<RemovedMesh>& gone, const std::vector<std::size_t>& which,
+                                std::vector<std::vector<float>>& cols) {
+  std::vector<std::vector<float>> kept(which.size());
+  for (std::size_t i = 0; i < which.size(); ++i)
+    if (!detail::read_removed_descriptors(db_, ps_, scale, gone[which[i]].id, kept[i])) return false;
+  const auto t_read = Clock::now();
+  const DescriptorSet set = load_descriptors(scale);
+  report_.descriptor_read_seconds += seconds_since(t_read);
+  const auto t_run = Clock::now();
+  ProfileOptions po;
+  po.threads = o_.threads;
+  for (std::size_t i = 0; i < which.size(); ++i) {
+    DescriptorSet one;  // the removed mesh, its points as one mesh
+    one.data = kept[i];
+    one.dimension = ps_.dimension;
+    one.mesh_offsets = {0, ps_.points};
+    std::vector<float>& col = cols[which[i]];
+    col.assign(set.rows(), 0.0f);  // every region to the removed mesh: a column of the profile matrix
+    if (Status s = distance_profiles(set, one, col, po); !s.ok()) fail(s.code(), s.message());
+    report_.pairs_computed += meshes_.size();
+  }
+  report_.kernel_seconds += seconds_since(t_run);
   return true;
 }
 
@@ -70,15 +93,19 @@ bool Recompute::rank_joined_left() {
   });
   const std::vector<char>&full = plan.full, &rescored = plan.rescored;
   const std::vector<std::vector<std::int64_t>>& mate_ids = plan.mate_ids;
-  // The removed meshes' columns, for the regions re-scored: read before anything is computed
-  // (a missing one means every region is ranked instead).
+  // The removed meshes' columns, for the regions re-scored: read before anything is computed,
+  // from the stored profiles, or else computed from the removed mesh's kept descriptors (a
+  // recompute without profiles); a column that is neither means every region is ranked instead.
   std::vector<std::vector<std::vector<float>>> gone_cols(scales, std::vector<std::vector<float>>(gone.size()));
-  const auto t_cols = Clock::now();
-  for (std::size_t scale : scale_idx_)
+  for (std::size_t scale : scale_idx_) {
+    std::vector<std::size_t> missing;  // positions in `gone`
+    const auto t_cols = Clock::now();
     for (std::size_t g = 0; g < gone.size(); ++g)
-      if (!detail::read_profile_column(db_, ps_, scale, meshes_, gone[g].id, gone[g].hash, rescored, gone_cols[scale][g]))
-        return false;
-  report_.profile_read_seconds += seconds_since(t_cols);
+      if (free_ || !detail::read_profile_column(db_, ps_, scale, meshes_, gone[g].id, gone[g].hash, rescored, gone_cols[scale][g]))
+        missing.push_back(g);
+    report_.profile_read_seconds += seconds_since(t_cols);
+    if (!missing.empty() && !removed_columns(scale, gone, missing, gone_cols[scale])) return false;
+  }
   // From here on this path is taken (a false below leaves only valid stored pairs behind).
   ranks_.assign(scales, {});
   std::vector<std::size_t> rows;  // meshes ranked from their rows

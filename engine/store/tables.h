@@ -250,8 +250,13 @@ std::vector<std::pair<std::int64_t, std::string>> removed_meshes(const Connectio
 bool read_profile_column(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, const RankedMeshes& meshes,
                          std::int64_t removed, const std::string& removed_hash, std::span<const char> need,
                          std::vector<float>& out);
-// Deletes a removed mesh's remaining pairs and its removed_meshes row.
+// Deletes a removed mesh's remaining pairs, its kept descriptors and its removed_meshes row.
 void forget_removed_mesh(const Connection& db, std::int64_t removed, const std::string& removed_hash);
+// A removed mesh's descriptors at one scale, kept by Database::remove (removed_descriptors,
+// migration 0019): ps.points rows of ps.dimension floats in point order. False when any is
+// missing or of the wrong size.
+bool read_removed_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, std::int64_t removed,
+                              std::vector<float>& out);
 
 // Per ranked mesh, how many vertex maps the run has.
 std::vector<std::size_t> vertex_map_counts(const Connection& db, std::int64_t run, const RankedMeshes& meshes);

@@ -226,7 +226,26 @@ std::vector<std::pair<std::int64_t, std::string>> removed_meshes(const Connectio
 
 void forget_removed_mesh(const Connection& db, std::int64_t removed, const std::string& removed_hash) {
   named(db, "forget_removed_profiles").bind(1, removed).bind(2, removed_hash).run();
+  named(db, "forget_removed_descriptors").bind(1, removed).run();
   named(db, "forget_removed_mesh").bind(1, removed).run();
+}
+
+bool read_removed_descriptors(const Connection& db, const ParameterSetInfo& ps, std::size_t scale, std::int64_t removed,
+                              std::vector<float>& out) {
+  out.assign(ps.points * ps.dimension, 0.0f);
+  std::vector<char> have(ps.points, 0);
+  Statement s = named(db, "removed_descriptors");
+  s.bind(1, removed).bind(2, ps.id).bind(3, std::int64_t(scale));
+  std::size_t n = 0;
+  while (s.step()) {
+    const std::int64_t p = s.integer(0);
+    const auto blob = s.blob(1);
+    if (p < 0 || std::size_t(p) >= ps.points || have[std::size_t(p)] || blob.size() != ps.dimension * sizeof(float)) return false;
+    std::memcpy(out.data() + std::size_t(p) * ps.dimension, blob.data(), blob.size());
+    have[std::size_t(p)] = 1;
+    ++n;
+  }
+  return n == ps.points;
 }
 
 std::vector<std::size_t> vertex_map_counts(const Connection& db, std::int64_t run, const RankedMeshes& meshes) {

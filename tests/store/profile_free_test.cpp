@@ -94,7 +94,7 @@ TEST_CASE("exact without profiles equals the profile path bit for bit, from scra
     check_same(*with, *without);
     // An unlabelled mesh joins and gets a label (every list changes), then a labelled one
     // joins (rows of its class counted again, the others re-scored from their kept ranks),
-    // one leaves (a full pass), one moves (only the rows of the two classes it moves between).
+    // one leaves (the others re-scored), one moves (only the rows of the two classes it moves between).
     for (Database* db : {with.get(), without.get()}) db->ingest({dir / "extra.off"}, testing::small(5, 1)).value();
     with->recompute(keep).value();
     without->recompute(drop).value();
@@ -111,9 +111,24 @@ TEST_CASE("exact without profiles equals the profile path bit for bit, from scra
     const RecomputeReport add = without->recompute(drop).value();
     CHECK(add.rows_rescored > 0);
     check_same(*with, *without);
+    // A removal: every region re-scored from its kept ranks and its distances to the removed
+    // mesh, computed from the descriptors `remove` kept (none left after the run).
     for (Database* db : {with.get(), without.get()}) db->remove({"s4"}).value();
+    CHECK(without->query("SELECT count(*) FROM removed_descriptors").value().rows[0][0].text == "10");  // 5 points x 2 scales
     with->recompute(keep).value();
-    without->recompute(drop).value();
+    const RecomputeReport rm = without->recompute(drop).value();
+    CHECK(rm.rows_rescored > 0);
+    CHECK(rm.rows_ranked < rm.scores);
+    CHECK(rm.pairs_computed < rf.pairs_computed / 4);
+    CHECK(without->query("SELECT count(*) FROM removed_descriptors").value().rows[0][0].text == "0");
+    check_same(*with, *without);
+    // A mesh removed without its descriptors kept (as before schema version 19): a full pass.
+    for (Database* db : {with.get(), without.get()}) db->remove({"s7"}).value();
+    testing::exec_beside(dir / ("without" + std::to_string(tile) + ".db"), "DELETE FROM removed_descriptors");
+    with->recompute(keep).value();
+    const RecomputeReport full = without->recompute(drop).value();
+    CHECK(full.rows_rescored == 0);
+    CHECK(full.rows_ranked == full.scores);
     check_same(*with, *without);
     for (Database* db : {with.get(), without.get()}) REQUIRE(db->relabel("kinds", "s2", "mug").ok());
     with->recompute(keep).value();

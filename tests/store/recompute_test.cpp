@@ -189,12 +189,7 @@ TEST_CASE("incremental recompute equals from-scratch after add, remove, relabel,
 namespace {
 
 // Runs SQL on the database file through a connection of its own, as another program would.
-void exec_beside(const std::string& path, const char* sql) {
-  sqlite3* raw = nullptr;
-  REQUIRE(sqlite3_open(path.c_str(), &raw) == SQLITE_OK);
-  CHECK(sqlite3_exec(raw, sql, nullptr, nullptr, nullptr) == SQLITE_OK);
-  sqlite3_close(raw);
-}
+using testing::exec_beside;
 
 // The add/remove plan the pure planner (distinction/reuse_plan.h) makes from the store's own
 // tables: the run's meshes and labels, its stored class-mate ranks, the meshes now and the
@@ -475,6 +470,7 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
     DROP TABLE ann_neighbor_lists;
     DROP TABLE run_ranks;
     DROP TABLE run_mate_keys;
+    DROP TABLE removed_descriptors;
     DROP TABLE removed_meshes;
     DROP TABLE projection_training;
     DROP TABLE projections;
@@ -484,7 +480,7 @@ TEST_CASE("profiles stored by schema 5 (full hashes, three indexes) stay fresh t
   sqlite3_close(raw);
 
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 18);
+  CHECK(db->schema_version() == 19);
   const QueryResult q = db->query("SELECT count(*), min(length(mesh_hash)), max(length(target_hash)) FROM profiles").value();
   CHECK(std::stoul(q.rows[0][0].text) == pairs);
   CHECK(q.rows[0][1].text == "16");

@@ -60,7 +60,7 @@ TEST_CASE("ingest stores meshes with regions and descriptors, a broken file is r
   { std::ofstream(dir / "in/broken.off") << "OFF\n3 1 0\n0 0 0\n1 nope 0\n0 1 0\n3 0 1 2\n"; }
   { std::ofstream(dir / "in/readme.txt") << "not a mesh, not picked up from a directory\n"; }
   auto db = create(dir / "t.db");
-  CHECK(db->schema_version() == 18);
+  CHECK(db->schema_version() == 19);
   IngestReport r = db->ingest({dir / "in"}, small()).value();
   CHECK(r.files == 4);
   CHECK(r.added == 3);
@@ -262,8 +262,8 @@ TEST_CASE("a version-1 database upgrades, reads and writes") {
   ro.read_only = true;
   CHECK(Database::open(path, ro).status().code() == ErrorCode::not_supported);  // read-only: no upgrade
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 18);
-  CHECK(count(*db, "SELECT count(*) FROM schema_migrations") == 18);
+  CHECK(db->schema_version() == 19);
+  CHECK(count(*db, "SELECT count(*) FROM schema_migrations") == 19);
   const std::vector<MeshRow> meshes = db->meshes().value();
   REQUIRE(meshes.size() == 1);
   CHECK(meshes[0].name == "tetra");
@@ -276,7 +276,7 @@ TEST_CASE("a version-1 database upgrades, reads and writes") {
   CHECK(db->status().value().stale_total == 1);  // tetra has no descriptors yet
   // Reopening applies nothing more.
   db.reset();
-  CHECK(Database::open(path).value()->schema_version() == 18);
+  CHECK(Database::open(path).value()->schema_version() == 19);
 }
 
 TEST_CASE("schema 13's descriptors (keyed by region, then scale) keep every value through the upgrade to 14's scale-major key") {
@@ -315,13 +315,14 @@ TEST_CASE("schema 13's descriptors (keyed by region, then scale) keep every valu
         ranks BLOB NOT NULL, PRIMARY KEY (run_id, mesh_id, scale_index)) WITHOUT ROWID;
       DROP TABLE projection_training;
       DROP TABLE projections;
+      DROP TABLE removed_descriptors;
       DELETE FROM schema_migrations WHERE version >= 14;
       PRAGMA user_version = 13;)";
     REQUIRE(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr) == SQLITE_OK);
     sqlite3_close(raw);
   }
   auto db = Database::open(path).value();
-  CHECK(db->schema_version() == 18);
+  CHECK(db->schema_version() == 19);
   CHECK(db->query(dump_sql).value().rows[0][0].text == before);
   // The table is scanned in key order: every row of scale 0 before any of scale 1.
   const QueryResult order = db->query("SELECT scale_index, length(value) FROM descriptors").value();

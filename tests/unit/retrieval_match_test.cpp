@@ -839,11 +839,11 @@ TEST_CASE("schema 18 drops the target sets and selections of schema 17, every ro
   db.reset();
   sqlite3* raw = nullptr;
   REQUIRE(sqlite3_open((dir / "r.db").c_str(), &raw) == SQLITE_OK);
-  REQUIRE(sqlite3_exec(raw, "DELETE FROM schema_migrations WHERE version = 18; PRAGMA user_version = 17;", nullptr, nullptr, nullptr) ==
+  REQUIRE(sqlite3_exec(raw, "DROP TABLE removed_descriptors; DELETE FROM schema_migrations WHERE version >= 18; PRAGMA user_version = 17;", nullptr, nullptr, nullptr) ==
           SQLITE_OK);
   sqlite3_close(raw);
   db = Database::open(dir / "r.db").value();
-  CHECK(db->schema_version() == 18);
+  CHECK(db->schema_version() == 19);
   for (const char* t : {"target_sets", "target_set_meshes", "selections"}) CHECK(count(*db, t) == "0");
   // The next query selects afresh (the same ranking) and stores a whole set again.
   const PreparedRetrieval again = db->prepare_retrieval(q).value();
