@@ -60,8 +60,15 @@ class Recompute {
   // Parameter set, classification, scales, the ranked meshes and their labels.
   void resolve();
 
-  // The descriptors of one scale of every ranked mesh as a DescriptorSet over x_.
+  // The descriptors of one scale of every ranked mesh as a DescriptorSet over x_ (the time
+  // into the report's descriptor_read_seconds).
   DescriptorSet load_descriptors(std::size_t scale);
+  // The distance kernel's options for this run.
+  ProfileOptions kernel_options() const {
+    ProfileOptions po;
+    po.threads = o_.threads;
+    return po;
+  }
 
   // Brings the profiles of one scale up to date and scores them: the stored rows are read in
   // one pass (values and freshness) into the scale's matrix, the stale pairs are computed

@@ -53,17 +53,11 @@ Status Recompute::compute_profiles(std::size_t scale, const std::vector<std::siz
   std::error_code ec;
   const bool streamed = !o_.runner && d.size() + 1 < m && d.size() <= chunk &&
                         std::filesystem::is_regular_file(db_.path(), ec) && !ranges().order.empty();
-  DescriptorSet set;
-  if (!streamed) {
-    const auto t_read = Clock::now();
-    set = load_descriptors(scale);
-    report_.descriptor_read_seconds += seconds_since(t_read);
-  }
+  const DescriptorSet set = streamed ? DescriptorSet{} : load_descriptors(scale);
   detail::ProfileWriter put(db_, ps_.id, scale, meshes_);
   ProfileRunner local;
   ProfileRunner& runner = o_.runner ? *o_.runner : local;
-  ProfileOptions po;
-  po.threads = o_.threads;
+  const ProfileOptions po = kernel_options();
   const std::string stage = "profiles scale " + std::to_string(ps_.scales[scale]);
   const std::size_t before = put.written();
   double stored_seconds = 0;  // time inside the ready callbacks: not the kernel's
@@ -216,12 +210,9 @@ void Recompute::count_rows(std::size_t scale, std::vector<std::size_t> rows, std
     return;
   }
   const std::size_t m = meshes_.size(), points = ps_.points;
-  const auto t_read = Clock::now();
   const DescriptorSet set = load_descriptors(scale);
-  report_.descriptor_read_seconds += seconds_since(t_read);
   const auto t_run = Clock::now();
-  ProfileOptions po;
-  po.threads = o_.threads;
+  const ProfileOptions po = kernel_options();
   MateKeys mates;
   std::vector<std::uint32_t> counts;
   const std::size_t tile = o_.tile_meshes > 0 ? o_.tile_meshes : std::max<std::size_t>(1, kTileRows / std::max<std::size_t>(1, points));

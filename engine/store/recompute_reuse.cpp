@@ -34,12 +34,9 @@ bool Recompute::removed_columns(std::size_t scale, const std::vector<RemovedMesh
   std::vector<std::vector<float>> kept(which.size());
   for (std::size_t i = 0; i < which.size(); ++i)
     if (!detail::read_removed_descriptors(db_, ps_, scale, gone[which[i]].id, kept[i])) return false;
-  const auto t_read = Clock::now();
   const DescriptorSet set = load_descriptors(scale);
-  report_.descriptor_read_seconds += seconds_since(t_read);
   const auto t_run = Clock::now();
-  ProfileOptions po;
-  po.threads = o_.threads;
+  const ProfileOptions po = kernel_options();
   for (std::size_t i = 0; i < which.size(); ++i) {
     DescriptorSet one;  // the removed mesh, its points as one mesh
     one.data = kept[i];
