@@ -132,9 +132,12 @@ void Recompute::resolve() {
 }
 
 DescriptorSet Recompute::load_descriptors(std::size_t scale) {
-  const auto t_read = Clock::now();
-  detail::read_scale_descriptors(db_, ps_, scale, regions(), x_);
-  report_.descriptor_read_seconds += seconds_since(t_read);
+  if (x_scale_ != scale) {  // (the descriptors do not change during a recompute)
+    const auto t_read = Clock::now();
+    detail::read_scale_descriptors(db_, ps_, scale, regions(), x_);
+    report_.descriptor_read_seconds += seconds_since(t_read);
+    x_scale_ = scale;
+  }
   DescriptorSet set;
   set.data = x_;
   set.dimension = ps_.dimension;

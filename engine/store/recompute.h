@@ -61,7 +61,8 @@ class Recompute {
   void resolve();
 
   // The descriptors of one scale of every ranked mesh as a DescriptorSet over x_ (the time
-  // into the report's descriptor_read_seconds).
+  // into the report's descriptor_read_seconds), read once for calls in a row at one scale
+  // (a removal's columns, then the counted rows or an add's pairs).
   DescriptorSet load_descriptors(std::size_t scale);
   // The distance kernel's options for this run.
   ProfileOptions kernel_options() const {
@@ -226,6 +227,7 @@ class Recompute {
   bool ranks_complete_ = false;  // every region was ranked: the run's stored ranks are replaced
   // Working state.
   std::vector<float> x_;                 // descriptors of one scale
+  std::size_t x_scale_ = SIZE_MAX;       // ... the scale x_ holds (none yet)
   // The profile matrix of one scale, (a * points + p) * m + b: one buffer for every scale (a
   // new 81 MB allocation per scale cost ~0.3 s of page faults on SHREC07).
   std::vector<float> matrix_;
